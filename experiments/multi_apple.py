@@ -2,15 +2,13 @@
 
     python experiments/multi_apple.py
     python experiments/multi_apple.py --preset thesis
+    python experiments/multi_apple.py --resume runs/multi_apple-...
 """
 
-from pidtune.runner import main, use_all_cpu_cores
+import sys
 
-use_all_cpu_cores()
-
-import tyro  # noqa: E402
-
-from pidtune.presets import MultiApple, multi_config  # noqa: E402
+from pidtune.presets import MultiApple, multi_config
+from pidtune.runner import main
 
 if __name__ == "__main__":
-  main(tyro.cli(MultiApple, description=__doc__), multi_config)
+  sys.exit(main(MultiApple, multi_config, "multi_apple", description=__doc__))

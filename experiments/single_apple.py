@@ -5,13 +5,10 @@
     python experiments/single_apple.py --resume runs/single_apple-both-...
 """
 
-from pidtune.runner import main, use_all_cpu_cores
+import sys
 
-use_all_cpu_cores()
-
-import tyro  # noqa: E402
-
-from pidtune.presets import SingleApple, single_config  # noqa: E402
+from pidtune.presets import SingleApple, single_config
+from pidtune.runner import main
 
 if __name__ == "__main__":
-  main(tyro.cli(SingleApple, description=__doc__), single_config)
+  sys.exit(main(SingleApple, single_config, "single_apple", description=__doc__))

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from pidtune import settings as S
+from pidtune import cliargs, settings as S
 
 
 def _apple(text: str):
@@ -16,19 +16,32 @@ def _apple(text: str):
   except ValueError:
     xyz = []
   if len(xyz) != 3:
-    raise argparse.ArgumentTypeError(f"apple {text!r} must read X,Y,Z in metres, e.g. 0,0.625,0.5")
+    raise argparse.ArgumentTypeError(f"apple {text!r} must read X,Y,Z in metres, e.g. 0,0.625,0.5 "
+                                     f"or -0.3,0.6,0.5")
   return xyz
+
+
+def _gains_by_joint(specs) -> dict:
+  from pidtune import gains as G
+
+  given = {}
+  for spec in specs:
+    j, g = G.parse_gain_spec(spec)
+    if j in given:
+      raise ValueError(f"--gains names {j} twice ({j}={','.join(map(repr, given[j]))} and {spec!r}); "
+                       f"give each joint once")
+    given[j] = g
+  return given
 
 
 def _evaluate(args) -> int:
   from pidtune import gains as G, kinematics
-  from pidtune.evaluate import check_new_file, evaluate, save_trace
-  from pidtune.rollout import Simulator
+  from pidtune.files import check_new_file
 
-  # Everything is validated before the (slow) simulator is built.
+  # Everything is validated before JAX is imported and the simulator built.
   kinematics.inverse_kinematics(args.apple)
-  given = dict(G.parse_gain_spec(s) for s in args.gains)
-  joints = tuple(dict.fromkeys(tuple(args.joints) + tuple(given)))
+  given = _gains_by_joint(args.gains)
+  joints = G.check_joints(tuple(dict.fromkeys(tuple(args.joints) + tuple(given))))
   gains = G.baseline(joints)
   for k, j in enumerate(joints):
     if j in given:
@@ -37,7 +50,11 @@ def _evaluate(args) -> int:
   if args.trace:
     check_new_file(args.trace, args.overwrite)
   sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt)
-  sim_settings.substeps  # noqa: B018  (validates the pair)
+  sim_settings.validate()
+
+  _start_jax()
+  from pidtune.evaluate import evaluate, save_trace
+  from pidtune.rollout import Simulator
 
   sim = Simulator(sim_settings)
   ev = evaluate(args.apple, gains, joints, sim, traces=bool(args.trace))
@@ -63,15 +80,25 @@ def _sweep(args) -> int:
   from pidtune import gains as G, sweep as SW
 
   joints = G.check_joints(args.joints)
-  modes = [m for m in (args.grid, args.samples, args.gains_csv) if m]
+  modes = [m for m in ("grid", "samples", "gains_csv") if getattr(args, m) is not None]
   if len(modes) != 1:
-    raise ValueError("give exactly one of --grid, --samples, --gains-csv")
-  if args.grid:
+    given = ", ".join("--" + m.replace("_", "-") for m in modes) or "none"
+    raise ValueError(f"give exactly one of --grid, --samples, --gains-csv (given: {given})")
+  if args.chunk < 1:
+    raise ValueError(f"--chunk must be an integer >= 1 (rollouts per call), got {args.chunk}")
+  if args.num_processes < 1:
+    raise ValueError(f"--num-processes must be >= 1, got {args.num_processes}")
+  if args.grid is not None:
     gains = SW.grid_design(args.grid, joints)
-  elif args.samples:
+  elif args.samples is not None:
     gains = SW.sobol_design(args.samples, joints, args.seed)
   else:
     gains = SW.read_gains_csv(args.gains_csv, joints)
+  if args.heatmap:
+    names = SW.gain_columns(joints)
+    pair = args.heatmap.split(",")
+    if len(pair) != 2 or not all(n in names for n in pair) or pair[0] == pair[1]:
+      raise ValueError(f"--heatmap {args.heatmap!r} must name two different gains of {', '.join(names)}")
   apples = args.apple or [list(S.THESIS_APPLE)]
   total = len(apples) * len(gains)
   block = None
@@ -82,6 +109,7 @@ def _sweep(args) -> int:
   print(f"sweep: {len(apples)} apple(s) x {len(gains)} gain sets = {total} rows"
         + (f", rows {block[0]}..{block[1] - 1} here" if block else "")
         + f", {done} already in {args.out}", file=sys.stderr)
+  _start_jax()
   if args.num_processes > 1:
     import jax
 
@@ -105,6 +133,8 @@ def _sweep(args) -> int:
 
 
 def _sweep_plots(args, joints, data) -> None:
+  """The sweep's figures; one that this design cannot give (no gain varies, too few rows) is
+  skipped with a note: a finished sweep never fails on its figures."""
   from pathlib import Path
 
   import numpy as np
@@ -115,22 +145,41 @@ def _sweep_plots(args, joints, data) -> None:
   X = data["gains"].reshape(len(data["gains"]), -1)
   swept = [i for i in range(X.shape[1]) if np.ptp(X[:, i]) > 0]
   stem = Path(args.out).with_suffix("")
+  if not swept:
+    _note("no gain varies in this design: the reward-vs-gain and heat-map figures are skipped")
+    return
   plots.sweep_reward_vs_gain(Path(f"{stem}.reward_vs_gain.png"), data["gains"], data["reward"],
-                             data["crashed"], names, f"sweep {Path(args.out).name}")
+                             data["crashed"], names,
+                             f"sweep {Path(args.out).name}")
   pair = args.heatmap.split(",") if args.heatmap else [names[i] for i in swept[:2]]
-  if len(pair) == 2 and all(n in names for n in pair):
-    ix, iy = names.index(pair[0]), names.index(pair[1])
-    plots.sweep_heatmap(Path(f"{stem}.heatmap_{pair[0]}_{pair[1]}.png"), data["gains"], data["reward"],
-                        data["crashed"], names, ix, iy, "best reward over the other gains")
-  elif args.heatmap:
-    raise ValueError(f"--heatmap {args.heatmap!r} must name two of {', '.join(names)}")
+  if len(pair) != 2:
+    _note("only one gain varies: the heat map is skipped")
+    return
+  ix, iy = names.index(pair[0]), names.index(pair[1])
+  if np.ptp(X[:, ix]) == 0 or np.ptp(X[:, iy]) == 0:
+    _note(f"{pair[0]} or {pair[1]} does not vary in this design: the heat map is skipped")
+    return
+  plots.sweep_heatmap(Path(f"{stem}.heatmap_{pair[0]}_{pair[1]}.png"), data["gains"], data["reward"],
+                      data["crashed"], names, ix, iy, "best reward over the other gains")
+
+
+def _note(msg: str) -> None:
+  print(f"pidtune: note: {msg}", file=sys.stderr)
+
+
+def _start_jax() -> None:
+  """After validation: JAX's persistent compilation cache (this imports JAX)."""
+  from pidtune.cache import enable_compilation_cache
+
+  enable_compilation_cache()
 
 
 def main(argv=None) -> int:
   from pidtune.runner import use_all_cpu_cores
 
   use_all_cpu_cores()  # before JAX is imported: one XLA device per core, the batch is sharded
-  p = argparse.ArgumentParser(prog="pidtune", description=__doc__)
+  argv = cliargs.join_negative_values(list(sys.argv[1:] if argv is None else argv), {"--apple"})
+  p = cliargs.Parser(prog="pidtune", description=__doc__)
   sub = p.add_subparsers(dest="command", required=True)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple")
   e.add_argument("--apple", type=_apple, default=list(S.THESIS_APPLE),
@@ -165,13 +214,10 @@ def main(argv=None) -> int:
   w.add_argument("--num-processes", type=int, default=1, help="multi-host: number of processes")
   w.add_argument("--process-id", type=int, default=0, help="multi-host: this process's index")
   args = p.parse_args(argv)
-  from pidtune.cache import enable_compilation_cache
-
-  enable_compilation_cache()
   try:
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)
   except (ValueError, FileExistsError, FileNotFoundError) as err:
-    print(f"pidtune: error: {err}", file=sys.stderr)
+    print(f"pidtune: error: {' '.join(str(err).split())}", file=sys.stderr)
     return 2
 
 

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 from pathlib import Path
 
 import numpy as np
 
 from pidtune import gains as G, settings as S
+from pidtune.files import check_new_file, write_atomic  # noqa: F401  (check_new_file re-exported)
 from pidtune.rollout import RolloutResult, Simulator
 from pidtune.trajectory import Trajectories, plan
 
@@ -43,16 +45,6 @@ def evaluate(apples, gains=None, joints=("J1", "J2"), simulator: Simulator | Non
   return Evaluation(joints=joints, gains=g, traj=traj, result=res)
 
 
-def check_new_file(path: str | Path, overwrite: bool = False) -> Path:
-  """Refuses to clobber an existing file unless asked, before any work is done."""
-  path = Path(path)
-  if path.exists() and not overwrite:
-    raise FileExistsError(f"{str(path)!r} already exists; pass --overwrite to replace it")
-  if not path.parent.exists():
-    raise FileNotFoundError(f"directory {str(path.parent)!r} does not exist")
-  return path
-
-
 def save_trace(path: str | Path, sim: Simulator, ev: Evaluation, i: int = 0) -> None:
   """Writes what is needed to replay rollout i open loop in C MuJoCo (keys: see README)."""
   tr = ev.result.traces
@@ -61,8 +53,9 @@ def save_trace(path: str | Path, sim: Simulator, ev: Evaluation, i: int = 0) -> 
   n = int(ev.traj.mask[min(i, len(ev.traj) - 1)].sum())
   gains_all = sim.default_gains.copy()
   gains_all[[sim.arm.index(j) for j in ev.joints]] = ev.gains[i]
+  buf = io.BytesIO()
   np.savez(
-      path,
+      buf,
       model_path=str(sim.arm.path),
       joint_names=np.array(sim.arm.joint_names),
       qpos0=sim.qpos0, qvel0=sim.qvel0,
@@ -72,3 +65,4 @@ def save_trace(path: str | Path, sim: Simulator, ev: Evaluation, i: int = 0) -> 
       q=tr.q[i, :n], q_cmd=tr.q_cmd[i, :n], v=tr.v[i, :n], v_cmd=tr.v_cmd[i, :n],
       gains=gains_all,
   )
+  write_atomic(path, buf.getvalue())

@@ -12,65 +12,25 @@ Layout of a run directory:
 from __future__ import annotations
 
 import csv
-import dataclasses
-import json
+import io
 import shutil
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import analysis, gains as G, kinematics, plots, settings as S
+from pidtune import analysis, gains as G, plots, settings as S
+from pidtune.config import RunConfig, check_new_run_dir, default_run_dir, load_settings  # noqa: F401
+from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
 from pidtune.rollout import Simulator
-from pidtune.train import AgentSettings, Trainer, TrainState, schedule
+from pidtune.train import Trainer, TrainState, schedule
 from pidtune.trajectory import plan
-
-
-@dataclasses.dataclass(frozen=True)
-class RunConfig:
-  """Everything a run depends on; saved as settings.json and compared on resume."""
-
-  experiment: str
-  agent: AgentSettings
-  updates: int
-  log_every: int
-  train_apples: tuple[tuple[float, float, float], ...]
-  test_apples: tuple[tuple[float, float, float], ...] = ()
-  sim: S.SimSettings = S.SimSettings()
-  traj: S.TrajectorySettings = S.TrajectorySettings()
-
-  def validate(self) -> None:
-    self.agent.validate()
-    if self.updates < 1:
-      raise ValueError(f"updates must be >= 1, got {self.updates}")
-    if self.log_every < 1:
-      raise ValueError(f"log_every must be >= 1, got {self.log_every}")
-    if not self.train_apples:
-      raise ValueError("the training apple set is empty")
-    kinematics.inverse_kinematics(np.array(self.train_apples))
-    if self.test_apples:
-      kinematics.inverse_kinematics(np.array(self.test_apples))
-    self.sim.substeps  # noqa: B018  (validates sim_dt / ctrl_dt)
-
-  def to_json(self) -> dict:
-    return json.loads(json.dumps(dataclasses.asdict(self)))
-
-  @classmethod
-  def from_json(cls, d: dict) -> "RunConfig":
-    """The inverse of `to_json` (JSON lists back to the tuples the dataclasses hold)."""
-    def tup(x):
-      return tuple(tup(v) for v in x) if isinstance(x, list) else x
-
-    def build(kind, fields: dict, **nested):
-      return kind(**{k: tup(v) for k, v in fields.items() if k not in nested}, **nested)
-
-    sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"]["pid"]))
-    return build(cls, d, agent=build(AgentSettings, d["agent"]), sim=sim,
-                 traj=build(S.TrajectorySettings, d["traj"]))
 
 
 METRIC_FIELDS = ["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates",
@@ -81,92 +41,169 @@ def metric_fields(joints) -> list[str]:
   return METRIC_FIELDS + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES]
 
 
-def default_run_dir(experiment: str) -> Path:
-  return Path("runs") / f"{experiment}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
-
-
 def _ckpt_state(state: TrainState) -> TrainState:
   return state.replace(key=jax.random.key_data(state.key))
+
+
+def _note(msg: str) -> None:
+  print(f"pidtune: note: {msg}", file=sys.stderr, flush=True)
 
 
 class Run:
   """Creates (or resumes) a run directory and trains in it."""
 
   @classmethod
-  def resume(cls, run_dir: Path) -> "Run":
-    """Continues the run in `run_dir` with the settings it was started with."""
-    saved = Path(run_dir) / "settings.json"
-    if not saved.is_file():
-      raise FileNotFoundError(f"cannot resume: {str(saved)!r} does not exist")
-    return cls(RunConfig.from_json(json.loads(saved.read_text())), run_dir, resume=True)
+  def resume(cls, run_dir: Path, kind: str | None = None) -> "Run":
+    """Continues the run in `run_dir` with the settings it was started with; `kind` (e.g.
+    `single_apple`), when given, must be the kind of experiment that made it."""
+    return cls(load_settings(run_dir, kind), run_dir, resume=True)
 
   def __init__(self, cfg: RunConfig, run_dir: Path, resume: bool = False):
     cfg.validate()  # everything is checked before anything is created or written
     self.cfg, self.dir = cfg, Path(run_dir)
+    self.joints = cfg.agent.joints
     if resume:
-      saved = self.dir / "settings.json"
-      if not saved.is_file():
-        raise FileNotFoundError(f"cannot resume: {str(saved)!r} does not exist")
-      if json.loads(saved.read_text()) != cfg.to_json():
-        raise ValueError(f"cannot resume {str(self.dir)!r}: its settings.json differs from these settings")
-    elif self.dir.exists() and any(self.dir.iterdir()):
-      raise FileExistsError(f"run directory {str(self.dir)!r} is not empty; use --resume to continue it")
+      if load_settings(self.dir).to_json() != cfg.to_json():
+        raise InputError(f"cannot resume {str(self.dir)!r}: its settings.json differs from these settings")
+      self._check_samples()
+    else:
+      check_new_run_dir(self.dir)
     self.sim = Simulator(cfg.sim)
     self.train_traj = plan(self.sim.arm, np.array(cfg.train_apples), cfg.traj, cfg.sim.ctrl_dt)
     self.data = self.sim.traj_data(self.train_traj)
-    self.joints = cfg.agent.joints
     self.trainer = Trainer(cfg.agent, self.sim.reward_fn(self.joints), np.array(cfg.train_apples))
     self.ckpt = ocp.StandardCheckpointer()
-    self.dir.mkdir(parents=True, exist_ok=True)
+    if resume:
+      self.state, self.wall_s = self._restore()
+    else:
+      self.dir.mkdir(parents=True, exist_ok=True)
+      write_json(self.dir / "settings.json", cfg.to_json())
+      self.state, self.wall_s = self.trainer.init(), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
-    if not resume:
-      (self.dir / "settings.json").write_text(json.dumps(cfg.to_json(), indent=2))
-    self.state, self.wall_s = (self._restore() if resume else (self.trainer.init(), 0.0))
 
   # ---- checkpoints ----------------------------------------------------------------------------
 
   def _ckpt_dir(self, step: int) -> Path:
     return (self.dir / "checkpoints" / f"{step:08d}").resolve()
 
+  def _checkpoints(self) -> list[Path]:
+    """Checkpoint folders (named by their step), oldest first."""
+    root = self.dir / "checkpoints"
+    return sorted(p for p in root.glob("*") if p.is_dir() and p.name.isdigit()) if root.is_dir() else []
+
   def _save(self, state: TrainState, wall: float) -> None:
     step = int(state.step)
     self.ckpt.save(self._ckpt_dir(step), _ckpt_state(state))
     self.ckpt.wait_until_finished()
-    (self._ckpt_dir(step) / "pidtune.json").write_text(json.dumps({"step": step, "wall_s": wall}))
-    for old in sorted((self.dir / "checkpoints").iterdir())[:-2]:  # keep the last two
+    # Written last and atomically: a checkpoint counts only once its pidtune.json exists.
+    write_json(self._ckpt_dir(step) / "pidtune.json", {"step": step, "wall_s": wall}, indent=None)
+    for old in self._checkpoints()[:-2]:  # keep the last two
       shutil.rmtree(old)
 
-  def _restore(self) -> tuple[TrainState, float]:
-    done = sorted(p for p in (self.dir / "checkpoints").glob("*") if (p / "pidtune.json").is_file())
-    if not done:
-      raise FileNotFoundError(f"cannot resume: no finished checkpoint under {str(self.dir / 'checkpoints')!r}")
-    path = done[-1].resolve()
+  def _restore_one(self, path: Path) -> tuple[TrainState, float]:
+    meta = read_json(path / "pidtune.json", "checkpoint metadata")
+    if not (isinstance(meta, dict) and isinstance(meta.get("step"), int)
+            and isinstance(meta.get("wall_s"), (int, float))):
+      raise InputError(f"checkpoint metadata {str(path / 'pidtune.json')!r} lacks step / wall_s")
     target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(self.trainer.init()))
     try:
       raw = self.ckpt.restore(path, target)
     except Exception as err:  # orbax raises many types for a corrupt or mismatched tree
-      raise ValueError(f"checkpoint {str(path)!r} is corrupt or does not match these settings: "
-                       f"{type(err).__name__}: {str(err)[:300]}") from None
-    meta = json.loads((path / "pidtune.json").read_text())
+      first = str(err).strip().splitlines()[0][:160] if str(err).strip() else ""
+      raise InputError(f"checkpoint {str(path)!r} is corrupt or does not match these settings "
+                       f"({type(err).__name__}: {first})") from None
+    # Back to host and then to plain (uncommitted) device arrays, as a fresh `init()` makes them:
+    # orbax commits what it restores to one device, which clashes with the batch's sharding over
+    # every device inside the jitted update (the resume failure of issue 7).
+    raw = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), raw)
     state = raw.replace(key=jax.random.wrap_key_data(raw.key))
     if int(state.step) != meta["step"]:
-      raise ValueError(f"checkpoint {str(path)!r} holds step {int(state.step)}, its metadata says {meta['step']}")
-    self._truncate(int(state.step))
+      raise InputError(f"checkpoint {str(path)!r} holds step {int(state.step)}, its metadata says {meta['step']}")
     return state, float(meta["wall_s"])
 
-  def _truncate(self, step: int) -> None:
-    """Drops metrics rows and sample blocks written after the checkpoint (a crash mid-block)."""
+  def _restore(self) -> tuple[TrainState, float]:
+    """The newest intact checkpoint; a corrupt newer one is moved to `corrupt/` with a note, and
+    metrics / samples written after the restored step are dropped (they are redone)."""
+    found = self._checkpoints()
+    if not found:
+      raise InputError(f"cannot resume: no checkpoint under {str(self.dir / 'checkpoints')!r}")
+    errors = []  # (folder, why), newest first
+    for path in reversed(found):
+      try:
+        state, wall = self._restore_one(path)
+      except InputError as err:
+        errors.append((path, str(err)))
+        continue
+      for bad, why in errors:
+        dest = self.dir / "corrupt" / f"checkpoint-{bad.name}-{datetime.now():%Y%m%d-%H%M%S}"
+        dest.parent.mkdir(exist_ok=True)
+        bad.rename(dest)
+        _note(f"{why}; resuming from the previous checkpoint (step {int(state.step)}); "
+              f"the bad one is kept as {str(dest)!r}")
+      self._truncate(int(state.step))
+      return state, wall
+    raise InputError("cannot resume: no intact checkpoint: " + "; ".join(why for _, why in errors))
+
+  def _read_metrics(self) -> tuple[list[dict], bytes]:
+    """The rows of metrics.csv (every complete row) and its line ending; a torn last line (a
+    kill mid-write) is left out. Anything else malformed names the file and line."""
     path = self.dir / "metrics.csv"
-    if path.is_file():
-      with open(path) as f:
-        rows = list(csv.DictReader(f))
-      with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=metric_fields(self.joints))
-        w.writeheader()
-        w.writerows(r for r in rows if int(r["step"]) <= step)
+    if not path.is_file():
+      return [], b"\r\n"
+    raw = path.read_bytes()
+    eol = line_ending(raw)
+    complete = raw[: raw.rfind(b"\n") + 1]
+    try:
+      text = complete.decode()
+    except UnicodeDecodeError:
+      raise InputError(f"metrics file {str(path)!r} is not text") from None
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    fields = metric_fields(self.joints)
+    if reader.fieldnames != fields:
+      raise InputError(f"metrics file {str(path)!r} has the header {reader.fieldnames!r}, "
+                       f"expected {','.join(fields)}")
+    rows = []
+    for n, r in enumerate(reader, start=2):
+      try:
+        ok = None not in r and None not in r.values() and int(r["step"]) == len(rows) + 1
+        [float(r[k]) for k in fields]
+      except ValueError:
+        ok = False
+      if not ok:
+        raise InputError(f"metrics file {str(path)!r}: line {n} is not update {len(rows) + 1}'s row")
+      rows.append(r)
+    return rows, eol
+
+  def _truncate(self, step: int) -> None:
+    """Drops metrics rows and sample blocks written after the checkpoint (a kill mid-block)."""
+    rows, eol = self._read_metrics()
+    path = self.dir / "metrics.csv"
+    if len(rows) < step:
+      raise InputError(f"metrics file {str(path)!r} holds {len(rows)} updates, the checkpoint {step}")
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=metric_fields(self.joints), lineterminator=eol.decode())
+    w.writeheader()
+    w.writerows(rows[:step])
+    if path.is_file() and buf.getvalue().encode() != path.read_bytes():
+      write_atomic(path, buf.getvalue().encode())
     for p in (self.dir / "samples").glob("*.npz"):
       if int(p.stem) >= step:
         p.unlink()
+
+  def _check_samples(self) -> None:
+    """Every sample block loads and holds the keys `samples()` reads; named if not."""
+    for p in sorted((self.dir / "samples").glob("*.npz")):
+      if not p.stem.isdigit():
+        raise InputError(f"sample file {str(p)!r} is not a pidtune sample block (name)")
+      try:
+        with np.load(p) as z:
+          missing = {"step", "gains", "reward", "crashed", "idx"} - set(z.files)
+          if not missing:
+            [z[k] for k in z.files]
+      except Exception as err:  # zipfile / pickle / OSError for a torn or garbled file
+        raise InputError(f"sample file {str(p)!r} is corrupt ({type(err).__name__})") from None
+      if missing:
+        raise InputError(f"sample file {str(p)!r} lacks {', '.join(sorted(missing))}")
 
   # ---- training -------------------------------------------------------------------------------
 
@@ -201,8 +238,10 @@ class Run:
                       for b, g in enumerate(S.GAIN_NAMES)})
           writer.writerow(row)
         f.flush()
-        np.savez(self.dir / "samples" / f"{step:08d}.npz", step=np.arange(step + 1, step + k + 1),
-                 gains=m.gains, reward=m.reward, crashed=m.crashed, idx=m.idx)
+        buf = io.BytesIO()
+        np.savez(buf, step=np.arange(step + 1, step + k + 1), gains=m.gains, reward=m.reward,
+                 crashed=m.crashed, idx=m.idx)
+        write_atomic(self.dir / "samples" / f"{step:08d}.npz", buf.getvalue())
         self._save(self.state, wall)
         bar.update(k)
         bar.set_postfix(reward=f"{m.reward_mean[-1]:.4f}", crash=f"{m.crash_rate[-1]:.2f}",
@@ -270,7 +309,7 @@ class Run:
       tp = np.array([self._eval(self.train_traj, i, g) for i, g in enumerate(pol_train)])
       result["train_improved"] = int((tp > tb).sum())
       plots.reward_over_apples(self.dir / "reward_over_apples_train.png", train, tb, tp, "training set")
-    (self.dir / "result.json").write_text(json.dumps(result, indent=2))
+    write_json(self.dir / "result.json", result)
     self._figures(smp, result["baseline"]["reward"])
     return result
 

@@ -4,19 +4,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from pidtune import settings as S
 
-from pidtune import settings as S  # noqa: E402
+# matplotlib's object API (a `Figure` and its own canvas): no pyplot, no backend switch, no global
+# state touched by importing this module or drawing a figure.
 
 
 def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title: str):
   """Fig. 6.1 / 6.5 / 6.9: every sampled reward per update (crashes left out), the batch mean and
   the baseline as a red line."""
-  fig, ax = plt.subplots(figsize=(8, 4.5))
+  fig = Figure(figsize=(8, 4.5))
+  ax = fig.subplots()
   ok = ~crashed
   ax.scatter(step[ok], reward[ok], s=3, alpha=0.3, label="samples (crashes excluded)")
   steps = np.unique(step)
@@ -27,24 +28,23 @@ def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title:
   ax.legend(loc="lower right")
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def gains_over_steps(path: Path, step, gains, crashed, joint: str):
   """Fig. 6.2 / 6.3 / 6.6 / 6.7 / 6.11 / 6.12: each gain sampled per update, one joint."""
-  fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+  fig = Figure(figsize=(13, 4))
+  axes = fig.subplots(1, 3)
   for k, ax in enumerate(axes):
     ax.scatter(step[~crashed], gains[~crashed, k], s=3, alpha=0.3)
     ax.set(xlabel="update", ylabel=S.GAIN_NAMES[k], ylim=(S.GAIN_LOW[k], S.GAIN_HIGH[k]),
            title=f"{joint} {S.GAIN_NAMES[k]}")
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def gains_vs_reward(path: Path, gains, reward, crashed, joint: str):
   """Fig. 6.4 / 6.8 / 6.13: (Kp, Ki, Kd) of every sample, coloured by its reward."""
-  fig = plt.figure(figsize=(7, 6))
+  fig = Figure(figsize=(7, 6))
   ax = fig.add_subplot(projection="3d")
   ok = ~crashed
   sc = ax.scatter(gains[ok, 0], gains[ok, 1], gains[ok, 2], c=reward[ok], cmap="coolwarm", s=4)
@@ -52,19 +52,18 @@ def gains_vs_reward(path: Path, gains, reward, crashed, joint: str):
   fig.colorbar(sc, ax=ax, shrink=0.6, label="reward")
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def reward_over_apples(path: Path, apples, baseline, policy, title: str):
   """Fig. 6.10 / 6.14: reward per apple (x, y) for the baseline and for the model."""
-  fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+  fig = Figure(figsize=(12, 4.5))
+  axes = fig.subplots(1, 2, sharey=True)
   lo, hi = min(baseline.min(), policy.min()), max(baseline.max(), policy.max())
   for ax, r, name in zip(axes, (baseline, policy), ("baseline gains", "model gains")):
     sc = ax.scatter(apples[:, 0], apples[:, 1], c=r, cmap="coolwarm", vmin=lo, vmax=hi, s=25)
     ax.set(xlabel="x (m)", ylabel="y (m)", title=f"{title}: {name}, mean {r.mean():.4f}")
   fig.colorbar(sc, ax=axes, label="reward")
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def _axis(values: np.ndarray, bins: int = 25):
@@ -90,7 +89,8 @@ def sweep_heatmap(path: Path, gains, reward, crashed, names, ix, iy, title: str)
     if not bad:
       any_ok[r, c] = True
       best[r, c] = v if np.isnan(best[r, c]) else max(best[r, c], v)
-  fig, ax = plt.subplots(figsize=(7, 5.5))
+  fig = Figure(figsize=(7, 5.5))
+  ax = fig.subplots()
   im = ax.pcolormesh(cx, cy, np.ma.masked_invalid(best), cmap="viridis", shading="nearest")
   crash = seen & ~any_ok
   if crash.any():
@@ -100,14 +100,14 @@ def sweep_heatmap(path: Path, gains, reward, crashed, names, ix, iy, title: str)
   ax.set(xlabel=names[ix], ylabel=names[iy], title=title)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def sweep_reward_vs_gain(path: Path, gains, reward, crashed, names, title: str):
   """Reward against each swept gain; crashed rows as red crosses at the crash reward."""
   X = gains.reshape(len(gains), -1)
   swept = [i for i in range(X.shape[1]) if np.ptp(X[:, i]) > 0]
-  fig, axes = plt.subplots(1, len(swept), figsize=(4 * len(swept), 3.6), squeeze=False)
+  fig = Figure(figsize=(4 * len(swept), 3.6))
+  axes = fig.subplots(1, len(swept), squeeze=False)
   for ax, i in zip(axes[0], swept):
     ax.scatter(X[~crashed, i], reward[~crashed], s=4, alpha=0.4)
     if crashed.any():
@@ -117,4 +117,3 @@ def sweep_reward_vs_gain(path: Path, gains, reward, crashed, names, title: str):
   fig.suptitle(title)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)

@@ -1,4 +1,6 @@
-"""Command-line settings of the two thesis experiments (tyro) and their presets (Table 5.1)."""
+"""Command-line settings of the two thesis experiments and their presets (Table 5.1).
+
+No JAX here: the scripts parse and check these before the simulator is imported."""
 
 from __future__ import annotations
 
@@ -9,8 +11,7 @@ from typing import Literal
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.experiment import RunConfig
-from pidtune.train import AgentSettings
+from pidtune.config import AgentSettings, RunConfig
 
 JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 

@@ -202,16 +202,30 @@ class Simulator:
   def reward_fn(self, joints):
     """A pure `(data, gains [B, J, 3], idx [B]) -> (reward [B], crashed [B])` for use under jit.
 
+    A batch larger than `SimSettings.chunk_size` is simulated `chunk_size` rollouts at a time
+    (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
+    the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
     No host-side validation happens here: the caller produces gains inside their ranges.
     """
     tuned = tuple(self.arm.index(j) for j in G.check_joints(joints))
     n_dev = len(self.devices)
+    chunk = self.sim.chunk_size
 
-    def fn(data, gains, idx):
+    def batch_of(data, gains, idx):
       batch = (gains, data["q_cmd"][idx], data["v_cmd"][idx], data["w"][idx], data["mask"][idx])
       if n_dev > 1 and gains.shape[0] % n_dev == 0:
         batch = jax.lax.with_sharding_constraint(batch, self._batch_sharding)
       res = self._rollout(*batch, tuned=tuned, traces=False)
       return res.reward, res.crashed
+
+    def fn(data, gains, idx):
+      B = gains.shape[0]
+      if B <= chunk:
+        return batch_of(data, gains, idx)
+      n = -(-B // chunk)
+      rows = jnp.minimum(jnp.arange(n * chunk), B - 1)  # pad by repeating the last row
+      g, i = gains[rows].reshape((n, chunk) + gains.shape[1:]), idx[rows].reshape(n, chunk)
+      reward, crashed = jax.lax.map(lambda gi: batch_of(data, *gi), (g, i))
+      return reward.reshape(-1)[:B], crashed.reshape(-1)[:B]
 
     return fn

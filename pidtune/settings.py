@@ -111,8 +111,24 @@ class SimSettings:
   unroll: int = 1  # lax.scan unroll of the control loop
   pid: PIDDefaults = PIDDefaults()
 
+  def validate(self) -> None:
+    """Raises ValueError naming the first bad setting (before any model is built)."""
+    for name in ("sim_dt", "ctrl_dt", "friction_velocity", "crash_error"):
+      v = getattr(self, name)
+      if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a finite number > 0 (seconds, or rad / m), got {v!r}")
+    if not np.isfinite(self.crash_reward):
+      raise ValueError(f"crash_reward must be finite, got {self.crash_reward!r}")
+    for name in ("chunk_size", "unroll"):
+      v = getattr(self, name)
+      if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    self.substeps  # noqa: B018  (the ctrl_dt / sim_dt pair)
+
   @property
   def substeps(self) -> int:
+    if not (self.sim_dt > 0 and self.ctrl_dt > 0):
+      raise ValueError(f"sim_dt={self.sim_dt} and ctrl_dt={self.ctrl_dt} must be > 0")
     n = round(self.ctrl_dt / self.sim_dt)
     if n < 1 or abs(n * self.sim_dt - self.ctrl_dt) > 1e-9:
       raise ValueError(

@@ -8,15 +8,27 @@ design, so an interrupted sweep resumes at the first row missing from its CSV.
 from __future__ import annotations
 
 import csv
-import json
+import dataclasses
+import os
 import time
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
-from tqdm import tqdm
 
 from pidtune import gains as G, kinematics, settings as S
+from pidtune.files import line_ending, write_json
+
+
+#: The largest design a sweep accepts (rows = apples x gain sets): 1e7 rows is about 17 h at the
+#: ~160 full-length motions/s of a 2-core CPU, and its gains array alone is 0.5-1 GB.
+MAX_ROWS = 10_000_000
+
+
+def check_size(n: int, what: str) -> int:
+  if n > MAX_ROWS:
+    raise ValueError(f"{what} has {n:,} rows, more than the {MAX_ROWS:,} a sweep accepts; "
+                     f"split it into several sweeps (or use --samples)")
+  return n
 
 
 def gain_columns(joints) -> list[str]:
@@ -54,6 +66,7 @@ def grid_design(specs, joints) -> np.ndarray:
       raise ValueError(f"grid {spec!r}: START and STOP must be numbers, POINTS an integer") from None
     if n < 1:
       raise ValueError(f"grid {spec!r} has no points (POINTS = {n}, must be >= 1)")
+    check_size(n, f"grid {spec!r}")
     for v in (lo, hi):
       if not S.GAIN_LOW[k] <= v <= S.GAIN_HIGH[k]:
         raise ValueError(f"grid {spec!r}: {name} = {v:g} is outside its range "
@@ -63,6 +76,7 @@ def grid_design(specs, joints) -> np.ndarray:
     axes.append((j, k, np.linspace(lo, hi, n)))
   if not axes:
     raise ValueError("a grid needs at least one JOINT.GAIN=START:STOP:POINTS")
+  check_size(int(np.prod([float(len(a[2])) for a in axes])), f"the grid {' '.join(specs)}")
   mesh = np.meshgrid(*[a[2] for a in axes], indexing="ij")
   out = np.repeat(base[None], mesh[0].size, axis=0)
   for (j, k, _), m in zip(axes, mesh):
@@ -75,6 +89,8 @@ def sobol_design(n: int, joints, seed: int = 0) -> np.ndarray:
   joints = G.check_joints(joints)
   if n < 1:
     raise ValueError(f"--samples must be >= 1, got {n}")
+  check_size(n, f"--samples {n}")
+  from scipy.stats import qmc  # 0.5 s to import: only when a Sobol design is asked for
   u = qmc.Sobol(d=3 * len(joints), scramble=True, seed=seed).random(n)
   lo, hi = np.tile(S.GAIN_LOW, len(joints)), np.tile(S.GAIN_HIGH, len(joints))
   return (lo + (hi - lo) * u).reshape(n, len(joints), 3)
@@ -91,10 +107,15 @@ def read_gains_csv(path, joints) -> np.ndarray:
     missing = [c for c in gain_columns(joints) if c not in (reader.fieldnames or [])]
     if missing:
       raise ValueError(f"gains CSV {str(path)!r} lacks the columns {', '.join(missing)}")
-    try:
-      rows = [[float(r[c]) for c in gain_columns(joints)] for r in reader]
-    except ValueError as err:
-      raise ValueError(f"gains CSV {str(path)!r}: {err}") from None
+    rows = []
+    for line, r in enumerate(reader, start=2):
+      cells = [r.get(c) for c in gain_columns(joints)]
+      try:
+        rows.append([float(v) for v in cells])
+      except (TypeError, ValueError):
+        raise ValueError(f"gains CSV {str(path)!r}, line {line}: {', '.join(gain_columns(joints))} "
+                         f"must all be numbers, got {cells}") from None
+      check_size(len(rows), f"gains CSV {str(path)!r}")
   if not rows:
     raise ValueError(f"gains CSV {str(path)!r} has no rows")
   return G.check_gains(np.array(rows).reshape(len(rows), len(joints), 3), joints)
@@ -113,56 +134,89 @@ def process_block(total: int, index: int, count: int) -> tuple[int, int]:
   return index * total // count, (index + 1) * total // count
 
 
-def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int | None = None) -> int:
-  """Rows already in `path` (which holds design rows first, first+1, ...), after checking they
-  are this sweep's; a torn last line is dropped."""
+@dataclasses.dataclass(frozen=True)
+class Existing:
+  """What an output CSV already holds: `rows` complete rows of this sweep in its first `keep`
+  bytes (anything after is a torn last line), written with line ending `eol`."""
+
+  rows: int = 0
+  keep: int = 0
+  size: int = 0
+  eol: str = "\r\n"  # csv.writer's default
+
+
+def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int | None = None
+                   ) -> Existing:
+  """Checks, without changing a byte, that `path` holds this sweep's rows first, first+1, ...
+  (a torn last line is allowed); refuses any other file."""
   if not path.exists():
-    return 0
-  text = path.read_text()
-  if text and not text.endswith("\n"):  # interrupted mid-row
-    text = text[: text.rfind("\n") + 1]
-    path.write_text(text)
-  lines = text.splitlines()
-  if not lines:
-    return 0
-  if lines[0].split(",") != columns(joints):
-    raise ValueError(f"{str(path)!r} holds another sweep's rows (columns {lines[0]!r}); "
+    return Existing()
+  if not path.is_file():
+    raise ValueError(f"--out {str(path)!r} is not a file")
+  raw = path.read_bytes()
+  header = ",".join(columns(joints))
+  keep = raw.rfind(b"\n") + 1  # complete lines end at a newline
+  if keep == 0:  # no complete line: empty, or our own torn header, or someone else's file
+    if header.encode().startswith(raw.rstrip(b"\r")):
+      return Existing(size=len(raw))
+    raise ValueError(f"{str(path)!r} is not a sweep CSV (its first line is not this sweep's header); "
+                     f"choose another --out")
+  eol = line_ending(raw)
+  try:
+    lines = raw[:keep].decode().splitlines()
+  except UnicodeDecodeError:
+    raise ValueError(f"{str(path)!r} is not a sweep CSV (not text); choose another --out") from None
+  if lines[0] != header:
+    raise ValueError(f"{str(path)!r} holds another sweep's rows (columns {lines[0][:80]!r}); "
                      f"choose another --out")
   n = len(lines) - 1
   last = len(apples) * len(gains) if last is None else last
   if n > last - first:
     raise ValueError(f"{str(path)!r} holds {n} rows, more than this sweep's {last - first}")
   if n:
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2,
-                      usecols=range(3 + 3 * len(joints)))
+    width = len(columns(joints))
+    try:
+      data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    except ValueError:
+      data = None
+    if data is None or data.shape != (n, width):
+      raise ValueError(f"{str(path)!r} has rows that are not {width} numbers; choose another --out")
     a, g = design_rows(apples, gains, first, first + n)
     want = np.concatenate([apples[a], gains[g].reshape(n, -1)], axis=1)
-    if not np.allclose(data, want, rtol=1e-12, atol=1e-12):
+    if not np.allclose(data[:, :want.shape[1]], want, rtol=1e-12, atol=1e-12):
       raise ValueError(f"{str(path)!r} holds another sweep's rows (apples or gains differ); "
                        f"choose another --out")
-  return n
+  return Existing(rows=n, keep=keep, size=len(raw), eol=eol.decode())
 
 
 def check_sweep(apples, gains, joints, out, block: tuple[int, int] | None = None
                 ) -> tuple[np.ndarray, int]:
-  """All validation of a sweep, before any simulation. Returns (apples [A, 3], rows done).
+  """All validation of a sweep, before any simulation; reads `out`, never writes it.
+  Returns (apples [A, 3], rows done).
 
   `block`: this process's rows `[start, stop)` of a multi-process sweep (default: all rows)."""
+  apples, _, existing = _check(apples, gains, joints, out, block)
+  return apples, existing.rows
+
+
+def _check(apples, gains, joints, out, block):
   apples = kinematics.check_apples(apples)
   kinematics.inverse_kinematics(apples)
   G.check_gains(gains, joints)
+  check_size(len(apples) * len(gains), "the sweep")
   out = Path(out)
-  if not out.parent.exists():
+  if not out.parent.is_dir():
     raise FileNotFoundError(f"directory {str(out.parent)!r} does not exist")
   first, last = block or (0, len(apples) * len(gains))
-  return apples, _existing_rows(out, tuple(joints), apples, gains, first, last)
+  return apples, out, _existing_rows(out, tuple(joints), apples, gains, first, last)
 
 
 def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectorySettings(),
               chunk: int | None = None, progress: bool = True,
               block: tuple[int, int] | None = None) -> dict:
   """Evaluates every (apple, gain set) row of `block` (default: all) not yet in `out`, streaming
-  rows to it.
+  rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
+  was checked to be this sweep's; rows keep the file's line ending.
 
   Returns `{"rows": rows of the block, "new_rows": evaluated now, "wall_s": s, "rows_per_s": ...}`.
   """
@@ -170,16 +224,22 @@ def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectoryS
 
   joints = G.check_joints(joints)
   gains = np.asarray(gains, np.float64)
-  apples, done = check_sweep(apples, gains, joints, out, block)
-  out = Path(out)
+  apples, out, existing = _check(apples, gains, joints, out, block)
+  done = existing.rows
   first, last = block or (0, len(apples) * len(gains))
   chunk = chunk or simulator.sim.chunk_size
+  if chunk < 1:
+    raise ValueError(f"chunk must be >= 1, got {chunk}")
+  from tqdm import tqdm
+
   traj = plan(simulator.arm, apples, traj_settings, simulator.sim.ctrl_dt) if first + done < last else None
+  if existing.size > existing.keep:  # the torn tail of an interrupted write
+    os.truncate(out, existing.keep)
   t0 = time.perf_counter()
   bar = tqdm(total=last - first, initial=done, unit="row", desc="sweep", disable=not progress)
   with open(out, "a", newline="") as f:
-    w = csv.writer(f)
-    if done == 0:
+    w = csv.writer(f, lineterminator=existing.eol)
+    if existing.keep == 0:
       w.writerow(columns(joints))
     for start in range(first + done, last, chunk):
       stop = min(start + chunk, last)
@@ -225,6 +285,4 @@ def best_per_apple(data: dict, joints) -> list[dict]:
 
 def write_best(out, data: dict, joints) -> Path:
   """`OUT.best.json` from the sweep's rows (`load(out, joints)`)."""
-  path = Path(str(out) + ".best.json")
-  path.write_text(json.dumps(best_per_apple(data, joints), indent=2))
-  return path
+  return write_json(Path(str(out) + ".best.json"), best_per_apple(data, joints))

@@ -3,7 +3,6 @@ optimisers -- is one jitted function, and `Trainer.run` scans K of them between 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Any, Callable
 
@@ -13,46 +12,11 @@ import numpy as np
 import optax
 from flax import nnx, struct
 
-from pidtune import agent as A, gains as G
+from pidtune import agent as A
+from pidtune.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
 
 # reward_fn(data, gains [B, J, 3], idx [B]) -> (reward [B], crashed [B]); data is a pytree of arrays.
 RewardFn = Callable[[Any, jnp.ndarray, jnp.ndarray], tuple[jnp.ndarray, jnp.ndarray]]
-
-
-@dataclasses.dataclass(frozen=True)
-class AgentSettings:
-  """The learner. Defaults: the batched preset measured best here (see README)."""
-
-  joints: tuple[str, ...] = ("J1", "J2")
-  """Tuned joints, thesis names."""
-  batch: int = 64
-  """Gain samples (and apples) per update; 1 is the thesis' single-sample A2C."""
-  lr_actor: float = 1e-3
-  """Adam learning rate alpha of the actor."""
-  lr_critic: float = 1e-3
-  """Adam learning rate beta of the critic."""
-  clip_norm: float = 1.0
-  """Global-norm gradient clipping (thesis 5.2.2)."""
-  hidden: int = 256
-  """Hidden width of both MLPs (thesis 5.1.3: 256)."""
-  init_sigma: float = 1.0
-  """Initial policy spread in the pre-sigmoid space."""
-  init_gains: tuple[tuple[float, float, float], ...] | None = None
-  """Initial policy mean gains per tuned joint; None: the middle of every range."""
-  seed: int = 0
-
-  def validate(self) -> None:
-    G.check_joints(self.joints)
-    if self.batch < 1:
-      raise ValueError(f"batch must be >= 1, got {self.batch}")
-    for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
-      v = getattr(self, name)
-      if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {v}")
-    if self.hidden < 1:
-      raise ValueError(f"hidden must be >= 1, got {self.hidden}")
-    if self.init_gains is not None:
-      G.check_gains(np.asarray(self.init_gains), self.joints)
 
 
 @struct.dataclass

@@ -97,7 +97,7 @@ def test_schedule_walks_shuffled_epochs():
 
 
 @pytest.mark.parametrize("kw, needle", [
-    ({"batch": -1}, "batch must be >= 1"),
+    ({"batch": -1}, "batch must be an integer >= 1"),
     ({"joints": ("J1", "J7")}, "unknown joint 'J7'"),
     ({"lr_actor": float("nan")}, "lr_actor must be finite and > 0"),
     ({"init_gains": ((15.0, 0.0, 1.0), (30.0, 2.0, 1.0))}, r"J2.Ki of set 0 is 2.0; allowed range \[0, 1\]"),

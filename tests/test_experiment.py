@@ -120,11 +120,11 @@ def test_mismatched_settings_refused_and_nothing_overwritten(tmp_path):
 
 
 @pytest.mark.parametrize("cfg, needle", [
-    (lambda: config(batch=-3), "batch must be >= 1"),
+    (lambda: config(batch=-3), "batch must be an integer >= 1"),
     (lambda: config(joints=("J5",), init_gains=None), "unknown joint 'J5'"),
     (lambda: dataclasses.replace(config(), train_apples=()), "training apple set is empty"),
     (lambda: dataclasses.replace(config(), train_apples=((0.0, 0.9, 0.5),)), "y=0.9 is outside"),
-    (lambda: config(updates=0), "updates must be >= 1"),
+    (lambda: config(updates=0), "updates must be an integer >= 1"),
 ])
 def test_bad_settings_refused_before_any_work(tmp_path, cfg, needle):
   with pytest.raises(ValueError, match=needle):

@@ -45,7 +45,7 @@ def test_multi_apple_script(tmp_path):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--batch", "-2"], "batch must be >= 1"),
+    (["--batch", "-2"], "batch must be an integer >= 1"),
     (["--apple", "0", "0.9", "0.5"], "y=0.9 is outside the workspace"),
 ])
 def test_bad_settings_fail_fast(tmp_path, args, needle):
