@@ -12,6 +12,7 @@ Layout of a run directory:
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import shutil
 import sys
@@ -43,6 +44,17 @@ def metric_fields(joints) -> list[str]:
 
 def _ckpt_state(state: TrainState) -> TrainState:
   return state.replace(key=jax.random.key_data(state.key))
+
+
+def _digest(state: TrainState) -> str:
+  """sha256 over every array of the checkpointed state: a restore that reads back other numbers
+  (a garbled chunk that still decompresses) is caught, not trained on."""
+  h = hashlib.sha256()
+  for leaf in jax.tree.leaves(_ckpt_state(state)):
+    a = np.asarray(leaf)
+    h.update(f"{a.dtype}{a.shape}".encode())
+    h.update(np.ascontiguousarray(a).tobytes())
+  return h.hexdigest()
 
 
 def _note(msg: str) -> None:
@@ -96,7 +108,8 @@ class Run:
     self.ckpt.save(self._ckpt_dir(step), _ckpt_state(state))
     self.ckpt.wait_until_finished()
     # Written last and atomically: a checkpoint counts only once its pidtune.json exists.
-    write_json(self._ckpt_dir(step) / "pidtune.json", {"step": step, "wall_s": wall}, indent=None)
+    write_json(self._ckpt_dir(step) / "pidtune.json",
+               {"step": step, "wall_s": wall, "sha256": _digest(state)}, indent=None)
     for old in self._checkpoints()[:-2]:  # keep the last two
       shutil.rmtree(old)
 
@@ -119,6 +132,9 @@ class Run:
     state = raw.replace(key=jax.random.wrap_key_data(raw.key))
     if int(state.step) != meta["step"]:
       raise InputError(f"checkpoint {str(path)!r} holds step {int(state.step)}, its metadata says {meta['step']}")
+    if "sha256" in meta and _digest(state) != meta["sha256"]:
+      raise InputError(f"checkpoint {str(path)!r} restores other numbers than were saved "
+                       f"(sha256 differs from its pidtune.json)")
     return state, float(meta["wall_s"])
 
   def _restore(self) -> tuple[TrainState, float]:

@@ -105,3 +105,4 @@ def test_schedule_walks_shuffled_epochs():
 def test_bad_agent_settings_refused(kw, needle):
   with pytest.raises(ValueError, match=needle):
     AgentSettings(**kw).validate()
+

@@ -41,3 +41,26 @@ def test_evaluate_gains_and_trace(tmp_path, capsys):
 def test_bad_input_is_refused(capsys, args, needle):
   assert cli.main(["evaluate", *args]) == 2
   assert needle in capsys.readouterr().err
+
+
+def test_negative_x_apple_in_the_form_the_readme_shows(capsys):
+  assert cli.main(["evaluate", "--json", "--apple", "-0.3,0.6,0.5"]) == 0
+  assert json.loads(capsys.readouterr().out)["apple"] == [-0.3, 0.6, 0.5]
+
+
+def test_baseline_reward_as_the_readme_states_on_one_and_two_devices():
+  """README: `pidtune evaluate` gives -0.254027 at the baseline, the same float on one XLA device
+  and on two (B = 1 is one row per device either way)."""
+  import os
+  import subprocess
+  import sys
+
+  rewards = []
+  for n in (1, 2):
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
+    p = subprocess.run([sys.executable, "-m", "pidtune.cli", "evaluate", "--json"], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rewards.append(json.loads(p.stdout)["reward"])
+  assert rewards[0] == rewards[1]
+  assert f"{rewards[0]:.6f}" == "-0.254027"

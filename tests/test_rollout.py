@@ -2,6 +2,8 @@
 
 import dataclasses
 
+import jax
+import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
@@ -128,3 +130,20 @@ def test_trace_replays_open_loop_in_c(tmp_path, simulator):
   assert list(z["joint_names"]) == ["rail", "shoulder", "elbow", "wrist", "gripper_roll",
                                     "finger_left", "finger_right"]
   assert z["gains"].shape == (7, 3) and z["q"].shape == z["q_cmd"].shape == (len(z["t"]), 7)
+
+
+def test_training_batch_larger_than_a_chunk_is_simulated_in_chunks(simulator, thesis_traj):
+  """B > chunk_size goes through `lax.map` over chunks (memory bounded by the chunk), with the
+  rewards of the one-shot batch: elementwise the same program, so equal to float32 rounding."""
+  from pidtune.rollout import Simulator
+
+  small = Simulator(dataclasses.replace(simulator.sim, chunk_size=3), arm=simulator.arm)
+  data = simulator.traj_data(thesis_traj.head(400))
+  gains = jnp.asarray(np.concatenate([GAINS, GAINS[:1]]), jnp.float32)  # B = 5: chunks 3 + 2 (padded)
+  idx = jnp.zeros(5, jnp.int32)
+  r_one, c_one = jax.jit(simulator.reward_fn(("J1", "J2")))(data, gains, idx)
+  jaxpr = jax.make_jaxpr(small.reward_fn(("J1", "J2")))(data, gains, idx)
+  assert "scan" in str(jaxpr) and "length=2" in str(jaxpr)  # lax.map: a scan over 2 chunks
+  r_ch, c_ch = jax.jit(small.reward_fn(("J1", "J2")))(data, gains, idx)
+  np.testing.assert_allclose(np.asarray(r_ch), np.asarray(r_one), rtol=1e-5)
+  np.testing.assert_array_equal(np.asarray(c_ch), np.asarray(c_one))

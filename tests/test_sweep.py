@@ -1,6 +1,7 @@
 """Sweeps: designs, the ground-truth check, streaming/resume, bad input."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -60,12 +61,40 @@ def test_sweep_csv_columns(tiny):
 
 def test_interrupted_sweep_resumes_without_lost_or_repeated_rows(tiny, tmp_path, simulator):
   out, gains, apples, _ = tiny
-  full = out.read_text().splitlines()
+  full = out.read_bytes()
+  assert full.count(b"\r\n") == 9  # csv.writer's CRLF: header + 8 rows
+  lines = full.split(b"\r\n")
   part = tmp_path / "part.csv"
-  part.write_text("\n".join(full[:4]) + "\n" + full[4][:10])  # 3 rows and a torn fourth
+  part.write_bytes(b"\r\n".join(lines[:4]) + b"\r\n" + lines[4][:10])  # 3 rows and a torn fourth
   stats = SW.run_sweep(simulator, apples, gains, ("J1", "J2"), part, chunk=3, progress=False)
   assert stats["new_rows"] == 5
-  assert part.read_text().splitlines() == full
+  assert part.read_bytes() == full  # the repair keeps the file's line endings
+
+
+def test_output_that_is_not_a_sweep_is_refused_untouched(tiny, tmp_path):
+  _, gains, apples, _ = tiny
+  for name, content in (("result.json", b'{\n  "reward": -1.0\n}'), ("note.txt", b"one line"),
+                        ("bin.csv", b"\xff\xfe\x00\n\x01"), ("short.csv", b"x,y,z\n1,2\n")):
+    p = tmp_path / name
+    p.write_bytes(content)
+    with pytest.raises(ValueError, match="not a sweep CSV|another sweep's rows|not .* numbers"):
+      SW.check_sweep(apples, gains, ("J1", "J2"), p)
+    assert p.read_bytes() == content, name
+
+
+def test_one_gain_set_over_several_apples_finishes(tmp_path, capsys):
+  """Scoring one tuned gain set on a task's apples: no gain varies, the figures are skipped with
+  a note and the sweep succeeds (issue 7, case 8)."""
+  g = tmp_path / "one.csv"
+  g.write_text("J1.Kp,J1.Ki,J1.Kd,J2.Kp,J2.Ki,J2.Kd\n800,0.5,5,800,0.2,5\n")
+  out = tmp_path / "f.csv"
+  args = ["sweep", "--joints", "J1", "J2", "--gains-csv", str(g), "--apple", "0.1,0.6,0.5",
+          "--apple", "-0.2,0.7,0.5", "--out", str(out), "--no-progress"]
+  assert cli.main(args) == 0
+  err = capsys.readouterr().err
+  assert "pidtune: note: no gain varies" in err
+  best = json.loads((tmp_path / "f.csv.best.json").read_text())
+  assert [b["apple"] for b in best] == [[0.1, 0.6, 0.5], [-0.2, 0.7, 0.5]]
 
 
 def test_output_with_another_sweeps_rows_is_refused(tiny, tmp_path):
