@@ -13,10 +13,7 @@ import json
 import os
 from pathlib import Path
 
-from pidtune import bench, settings as S
-from pidtune.cache import enable_compilation_cache
-from pidtune.rollout import Simulator
-from pidtune.trajectory import plan
+from pidtune import cliargs, settings as S
 
 
 def table(rows, cols) -> str:
@@ -25,11 +22,23 @@ def table(rows, cols) -> str:
 
 
 def main():
-  p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p = cliargs.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--quick", action="store_true", help="short horizon, small batches")
   p.add_argument("--out", type=Path, default=Path("bench_out"), help="directory for bench.json/md")
   p.add_argument("--steps", type=int, default=None, help="control steps per rollout (horizon)")
   args = p.parse_args()
+  if args.steps is not None and args.steps < 1:
+    cliargs.fail(f"--steps must be an integer >= 1 (control steps), got {args.steps}")
+  if args.out.exists() and not args.out.is_dir():
+    cliargs.fail(f"--out {str(args.out)!r} is a file; give a directory for bench.json and bench.md")
+  if not args.out.parent.is_dir():
+    cliargs.fail(f"--out {str(args.out)!r}: directory {str(args.out.parent)!r} does not exist")
+
+  from pidtune import bench  # JAX from here on
+  from pidtune.cache import enable_compilation_cache
+  from pidtune.rollout import Simulator
+  from pidtune.trajectory import plan
+
   enable_compilation_cache()
   steps = args.steps or (100 if args.quick else 1000)
   batches = [1, 16, 64] if args.quick else [1, 16, 64, 256, 1024, 4096]

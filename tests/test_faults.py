@@ -313,6 +313,8 @@ CASES = [
     (["pidtune", "sweep", "--samples", "4", "--out", "{d}/result.json"], "is not a sweep CSV"),
     (["pidtune", "sweep", "--samples", "4", "--heatmap", "J1.Kq,J1.Kd", "--out", "{d}/new.csv"],
      "--heatmap 'J1.Kq,J1.Kd' must name two"),
+    ([str(ROOT / "experiments" / "benchmark.py"), "--steps", "0", "--out", "{d}/bench"], "--steps must be"),
+    ([str(ROOT / "experiments" / "sweep.py"), "--samples", "0", "--out", "{d}/new.csv"], "--samples must be"),
 ]
 
 
