@@ -57,6 +57,16 @@ def _digest(state: TrainState) -> str:
   return h.hexdigest()
 
 
+def _sha256(path: Path) -> str:
+  return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _file_digests(folder: Path) -> dict[str, str]:
+  """sha256 of every file orbax wrote into a checkpoint folder, by relative path."""
+  return {str(f.relative_to(folder)): _sha256(f) for f in sorted(folder.rglob("*"))
+          if f.is_file() and f.name != "pidtune.json"}
+
+
 def _note(msg: str) -> None:
   print(f"pidtune: note: {msg}", file=sys.stderr, flush=True)
 
@@ -109,7 +119,8 @@ class Run:
     self.ckpt.wait_until_finished()
     # Written last and atomically: a checkpoint counts only once its pidtune.json exists.
     write_json(self._ckpt_dir(step) / "pidtune.json",
-               {"step": step, "wall_s": wall, "sha256": _digest(state)}, indent=None)
+               {"step": step, "wall_s": wall, "sha256": _digest(state),
+                "files": _file_digests(self._ckpt_dir(step))}, indent=None)
     for old in self._checkpoints()[:-2]:  # keep the last two
       shutil.rmtree(old)
 
@@ -118,6 +129,15 @@ class Run:
     if not (isinstance(meta, dict) and isinstance(meta.get("step"), int)
             and isinstance(meta.get("wall_s"), (int, float))):
       raise InputError(f"checkpoint metadata {str(path / 'pidtune.json')!r} lacks step / wall_s")
+    # Every file is checked against its sha256 before orbax reads it: a truncated or garbled
+    # file is named here, instead of failing deep inside TensorStore (and its background
+    # threads printing pages of tracebacks).
+    for rel, want in meta.get("files", {}).items():
+      f = path / rel
+      if not f.is_file():
+        raise InputError(f"checkpoint file {str(f)!r} is missing")
+      if _sha256(f) != want:
+        raise InputError(f"checkpoint file {str(f)!r} is damaged (its sha256 differs from pidtune.json)")
     target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(self.trainer.init()))
     try:
       raw = self.ckpt.restore(path, target)

@@ -1,49 +1,58 @@
 """Plain numpy + C MuJoCo implementation of the closed loop: the oracle for tests and the CPU
-baseline of the benchmark. Written without JAX, step by step, so it shares no code path with
-`pidtune.rollout` beyond the model file and the settings."""
+baseline of the benchmark. Written without JAX, step by step: it shares with `pidtune.rollout`
+only the model file, the settings and the law of `pidtune.law` (tested on its own against a
+plain Python loop), so a parity test checks MJX's physics and the rollout's plumbing."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-from pidtune import settings as S
+from pidtune import law, settings as S
 from pidtune.arm import Arm
-
-
-def pid_numpy(gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt):
-  """The law of `pidtune.pid`, in numpy: gains `[..., J, 3]`, the rest `[..., J]`."""
-  e = q_cmd - q
-  i_term = np.minimum(np.maximum(i_prev + gains[..., 1] * e * dt, -i_clamp), i_clamp)
-  u = gains[..., 0] * e + i_term + gains[..., 2] * (v_cmd - v)
-  return np.minimum(np.maximum(u, -u_max), u_max), i_term
+from pidtune.plant import PlantParams, apply_mujoco
 
 
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
-                v_cmd: np.ndarray) -> dict[str, np.ndarray]:
+                v_cmd: np.ndarray, params: PlantParams | None = None, q_noise: np.ndarray | None = None,
+                w: np.ndarray | None = None, mask: np.ndarray | None = None) -> dict[str, np.ndarray]:
   """One rollout with `mujoco.mj_step`: gains_all `[J_all, 3]`, q_cmd/v_cmd `[T, J_all]`.
 
-  Returns the measured q `[T, J_all]` before each control step and qpos `[T, nq]` after it.
+  `params`: one rollout's `PlantParams` (unbatched), applied to a copy of the model as
+  `pidtune.plant` does for MJX; `q_noise [T, J_all]`: the encoder noise added to the measured
+  position at each step (draw it as the MJX rollout does to compare them); `w`, `mask` `[T]`:
+  trapezoid weights and the motion mask for the error integral (default: every step, w = dt).
+
+  Returns the measured q `[T, J_all]` before each control step, qpos `[T, nq]` after it,
+  `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash).
   """
-  m = arm.model
+  m = arm.model if params is None else apply_mujoco(arm.model, params)
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
   mujoco.mj_forward(m, d)
   i_clamp = sim.pid.clamp_array()
-  i_term = np.zeros(len(S.CONTROLLED))
+  J = len(arm.qpos_adr)
+  fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
+  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
   T = q_cmd.shape[0]
-  qs, qpos = np.empty((T, len(S.CONTROLLED))), np.empty((T, m.nq))
+  w = np.full(T, sim.ctrl_dt) if w is None else w
+  mask = np.ones(T, bool) if mask is None else mask
+  i_term, crashed, err = np.zeros(J), False, np.zeros(J)
+  qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
   for k in range(T):
     q, v = d.qpos[arm.qpos_adr].copy(), d.qvel[arm.dof_adr].copy()
-    u, i_term = pid_numpy(gains_all, i_clamp, arm.torque_limit, i_term, q, v, q_cmd[k], v_cmd[k],
-                          sim.ctrl_dt)
+    q_meas = q if q_noise is None else q + q_noise[k]
+    u, i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q_meas, v, q_cmd[k],
+                        v_cmd[k], sim.ctrl_dt)
     d.ctrl[arm.act_id] = u
     d.qfrc_applied[:] = 0.0
-    d.qfrc_applied[arm.dof_adr] = -arm.friction * np.tanh(v / sim.friction_velocity)
+    d.qfrc_applied[arm.dof_adr] = law.friction(np, fric, v, sim.friction_velocity)
     for _ in range(sim.substeps):
       mujoco.mj_step(m, d)
+    crashed = crashed | bool(law.crash(np, q, q_cmd[k], lo, hi, sim.crash_error) & mask[k])
+    err = law.accumulate(np, err, np.array(crashed), np.array(mask[k]), np.array(w[k]), q, q_cmd[k])
     qs[k], qpos[k] = q, d.qpos
-  return {"q": qs, "qpos": qpos}
+  return {"q": qs, "qpos": qpos, "crashed": crashed, "joint_error": err}
 
 
 def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -62,14 +71,14 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
   ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
   i_clamp = sim.pid.clamp_array()
-  i_term = np.zeros((B, len(S.CONTROLLED)))
-  qs = np.empty((B, T, len(S.CONTROLLED)))
+  i_term = np.zeros((B, len(arm.qpos_adr)))
+  qs = np.empty((B, T, len(arm.qpos_adr)))
   for k in range(T):
     q, v = qpos[:, arm.qpos_adr], qvel[:, arm.dof_adr]
-    ctrl[:, arm.act_id], i_term = pid_numpy(gains_all, i_clamp, arm.torque_limit, i_term, q, v,
+    ctrl[:, arm.act_id], i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q, v,
                                             q_cmd[:, k], v_cmd[:, k], sim.ctrl_dt)
     f = np.zeros_like(qfrc)
-    f[:, arm.dof_adr] = -arm.friction * np.tanh(v / sim.friction_velocity)
+    f[:, arm.dof_adr] = law.friction(np, arm.friction, v, sim.friction_velocity)
     qfrc[:] = f
     qs[:, k] = q
     batch.step(nstep=sim.substeps)

@@ -31,9 +31,8 @@ for _line in _out.getvalue().splitlines():
   if not _line.startswith(("Failed to import warp", "Failed to import mujoco_warp")):
     print(_line, file=sys.stderr)
 
-from pidtune import gains as G, settings as S
+from pidtune import gains as G, law, plant, settings as S
 from pidtune.arm import Arm, load_arm
-from pidtune.pid import PIDState, pid_step
 from pidtune.reward import trapezoid_weights
 from pidtune.trajectory import Trajectories
 
@@ -80,6 +79,8 @@ class Simulator:
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     self.mjx_data0 = mjx.put_data(self.arm.model, d, device=self.devices[0])
     self.default_gains = sim.pid.gain_array()
+    self._payload_id = plant.payload_id(self.arm.model)
+    self._subtree = plant.subtree_matrix(self.arm.model)
     self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
@@ -87,13 +88,19 @@ class Simulator:
 
   # ---- device side ----------------------------------------------------------------------------
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool):
+  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, params, key, traces: bool):
+    """One rollout. `params`: this rollout's `PlantParams` (None: the nominal model as a
+    constant); `key`: its PRNG key data (consumed only for sensor noise)."""
     arm, sim = self.arm, self.sim
     qadr, dadr, aid = arm.qpos_adr, arm.dof_adr, arm.act_id
     lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
     u_max, fric = jnp.asarray(arm.torque_limit), jnp.asarray(arm.friction)
     i_clamp = jnp.asarray(sim.pid.clamp_array())
     nu, nv = arm.model.nu, arm.model.nv
+    if params is not None:
+      m = plant.apply_mjx(m, params, self._payload_id, self._subtree)
+      fric = fric * params.friction_scale
+      key = jax.random.wrap_key_data(key)
 
     def substep(d, _):
       return mjx.step(m, d), None
@@ -105,40 +112,44 @@ class Simulator:
         lambda f: jnp.zeros(nv).at[dadr].set(f))
 
     def control_step(carry, x):
-      d, pid, crashed, err = carry
-      qc, vc, wk, mk = x
+      d, i_term, crashed, err = carry
+      qc, vc, wk, mk = x[:4]
       q, v = d.qpos[qadr], d.qvel[dadr]
-      u, pid = pid_step(gains_all, i_clamp, u_max, pid, q, v, qc, vc, sim.ctrl_dt)
-      f = -fric * jnp.tanh(v / sim.friction_velocity)
+      q_meas = q
+      if params is not None:  # an encoder's white noise, drawn from (key, step)
+        q_meas = q + params.q_noise_std * jax.random.normal(jax.random.fold_in(key, x[4]), q.shape)
+      u, i_term = law.pid(jnp, gains_all, i_clamp, u_max, i_term, q_meas, v, qc, vc, sim.ctrl_dt)
+      f = law.friction(jnp, fric, v, sim.friction_velocity)
       ctrl, qfrc = ctrl_of(u), qfrc_of(f)
       d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
       if self.substeps == 1:
         d = mjx.step(m, d)
       else:
         d, _ = jax.lax.scan(substep, d, None, length=self.substeps)
-      e = jnp.abs(qc - q)
-      bad = ~jnp.all(jnp.isfinite(q)) | jnp.any(q < lo) | jnp.any(q > hi) | jnp.any(e > sim.crash_error)
-      crashed = crashed | (bad & mk)
+      crashed = crashed | (law.crash(jnp, q, qc, lo, hi, sim.crash_error) & mk)
       # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
-      err = err + jnp.where(crashed | ~mk, 0.0, wk * e)
+      err = law.accumulate(jnp, err, crashed, mk, wk, q, qc)
       out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
-      return (d, pid, crashed, err), out
+      return (d, i_term, crashed, err), out
 
-    carry0 = (d0, PIDState.zeros(gains_all.shape[0]), jnp.array(False), jnp.zeros(gains_all.shape[0]))
-    (_, _, crashed, err), out = jax.lax.scan(
-        control_step, carry0, (q_cmd, v_cmd, w, mask), unroll=sim.unroll)
+    J = gains_all.shape[0]
+    carry0 = (d0, jnp.zeros(J), jnp.array(False), jnp.zeros(J))
+    xs = (q_cmd, v_cmd, w, mask) + (() if params is None else (jnp.arange(q_cmd.shape[0]),))
+    (_, _, crashed, err), out = jax.lax.scan(control_step, carry0, xs, unroll=sim.unroll)
     return crashed, err, out
 
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, tuned: tuple[int, ...], traces: bool):
+  def _rollout(self, gains, q_cmd, v_cmd, w, mask, params=None, keys=None, *,
+               tuned: tuple[int, ...], traces: bool):
     idx = np.asarray(tuned)
     gains_all = jnp.broadcast_to(jnp.asarray(self.default_gains, jnp.float32),
                                  (gains.shape[0],) + self.default_gains.shape)
     gains_all = gains_all.at[:, idx].set(gains)
     # The MJX model and home state enter as compile-time constants, not arguments: XLA then folds
     # the model-dependent arithmetic (tree indices, inertias, masks); measured 1.55x faster here
-    # than passing the model as a traced argument. Gains and commands stay arguments.
+    # than passing the model as a traced argument. Gains, commands and the perturbed plant
+    # fields (`PlantParams`, when given) stay arguments.
     one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces)
-    crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask)
+    crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, params, keys)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
     tr = Traces(*out) if traces else None
@@ -146,22 +157,27 @@ class Simulator:
 
   # ---- host side ------------------------------------------------------------------------------
 
-  def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False
-              ) -> RolloutResult:
+  def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
+              params: plant.PlantParams | None = None, key=None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
       gains: `[B, J, 3]` (Kp, Ki, Kd) for the tuned `joints`; the other joints use
-        `SimSettings.pid`. Units as in `pidtune.pid`.
+        `SimSettings.pid`. Units as in `pidtune.law`.
       traj: B trajectories, or one trajectory used for every gain set.
       joints: thesis names of the tuned joints, e.g. `("J1", "J2")`.
       traces: also return the per-step `Traces` (memory grows as B * T).
+      params: `PlantParams`, each field `[B, ...]` or unbatched (every rollout the same);
+        None: the nominal model, folded into the program as a constant (the fastest).
+      key: a `jax.random.key` (or an int seed) split into one key per rollout, for sensor
+        noise; default seed 0. Used only with `params`.
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `SimSettings.chunk_size`.
 
     Raises:
-      ValueError: bad gains (shape, NaN, out of range), joints, or a batch-size mismatch.
+      ValueError: bad gains (shape, NaN, out of range), joints, plant parameters, or a
+        batch-size mismatch.
     """
     joints = G.check_joints(joints)
     g = G.check_gains(gains, joints)
@@ -174,6 +190,15 @@ class Simulator:
       sel = np.arange(B)
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
+    keys = None
+    if params is not None:
+      params = params.check(self.arm.model, len(self.default_gains))
+      n = params.payload.shape[0]
+      if n not in (1, B):
+        raise ValueError(f"plant parameters for {n} rollouts, gains for {B}: give 1 or {B}")
+      params = jax.tree.map(lambda a: np.broadcast_to(a, (B,) + a.shape[1:]), params)
+      key = jax.random.key(0 if key is None else key) if not isinstance(key, jax.Array) else key
+      keys = np.asarray(jax.random.key_data(jax.random.split(key, B)))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     n_dev = len(self.devices)
@@ -184,8 +209,10 @@ class Simulator:
     for start in range(0, B, chunk):
       rows = np.arange(start, start + chunk).clip(max=B - 1)  # pad the last chunk by repetition
       t = sel[rows]
+      extra = () if params is None else (jax.tree.map(lambda a: put(a[rows]), params),
+                                          put(keys[rows], np.uint32))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t]),
-                      put(traj.v_cmd[t]), put(w[t]), put(traj.mask[t], bool),
+                      put(traj.v_cmd[t]), put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces)
       n = min(chunk, B - start)
       parts.append(jax.tree.map(lambda x: np.asarray(x)[:n], res))

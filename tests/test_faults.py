@@ -235,7 +235,7 @@ def test_every_garbled_file_is_named_or_harmless(tiny_run, tmp_path, capfd):
       continue
     note = capfd.readouterr().err
     if note:
-      assert len(note.strip().splitlines()) == 1 and rel.parts[1] in note, (rel, note)
+      assert len(note.strip().splitlines()) == 1 and rel.name in note, (rel, note)
       outcomes[str(rel)] = "fell back"
       assert int(run.state.step) == 4
     else:  # not read, or not needed: the state is the final one
@@ -247,7 +247,8 @@ def test_every_garbled_file_is_named_or_harmless(tiny_run, tmp_path, capfd):
     shutil.rmtree(d)
   assert outcomes["settings.json"] == outcomes["metrics.csv"] == "refused"
   assert all(outcomes[str(f)] == "refused" for f in files if f.parts[0] == "samples")
-  assert outcomes["checkpoints/00000008/pidtune.json"] == "fell back"
+  newest = [str(f) for f in files if f.parts[:2] == ("checkpoints", "00000008")]
+  assert all(outcomes[f] == "fell back" for f in newest), outcomes  # each damaged file named
   print(json.dumps(outcomes, indent=1))
 
 
