@@ -53,6 +53,7 @@ def main():
         f"thesis apple {S.THESIS_APPLE}, baseline gains; {n_cpu} cores", flush=True)
 
   mjx_rows = bench.mjx_closed_loop(sim, traj, batches)
+  plant = bench.mjx_plant_params(sim, traj, batches[-2], repeats=2 if args.quick else 3)
   sharded = (bench.in_subprocess(n_cpu, "sharded", steps, ",".join(map(str, batches)))
              if n_cpu > 1 and len(sim.devices) == 1 else [])
   controls, state = bench.open_loop_controls(sim, traj)
@@ -70,15 +71,20 @@ def main():
       "mjx_vs_mujoco_batch": mjx_best["env_steps_per_s"] / mjb[0]["env_steps_per_s"],
       "mjx_vs_python_loop": mjx_best["env_steps_per_s"] / py["env_steps_per_s"],
   }
+  ratios["plant_params_vs_constant_model"] = (plant["params"]["env_steps_per_s"]
+                                              / plant["constant"]["env_steps_per_s"])
   if sharded:
     ratios["sharded_vs_single_device"] = [r for r in sharded if r["B"] == big][0]["env_steps_per_s"] / single_big
   report = {"environment": bench.environment(), "horizon_steps": steps, "mjx": mjx_rows,
-            "mjx_sharded": sharded, "mujoco_rollout": roll, "mujoco_batch": mjb, "python_loop": py,
+            "mjx_sharded": sharded, "mjx_plant_params": plant, "mujoco_rollout": roll, "mujoco_batch": mjb, "python_loop": py,
             "training": train, "compile": comp, "ratios": ratios,
             "best_mjx": {"B": mjx_best["B"], "devices": mjx_best["devices"]}}
 
   fmt = lambda x: f"{x:,.0f}"
   rows = ([{"what": f"MJX closed loop, B={r['B']}, {r['devices']} device(s)", **r} for r in mjx_rows + sharded]
+          + [{"what": f"MJX closed loop, B={plant[k]['B']}, {what}", **plant[k]}
+             for k, what in (("constant", "model as a constant (today), alternating"),
+                             ("params", "PlantParams as arguments (nominal), alternating"))]
           + [{"what": f"mujoco.rollout open loop, B={r['B']}, {r['threads']} thread(s)", **r} for r in roll]
           + [{"what": f"mujoco.batch closed loop + numpy PID, B={r['B']}, {r['threads']} thread(s)", **r} for r in mjb]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])

@@ -61,6 +61,28 @@ def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 
   return rows
 
 
+def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3) -> dict:
+  """Today's rollout (nominal model folded in as a constant) against the same rollout with
+  `PlantParams` as vmapped arguments (nominal values, so the physics is the same), timed in
+  alternation, best of `repeats` each."""
+  from pidtune.plant import PlantParams
+
+  g = np.repeat(G.baseline()[None], B, axis=0)
+  params = PlantParams.nominal(sim.arm.model, len(sim.default_gains))
+  calls = {"constant": lambda: sim.rollout(g, traj), "params": lambda: sim.rollout(g, traj, params=params)}
+  for fn in calls.values():
+    fn()  # compile
+  best = {k: np.inf for k in calls}
+  for _ in range(repeats):
+    for k, fn in calls.items():
+      t0 = time.perf_counter()
+      fn()
+      best[k] = min(best[k], time.perf_counter() - t0)
+  steps = B * traj.q_cmd.shape[1] * sim.substeps
+  return {k: {"B": B, "devices": len(sim.devices), "wall_s": w, "env_steps_per_s": steps / w,
+              "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}
+
+
 def open_loop_controls(sim: Simulator, traj: Trajectories):
   """ctrl and qfrc_applied `[T, nu + nv]` of the baseline closed loop, and the initial state."""
   res = sim.rollout(G.baseline(), traj, traces=True)

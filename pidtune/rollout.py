@@ -81,16 +81,17 @@ class Simulator:
     self.default_gains = sim.pid.gain_array()
     self._payload_id = plant.payload_id(self.arm.model)
     self._subtree = plant.subtree_matrix(self.arm.model)
-    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces"))
+    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
     self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
 
   # ---- device side ----------------------------------------------------------------------------
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, params, key, traces: bool):
+  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, params, key, traces: bool, noise: bool):
     """One rollout. `params`: this rollout's `PlantParams` (None: the nominal model as a
-    constant); `key`: its PRNG key data (consumed only for sensor noise)."""
+    constant); `key`: its PRNG key data, drawn from only when `noise` (a static flag: some
+    encoder noise std > 0 in the batch), so a noise-free batch pays nothing for it."""
     arm, sim = self.arm, self.sim
     qadr, dadr, aid = arm.qpos_adr, arm.dof_adr, arm.act_id
     lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
@@ -100,6 +101,7 @@ class Simulator:
     if params is not None:
       m = plant.apply_mjx(m, params, self._payload_id, self._subtree)
       fric = fric * params.friction_scale
+    if noise:
       key = jax.random.wrap_key_data(key)
 
     def substep(d, _):
@@ -116,7 +118,7 @@ class Simulator:
       qc, vc, wk, mk = x[:4]
       q, v = d.qpos[qadr], d.qvel[dadr]
       q_meas = q
-      if params is not None:  # an encoder's white noise, drawn from (key, step)
+      if noise:  # an encoder's white noise, drawn from (key, step)
         q_meas = q + params.q_noise_std * jax.random.normal(jax.random.fold_in(key, x[4]), q.shape)
       u, i_term = law.pid(jnp, gains_all, i_clamp, u_max, i_term, q_meas, v, qc, vc, sim.ctrl_dt)
       f = law.friction(jnp, fric, v, sim.friction_velocity)
@@ -134,12 +136,12 @@ class Simulator:
 
     J = gains_all.shape[0]
     carry0 = (d0, jnp.zeros(J), jnp.array(False), jnp.zeros(J))
-    xs = (q_cmd, v_cmd, w, mask) + (() if params is None else (jnp.arange(q_cmd.shape[0]),))
+    xs = (q_cmd, v_cmd, w, mask) + ((jnp.arange(q_cmd.shape[0]),) if noise else ())
     (_, _, crashed, err), out = jax.lax.scan(control_step, carry0, xs, unroll=sim.unroll)
     return crashed, err, out
 
   def _rollout(self, gains, q_cmd, v_cmd, w, mask, params=None, keys=None, *,
-               tuned: tuple[int, ...], traces: bool):
+               tuned: tuple[int, ...], traces: bool, noise: bool = False):
     idx = np.asarray(tuned)
     gains_all = jnp.broadcast_to(jnp.asarray(self.default_gains, jnp.float32),
                                  (gains.shape[0],) + self.default_gains.shape)
@@ -148,7 +150,7 @@ class Simulator:
     # the model-dependent arithmetic (tree indices, inertias, masks); measured 1.55x faster here
     # than passing the model as a traced argument. Gains, commands and the perturbed plant
     # fields (`PlantParams`, when given) stay arguments.
-    one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces)
+    one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, noise=noise)
     crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, params, keys)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
@@ -190,7 +192,7 @@ class Simulator:
       sel = np.arange(B)
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
-    keys = None
+    keys, noise = None, False
     if params is not None:
       params = params.check(self.arm.model, len(self.default_gains))
       n = params.payload.shape[0]
@@ -199,6 +201,7 @@ class Simulator:
       params = jax.tree.map(lambda a: np.broadcast_to(a, (B,) + a.shape[1:]), params)
       key = jax.random.key(0 if key is None else key) if not isinstance(key, jax.Array) else key
       keys = np.asarray(jax.random.key_data(jax.random.split(key, B)))
+      noise = bool(np.any(params.q_noise_std > 0))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     n_dev = len(self.devices)
@@ -213,7 +216,7 @@ class Simulator:
                                           put(keys[rows], np.uint32))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t]),
                       put(traj.v_cmd[t]), put(w[t]), put(traj.mask[t], bool), *extra,
-                      tuned=tuned, traces=traces)
+                      tuned=tuned, traces=traces, noise=noise)
       n = min(chunk, B - start)
       parts.append(jax.tree.map(lambda x: np.asarray(x)[:n], res))
     return jax.tree.map(lambda *xs: np.concatenate(xs), *parts)

@@ -61,7 +61,7 @@ def test_benchmark_quick(tmp_path):
                      text=True, timeout=900, env={k: v for k, v in os.environ.items() if k != "XLA_FLAGS"})
   assert p.returncode == 0, p.stderr[-3000:]
   report = json.loads((tmp_path / "bench.json").read_text())
-  assert {"mjx_vs_mujoco_rollout", "mjx_vs_mujoco_batch"} <= set(report["ratios"])
+  assert {"mjx_vs_mujoco_rollout", "mjx_vs_mujoco_batch", "plant_params_vs_constant_model"} <= set(report["ratios"])
   assert all(v > 0 for v in report["ratios"].values())
   assert {"rollout cold", "rollout warm", "train_update cold", "train_update warm"} <= set(report["compile"])
   assert report["training"]["updates_per_s"] > 0 and (tmp_path / "bench.md").is_file()
