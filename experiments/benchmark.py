@@ -34,10 +34,10 @@ def main():
   if not args.out.parent.is_dir():
     cliargs.fail(f"--out {str(args.out)!r}: directory {str(args.out.parent)!r} does not exist")
 
-  from pidtune import bench  # JAX from here on
+  from pidtune.studies import bench  # JAX from here on
   from pidtune.cache import enable_compilation_cache
-  from pidtune.rollout import Simulator
-  from pidtune.trajectory import plan
+  from pidtune.sim.rollout import Simulator
+  from pidtune.sim.trajectory import plan
 
   enable_compilation_cache()
   steps = args.steps or (100 if args.quick else 1000)

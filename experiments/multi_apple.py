@@ -7,8 +7,8 @@
 
 import sys
 
-from pidtune.presets import MultiApple, multi_config
-from pidtune.runner import main
+from pidtune.run.presets import MultiApple, multi_config
+from pidtune.run.runner import main
 
 if __name__ == "__main__":
   sys.exit(main(MultiApple, multi_config, "multi_apple", description=__doc__))

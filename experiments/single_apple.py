@@ -7,8 +7,8 @@
 
 import sys
 
-from pidtune.presets import SingleApple, single_config
-from pidtune.runner import main
+from pidtune.run.presets import SingleApple, single_config
+from pidtune.run.runner import main
 
 if __name__ == "__main__":
   sys.exit(main(SingleApple, single_config, "single_apple", description=__doc__))

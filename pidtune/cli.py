@@ -35,7 +35,8 @@ def _gains_by_joint(specs) -> dict:
 
 
 def _evaluate(args) -> int:
-  from pidtune import gains as G, kinematics
+  from pidtune import gains as G
+  from pidtune.robots.apple_arm import kinematics
   from pidtune.files import check_new_file
 
   # Everything is validated before JAX is imported and the simulator built.
@@ -53,8 +54,8 @@ def _evaluate(args) -> int:
   sim_settings.validate()
 
   _start_jax()
-  from pidtune.evaluate import evaluate, save_trace
-  from pidtune.rollout import Simulator
+  from pidtune.sim.evaluate import evaluate, save_trace
+  from pidtune.sim.rollout import Simulator
 
   sim = Simulator(sim_settings)
   ev = evaluate(args.apple, gains, joints, sim, traces=bool(args.trace))
@@ -77,7 +78,8 @@ def _evaluate(args) -> int:
 
 
 def _sweep(args) -> int:
-  from pidtune import gains as G, sweep as SW
+  from pidtune import gains as G
+  from pidtune.studies import sweep as SW
 
   joints = G.check_joints(args.joints)
   modes = [m for m in ("grid", "samples", "gains_csv") if getattr(args, m) is not None]
@@ -120,7 +122,7 @@ def _sweep(args) -> int:
     if (jax.process_index(), jax.process_count()) != (args.process_id, args.num_processes):
       raise ValueError(f"jax.distributed reports process {jax.process_index()} of {jax.process_count()}")
 
-  from pidtune.rollout import Simulator
+  from pidtune.sim.rollout import Simulator
 
   sim = Simulator(S.SimSettings(chunk_size=args.chunk))
   stats = SW.run_sweep(sim, apples, gains, joints, args.out, progress=not args.no_progress, block=block)
@@ -139,7 +141,9 @@ def _sweep_plots(args, joints, data) -> None:
 
   import numpy as np
 
-  from pidtune import plots, sweep as SW
+  from pidtune.studies import plots
+
+  from pidtune.studies import sweep as SW
 
   names = SW.gain_columns(joints)
   X = data["gains"].reshape(len(data["gains"]), -1)
@@ -175,7 +179,7 @@ def _start_jax() -> None:
 
 
 def main(argv=None) -> int:
-  from pidtune.runner import use_all_cpu_cores
+  from pidtune.run.runner import use_all_cpu_cores
 
   use_all_cpu_cores()  # before JAX is imported: one XLA device per core, the batch is sharded
   argv = cliargs.join_negative_values(list(sys.argv[1:] if argv is None else argv), {"--apple"})

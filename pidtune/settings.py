@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-MODEL_PATH = Path(__file__).resolve().parent.parent / "models" / "apple_arm.xml"
+#: The thesis arm, shipped inside the package (package data: a wheel carries it).
+MODEL_PATH = Path(__file__).resolve().parent / "robots" / "apple_arm" / "apple_arm.xml"
 
 # Thesis names of the actuators (3.1, 5.1.1) -> MJCF joint names. The only place the mapping lives.
 JOINTS: dict[str, str] = {

@@ -1,25 +1,27 @@
-"""Shared fixtures: one simulator (one jitted rollout) and one trajectory for the whole suite."""
+"""Shared fixtures: one simulator (one jitted rollout) and one trajectory for the whole suite.
 
-import numpy as np
+The tests mirror the package (tests/sim, tests/robots, ...); shared constants and helpers live in
+tests/helpers.py, importable from every folder because this file puts tests/ on the path."""
+
+import sys
+from pathlib import Path
+
 import pytest
 
-from pidtune import settings as S
-from pidtune.cache import enable_compilation_cache
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from helpers import GAINS  # noqa: E402,F401  (re-exported for older imports)
+
+from pidtune import settings as S  # noqa: E402
+from pidtune.cache import enable_compilation_cache  # noqa: E402
 
 enable_compilation_cache()
 
-# The gain sets used across tests; one shape [4, 2, 3] so the rollout is compiled once.
-GAINS = np.array([
-    [[15.0, 0.0, 1.0], [30.0, 0.0, 1.0]],  # thesis baseline
-    [[800.0, 0.5, 5.0], [800.0, 0.2, 5.0]],  # the thesis' "Kp high, Kd low" region
-    [[300.0, 1.0, 20.0], [100.0, 0.0, 2.0]],
-    [[1000.0, 1.0, 0.0], [1000.0, 1.0, 50.0]],
-])
 
 
 @pytest.fixture(scope="session")
 def simulator():
-  from pidtune.rollout import Simulator
+  from pidtune.sim.rollout import Simulator
 
   return Simulator(S.SimSettings())
 
@@ -31,7 +33,7 @@ def arm(simulator):
 
 @pytest.fixture(scope="session")
 def thesis_traj(arm):
-  from pidtune.trajectory import plan
+  from pidtune.sim.trajectory import plan
 
   return plan(arm, S.THESIS_APPLE)
 

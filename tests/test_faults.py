@@ -151,9 +151,9 @@ def test_killed_sweep_reruns_to_the_uninterrupted_csv(tmp_path):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   """A finished tiny run (8 updates, checkpoints at 4 and 8) and its final state."""
-  from test_experiment import config
+  from helpers import config
 
-  from pidtune.experiment import Run
+  from pidtune.run.experiment import Run
 
   d = tmp_path_factory.mktemp("faults") / "run"
   run = Run(config(updates=8), d)
@@ -185,9 +185,9 @@ def garble(path: Path) -> None:
 def test_corrupt_newest_checkpoint_falls_back_to_the_previous_one(tiny_run, tmp_path, capfd):
   import jax
 
-  from test_experiment import config
+  from helpers import config
 
-  from pidtune.experiment import Run
+  from pidtune.run.experiment import Run
 
   src, final = tiny_run
   d = copy_run(src, tmp_path / "run")
@@ -215,7 +215,7 @@ def test_every_garbled_file_is_named_or_harmless(tiny_run, tmp_path, capfd):
   not read: figures, results, the older checkpoint) goes on unaffected."""
   import jax
 
-  from pidtune.experiment import Run
+  from pidtune.run.experiment import Run
   from pidtune.files import InputError
 
   src, final = tiny_run
@@ -282,7 +282,7 @@ def inputs(tmp_path_factory):
   (d / "garbled").mkdir()
   (d / "garbled" / "settings.json").write_text('{"experiment": "single_apple-both", "agent": {')
   # a multi-apple run directory, as far as a resume reads it first
-  from pidtune.presets import MultiApple, multi_config
+  from pidtune.run.presets import MultiApple, multi_config
 
   (d / "multi").mkdir()
   (d / "multi" / "settings.json").write_text(json.dumps(multi_config(MultiApple(n_train=2, n_test=2)).to_json()))

@@ -1,0 +1,65 @@
+"""Files a user must never lose: atomic writes, checks before a file is touched, readers whose
+errors name the file. No JAX here, so entry points can check their inputs before importing it."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+
+class InputError(ValueError):
+  """Bad input or a file that is not what it should be; entry points print it as one line."""
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+  """Writes `data` to `path` through a temporary file in the same folder and an atomic rename:
+  a reader (or a killed writer) sees the old file or the new one, never a torn one."""
+  path = Path(path)
+  mode = "wb" if isinstance(data, bytes) else "w"
+  fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+  try:
+    with os.fdopen(fd, mode) as f:
+      f.write(data)
+      f.flush()
+      os.fsync(f.fileno())
+    os.replace(tmp, path)
+  except BaseException:
+    Path(tmp).unlink(missing_ok=True)
+    raise
+  return path
+
+
+def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
+  return write_atomic(path, json.dumps(obj, indent=indent) + "\n")
+
+
+def read_json(path: str | Path, what: str = "file"):
+  """Parses a JSON file or raises `InputError` naming it (missing, unreadable or garbled)."""
+  path = Path(path)
+  if not path.is_file():
+    raise InputError(f"{what} {str(path)!r} does not exist")
+  try:
+    return json.loads(path.read_bytes())
+  except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+    raise InputError(f"{what} {str(path)!r} is not valid JSON ({type(err).__name__}: "
+                     f"{str(err).splitlines()[0][:120]})") from None
+
+
+def check_new_file(path: str | Path, overwrite: bool = False, flag: str = "--overwrite") -> Path:
+  """Refuses to clobber an existing file unless asked, before any work is done."""
+  path = Path(path)
+  if path.is_dir():
+    raise InputError(f"{str(path)!r} is a directory, not a file")
+  if path.exists() and not overwrite:
+    raise FileExistsError(f"{str(path)!r} already exists; pass {flag} to replace it")
+  if not path.parent.is_dir():
+    raise FileNotFoundError(f"directory {str(path.parent)!r} does not exist")
+  return path
+
+
+def line_ending(head: bytes) -> bytes:
+  """The line ending of a file from its first bytes: `\\r\\n` if its first line has one, else `\\n`."""
+  i = head.find(b"\n")
+  return b"\r\n" if i > 0 and head[i - 1:i] == b"\r" else b"\n"

@@ -1,0 +1,151 @@
+"""The settings of a training run (learner + run) and the checks on a run directory that need no
+JAX: entry points call them first, so bad input is answered in well under a second.
+
+A run directory's `settings.json` is `RunConfig.to_json()`; its `experiment` names the experiment
+that made it (`single_apple-both`, `multi_apple`, ...), whose part before the first `-` is the
+kind a resume must match.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from pidtune import gains as G, settings as S
+
+from pidtune.robots.apple_arm import kinematics
+from pidtune.files import InputError, read_json
+
+
+def _is_int(v) -> bool:
+  return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+
+@dataclasses.dataclass(frozen=True)
+class AgentSettings:
+  """The learner. Defaults: the batched preset measured best here (see README)."""
+
+  joints: tuple[str, ...] = ("J1", "J2")
+  """Tuned joints, thesis names."""
+  batch: int = 64
+  """Gain samples (and apples) per update; 1 is the thesis' single-sample A2C."""
+  lr_actor: float = 1e-3
+  """Adam learning rate alpha of the actor."""
+  lr_critic: float = 1e-3
+  """Adam learning rate beta of the critic."""
+  clip_norm: float = 1.0
+  """Global-norm gradient clipping (thesis 5.2.2)."""
+  hidden: int = 256
+  """Hidden width of both MLPs (thesis 5.1.3: 256)."""
+  init_sigma: float = 1.0
+  """Initial policy spread in the pre-sigmoid space."""
+  init_gains: tuple[tuple[float, float, float], ...] | None = None
+  """Initial policy mean gains per tuned joint; None: the middle of every range."""
+  seed: int = 0
+
+  def validate(self) -> None:
+    G.check_joints(self.joints)
+    if not _is_int(self.batch) or self.batch < 1:
+      raise ValueError(f"batch must be an integer >= 1, got {self.batch!r}")
+    for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
+      v = getattr(self, name)
+      if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {v}")
+    if not _is_int(self.hidden) or self.hidden < 1:
+      raise ValueError(f"hidden must be >= 1, got {self.hidden}")
+    if self.init_gains is not None:
+      G.check_gains(np.asarray(self.init_gains), self.joints)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+  """Everything a run depends on; saved as settings.json and compared on resume."""
+
+  experiment: str
+  agent: AgentSettings
+  updates: int
+  log_every: int
+  train_apples: tuple[tuple[float, float, float], ...]
+  test_apples: tuple[tuple[float, float, float], ...] = ()
+  sim: S.SimSettings = S.SimSettings()
+  traj: S.TrajectorySettings = S.TrajectorySettings()
+
+  @property
+  def kind(self) -> str:
+    """The experiment without its variant: `single_apple-both` -> `single_apple`."""
+    return self.experiment.split("-")[0]
+
+  def validate(self) -> None:
+    if not self.experiment or "/" in self.experiment:
+      raise ValueError(f"experiment name {self.experiment!r} must be non-empty, without '/'")
+    self.agent.validate()
+    if not _is_int(self.updates) or self.updates < 1:
+      raise ValueError(f"updates must be an integer >= 1, got {self.updates!r}")
+    if not _is_int(self.log_every) or self.log_every < 1:
+      raise ValueError(f"log_every must be an integer >= 1, got {self.log_every!r}")
+    if not self.train_apples:
+      raise ValueError("the training apple set is empty")
+    kinematics.inverse_kinematics(np.array(self.train_apples))
+    if self.test_apples:
+      kinematics.inverse_kinematics(np.array(self.test_apples))
+    self.sim.validate()
+
+  def to_json(self) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(self)))
+
+  @classmethod
+  def from_json(cls, d: dict) -> "RunConfig":
+    """The inverse of `to_json` (JSON lists back to the tuples the dataclasses hold)."""
+    def tup(x):
+      return tuple(tup(v) for v in x) if isinstance(x, list) else x
+
+    def build(kind, fields: dict, **nested):
+      return kind(**{k: tup(v) for k, v in fields.items() if k not in nested}, **nested)
+
+    sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"]["pid"]))
+    return build(cls, d, agent=build(AgentSettings, d["agent"]), sim=sim,
+                 traj=build(S.TrajectorySettings, d["traj"]))
+
+
+def load_settings(run_dir: str | Path, kind: str | None = None) -> RunConfig:
+  """The `RunConfig` a run directory was started with, checked before anything is built.
+
+  Raises `InputError` naming the directory or file: missing or empty directory, garbled or
+  incomplete `settings.json`, settings that no longer validate, or a run of another kind than
+  `kind` (e.g. a multi-apple run given to `single_apple.py --resume`).
+  """
+  d = Path(run_dir)
+  if not d.is_dir():
+    raise InputError(f"cannot resume {str(d)!r}: no such directory")
+  if not any(d.iterdir()):
+    raise InputError(f"cannot resume {str(d)!r}: the directory is empty")
+  path = d / "settings.json"
+  raw = read_json(path, "cannot resume: settings file")
+  try:
+    cfg = RunConfig.from_json(raw)
+    cfg.validate()
+  except (KeyError, TypeError, AttributeError, ValueError) as err:
+    raise InputError(f"cannot resume: settings file {str(path)!r} is not a pidtune run's "
+                     f"({type(err).__name__}: {err})") from None
+  if kind is not None and cfg.kind != kind:
+    raise InputError(f"cannot resume {str(d)!r}: it is a {cfg.kind} run (experiment "
+                     f"{cfg.experiment!r}), not {kind}; resume it with experiments/{cfg.kind}.py")
+  return cfg
+
+
+def check_new_run_dir(run_dir: str | Path) -> Path:
+  """A run directory to create: absent or empty, inside an existing folder."""
+  d = Path(run_dir)
+  if d.exists() and not d.is_dir():
+    raise InputError(f"run directory {str(d)!r} is a file")
+  if d.is_dir() and any(d.iterdir()):
+    raise FileExistsError(f"run directory {str(d)!r} is not empty; use --resume to continue it")
+  return d
+
+
+def default_run_dir(experiment: str) -> Path:
+  return Path("runs") / f"{experiment}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"

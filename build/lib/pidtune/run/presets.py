@@ -1,0 +1,120 @@
+"""Command-line settings of the two thesis experiments and their presets (Table 5.1).
+
+No JAX here: the scripts parse and check these before the simulator is imported."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from pidtune import settings as S
+from pidtune.run.config import AgentSettings, RunConfig
+
+JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
+
+
+@dataclasses.dataclass(frozen=True)
+class Common:
+  preset: Literal["default", "thesis"] = "default"
+  """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
+  updates: int | None = None
+  """Number of updates (None: the preset's)."""
+  batch: int | None = None
+  """Gain samples per update (None: the preset's)."""
+  lr_actor: float | None = None
+  """Actor learning rate alpha (None: the preset's)."""
+  lr_critic: float | None = None
+  """Critic learning rate beta (None: the preset's)."""
+  log_every: int | None = None
+  """Updates per jitted block; a metrics flush and checkpoint after each (None: the preset's)."""
+  seed: int = 0
+  run_dir: Path | None = None
+  """Run directory (default runs/<experiment>-<timestamp>)."""
+  resume: Path | None = None
+  """Continue the run in this directory from its last checkpoint (its own settings are used)."""
+  no_progress: bool = False
+  """Hide the progress bar."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SingleApple(Common):
+  """Thesis 5.1.1: train on one apple."""
+
+  apple: tuple[float, float, float] = S.THESIS_APPLE
+  """The apple [x, y, z] in metres."""
+  joints: Literal["J1", "J2", "both"] = "both"
+  """Tuned actuators; the others hold their defaults."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MultiApple(Common):
+  """Thesis 5.1.2: train on 100 apples, test on 100 others."""
+
+  n_train: int = 100
+  n_test: int = 100
+  epochs: int | None = None
+  """Epochs over the shuffled training set (None: the preset's); sets the number of updates."""
+  min_distance: float = 0.01
+  """A sample closer than this to the previous one is redrawn (m)."""
+  z: float = 0.5
+  """All apples at this height (thesis: z = 0.5)."""
+
+
+def sample_apples(n: int, seed: int, z: float = 0.5, min_distance: float = 0.01) -> np.ndarray:
+  """Thesis 5.1.2: uniform x in [-0.5, 0.5], y in [0.5, 0.75], fixed z; a draw closer than
+  `min_distance` to the previous apple is redrawn."""
+  if n < 1:
+    raise ValueError(f"the apple set is empty: n = {n}")
+  rng = np.random.default_rng(seed)
+  lo, hi = S.WORKSPACE_LOW[:2], S.WORKSPACE_HIGH[:2]
+  out = []
+  while len(out) < n:
+    p = np.array([*rng.uniform(lo, hi), z])
+    if out and np.linalg.norm(p - out[-1]) < min_distance:
+      continue
+    out.append(p)
+  return np.array(out)
+
+
+def _override(cli: Common, **preset) -> dict:
+  for k in ("updates", "batch", "lr_actor", "lr_critic", "log_every"):
+    if getattr(cli, k) is not None:
+      preset[k] = getattr(cli, k)
+  return preset
+
+
+def single_config(cli: SingleApple) -> RunConfig:
+  joints = JOINT_CHOICES[cli.joints]
+  if cli.preset == "thesis":  # Table 5.1
+    p = dict(updates=1000, lr_actor=5e-4, lr_critic=1e-4) if len(joints) == 1 else dict(
+        updates=3000, lr_actor=5e-5, lr_critic=1e-5)
+    p.update(batch=1, log_every=50)
+  else:
+    p = dict(updates=250, batch=64, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
+  p = _override(cli, **p)
+  agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
+                        lr_critic=p["lr_critic"], seed=cli.seed)
+  name = f"single_apple-{cli.joints}"
+  return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
+                   train_apples=(tuple(float(v) for v in cli.apple),))
+
+
+def multi_config(cli: MultiApple) -> RunConfig:
+  train = sample_apples(cli.n_train, cli.seed, cli.z, cli.min_distance)
+  test = sample_apples(cli.n_test, cli.seed + 1000, cli.z, cli.min_distance)
+  if cli.preset == "thesis":  # Table 5.1: 100 epochs of 100 single-sample steps
+    p = dict(epochs=100, batch=1, lr_actor=5e-5, lr_critic=1e-5, log_every=100)
+  else:
+    p = dict(epochs=100, batch=50, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
+  p = _override(cli, **p)
+  if cli.epochs is not None:
+    p["epochs"] = cli.epochs
+  updates = p["updates"] if cli.updates is not None else -(-p["epochs"] * cli.n_train // p["batch"])
+  agent = AgentSettings(joints=("J1", "J2"), batch=p["batch"], lr_actor=p["lr_actor"],
+                        lr_critic=p["lr_critic"], seed=cli.seed)
+  return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
+                   train_apples=tuple(map(tuple, train.tolist())),
+                   test_apples=tuple(map(tuple, test.tolist())))

@@ -1,0 +1,290 @@
+"""Batch gain sweeps: a design of gain sets x a set of apples, evaluated in bounded chunks and
+streamed to CSV, resumable, with the best gains per apple and plots.
+
+Row r of a sweep is apple `r // N`, gain set `r % N` (N gain sets): the order is fixed by the
+design, so an interrupted sweep resumes at the first row missing from its CSV.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pidtune import gains as G, settings as S
+
+from pidtune.robots.apple_arm import kinematics
+from pidtune.files import line_ending, write_json
+
+
+#: The largest design a sweep accepts (rows = apples x gain sets): 1e7 rows is about 17 h at the
+#: ~160 full-length motions/s of a 2-core CPU, and its gains array alone is 0.5-1 GB.
+MAX_ROWS = 10_000_000
+
+
+def check_size(n: int, what: str) -> int:
+  if n > MAX_ROWS:
+    raise ValueError(f"{what} has {n:,} rows, more than the {MAX_ROWS:,} a sweep accepts; "
+                     f"split it into several sweeps (or use --samples)")
+  return n
+
+
+def gain_columns(joints) -> list[str]:
+  return [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES]
+
+
+def columns(joints) -> list[str]:
+  return ["x", "y", "z", *gain_columns(joints), "reward", "crashed", *[f"{j}.error" for j in joints]]
+
+
+def _gain_slot(name: str, joints) -> tuple[int, int]:
+  joint, _, gain = name.partition(".")
+  if joint not in joints:
+    raise ValueError(f"{name!r}: joint {joint!r} is not among the swept joints {', '.join(joints)}")
+  if gain not in S.GAIN_NAMES:
+    raise ValueError(f"{name!r}: gain {gain!r} must be one of {', '.join(S.GAIN_NAMES)}")
+  return joints.index(joint), S.GAIN_NAMES.index(gain)
+
+
+def grid_design(specs, joints) -> np.ndarray:
+  """Full grid from `["J1.Kp=0:1000:41", ...]` (start:stop:points, inclusive, `numpy.linspace`);
+  gains not named stay at the baseline. Returns `[N, J, 3]`."""
+  joints = G.check_joints(joints)
+  base = G.baseline(joints)
+  axes = []
+  for spec in specs:
+    name, sep, rng = spec.partition("=")
+    parts = rng.split(":")
+    if not sep or len(parts) != 3:
+      raise ValueError(f"grid {spec!r} must read JOINT.GAIN=START:STOP:POINTS, e.g. J1.Kp=0:1000:41")
+    j, k = _gain_slot(name.strip(), joints)
+    try:
+      lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+      raise ValueError(f"grid {spec!r}: START and STOP must be numbers, POINTS an integer") from None
+    if n < 1:
+      raise ValueError(f"grid {spec!r} has no points (POINTS = {n}, must be >= 1)")
+    check_size(n, f"grid {spec!r}")
+    for v in (lo, hi):
+      if not S.GAIN_LOW[k] <= v <= S.GAIN_HIGH[k]:
+        raise ValueError(f"grid {spec!r}: {name} = {v:g} is outside its range "
+                         f"[{S.GAIN_LOW[k]:g}, {S.GAIN_HIGH[k]:g}]")
+    if any(a[:2] == (j, k) for a in axes):
+      raise ValueError(f"grid names {name} twice")
+    axes.append((j, k, np.linspace(lo, hi, n)))
+  if not axes:
+    raise ValueError("a grid needs at least one JOINT.GAIN=START:STOP:POINTS")
+  check_size(int(np.prod([float(len(a[2])) for a in axes])), f"the grid {' '.join(specs)}")
+  mesh = np.meshgrid(*[a[2] for a in axes], indexing="ij")
+  out = np.repeat(base[None], mesh[0].size, axis=0)
+  for (j, k, _), m in zip(axes, mesh):
+    out[:, j, k] = m.reshape(-1)
+  return out
+
+
+def sobol_design(n: int, joints, seed: int = 0) -> np.ndarray:
+  """`n` scrambled Sobol points over every gain range of the swept joints, `[n, J, 3]`."""
+  joints = G.check_joints(joints)
+  if n < 1:
+    raise ValueError(f"--samples must be >= 1, got {n}")
+  check_size(n, f"--samples {n}")
+  from scipy.stats import qmc  # 0.5 s to import: only when a Sobol design is asked for
+  u = qmc.Sobol(d=3 * len(joints), scramble=True, seed=seed).random(n)
+  lo, hi = np.tile(S.GAIN_LOW, len(joints)), np.tile(S.GAIN_HIGH, len(joints))
+  return (lo + (hi - lo) * u).reshape(n, len(joints), 3)
+
+
+def read_gains_csv(path, joints) -> np.ndarray:
+  """Gain sets from a CSV with the columns `J1.Kp, J1.Ki, J1.Kd, ...` of every swept joint."""
+  joints = G.check_joints(joints)
+  path = Path(path)
+  if not path.is_file():
+    raise FileNotFoundError(f"gains CSV {str(path)!r} does not exist")
+  with open(path, newline="") as f:
+    reader = csv.DictReader(f)
+    missing = [c for c in gain_columns(joints) if c not in (reader.fieldnames or [])]
+    if missing:
+      raise ValueError(f"gains CSV {str(path)!r} lacks the columns {', '.join(missing)}")
+    rows = []
+    for line, r in enumerate(reader, start=2):
+      cells = [r.get(c) for c in gain_columns(joints)]
+      try:
+        rows.append([float(v) for v in cells])
+      except (TypeError, ValueError):
+        raise ValueError(f"gains CSV {str(path)!r}, line {line}: {', '.join(gain_columns(joints))} "
+                         f"must all be numbers, got {cells}") from None
+      check_size(len(rows), f"gains CSV {str(path)!r}")
+  if not rows:
+    raise ValueError(f"gains CSV {str(path)!r} has no rows")
+  return G.check_gains(np.array(rows).reshape(len(rows), len(joints), 3), joints)
+
+
+def design_rows(apples: np.ndarray, gains: np.ndarray, start: int, stop: int):
+  """`(apple_index [n], gain_index [n])` of rows start .. stop-1."""
+  r = np.arange(start, stop)
+  return r // len(gains), r % len(gains)
+
+
+def process_block(total: int, index: int, count: int) -> tuple[int, int]:
+  """Rows `[start, stop)` of process `index` of `count` (contiguous, sizes differ by at most 1)."""
+  if not 0 <= index < count:
+    raise ValueError(f"process index {index} must be in [0, {count})")
+  return index * total // count, (index + 1) * total // count
+
+
+@dataclasses.dataclass(frozen=True)
+class Existing:
+  """What an output CSV already holds: `rows` complete rows of this sweep in its first `keep`
+  bytes (anything after is a torn last line), written with line ending `eol`."""
+
+  rows: int = 0
+  keep: int = 0
+  size: int = 0
+  eol: str = "\r\n"  # csv.writer's default
+
+
+def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int | None = None
+                   ) -> Existing:
+  """Checks, without changing a byte, that `path` holds this sweep's rows first, first+1, ...
+  (a torn last line is allowed); refuses any other file."""
+  if not path.exists():
+    return Existing()
+  if not path.is_file():
+    raise ValueError(f"--out {str(path)!r} is not a file")
+  raw = path.read_bytes()
+  header = ",".join(columns(joints))
+  keep = raw.rfind(b"\n") + 1  # complete lines end at a newline
+  if keep == 0:  # no complete line: empty, or our own torn header, or someone else's file
+    if header.encode().startswith(raw.rstrip(b"\r")):
+      return Existing(size=len(raw))
+    raise ValueError(f"{str(path)!r} is not a sweep CSV (its first line is not this sweep's header); "
+                     f"choose another --out")
+  eol = line_ending(raw)
+  try:
+    lines = raw[:keep].decode().splitlines()
+  except UnicodeDecodeError:
+    raise ValueError(f"{str(path)!r} is not a sweep CSV (not text); choose another --out") from None
+  if lines[0] != header:
+    raise ValueError(f"{str(path)!r} holds another sweep's rows (columns {lines[0][:80]!r}); "
+                     f"choose another --out")
+  n = len(lines) - 1
+  last = len(apples) * len(gains) if last is None else last
+  if n > last - first:
+    raise ValueError(f"{str(path)!r} holds {n} rows, more than this sweep's {last - first}")
+  if n:
+    width = len(columns(joints))
+    try:
+      data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    except ValueError:
+      data = None
+    if data is None or data.shape != (n, width):
+      raise ValueError(f"{str(path)!r} has rows that are not {width} numbers; choose another --out")
+    a, g = design_rows(apples, gains, first, first + n)
+    want = np.concatenate([apples[a], gains[g].reshape(n, -1)], axis=1)
+    if not np.allclose(data[:, :want.shape[1]], want, rtol=1e-12, atol=1e-12):
+      raise ValueError(f"{str(path)!r} holds another sweep's rows (apples or gains differ); "
+                       f"choose another --out")
+  return Existing(rows=n, keep=keep, size=len(raw), eol=eol.decode())
+
+
+def check_sweep(apples, gains, joints, out, block: tuple[int, int] | None = None
+                ) -> tuple[np.ndarray, int]:
+  """All validation of a sweep, before any simulation; reads `out`, never writes it.
+  Returns (apples [A, 3], rows done).
+
+  `block`: this process's rows `[start, stop)` of a multi-process sweep (default: all rows)."""
+  apples, _, existing = _check(apples, gains, joints, out, block)
+  return apples, existing.rows
+
+
+def _check(apples, gains, joints, out, block):
+  apples = kinematics.check_apples(apples)
+  kinematics.inverse_kinematics(apples)
+  G.check_gains(gains, joints)
+  check_size(len(apples) * len(gains), "the sweep")
+  out = Path(out)
+  if not out.parent.is_dir():
+    raise FileNotFoundError(f"directory {str(out.parent)!r} does not exist")
+  first, last = block or (0, len(apples) * len(gains))
+  return apples, out, _existing_rows(out, tuple(joints), apples, gains, first, last)
+
+
+def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectorySettings(),
+              chunk: int | None = None, progress: bool = True,
+              block: tuple[int, int] | None = None) -> dict:
+  """Evaluates every (apple, gain set) row of `block` (default: all) not yet in `out`, streaming
+  rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
+  was checked to be this sweep's; rows keep the file's line ending.
+
+  Returns `{"rows": rows of the block, "new_rows": evaluated now, "wall_s": s, "rows_per_s": ...}`.
+  """
+  from pidtune.sim.trajectory import plan
+
+  joints = G.check_joints(joints)
+  gains = np.asarray(gains, np.float64)
+  apples, out, existing = _check(apples, gains, joints, out, block)
+  done = existing.rows
+  first, last = block or (0, len(apples) * len(gains))
+  chunk = chunk or simulator.sim.chunk_size
+  if chunk < 1:
+    raise ValueError(f"chunk must be >= 1, got {chunk}")
+  from tqdm import tqdm
+
+  traj = plan(simulator.arm, apples, traj_settings, simulator.sim.ctrl_dt) if first + done < last else None
+  if existing.size > existing.keep:  # the torn tail of an interrupted write
+    os.truncate(out, existing.keep)
+  t0 = time.perf_counter()
+  bar = tqdm(total=last - first, initial=done, unit="row", desc="sweep", disable=not progress)
+  with open(out, "a", newline="") as f:
+    w = csv.writer(f, lineterminator=existing.eol)
+    if existing.keep == 0:
+      w.writerow(columns(joints))
+    for start in range(first + done, last, chunk):
+      stop = min(start + chunk, last)
+      a, g = design_rows(apples, gains, start, stop)
+      res = simulator.rollout(gains[g], traj.take(a), joints)
+      for i in range(stop - start):
+        w.writerow([*map(repr, apples[a[i]].tolist()), *map(repr, gains[g[i]].reshape(-1).tolist()),
+                    repr(float(res.reward[i])), int(res.crashed[i]),
+                    *map(repr, res.joint_error[i].astype(float).tolist())])
+      f.flush()
+      bar.update(stop - start)
+  bar.close()
+  wall = time.perf_counter() - t0
+  new = last - first - done
+  return {"rows": last - first, "new_rows": new, "wall_s": wall,
+          "rows_per_s": new / wall if wall > 0 else None}
+
+
+def load(out, joints) -> dict[str, np.ndarray]:
+  """A sweep CSV as arrays: apples `[R, 3]`, gains `[R, J, 3]`, reward, crashed, error `[R, J]`."""
+  d = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
+  J = len(joints)
+  return {"apples": d[:, :3], "gains": d[:, 3:3 + 3 * J].reshape(-1, J, 3), "reward": d[:, 3 + 3 * J],
+          "crashed": d[:, 4 + 3 * J].astype(bool), "error": d[:, 5 + 3 * J:]}
+
+
+def best_per_apple(data: dict, joints) -> list[dict]:
+  """The best non-crashed gain set of each apple, apples in the order the sweep first met them."""
+  uniq, first, inverse = np.unique(data["apples"], axis=0, return_index=True, return_inverse=True)
+  inverse = inverse.reshape(-1)
+  out = []
+  for u in np.argsort(first):
+    rows = np.flatnonzero(inverse == u)
+    ok = rows[~data["crashed"][rows]]
+    entry = {"apple": uniq[u].tolist(), "rows": int(rows.size), "crashed": int(rows.size - ok.size)}
+    if ok.size:
+      b = ok[np.argmax(data["reward"][ok])]
+      entry.update(gains=G.as_dict(data["gains"][b], joints), reward=float(data["reward"][b]),
+                   joint_error={j: float(e) for j, e in zip(joints, data["error"][b])})
+    out.append(entry)
+  return out
+
+
+def write_best(out, data: dict, joints) -> Path:
+  """`OUT.best.json` from the sweep's rows (`load(out, joints)`)."""
+  return write_json(Path(str(out) + ".best.json"), best_per_apple(data, joints))

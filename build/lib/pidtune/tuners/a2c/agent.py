@@ -1,0 +1,104 @@
+"""The actor-critic of thesis 4.3-4.4 in Flax NNX: networks, the squashed Gaussian policy, losses.
+
+Actor: MLP 3 -> 256 -> 256 -> 2G (a mean and a spread per tuned gain, G = 3 per tuned joint).
+Critic: MLP 3 -> 256 -> 256 -> 1. Input: the apple scaled to [-1, 1] over the workspace.
+
+Policy: x ~ N(mu, sigma) per gain, gain = low + (high - low) * sigmoid(x). The action the
+log-probability refers to is x, the sample actually drawn: log pi(x | s) = sum log N(x; mu, sigma).
+(The sigmoid's Jacobian depends on x alone, not on the parameters, so it would add nothing to
+the policy gradient.)
+
+One-step A2C (thesis Algorithm 1), averaged over a batch of B (apple, sample) pairs:
+    delta = r - V(s)
+    critic loss = mean(delta^2)
+    actor loss  = mean(-log pi(x | s) * stop_gradient(delta))
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import nnx
+
+from pidtune import settings as S
+
+LOG_SQRT_2PI = 0.5 * jnp.log(2 * jnp.pi)
+SIGMA_MIN = 1e-3  # keeps log pi finite when the spread collapses
+
+
+class MLP(nnx.Module):
+  def __init__(self, din: int, dout: int, hidden: int, rngs: nnx.Rngs):
+    self.l1 = nnx.Linear(din, hidden, rngs=rngs)
+    self.l2 = nnx.Linear(hidden, hidden, rngs=rngs)
+    self.l3 = nnx.Linear(hidden, dout, rngs=rngs)
+
+  def __call__(self, x):
+    return self.l3(nnx.relu(self.l2(nnx.relu(self.l1(x)))))
+
+
+class Actor(nnx.Module):
+  """`s [..., 3] -> (mu [..., G], sigma [..., G])` in the pre-squash space."""
+
+  def __init__(self, n_gains: int, rngs: nnx.Rngs, hidden: int = 256, init_mean=None,
+               init_sigma: float = 0.5):
+    self.n_gains = n_gains
+    self.net = MLP(3, 2 * n_gains, hidden, rngs)
+    # Start every apple at the same policy: zero last-layer weights, bias = the initial mean and
+    # the spread's inverse softplus. (Small weights keep the state dependence learnable.)
+    self.net.l3.kernel[...] = self.net.l3.kernel[...] * 1e-2
+    mean0 = jnp.zeros(n_gains) if init_mean is None else jnp.asarray(init_mean, jnp.float32)
+    sig0 = jnp.full(n_gains, jnp.log(jnp.expm1(init_sigma - SIGMA_MIN)))
+    self.net.l3.bias[...] = jnp.concatenate([mean0, sig0])
+
+  def __call__(self, s):
+    out = self.net(s)
+    mu, raw = out[..., : self.n_gains], out[..., self.n_gains:]
+    return mu, jax.nn.softplus(raw) + SIGMA_MIN
+
+
+class Critic(nnx.Module):
+  """`s [..., 3] -> V(s) [...]`."""
+
+  def __init__(self, rngs: nnx.Rngs, hidden: int = 256):
+    self.net = MLP(3, 1, hidden, rngs)
+
+  def __call__(self, s):
+    return self.net(s)[..., 0]
+
+
+def scale_apples(apples):
+  """`[..., 3]` metres -> [-1, 1] over the thesis workspace."""
+  lo, hi = jnp.asarray(S.WORKSPACE_LOW), jnp.asarray(S.WORKSPACE_HIGH)
+  return (2 * (apples - lo) / (hi - lo) - 1).astype(jnp.float32)
+
+
+def gain_bounds(n_joints: int):
+  """`(low [G], high [G])` for G = 3 * n_joints, in (Kp, Ki, Kd) order per joint."""
+  return (jnp.tile(jnp.asarray(S.GAIN_LOW, jnp.float32), n_joints),
+          jnp.tile(jnp.asarray(S.GAIN_HIGH, jnp.float32), n_joints))
+
+
+def squash(x, low, high):
+  """Pre-squash sample `[..., G]` -> gains in [low, high]."""
+  return low + (high - low) * jax.nn.sigmoid(x)
+
+
+def unsquash(gains, low, high):
+  """Gains -> pre-squash value (the inverse of `squash`), for choosing an initial policy."""
+  p = jnp.clip((jnp.asarray(gains) - low) / (high - low), 1e-4, 1 - 1e-4)
+  return jnp.log(p) - jnp.log1p(-p)
+
+
+def log_prob(x, mu, sigma):
+  """`sum_G log N(x; mu, sigma)` -> `[...]`."""
+  z = (x - mu) / sigma
+  return jnp.sum(-0.5 * z**2 - jnp.log(sigma) - LOG_SQRT_2PI, axis=-1)
+
+
+def losses(actor: Actor, critic: Critic, s, x, r):
+  """`(actor_loss, critic_loss, delta [B])` for states s `[B, 3]`, samples x `[B, G]`, rewards r `[B]`."""
+  mu, sigma = actor(s)
+  delta = r - critic(s)
+  actor_loss = jnp.mean(-log_prob(x, mu, sigma) * jax.lax.stop_gradient(delta))
+  critic_loss = jnp.mean(delta**2)
+  return actor_loss, critic_loss, delta

@@ -1,0 +1,156 @@
+"""Batched one-step A2C: the whole update -- sample B gain sets, roll them out, step both
+optimisers -- is one jitted function, and `Trainer.run` scans K of them between logging points."""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import nnx, struct
+
+from pidtune.tuners.a2c import agent as A
+from pidtune.run.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
+
+# reward_fn(data, gains [B, J, 3], idx [B]) -> (reward [B], crashed [B]); data is a pytree of arrays.
+RewardFn = Callable[[Any, jnp.ndarray, jnp.ndarray], tuple[jnp.ndarray, jnp.ndarray]]
+
+
+@struct.dataclass
+class TrainState:
+  actor: Any  # nnx.State of the actor's Params
+  critic: Any
+  actor_opt: Any
+  critic_opt: Any
+  key: jax.Array
+  step: jnp.ndarray  # updates done
+  skipped: jnp.ndarray  # updates skipped for a non-finite loss or gradient
+
+
+@struct.dataclass
+class UpdateMetrics:
+  """One row per update; `[K, ...]` after `Trainer.run`."""
+
+  reward_mean: jnp.ndarray
+  reward_max: jnp.ndarray
+  crash_rate: jnp.ndarray
+  skipped: jnp.ndarray
+  actor_loss: jnp.ndarray
+  critic_loss: jnp.ndarray
+  policy_gains: jnp.ndarray  # [J, 3] squash(mu) averaged over the batch
+  gains: jnp.ndarray  # [B, J, 3] the samples
+  reward: jnp.ndarray  # [B]
+  crashed: jnp.ndarray  # [B]
+  idx: jnp.ndarray  # [B] apple indices
+
+
+def _optimizer(lr: float, clip: float) -> optax.GradientTransformation:
+  # apply_if_finite: an update whose gradient has a NaN/inf is dropped (thesis 5.2.2), never applied.
+  return optax.apply_if_finite(optax.chain(optax.clip_by_global_norm(clip), optax.adam(lr)),
+                               max_consecutive_errors=1_000_000)
+
+
+def _finite(tree) -> jnp.ndarray:
+  return jnp.all(jnp.array([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree)]))
+
+
+class Trainer:
+  """Owns the network definitions and the jitted update; all mutable state is a `TrainState`."""
+
+  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray):
+    settings.validate()
+    self.settings = settings
+    self.reward_fn = reward_fn
+    self.n_joints = len(settings.joints)
+    self.n_gains = 3 * self.n_joints
+    self.low, self.high = A.gain_bounds(self.n_joints)
+    self.states = A.scale_apples(jnp.asarray(apples, jnp.float32))  # [N, 3]
+    self.tx_actor = _optimizer(settings.lr_actor, settings.clip_norm)
+    self.tx_critic = _optimizer(settings.lr_critic, settings.clip_norm)
+    actor, critic = self._modules(jax.random.key(settings.seed))
+    self.actor_def, _ = nnx.split(actor)
+    self.critic_def, _ = nnx.split(critic)
+    self.run = jax.jit(self._run)
+    self.policy_mean = jax.jit(self._policy_mean)
+
+  def _modules(self, key):
+    k_actor, k_critic = jax.random.split(key)
+    s = self.settings
+    init_mean = None if s.init_gains is None else A.unsquash(
+        jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high)
+    actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma)
+    critic = A.Critic(nnx.Rngs(k_critic), s.hidden)
+    return actor, critic
+
+  def init(self) -> TrainState:
+    key = jax.random.key(self.settings.seed)
+    actor, critic = self._modules(key)
+    a, c = nnx.state(actor), nnx.state(critic)
+    return TrainState(actor=a, critic=c, actor_opt=self.tx_actor.init(a),
+                      critic_opt=self.tx_critic.init(c), key=jax.random.fold_in(key, 1),
+                      step=jnp.array(0), skipped=jnp.array(0))
+
+  def _policy_mean(self, state: TrainState, apples):
+    """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
+    mu, _ = nnx.merge(self.actor_def, state.actor)(A.scale_apples(apples))
+    return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
+
+  def _update(self, data, state: TrainState, idx):
+    key, k_eps = jax.random.split(state.key)
+    s = self.states[idx]
+    mu, sigma = nnx.merge(self.actor_def, state.actor)(s)
+    x = jax.lax.stop_gradient(mu + sigma * jax.random.normal(k_eps, mu.shape))
+    gains = A.squash(x, self.low, self.high).reshape(-1, self.n_joints, 3)
+    reward, crashed = self.reward_fn(data, gains, idx)
+
+    def loss(actor_p, critic_p):
+      # delta is stop-gradient in the actor loss, so d(sum)/d(actor) is the actor loss's gradient
+      # and d(sum)/d(critic) the critic loss's: one pass gives both.
+      a, c, _ = A.losses(nnx.merge(self.actor_def, actor_p), nnx.merge(self.critic_def, critic_p),
+                         s, x, reward)
+      return a + c, (a, c)
+
+    (_, (la, lc)), (ga, gc) = jax.value_and_grad(loss, argnums=(0, 1), has_aux=True)(
+        state.actor, state.critic)
+    ua, actor_opt = self.tx_actor.update(ga, state.actor_opt, state.actor)
+    uc, critic_opt = self.tx_critic.update(gc, state.critic_opt, state.critic)
+    ok = _finite((la, lc, ga, gc))
+    skipped = state.skipped + (~ok).astype(jnp.int32)
+    new = TrainState(actor=optax.apply_updates(state.actor, ua),
+                     critic=optax.apply_updates(state.critic, uc),
+                     actor_opt=actor_opt, critic_opt=critic_opt, key=key,
+                     step=state.step + 1, skipped=skipped)
+    metrics = UpdateMetrics(
+        reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
+        skipped=skipped, actor_loss=la, critic_loss=lc,
+        policy_gains=A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3).mean(0),
+        gains=gains, reward=reward, crashed=crashed, idx=idx)
+    return new, metrics
+
+  def _run(self, state: TrainState, data, idx_block):
+    """K updates: idx_block `[K, B]` apple indices. Returns the state and `UpdateMetrics [K, ...]`."""
+    return jax.lax.scan(lambda st, idx: self._update(data, st, idx), state, idx_block)
+
+
+def schedule(n_apples: int, batch: int, start: int, count: int, seed: int) -> np.ndarray:
+  """Apple indices `[count, batch]` for updates start .. start+count-1.
+
+  The training set is walked in epochs, each a fresh permutation (seeded by (seed, epoch)), so
+  the schedule of an update depends on its number alone: a resumed run sees the same apples.
+  """
+  per_update = np.empty((count, batch), dtype=np.int32)
+  for u in range(count):
+    for b in range(batch):
+      k = (start + u) * batch + b
+      epoch, pos = divmod(k, n_apples)
+      perm = _perm(n_apples, seed, epoch)
+      per_update[u, b] = perm[pos]
+  return per_update
+
+
+@functools.lru_cache(maxsize=64)
+def _perm(n: int, seed: int, epoch: int) -> np.ndarray:
+  return np.random.default_rng([seed, epoch]).permutation(n)

@@ -1,0 +1,87 @@
+"""Shared main of the experiment scripts: parse and check everything, then train and write results.
+
+Order, so that a bad input costs nothing: parse the flags (standard library), build and validate
+the run's settings, check the run directory (new: absent or empty; resumed: its settings.json and
+its kind), and only then import JAX and build the simulator. Every refusal is one line
+`pidtune: error: ...` with exit status 2, and nothing is created.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+
+from pidtune import cliargs
+
+
+def use_all_cpu_cores() -> None:
+  """Gives XLA one host device per core, so the batch can be sharded over them.
+
+  Must run before JAX is imported; entry points call it first thing (the package never sets it)."""
+  if "jax" in sys.modules:
+    return
+  flag = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
+  if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + flag).strip()
+
+
+#: Flags that still apply to a resumed run (everything else comes from its settings.json).
+_RESUME_FLAGS = ("resume", "no_progress")
+
+
+def parse(cli_cls, argv=None, description: str | None = None, prog: str | None = None):
+  p = cliargs.Parser(prog=prog, description=description,
+                     formatter_class=cliargs.argparse.RawDescriptionHelpFormatter)
+  cliargs.add_dataclass(p, cli_cls)
+  return cliargs.from_namespace(cli_cls, p.parse_args(argv))
+
+
+def prepare(cli, to_config, kind: str):
+  """`(RunConfig, run_dir, resume)` after every check that needs no JAX; raises ValueError /
+  FileExistsError / FileNotFoundError with the one-line reason."""
+  from pidtune.run.config import check_new_run_dir, default_run_dir, load_settings
+
+  if cli.resume is not None:
+    given = [f.name for f in dataclasses.fields(cli) if f.name not in _RESUME_FLAGS
+             and getattr(cli, f.name) != f.default]
+    if given:
+      flags = ", ".join("--" + g.replace("_", "-") for g in given)
+      raise ValueError(f"--resume continues a run with its own settings; drop {flags}")
+    return load_settings(cli.resume, kind), cli.resume, True
+  cfg = to_config(cli)
+  cfg.validate()
+  if cfg.kind != kind:  # pragma: no cover - a preset of the wrong kind is a programming error
+    raise AssertionError(f"{cfg.experiment} is not a {kind} experiment")
+  return cfg, check_new_run_dir(cli.run_dir or default_run_dir(cfg.experiment)), False
+
+
+def main(cli_cls, to_config, kind: str, argv=None, description: str | None = None) -> int:
+  """Runs one experiment script; returns its exit status."""
+  from pidtune.files import InputError
+
+  use_all_cpu_cores()
+  cli = parse(cli_cls, argv, description, prog=f"{kind}.py")
+  try:
+    cfg, run_dir, resume = prepare(cli, to_config, kind)
+  except (ValueError, FileExistsError, FileNotFoundError) as err:
+    cliargs.fail(err)
+
+  from pidtune.cache import enable_compilation_cache
+  from pidtune.run.experiment import Run
+
+  enable_compilation_cache()
+  try:
+    run = Run(cfg, run_dir, resume=resume)
+  except (InputError, FileExistsError, FileNotFoundError) as err:
+    cliargs.fail(err)
+  print(f"run directory: {run.dir}", flush=True)
+  run.train(progress=not cli.no_progress)
+  result = run.finish()
+  summary = {k: result[k] for k in ("baseline", "policy", "best_sample", "wall_s", "crash_rate",
+                                    "skipped_updates") if k in result}
+  if "test_improved" in result:
+    summary["test_improved"] = f"{result['test_improved']} / {result['test_total']}"
+  print(json.dumps(summary, indent=2))
+  return 0

@@ -1,0 +1,87 @@
+"""Plain numpy + C MuJoCo implementation of the closed loop: the oracle for tests and the CPU
+baseline of the benchmark. Written without JAX, step by step: it shares with `pidtune.rollout`
+only the model file, the settings and the law of `pidtune.law` (tested on its own against a
+plain Python loop), so a parity test checks MJX's physics and the rollout's plumbing."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from pidtune import settings as S
+
+from pidtune.sim import law
+from pidtune.robots.arm import Arm
+from pidtune.sim.plant import PlantParams, apply_mujoco
+
+
+def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
+                v_cmd: np.ndarray, params: PlantParams | None = None, q_noise: np.ndarray | None = None,
+                w: np.ndarray | None = None, mask: np.ndarray | None = None) -> dict[str, np.ndarray]:
+  """One rollout with `mujoco.mj_step`: gains_all `[J_all, 3]`, q_cmd/v_cmd `[T, J_all]`.
+
+  `params`: one rollout's `PlantParams` (unbatched), applied to a copy of the model as
+  `pidtune.plant` does for MJX; `q_noise [T, J_all]`: the encoder noise added to the measured
+  position at each step (draw it as the MJX rollout does to compare them); `w`, `mask` `[T]`:
+  trapezoid weights and the motion mask for the error integral (default: every step, w = dt).
+
+  Returns the measured q `[T, J_all]` before each control step, qpos `[T, nq]` after it,
+  `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash).
+  """
+  m = arm.model if params is None else apply_mujoco(arm.model, params)
+  d = mujoco.MjData(m)
+  mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+  mujoco.mj_forward(m, d)
+  i_clamp = sim.pid.clamp_array()
+  J = len(arm.qpos_adr)
+  fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
+  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
+  T = q_cmd.shape[0]
+  w = np.full(T, sim.ctrl_dt) if w is None else w
+  mask = np.ones(T, bool) if mask is None else mask
+  i_term, crashed, err = np.zeros(J), False, np.zeros(J)
+  qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
+  for k in range(T):
+    q, v = d.qpos[arm.qpos_adr].copy(), d.qvel[arm.dof_adr].copy()
+    q_meas = q if q_noise is None else q + q_noise[k]
+    u, i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q_meas, v, q_cmd[k],
+                        v_cmd[k], sim.ctrl_dt)
+    d.ctrl[arm.act_id] = u
+    d.qfrc_applied[:] = 0.0
+    d.qfrc_applied[arm.dof_adr] = law.friction(np, fric, v, sim.friction_velocity)
+    for _ in range(sim.substeps):
+      mujoco.mj_step(m, d)
+    crashed = crashed | bool(law.crash(np, q, q_cmd[k], lo, hi, sim.crash_error) & mask[k])
+    err = law.accumulate(np, err, np.array(crashed), np.array(mask[k]), np.array(w[k]), q, q_cmd[k])
+    qs[k], qpos[k] = q, d.qpos
+  return {"q": qs, "qpos": qpos, "crashed": crashed, "joint_error": err}
+
+
+def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
+                      v_cmd: np.ndarray, nthread: int = 0) -> np.ndarray:
+  """The same closed loop for B arms with `mujoco.batch` (C threads, GIL released per step).
+
+  gains_all `[B, J_all, 3]`, q_cmd / v_cmd `[B, T, J_all]`. Returns q `[B, T, J_all]` read before
+  each control step. Bit-identical to `closed_loop` per arm (mujoco.batch's own guarantee).
+  """
+  import mujoco.batch
+
+  B, T, _ = q_cmd.shape
+  m = arm.model
+  batch = mujoco.batch.Batch(m, nsim=B, nthread=nthread)
+  batch.reset(keyframe=m.key("home").id)
+  qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
+  ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
+  i_clamp = sim.pid.clamp_array()
+  i_term = np.zeros((B, len(arm.qpos_adr)))
+  qs = np.empty((B, T, len(arm.qpos_adr)))
+  for k in range(T):
+    q, v = qpos[:, arm.qpos_adr], qvel[:, arm.dof_adr]
+    ctrl[:, arm.act_id], i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q, v,
+                                            q_cmd[:, k], v_cmd[:, k], sim.ctrl_dt)
+    f = np.zeros_like(qfrc)
+    f[:, arm.dof_adr] = law.friction(np, arm.friction, v, sim.friction_velocity)
+    qfrc[:] = f
+    qs[:, k] = q
+    batch.step(nstep=sim.substeps)
+  return qs

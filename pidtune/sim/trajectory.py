@@ -1,0 +1,158 @@
+"""Home -> apple -> hold -> home joint trajectories, planned once with Ruckig (host side).
+
+Ruckig's free version has no intermediate waypoints, so the motion is two time-optimal,
+time-synchronised segments (rest to rest, jerk limited) with a hold between them. Sampling is
+vectorised: each segment's per-joint seven-phase jerk profile (`Trajectory.profiles`) is evaluated
+in closed form at all sample times at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import ruckig
+
+from pidtune import settings as S
+
+from pidtune.robots.apple_arm import kinematics
+from pidtune.robots.arm import Arm
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectories:
+  """A batch of commanded motions sampled at the control step, padded to a common length.
+
+  Attributes:
+    t: `[T]` s, sample times `k * ctrl_dt`.
+    q_cmd: `[N, T, J_all]` commanded positions (rad or m), held at home after the motion ends.
+    v_cmd: `[N, T, J_all]` commanded velocities, zero after the motion ends.
+    mask: `[N, T]` bool, True on samples 0 .. ceil(duration / ctrl_dt), the motion itself.
+    duration: `[N]` s, length of each motion.
+    apples: `[N, 3]` the apples they go to.
+    targets: `[N, J_all]` the joint targets at the apple.
+  """
+
+  t: np.ndarray
+  q_cmd: np.ndarray
+  v_cmd: np.ndarray
+  mask: np.ndarray
+  duration: np.ndarray
+  apples: np.ndarray
+  targets: np.ndarray
+
+  @property
+  def dt(self) -> float:
+    return float(self.t[1] - self.t[0])
+
+  def __len__(self) -> int:
+    return self.q_cmd.shape[0]
+
+  def head(self, steps: int) -> "Trajectories":
+    """The first `steps` control steps of every motion (a fixed horizon)."""
+    s = min(steps, self.q_cmd.shape[1])
+    return dataclasses.replace(self, t=self.t[:s], q_cmd=self.q_cmd[:, :s], v_cmd=self.v_cmd[:, :s],
+                               mask=self.mask[:, :s])
+
+  def take(self, idx) -> "Trajectories":
+    """The trajectories at `idx` (an int array), keeping the common length."""
+    idx = np.asarray(idx)
+    return dataclasses.replace(
+        self, q_cmd=self.q_cmd[idx], v_cmd=self.v_cmd[idx], mask=self.mask[idx],
+        duration=self.duration[idx], apples=self.apples[idx], targets=self.targets[idx])
+
+
+def _limits(values, name: str, n: int) -> list[float]:
+  # Ruckig accepts a list of the wrong length without complaint: check here.
+  v = np.asarray(values, dtype=np.float64)
+  if v.shape != (n,):
+    raise ValueError(f"TrajectorySettings.{name} must have {n} entries (one per joint in "
+                     f"{', '.join(S.CONTROLLED)}), got {v.shape[0] if v.ndim else 'a scalar'}")
+  if not np.all(np.isfinite(v)) or np.any(v <= 0):
+    raise ValueError(f"TrajectorySettings.{name} must be finite and > 0, got {v.tolist()}")
+  return v.tolist()
+
+
+def _segment(start, goal, lim) -> ruckig.Trajectory:
+  n = len(start)
+  inp = ruckig.InputParameter(n)
+  inp.current_position, inp.target_position = list(start), list(goal)
+  inp.current_velocity = inp.current_acceleration = [0.0] * n
+  inp.target_velocity = inp.target_acceleration = [0.0] * n
+  inp.max_velocity, inp.max_acceleration, inp.max_jerk = lim
+  traj = ruckig.Trajectory(n)
+  result = ruckig.Ruckig(n).calculate(inp, traj)
+  if result != ruckig.Result.Working:
+    raise RuntimeError(f"Ruckig failed ({result}) from {list(start)} to {list(goal)}")
+  return traj
+
+
+def _sample(traj: ruckig.Trajectory, t: np.ndarray):
+  """Positions, velocities `[len(t), n]` of a rest-to-rest Ruckig trajectory at times `t`."""
+  n = traj.degrees_of_freedom
+  q, v = np.empty((t.size, n)), np.empty((t.size, n))
+  for k, prof in enumerate(traj.profiles[0]):
+    assert prof.brake.duration == 0 and prof.accel.duration == 0  # we start at rest within limits
+    edges = np.concatenate([[0.0], np.cumsum(prof.t)])
+    ph = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, 6)
+    tau = np.clip(t - edges[ph], 0.0, np.asarray(prof.t)[ph])
+    p0, v0, a0, j = (np.asarray(x)[ph] for x in (prof.p, prof.v, prof.a, prof.j))
+    q[:, k] = p0 + tau * (v0 + tau * (a0 / 2 + tau * j / 6))
+    v[:, k] = v0 + tau * (a0 + tau * j / 2)
+    done = t >= edges[-1]
+    q[done, k], v[done, k] = prof.pf, prof.vf
+  return q, v
+
+
+def joint_targets(arm: Arm, apples) -> np.ndarray:
+  """`[N, J_all]` joint targets: IK for rail/J1/J2/wrist, home for the gripper joints."""
+  ik = kinematics.inverse_kinematics(apples)
+  tgt = np.repeat(arm.home[None], ik.shape[0], axis=0)
+  for col, name in enumerate(("rail", "J1", "J2", "wrist")):
+    tgt[:, arm.index(name)] = ik[:, col]
+  for i, q in enumerate(tgt):
+    lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
+    bad = np.flatnonzero((q < lo) | (q > hi))
+    if bad.size:
+      j = bad[0]
+      raise ValueError(f"apple {i}: joint {S.CONTROLLED[j]} target {q[j]:.4f} is outside its "
+                       f"range [{lo[j]:g}, {hi[j]:g}]")
+  return tgt
+
+
+def plan(arm: Arm, apples, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
+         ctrl_dt: float = S.SimSettings.ctrl_dt) -> Trajectories:
+  """Plans and samples home -> apple -> hold -> home for each apple.
+
+  Args:
+    arm: the loaded arm.
+    apples: `[N, 3]` (or `[3]`) apple positions in metres.
+    traj_settings: Ruckig limits and the hold time.
+    ctrl_dt: s, sampling period (the PID period).
+
+  Returns:
+    `Trajectories` with `T = ceil(max duration / ctrl_dt) + 1` samples.
+  """
+  n = len(S.CONTROLLED)
+  lim = tuple(_limits(getattr(traj_settings, f), f, n)
+              for f in ("max_velocity", "max_acceleration", "max_jerk"))
+  if not traj_settings.grasp_time >= 0 or not traj_settings.settle_time >= 0:
+    raise ValueError("grasp_time and settle_time must be >= 0")
+  targets = joint_targets(arm, apples)
+  home = arm.home
+  segs = [(_segment(home, g, lim), _segment(g, home, lim)) for g in targets]
+  durations = np.array([a.duration + traj_settings.grasp_time + b.duration + traj_settings.settle_time
+                        for a, b in segs])
+  T = int(np.ceil(durations.max() / ctrl_dt - 1e-9)) + 1
+  t = np.arange(T) * ctrl_dt
+  q_cmd = np.empty((len(segs), T, n))
+  v_cmd = np.empty((len(segs), T, n))
+  for i, (out, back) in enumerate(segs):
+    t_back = out.duration + traj_settings.grasp_time
+    first = t < t_back
+    q_cmd[i, first], v_cmd[i, first] = _sample(out, t[first])
+    q_cmd[i, ~first], v_cmd[i, ~first] = _sample(back, t[~first] - t_back)
+  # The motion's samples: k = 0 .. ceil(D / dt), the last at or just past its end D.
+  mask = t[None] < durations[:, None] + ctrl_dt - 1e-9
+  return Trajectories(t=t, q_cmd=q_cmd, v_cmd=v_cmd, mask=mask, duration=durations,
+                      apples=kinematics.check_apples(apples), targets=targets)

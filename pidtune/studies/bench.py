@@ -1,0 +1,232 @@
+"""Benchmark stages: batched MJX closed loop against C MuJoCo on the same model and horizon.
+
+Every figure is measured in the run that prints it; ratios are formed within one run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import jax
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from pidtune import gains as G, settings as S
+from pidtune.sim.reference import batch_closed_loop, closed_loop
+from pidtune.sim.rollout import Simulator
+from pidtune.sim.trajectory import Trajectories, plan
+
+
+def peak_rss_mb() -> float:
+  """This process's peak resident memory so far (VmHWM; ru_maxrss would carry the parent's
+  high-water mark into a child across exec)."""
+  try:
+    with open("/proc/self/status") as f:
+      for line in f:
+        if line.startswith("VmHWM:"):
+          return int(line.split()[1]) / 1024
+  except OSError:
+    pass
+  return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def time_call(fn, repeats: int = 1) -> float:
+  """Best wall time of `repeats` calls after one warm-up call."""
+  fn()
+  best = np.inf
+  for _ in range(repeats):
+    t0 = time.perf_counter()
+    fn()
+    best = min(best, time.perf_counter() - t0)
+  return best
+
+
+def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 1) -> list[dict]:
+  rows = []
+  T = traj.q_cmd.shape[1]
+  for B in batches:
+    g = np.repeat(G.baseline()[None], B, axis=0)
+    wall = time_call(lambda: sim.rollout(g, traj), repeats)
+    steps = B * T * sim.substeps
+    rows.append({"B": B, "devices": len(sim.devices), "wall_s": wall, "env_steps_per_s": steps / wall,
+                 "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb()})
+  return rows
+
+
+def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3) -> dict:
+  """Today's rollout (nominal model folded in as a constant) against the same rollout with
+  `PlantParams` as vmapped arguments (nominal values, so the physics is the same), timed in
+  alternation, best of `repeats` each."""
+  from pidtune.sim.plant import PlantParams
+
+  g = np.repeat(G.baseline()[None], B, axis=0)
+  params = PlantParams.nominal(sim.arm.model, len(sim.default_gains))
+  calls = {"constant": lambda: sim.rollout(g, traj), "params": lambda: sim.rollout(g, traj, params=params)}
+  for fn in calls.values():
+    fn()  # compile
+  best = {k: np.inf for k in calls}
+  for _ in range(repeats):
+    for k, fn in calls.items():
+      t0 = time.perf_counter()
+      fn()
+      best[k] = min(best[k], time.perf_counter() - t0)
+  steps = B * traj.q_cmd.shape[1] * sim.substeps
+  return {k: {"B": B, "devices": len(sim.devices), "wall_s": w, "env_steps_per_s": steps / w,
+              "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}
+
+
+def open_loop_controls(sim: Simulator, traj: Trajectories):
+  """ctrl and qfrc_applied `[T, nu + nv]` of the baseline closed loop, and the initial state."""
+  res = sim.rollout(G.baseline(), traj, traces=True)
+  controls = np.concatenate([res.traces.ctrl[0], res.traces.qfrc_applied[0]], axis=-1)
+  controls = np.repeat(controls, sim.substeps, axis=0).astype(np.float64)
+  m = sim.arm.model
+  d = mujoco.MjData(m)
+  d.qpos[:], d.qvel[:] = sim.qpos0, sim.qvel0
+  spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+  state = np.empty(mujoco.mj_stateSize(m, spec))
+  mujoco.mj_getState(m, d, state, spec)
+  return controls, state
+
+
+def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, repeats=1) -> dict:
+  m = sim.arm.model
+  datas = [mujoco.MjData(m) for _ in range(threads)]
+  spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+  init = np.tile(state, (nbatch, 1))
+  ctrl = np.broadcast_to(controls, (nbatch,) + controls.shape)
+  wall = time_call(lambda: mj_rollout.rollout(m, datas, init, ctrl, control_spec=spec), repeats)
+  steps = nbatch * controls.shape[0]
+  return {"threads": threads, "B": nbatch, "wall_s": wall, "env_steps_per_s": steps / wall,
+          "peak_rss_mb": peak_rss_mb()}
+
+
+def python_loop(sim: Simulator, traj: Trajectories) -> dict:
+  gains_all = sim.default_gains.copy()
+  gains_all[[sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
+  t0 = time.perf_counter()
+  closed_loop(sim.arm, sim.sim, gains_all, traj.q_cmd[0], traj.v_cmd[0])
+  wall = time.perf_counter() - t0
+  return {"B": 1, "wall_s": wall, "env_steps_per_s": traj.q_cmd.shape[1] * sim.substeps / wall,
+          "peak_rss_mb": peak_rss_mb()}
+
+
+def mujoco_batch(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) -> dict:
+  """Closed loop on `mujoco.batch`: the PID in numpy over all arms, C steps on `threads` threads."""
+  g = np.repeat(sim.default_gains[None], nbatch, axis=0)
+  g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
+  q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
+  v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
+  t0 = time.perf_counter()
+  batch_closed_loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
+  wall = time.perf_counter() - t0
+  return {"threads": threads, "B": nbatch, "wall_s": wall,
+          "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall,
+          "peak_rss_mb": peak_rss_mb()}
+
+
+def _trainer(sim: Simulator, batch: int):
+  from pidtune.tuners.a2c.train import AgentSettings, Trainer
+
+  traj = plan(sim.arm, S.THESIS_APPLE)
+  trainer = Trainer(AgentSettings(batch=batch), sim.reward_fn(("J1", "J2")), np.array([S.THESIS_APPLE]))
+  return trainer, sim.traj_data(traj)
+
+
+def training_rate(batch: int, updates: int) -> dict:
+  """Actor-critic updates/s at the thesis apple (whole motion), `updates` per jitted block."""
+  from pidtune.tuners.a2c.train import schedule
+
+  sim = Simulator()
+  trainer, data = _trainer(sim, batch)
+  state = trainer.init()
+  idx = schedule(1, batch, 0, updates, 0)
+  state, m = trainer.run(state, data, idx)  # compile
+  jax.block_until_ready(m.reward_mean)
+  t0 = time.perf_counter()
+  state, m = trainer.run(state, data, idx)
+  jax.block_until_ready(m.reward_mean)
+  wall = time.perf_counter() - t0
+  return {"B": batch, "devices": len(sim.devices), "updates": updates, "wall_s": wall,
+          "updates_per_s": updates / wall, "rollouts_per_s": updates * batch / wall,
+          "peak_rss_mb": peak_rss_mb()}
+
+
+def compile_probe(what: str, steps: int, batch: int) -> dict:
+  """In this process: the first call (trace + compile or cache load + one run) of the rollout or
+  of one training update."""
+  sim = Simulator()
+  t0 = time.perf_counter()
+  if what == "rollout":
+    traj = plan(sim.arm, S.THESIS_APPLE).head(steps)
+    sim.rollout(np.repeat(G.baseline()[None], batch, 0), traj)
+  else:
+    from pidtune.tuners.a2c.train import schedule
+
+    trainer, data = _trainer(sim, batch)
+    t0 = time.perf_counter()
+    _, m = trainer.run(trainer.init(), data, schedule(1, batch, 0, 1, 0))
+    jax.block_until_ready(m.reward_mean)
+  return {"first_call_s": time.perf_counter() - t0, "peak_rss_mb": peak_rss_mb()}
+
+
+def compile_times(steps: int, batch: int, train_batch: int) -> dict:
+  """Cold (empty persistent cache) and warm (same cache, new process) first-call times."""
+  out = {}
+  with tempfile.TemporaryDirectory() as cache:
+    env = dict(os.environ, PIDTUNE_JAX_CACHE=cache)
+    env.pop("XLA_FLAGS", None)
+    for what, b in (("rollout", batch), ("train_update", train_batch)):
+      for kind in ("cold", "warm"):
+        cmd = [sys.executable, "-m", "pidtune.studies.bench", "compile", what, str(steps), str(b)]
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        total = time.perf_counter() - t0
+        probe = json.loads(p.stdout.strip().splitlines()[-1])
+        out[f"{what} {kind}"] = {**probe, "process_s": total, "B": b}
+  return out
+
+
+def in_subprocess(n_devices: int, *args) -> object:
+  """Runs `python -m pidtune.studies.bench ARGS` with `n_devices` XLA host devices; its last JSON line."""
+  env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n_devices}")
+  cmd = [sys.executable, "-m", "pidtune.studies.bench", *map(str, args)]
+  p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+  return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def environment() -> dict:
+  import flax
+  import mujoco.mjx
+
+  return {
+      "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
+      "cpu_count": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version(),
+      "jax": jax.__version__, "mujoco": mujoco.__version__, "flax": flax.__version__,
+  }
+
+
+def _main(argv):
+  from pidtune.cache import enable_compilation_cache
+
+  enable_compilation_cache()
+  if argv[0] == "compile":
+    print(json.dumps(compile_probe(argv[1], int(argv[2]), int(argv[3]))))
+  elif argv[0] == "train":
+    print(json.dumps(training_rate(int(argv[1]), int(argv[2]))))
+  elif argv[0] == "sharded":
+    sim = Simulator()
+    traj = plan(sim.arm, S.THESIS_APPLE).head(int(argv[1]))
+    print(json.dumps(mjx_closed_loop(sim, traj, [int(b) for b in argv[2].split(",")])))
+
+
+if __name__ == "__main__":
+  _main(sys.argv[1:])

@@ -1,0 +1,52 @@
+"""The batch sharded over two XLA host devices gives the unsharded results, bit for bit; the
+mujoco.batch reference agrees with the plain mj_step loop."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from helpers import GAINS
+from pidtune.sim.reference import batch_closed_loop, closed_loop
+
+SCRIPT = """
+import json, sys
+import numpy as np
+import jax
+sys.path.insert(0, "tests")
+from helpers import GAINS
+from pidtune import settings as S
+from pidtune.sim.rollout import Simulator
+from pidtune.sim.trajectory import plan
+sim = Simulator()
+traj = plan(sim.arm, S.THESIS_APPLE)
+res = sim.rollout(GAINS, traj, ("J1", "J2"))
+print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),
+                  "error": res.joint_error.tolist()}))
+"""
+
+
+def test_sharded_equals_unsharded(traced):
+  env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+  root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+  p = subprocess.run([sys.executable, "-c", SCRIPT], cwd=root, env=env, capture_output=True,
+                     text=True, timeout=600)
+  assert p.returncode == 0, p.stderr[-3000:]
+  out = json.loads(p.stdout.strip().splitlines()[-1])
+  assert out["devices"] == 2
+  np.testing.assert_array_equal(np.float32(out["reward"]), traced.reward)
+  np.testing.assert_array_equal(np.float32(out["error"]), traced.joint_error)
+
+
+def test_mujoco_batch_reference_matches_mj_step_loop(simulator, thesis_traj):
+  T = 300
+  g = np.repeat(simulator.default_gains[None], 2, axis=0)
+  g[:, 1:3] = GAINS[:2]
+  q_cmd = np.repeat(thesis_traj.q_cmd[:, :T], 2, axis=0)
+  v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 2, axis=0)
+  qs = batch_closed_loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
+  for i in range(2):
+    ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
+    np.testing.assert_array_equal(qs[i], ref["q"])

@@ -1,0 +1,108 @@
+"""The policy, the losses and the update, on toy rewards (no simulator)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.stats import norm
+
+from pidtune.tuners.a2c import agent as A
+from pidtune.tuners.a2c.train import AgentSettings, Trainer, schedule
+
+LOW, HIGH = A.gain_bounds(2)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-1e4, 1e4), min_size=6, max_size=6))
+def test_squash_maps_every_sample_into_range(x):
+  g = np.asarray(A.squash(jnp.asarray(x, jnp.float32), LOW, HIGH))
+  assert np.all(g >= np.asarray(LOW)) and np.all(g <= np.asarray(HIGH))
+
+
+def test_unsquash_inverts_squash():
+  g = jnp.array([800.0, 0.3, 5.0, 15.0, 0.01, 99.0])
+  np.testing.assert_allclose(A.squash(A.unsquash(g, LOW, HIGH), LOW, HIGH), g, rtol=1e-4)
+
+
+def test_log_prob_matches_scipy():
+  rng = np.random.default_rng(0)
+  x, mu = rng.normal(size=(5, 6)), rng.normal(size=(5, 6))
+  sigma = rng.uniform(0.1, 2.0, size=(5, 6))
+  ref = norm.logpdf(x, mu, sigma).sum(-1)
+  np.testing.assert_allclose(A.log_prob(jnp.asarray(x), jnp.asarray(mu), jnp.asarray(sigma)), ref,
+                             rtol=1e-5)
+
+
+# A toy reward with a known optimum: Kp at 80 % of its range, Ki at 20 %, Kd at 10 % (both joints).
+TARGET = jnp.array([800.0, 0.2, 10.0, 800.0, 0.2, 10.0])
+
+
+def toy_reward(data, gains, idx):
+  g = gains.reshape(gains.shape[0], -1)
+  r = -jnp.sum(((g - TARGET) / (HIGH - LOW)) ** 2, axis=-1)
+  return r + data["nan"][idx], jnp.zeros(r.shape, bool)
+
+
+APPLES = np.array([[0.0, 0.625, 0.5], [0.3, 0.7, 0.5]])
+DATA = {"nan": jnp.zeros(2)}
+
+
+@pytest.fixture(scope="module")
+def toy_trainer():
+  return Trainer(AgentSettings(batch=32, lr_actor=3e-3, lr_critic=3e-3, init_sigma=0.5),
+                 toy_reward, APPLES)
+
+
+def test_actor_moves_towards_optimum_and_critic_to_mean_reward(toy_trainer):
+  tr = toy_trainer
+  st0 = tr.init()
+  g0 = np.asarray(tr.policy_mean(st0, APPLES))
+  state, m = tr.run(st0, DATA, schedule(2, 32, 0, 300, 0))
+  g1 = np.asarray(tr.policy_mean(state, APPLES))
+  span = np.asarray(HIGH - LOW).reshape(2, 3)
+  d0 = np.abs((g0 - np.asarray(TARGET).reshape(2, 3)) / span).mean()
+  d1 = np.abs((g1 - np.asarray(TARGET).reshape(2, 3)) / span).mean()
+  assert d1 < 0.5 * d0, (d0, d1)
+  assert m.reward_mean[-20:].mean() > m.reward_mean[:20].mean()
+  # the critic tracks the batch's mean reward
+  from flax import nnx
+
+  v = nnx.merge(tr.critic_def, state.critic)(A.scale_apples(jnp.asarray(APPLES)))
+  np.testing.assert_allclose(np.asarray(v).mean(), m.reward_mean[-20:].mean(), atol=0.05)
+
+
+def test_nan_reward_leaves_parameters_unchanged_and_is_counted(toy_trainer):
+  tr = toy_trainer
+  st0 = tr.init()
+  nan_data = {"nan": jnp.array([jnp.nan, 0.0])}
+  idx = np.zeros((1, 32), np.int32)
+  state, m = tr.run(st0, nan_data, idx)
+  assert int(state.skipped) == 1 and int(m.skipped[0]) == 1
+  for a, b in zip(jax.tree.leaves(st0.actor) + jax.tree.leaves(st0.critic),
+                  jax.tree.leaves(state.actor) + jax.tree.leaves(state.critic)):
+    np.testing.assert_array_equal(a, b)
+  # and a finite batch afterwards does update
+  state2, _ = tr.run(state, DATA, idx)
+  assert int(state2.skipped) == 1
+  assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(state.actor), jax.tree.leaves(state2.actor)))
+
+
+def test_schedule_walks_shuffled_epochs():
+  s = schedule(10, 4, 0, 5, seed=3)  # 20 draws = two epochs of 10
+  flat = s.reshape(-1)
+  assert sorted(flat[:10]) == list(range(10)) and sorted(flat[10:]) == list(range(10))
+  assert not np.array_equal(flat[:10], flat[10:])
+  np.testing.assert_array_equal(schedule(10, 4, 2, 3, seed=3), s[2:])  # depends on the step alone
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"batch": -1}, "batch must be an integer >= 1"),
+    ({"joints": ("J1", "J7")}, "unknown joint 'J7'"),
+    ({"lr_actor": float("nan")}, "lr_actor must be finite and > 0"),
+    ({"init_gains": ((15.0, 0.0, 1.0), (30.0, 2.0, 1.0))}, r"J2.Ki of set 0 is 2.0; allowed range \[0, 1\]"),
+])
+def test_bad_agent_settings_refused(kw, needle):
+  with pytest.raises(ValueError, match=needle):
+    AgentSettings(**kw).validate()
+
