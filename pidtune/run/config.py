@@ -47,8 +47,8 @@ class AgentSettings:
   """Initial policy mean gains per tuned joint; None: the middle of every range."""
   seed: int = 0
 
-  def validate(self) -> None:
-    G.check_joints(self.joints)
+  def validate(self, robot=None) -> None:
+    G.check_joints(self.joints, robot)
     if not _is_int(self.batch) or self.batch < 1:
       raise ValueError(f"batch must be an integer >= 1, got {self.batch!r}")
     for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
@@ -58,7 +58,7 @@ class AgentSettings:
     if not _is_int(self.hidden) or self.hidden < 1:
       raise ValueError(f"hidden must be >= 1, got {self.hidden}")
     if self.init_gains is not None:
-      G.check_gains(np.asarray(self.init_gains), self.joints)
+      G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
 @dataclasses.dataclass(frozen=True)

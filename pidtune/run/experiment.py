@@ -359,7 +359,7 @@ class Run:
                             baseline_reward, f"{self.cfg.experiment}: reward over updates")
     for a, j in enumerate(joints):
       plots.gains_over_steps(d / f"gains_over_steps_{j}.png", smp["step"], smp["gains"][:, a],
-                             smp["crashed"], j)
+                             smp["crashed"], j, *(b[a] for b in G.bounds(joints)))
       plots.gains_vs_reward(d / f"gains_vs_reward_{j}.png", smp["gains"][:, a], smp["reward"],
                             smp["crashed"], j)
     analysis.write_tables(analysis.regression(smp["gains"], smp["reward"], smp["crashed"], joints), d)

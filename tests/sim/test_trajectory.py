@@ -16,9 +16,9 @@ def traj(arm):
   return plan(arm, APPLES, LIM, DT)
 
 
-def test_shapes(traj):
+def test_shapes(arm, traj):
   N, T, J = traj.q_cmd.shape
-  assert (N, J) == (4, len(S.CONTROLLED)) and traj.v_cmd.shape == (N, T, J)
+  assert (N, J) == (4, len(arm.names)) and traj.v_cmd.shape == (N, T, J)
   assert traj.mask.shape == (N, T) and traj.t.shape == (T,)
   assert traj.mask[np.arange(N), traj.mask.sum(1) - 1].all()
   assert traj.mask.sum(1).max() == T  # the longest motion sets T
@@ -42,10 +42,10 @@ def test_holds_at_ik_target(arm, traj):
     np.testing.assert_allclose(traj.v_cmd[i, at], 0.0, atol=1e-5)
 
 
-def test_within_ruckig_limits(traj):
+def test_within_ruckig_limits(arm, traj):
   """Finite differences of the sampled arrays never exceed the limits (1 % for rounding)."""
   q, v = traj.q_cmd, traj.v_cmd
-  vmax, amax, jmax = (np.array(getattr(LIM, f)) for f in ("max_velocity", "max_acceleration", "max_jerk"))
+  vmax, amax, jmax = arm.trajectory_limits()  # the robot file's (LIM overrides none)
   assert np.all(np.abs(v) <= vmax * 1.0001)
   assert np.all(np.abs(np.diff(q, axis=1)) / DT <= vmax * 1.01)
   acc = np.diff(v, axis=1) / DT

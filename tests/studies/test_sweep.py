@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from pidtune import cli, settings as S
+from pidtune import cli, gains as G, settings as S
 
 from pidtune.studies import sweep as SW
 from pidtune.sim.evaluate import evaluate
@@ -25,9 +25,10 @@ def test_grid_design_holds_unswept_gains_at_baseline():
 def test_sobol_design_fills_the_ranges():
   g = SW.sobol_design(256, ("J1", "J2"), seed=1)
   flat = g.reshape(256, 2, 3)
-  assert np.all(flat >= S.GAIN_LOW) and np.all(flat <= S.GAIN_HIGH)
+  low, high = (b[0] for b in G.bounds(("J1",)))
+  assert np.all(flat >= low) and np.all(flat <= high)
   for k in range(3):  # every eighth of each range is visited
-    h, _ = np.histogram(flat[:, 0, k], bins=8, range=(S.GAIN_LOW[k], S.GAIN_HIGH[k]))
+    h, _ = np.histogram(flat[:, 0, k], bins=8, range=(low[k], high[k]))
     assert h.min() > 0
 
 

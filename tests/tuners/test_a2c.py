@@ -7,10 +7,11 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.stats import norm
 
+from pidtune import gains as G
 from pidtune.tuners.a2c import agent as A
 from pidtune.tuners.a2c.train import AgentSettings, Trainer, schedule
 
-LOW, HIGH = A.gain_bounds(2)
+LOW, HIGH = A.gain_bounds(*G.bounds(("J1", "J2")))
 
 
 @settings(max_examples=50, deadline=None)

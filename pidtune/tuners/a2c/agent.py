@@ -72,10 +72,9 @@ def scale_apples(apples):
   return (2 * (apples - lo) / (hi - lo) - 1).astype(jnp.float32)
 
 
-def gain_bounds(n_joints: int):
-  """`(low [G], high [G])` for G = 3 * n_joints, in (Kp, Ki, Kd) order per joint."""
-  return (jnp.tile(jnp.asarray(S.GAIN_LOW, jnp.float32), n_joints),
-          jnp.tile(jnp.asarray(S.GAIN_HIGH, jnp.float32), n_joints))
+def gain_bounds(low, high):
+  """`(low [G], high [G])` for G = 3 * J from the tuned joints' ranges `[J, 3]` each."""
+  return (jnp.asarray(low, jnp.float32).reshape(-1), jnp.asarray(high, jnp.float32).reshape(-1))
 
 
 def squash(x, low, high):

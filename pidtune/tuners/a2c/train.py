@@ -12,6 +12,7 @@ import numpy as np
 import optax
 from flax import nnx, struct
 
+from pidtune import gains as G
 from pidtune.tuners.a2c import agent as A
 from pidtune.run.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
 
@@ -60,13 +61,14 @@ def _finite(tree) -> jnp.ndarray:
 class Trainer:
   """Owns the network definitions and the jitted update; all mutable state is a `TrainState`."""
 
-  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray):
-    settings.validate()
+  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None):
+    """`robot`: whose gain ranges bound the policy (a `Robot` or `Arm`; default the thesis arm)."""
+    settings.validate(robot)
     self.settings = settings
     self.reward_fn = reward_fn
     self.n_joints = len(settings.joints)
     self.n_gains = 3 * self.n_joints
-    self.low, self.high = A.gain_bounds(self.n_joints)
+    self.low, self.high = A.gain_bounds(*G.bounds(settings.joints, robot))
     self.states = A.scale_apples(jnp.asarray(apples, jnp.float32))  # [N, 3]
     self.tx_actor = _optimizer(settings.lr_actor, settings.clip_norm)
     self.tx_critic = _optimizer(settings.lr_critic, settings.clip_norm)
