@@ -143,10 +143,11 @@ def plan(arm: Arm, apples, traj_settings: S.TrajectorySettings = S.TrajectorySet
 
 
 def plan_targets(arm: Arm, targets, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
-                 ctrl_dt: float = S.SimSettings.ctrl_dt, apples=None) -> Trajectories:
-  """Home -> target -> hold (`grasp_time`) -> home for joint-space targets `[N, J_all]` of any
-  robot (the robot's joint order), each motion two time-optimal rest-to-rest Ruckig segments.
-  `apples` `[N, 3]`: the Cartesian points they reach, when known (NaN otherwise)."""
+                 ctrl_dt: float = S.SimSettings.ctrl_dt, apples=None, holds=None) -> Trajectories:
+  """Home -> target -> hold -> home for joint-space targets `[N, J_all]` of any robot (the
+  robot's joint order), each motion two time-optimal rest-to-rest Ruckig segments. `holds [N]`:
+  s at each target (default `grasp_time`); `apples [N, 3]`: the Cartesian points the targets
+  reach, when known (NaN otherwise)."""
   names = arm.names
   n = len(names)
   targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
@@ -158,16 +159,19 @@ def plan_targets(arm: Arm, targets, traj_settings: S.TrajectorySettings = S.Traj
               for i, f in enumerate(("max_velocity", "max_acceleration", "max_jerk")))
   if not traj_settings.grasp_time >= 0 or not traj_settings.settle_time >= 0:
     raise ValueError("grasp_time and settle_time must be >= 0")
+  holds = np.full(len(targets), traj_settings.grasp_time) if holds is None else np.asarray(holds, float)
+  if holds.shape != (len(targets),) or not np.all(holds >= 0):
+    raise ValueError(f"holds must be {len(targets)} times >= 0 (s), got {holds.tolist()}")
   home = arm.home
   segs = [(_segment(home, g, lim), _segment(g, home, lim)) for g in targets]
-  durations = np.array([a.duration + traj_settings.grasp_time + b.duration + traj_settings.settle_time
-                        for a, b in segs])
+  durations = np.array([a.duration + h + b.duration + traj_settings.settle_time
+                        for (a, b), h in zip(segs, holds)])
   T = int(np.ceil(durations.max() / ctrl_dt - 1e-9)) + 1
   t = np.arange(T) * ctrl_dt
   q_cmd = np.empty((len(segs), T, n))
   v_cmd = np.empty((len(segs), T, n))
   for i, (out, back) in enumerate(segs):
-    t_back = out.duration + traj_settings.grasp_time
+    t_back = out.duration + holds[i]
     first = t < t_back
     q_cmd[i, first], v_cmd[i, first] = _sample(out, t[first])
     q_cmd[i, ~first], v_cmd[i, ~first] = _sample(back, t[~first] - t_back)

@@ -37,12 +37,12 @@ class MLP(nnx.Module):
 
 
 class Actor(nnx.Module):
-  """`s [..., 3] -> (mu [..., G], sigma [..., G])` in the pre-squash space."""
+  """`s [..., F] -> (mu [..., G], sigma [..., G])` in the pre-squash space (F = 3: an apple)."""
 
   def __init__(self, n_gains: int, rngs: nnx.Rngs, hidden: int = 256, init_mean=None,
-               init_sigma: float = 0.5):
+               init_sigma: float = 0.5, n_features: int = 3):
     self.n_gains = n_gains
-    self.net = MLP(3, 2 * n_gains, hidden, rngs)
+    self.net = MLP(n_features, 2 * n_gains, hidden, rngs)
     # Start every apple at the same policy: zero last-layer weights, bias = the initial mean and
     # the spread's inverse softplus. (Small weights keep the state dependence learnable.)
     self.net.l3.kernel[...] = self.net.l3.kernel[...] * 1e-2
@@ -57,10 +57,10 @@ class Actor(nnx.Module):
 
 
 class Critic(nnx.Module):
-  """`s [..., 3] -> V(s) [...]`."""
+  """`s [..., F] -> V(s) [...]`."""
 
-  def __init__(self, rngs: nnx.Rngs, hidden: int = 256):
-    self.net = MLP(3, 1, hidden, rngs)
+  def __init__(self, rngs: nnx.Rngs, hidden: int = 256, n_features: int = 3):
+    self.net = MLP(n_features, 1, hidden, rngs)
 
   def __call__(self, s):
     return self.net(s)[..., 0]

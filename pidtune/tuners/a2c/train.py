@@ -61,15 +61,20 @@ def _finite(tree) -> jnp.ndarray:
 class Trainer:
   """Owns the network definitions and the jitted update; all mutable state is a `TrainState`."""
 
-  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None):
-    """`robot`: whose gain ranges bound the policy (a `Robot` or `Arm`; default the thesis arm)."""
+  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None,
+               featurize=None):
+    """`apples [N, F]`: the training set's states (apples, or any task's features); `featurize`:
+    states -> the networks' input in [-1, 1] (default: apples scaled over the thesis workspace);
+    `robot`: whose gain ranges bound the policy (a `Robot` or `Arm`; default the thesis arm)."""
     settings.validate(robot)
     self.settings = settings
     self.reward_fn = reward_fn
     self.n_joints = len(settings.joints)
     self.n_gains = 3 * self.n_joints
     self.low, self.high = A.gain_bounds(*G.bounds(settings.joints, robot))
-    self.states = A.scale_apples(jnp.asarray(apples, jnp.float32))  # [N, 3]
+    self.featurize = A.scale_apples if featurize is None else featurize
+    self.states = jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32)  # [N, F]
+    self.n_features = self.states.shape[-1]
     self.tx_actor = _optimizer(settings.lr_actor, settings.clip_norm)
     self.tx_critic = _optimizer(settings.lr_critic, settings.clip_norm)
     actor, critic = self._modules(jax.random.key(settings.seed))
@@ -83,8 +88,9 @@ class Trainer:
     s = self.settings
     init_mean = None if s.init_gains is None else A.unsquash(
         jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high)
-    actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma)
-    critic = A.Critic(nnx.Rngs(k_critic), s.hidden)
+    actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma,
+                    n_features=self.n_features)
+    critic = A.Critic(nnx.Rngs(k_critic), s.hidden, n_features=self.n_features)
     return actor, critic
 
   def init(self) -> TrainState:
@@ -97,7 +103,8 @@ class Trainer:
 
   def _policy_mean(self, state: TrainState, apples):
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
-    mu, _ = nnx.merge(self.actor_def, state.actor)(A.scale_apples(apples))
+    mu, _ = nnx.merge(self.actor_def, state.actor)(
+        jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32))
     return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
 
   def _update(self, data, state: TrainState, idx):
