@@ -38,10 +38,10 @@ APPLE = (0.5, 0.5, 0.5)
 BAD = ((20.0, 0.5, 5.0),)
 
 
-def config(updates=24, **agent):
+def config(updates=24, tuner="a2c", **agent):
   a = dict(joints=("J1",), batch=8, lr_actor=5e-2, lr_critic=1e-2, init_gains=BAD, init_sigma=0.5)
   a.update(agent)
   return RunConfig(experiment="tiny", agent=AgentSettings(**a), updates=updates, log_every=4,
-                   train_apples=(APPLE,), traj=FAST)
+                   train_apples=(APPLE,), traj=FAST, tuner=tuner)
 
 

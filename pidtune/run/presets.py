@@ -20,6 +20,8 @@ JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 class Common:
   preset: Literal["default", "thesis"] = "default"
   """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
+  tuner: Literal["a2c", "random"] = "a2c"
+  """`a2c`: the thesis' actor-critic (batched); `random`: uniform random search, same budget."""
   updates: int | None = None
   """Number of updates (None: the preset's)."""
   batch: int | None = None
@@ -99,7 +101,7 @@ def single_config(cli: SingleApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   name = f"single_apple-{cli.joints}"
   return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
-                   train_apples=(tuple(float(v) for v in cli.apple),))
+                   train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner)
 
 
 def multi_config(cli: MultiApple) -> RunConfig:
@@ -117,7 +119,7 @@ def multi_config(cli: MultiApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
-                   test_apples=tuple(map(tuple, test.tolist())))
+                   test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,4 +148,4 @@ def task_config(cli: TaskTrain) -> RunConfig:
   return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
                    updates=p["updates"], log_every=p["log_every"],
                    robot=None if cli.robot is None else str(Path(cli.robot).resolve()),
-                   task=str(Path(cli.task).resolve()))
+                   task=str(Path(cli.task).resolve()), tuner=cli.tuner)

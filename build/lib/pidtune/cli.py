@@ -167,6 +167,38 @@ def _sweep_plots(args, joints, data) -> None:
                       data["crashed"], names, ix, iy, "best reward over the other gains")
 
 
+TRAIN_HELP = """pidtune train: tune PID gains in a run directory (settings, metrics, checkpoints,
+resume, result.json, figures).
+
+    pidtune train --task my_task.toml [--robot my_arm.toml] [--joints J1 J2] [...]
+    pidtune train --preset single_apple [...]    # = python experiments/single_apple.py [...]
+    pidtune train --preset multi_apple [...]     # = python experiments/multi_apple.py [...]
+
+`pidtune train [--preset P] --help` lists every setting of that preset."""
+
+
+def _train(argv) -> int:
+  from pidtune.run import presets as P
+  from pidtune.run.runner import main as run_main
+
+  presets = {"single_apple": (P.SingleApple, P.single_config),
+             "multi_apple": (P.MultiApple, P.multi_config),
+             "task": (P.TaskTrain, P.task_config)}
+  preset = "task"
+  if "--preset" in argv:
+    i = argv.index("--preset")
+    if i + 1 >= len(argv) or argv[i + 1] not in presets:
+      cliargs.fail(f"--preset must be one of {', '.join(presets)}, got "
+                   f"{argv[i + 1] if i + 1 < len(argv) else 'nothing'!r}")
+    preset = argv[i + 1]
+    argv = argv[:i] + argv[i + 2:]
+  elif argv in (["-h"], ["--help"]):
+    print(TRAIN_HELP)
+  cls, to_config = presets[preset]
+  kind = "train" if preset == "task" else preset
+  return run_main(cls, to_config, kind, argv, description=cls.__doc__)
+
+
 def _note(msg: str) -> None:
   print(f"pidtune: note: {msg}", file=sys.stderr)
 
@@ -181,10 +213,18 @@ def _start_jax() -> None:
 def main(argv=None) -> int:
   from pidtune.run.runner import use_all_cpu_cores
 
-  use_all_cpu_cores()  # before JAX is imported: one XLA device per core, the batch is sharded
   argv = cliargs.join_negative_values(list(sys.argv[1:] if argv is None else argv), {"--apple"})
+  if argv[:1] == ["bench"]:  # one device here, every core in its own subprocess (see the report)
+    from pidtune.studies.report import main as bench_main
+
+    return bench_main(argv[1:], prog="pidtune bench")
+  use_all_cpu_cores()  # before JAX is imported: one XLA device per core, the batch is sharded
+  if argv[:1] == ["train"]:
+    return _train(argv[1:])
   p = cliargs.Parser(prog="pidtune", description=__doc__)
   sub = p.add_subparsers(dest="command", required=True)
+  sub.add_parser("train", help="tune gains in a run directory (pidtune train --help)", add_help=False)
+  sub.add_parser("bench", help="the benchmark (pidtune bench --help)", add_help=False)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple")
   e.add_argument("--apple", type=_apple, default=list(S.THESIS_APPLE),
                  help="X,Y,Z of the apple in metres (default: the thesis apple 0,0.625,0.5)")

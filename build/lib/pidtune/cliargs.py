@@ -89,6 +89,8 @@ def add_dataclass(parser: argparse.ArgumentParser, cls) -> None:
     kw: dict = {"default": default, "dest": f.name}
     if typing.get_origin(tp) is typing.Literal:
       kw["choices"] = list(typing.get_args(tp))
+    elif typing.get_origin(tp) is tuple and typing.get_args(tp)[-1] is Ellipsis:
+      kw.update(nargs="+", type=typing.get_args(tp)[0], metavar=f.name.rstrip("s").upper())
     elif typing.get_origin(tp) is tuple:
       items = typing.get_args(tp)
       kw.update(nargs=len(items), type=items[0], metavar=tuple(f.name[0].upper() + str(i)

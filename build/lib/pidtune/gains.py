@@ -1,4 +1,5 @@
-"""Gain sets: validation, baselines and the `J1=Kp,Ki,Kd` notation."""
+"""Gain sets: validation, baselines and the `J1=Kp,Ki,Kd` notation, against a robot's description
+(default: the thesis arm). No JAX and no MuJoCo here: entry points check gains before either."""
 
 from __future__ import annotations
 
@@ -7,43 +8,66 @@ import numpy as np
 from pidtune import settings as S
 
 
-def check_joints(joints) -> tuple[str, ...]:
-  """Tuned joint names, validated (thesis names such as `J1`, unique, non-empty)."""
+def _robot(robot):
+  if robot is None:
+    from pidtune.robots import apple_arm
+
+    return apple_arm.robot()
+  return getattr(robot, "robot", robot)  # an Arm carries its Robot
+
+
+def check_joints(joints, robot=None) -> tuple[str, ...]:
+  """Tuned joint names, validated (names of the robot's tunable joints, unique, non-empty)."""
+  robot = _robot(robot)
   joints = tuple(joints)
   if not joints:
     raise ValueError("at least one tuned joint is needed")
   for j in joints:
-    if j not in S.JOINTS:
-      raise ValueError(f"unknown joint {j!r}; known joints: {', '.join(S.JOINTS)}")
+    if j not in robot.names:
+      raise ValueError(f"unknown joint {j!r}; known joints: {', '.join(robot.names)}")
+    if j not in robot.tuned:
+      raise ValueError(f"joint {j!r} of {robot.name} is not tunable (tuned = false in its robot "
+                       f"file); tunable: {', '.join(robot.tuned)}")
   if len(set(joints)) != len(joints):
     raise ValueError(f"joints repeat: {joints}")
   return joints
 
 
-def check_gains(gains, joints) -> np.ndarray:
+def bounds(joints, robot=None) -> tuple[np.ndarray, np.ndarray]:
+  """`(low [J, 3], high [J, 3])` the gain ranges of `joints` (Kp, Ki, Kd each)."""
+  robot = _robot(robot)
+  js = [robot.joint(j) for j in check_joints(joints, robot)]
+  return np.array([j.gain_low for j in js]), np.array([j.gain_high for j in js])
+
+
+def check_gains(gains, joints, robot=None) -> np.ndarray:
   """Returns `gains` as `[B, J, 3]` float64 or raises ValueError naming the bad value and range."""
-  joints = check_joints(joints)
+  robot = _robot(robot)
+  joints = check_joints(joints, robot)
   g = np.asarray(gains, dtype=np.float64)
   if g.ndim == 2:
     g = g[None]
   if g.ndim != 3 or g.shape[1:] != (len(joints), 3) or g.shape[0] == 0:
     raise ValueError(f"gains must have shape [B, {len(joints)}, 3] (B >= 1; joints "
                      f"{', '.join(joints)}; Kp, Ki, Kd), got {np.shape(gains)}")
-  bad = ~np.isfinite(g) | (g < S.GAIN_LOW) | (g > S.GAIN_HIGH)
+  low, high = bounds(joints, robot)
+  bad = ~np.isfinite(g) | (g < low) | (g > high)
   if bad.any():
     b, j, k = np.argwhere(bad)[0]
     raise ValueError(f"gain {joints[j]}.{S.GAIN_NAMES[k]} of set {b} is {float(g[b, j, k])!r}; allowed "
-                     f"range [{S.GAIN_LOW[k]:g}, {S.GAIN_HIGH[k]:g}]")
+                     f"range [{low[j, k]:g}, {high[j, k]:g}]")
   return g
 
 
-def baseline(joints=("J1", "J2"), pid: S.PIDDefaults = S.PIDDefaults()) -> np.ndarray:
-  """`[J, 3]` the thesis baseline for J1/J2, the fixed defaults for other joints."""
-  d = dict(pid.gains)
-  return np.array([S.BASELINE_GAINS.get(j, d[j]) for j in check_joints(joints)])
+def baseline(joints=("J1", "J2"), pid: S.PIDDefaults | None = None, robot=None) -> np.ndarray:
+  """`[J, 3]` the robot's default gains (for the thesis arm, the thesis baseline for J1/J2),
+  with `pid`'s overrides."""
+  robot = _robot(robot)
+  over = dict(pid.gains) if pid is not None else {}
+  return np.array([over.get(j, robot.joint(j).gains) for j in check_joints(joints, robot)], dtype=np.float64)
 
 
-def parse_gain_spec(spec: str) -> tuple[str, tuple[float, float, float]]:
+def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, float, float]]:
   """`"J1=15,0,1"` -> `("J1", (15.0, 0.0, 1.0))`."""
   name, sep, rest = spec.partition("=")
   parts = rest.split(",")
@@ -53,7 +77,7 @@ def parse_gain_spec(spec: str) -> tuple[str, tuple[float, float, float]]:
     values = tuple(float(p) for p in parts)
   except ValueError:
     raise ValueError(f"gains {spec!r}: Kp, Ki, Kd must be numbers") from None
-  return check_joints([name.strip()])[0], values
+  return check_joints([name.strip()], robot)[0], values
 
 
 def as_dict(gains: np.ndarray, joints) -> dict[str, list[float]]:

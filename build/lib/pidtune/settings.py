@@ -1,4 +1,5 @@
-"""Every constant of pidtune in one place, each with where it comes from.
+"""pidtune's settings, and the thesis' task constants, each with where it comes from. A robot's
+own numbers (joints, gain ranges, default gains, clamps, limits) are in its description file.
 
 Settings are frozen dataclasses: pass a modified copy (``dataclasses.replace``), never mutate.
 """
@@ -13,27 +14,7 @@ import numpy as np
 #: The thesis arm, shipped inside the package (package data: a wheel carries it).
 MODEL_PATH = Path(__file__).resolve().parent / "robots" / "apple_arm" / "apple_arm.xml"
 
-# Thesis names of the actuators (3.1, 5.1.1) -> MJCF joint names. The only place the mapping lives.
-JOINTS: dict[str, str] = {
-    "rail": "rail",
-    "J1": "shoulder",
-    "J2": "elbow",
-    "wrist": "wrist",
-    "gripper_roll": "gripper_roll",
-    "finger_left": "finger_left",
-    "finger_right": "finger_right",
-}
-#: The joints under PID control, in this order in every `[.., J_all]` array.
-CONTROLLED: tuple[str, ...] = tuple(JOINTS)
-
 GAIN_NAMES = ("Kp", "Ki", "Kd")
-#: Gain ranges, thesis 4.2 / 5.1: Kp in [0, 1000], Ki in [0, 1], Kd in [0, 100].
-GAIN_LOW = np.array([0.0, 0.0, 0.0])
-GAIN_HIGH = np.array([1000.0, 1.0, 100.0])
-
-#: Thesis baseline (Table 5.2): J1 15/0/1, J2 30/0/1 (HEBI defaults, Kd improved by Ziegler-Nichols).
-BASELINE_GAINS: dict[str, tuple[float, float, float]] = {"J1": (15.0, 0.0, 1.0), "J2": (30.0, 0.0, 1.0)}
-
 #: The thesis' single apple (5.1.1).
 THESIS_APPLE = (0.0, 0.625, 0.5)
 
@@ -47,54 +28,45 @@ BASKET = (0.6, 0.2, 0.5)
 
 @dataclasses.dataclass(frozen=True)
 class PIDDefaults:
-  """Fixed gains of the joints that are not being tuned, `(Kp, Ki, Kd)` in SI units.
+  """Overrides of the robot description's default gains and integral clamps, by joint name:
+  `gains=(("wrist", (30.0, 0.5, 0.2)),)`. Empty: the description's own (for the thesis arm,
+  `pidtune/robots/apple_arm/robot.toml`). Units as in `pidtune.sim.law`."""
 
-  Rotary joints: Nm/rad, Nm/(rad s), Nm s/rad; the rail: N/m, N/(m s), N s/m. The rail's integral
-  carries the arm's weight (about 3.3 kg x 9.81 = 32 N), hence its clamp.
-  """
-
-  gains: tuple[tuple[str, tuple[float, float, float]], ...] = (
-      ("rail", (4000.0, 4000.0, 300.0)),
-      ("J1", BASELINE_GAINS["J1"]),
-      ("J2", BASELINE_GAINS["J2"]),
-      ("wrist", (20.0, 0.5, 0.2)),
-      ("gripper_roll", (10.0, 0.5, 0.1)),
-      ("finger_left", (2.0, 0.0, 0.02)),
-      ("finger_right", (2.0, 0.0, 0.02)),
-  )
+  gains: tuple[tuple[str, tuple[float, float, float]], ...] = ()
   #: |Ki * integral| <= clamp (anti-windup, ros_control's i_clamp), per joint in N or Nm.
-  i_clamp: tuple[tuple[str, float], ...] = (
-      ("rail", 60.0),
-      ("J1", 2.0),
-      ("J2", 2.0),
-      ("wrist", 1.0),
-      ("gripper_roll", 1.0),
-      ("finger_left", 0.1),
-      ("finger_right", 0.1),
-  )
+  i_clamp: tuple[tuple[str, float], ...] = ()
 
-  def gain_array(self) -> np.ndarray:
-    """`[J_all, 3]` in `CONTROLLED` order."""
-    d = dict(self.gains)
-    return np.array([d[n] for n in CONTROLLED], dtype=np.float64)
+  def _check(self, names) -> None:
+    for n, _ in (*self.gains, *self.i_clamp):
+      if n not in names:
+        raise ValueError(f"PID default for unknown joint {n!r}; known joints: {', '.join(names)}")
 
-  def clamp_array(self) -> np.ndarray:
-    """`[J_all]` in `CONTROLLED` order."""
-    d = dict(self.i_clamp)
-    return np.array([d[n] for n in CONTROLLED], dtype=np.float64)
+  def gain_array(self, arm) -> np.ndarray:
+    """`[J_all, 3]` in the robot's joint order."""
+    self._check(arm.names)
+    out = arm.default_gains.copy()
+    for n, g in self.gains:
+      out[arm.index(n)] = g
+    return out
+
+  def clamp_array(self, arm) -> np.ndarray:
+    """`[J_all]` in the robot's joint order."""
+    self._check(arm.names)
+    out = arm.i_clamp.copy()
+    for n, c in self.i_clamp:
+      out[arm.index(n)] = c
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
 class TrajectorySettings:
-  """Ruckig limits per controlled joint (`CONTROLLED` order) and the motion's timing.
+  """The motion's timing, and Ruckig limits per controlled joint (the robot's joint order) that
+  override the robot description's (None: the description's; for the thesis arm see
+  `pidtune/robots/apple_arm/robot.toml`)."""
 
-  Slow against the actuators' top speeds (X8-16 ~1.6 rad/s, X8-9 ~3.1 rad/s) so the thesis'
-  baseline gains can follow, as the thesis chose "heavier limits" to avoid aborted motions (5.2.1).
-  """
-
-  max_velocity: tuple[float, ...] = (0.3, 0.8, 1.0, 1.5, 1.5, 1.0, 1.0)  # m/s or rad/s
-  max_acceleration: tuple[float, ...] = (0.5, 1.5, 2.0, 3.0, 3.0, 2.0, 2.0)  # m/s^2 or rad/s^2
-  max_jerk: tuple[float, ...] = (2.0, 6.0, 8.0, 12.0, 12.0, 8.0, 8.0)  # m/s^3 or rad/s^3
+  max_velocity: tuple[float, ...] | None = None  # m/s or rad/s
+  max_acceleration: tuple[float, ...] | None = None  # m/s^2 or rad/s^2
+  max_jerk: tuple[float, ...] | None = None  # m/s^3 or rad/s^3
   grasp_time: float = 0.5  # s, hold at the apple
   settle_time: float = 0.0  # s, extra hold at home after the return (part of the reward window)
 

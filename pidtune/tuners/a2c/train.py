@@ -12,7 +12,7 @@ import numpy as np
 import optax
 from flax import nnx, struct
 
-from pidtune import gains as G
+from pidtune import gains as G, settings as S
 from pidtune.tuners.a2c import agent as A
 from pidtune.run.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
 
@@ -100,6 +100,27 @@ class Trainer:
     return TrainState(actor=a, critic=c, actor_opt=self.tx_actor.init(a),
                       critic_opt=self.tx_critic.init(c), key=jax.random.fold_in(key, 1),
                       step=jnp.array(0), skipped=jnp.array(0))
+
+  # ---- the tuner interface of `pidtune.tuners.base` ----------------------------------------
+
+  name = "a2c"
+
+  def recommend(self, state: TrainState, states):
+    """The policy's mean gains `[N, J, 3]` for N motions' states (apples or task features)."""
+    return self.policy_mean(state, states)
+
+  def metric_fields(self, joints) -> list[str]:
+    return (["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates", "actor_loss",
+             "critic_loss", "wall_s"] + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES])
+
+  def metric_row(self, m, i: int) -> dict:
+    row = {"skipped_updates": m.skipped[i], "actor_loss": m.actor_loss[i], "critic_loss": m.critic_loss[i]}
+    row.update({f"{j}.{g}": m.policy_gains[i, a, b] for a, j in enumerate(self.settings.joints)
+                for b, g in enumerate(S.GAIN_NAMES)})
+    return row
+
+  def summary(self, state: TrainState) -> dict:
+    return {"skipped_updates": int(state.skipped)}
 
   def _policy_mean(self, state: TrainState, apples):
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""

@@ -1,4 +1,4 @@
-"""The arm model: loading the MJCF and looking joints and actuators up by name (host side, once)."""
+"""A robot's compiled model and every index pidtune needs, looked up by name (host side, once)."""
 
 from __future__ import annotations
 
@@ -9,77 +9,143 @@ import mujoco
 import numpy as np
 
 from pidtune import settings as S
+from pidtune.robots.robot import Robot, load_robot
 
 
 @dataclasses.dataclass(frozen=True)
 class Arm:
-  """The loaded model and the indices pidtune needs, all looked up by name.
-
-  Arrays are in `settings.CONTROLLED` order (J_all joints).
-  """
+  """The loaded model and per-joint arrays, all in the robot's joint order (`[J_all]`)."""
 
   model: mujoco.MjModel
   path: Path
+  robot: Robot
   qpos_adr: np.ndarray  # [J_all] int, index into qpos
   dof_adr: np.ndarray  # [J_all] int, index into qvel / qfrc
   act_id: np.ndarray  # [J_all] int, index into ctrl
-  torque_limit: np.ndarray  # [J_all] actuator peak torque / force (ctrlrange)
+  torque_limit: np.ndarray  # [J_all] peak torque / force pidtune's PID may command
   joint_range: np.ndarray  # [J_all, 2]
   friction: np.ndarray  # [J_all] Coulomb friction (the MJCF frictionloss, applied smoothly)
-  home_qpos: np.ndarray  # [nq] the `home` keyframe
+  home_qpos: np.ndarray  # [nq] the home keyframe
+
+  @property
+  def names(self) -> tuple[str, ...]:
+    """Names of the controlled joints as given on the command line (`J1`, ...)."""
+    return self.robot.names
 
   @property
   def joint_names(self) -> list[str]:
     """MJCF names of the PID-controlled joints."""
-    return [S.JOINTS[n] for n in S.CONTROLLED]
+    return [j.mjcf for j in self.robot.joints]
 
   def index(self, name: str) -> int:
-    """Position of a thesis joint name (`"J1"`) in the `[.., J_all]` arrays."""
-    if name not in S.JOINTS:
-      raise ValueError(f"unknown joint {name!r}; known joints: {', '.join(S.JOINTS)}")
-    return S.CONTROLLED.index(name)
+    """Position of a joint name (`"J1"`) in the `[.., J_all]` arrays."""
+    if name not in self.names:
+      raise ValueError(f"unknown joint {name!r}; known joints: {', '.join(self.names)}")
+    return self.names.index(name)
 
   @property
   def home(self) -> np.ndarray:
     """`[J_all]` home positions of the controlled joints."""
     return self.home_qpos[self.qpos_adr]
 
+  @property
+  def default_gains(self) -> np.ndarray:
+    """`[J_all, 3]` the description's default gains."""
+    return np.array([j.gains for j in self.robot.joints], dtype=np.float64)
 
-def load_arm(path: str | Path = S.MODEL_PATH, sim_dt: float = S.SimSettings.sim_dt) -> Arm:
-  """Loads the MJCF and sets its timestep to `sim_dt`.
+  @property
+  def i_clamp(self) -> np.ndarray:
+    return np.array([j.i_clamp for j in self.robot.joints], dtype=np.float64)
+
+  def trajectory_limits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ruckig's max velocity, acceleration, jerk `[J_all]` each."""
+    js = self.robot.joints
+    return tuple(np.array([getattr(j, k) for j in js]) for k in ("max_velocity", "max_acceleration", "max_jerk"))
+
+
+def _is_motor(m: mujoco.MjModel, a: int) -> bool:
+  return (int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED) and m.actuator_gainprm[a, 0] == 1.0
+          and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)
+          and int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE))
+
+
+def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, path) -> float:
+  """The rule of `pidtune.robots.robot`: description, motor ctrlrange x gear, forcerange,
+  the joint's actuatorfrcrange."""
+  if spec_limit is not None:
+    return float(spec_limit)
+  gear = abs(m.actuator_gear[a, 0])
+  if _is_motor(m, a) and m.actuator_ctrllimited[a]:
+    return float(np.max(np.abs(m.actuator_ctrlrange[a])) * gear)
+  if m.actuator_forcelimited[a]:
+    return float(np.max(np.abs(m.actuator_forcerange[a])) * gear)
+  if m.jnt_actfrclimited[jid]:
+    return float(np.max(np.abs(m.jnt_actfrcrange[jid])))
+  raise ValueError(f"joint {name!r} of {str(path)!r} has no torque limit: give the robot file a "
+                   f"torque_limit for it, or its actuator a forcerange / ctrlrange, or the joint an "
+                   f"actuatorfrcrange")
+
+
+def build_arm(robot: Robot, sim_dt: float | None = None) -> Arm:
+  """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.
 
   Raises:
-    FileNotFoundError: the model file does not exist.
-    ValueError: the model lacks a joint, actuator, site or keyframe pidtune needs.
+    ValueError: the model lacks a joint, actuator, site or keyframe the description names, or a
+      joint has no torque limit.
   """
-  path = Path(path)
-  if not path.is_file():
-    raise FileNotFoundError(f"model file {str(path)!r} does not exist")
+  path = robot.mjcf
   model = mujoco.MjModel.from_xml_path(str(path))
-  model.opt.timestep = sim_dt
 
-  def lookup(kind, name):
-    i = mujoco.mj_name2id(model, kind, name)
+  def lookup(m, kind, name):
+    i = mujoco.mj_name2id(m, kind, name)
     if i < 0:
-      raise ValueError(f"model {str(path)!r} has no {kind.name[5:].lower()} named {name!r}")
+      raise ValueError(f"model {str(path)!r} has no {kind.name.split('_', 1)[1].lower()} named {name!r}")
     return i
 
-  jids = np.array([lookup(mujoco.mjtObj.mjOBJ_JOINT, S.JOINTS[n]) for n in S.CONTROLLED])
-  act = np.array([lookup(mujoco.mjtObj.mjOBJ_ACTUATOR, S.JOINTS[n]) for n in S.CONTROLLED])
-  for a, j in zip(act, jids):
-    if model.actuator_trnid[a, 0] != j:
-      raise ValueError(f"actuator {model.actuator(a).name!r} does not drive joint {model.joint(j).name!r}")
-  lookup(mujoco.mjtObj.mjOBJ_SITE, "grip")
-  key = lookup(mujoco.mjtObj.mjOBJ_KEY, "home")
+  jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
+  acts = []
+  for j, jid in zip(robot.joints, jids):
+    found = [a for a in range(model.nu) if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+             and model.actuator_trnid[a, 0] == jid]
+    if not found:
+      raise ValueError(f"joint {j.mjcf!r} of {str(path)!r} has no actuator; pidtune drives a joint "
+                       f"through its actuator (add a <motor joint={j.mjcf!r} .../>)")
+    acts.append(found[0])
+  limits = [_torque_limit(model, j.torque_limit, a, jid, j.mjcf, path)
+            for j, a, jid in zip(robot.joints, acts, jids)]
+  convert = [i for i, a in enumerate(acts) if not (_is_motor(model, a) and model.actuator_gear[a, 0] == 1.0
+                                                    and model.actuator_ctrllimited[a]
+                                                    and np.allclose(np.abs(model.actuator_ctrlrange[a]), limits[i]))]
+  if convert:  # position / velocity / geared actuators -> plain motors, in our copy only
+    spec = mujoco.MjSpec.from_file(str(path))
+    for i in convert:
+      act = spec.actuator(model.actuator(acts[i]).name) if model.actuator(acts[i]).name else spec.actuators[acts[i]]
+      act.set_to_motor()
+      act.gear = [1.0, 0, 0, 0, 0, 0]
+      act.ctrlrange = [-limits[i], limits[i]]
+      act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+      act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    model = spec.compile()
+  if sim_dt is not None:
+    model.opt.timestep = sim_dt
+  for jid, j in zip(jids, robot.joints):
+    if int(model.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+      raise ValueError(f"joint {j.mjcf!r} is not a hinge or slide; pidtune controls 1-DoF joints")
+  if robot.site is not None:
+    lookup(model, mujoco.mjtObj.mjOBJ_SITE, robot.site)
+  key = lookup(model, mujoco.mjtObj.mjOBJ_KEY, robot.home)
+  jids = np.array(jids)
   dof = model.jnt_dofadr[jids]
   return Arm(
-      model=model,
-      path=path,
-      qpos_adr=model.jnt_qposadr[jids].copy(),
-      dof_adr=dof.copy(),
-      act_id=act,
-      torque_limit=model.actuator_ctrlrange[act, 1].copy(),
-      joint_range=model.jnt_range[jids].copy(),
-      friction=model.dof_frictionloss[dof].copy(),
-      home_qpos=model.key_qpos[key].copy(),
-  )
+      model=model, path=Path(path), robot=robot,
+      qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),
+      torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
+      friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy())
+
+
+def load_arm(path: str | Path | None = None, sim_dt: float = S.SimSettings.sim_dt) -> Arm:
+  """The arm of a robot description (TOML; default: the thesis arm shipped with pidtune)."""
+  from pidtune.robots import apple_arm
+
+  robot = apple_arm.robot() if path is None else load_robot(path)
+  return build_arm(robot, sim_dt)

@@ -47,8 +47,8 @@ class AgentSettings:
   """Initial policy mean gains per tuned joint; None: the middle of every range."""
   seed: int = 0
 
-  def validate(self) -> None:
-    G.check_joints(self.joints)
+  def validate(self, robot=None) -> None:
+    G.check_joints(self.joints, robot)
     if not _is_int(self.batch) or self.batch < 1:
       raise ValueError(f"batch must be an integer >= 1, got {self.batch!r}")
     for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
@@ -58,7 +58,7 @@ class AgentSettings:
     if not _is_int(self.hidden) or self.hidden < 1:
       raise ValueError(f"hidden must be >= 1, got {self.hidden}")
     if self.init_gains is not None:
-      G.check_gains(np.asarray(self.init_gains), self.joints)
+      G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,10 +69,20 @@ class RunConfig:
   agent: AgentSettings
   updates: int
   log_every: int
-  train_apples: tuple[tuple[float, float, float], ...]
+  train_apples: tuple[tuple[float, float, float], ...] = ()
   test_apples: tuple[tuple[float, float, float], ...] = ()
   sim: S.SimSettings = S.SimSettings()
   traj: S.TrajectorySettings = S.TrajectorySettings()
+  robot: str | None = None
+  """Robot description file (TOML); None: the thesis arm shipped with pidtune."""
+  task: str | None = None
+  """Task file (TOML) to train on, for any robot; None: the apples above (thesis arm)."""
+
+  def load_robot(self):
+    from pidtune.robots import apple_arm
+    from pidtune.robots.robot import load_robot
+
+    return apple_arm.robot() if self.robot is None else load_robot(self.robot)
 
   @property
   def kind(self) -> str:
@@ -82,16 +92,25 @@ class RunConfig:
   def validate(self) -> None:
     if not self.experiment or "/" in self.experiment:
       raise ValueError(f"experiment name {self.experiment!r} must be non-empty, without '/'")
-    self.agent.validate()
+    robot = self.load_robot()
+    self.agent.validate(robot)
     if not _is_int(self.updates) or self.updates < 1:
       raise ValueError(f"updates must be an integer >= 1, got {self.updates!r}")
     if not _is_int(self.log_every) or self.log_every < 1:
       raise ValueError(f"log_every must be an integer >= 1, got {self.log_every!r}")
-    if not self.train_apples:
-      raise ValueError("the training apple set is empty")
-    kinematics.inverse_kinematics(np.array(self.train_apples))
-    if self.test_apples:
-      kinematics.inverse_kinematics(np.array(self.test_apples))
+    if self.task is not None:
+      if self.train_apples or self.test_apples:
+        raise ValueError("give a task or apples, not both")
+      if not Path(self.task).is_file():
+        raise FileNotFoundError(f"task file {self.task!r} does not exist")
+    else:
+      if self.robot is not None:
+        raise ValueError("apples are the thesis arm's task; give another robot a task file")
+      if not self.train_apples:
+        raise ValueError("the training apple set is empty")
+      kinematics.inverse_kinematics(np.array(self.train_apples))
+      if self.test_apples:
+        kinematics.inverse_kinematics(np.array(self.test_apples))
     self.sim.validate()
 
   def to_json(self) -> dict:
@@ -106,7 +125,7 @@ class RunConfig:
     def build(kind, fields: dict, **nested):
       return kind(**{k: tup(v) for k, v in fields.items() if k not in nested}, **nested)
 
-    sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"]["pid"]))
+    sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"].get("pid") or {}))
     return build(cls, d, agent=build(AgentSettings, d["agent"]), sim=sim,
                  traj=build(S.TrajectorySettings, d["traj"]))
 

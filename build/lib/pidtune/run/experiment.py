@@ -35,7 +35,8 @@ from pidtune.run.config import RunConfig, check_new_run_dir, default_run_dir, lo
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
 from pidtune.sim.rollout import Simulator
 from pidtune.tuners.a2c.train import Trainer, TrainState, schedule
-from pidtune.sim.trajectory import plan
+from pidtune.robots.tasks import load_task
+from pidtune.sim.trajectory import plan, plan_targets
 
 
 METRIC_FIELDS = ["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates",
@@ -94,10 +95,20 @@ class Run:
       self._check_samples()
     else:
       check_new_run_dir(self.dir)
-    self.sim = Simulator(cfg.sim)
-    self.train_traj = plan(self.sim.arm, np.array(cfg.train_apples), cfg.traj, cfg.sim.ctrl_dt)
+    robot = cfg.load_robot()
+    self.sim = Simulator(cfg.sim, arm=robot.load(cfg.sim.sim_dt))
+    if cfg.task is None:  # the thesis' apples: the policy sees the apple
+      self.task = None
+      self.train_traj = plan(self.sim.arm, np.array(cfg.train_apples), cfg.traj, cfg.sim.ctrl_dt)
+      states, featurize = np.array(cfg.train_apples), None
+    else:  # any robot and task: the policy sees each motion's scaled target
+      self.task = load_task(cfg.task, self.sim.arm)
+      self.train_traj = plan_targets(self.sim.arm, self.task.targets, cfg.traj, cfg.sim.ctrl_dt,
+                                     holds=self.task.holds)
+      states, featurize = self.task.features(self.sim.arm), (lambda x: x)
     self.data = self.sim.traj_data(self.train_traj)
-    self.trainer = Trainer(cfg.agent, self.sim.reward_fn(self.joints), np.array(cfg.train_apples))
+    self.trainer = Trainer(cfg.agent, self.sim.reward_fn(self.joints), states, robot=robot,
+                           featurize=featurize)
     self.ckpt = ocp.StandardCheckpointer()
     if resume:
       self.state, self.wall_s = self._restore()
@@ -252,7 +263,7 @@ class Run:
     run would)."""
     cfg = self.cfg
     stop = cfg.updates if until is None else min(until, cfg.updates)
-    n_apples, B = len(cfg.train_apples), cfg.agent.batch
+    n_apples, B = len(self.train_traj), cfg.agent.batch
     path = self.dir / "metrics.csv"
     new_file = not path.is_file()
     start = int(self.state.step)
@@ -312,14 +323,25 @@ class Run:
     writes result.json and the figures."""
     cfg, joints = self.cfg, self.joints
     smp = self.samples()
-    base = G.baseline(joints, cfg.sim.pid)
+    base = G.baseline(joints, cfg.sim.pid, self.sim.arm)
     best_i = int(np.argmax(np.where(smp["crashed"], -np.inf, smp["reward"])))
     best_g = smp["gains"][best_i]
     result = {"experiment": cfg.experiment, "joints": list(joints), "updates": int(self.state.step),
               "batch": cfg.agent.batch, "skipped_updates": int(self.state.skipped),
               "crash_rate": float(smp["crashed"].mean()),
               "wall_s": float(self.wall_s)}
-    if not cfg.test_apples:  # single apple
+    if self.task is not None:  # a task: one gain set for all its motions, scored on each
+      feats = self.task.features(self.sim.arm)
+      pol_all = np.asarray(self.trainer.policy_mean(self.state, feats))
+      n = len(feats)
+      for name, gs in (("baseline", [base] * n), ("policy", pol_all), ("best_sample", [best_g] * n)):
+        r = [self._eval(self.train_traj, i, g) for i, g in enumerate(gs)]
+        result[name] = {"gains": G.as_dict(np.mean(gs, axis=0), joints), "reward": float(np.mean(r)),
+                        "per_target": r}
+      result["policy"]["note"] = "gains: mean over the targets of the per-target policy gains"
+      result["task"] = {"file": cfg.task, "targets": self.task.targets.tolist()}
+      result["robot"] = self.sim.arm.robot.name
+    elif not cfg.test_apples:  # single apple
       apple = cfg.train_apples[0]
       pol = np.asarray(self.trainer.policy_mean(self.state, np.array([apple])))[0]
       for name, g in (("baseline", base), ("policy", pol), ("best_sample", best_g)):
@@ -359,7 +381,7 @@ class Run:
                             baseline_reward, f"{self.cfg.experiment}: reward over updates")
     for a, j in enumerate(joints):
       plots.gains_over_steps(d / f"gains_over_steps_{j}.png", smp["step"], smp["gains"][:, a],
-                             smp["crashed"], j)
+                             smp["crashed"], j, *(b[a] for b in G.bounds(joints, self.sim.arm)))
       plots.gains_vs_reward(d / f"gains_vs_reward_{j}.png", smp["gains"][:, a], smp["reward"],
                             smp["crashed"], j)
     analysis.write_tables(analysis.regression(smp["gains"], smp["reward"], smp["crashed"], joints), d)

@@ -118,3 +118,32 @@ def multi_config(cli: MultiApple) -> RunConfig:
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
                    test_apples=tuple(map(tuple, test.tolist())))
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskTrain(Common):
+  """Tune any robot on any task: a robot file and a task file (TOML, see the README)."""
+
+  task: Path | None = None
+  """The task file: joint-space or site targets (required)."""
+  robot: Path | None = None
+  """The robot file (default: the thesis arm shipped with pidtune)."""
+  joints: tuple[str, ...] | None = None
+  """Tuned joints (default: every joint the robot file marks tuned)."""
+
+
+def task_config(cli: TaskTrain) -> RunConfig:
+  from pidtune.robots import apple_arm
+  from pidtune.robots.robot import load_robot
+
+  if cli.task is None:
+    raise ValueError("--task FILE is required (a task file; see the README, 'Bring your own robot')")
+  robot = apple_arm.robot() if cli.robot is None else load_robot(cli.robot)
+  joints = tuple(cli.joints) if cli.joints else robot.tuned
+  p = _override(cli, updates=100, batch=32, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
+  agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
+                        lr_critic=p["lr_critic"], seed=cli.seed)
+  return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
+                   updates=p["updates"], log_every=p["log_every"],
+                   robot=None if cli.robot is None else str(Path(cli.robot).resolve()),
+                   task=str(Path(cli.task).resolve()))

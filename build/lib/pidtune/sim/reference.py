@@ -32,7 +32,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
   mujoco.mj_forward(m, d)
-  i_clamp = sim.pid.clamp_array()
+  i_clamp = sim.pid.clamp_array(arm)
   J = len(arm.qpos_adr)
   fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
   lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
@@ -72,7 +72,7 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   batch.reset(keyframe=m.key("home").id)
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
   ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
-  i_clamp = sim.pid.clamp_array()
+  i_clamp = sim.pid.clamp_array(arm)
   i_term = np.zeros((B, len(arm.qpos_adr)))
   qs = np.empty((B, T, len(arm.qpos_adr)))
   for k in range(T):

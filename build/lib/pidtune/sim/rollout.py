@@ -82,7 +82,8 @@ class Simulator:
     mujoco.mj_forward(self.arm.model, d)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     self.mjx_data0 = mjx.put_data(self.arm.model, d, device=self.devices[0])
-    self.default_gains = sim.pid.gain_array()
+    self.default_gains = sim.pid.gain_array(self.arm)
+    self.i_clamp = sim.pid.clamp_array(self.arm)
     self._payload_id = plant.payload_id(self.arm.model)
     self._subtree = plant.subtree_matrix(self.arm.model)
     self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise"))
@@ -100,7 +101,7 @@ class Simulator:
     qadr, dadr, aid = arm.qpos_adr, arm.dof_adr, arm.act_id
     lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
     u_max, fric = jnp.asarray(arm.torque_limit), jnp.asarray(arm.friction)
-    i_clamp = jnp.asarray(sim.pid.clamp_array())
+    i_clamp = jnp.asarray(self.i_clamp)
     nu, nv = arm.model.nu, arm.model.nv
     if params is not None:
       m = plant.apply_mjx(m, params, self._payload_id, self._subtree)
@@ -169,7 +170,7 @@ class Simulator:
 
     Args:
       gains: `[B, J, 3]` (Kp, Ki, Kd) for the tuned `joints`; the other joints use
-        `SimSettings.pid`. Units as in `pidtune.law`.
+        the robot's defaults (with `SimSettings.pid`'s overrides). Units as in `pidtune.sim.law`.
       traj: B trajectories, or one trajectory used for every gain set.
       joints: thesis names of the tuned joints, e.g. `("J1", "J2")`.
       traces: also return the per-step `Traces` (memory grows as B * T).
@@ -185,8 +186,8 @@ class Simulator:
       ValueError: bad gains (shape, NaN, out of range), joints, plant parameters, or a
         batch-size mismatch.
     """
-    joints = G.check_joints(joints)
-    g = G.check_gains(gains, joints)
+    joints = G.check_joints(joints, self.arm)
+    g = G.check_gains(gains, joints, self.arm)
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:
       raise ValueError(f"trajectory sampled at {traj.dt} s, the simulator's ctrl_dt is {self.sim.ctrl_dt}")
     B = g.shape[0]
@@ -241,7 +242,7 @@ class Simulator:
     the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
     No host-side validation happens here: the caller produces gains inside their ranges.
     """
-    tuned = tuple(self.arm.index(j) for j in G.check_joints(joints))
+    tuned = tuple(self.arm.index(j) for j in G.check_joints(joints, self.arm))
     n_dev = len(self.devices)
     chunk = self.sim.chunk_size
 

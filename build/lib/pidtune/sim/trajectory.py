@@ -62,12 +62,13 @@ class Trajectories:
         duration=self.duration[idx], apples=self.apples[idx], targets=self.targets[idx])
 
 
-def _limits(values, name: str, n: int) -> list[float]:
+def _limits(values, name: str, names) -> list[float]:
   # Ruckig accepts a list of the wrong length without complaint: check here.
+  n = len(names)
   v = np.asarray(values, dtype=np.float64)
   if v.shape != (n,):
     raise ValueError(f"TrajectorySettings.{name} must have {n} entries (one per joint in "
-                     f"{', '.join(S.CONTROLLED)}), got {v.shape[0] if v.ndim else 'a scalar'}")
+                     f"{', '.join(names)}), got {v.shape[0] if v.ndim else 'a scalar'}")
   if not np.all(np.isfinite(v)) or np.any(v <= 0):
     raise ValueError(f"TrajectorySettings.{name} must be finite and > 0, got {v.tolist()}")
   return v.tolist()
@@ -110,49 +111,72 @@ def joint_targets(arm: Arm, apples) -> np.ndarray:
   tgt = np.repeat(arm.home[None], ik.shape[0], axis=0)
   for col, name in enumerate(("rail", "J1", "J2", "wrist")):
     tgt[:, arm.index(name)] = ik[:, col]
-  for i, q in enumerate(tgt):
-    lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
-    bad = np.flatnonzero((q < lo) | (q > hi))
+  _check_in_range(arm, tgt, "apple")
+  return tgt
+
+
+def _check_in_range(arm: Arm, targets, what: str) -> None:
+  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
+  for i, q in enumerate(targets):
+    bad = np.flatnonzero(~np.isfinite(q) | (q < lo) | (q > hi))
     if bad.size:
       j = bad[0]
-      raise ValueError(f"apple {i}: joint {S.CONTROLLED[j]} target {q[j]:.4f} is outside its "
+      raise ValueError(f"{what} {i}: joint {arm.names[j]} target {q[j]:.4f} is outside its "
                        f"range [{lo[j]:g}, {hi[j]:g}]")
-  return tgt
 
 
 def plan(arm: Arm, apples, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
          ctrl_dt: float = S.SimSettings.ctrl_dt) -> Trajectories:
-  """Plans and samples home -> apple -> hold -> home for each apple.
+  """Plans and samples home -> apple -> hold -> home for each apple (the thesis arm's IK).
 
   Args:
     arm: the loaded arm.
     apples: `[N, 3]` (or `[3]`) apple positions in metres.
-    traj_settings: Ruckig limits and the hold time.
+    traj_settings: Ruckig limits (None: the robot's) and the hold time.
     ctrl_dt: s, sampling period (the PID period).
 
   Returns:
     `Trajectories` with `T = ceil(max duration / ctrl_dt) + 1` samples.
   """
-  n = len(S.CONTROLLED)
-  lim = tuple(_limits(getattr(traj_settings, f), f, n)
-              for f in ("max_velocity", "max_acceleration", "max_jerk"))
+  targets = joint_targets(arm, apples)
+  return plan_targets(arm, targets, traj_settings, ctrl_dt, apples=kinematics.check_apples(apples))
+
+
+def plan_targets(arm: Arm, targets, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
+                 ctrl_dt: float = S.SimSettings.ctrl_dt, apples=None, holds=None) -> Trajectories:
+  """Home -> target -> hold -> home for joint-space targets `[N, J_all]` of any robot (the
+  robot's joint order), each motion two time-optimal rest-to-rest Ruckig segments. `holds [N]`:
+  s at each target (default `grasp_time`); `apples [N, 3]`: the Cartesian points the targets
+  reach, when known (NaN otherwise)."""
+  names = arm.names
+  n = len(names)
+  targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
+  if targets.ndim != 2 or targets.shape[1] != n or targets.shape[0] == 0:
+    raise ValueError(f"joint targets must have shape [N, {n}] ({', '.join(names)}), got {targets.shape}")
+  _check_in_range(arm, targets, "target")
+  robot_lim = arm.trajectory_limits()
+  lim = tuple(_limits(robot_lim[i] if getattr(traj_settings, f) is None else getattr(traj_settings, f), f, names)
+              for i, f in enumerate(("max_velocity", "max_acceleration", "max_jerk")))
   if not traj_settings.grasp_time >= 0 or not traj_settings.settle_time >= 0:
     raise ValueError("grasp_time and settle_time must be >= 0")
-  targets = joint_targets(arm, apples)
+  holds = np.full(len(targets), traj_settings.grasp_time) if holds is None else np.asarray(holds, float)
+  if holds.shape != (len(targets),) or not np.all(holds >= 0):
+    raise ValueError(f"holds must be {len(targets)} times >= 0 (s), got {holds.tolist()}")
   home = arm.home
   segs = [(_segment(home, g, lim), _segment(g, home, lim)) for g in targets]
-  durations = np.array([a.duration + traj_settings.grasp_time + b.duration + traj_settings.settle_time
-                        for a, b in segs])
+  durations = np.array([a.duration + h + b.duration + traj_settings.settle_time
+                        for (a, b), h in zip(segs, holds)])
   T = int(np.ceil(durations.max() / ctrl_dt - 1e-9)) + 1
   t = np.arange(T) * ctrl_dt
   q_cmd = np.empty((len(segs), T, n))
   v_cmd = np.empty((len(segs), T, n))
   for i, (out, back) in enumerate(segs):
-    t_back = out.duration + traj_settings.grasp_time
+    t_back = out.duration + holds[i]
     first = t < t_back
     q_cmd[i, first], v_cmd[i, first] = _sample(out, t[first])
     q_cmd[i, ~first], v_cmd[i, ~first] = _sample(back, t[~first] - t_back)
   # The motion's samples: k = 0 .. ceil(D / dt), the last at or just past its end D.
   mask = t[None] < durations[:, None] + ctrl_dt - 1e-9
+  apples = np.full((len(targets), 3), np.nan) if apples is None else apples
   return Trajectories(t=t, q_cmd=q_cmd, v_cmd=v_cmd, mask=mask, duration=durations,
-                      apples=kinematics.check_apples(apples), targets=targets)
+                      apples=apples, targets=targets)

@@ -30,13 +30,14 @@ def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title:
   fig.savefig(path, dpi=110)
 
 
-def gains_over_steps(path: Path, step, gains, crashed, joint: str):
-  """Fig. 6.2 / 6.3 / 6.6 / 6.7 / 6.11 / 6.12: each gain sampled per update, one joint."""
+def gains_over_steps(path: Path, step, gains, crashed, joint: str, low, high):
+  """Fig. 6.2 / 6.3 / 6.6 / 6.7 / 6.11 / 6.12: each gain sampled per update, one joint; the axes
+  span the joint's gain range `low`, `high` `[3]`."""
   fig = Figure(figsize=(13, 4))
   axes = fig.subplots(1, 3)
   for k, ax in enumerate(axes):
     ax.scatter(step[~crashed], gains[~crashed, k], s=3, alpha=0.3)
-    ax.set(xlabel="update", ylabel=S.GAIN_NAMES[k], ylim=(S.GAIN_LOW[k], S.GAIN_HIGH[k]),
+    ax.set(xlabel="update", ylabel=S.GAIN_NAMES[k], ylim=(low[k], high[k]),
            title=f"{joint} {S.GAIN_NAMES[k]}")
   fig.tight_layout()
   fig.savefig(path, dpi=110)

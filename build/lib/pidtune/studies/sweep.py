@@ -55,6 +55,7 @@ def grid_design(specs, joints) -> np.ndarray:
   gains not named stay at the baseline. Returns `[N, J, 3]`."""
   joints = G.check_joints(joints)
   base = G.baseline(joints)
+  low, high = G.bounds(joints)
   axes = []
   for spec in specs:
     name, sep, rng = spec.partition("=")
@@ -70,9 +71,9 @@ def grid_design(specs, joints) -> np.ndarray:
       raise ValueError(f"grid {spec!r} has no points (POINTS = {n}, must be >= 1)")
     check_size(n, f"grid {spec!r}")
     for v in (lo, hi):
-      if not S.GAIN_LOW[k] <= v <= S.GAIN_HIGH[k]:
+      if not low[j, k] <= v <= high[j, k]:
         raise ValueError(f"grid {spec!r}: {name} = {v:g} is outside its range "
-                         f"[{S.GAIN_LOW[k]:g}, {S.GAIN_HIGH[k]:g}]")
+                         f"[{low[j, k]:g}, {high[j, k]:g}]")
     if any(a[:2] == (j, k) for a in axes):
       raise ValueError(f"grid names {name} twice")
     axes.append((j, k, np.linspace(lo, hi, n)))
@@ -94,7 +95,7 @@ def sobol_design(n: int, joints, seed: int = 0) -> np.ndarray:
   check_size(n, f"--samples {n}")
   from scipy.stats import qmc  # 0.5 s to import: only when a Sobol design is asked for
   u = qmc.Sobol(d=3 * len(joints), scramble=True, seed=seed).random(n)
-  lo, hi = np.tile(S.GAIN_LOW, len(joints)), np.tile(S.GAIN_HIGH, len(joints))
+  lo, hi = (b.reshape(-1) for b in G.bounds(joints))
   return (lo + (hi - lo) * u).reshape(n, len(joints), 3)
 
 

@@ -37,12 +37,12 @@ class MLP(nnx.Module):
 
 
 class Actor(nnx.Module):
-  """`s [..., 3] -> (mu [..., G], sigma [..., G])` in the pre-squash space."""
+  """`s [..., F] -> (mu [..., G], sigma [..., G])` in the pre-squash space (F = 3: an apple)."""
 
   def __init__(self, n_gains: int, rngs: nnx.Rngs, hidden: int = 256, init_mean=None,
-               init_sigma: float = 0.5):
+               init_sigma: float = 0.5, n_features: int = 3):
     self.n_gains = n_gains
-    self.net = MLP(3, 2 * n_gains, hidden, rngs)
+    self.net = MLP(n_features, 2 * n_gains, hidden, rngs)
     # Start every apple at the same policy: zero last-layer weights, bias = the initial mean and
     # the spread's inverse softplus. (Small weights keep the state dependence learnable.)
     self.net.l3.kernel[...] = self.net.l3.kernel[...] * 1e-2
@@ -57,10 +57,10 @@ class Actor(nnx.Module):
 
 
 class Critic(nnx.Module):
-  """`s [..., 3] -> V(s) [...]`."""
+  """`s [..., F] -> V(s) [...]`."""
 
-  def __init__(self, rngs: nnx.Rngs, hidden: int = 256):
-    self.net = MLP(3, 1, hidden, rngs)
+  def __init__(self, rngs: nnx.Rngs, hidden: int = 256, n_features: int = 3):
+    self.net = MLP(n_features, 1, hidden, rngs)
 
   def __call__(self, s):
     return self.net(s)[..., 0]
@@ -72,10 +72,9 @@ def scale_apples(apples):
   return (2 * (apples - lo) / (hi - lo) - 1).astype(jnp.float32)
 
 
-def gain_bounds(n_joints: int):
-  """`(low [G], high [G])` for G = 3 * n_joints, in (Kp, Ki, Kd) order per joint."""
-  return (jnp.tile(jnp.asarray(S.GAIN_LOW, jnp.float32), n_joints),
-          jnp.tile(jnp.asarray(S.GAIN_HIGH, jnp.float32), n_joints))
+def gain_bounds(low, high):
+  """`(low [G], high [G])` for G = 3 * J from the tuned joints' ranges `[J, 3]` each."""
+  return (jnp.asarray(low, jnp.float32).reshape(-1), jnp.asarray(high, jnp.float32).reshape(-1))
 
 
 def squash(x, low, high):

@@ -12,6 +12,7 @@ import numpy as np
 import optax
 from flax import nnx, struct
 
+from pidtune import gains as G, settings as S
 from pidtune.tuners.a2c import agent as A
 from pidtune.run.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
 
@@ -60,14 +61,20 @@ def _finite(tree) -> jnp.ndarray:
 class Trainer:
   """Owns the network definitions and the jitted update; all mutable state is a `TrainState`."""
 
-  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray):
-    settings.validate()
+  def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None,
+               featurize=None):
+    """`apples [N, F]`: the training set's states (apples, or any task's features); `featurize`:
+    states -> the networks' input in [-1, 1] (default: apples scaled over the thesis workspace);
+    `robot`: whose gain ranges bound the policy (a `Robot` or `Arm`; default the thesis arm)."""
+    settings.validate(robot)
     self.settings = settings
     self.reward_fn = reward_fn
     self.n_joints = len(settings.joints)
     self.n_gains = 3 * self.n_joints
-    self.low, self.high = A.gain_bounds(self.n_joints)
-    self.states = A.scale_apples(jnp.asarray(apples, jnp.float32))  # [N, 3]
+    self.low, self.high = A.gain_bounds(*G.bounds(settings.joints, robot))
+    self.featurize = A.scale_apples if featurize is None else featurize
+    self.states = jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32)  # [N, F]
+    self.n_features = self.states.shape[-1]
     self.tx_actor = _optimizer(settings.lr_actor, settings.clip_norm)
     self.tx_critic = _optimizer(settings.lr_critic, settings.clip_norm)
     actor, critic = self._modules(jax.random.key(settings.seed))
@@ -81,8 +88,9 @@ class Trainer:
     s = self.settings
     init_mean = None if s.init_gains is None else A.unsquash(
         jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high)
-    actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma)
-    critic = A.Critic(nnx.Rngs(k_critic), s.hidden)
+    actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma,
+                    n_features=self.n_features)
+    critic = A.Critic(nnx.Rngs(k_critic), s.hidden, n_features=self.n_features)
     return actor, critic
 
   def init(self) -> TrainState:
@@ -93,9 +101,31 @@ class Trainer:
                       critic_opt=self.tx_critic.init(c), key=jax.random.fold_in(key, 1),
                       step=jnp.array(0), skipped=jnp.array(0))
 
+  # ---- the tuner interface of `pidtune.tuners.base` ----------------------------------------
+
+  name = "a2c"
+
+  def recommend(self, state: TrainState, states):
+    """The policy's mean gains `[N, J, 3]` for N motions' states (apples or task features)."""
+    return self.policy_mean(state, states)
+
+  def metric_fields(self, joints) -> list[str]:
+    return (["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates", "actor_loss",
+             "critic_loss", "wall_s"] + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES])
+
+  def metric_row(self, m, i: int) -> dict:
+    row = {"skipped_updates": m.skipped[i], "actor_loss": m.actor_loss[i], "critic_loss": m.critic_loss[i]}
+    row.update({f"{j}.{g}": m.policy_gains[i, a, b] for a, j in enumerate(self.settings.joints)
+                for b, g in enumerate(S.GAIN_NAMES)})
+    return row
+
+  def summary(self, state: TrainState) -> dict:
+    return {"skipped_updates": int(state.skipped)}
+
   def _policy_mean(self, state: TrainState, apples):
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
-    mu, _ = nnx.merge(self.actor_def, state.actor)(A.scale_apples(apples))
+    mu, _ = nnx.merge(self.actor_def, state.actor)(
+        jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32))
     return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
 
   def _update(self, data, state: TrainState, idx):

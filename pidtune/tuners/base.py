@@ -1,0 +1,107 @@
+"""The tuner interface the run directory drives, and the ask/tell base of black-box tuners.
+
+A tuner owns its state (a pytree with a PRNG `key` and an update counter `step`, checkpointed by
+the run directory) and runs K updates per call, fused in one jitted `lax.scan`:
+
+    state = tuner.init()
+    state, metrics = tuner.run(state, data, idx_block)   # idx_block [K, B]: the motions per update
+    gains = tuner.recommend(state, states)               # [N, J, 3]: its answer for N motions
+
+`metrics` is an `UpdateMetrics`-like pytree `[K, ...]` with at least `reward_mean`, `reward_max`,
+`crash_rate`, and the samples `gains [K, B, J, 3]`, `reward`, `crashed`, `idx` (every rollout is
+kept, so the budget is counted in rollouts: B per update). `metric_fields` / `metric_row` give the
+tuner's own columns of metrics.csv. The actor-critic (`tuners/a2c`) is a fused update of this
+kind; a black-box tuner writes only `ask` and `tell` on `AskTell`, and `run` is built from them.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from pidtune import settings as S
+
+# reward_fn(data, gains [B, J, 3], idx [B]) -> (reward [B], crashed [B]); data is a pytree of arrays.
+RewardFn = Callable[[Any, jnp.ndarray, jnp.ndarray], tuple[jnp.ndarray, jnp.ndarray]]
+
+
+@struct.dataclass
+class BlackBoxMetrics:
+  """One row per update; `[K, ...]` after `run`."""
+
+  reward_mean: jnp.ndarray
+  reward_max: jnp.ndarray
+  crash_rate: jnp.ndarray
+  best_reward: jnp.ndarray  # best non-crashed reward so far
+  best_gains: jnp.ndarray  # [J, 3]
+  gains: jnp.ndarray  # [B, J, 3]
+  reward: jnp.ndarray  # [B]
+  crashed: jnp.ndarray  # [B]
+  idx: jnp.ndarray  # [B]
+
+
+@struct.dataclass
+class BestSoFar:
+  gains: jnp.ndarray  # [J, 3]
+  reward: jnp.ndarray  # scalar, -inf before any non-crashed sample
+
+
+class AskTell:
+  """Base of black-box tuners: subclasses write `init_tuner(key)`, `ask(state) -> (gains [B, J, 3],
+  state)` and `tell(state, gains, reward, crashed) -> state`, all pure JAX. The run directory sees
+  the interface above; the tuner state carries `best` (a `BestSoFar`), `key` and `step`."""
+
+  name = "black-box"
+
+  def __init__(self, joints, batch: int, reward_fn: RewardFn, low, high, seed: int = 0):
+    self.joints, self.batch, self.reward_fn, self.seed = tuple(joints), batch, reward_fn, seed
+    self.low, self.high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)  # [J, 3]
+    self.run = jax.jit(self._run)
+
+  # -- the interface ----------------------------------------------------------------------------
+
+  def init(self):
+    return self.init_tuner(jax.random.key(self.seed))
+
+  def recommend(self, state, states):
+    """The best gain set found so far, for every motion: `[N, J, 3]`."""
+    return jnp.broadcast_to(state.best.gains, (len(states),) + state.best.gains.shape)
+
+  def metric_fields(self, joints) -> list[str]:
+    return (["step", "reward_mean", "reward_max", "crash_rate", "best_reward", "wall_s"]
+            + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES])
+
+  def metric_row(self, m, i: int) -> dict:
+    row = {"best_reward": m.best_reward[i]}
+    row.update({f"{j}.{g}": m.best_gains[i, a, b] for a, j in enumerate(self.joints)
+                for b, g in enumerate(S.GAIN_NAMES)})
+    return row
+
+  def summary(self, state) -> dict:
+    return {"best_reward_seen": float(state.best.reward)}
+
+  # -- built from ask / tell --------------------------------------------------------------------
+
+  def _update(self, data, state, idx):
+    gains, state = self.ask(state)
+    reward, crashed = self.reward_fn(data, gains, idx)
+    state = self.tell(state, gains, reward, crashed)
+    ok = jnp.where(crashed, -jnp.inf, reward)
+    i = jnp.argmax(ok)
+    better = ok[i] > state.best.reward
+    best = BestSoFar(gains=jnp.where(better, gains[i], state.best.gains),
+                     reward=jnp.where(better, ok[i], state.best.reward))
+    state = state.replace(best=best, step=state.step + 1)
+    m = BlackBoxMetrics(reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
+                        best_reward=best.reward, best_gains=best.gains, gains=gains, reward=reward,
+                        crashed=crashed, idx=idx)
+    return state, m
+
+  def _run(self, state, data, idx_block):
+    return jax.lax.scan(lambda st, idx: self._update(data, st, idx), state, idx_block)
+
+  def _best0(self) -> BestSoFar:
+    return BestSoFar(gains=(self.low + self.high) / 2, reward=jnp.array(-jnp.inf, jnp.float32))
