@@ -14,6 +14,7 @@ from helpers import GAINS  # noqa: E402,F401  (re-exported for older imports)
 
 from pidtune import settings as S  # noqa: E402
 from pidtune.cache import enable_compilation_cache  # noqa: E402
+from pidtune.robots.apple_arm import constants as AA  # noqa: E402
 
 enable_compilation_cache()
 
@@ -35,7 +36,7 @@ def arm(simulator):
 def thesis_traj(arm):
   from pidtune.sim.trajectory import plan
 
-  return plan(arm, S.THESIS_APPLE)
+  return plan(arm, AA.THESIS_APPLE)
 
 
 @pytest.fixture(scope="session")

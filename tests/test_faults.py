@@ -6,7 +6,6 @@ XLA host devices, the case that failed before (issue 7).
 """
 
 import csv
-import io
 import json
 import os
 import shutil
@@ -185,7 +184,6 @@ def garble(path: Path) -> None:
 def test_corrupt_newest_checkpoint_falls_back_to_the_previous_one(tiny_run, tmp_path, capfd):
   import jax
 
-  from helpers import config
 
   from pidtune.run.experiment import Run
 

@@ -26,7 +26,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import gains as G, settings as S
+from pidtune import gains as G
 
 from pidtune.studies import analysis
 

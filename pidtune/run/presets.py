@@ -10,7 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.run.config import AgentSettings, RunConfig
 
 JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
@@ -45,7 +45,7 @@ class Common:
 class SingleApple(Common):
   """Thesis 5.1.1: train on one apple."""
 
-  apple: tuple[float, float, float] = S.THESIS_APPLE
+  apple: tuple[float, float, float] = AA.THESIS_APPLE
   """The apple [x, y, z] in metres."""
   joints: Literal["J1", "J2", "both"] = "both"
   """Tuned actuators; the others hold their defaults."""
@@ -71,7 +71,7 @@ def sample_apples(n: int, seed: int, z: float = 0.5, min_distance: float = 0.01)
   if n < 1:
     raise ValueError(f"the apple set is empty: n = {n}")
   rng = np.random.default_rng(seed)
-  lo, hi = S.WORKSPACE_LOW[:2], S.WORKSPACE_HIGH[:2]
+  lo, hi = AA.WORKSPACE_LOW[:2], AA.WORKSPACE_HIGH[:2]
   out = []
   while len(out) < n:
     p = np.array([*rng.uniform(lo, hi), z])

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 
 from pidtune.robots.apple_arm import kinematics as K
 from pidtune.robots.arm import load_arm
@@ -36,8 +36,8 @@ def test_ik_puts_grip_on_apple(x, y, z, roll):
 
 
 def test_home_keyframe_is_over_the_basket():
-  np.testing.assert_allclose(mujoco_grip(ARM.home_qpos), S.BASKET, atol=1e-6)
-  np.testing.assert_allclose(ARM.home[1:4], K.inverse_kinematics(S.BASKET, workspace=False)[0, 1:],
+  np.testing.assert_allclose(mujoco_grip(ARM.home_qpos), AA.BASKET, atol=1e-6)
+  np.testing.assert_allclose(ARM.home[1:4], K.inverse_kinematics(AA.BASKET, workspace=False)[0, 1:],
                              atol=1e-7)
 
 

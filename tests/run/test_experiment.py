@@ -8,7 +8,7 @@ import jax
 import numpy as np
 import pytest
 
-from pidtune import cli, settings as S
+from pidtune import cli
 from pidtune.run.experiment import Run, RunConfig
 from helpers import APPLE, FAST, config  # noqa: F401
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from helpers import GAINS
-from pidtune import settings as S
 from pidtune.sim.plant import PlantParams
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import trapezoid_weights

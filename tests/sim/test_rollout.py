@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from pidtune.robots.apple_arm import constants as AA
 from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
 from pidtune import settings as S
 from pidtune.sim.reference import closed_loop
@@ -28,7 +29,7 @@ def test_mjx_matches_c_with_substeps(thesis_traj):
 
   sim = Simulator(S.SimSettings(sim_dt=0.001, ctrl_dt=0.002))
   assert sim.substeps == 2
-  traj = plan(sim.arm, S.THESIS_APPLE, ctrl_dt=0.002)
+  traj = plan(sim.arm, AA.THESIS_APPLE, ctrl_dt=0.002)
   short = traj.head(600)
   res = sim.rollout(GAINS[1], short, traces=True)
   ref = closed_loop(sim.arm, sim.sim, _gains_all(sim, GAINS[1]), short.q_cmd[0], short.v_cmd[0])
@@ -101,7 +102,7 @@ def test_trace_replays_open_loop_in_c(tmp_path, simulator):
   """The trace file alone reproduces the motion in plain C MuJoCo."""
   from pidtune.sim.evaluate import evaluate, save_trace
 
-  ev = evaluate(S.THESIS_APPLE, GAINS, ("J1", "J2"), simulator, traces=True)
+  ev = evaluate(AA.THESIS_APPLE, GAINS, ("J1", "J2"), simulator, traces=True)
   save_trace(tmp_path / "t.npz", simulator, ev, i=1)
   z = np.load(tmp_path / "t.npz")
   m = mujoco.MjModel.from_xml_path(str(z["model_path"]))

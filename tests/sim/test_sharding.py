@@ -17,11 +17,11 @@ import numpy as np
 import jax
 sys.path.insert(0, "tests")
 from helpers import GAINS
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import plan
 sim = Simulator()
-traj = plan(sim.arm, S.THESIS_APPLE)
+traj = plan(sim.arm, AA.THESIS_APPLE)
 res = sim.rollout(GAINS, traj, ("J1", "J2"))
 print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),
                   "error": res.joint_error.tolist()}))

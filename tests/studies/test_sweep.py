@@ -6,7 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from pidtune import cli, gains as G, settings as S
+from pidtune.robots.apple_arm import constants as AA
+from pidtune import cli, gains as G
 
 from pidtune.studies import sweep as SW
 from pidtune.sim.evaluate import evaluate
@@ -37,7 +38,7 @@ def tiny(tmp_path_factory, simulator):
   """A 2 x 2 grid of J1 gains at two apples, streamed to CSV."""
   out = tmp_path_factory.mktemp("sweep") / "s.csv"
   gains = SW.grid_design(["J1.Kp=100:800:2", "J1.Kd=1:20:2"], ("J1", "J2"))
-  apples = np.array([S.THESIS_APPLE, (0.2, 0.6, 0.5)])
+  apples = np.array([AA.THESIS_APPLE, (0.2, 0.6, 0.5)])
   stats = SW.run_sweep(simulator, apples, gains, ("J1", "J2"), out, chunk=3, progress=False)
   return out, gains, apples, stats
 
@@ -167,7 +168,7 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
   parts = [SW.load(f"{out}.part{i}of2.csv", ("J1",)) for i in range(2)]
   assert [len(p["reward"]) for p in parts] == [3, 3]
   single = tmp_path / "single.csv"
-  SW.run_sweep(simulator, [S.THESIS_APPLE], SW.sobol_design(6, ("J1",), 0), ("J1",), single,
+  SW.run_sweep(simulator, [AA.THESIS_APPLE], SW.sobol_design(6, ("J1",), 0), ("J1",), single,
                progress=False)
   ref = SW.load(single, ("J1",))
   np.testing.assert_array_equal(np.concatenate([p["gains"] for p in parts]), ref["gains"])

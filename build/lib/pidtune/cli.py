@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from pidtune.robots.apple_arm import constants as AA
 from pidtune import cliargs, settings as S
 
 
@@ -101,7 +102,7 @@ def _sweep(args) -> int:
     pair = args.heatmap.split(",")
     if len(pair) != 2 or not all(n in names for n in pair) or pair[0] == pair[1]:
       raise ValueError(f"--heatmap {args.heatmap!r} must name two different gains of {', '.join(names)}")
-  apples = args.apple or [list(S.THESIS_APPLE)]
+  apples = args.apple or [list(AA.THESIS_APPLE)]
   total = len(apples) * len(gains)
   block = None
   if args.num_processes > 1:  # one process of a multi-host sweep: its block of rows, its own CSV
@@ -226,7 +227,7 @@ def main(argv=None) -> int:
   sub.add_parser("train", help="tune gains in a run directory (pidtune train --help)", add_help=False)
   sub.add_parser("bench", help="the benchmark (pidtune bench --help)", add_help=False)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple")
-  e.add_argument("--apple", type=_apple, default=list(S.THESIS_APPLE),
+  e.add_argument("--apple", type=_apple, default=list(AA.THESIS_APPLE),
                  help="X,Y,Z of the apple in metres (default: the thesis apple 0,0.625,0.5)")
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
                  help="gains of one joint (repeat per joint); J1 and J2 default to the thesis "

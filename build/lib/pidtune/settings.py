@@ -1,5 +1,6 @@
-"""pidtune's settings, and the thesis' task constants, each with where it comes from. A robot's
-own numbers (joints, gain ranges, default gains, clamps, limits) are in its description file.
+"""pidtune's settings. A robot's own numbers (joints, gain ranges, default gains, clamps, limits)
+are in its description file; the thesis' task constants beside its arm
+(`pidtune/robots/apple_arm/constants.py`).
 
 Settings are frozen dataclasses: pass a modified copy (``dataclasses.replace``), never mutate.
 """
@@ -7,24 +8,9 @@ Settings are frozen dataclasses: pass a modified copy (``dataclasses.replace``),
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
-
 import numpy as np
 
-#: The thesis arm, shipped inside the package (package data: a wheel carries it).
-MODEL_PATH = Path(__file__).resolve().parent / "robots" / "apple_arm" / "apple_arm.xml"
-
 GAIN_NAMES = ("Kp", "Ki", "Kd")
-#: The thesis' single apple (5.1.1).
-THESIS_APPLE = (0.0, 0.625, 0.5)
-
-#: Workspace of thesis 5.1.2: x in [-0.5, 0.5], y in [0.5, 0.75], z in [0.3, 1.5] m.
-WORKSPACE_LOW = np.array([-0.5, 0.5, 0.3])
-WORKSPACE_HIGH = np.array([0.5, 0.75, 1.5])
-
-#: The basket under the home pose (grasp point, m); the `home` keyframe of the MJCF is IK of it.
-BASKET = (0.6, 0.2, 0.5)
-
 
 @dataclasses.dataclass(frozen=True)
 class PIDDefaults:

@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 from flax import nnx
 
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 
 LOG_SQRT_2PI = 0.5 * jnp.log(2 * jnp.pi)
 SIGMA_MIN = 1e-3  # keeps log pi finite when the spread collapses
@@ -68,7 +68,7 @@ class Critic(nnx.Module):
 
 def scale_apples(apples):
   """`[..., 3]` metres -> [-1, 1] over the thesis workspace."""
-  lo, hi = jnp.asarray(S.WORKSPACE_LOW), jnp.asarray(S.WORKSPACE_HIGH)
+  lo, hi = jnp.asarray(AA.WORKSPACE_LOW), jnp.asarray(AA.WORKSPACE_HIGH)
   return (2 * (apples - lo) / (hi - lo) - 1).astype(jnp.float32)
 
 

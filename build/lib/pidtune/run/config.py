@@ -61,6 +61,9 @@ class AgentSettings:
       G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
+TUNER_NAMES = ("a2c", "random")
+
+
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
   """Everything a run depends on; saved as settings.json and compared on resume."""
@@ -77,6 +80,8 @@ class RunConfig:
   """Robot description file (TOML); None: the thesis arm shipped with pidtune."""
   task: str | None = None
   """Task file (TOML) to train on, for any robot; None: the apples above (thesis arm)."""
+  tuner: str = "a2c"
+  """`a2c` (the thesis' actor-critic, batched) or `random` (uniform random search)."""
 
   def load_robot(self):
     from pidtune.robots import apple_arm
@@ -92,6 +97,8 @@ class RunConfig:
   def validate(self) -> None:
     if not self.experiment or "/" in self.experiment:
       raise ValueError(f"experiment name {self.experiment!r} must be non-empty, without '/'")
+    if self.tuner not in TUNER_NAMES:
+      raise ValueError(f"tuner must be one of {', '.join(TUNER_NAMES)}, got {self.tuner!r}")
     robot = self.load_robot()
     self.agent.validate(robot)
     if not _is_int(self.updates) or self.updates < 1:

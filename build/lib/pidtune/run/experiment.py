@@ -26,7 +26,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import gains as G, settings as S
+from pidtune import gains as G
 
 from pidtune.studies import analysis
 
@@ -35,16 +35,20 @@ from pidtune.run.config import RunConfig, check_new_run_dir, default_run_dir, lo
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
 from pidtune.sim.rollout import Simulator
 from pidtune.tuners.a2c.train import Trainer, TrainState, schedule
+from pidtune.tuners.random_search import RandomSearch
+
+#: Black-box tuners by name (the actor-critic, `a2c`, is built by `make_tuner` itself).
+TUNERS = {"random": RandomSearch}
 from pidtune.robots.tasks import load_task
 from pidtune.sim.trajectory import plan, plan_targets
 
 
-METRIC_FIELDS = ["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates",
-                 "actor_loss", "critic_loss", "wall_s"]
-
-
-def metric_fields(joints) -> list[str]:
-  return METRIC_FIELDS + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES]
+def make_tuner(cfg: RunConfig, reward_fn, states, robot, featurize):
+  """The run's tuner behind the interface of `pidtune.tuners.base` (`cfg.tuner`)."""
+  if cfg.tuner == "a2c":
+    return Trainer(cfg.agent, reward_fn, states, robot=robot, featurize=featurize)
+  low, high = G.bounds(cfg.agent.joints, robot)
+  return TUNERS[cfg.tuner](cfg.agent.joints, cfg.agent.batch, reward_fn, low, high, cfg.agent.seed)
 
 
 def _ckpt_state(state: TrainState) -> TrainState:
@@ -107,15 +111,14 @@ class Run:
                                      holds=self.task.holds)
       states, featurize = self.task.features(self.sim.arm), (lambda x: x)
     self.data = self.sim.traj_data(self.train_traj)
-    self.trainer = Trainer(cfg.agent, self.sim.reward_fn(self.joints), states, robot=robot,
-                           featurize=featurize)
+    self.tuner = make_tuner(cfg, self.sim.reward_fn(self.joints), states, robot, featurize)
     self.ckpt = ocp.StandardCheckpointer()
     if resume:
       self.state, self.wall_s = self._restore()
     else:
       self.dir.mkdir(parents=True, exist_ok=True)
       write_json(self.dir / "settings.json", cfg.to_json())
-      self.state, self.wall_s = self.trainer.init(), 0.0
+      self.state, self.wall_s = self.tuner.init(), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
 
   # ---- checkpoints ----------------------------------------------------------------------------
@@ -153,7 +156,7 @@ class Run:
         raise InputError(f"checkpoint file {str(f)!r} is missing")
       if _sha256(f) != want:
         raise InputError(f"checkpoint file {str(f)!r} is damaged (its sha256 differs from pidtune.json)")
-    target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(self.trainer.init()))
+    target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(self.tuner.init()))
     try:
       raw = self.ckpt.restore(path, target)
     except Exception as err:  # orbax raises many types for a corrupt or mismatched tree
@@ -209,7 +212,7 @@ class Run:
     except UnicodeDecodeError:
       raise InputError(f"metrics file {str(path)!r} is not text") from None
     reader = csv.DictReader(io.StringIO(text, newline=""))
-    fields = metric_fields(self.joints)
+    fields = self.tuner.metric_fields(self.joints)
     if reader.fieldnames != fields:
       raise InputError(f"metrics file {str(path)!r} has the header {reader.fieldnames!r}, "
                        f"expected {','.join(fields)}")
@@ -232,7 +235,7 @@ class Run:
     if len(rows) < step:
       raise InputError(f"metrics file {str(path)!r} holds {len(rows)} updates, the checkpoint {step}")
     buf = io.StringIO(newline="")
-    w = csv.DictWriter(buf, fieldnames=metric_fields(self.joints), lineterminator=eol.decode())
+    w = csv.DictWriter(buf, fieldnames=self.tuner.metric_fields(self.joints), lineterminator=eol.decode())
     w.writeheader()
     w.writerows(rows[:step])
     if path.is_file() and buf.getvalue().encode() != path.read_bytes():
@@ -271,22 +274,19 @@ class Run:
     bar = tqdm(total=cfg.updates, initial=start, desc=cfg.experiment, disable=not progress,
                unit="update")
     with open(path, "a", newline="") as f:
-      writer = csv.DictWriter(f, fieldnames=metric_fields(self.joints))
+      writer = csv.DictWriter(f, fieldnames=self.tuner.metric_fields(self.joints))
       if new_file:
         writer.writeheader()
       while int(self.state.step) < stop:
         step = int(self.state.step)
         k = min(cfg.log_every, cfg.updates - step)
         idx = schedule(n_apples, B, step, k, cfg.agent.seed)
-        self.state, m = self.trainer.run(self.state, self.data, idx)
+        self.state, m = self.tuner.run(self.state, self.data, idx)
         m = jax.tree.map(np.asarray, m)
         wall = time.perf_counter() - t0
         for i in range(k):
           row = {"step": step + i + 1, "reward_mean": m.reward_mean[i], "reward_max": m.reward_max[i],
-                 "crash_rate": m.crash_rate[i], "skipped_updates": m.skipped[i],
-                 "actor_loss": m.actor_loss[i], "critic_loss": m.critic_loss[i], "wall_s": round(wall, 3)}
-          row.update({f"{j}.{g}": m.policy_gains[i, a, b] for a, j in enumerate(self.joints)
-                      for b, g in enumerate(S.GAIN_NAMES)})
+                 "crash_rate": m.crash_rate[i], "wall_s": round(wall, 3), **self.tuner.metric_row(m, i)}
           writer.writerow(row)
         f.flush()
         buf = io.BytesIO()
@@ -295,8 +295,7 @@ class Run:
         write_atomic(self.dir / "samples" / f"{step:08d}.npz", buf.getvalue())
         self._save(self.state, wall)
         bar.update(k)
-        bar.set_postfix(reward=f"{m.reward_mean[-1]:.4f}", crash=f"{m.crash_rate[-1]:.2f}",
-                        skipped=int(m.skipped[-1]))
+        bar.set_postfix(reward=f"{m.reward_mean[-1]:.4f}", crash=f"{m.crash_rate[-1]:.2f}")
     bar.close()
     self.wall_s = time.perf_counter() - t0
 
@@ -327,12 +326,13 @@ class Run:
     best_i = int(np.argmax(np.where(smp["crashed"], -np.inf, smp["reward"])))
     best_g = smp["gains"][best_i]
     result = {"experiment": cfg.experiment, "joints": list(joints), "updates": int(self.state.step),
-              "batch": cfg.agent.batch, "skipped_updates": int(self.state.skipped),
+              "batch": cfg.agent.batch, "tuner": cfg.tuner,
+              "rollouts": int(self.state.step) * cfg.agent.batch, **self.tuner.summary(self.state),
               "crash_rate": float(smp["crashed"].mean()),
               "wall_s": float(self.wall_s)}
     if self.task is not None:  # a task: one gain set for all its motions, scored on each
       feats = self.task.features(self.sim.arm)
-      pol_all = np.asarray(self.trainer.policy_mean(self.state, feats))
+      pol_all = np.asarray(self.tuner.recommend(self.state, feats))
       n = len(feats)
       for name, gs in (("baseline", [base] * n), ("policy", pol_all), ("best_sample", [best_g] * n)):
         r = [self._eval(self.train_traj, i, g) for i, g in enumerate(gs)]
@@ -343,14 +343,14 @@ class Run:
       result["robot"] = self.sim.arm.robot.name
     elif not cfg.test_apples:  # single apple
       apple = cfg.train_apples[0]
-      pol = np.asarray(self.trainer.policy_mean(self.state, np.array([apple])))[0]
+      pol = np.asarray(self.tuner.recommend(self.state, np.array([apple])))[0]
       for name, g in (("baseline", base), ("policy", pol), ("best_sample", best_g)):
         result[name] = {"gains": G.as_dict(g, joints), "reward": self._eval(self.train_traj, 0, g)}
       result["apple"] = list(apple)
     else:
       test = np.array(cfg.test_apples)
       traj = plan(self.sim.arm, test, cfg.traj, cfg.sim.ctrl_dt)
-      pol = np.asarray(self.trainer.policy_mean(self.state, test))
+      pol = np.asarray(self.tuner.recommend(self.state, test))
       rows = [{"apple": a.tolist(), "gains": G.as_dict(g, joints),
                "baseline_reward": self._eval(traj, i, base), "policy_reward": self._eval(traj, i, g)}
               for i, (a, g) in enumerate(zip(test, pol))]
@@ -366,7 +366,7 @@ class Run:
                                "reward": float(np.mean([self._eval(traj, i, best_g) for i in range(len(test))]))}
       plots.reward_over_apples(self.dir / "reward_over_apples_test.png", test, b_r, p_r, "test set")
       train = np.array(cfg.train_apples)  # Fig. 6.10: the same on the training apples
-      pol_train = np.asarray(self.trainer.policy_mean(self.state, train))
+      pol_train = np.asarray(self.tuner.recommend(self.state, train))
       tb = np.array([self._eval(self.train_traj, i, base) for i in range(len(train))])
       tp = np.array([self._eval(self.train_traj, i, g) for i, g in enumerate(pol_train)])
       result["train_improved"] = int((tp > tb).sum())

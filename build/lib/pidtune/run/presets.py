@@ -10,7 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.run.config import AgentSettings, RunConfig
 
 JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
@@ -20,6 +20,8 @@ JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 class Common:
   preset: Literal["default", "thesis"] = "default"
   """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
+  tuner: Literal["a2c", "random"] = "a2c"
+  """`a2c`: the thesis' actor-critic (batched); `random`: uniform random search, same budget."""
   updates: int | None = None
   """Number of updates (None: the preset's)."""
   batch: int | None = None
@@ -43,7 +45,7 @@ class Common:
 class SingleApple(Common):
   """Thesis 5.1.1: train on one apple."""
 
-  apple: tuple[float, float, float] = S.THESIS_APPLE
+  apple: tuple[float, float, float] = AA.THESIS_APPLE
   """The apple [x, y, z] in metres."""
   joints: Literal["J1", "J2", "both"] = "both"
   """Tuned actuators; the others hold their defaults."""
@@ -69,7 +71,7 @@ def sample_apples(n: int, seed: int, z: float = 0.5, min_distance: float = 0.01)
   if n < 1:
     raise ValueError(f"the apple set is empty: n = {n}")
   rng = np.random.default_rng(seed)
-  lo, hi = S.WORKSPACE_LOW[:2], S.WORKSPACE_HIGH[:2]
+  lo, hi = AA.WORKSPACE_LOW[:2], AA.WORKSPACE_HIGH[:2]
   out = []
   while len(out) < n:
     p = np.array([*rng.uniform(lo, hi), z])
@@ -99,7 +101,7 @@ def single_config(cli: SingleApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   name = f"single_apple-{cli.joints}"
   return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
-                   train_apples=(tuple(float(v) for v in cli.apple),))
+                   train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner)
 
 
 def multi_config(cli: MultiApple) -> RunConfig:
@@ -117,7 +119,7 @@ def multi_config(cli: MultiApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
-                   test_apples=tuple(map(tuple, test.tolist())))
+                   test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,4 +148,4 @@ def task_config(cli: TaskTrain) -> RunConfig:
   return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
                    updates=p["updates"], log_every=p["log_every"],
                    robot=None if cli.robot is None else str(Path(cli.robot).resolve()),
-                   task=str(Path(cli.task).resolve()))
+                   task=str(Path(cli.task).resolve()), tuner=cli.tuner)

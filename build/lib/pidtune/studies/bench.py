@@ -19,7 +19,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from pidtune import gains as G, settings as S
+from pidtune.robots.apple_arm import constants as AA
+from pidtune import gains as G
 from pidtune.sim.reference import batch_closed_loop, closed_loop
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import Trajectories, plan
@@ -136,8 +137,8 @@ def mujoco_batch(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) 
 def _trainer(sim: Simulator, batch: int):
   from pidtune.tuners.a2c.train import AgentSettings, Trainer
 
-  traj = plan(sim.arm, S.THESIS_APPLE)
-  trainer = Trainer(AgentSettings(batch=batch), sim.reward_fn(("J1", "J2")), np.array([S.THESIS_APPLE]))
+  traj = plan(sim.arm, AA.THESIS_APPLE)
+  trainer = Trainer(AgentSettings(batch=batch), sim.reward_fn(("J1", "J2")), np.array([AA.THESIS_APPLE]))
   return trainer, sim.traj_data(traj)
 
 
@@ -166,7 +167,7 @@ def compile_probe(what: str, steps: int, batch: int) -> dict:
   sim = Simulator()
   t0 = time.perf_counter()
   if what == "rollout":
-    traj = plan(sim.arm, S.THESIS_APPLE).head(steps)
+    traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
     sim.rollout(np.repeat(G.baseline()[None], batch, 0), traj)
   else:
     from pidtune.tuners.a2c.train import schedule
@@ -224,7 +225,7 @@ def _main(argv):
     print(json.dumps(training_rate(int(argv[1]), int(argv[2]))))
   elif argv[0] == "sharded":
     sim = Simulator()
-    traj = plan(sim.arm, S.THESIS_APPLE).head(int(argv[1]))
+    traj = plan(sim.arm, AA.THESIS_APPLE).head(int(argv[1]))
     print(json.dumps(mjx_closed_loop(sim, traj, [int(b) for b in argv[2].split(",")])))
 
 

@@ -14,7 +14,8 @@ import json
 import os
 from pathlib import Path
 
-from pidtune import cliargs, settings as S
+from pidtune.robots.apple_arm import constants as AA
+from pidtune import cliargs
 
 
 def table(rows, cols) -> str:
@@ -49,9 +50,9 @@ def main(argv=None, prog: str | None = None) -> int:
   args.out.mkdir(parents=True, exist_ok=True)
 
   sim = Simulator()
-  traj = plan(sim.arm, S.THESIS_APPLE).head(steps)
+  traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
   print(f"horizon: {steps} control steps x {sim.substeps} physics steps of {sim.sim.sim_dt} s, "
-        f"thesis apple {S.THESIS_APPLE}, baseline gains; {n_cpu} cores", flush=True)
+        f"thesis apple {AA.THESIS_APPLE}, baseline gains; {n_cpu} cores", flush=True)
 
   mjx_rows = bench.mjx_closed_loop(sim, traj, batches)
   plant = bench.mjx_plant_params(sim, traj, batches[-2], repeats=2 if args.quick else 3)
@@ -99,7 +100,7 @@ def main(argv=None, prog: str | None = None) -> int:
                       ("s", lambda r: f"{r['first_call_s']:.1f}"),
                       ("whole process s", lambda r: f"{r['process_s']:.1f}"),
                       ("peak RSS MB", lambda r: fmt(r["peak_rss_mb"]))])
-  md += (f"\nactor-critic training at the thesis apple (whole {plan(sim.arm, S.THESIS_APPLE).q_cmd.shape[1]}-step "
+  md += (f"\nactor-critic training at the thesis apple (whole {plan(sim.arm, AA.THESIS_APPLE).q_cmd.shape[1]}-step "
          f"motion), B={train['B']} on {train['devices']} device(s): {train['updates_per_s']:.2f} updates/s "
          f"({train['rollouts_per_s']:.0f} rollouts/s), peak RSS {train['peak_rss_mb']:.0f} MB\n")
   env = report["environment"]

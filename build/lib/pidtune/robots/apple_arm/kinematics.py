@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 
 L1, L2, L3 = 0.45, 0.35, 0.20
 HEADING = np.pi / 2  # gripper heading in the horizontal plane: +y
@@ -33,10 +33,10 @@ def check_apples(apples, workspace: bool = True) -> np.ndarray:
     for k, axis in enumerate("xyz"):
       if not np.isfinite(p[k]):
         raise ValueError(f"apple {i}: {axis}={p[k]} is not finite")
-      if workspace and not S.WORKSPACE_LOW[k] <= p[k] <= S.WORKSPACE_HIGH[k]:
+      if workspace and not AA.WORKSPACE_LOW[k] <= p[k] <= AA.WORKSPACE_HIGH[k]:
         raise ValueError(
             f"apple {i}: {axis}={p[k]:g} is outside the workspace "
-            f"[{S.WORKSPACE_LOW[k]:g}, {S.WORKSPACE_HIGH[k]:g}] (thesis 5.1.2)"
+            f"[{AA.WORKSPACE_LOW[k]:g}, {AA.WORKSPACE_HIGH[k]:g}] (thesis 5.1.2)"
         )
   return a
 
