@@ -3,6 +3,7 @@ virtual environment, `pidtune evaluate --json` works from a folder outside the c
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -14,9 +15,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_wheel_installs_and_evaluates_outside_the_checkout(tmp_path):
+  # Built from a copy: setuptools writes build/ next to the sources, never into the checkout.
+  src = tmp_path / "src"
+  shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv", "build", "dist", "runs", "*.egg-info",
+                                                          "__pycache__", ".pytest_cache", "bench_out"))
   dist = tmp_path / "dist"
   p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-                      "-w", str(dist), str(ROOT)], capture_output=True, text=True, timeout=600)
+                      "-w", str(dist), str(src)], capture_output=True, text=True, timeout=600)
   assert p.returncode == 0, p.stderr[-2000:]
   wheel = next(dist.glob("pidtune-*.whl"))
   names = zipfile.ZipFile(wheel).namelist()
