@@ -47,6 +47,19 @@ def read_json(path: str | Path, what: str = "file"):
                      f"{str(err).splitlines()[0][:120]})") from None
 
 
+def read_toml(path: str | Path, what: str) -> dict:
+  """Parses a TOML file; FileNotFoundError / ValueError naming it (`what`: "robot file", ...)."""
+  import tomllib
+
+  path = Path(path)
+  if not path.is_file():
+    raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+  try:
+    return tomllib.loads(path.read_text())
+  except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+    raise ValueError(f"{what} {str(path)!r}: not valid TOML ({err})") from None
+
+
 def check_new_file(path: str | Path, overwrite: bool = False, flag: str = "--overwrite") -> Path:
   """Refuses to clobber an existing file unless asked, before any work is done."""
   path = Path(path)

@@ -32,11 +32,11 @@ servo loop does not add to pidtune's PID. The MJCF on disk is never changed.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from pidtune.files import read_toml
 from pidtune.settings import GAIN_NAMES
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
@@ -111,12 +111,7 @@ def load_robot(path: str | Path) -> Robot:
   """Reads and checks a robot description (TOML); raises ValueError / FileNotFoundError naming the
   file and the field. The MJCF is checked when the model is built (`Robot.load`)."""
   path = Path(path)
-  if not path.is_file():
-    raise FileNotFoundError(f"robot file {str(path)!r} does not exist")
-  try:
-    raw = tomllib.loads(path.read_text())
-  except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-    raise _err(path, f"not valid TOML ({err})") from None
+  raw = read_toml(path, "robot file")
   unknown = set(raw) - _TOP_FIELDS
   if unknown:
     raise _err(path, f"unknown field(s) {', '.join(sorted(unknown))}; allowed: {', '.join(sorted(_TOP_FIELDS))}")

@@ -21,10 +21,11 @@ target joint vector, scaled to [-1, 1] over the joint ranges).
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from pidtune.files import read_toml
 
 IK_TOLERANCE = 1e-3  # m: a site target further than this from the solved pose is refused
 IK_DAMPING = 1e-2  # lambda of the damped least squares step, m
@@ -106,12 +107,7 @@ def solve_site(arm, site: str, points: np.ndarray) -> np.ndarray:
 def load_task(path: str | Path, arm) -> Task:
   """Reads a task file for `arm` and resolves its targets to joint space (host side, once)."""
   path = Path(path)
-  if not path.is_file():
-    raise FileNotFoundError(f"task file {str(path)!r} does not exist")
-  try:
-    raw = tomllib.loads(path.read_text())
-  except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-    raise _err(path, f"not valid TOML ({err})") from None
+  raw = read_toml(path, "task file")
   unknown = set(raw) - {"name", "kind", "hold", "site", "target"}
   if unknown:
     raise _err(path, f"unknown field(s) {', '.join(sorted(unknown))}")
