@@ -86,8 +86,16 @@ def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, pa
                    f"actuatorfrcrange")
 
 
-def build_arm(robot: Robot, sim_dt: float | None = None) -> Arm:
+#: Name of the body `build_arm(..., payload=True)` adds at the robot's site.
+PAYLOAD_BODY = "payload"
+
+
+def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) -> Arm:
   """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.
+
+  `payload`: also add a massless, welded body named `payload` at the robot's site, for rollouts
+  whose `PlantParams` give it a mass. Only those use it: measured here, the extra body alone
+  slows the MJX rollout to 0.67x (B = 1024, one device), so the nominal model never has it.
 
   Raises:
     ValueError: the model lacks a joint, actuator, site or keyframe the description names, or a
@@ -116,7 +124,9 @@ def build_arm(robot: Robot, sim_dt: float | None = None) -> Arm:
   convert = [i for i, a in enumerate(acts) if not (_is_motor(model, a) and model.actuator_gear[a, 0] == 1.0
                                                     and model.actuator_ctrllimited[a]
                                                     and np.allclose(np.abs(model.actuator_ctrlrange[a]), limits[i]))]
-  if convert:  # position / velocity / geared actuators -> plain motors, in our copy only
+  if payload and robot.site is None:
+    raise ValueError(f"robot {robot.name!r} has no site for a payload (site = ... in its robot file)")
+  if convert or payload:  # position / velocity / geared actuators -> plain motors, in our copy only
     spec = mujoco.MjSpec.from_file(str(path))
     for i in convert:
       act = spec.actuator(model.actuator(acts[i]).name) if model.actuator(acts[i]).name else spec.actuators[acts[i]]
@@ -125,6 +135,11 @@ def build_arm(robot: Robot, sim_dt: float | None = None) -> Arm:
       act.ctrlrange = [-limits[i], limits[i]]
       act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
       act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    if payload:
+      sid = lookup(model, mujoco.mjtObj.mjOBJ_SITE, robot.site)
+      parent = spec.body(model.body(model.site_bodyid[sid]).name)
+      parent.add_body(name=PAYLOAD_BODY, pos=model.site_pos[sid].copy(), quat=model.site_quat[sid].copy(),
+                      mass=0.0, inertia=[0.0, 0.0, 0.0], explicitinertial=True)
     model = spec.compile()
   if sim_dt is not None:
     model.opt.timestep = sim_dt

@@ -3,9 +3,11 @@ vmapped with the gains, so every copy of the arm can carry its own physics and s
 
 The model's structure stays a compile-time constant (measured 1.55x faster than a traced model);
 only the fields below are replaced, per rollout, by `apply_mjx` (MJX) or `apply_mujoco` (C), the
-same arithmetic in both. A rollout given no `PlantParams` runs the nominal model as a constant.
+same arithmetic in both, on a copy of the model with a massless `payload` body at the robot's
+site. A rollout given no `PlantParams` runs the nominal model (no payload body) as a constant.
 
-    mass_scale      [nbody]  body mass and rotational inertia x s (same shape, other density)
+    mass_scale      [nbody]  body mass and rotational inertia x s (same shape, other density), per
+                             body of the nominal model
     payload         []       kg at the `payload` body (site `grip`): a solid sphere of radius
                              PAYLOAD_RADIUS, as a picked apple
     friction_scale  [J_all]  Coulomb friction (MJCF frictionloss) of each controlled joint x s
@@ -16,12 +18,14 @@ same arithmetic in both. A rollout given no `PlantParams` runs the nominal model
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from flax import struct
 
 #: An apple of about 8 cm diameter (the thesis' harvest target): inertia 2/5 m r^2 of a sphere.
 PAYLOAD_RADIUS = 0.04  # m
-PAYLOAD_BODY = "payload"
+PAYLOAD_BODY = "payload"  # the body `build_arm(..., payload=True)` adds
 
 
 @struct.dataclass
@@ -61,13 +65,27 @@ class PlantParams:
       if bad.any():
         raise ValueError(f"plant parameter {name} has {float(a[bad][0])!r}; allowed: finite and >= {low:g}")
       out[name] = a
-    if "payload" in out and out["payload"].any() and PAYLOAD_BODY not in _body_names(model):
-      raise ValueError(f"a payload needs a body named {PAYLOAD_BODY!r} in the model")
     return PlantParams(**{k: np.broadcast_to(v, (batch,) + v.shape[1:]) for k, v in out.items()})
 
 
-def _body_names(model) -> list[str]:
-  return [model.body(i).name for i in range(model.nbody)]
+@dataclasses.dataclass(frozen=True)
+class Layout:
+  """How `PlantParams` (over the nominal model's bodies) land in the perturbed model, which is
+  the nominal one plus a massless `payload` body at the robot's site (`build_arm(payload=True)`).
+
+  body_ids `[nbody]`: each nominal body's id in the perturbed model; payload: the payload body's
+  id; subtree `[nbody_p, nbody_p]`: 1 where a body lies in another's subtree."""
+
+  body_ids: np.ndarray
+  payload: int | None  # None: a model without the payload body (a batch with no payload)
+  subtree: np.ndarray
+
+
+def layout(nominal_model, perturbed_model) -> Layout:
+  names = [perturbed_model.body(i).name for i in range(perturbed_model.nbody)]
+  ids = np.array([names.index(nominal_model.body(i).name) for i in range(nominal_model.nbody)])
+  return Layout(body_ids=ids, payload=names.index(PAYLOAD_BODY) if PAYLOAD_BODY in names else None,
+                subtree=subtree_matrix(perturbed_model))
 
 
 def _payload_inertia(xp, mass):
@@ -82,16 +100,17 @@ def subtree_matrix(model) -> np.ndarray:
   return A
 
 
-def perturbed_fields(xp, model_fields: dict, params: PlantParams, payload_id: int | None,
-                     subtree: np.ndarray) -> dict:
-  """New values of `body_mass [nbody]`, `body_inertia [nbody, 3]`, `body_subtreemass [nbody]`,
-  `dof_damping [nv]` for one rollout's params (unbatched), from the nominal `model_fields`."""
-  mass = model_fields["body_mass"] * params.mass_scale
-  inertia = model_fields["body_inertia"] * params.mass_scale[:, None]
-  if payload_id is not None:
-    mass = _set(xp, mass, payload_id, mass[payload_id] + params.payload)
-    inertia = _set(xp, inertia, payload_id, inertia[payload_id] + _payload_inertia(xp, params.payload))
-  return {"body_mass": mass, "body_inertia": inertia, "body_subtreemass": subtree @ mass,
+def perturbed_fields(xp, model_fields: dict, params: PlantParams, lay: Layout) -> dict:
+  """New `body_mass [nbody_p]`, `body_inertia [nbody_p, 3]`, `body_subtreemass [nbody_p]`,
+  `dof_damping [nv]` of the perturbed model for one rollout's params (unbatched)."""
+  n = model_fields["body_mass"].shape[0]
+  scale = _set(xp, xp.ones(n), lay.body_ids, params.mass_scale)
+  mass = model_fields["body_mass"] * scale
+  inertia = model_fields["body_inertia"] * scale[:, None]
+  if lay.payload is not None:
+    mass = _set(xp, mass, lay.payload, mass[lay.payload] + params.payload)
+    inertia = _set(xp, inertia, lay.payload, inertia[lay.payload] + _payload_inertia(xp, params.payload))
+  return {"body_mass": mass, "body_inertia": inertia, "body_subtreemass": xp.asarray(lay.subtree) @ mass,
           "dof_damping": model_fields["dof_damping"] * params.damping_scale}
 
 
@@ -103,26 +122,21 @@ def _set(xp, a, i, v):
   return a
 
 
-def payload_id(model) -> int | None:
-  names = _body_names(model)
-  return names.index(PAYLOAD_BODY) if PAYLOAD_BODY in names else None
-
-
-def apply_mjx(m, params: PlantParams, payload: int | None, subtree: np.ndarray):
-  """An MJX model with one rollout's perturbed fields (call inside the vmapped rollout)."""
+def apply_mjx(m, params: PlantParams, lay: Layout):
+  """An MJX model (the perturbed one) with one rollout's fields (call inside the vmapped rollout)."""
   import jax.numpy as jnp
 
   nominal = {"body_mass": m.body_mass, "body_inertia": m.body_inertia, "dof_damping": m.dof_damping}
-  return m.replace(**perturbed_fields(jnp, nominal, params, payload, jnp.asarray(subtree)))
+  return m.replace(**perturbed_fields(jnp, nominal, params, lay))
 
 
-def apply_mujoco(model, params: PlantParams):
-  """A copy of a C `MjModel` with one rollout's perturbed fields (params unbatched)."""
+def apply_mujoco(model, params: PlantParams, lay: Layout):
+  """A copy of the perturbed C `MjModel` with one rollout's fields (params unbatched)."""
   import copy
 
   m = copy.copy(model)
   nominal = {"body_mass": model.body_mass.copy(), "body_inertia": model.body_inertia.copy(),
              "dof_damping": model.dof_damping.copy()}
-  for k, v in perturbed_fields(np, nominal, params, payload_id(model), subtree_matrix(model)).items():
+  for k, v in perturbed_fields(np, nominal, params, lay).items():
     getattr(m, k)[:] = v
   return m

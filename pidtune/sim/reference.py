@@ -12,7 +12,7 @@ from pidtune import settings as S
 
 from pidtune.sim import law
 from pidtune.robots.arm import Arm
-from pidtune.sim.plant import PlantParams, apply_mujoco
+from pidtune.sim.plant import PlantParams, apply_mujoco, layout
 
 
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -28,9 +28,16 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   Returns the measured q `[T, J_all]` before each control step, qpos `[T, nq]` after it,
   `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash).
   """
-  m = arm.model if params is None else apply_mujoco(arm.model, params)
+  if params is None:
+    m = arm.model
+  else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
+    from pidtune.robots.arm import build_arm
+
+    pm = (build_arm(arm.robot, arm.model.opt.timestep, payload=True).model
+          if np.any(np.asarray(params.payload) > 0) else arm.model)
+    m = apply_mujoco(pm, params, layout(arm.model, pm))
   d = mujoco.MjData(m)
-  mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+  mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
   i_clamp = sim.pid.clamp_array(arm)
   J = len(arm.qpos_adr)
@@ -69,7 +76,7 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   B, T, _ = q_cmd.shape
   m = arm.model
   batch = mujoco.batch.Batch(m, nsim=B, nthread=nthread)
-  batch.reset(keyframe=m.key("home").id)
+  batch.reset(keyframe=m.key(arm.robot.home).id)
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
   ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
   i_clamp = sim.pid.clamp_array(arm)

@@ -78,22 +78,41 @@ class Simulator:
     self.devices = jax.local_devices()  # see the sharding note below
     self.mjx_model = mjx.put_model(self.arm.model, device=self.devices[0])
     d = mujoco.MjData(self.arm.model)
-    mujoco.mj_resetDataKeyframe(self.arm.model, d, self.arm.model.key("home").id)
+    mujoco.mj_resetDataKeyframe(self.arm.model, d, self.arm.model.key(self.arm.robot.home).id)
     mujoco.mj_forward(self.arm.model, d)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     self.mjx_data0 = mjx.put_data(self.arm.model, d, device=self.devices[0])
     self.default_gains = sim.pid.gain_array(self.arm)
     self.i_clamp = sim.pid.clamp_array(self.arm)
-    self._payload_id = plant.payload_id(self.arm.model)
-    self._subtree = plant.subtree_matrix(self.arm.model)
-    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise"))
+    # Perturbed rollouts: by whether the batch carries a payload, (MJX model, home state, Layout),
+    # built on first use. Without a payload the nominal structure is kept: the payload body
+    # alone costs a third of the throughput (measured, B = 1024), so only a payload pays it.
+    self._perturbed: dict[bool, tuple] = {}
+    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
     self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
 
+  def _build_perturbed(self, payload: bool) -> None:
+    """The model perturbed rollouts run on: the nominal one, plus the payload body if asked."""
+    if payload in self._perturbed:
+      return
+    if payload:
+      from pidtune.robots.arm import build_arm
+
+      pm = build_arm(self.arm.robot, self.sim.sim_dt, payload=True).model
+      d = mujoco.MjData(pm)
+      mujoco.mj_resetDataKeyframe(pm, d, pm.key(self.arm.robot.home).id)
+      mujoco.mj_forward(pm, d)
+      self._perturbed[True] = (mjx.put_model(pm, device=self.devices[0]),
+                               mjx.put_data(pm, d, device=self.devices[0]), plant.layout(self.arm.model, pm))
+    else:
+      self._perturbed[False] = (self.mjx_model, self.mjx_data0, plant.layout(self.arm.model, self.arm.model))
+
   # ---- device side ----------------------------------------------------------------------------
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, params, key, traces: bool, noise: bool):
+  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, params, key, traces: bool, noise: bool,
+           payload: bool):
     """One rollout. `params`: this rollout's `PlantParams` (None: the nominal model as a
     constant); `key`: its PRNG key data, drawn from only when `noise` (a static flag: some
     encoder noise std > 0 in the batch), so a noise-free batch pays nothing for it."""
@@ -104,7 +123,7 @@ class Simulator:
     i_clamp = jnp.asarray(self.i_clamp)
     nu, nv = arm.model.nu, arm.model.nv
     if params is not None:
-      m = plant.apply_mjx(m, params, self._payload_id, self._subtree)
+      m = plant.apply_mjx(m, params, self._perturbed[payload][2])
       fric = fric * params.friction_scale
     if noise:
       key = jax.random.wrap_key_data(key)
@@ -146,7 +165,7 @@ class Simulator:
     return crashed, err, out
 
   def _rollout(self, gains, q_cmd, v_cmd, w, mask, params=None, keys=None, *,
-               tuned: tuple[int, ...], traces: bool, noise: bool = False):
+               tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False):
     idx = np.asarray(tuned)
     gains_all = jnp.broadcast_to(jnp.asarray(self.default_gains, jnp.float32),
                                  (gains.shape[0],) + self.default_gains.shape)
@@ -155,7 +174,8 @@ class Simulator:
     # the model-dependent arithmetic (tree indices, inertias, masks); measured 1.55x faster here
     # than passing the model as a traced argument. Gains, commands and the perturbed plant
     # fields (`PlantParams`, when given) stay arguments.
-    one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, noise=noise)
+    m, d0 = (self.mjx_model, self.mjx_data0) if params is None else self._perturbed[payload][:2]
+    one = functools.partial(self._one, m, d0, traces=traces, noise=noise, payload=payload)
     crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, params, keys)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
@@ -197,7 +217,7 @@ class Simulator:
       sel = np.arange(B)
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
-    keys, noise = None, False
+    keys, noise, payload = None, False, False
     if params is not None:
       params = params.check(self.arm.model, len(self.default_gains))
       n = params.payload.shape[0]
@@ -206,6 +226,8 @@ class Simulator:
       params = jax.tree.map(lambda a: np.broadcast_to(a, (B,) + a.shape[1:]), params)
       key = jax.random.key(0 if key is None else key) if not isinstance(key, jax.Array) else key
       keys = np.asarray(jax.random.key_data(jax.random.split(key, B)))
+      payload = bool(np.any(params.payload > 0))
+      self._build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
@@ -221,7 +243,7 @@ class Simulator:
                                           put(keys[rows], np.uint32))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t]),
                       put(traj.v_cmd[t]), put(w[t]), put(traj.mask[t], bool), *extra,
-                      tuned=tuned, traces=traces, noise=noise)
+                      tuned=tuned, traces=traces, noise=noise, payload=payload)
       n = min(chunk, B - start)
       parts.append(jax.tree.map(lambda x: np.asarray(x)[:n], res))
     return jax.tree.map(lambda *xs: np.concatenate(xs), *parts)

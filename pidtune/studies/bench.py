@@ -64,13 +64,19 @@ def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 
 
 def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3) -> dict:
   """Today's rollout (nominal model folded in as a constant) against the same rollout with
-  `PlantParams` as vmapped arguments (nominal values, so the physics is the same), timed in
-  alternation, best of `repeats` each."""
+  `PlantParams` as vmapped arguments: nominal values (the same physics), a 0.2 kg payload (the
+  model with the payload body), and 1e-4 encoder noise; timed in alternation, best of `repeats`."""
+  import dataclasses
+
   from pidtune.sim.plant import PlantParams
 
   g = np.repeat(G.baseline()[None], B, axis=0)
   params = PlantParams.nominal(sim.arm.model, len(sim.default_gains))
-  calls = {"constant": lambda: sim.rollout(g, traj), "params": lambda: sim.rollout(g, traj, params=params)}
+  payload = dataclasses.replace(params, payload=np.array(0.2))
+  noise = dataclasses.replace(params, q_noise_std=np.full(len(sim.default_gains), 1e-4))
+  calls = {"constant": lambda: sim.rollout(g, traj), "params": lambda: sim.rollout(g, traj, params=params),
+           "payload": lambda: sim.rollout(g, traj, params=payload),
+           "noise": lambda: sim.rollout(g, traj, params=noise)}
   for fn in calls.values():
     fn()  # compile
   best = {k: np.inf for k in calls}

@@ -73,8 +73,9 @@ def main(argv=None, prog: str | None = None) -> int:
       "mjx_vs_mujoco_batch": mjx_best["env_steps_per_s"] / mjb[0]["env_steps_per_s"],
       "mjx_vs_python_loop": mjx_best["env_steps_per_s"] / py["env_steps_per_s"],
   }
-  ratios["plant_params_vs_constant_model"] = (plant["params"]["env_steps_per_s"]
-                                              / plant["constant"]["env_steps_per_s"])
+  for k in ("params", "payload", "noise"):
+    name = "plant_params" if k == "params" else f"plant_{k}"
+    ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
   if sharded:
     ratios["sharded_vs_single_device"] = [r for r in sharded if r["B"] == big][0]["env_steps_per_s"] / single_big
   report = {"environment": bench.environment(), "horizon_steps": steps, "mjx": mjx_rows,
@@ -86,7 +87,9 @@ def main(argv=None, prog: str | None = None) -> int:
   rows = ([{"what": f"MJX closed loop, B={r['B']}, {r['devices']} device(s)", **r} for r in mjx_rows + sharded]
           + [{"what": f"MJX closed loop, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),
-                             ("params", "PlantParams as arguments (nominal), alternating"))]
+                             ("params", "PlantParams as arguments (nominal), alternating"),
+                             ("payload", "PlantParams with a 0.2 kg payload, alternating"),
+                             ("noise", "PlantParams with 1e-4 encoder noise, alternating"))]
           + [{"what": f"mujoco.rollout open loop, B={r['B']}, {r['threads']} thread(s)", **r} for r in roll]
           + [{"what": f"mujoco.batch closed loop + numpy PID, B={r['B']}, {r['threads']} thread(s)", **r} for r in mjb]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])

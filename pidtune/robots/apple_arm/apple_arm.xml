@@ -105,13 +105,6 @@
               <geom name="palm" type="box" pos="0.01 0 0" size="0.01 0.035 0.02" mass="0.086"/>
               <!-- The grasp point: 0.45 + 0.35 + 0.1 + 0.1 = 1.0 m from the shoulder axis. -->
               <site name="grip" pos="0.1 0 0" size="0.01" rgba="0 1 0 1"/>
-              <!-- The payload (a picked apple) at the grasp point: massless here; a rollout's
-                   PlantParams.payload sets its mass (and a sphere's inertia, pidtune/plant.py).
-                   A massless welded body adds exact zeros to every sum: the nominal dynamics
-                   are unchanged to the last bit (a test pins the rewards). -->
-              <body name="payload" pos="0.1 0 0">
-                <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
-              </body>
 
               <body name="finger_left" pos="0.02 0.03 0">
                 <!-- Finger [XL330]: opens outwards. Armature 1e-4 (reasoning: XL330 288:1). -->
