@@ -172,10 +172,11 @@ TRAIN_HELP = """pidtune train: tune PID gains in a run directory (settings, metr
 resume, result.json, figures).
 
     pidtune train --task my_task.toml [--robot my_arm.toml] [--joints J1 J2] [...]
-    pidtune train --preset single_apple [...]    # = python experiments/single_apple.py [...]
-    pidtune train --preset multi_apple [...]     # = python experiments/multi_apple.py [...]
+    pidtune train --experiment single_apple [...]   # = python experiments/single_apple.py [...]
+    pidtune train --experiment multi_apple [...]    # = python experiments/multi_apple.py [...]
 
-`pidtune train [--preset P] --help` lists every setting of that preset."""
+`pidtune train [--experiment E] --help` lists every setting of that experiment (its own
+`--preset default|thesis` picks the batched or the thesis' Table 5.1 settings)."""
 
 
 def _train(argv) -> int:
@@ -186,10 +187,10 @@ def _train(argv) -> int:
              "multi_apple": (P.MultiApple, P.multi_config),
              "task": (P.TaskTrain, P.task_config)}
   preset = "task"
-  if "--preset" in argv:
-    i = argv.index("--preset")
+  if "--experiment" in argv:
+    i = argv.index("--experiment")
     if i + 1 >= len(argv) or argv[i + 1] not in presets:
-      cliargs.fail(f"--preset must be one of {', '.join(presets)}, got "
+      cliargs.fail(f"--experiment must be one of {', '.join(presets)}, got "
                    f"{argv[i + 1] if i + 1 < len(argv) else 'nothing'!r}")
     preset = argv[i + 1]
     argv = argv[:i] + argv[i + 2:]
@@ -197,7 +198,8 @@ def _train(argv) -> int:
     print(TRAIN_HELP)
   cls, to_config = presets[preset]
   kind = "train" if preset == "task" else preset
-  return run_main(cls, to_config, kind, argv, description=cls.__doc__)
+  return run_main(cls, to_config, kind, argv, description=cls.__doc__,
+                  prog="pidtune train" + ("" if preset == "task" else f" --experiment {preset}"))
 
 
 def _note(msg: str) -> None:

@@ -315,7 +315,7 @@ CASES = [
     ([str(ROOT / "experiments" / "benchmark.py"), "--steps", "0", "--out", "{d}/bench"], "--steps must be"),
     ([str(ROOT / "experiments" / "sweep.py"), "--samples", "0", "--out", "{d}/new.csv"], "--samples must be"),
     (["pidtune", "train", "--run-dir", "{d}/t"], "--task FILE is required"),
-    (["pidtune", "train", "--preset", "dance"], "--preset must be one of single_apple, multi_apple, task"),
+    (["pidtune", "train", "--experiment", "dance"], "--experiment must be one of single_apple, multi_apple, task"),
     (["pidtune", "train", "--task", "{d}/missing.toml", "--run-dir", "{d}/t"], "missing.toml"),
     (["pidtune", "train", "--task", "{d}/two_cells.csv", "--robot", "{d}/missing_robot.toml"], "missing_robot.toml' does not exist"),
     (["pidtune", "train", "--resume", "{d}/multi"], "it is a multi_apple run"),

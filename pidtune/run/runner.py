@@ -57,12 +57,13 @@ def prepare(cli, to_config, kind: str):
   return cfg, check_new_run_dir(cli.run_dir or default_run_dir(cfg.experiment)), False
 
 
-def main(cli_cls, to_config, kind: str, argv=None, description: str | None = None) -> int:
+def main(cli_cls, to_config, kind: str, argv=None, description: str | None = None,
+         prog: str | None = None) -> int:
   """Runs one experiment script; returns its exit status."""
   from pidtune.files import InputError
 
   use_all_cpu_cores()
-  cli = parse(cli_cls, argv, description, prog=f"{kind}.py")
+  cli = parse(cli_cls, argv, description, prog=prog or f"{kind}.py")
   try:
     cfg, run_dir, resume = prepare(cli, to_config, kind)
   except (ValueError, FileExistsError, FileNotFoundError) as err:
