@@ -8,6 +8,7 @@ Settings are frozen dataclasses: pass a modified copy (``dataclasses.replace``),
 from __future__ import annotations
 
 import dataclasses
+
 import numpy as np
 
 GAIN_NAMES = ("Kp", "Ki", "Kd")
@@ -22,25 +23,21 @@ class PIDDefaults:
   #: |Ki * integral| <= clamp (anti-windup, ros_control's i_clamp), per joint in N or Nm.
   i_clamp: tuple[tuple[str, float], ...] = ()
 
-  def _check(self, names) -> None:
-    for n, _ in (*self.gains, *self.i_clamp):
-      if n not in names:
-        raise ValueError(f"PID default for unknown joint {n!r}; known joints: {', '.join(names)}")
-
   def gain_array(self, arm) -> np.ndarray:
     """`[J_all, 3]` in the robot's joint order."""
-    self._check(arm.names)
-    out = arm.default_gains.copy()
-    for n, g in self.gains:
-      out[arm.index(n)] = g
-    return out
+    return self._overridden(arm, arm.default_gains, self.gains)
 
   def clamp_array(self, arm) -> np.ndarray:
     """`[J_all]` in the robot's joint order."""
-    self._check(arm.names)
-    out = arm.i_clamp.copy()
-    for n, c in self.i_clamp:
-      out[arm.index(n)] = c
+    return self._overridden(arm, arm.i_clamp, self.i_clamp)
+
+  def _overridden(self, arm, base: np.ndarray, overrides) -> np.ndarray:
+    for n, _ in (*self.gains, *self.i_clamp):
+      if n not in arm.names:
+        raise ValueError(f"PID default for unknown joint {n!r}; known joints: {', '.join(arm.names)}")
+    out = base.copy()
+    for n, v in overrides:
+      out[arm.index(n)] = v
     return out
 
 
