@@ -88,6 +88,24 @@ def layout(nominal_model, perturbed_model) -> Layout:
                 subtree=subtree_matrix(perturbed_model))
 
 
+def has_payload(params: PlantParams) -> bool:
+  """Whether any rollout of `params` carries a payload (and so needs the payload body)."""
+  return bool(np.any(np.asarray(params.payload) > 0))
+
+
+def perturbed_model(arm, payload: bool):
+  """`(MjModel, Layout)` that perturbed rollouts of `arm` run on: the nominal model, or with
+  `payload` a copy with the payload body at the robot's site. Shared by the MJX rollout and the C
+  reference, so both perturb the same model."""
+  if payload:
+    from pidtune.robots.arm import build_arm
+
+    pm = build_arm(arm.robot, arm.model.opt.timestep, payload=True).model
+  else:
+    pm = arm.model
+  return pm, layout(arm.model, pm)
+
+
 def _payload_inertia(xp, mass):
   return xp.stack([mass, mass, mass], axis=-1) * (0.4 * PAYLOAD_RADIUS**2)
 

@@ -12,7 +12,7 @@ from pidtune import settings as S
 
 from pidtune.sim import law
 from pidtune.robots.arm import Arm
-from pidtune.sim.plant import PlantParams, apply_mujoco, layout
+from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
 
 
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -31,11 +31,8 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   if params is None:
     m = arm.model
   else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
-    from pidtune.robots.arm import build_arm
-
-    pm = (build_arm(arm.robot, arm.model.opt.timestep, payload=True).model
-          if np.any(np.asarray(params.payload) > 0) else arm.model)
-    m = apply_mujoco(pm, params, layout(arm.model, pm))
+    pm, lay = perturbed_model(arm, has_payload(params))
+    m = apply_mujoco(pm, params, lay)
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)

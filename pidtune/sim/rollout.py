@@ -76,12 +76,8 @@ class Simulator:
     if abs(self.arm.model.opt.timestep - sim.sim_dt) > 1e-12:
       raise ValueError(f"arm timestep {self.arm.model.opt.timestep} != sim_dt {sim.sim_dt}")
     self.devices = jax.local_devices()  # see the sharding note below
-    self.mjx_model = mjx.put_model(self.arm.model, device=self.devices[0])
-    d = mujoco.MjData(self.arm.model)
-    mujoco.mj_resetDataKeyframe(self.arm.model, d, self.arm.model.key(self.arm.robot.home).id)
-    mujoco.mj_forward(self.arm.model, d)
+    self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.model)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
-    self.mjx_data0 = mjx.put_data(self.arm.model, d, device=self.devices[0])
     self.default_gains = sim.pid.gain_array(self.arm)
     self.i_clamp = sim.pid.clamp_array(self.arm)
     # Perturbed rollouts: by whether the batch carries a payload, (MJX model, home state, Layout),
@@ -93,21 +89,21 @@ class Simulator:
     # In a multi-process run each process simulates its own share on its local devices.
     self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
 
+  def _on_device(self, model):
+    """`(mjx model, mjx home state, MjData at home)` of a C model: the keyframe, then forward."""
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, model.key(self.arm.robot.home).id)
+    mujoco.mj_forward(model, d)
+    dev = self.devices[0]
+    return mjx.put_model(model, device=dev), mjx.put_data(model, d, device=dev), d
+
   def _build_perturbed(self, payload: bool) -> None:
-    """The model perturbed rollouts run on: the nominal one, plus the payload body if asked."""
+    """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once."""
     if payload in self._perturbed:
       return
-    if payload:
-      from pidtune.robots.arm import build_arm
-
-      pm = build_arm(self.arm.robot, self.sim.sim_dt, payload=True).model
-      d = mujoco.MjData(pm)
-      mujoco.mj_resetDataKeyframe(pm, d, pm.key(self.arm.robot.home).id)
-      mujoco.mj_forward(pm, d)
-      self._perturbed[True] = (mjx.put_model(pm, device=self.devices[0]),
-                               mjx.put_data(pm, d, device=self.devices[0]), plant.layout(self.arm.model, pm))
-    else:
-      self._perturbed[False] = (self.mjx_model, self.mjx_data0, plant.layout(self.arm.model, self.arm.model))
+    pm, lay = plant.perturbed_model(self.arm, payload)
+    m, d0 = (self.mjx_model, self.mjx_data0) if pm is self.arm.model else self._on_device(pm)[:2]
+    self._perturbed[payload] = (m, d0, lay)
 
   # ---- device side ----------------------------------------------------------------------------
 
@@ -226,7 +222,7 @@ class Simulator:
       params = jax.tree.map(lambda a: np.broadcast_to(a, (B,) + a.shape[1:]), params)
       key = jax.random.key(0 if key is None else key) if not isinstance(key, jax.Array) else key
       keys = np.asarray(jax.random.key_data(jax.random.split(key, B)))
-      payload = bool(np.any(params.payload > 0))
+      payload = plant.has_payload(params)
       self._build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
     w = trapezoid_weights(traj.mask, traj.dt)
