@@ -6,8 +6,8 @@ import argparse
 import json
 import sys
 
-from pidtune.robots.apple_arm import constants as AA
 from pidtune import cliargs, settings as S
+from pidtune.robots.apple_arm import constants as AA
 
 
 def _apple(text: str):
@@ -37,8 +37,8 @@ def _gains_by_joint(specs) -> dict:
 
 def _evaluate(args) -> int:
   from pidtune import gains as G
-  from pidtune.robots.apple_arm import kinematics
   from pidtune.files import check_new_file
+  from pidtune.robots.apple_arm import kinematics
 
   # Everything is validated before JAX is imported and the simulator built.
   kinematics.inverse_kinematics(args.apple)
@@ -142,27 +142,25 @@ def _sweep_plots(args, joints, data) -> None:
 
   import numpy as np
 
-  from pidtune.studies import plots
-
-  from pidtune.studies import sweep as SW
+  from pidtune.studies import plots, sweep as SW
 
   names = SW.gain_columns(joints)
   X = data["gains"].reshape(len(data["gains"]), -1)
   swept = [i for i in range(X.shape[1]) if np.ptp(X[:, i]) > 0]
   stem = Path(args.out).with_suffix("")
   if not swept:
-    _note("no gain varies in this design: the reward-vs-gain and heat-map figures are skipped")
+    cliargs.note("no gain varies in this design: the reward-vs-gain and heat-map figures are skipped")
     return
   plots.sweep_reward_vs_gain(Path(f"{stem}.reward_vs_gain.png"), data["gains"], data["reward"],
                              data["crashed"], names,
                              f"sweep {Path(args.out).name}")
   pair = args.heatmap.split(",") if args.heatmap else [names[i] for i in swept[:2]]
   if len(pair) != 2:
-    _note("only one gain varies: the heat map is skipped")
+    cliargs.note("only one gain varies: the heat map is skipped")
     return
   ix, iy = names.index(pair[0]), names.index(pair[1])
   if np.ptp(X[:, ix]) == 0 or np.ptp(X[:, iy]) == 0:
-    _note(f"{pair[0]} or {pair[1]} does not vary in this design: the heat map is skipped")
+    cliargs.note(f"{pair[0]} or {pair[1]} does not vary in this design: the heat map is skipped")
     return
   plots.sweep_heatmap(Path(f"{stem}.heatmap_{pair[0]}_{pair[1]}.png"), data["gains"], data["reward"],
                       data["crashed"], names, ix, iy, "best reward over the other gains")
@@ -200,10 +198,6 @@ def _train(argv) -> int:
   kind = "train" if preset == "task" else preset
   return run_main(cls, to_config, kind, argv, description=cls.__doc__,
                   prog="pidtune train" + ("" if preset == "task" else f" --experiment {preset}"))
-
-
-def _note(msg: str) -> None:
-  print(f"pidtune: note: {msg}", file=sys.stderr)
 
 
 def _start_jax() -> None:
@@ -264,7 +258,7 @@ def main(argv=None) -> int:
   try:
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)
   except (ValueError, FileExistsError, FileNotFoundError) as err:
-    print(f"pidtune: error: {' '.join(str(err).split())}", file=sys.stderr)
+    cliargs.error(err)
     return 2
 
 

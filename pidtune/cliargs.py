@@ -29,9 +29,19 @@ class Parser(argparse.ArgumentParser):
     fail(message)
 
 
-def fail(message: str) -> typing.NoReturn:
+def error(message) -> None:
+  """`pidtune: error: <message>` on stderr, on one line (however the message was wrapped)."""
   print(f"pidtune: error: {' '.join(str(message).split())}", file=sys.stderr)
+
+
+def fail(message) -> typing.NoReturn:
+  error(message)
   sys.exit(2)
+
+
+def note(message: str) -> None:
+  """`pidtune: note: <message>` on stderr: something the user should know; the job goes on."""
+  print(f"pidtune: note: {message}", file=sys.stderr, flush=True)
 
 
 def join_negative_values(argv: list[str], options: set[str]) -> list[str]:

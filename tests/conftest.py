@@ -10,11 +10,11 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from helpers import GAINS  # noqa: E402,F401  (re-exported for older imports)
-
 from pidtune import settings as S  # noqa: E402
 from pidtune.cache import enable_compilation_cache  # noqa: E402
 from pidtune.robots.apple_arm import constants as AA  # noqa: E402
+
+from helpers import GAINS  # noqa: E402
 
 enable_compilation_cache()
 

@@ -150,9 +150,9 @@ def test_killed_sweep_reruns_to_the_uninterrupted_csv(tmp_path):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   """A finished tiny run (8 updates, checkpoints at 4 and 8) and its final state."""
-  from helpers import config
-
   from pidtune.run.experiment import Run
+
+  from helpers import config
 
   d = tmp_path_factory.mktemp("faults") / "run"
   run = Run(config(updates=8), d)
@@ -184,7 +184,6 @@ def garble(path: Path) -> None:
 def test_corrupt_newest_checkpoint_falls_back_to_the_previous_one(tiny_run, tmp_path, capfd):
   import jax
 
-
   from pidtune.run.experiment import Run
 
   src, final = tiny_run
@@ -213,8 +212,8 @@ def test_every_garbled_file_is_named_or_harmless(tiny_run, tmp_path, capfd):
   not read: figures, results, the older checkpoint) goes on unaffected."""
   import jax
 
-  from pidtune.run.experiment import Run
   from pidtune.files import InputError
+  from pidtune.run.experiment import Run
 
   src, final = tiny_run
   files = sorted(p.relative_to(src) for p in src.rglob("*") if p.is_file())

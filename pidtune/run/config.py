@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import gains as G, settings as S
-
-from pidtune.robots.apple_arm import kinematics
 from pidtune.files import InputError, read_json
+from pidtune.robots.apple_arm import kinematics
 
 
 def _is_int(v) -> bool:
@@ -164,7 +163,7 @@ def load_settings(run_dir: str | Path, kind: str | None = None) -> RunConfig:
 
 
 def check_new_run_dir(run_dir: str | Path) -> Path:
-  """A run directory to create: absent or empty, inside an existing folder."""
+  """A run directory to create: absent, or an empty directory (`Run` creates missing parents)."""
   d = Path(run_dir)
   if d.exists() and not d.is_dir():
     raise InputError(f"run directory {str(d)!r} is a file")

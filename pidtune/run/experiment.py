@@ -15,7 +15,6 @@ import csv
 import hashlib
 import io
 import shutil
-import sys
 import time
 from datetime import datetime
 from pathlib import Path
@@ -26,21 +25,18 @@ import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import gains as G
-
-from pidtune.studies import analysis
-
-from pidtune.studies import plots
-from pidtune.run.config import RunConfig, check_new_run_dir, default_run_dir, load_settings  # noqa: F401
+from pidtune import cliargs, gains as G
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
+from pidtune.robots.tasks import load_task
+from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
 from pidtune.sim.rollout import Simulator
+from pidtune.sim.trajectory import plan, plan_targets
+from pidtune.studies import analysis, plots
 from pidtune.tuners.a2c.train import Trainer, TrainState, schedule
 from pidtune.tuners.random_search import RandomSearch
 
 #: Black-box tuners by name (the actor-critic, `a2c`, is built by `make_tuner` itself).
 TUNERS = {"random": RandomSearch}
-from pidtune.robots.tasks import load_task
-from pidtune.sim.trajectory import plan, plan_targets
 
 
 def make_tuner(cfg: RunConfig, reward_fn, states, robot, featurize):
@@ -74,10 +70,6 @@ def _file_digests(folder: Path) -> dict[str, str]:
   """sha256 of every file orbax wrote into a checkpoint folder, by relative path."""
   return {str(f.relative_to(folder)): _sha256(f) for f in sorted(folder.rglob("*"))
           if f.is_file() and f.name != "pidtune.json"}
-
-
-def _note(msg: str) -> None:
-  print(f"pidtune: note: {msg}", file=sys.stderr, flush=True)
 
 
 class Run:
@@ -192,7 +184,7 @@ class Run:
         dest = self.dir / "corrupt" / f"checkpoint-{bad.name}-{datetime.now():%Y%m%d-%H%M%S}"
         dest.parent.mkdir(exist_ok=True)
         bad.rename(dest)
-        _note(f"{why}; resuming from the previous checkpoint (step {int(state.step)}); "
+        cliargs.note(f"{why}; resuming from the previous checkpoint (step {int(state.step)}); "
               f"the bad one is kept as {str(dest)!r}")
       self._truncate(int(state.step))
       return state, wall
@@ -379,9 +371,10 @@ class Run:
     joints, d = self.joints, self.dir
     plots.reward_over_steps(d / "reward_over_steps.png", smp["step"], smp["reward"], smp["crashed"],
                             baseline_reward, f"{self.cfg.experiment}: reward over updates")
+    low, high = G.bounds(joints, self.sim.arm)
     for a, j in enumerate(joints):
       plots.gains_over_steps(d / f"gains_over_steps_{j}.png", smp["step"], smp["gains"][:, a],
-                             smp["crashed"], j, *(b[a] for b in G.bounds(joints, self.sim.arm)))
+                             smp["crashed"], j, low[a], high[a])
       plots.gains_vs_reward(d / f"gains_vs_reward_{j}.png", smp["gains"][:, a], smp["reward"],
                             smp["crashed"], j)
     analysis.write_tables(analysis.regression(smp["gains"], smp["reward"], smp["crashed"], joints), d)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import gains as G, settings as S
-from pidtune.files import check_new_file, write_atomic  # noqa: F401  (check_new_file re-exported)
+from pidtune.files import write_atomic
 from pidtune.sim.rollout import RolloutResult, Simulator
 from pidtune.sim.trajectory import Trajectories, plan
 

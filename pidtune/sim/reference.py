@@ -9,9 +9,8 @@ import mujoco
 import numpy as np
 
 from pidtune import settings as S
-
-from pidtune.sim import law
 from pidtune.robots.arm import Arm
+from pidtune.sim import law
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
 
 

@@ -32,11 +32,8 @@ for _line in _out.getvalue().splitlines():
     print(_line, file=sys.stderr)
 
 from pidtune import gains as G, settings as S
-
-from pidtune.sim import law
-
-from pidtune.sim import plant
 from pidtune.robots.arm import Arm, load_arm
+from pidtune.sim import law, plant
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 

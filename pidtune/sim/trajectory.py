@@ -14,7 +14,6 @@ import numpy as np
 import ruckig
 
 from pidtune import settings as S
-
 from pidtune.robots.apple_arm import kinematics
 from pidtune.robots.arm import Arm
 

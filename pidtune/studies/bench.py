@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from pidtune.robots.apple_arm import constants as AA
 from pidtune import gains as G
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.reference import batch_closed_loop, closed_loop
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import Trajectories, plan

@@ -14,8 +14,8 @@ import json
 import os
 from pathlib import Path
 
-from pidtune.robots.apple_arm import constants as AA
 from pidtune import cliargs
+from pidtune.robots.apple_arm import constants as AA
 
 
 def table(rows, cols) -> str:
@@ -36,10 +36,10 @@ def main(argv=None, prog: str | None = None) -> int:
   if not args.out.parent.is_dir():
     cliargs.fail(f"--out {str(args.out)!r}: directory {str(args.out.parent)!r} does not exist")
 
-  from pidtune.studies import bench  # JAX from here on
   from pidtune.cache import enable_compilation_cache
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
+  from pidtune.studies import bench  # JAX from here on
 
   enable_compilation_cache()
   steps = args.steps or (100 if args.quick else 1000)

@@ -16,10 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import gains as G, settings as S
-
-from pidtune.robots.apple_arm import kinematics
 from pidtune.files import line_ending, write_json
-
+from pidtune.robots.apple_arm import kinematics
 
 #: The largest design a sweep accepts (rows = apples x gain sets): 1e7 rows is about 17 h at the
 #: ~160 full-length motions/s of a 2-core CPU, and its gains array alone is 0.5-1 GB.

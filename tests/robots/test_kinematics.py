@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from pidtune.robots.apple_arm import constants as AA
-
-from pidtune.robots.apple_arm import kinematics as K
+from pidtune.robots.apple_arm import constants as AA, kinematics as K
 from pidtune.robots.arm import load_arm
 from pidtune.sim.trajectory import joint_targets
 

@@ -8,13 +8,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import PARITY_ATOL
 from pidtune import gains as G, settings as S
 from pidtune.robots import apple_arm
 from pidtune.robots.robot import load_robot
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import plan_targets
+
+from helpers import PARITY_ATOL
 
 HERE = Path(__file__).resolve().parent
 THREE = HERE / "three_link" / "three_link.toml"

@@ -10,7 +10,9 @@ import pytest
 
 from pidtune import cli
 from pidtune.run.experiment import Run, RunConfig
+
 from helpers import APPLE, FAST, config  # noqa: F401
+
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):

@@ -7,11 +7,11 @@ import jax
 import numpy as np
 import pytest
 
-from helpers import GAINS
 from pidtune.sim.plant import PlantParams
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import trapezoid_weights
-from helpers import PARITY_ATOL, gains_all as _gains_all
+
+from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
 
 # Measured on the code before plant parameters and the shared law existed (commit 726a705 plus
 # the fault fixes, one XLA device, jax 0.10.2, mujoco-mjx 3.17.0): the refactor must leave every

@@ -8,11 +8,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from pidtune.robots.apple_arm import constants as AA
-from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
 from pidtune import settings as S
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import spline_integral
+
+from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
+
 
 @pytest.mark.parametrize("i", [0, 1])
 def test_mjx_matches_c_mujoco(simulator, thesis_traj, traced, i):

@@ -8,8 +8,9 @@ import sys
 
 import numpy as np
 
-from helpers import GAINS
 from pidtune.sim.reference import batch_closed_loop, closed_loop
+
+from helpers import GAINS
 
 SCRIPT = """
 import json, sys

@@ -6,12 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from pidtune.robots.apple_arm import constants as AA
 from pidtune import cli, gains as G
-
-from pidtune.studies import sweep as SW
+from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.evaluate import evaluate
-
+from pidtune.studies import sweep as SW
 
 
 def test_grid_design_holds_unswept_gains_at_baseline():

@@ -7,10 +7,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from helpers import config
 from pidtune import gains as G
 from pidtune.tuners.a2c.train import schedule
 from pidtune.tuners.random_search import RandomSearch
+
+from helpers import config
 
 LOW, HIGH = G.bounds(("J1", "J2"))
 TARGET = np.array([[700.0, 0.3, 20.0], [250.0, 0.8, 60.0]])
