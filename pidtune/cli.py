@@ -208,14 +208,14 @@ def _start_jax() -> None:
 
 
 def main(argv=None) -> int:
-  from pidtune.run.runner import use_all_cpu_cores
+  from pidtune import xla
 
   argv = cliargs.join_negative_values(list(sys.argv[1:] if argv is None else argv), {"--apple"})
   if argv[:1] == ["bench"]:  # one device here, every core in its own subprocess (see the report)
     from pidtune.studies.report import main as bench_main
 
     return bench_main(argv[1:], prog="pidtune bench")
-  use_all_cpu_cores()  # before JAX is imported: one XLA device per core, the batch is sharded
+  xla.configure()  # before JAX is imported: one XLA device per core (the batch is sharded), tuned flags
   if argv[:1] == ["train"]:
     return _train(argv[1:])
   p = cliargs.Parser(prog="pidtune", description=__doc__)

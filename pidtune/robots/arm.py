@@ -26,6 +26,7 @@ class Arm:
   joint_range: np.ndarray  # [J_all, 2]
   friction: np.ndarray  # [J_all] Coulomb friction (the MJCF frictionloss, applied smoothly)
   home_qpos: np.ndarray  # [nq] the home keyframe
+  welded: tuple[tuple[str, float], ...] = ()  # joints fixed in place (`build_arm(weld=...)`), by name
 
   @property
   def names(self) -> tuple[str, ...]:
@@ -90,12 +91,56 @@ def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, pa
 PAYLOAD_BODY = "payload"
 
 
-def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) -> Arm:
+def _actuators_of(m: mujoco.MjModel, jid: int) -> list[int]:
+  """Ids of the actuators that act on joint `jid` directly."""
+  return [a for a in range(m.nu) if int(m.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+          and m.actuator_trnid[a, 0] == jid]
+
+
+def _weld(spec: mujoco.MjSpec, model: mujoco.MjModel, mjcf: str, q: float) -> None:
+  """Removes joint `mjcf` and its actuators from `spec`; its body is fixed to the parent where the
+  joint at position `q` puts it (masses and inertias unchanged; the joint's armature, damping and
+  friction go with the joint)."""
+  jid = model.joint(mjcf).id
+  bid = int(model.jnt_bodyid[jid])
+  if int(model.body_jntnum[bid]) != 1:
+    raise ValueError(f"cannot weld joint {mjcf!r}: its body {model.body(bid).name!r} has "
+                     f"{int(model.body_jntnum[bid])} joints")
+  off = q - model.qpos0[model.jnt_qposadr[jid]]  # from the joint's reference position
+  pos, quat = model.body_pos[bid].copy(), model.body_quat[bid].copy()
+  axis, anchor = model.jnt_axis[jid], model.jnt_pos[jid]
+  shift = np.zeros(3)
+  if int(model.jnt_type[jid]) == int(mujoco.mjtJoint.mjJNT_HINGE):
+    rot = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(rot, axis, off)
+    turned = np.zeros(3)
+    mujoco.mju_rotVecQuat(turned, anchor, rot)
+    shift, new = anchor - turned, np.zeros(4)  # the rotation is about the joint's anchor
+    mujoco.mju_mulQuat(new, quat, rot)
+    quat = new
+  else:
+    shift = axis * off
+  moved = np.zeros(3)
+  mujoco.mju_rotVecQuat(moved, shift, model.body_quat[bid])
+  body = spec.body(model.body(bid).name)
+  body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+  body.pos, body.quat = pos + moved, quat
+  for a in _actuators_of(model, jid):
+    spec.delete(spec.actuator(model.actuator(a).name))
+  spec.delete(spec.joint(mjcf))
+
+
+def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
+              weld: tuple[tuple[str, float], ...] = ()) -> Arm:
   """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.
 
   `payload`: also add a massless, welded body named `payload` at the robot's site, for rollouts
   whose `PlantParams` give it a mass. Only those use it: measured here, the extra body alone
   slows the MJX rollout to 0.67x (B = 1024, one device), so the nominal model never has it.
+
+  `weld`: `(joint name, position)` pairs of controlled joints to fix in place (`_weld`): the
+  model has fewer degrees of freedom and the `Arm` controls only the others. For tuning on a
+  model without the joints a task never moves (see `pidtune.sim.trajectory.constant_joints`).
 
   Raises:
     ValueError: the model lacks a joint, actuator, site or keyframe the description names, or a
@@ -113,8 +158,7 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) 
   jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
   acts = []
   for j, jid in zip(robot.joints, jids):
-    found = [a for a in range(model.nu) if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
-             and model.actuator_trnid[a, 0] == jid]
+    found = _actuators_of(model, jid)
     if not found:
       raise ValueError(f"joint {j.mjcf!r} of {str(path)!r} has no actuator; pidtune drives a joint "
                        f"through its actuator (add a <motor joint={j.mjcf!r} .../>)")
@@ -126,7 +170,8 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) 
                                                     and np.allclose(np.abs(model.actuator_ctrlrange[a]), limits[i]))]
   if payload and robot.site is None:
     raise ValueError(f"robot {robot.name!r} has no site for a payload (site = ... in its robot file)")
-  if convert or payload:  # position / velocity / geared actuators -> plain motors, in our copy only
+  welded = {robot.joint(n).mjcf: float(q) for n, q in weld}
+  if convert or payload or welded:  # position / velocity / geared actuators -> plain motors, in our copy only
     spec = mujoco.MjSpec.from_file(str(path))
     for i in convert:
       act = spec.actuator(model.actuator(acts[i]).name) if model.actuator(acts[i]).name else spec.actuators[acts[i]]
@@ -140,7 +185,24 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) 
       parent = spec.body(model.body(model.site_bodyid[sid]).name)
       parent.add_body(name=PAYLOAD_BODY, pos=model.site_pos[sid].copy(), quat=model.site_quat[sid].copy(),
                       mass=0.0, inertia=[0.0, 0.0, 0.0], explicitinertial=True)
+    if welded:
+      jw = [model.joint(n).id for n in welded]
+      keep_q = np.setdiff1d(np.arange(model.nq), model.jnt_qposadr[jw])
+      keep_v = np.setdiff1d(np.arange(model.nv), model.jnt_dofadr[jw])
+      keep_u = np.setdiff1d(np.arange(model.nu), [a for j in jw for a in _actuators_of(model, j)])
+      for key in spec.keys:  # the keyframes lose the welded joints' entries
+        k = model.key(key.name).id if key.name else spec.keys.index(key)
+        key.qpos, key.qvel = model.key_qpos[k][keep_q], model.key_qvel[k][keep_v]
+        if len(key.ctrl):
+          key.ctrl = model.key_ctrl[k][keep_u]
+      for mjcf, q in welded.items():
+        _weld(spec, model, mjcf, q)
+      robot = dataclasses.replace(robot, joints=tuple(j for j in robot.joints if j.mjcf not in welded))
+      limits = [lim for lim, j in zip(limits, jids) if model.joint(j).name not in welded]
     model = spec.compile()
+    # ids of the compiled copy (welding removes joints and actuators)
+    jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
+    acts = [_actuators_of(model, jid)[0] for jid in jids]
   if sim_dt is not None:
     model.opt.timestep = sim_dt
   for jid, j in zip(jids, robot.joints):
@@ -155,7 +217,8 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False) 
       model=model, path=Path(path), robot=robot,
       qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),
       torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
-      friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy())
+      friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy(),
+      welded=tuple((n, float(q)) for n, q in weld))
 
 
 def load_arm(path: str | Path | None = None, sim_dt: float = S.SimSettings.sim_dt) -> Arm:

@@ -81,6 +81,10 @@ class RunConfig:
   """Task file (TOML) to train on, for any robot; None: the apples above (thesis arm)."""
   tuner: str = "a2c"
   """`a2c` (the thesis' actor-critic, batched) or `random` (uniform random search)."""
+  freeze: bool = True
+  """Tune on a model with every untuned joint whose command never moves welded in place
+  (`Simulator(weld=...)`; measured 1.6-1.9x faster, rewards within 1e-4 relative, README
+  "Speed"). Results and evaluation always use the full model."""
 
   def load_robot(self):
     from pidtune.robots import apple_arm
@@ -96,6 +100,8 @@ class RunConfig:
   def validate(self) -> None:
     if not self.experiment or "/" in self.experiment:
       raise ValueError(f"experiment name {self.experiment!r} must be non-empty, without '/'")
+    if not isinstance(self.freeze, bool):
+      raise ValueError(f"freeze must be true or false, got {self.freeze!r}")
     if self.tuner not in TUNER_NAMES:
       raise ValueError(f"tuner must be one of {', '.join(TUNER_NAMES)}, got {self.tuner!r}")
     robot = self.load_robot()
@@ -131,6 +137,8 @@ class RunConfig:
     def build(kind, fields: dict, **nested):
       return kind(**{k: tup(v) for k, v in fields.items() if k not in nested}, **nested)
 
+    d = {k: v for k, v in d.items() if k != "environment"}  # a record (`Run`), not a setting
+    d.setdefault("freeze", False)  # runs made before the option tuned on the full model
     sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"].get("pid") or {}))
     return build(cls, d, agent=build(AgentSettings, d["agent"]), sim=sim,
                  traj=build(S.TrajectorySettings, d["traj"]))

@@ -25,7 +25,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import cliargs, gains as G
+from pidtune import cliargs, gains as G, xla
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
 from pidtune.robots.tasks import load_task
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
@@ -102,16 +102,28 @@ class Run:
       self.train_traj = plan_targets(self.sim.arm, self.task.targets, cfg.traj, cfg.sim.ctrl_dt,
                                      holds=self.task.holds)
       states, featurize = self.task.features(self.sim.arm), (lambda x: x)
-    self.data = self.sim.traj_data(self.train_traj)
-    self.tuner = make_tuner(cfg, self.sim.reward_fn(self.joints), states, robot, featurize)
+    # Training may run on a model with the joints the motions never move welded (cfg.freeze);
+    # every reward in result.json comes from `self.sim`, the full model.
+    weld = self.train_traj.constant_joints(self.sim.arm, self.joints) if cfg.freeze else ()
+    self.train_sim = Simulator(cfg.sim, arm=self.sim.arm, weld=weld) if weld else self.sim
+    self.data = self.train_sim.traj_data(self.train_traj)
+    self.tuner = make_tuner(cfg, self.train_sim.reward_fn(self.joints), states, robot, featurize)
     self.ckpt = ocp.StandardCheckpointer()
     if resume:
       self.state, self.wall_s = self._restore()
     else:
       self.dir.mkdir(parents=True, exist_ok=True)
-      write_json(self.dir / "settings.json", cfg.to_json())
+      write_json(self.dir / "settings.json", {**cfg.to_json(), "environment": self._environment()})
       self.state, self.wall_s = self.tuner.init(), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
+
+  def _environment(self) -> dict:
+    """Recorded beside the settings (never compared on resume): the XLA flags, the devices, the
+    joints the training model welds."""
+    import jax
+
+    return {**xla.record(), "devices": [str(d) for d in jax.local_devices()],
+            "jax": jax.__version__, "train_model_welded": [list(w) for w in self.train_sim.weld]}
 
   # ---- checkpoints ----------------------------------------------------------------------------
 
@@ -319,6 +331,7 @@ class Run:
     best_g = smp["gains"][best_i]
     result = {"experiment": cfg.experiment, "joints": list(joints), "updates": int(self.state.step),
               "batch": cfg.agent.batch, "tuner": cfg.tuner,
+              "train_model_welded": dict(self.train_sim.weld),
               "rollouts": int(self.state.step) * cfg.agent.batch, **self.tuner.summary(self.state),
               "crash_rate": float(smp["crashed"].mean()),
               "wall_s": float(self.wall_s)}

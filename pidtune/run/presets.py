@@ -33,6 +33,9 @@ class Common:
   log_every: int | None = None
   """Updates per jitted block; a metrics flush and checkpoint after each (None: the preset's)."""
   seed: int = 0
+  full_model: bool = False
+  """Tune on the full model (default: untuned joints the task never moves are welded in place,
+  faster; evaluation and results always use the full model)."""
   run_dir: Path | None = None
   """Run directory (default runs/<experiment>-<timestamp>)."""
   resume: Path | None = None
@@ -101,7 +104,8 @@ def single_config(cli: SingleApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   name = f"single_apple-{cli.joints}"
   return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
-                   train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner)
+                   train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner,
+                   freeze=not cli.full_model)
 
 
 def multi_config(cli: MultiApple) -> RunConfig:
@@ -119,7 +123,8 @@ def multi_config(cli: MultiApple) -> RunConfig:
                         lr_critic=p["lr_critic"], seed=cli.seed)
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
-                   test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner)
+                   test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner,
+                   freeze=not cli.full_model)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,4 +153,4 @@ def task_config(cli: TaskTrain) -> RunConfig:
   return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
                    updates=p["updates"], log_every=p["log_every"],
                    robot=None if cli.robot is None else str(Path(cli.robot).resolve()),
-                   task=str(Path(cli.task).resolve()), tuner=cli.tuner)
+                   task=str(Path(cli.task).resolve()), tuner=cli.tuner, freeze=not cli.full_model)

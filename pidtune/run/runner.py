@@ -10,22 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import sys
 
-from pidtune import cliargs
-
-
-def use_all_cpu_cores() -> None:
-  """Gives XLA one host device per core, so the batch can be sharded over them.
-
-  Must run before JAX is imported; entry points call it first thing (the package never sets it)."""
-  if "jax" in sys.modules:
-    return
-  flag = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
-  if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + flag).strip()
-
+from pidtune import cliargs, xla
 
 #: Flags that still apply to a resumed run (everything else comes from its settings.json).
 _RESUME_FLAGS = ("resume", "no_progress")
@@ -62,7 +48,7 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
   """Runs one experiment script; returns its exit status."""
   from pidtune.files import InputError
 
-  use_all_cpu_cores()
+  xla.configure()  # before JAX: one host device per core (the batch is sharded), tuned CPU flags
   cli = parse(cli_cls, argv, description, prog=prog or f"{kind}.py")
   try:
     cfg, run_dir, resume = prepare(cli, to_config, kind)

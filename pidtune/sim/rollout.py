@@ -32,7 +32,7 @@ for _line in _out.getvalue().splitlines():
     print(_line, file=sys.stderr)
 
 from pidtune import gains as G, settings as S
-from pidtune.robots.arm import Arm, load_arm
+from pidtune.robots.arm import Arm, build_arm, load_arm
 from pidtune.sim import law, plant
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
@@ -64,12 +64,24 @@ class RolloutResult:
 
 
 class Simulator:
-  """Rolls out batches of PID-controlled motions of one arm model under one `SimSettings`."""
+  """Rolls out batches of PID-controlled motions of one arm model under one `SimSettings`.
 
-  def __init__(self, sim: S.SimSettings = S.SimSettings(), arm: Arm | None = None):
+  `weld`: `(joint name, position)` pairs (`Trajectories.constant_joints`) to fix in place: the
+  rollouts then run on a model without those joints (`build_arm(weld=...)`, masses kept), which
+  is faster (fewer degrees of freedom); trajectories and traces stay in the full arm's joint
+  order for the inputs, the welded joints' columns are ignored. `self.arm` is the welded arm,
+  `self.full_arm` the one given. Plant parameters need the full model (no weld).
+  """
+
+  def __init__(self, sim: S.SimSettings = S.SimSettings(), arm: Arm | None = None,
+               weld: tuple[tuple[str, float], ...] = ()):
     self.sim = sim
     self.substeps = sim.substeps
-    self.arm = arm if arm is not None else load_arm(sim_dt=sim.sim_dt)
+    self.full_arm = arm if arm is not None else load_arm(sim_dt=sim.sim_dt)
+    self.weld = tuple((str(n), float(q)) for n, q in weld)
+    self.arm = build_arm(self.full_arm.robot, sim.sim_dt, weld=self.weld) if self.weld else self.full_arm
+    # columns of the full arm's [.., J_all] arrays that the (welded) arm controls
+    self._cols = np.array([self.full_arm.index(n) for n in self.arm.names])
     if abs(self.arm.model.opt.timestep - sim.sim_dt) > 1e-12:
       raise ValueError(f"arm timestep {self.arm.model.opt.timestep} != sim_dt {sim.sim_dt}")
     self.devices = jax.local_devices()  # see the sharding note below
@@ -211,6 +223,9 @@ class Simulator:
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
     keys, noise, payload = None, False, False
+    if params is not None and self.weld:
+      raise ValueError(f"plant parameters need the full model; this simulator welds "
+                       f"{', '.join(n for n, _ in self.weld)}")
     if params is not None:
       params = params.check(self.arm.model, len(self.default_gains))
       n = params.payload.shape[0]
@@ -231,11 +246,11 @@ class Simulator:
     parts = []
     for start in range(0, B, chunk):
       rows = np.arange(start, start + chunk).clip(max=B - 1)  # pad the last chunk by repetition
-      t = sel[rows]
+      t, c = sel[rows], self._cols
       extra = () if params is None else (jax.tree.map(lambda a: put(a[rows]), params),
                                           put(keys[rows], np.uint32))
-      res = self._jit(put(g[rows]), put(traj.q_cmd[t]),
-                      put(traj.v_cmd[t]), put(w[t]), put(traj.mask[t], bool), *extra,
+      res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
+                      put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload)
       n = min(chunk, B - start)
       parts.append(jax.tree.map(lambda x: np.asarray(x)[:n], res))
@@ -246,7 +261,8 @@ class Simulator:
   def traj_data(self, traj: Trajectories) -> dict:
     """The device arrays `reward_fn` gathers from: commands, trapezoid weights and masks `[N, ...]`."""
     w = trapezoid_weights(traj.mask, traj.dt)
-    return {"q_cmd": jnp.asarray(traj.q_cmd, jnp.float32), "v_cmd": jnp.asarray(traj.v_cmd, jnp.float32),
+    c = self._cols
+    return {"q_cmd": jnp.asarray(traj.q_cmd[..., c], jnp.float32), "v_cmd": jnp.asarray(traj.v_cmd[..., c], jnp.float32),
             "w": jnp.asarray(w, jnp.float32), "mask": jnp.asarray(traj.mask)}
 
   def reward_fn(self, joints):

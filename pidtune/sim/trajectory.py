@@ -47,6 +47,13 @@ class Trajectories:
   def __len__(self) -> int:
     return self.q_cmd.shape[0]
 
+  def constant_joints(self, arm: Arm, tuned=()) -> tuple[tuple[str, float], ...]:
+    """`(name, position)` of every joint of `arm` not in `tuned` whose command never leaves its
+    home position in any of these motions: the joints `Simulator(weld=...)` may fix in place."""
+    home = arm.home
+    still = np.all(self.q_cmd == home, axis=(0, 1)) & np.all(self.v_cmd == 0, axis=(0, 1))
+    return tuple((n, float(home[i])) for i, n in enumerate(arm.names) if still[i] and n not in tuned)
+
   def head(self, steps: int) -> "Trajectories":
     """The first `steps` control steps of every motion (a fixed horizon)."""
     s = min(steps, self.q_cmd.shape[1])
