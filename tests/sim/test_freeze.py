@@ -1,0 +1,63 @@
+"""Tuning on the model with the joints a task never moves welded in place: which joints, the
+reward error against the full model, and the welded MJX rollout against C MuJoCo on the same
+welded model (so the column plumbing is checked, not only the physics)."""
+
+import numpy as np
+import pytest
+
+from pidtune.sim.plant import PlantParams
+from pidtune.sim.reference import closed_loop
+from pidtune.sim.reward import trapezoid_weights
+
+from helpers import GAINS, PARITY_ATOL
+
+#: The welded model's reward within this relative error of the full model's at the thesis apple.
+#: Measured (README, "Speed"): 7e-6 .. 1.4e-4 over GAINS, the largest for J1's Kd = 0 (GAINS[3]),
+#: where C MuJoCo in float64 shows the same 1.3e-4 between the two models: it is the physics of
+#: the swinging gripper, not float32 (MJX's own error against C on the full model is ~4e-5).
+MAX_RELATIVE_ERROR = 2e-4
+
+
+@pytest.fixture(scope="module")
+def frozen(simulator, thesis_traj):
+  from pidtune.sim.rollout import Simulator
+
+  return Simulator(simulator.sim, arm=simulator.arm, weld=thesis_traj.constant_joints(simulator.arm, ("J1", "J2")))
+
+
+def test_the_joints_the_thesis_motion_never_moves(simulator, thesis_traj, frozen):
+  # z = 0.5 is the home height: the rail stays, as do the gripper roll and fingers
+  assert [n for n, _ in frozen.weld] == ["rail", "gripper_roll", "finger_left", "finger_right"]
+  assert frozen.arm.names == ("J1", "J2", "wrist")
+  assert dict(thesis_traj.constant_joints(simulator.arm, ("J1", "J2", "wrist", "rail"))) == {
+      "gripper_roll": 0.0, "finger_left": 0.4, "finger_right": 0.4}
+
+
+def test_welded_reward_is_within_the_stated_error(traced, thesis_traj, frozen):
+  res = frozen.rollout(GAINS, thesis_traj)
+  rel = np.abs(res.reward - traced.reward) / np.abs(traced.reward)
+  assert rel.max() < MAX_RELATIVE_ERROR, rel
+  assert not res.crashed.any()
+
+
+def test_welded_mjx_matches_c_on_the_welded_model(frozen, thesis_traj):
+  short = thesis_traj.head(800)
+  res = frozen.rollout(GAINS[1], short, traces=True)
+  g = frozen.default_gains.copy()
+  g[[frozen.arm.index("J1"), frozen.arm.index("J2")]] = GAINS[1]
+  cols = [frozen.full_arm.index(n) for n in frozen.arm.names]
+  ref = closed_loop(frozen.arm, frozen.sim, g, short.q_cmd[0][:, cols], short.v_cmd[0][:, cols],
+                    w=trapezoid_weights(short.mask, short.dt)[0], mask=short.mask[0])
+  np.testing.assert_allclose(res.traces.q[0], ref["q"], atol=PARITY_ATOL)
+  np.testing.assert_allclose(res.joint_error[0], ref["joint_error"][[0, 1]], rtol=1e-4)
+
+
+def test_welded_simulator_refuses_plant_parameters(frozen, thesis_traj):
+  params = PlantParams.nominal(frozen.full_arm.model, len(frozen.full_arm.names))
+  with pytest.raises(ValueError, match="plant parameters need the full model"):
+    frozen.rollout(GAINS[:1], thesis_traj, params=params)
+
+
+def test_tuned_joint_cannot_be_welded_away(frozen, thesis_traj):
+  with pytest.raises(ValueError, match="unknown joint 'rail'"):
+    frozen.rollout(np.array([[[100.0, 0.0, 1.0]]]), thesis_traj, joints=("rail",))
