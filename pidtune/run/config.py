@@ -82,9 +82,9 @@ class RunConfig:
   tuner: str = "a2c"
   """`a2c` (the thesis' actor-critic, batched) or `random` (uniform random search)."""
   freeze: bool = True
-  """Tune on a model with every untuned joint whose command never moves welded in place
-  (`Simulator(weld=...)`; measured 1.6-1.9x faster, rewards within 1e-4 relative, README
-  "Speed"). Results and evaluation always use the full model."""
+  """Tune on a model with the untuned joints the task never moves welded in place, each only if
+  C MuJoCo probes show it moves no reward by more than 1e-4 relative (`pidtune.sim.freeze`;
+  README "Speed"). Results and evaluation always use the full model."""
 
   def load_robot(self):
     from pidtune.robots import apple_arm

@@ -25,10 +25,12 @@ import numpy as np
 import orbax.checkpoint as ocp
 from tqdm import tqdm
 
-from pidtune import cliargs, gains as G, xla
+from pidtune import cliargs, xla
+from pidtune import gains as G
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
 from pidtune.robots.tasks import load_task
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
+from pidtune.sim.freeze import choose_welds
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import plan, plan_targets
 from pidtune.studies import analysis, plots
@@ -104,7 +106,8 @@ class Run:
       states, featurize = self.task.features(self.sim.arm), (lambda x: x)
     # Training may run on a model with the joints the motions never move welded (cfg.freeze);
     # every reward in result.json comes from `self.sim`, the full model.
-    weld = self.train_traj.constant_joints(self.sim.arm, self.joints) if cfg.freeze else ()
+    weld, self.weld_report = (choose_welds(self.sim.arm, cfg.sim, self.train_traj, self.joints, probes=4)
+                              if cfg.freeze else ((), {}))
     self.train_sim = Simulator(cfg.sim, arm=self.sim.arm, weld=weld) if weld else self.sim
     self.data = self.train_sim.traj_data(self.train_traj)
     self.tuner = make_tuner(cfg, self.train_sim.reward_fn(self.joints), states, robot, featurize)
@@ -123,7 +126,8 @@ class Run:
     import jax
 
     return {**xla.record(), "devices": [str(d) for d in jax.local_devices()],
-            "jax": jax.__version__, "train_model_welded": [list(w) for w in self.train_sim.weld]}
+            "jax": jax.__version__, "train_model_welded": [list(w) for w in self.train_sim.weld],
+            "weld_probe": self.weld_report}
 
   # ---- checkpoints ----------------------------------------------------------------------------
 

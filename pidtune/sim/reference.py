@@ -88,3 +88,49 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
     qs[:, k] = q
     batch.step(nstep=sim.substeps)
   return qs
+
+
+def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
+                        v_cmd: np.ndarray, nthread: int = 0) -> np.ndarray:
+  """The same closed loop for B arms with `mujoco.rollout`: one `Rollout.rollout(nstep=substeps)`
+  call per control step on a thread pool kept for the whole motion, the PID in numpy between the
+  calls. The fastest closed loop a CPU user has in C MuJoCo's Python bindings (README, "Speed").
+
+  gains_all `[B, J_all, 3]`, q_cmd / v_cmd `[B, T, J_all]`. Returns q `[B, T, J_all]` read before
+  each control step, as `batch_closed_loop`.
+  """
+  from mujoco import rollout as mj_rollout
+
+  B, T, J = q_cmd.shape
+  m = arm.model
+  d = mujoco.MjData(m)
+  mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
+  mujoco.mj_forward(m, d)
+  full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+  state = np.empty(mujoco.mj_stateSize(m, full))
+  mujoco.mj_getState(m, d, state, full)
+  state = np.tile(state, (B, 1))
+  qpos = 1 + arm.qpos_adr  # mjSTATE_FULLPHYSICS: time, qpos [nq], qvel [nv], ...
+  qvel = 1 + m.nq + arm.dof_adr
+  spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+  control = np.zeros((B, 1, m.nu + m.nv))
+  i_clamp = sim.pid.clamp_array(arm)
+  i_term = np.zeros((B, J))
+  qs = np.empty((T, B, J))
+  q_cmd, v_cmd = np.ascontiguousarray(q_cmd.transpose(1, 0, 2)), np.ascontiguousarray(v_cmd.transpose(1, 0, 2))
+  out = np.empty((B, sim.substeps, state.shape[1]))
+  chunk = max(1, B // max(1, nthread))  # one chunk a thread: the pool's per-call cost once
+  with mj_rollout.Rollout(nthread=nthread or None) as pool:
+    datas = [mujoco.MjData(m) for _ in range(max(1, nthread))]
+    models = [m] * B  # skip_checks takes the per-rollout model list as given
+    for k in range(T):
+      q, v = state[:, qpos], state[:, qvel]
+      u, i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q, v, q_cmd[k],
+                          v_cmd[k], sim.ctrl_dt)
+      control[:, 0, arm.act_id] = u
+      control[:, 0, m.nu + arm.dof_adr] = law.friction(np, arm.friction, v, sim.friction_velocity)
+      qs[k] = q
+      pool.rollout(models, datas, state, control, control_spec=spec, nstep=sim.substeps, state=out,
+                   skip_checks=True, chunk_size=chunk)
+      state = out[:, -1].copy()
+  return qs.transpose(1, 0, 2)

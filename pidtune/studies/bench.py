@@ -5,6 +5,7 @@ Every figure is measured in the run that prints it; ratios are formed within one
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import jax
 import mujoco
@@ -20,8 +22,9 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from pidtune import gains as G
+from pidtune import xla
 from pidtune.robots.apple_arm import constants as AA
-from pidtune.sim.reference import batch_closed_loop, closed_loop
+from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import Trajectories, plan
 
@@ -51,15 +54,43 @@ def time_call(fn, repeats: int = 1) -> float:
 
 
 def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 1) -> list[dict]:
+  """The MJX rollout at each total batch B (one jitted call each: `chunk_size` is raised to B)."""
   rows = []
   T = traj.q_cmd.shape[1]
   for B in batches:
+    one = Simulator(dataclasses.replace(sim.sim, chunk_size=max(B, sim.sim.chunk_size)), arm=sim.full_arm,
+                    weld=sim.weld)
     g = np.repeat(G.baseline()[None], B, axis=0)
-    wall = time_call(lambda: sim.rollout(g, traj), repeats)
+    wall = time_call(lambda: one.rollout(g, traj), repeats)
     steps = B * T * sim.substeps
-    rows.append({"B": B, "devices": len(sim.devices), "wall_s": wall, "env_steps_per_s": steps / wall,
-                 "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb()})
+    rows.append({"B": B, "devices": len(sim.devices), "per_device": B // len(sim.devices), "wall_s": wall,
+                 "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb(),
+                 "welded": [n for n, _ in sim.weld], "xla": xla.record()})
   return rows
+
+
+def freeze_error(sim: Simulator, n_apples: int = 100) -> dict:
+  """Reward of the welded training model (`Simulator(weld=...)`) against the full model, relative,
+  at the thesis apple and at `n_apples` workspace apples (the multi-apple draw), for the baseline
+  and three gain sets across the box (one rollout batch each)."""
+  from pidtune.run.presets import sample_apples
+
+  gains = np.array([G.baseline(), [[800.0, 0.5, 5.0], [800.0, 0.2, 5.0]], [[300.0, 1.0, 20.0], [100.0, 0.0, 2.0]],
+                    [[1000.0, 1.0, 100.0], [1000.0, 1.0, 45.0]]])
+  out = {"gains": gains.tolist()}
+  for name, apples in (("thesis_apple", np.array([AA.THESIS_APPLE])),
+                       (f"{n_apples}_workspace_apples", sample_apples(n_apples, 0))):
+    traj = plan(sim.arm, apples)
+    weld = traj.constant_joints(sim.arm, ("J1", "J2"))
+    frozen = Simulator(sim.sim, arm=sim.arm, weld=weld)
+    n = len(apples)
+    g = np.repeat(gains, n, axis=0)
+    t = traj.take(np.tile(np.arange(n), len(gains)))
+    full_r, frz_r = sim.rollout(g, t).reward, frozen.rollout(g, t).reward
+    rel = np.abs(frz_r - full_r) / np.abs(full_r)
+    out[name] = {"welded": [w for w, _ in weld], "median": float(np.median(rel)), "max": float(rel.max()),
+                 "max_per_gain_set": rel.reshape(len(gains), n).max(1).tolist()}
+  return out
 
 
 def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3) -> dict:
@@ -116,6 +147,20 @@ def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, r
           "peak_rss_mb": peak_rss_mb()}
 
 
+def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) -> dict:
+  """Closed loop on `mujoco.rollout`: one `Rollout.rollout(nstep=substeps)` call per control step
+  on a persistent thread pool, the PID in numpy between calls (`rollout_closed_loop`)."""
+  g = np.repeat(sim.default_gains[None], nbatch, axis=0)
+  g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
+  q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
+  v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
+  t0 = time.perf_counter()
+  rollout_closed_loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
+  wall = time.perf_counter() - t0
+  return {"threads": threads, "B": nbatch, "wall_s": wall,
+          "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall, "peak_rss_mb": peak_rss_mb()}
+
+
 def python_loop(sim: Simulator, traj: Trajectories) -> dict:
   gains_all = sim.default_gains.copy()
   gains_all[[sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
@@ -143,16 +188,22 @@ def mujoco_batch(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) 
 def _trainer(sim: Simulator, batch: int):
   from pidtune.tuners.a2c.train import AgentSettings, Trainer
 
-  traj = plan(sim.arm, AA.THESIS_APPLE)
+  traj = plan(sim.full_arm, AA.THESIS_APPLE)
   trainer = Trainer(AgentSettings(batch=batch), sim.reward_fn(("J1", "J2")), np.array([AA.THESIS_APPLE]))
   return trainer, sim.traj_data(traj)
 
 
-def training_rate(batch: int, updates: int) -> dict:
-  """Actor-critic updates/s at the thesis apple (whole motion), `updates` per jitted block."""
+def training_rate(batch: int, updates: int, frozen: bool = False) -> dict:
+  """Actor-critic updates/s at the thesis apple (whole motion), `updates` per jitted block;
+  `frozen`: on the training model with the welds `single_apple.py` chooses by default."""
   from pidtune.tuners.a2c.train import schedule
 
   sim = Simulator()
+  if frozen:  # the welds single_apple.py chooses (`pidtune.sim.freeze`)
+    from pidtune.sim.freeze import choose_welds
+
+    weld = choose_welds(sim.arm, sim.sim, plan(sim.arm, AA.THESIS_APPLE), ("J1", "J2"))[0]
+    sim = Simulator(sim.sim, arm=sim.arm, weld=weld)
   trainer, data = _trainer(sim, batch)
   state = trainer.init()
   idx = schedule(1, batch, 0, updates, 0)
@@ -164,7 +215,7 @@ def training_rate(batch: int, updates: int) -> dict:
   wall = time.perf_counter() - t0
   return {"B": batch, "devices": len(sim.devices), "updates": updates, "wall_s": wall,
           "updates_per_s": updates / wall, "rollouts_per_s": updates * batch / wall,
-          "peak_rss_mb": peak_rss_mb()}
+          "peak_rss_mb": peak_rss_mb(), "welded": [n for n, _ in sim.weld], "xla": xla.record()}
 
 
 def compile_probe(what: str, steps: int, batch: int) -> dict:
@@ -189,8 +240,7 @@ def compile_times(steps: int, batch: int, train_batch: int) -> dict:
   """Cold (empty persistent cache) and warm (same cache, new process) first-call times."""
   out = {}
   with tempfile.TemporaryDirectory() as cache:
-    env = dict(os.environ, PIDTUNE_JAX_CACHE=cache)
-    env.pop("XLA_FLAGS", None)
+    env = dict(os.environ, PIDTUNE_JAX_CACHE=cache, XLA_FLAGS=xla.flags_for("", None))
     for what, b in (("rollout", batch), ("train_update", train_batch)):
       for kind in ("cold", "warm"):
         cmd = [sys.executable, "-m", "pidtune.studies.bench", "compile", what, str(steps), str(b)]
@@ -202,9 +252,47 @@ def compile_times(steps: int, batch: int, train_batch: int) -> dict:
   return out
 
 
-def in_subprocess(n_devices: int, *args) -> object:
-  """Runs `python -m pidtune.studies.bench ARGS` with `n_devices` XLA host devices; its last JSON line."""
-  env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n_devices}")
+def script_times(quick: bool) -> dict:
+  """Wall time of the experiment scripts on their default settings (`--updates 2` with `quick`),
+  before (XLA's default flags, the full model: `PIDTUNE_XLA_DEFAULTS=1 ... --full-model`) and
+  after (pidtune's defaults), each in a new process with a warm compilation cache (a first run
+  fills it); and the cold start of single_apple.py (empty cache) to its first logged update."""
+  root = Path(__file__).resolve().parents[2] / "experiments"
+  if not (root / "single_apple.py").is_file():
+    return {"note": f"no experiments/ beside the package ({root}); run from a source checkout"}
+  out = {}
+  extra = ["--updates", "2", "--log-every", "1"] if quick else []
+  with tempfile.TemporaryDirectory() as tmp:
+    for script in ("single_apple", "multi_apple"):
+      for when, env_add, flags in (("before", {"PIDTUNE_XLA_DEFAULTS": "1"}, ["--full-model"]), ("after", {}, [])):
+        env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | env_add
+        cmd = [sys.executable, str(root / f"{script}.py"), "--no-progress", *extra, *flags]
+        for i in range(2):  # the first run fills the cache; the second is timed
+          run_dir = Path(tmp) / f"{script}-{when}-{i}"
+          t0 = time.perf_counter()
+          subprocess.run(cmd + ["--run-dir", str(run_dir)], env=env, capture_output=True, check=True)
+          total = time.perf_counter() - t0
+        res = json.loads((run_dir / "result.json").read_text())
+        out[f"{script} {when}"] = {"process_s": total, "train_s": res["wall_s"], "updates": res["updates"],
+                                   "updates_per_s": res["updates"] / res["wall_s"], "batch": res["batch"]}
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | {"PIDTUNE_JAX_CACHE": str(Path(tmp) / "cold")}
+    run_dir = Path(tmp) / "cold-run"
+    t0 = time.perf_counter()
+    p = subprocess.Popen([sys.executable, str(root / "single_apple.py"), "--no-progress", "--log-every", "1",
+                          "--run-dir", str(run_dir)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    metrics = run_dir / "metrics.csv"
+    while p.poll() is None and not (metrics.is_file() and len(metrics.read_bytes().splitlines()) >= 2):
+      time.sleep(0.1)
+    out["single_apple cold start to first update"] = {"process_s": time.perf_counter() - t0}
+    p.kill()
+    p.wait()
+  return out
+
+
+def in_subprocess(n_devices: int, *args, tuned: bool = True) -> object:
+  """Runs `python -m pidtune.studies.bench ARGS` with `n_devices` XLA host devices and pidtune's
+  tuned XLA flags (`tuned=False`: XLA's defaults); its last JSON line."""
+  env = dict(os.environ, XLA_FLAGS=xla.flags_for("", n_devices, tuned))
   cmd = [sys.executable, "-m", "pidtune.studies.bench", *map(str, args)]
   p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
   return json.loads(p.stdout.strip().splitlines()[-1])
@@ -228,11 +316,19 @@ def _main(argv):
   if argv[0] == "compile":
     print(json.dumps(compile_probe(argv[1], int(argv[2]), int(argv[3]))))
   elif argv[0] == "train":
-    print(json.dumps(training_rate(int(argv[1]), int(argv[2]))))
-  elif argv[0] == "sharded":
+    print(json.dumps(training_rate(int(argv[1]), int(argv[2]), argv[3:] == ["1"])))
+  elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES FROZEN(0/1)
     sim = Simulator()
     traj = plan(sim.arm, AA.THESIS_APPLE).head(int(argv[1]))
-    print(json.dumps(mjx_closed_loop(sim, traj, [int(b) for b in argv[2].split(",")])))
+    if argv[3] == "1":  # every joint the motion never moves
+      sim = Simulator(sim.sim, arm=sim.arm, weld=traj.constant_joints(sim.arm, ("J1", "J2")))
+    elif argv[3] == "auto":  # those a training run welds (`pidtune.sim.freeze`)
+      from pidtune.sim.freeze import choose_welds
+
+      full = plan(sim.arm, AA.THESIS_APPLE)
+      sim = Simulator(sim.sim, arm=sim.arm, weld=choose_welds(sim.arm, sim.sim, full, ("J1", "J2"))[0])
+    n = len(sim.devices)
+    print(json.dumps(mjx_closed_loop(sim, traj, [int(b) * n for b in argv[2].split(",")])))
 
 
 if __name__ == "__main__":

@@ -28,6 +28,8 @@ def main(argv=None, prog: str | None = None) -> int:
   p.add_argument("--quick", action="store_true", help="short horizon, small batches")
   p.add_argument("--out", type=Path, default=Path("bench_out"), help="directory for bench.json/md")
   p.add_argument("--steps", type=int, default=None, help="control steps per rollout (horizon)")
+  p.add_argument("--no-scripts", action="store_true",
+                 help="skip timing single_apple.py / multi_apple.py before and after (minutes)")
   args = p.parse_args(argv)
   if args.steps is not None and args.steps < 1:
     cliargs.fail(f"--steps must be an integer >= 1 (control steps), got {args.steps}")
@@ -42,72 +44,112 @@ def main(argv=None, prog: str | None = None) -> int:
   from pidtune.studies import bench  # JAX from here on
 
   enable_compilation_cache()
-  steps = args.steps or (100 if args.quick else 1000)
-  batches = [1, 16, 64] if args.quick else [1, 16, 64, 256, 1024, 4096]
-  big = batches[-1]
+  steps = args.steps or (100 if args.quick else 500)
+  per_device = [16, 64] if args.quick else [64, 256, 1024, 4096]
   n_cpu = os.cpu_count() or 1
+  devices = sorted({1, n_cpu})
+  big = per_device[-1] * n_cpu  # the C stages' batch: the largest MJX batch
   train_batch, train_updates = (8, 2) if args.quick else (64, 10)
   args.out.mkdir(parents=True, exist_ok=True)
 
   sim = Simulator()
   traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
   print(f"horizon: {steps} control steps x {sim.substeps} physics steps of {sim.sim.sim_dt} s, "
-        f"thesis apple {AA.THESIS_APPLE}, baseline gains; {n_cpu} cores", flush=True)
-
-  mjx_rows = bench.mjx_closed_loop(sim, traj, batches)
-  plant = bench.mjx_plant_params(sim, traj, batches[-2], repeats=2 if args.quick else 3)
-  sharded = (bench.in_subprocess(n_cpu, "sharded", steps, ",".join(map(str, batches)))
-             if n_cpu > 1 and len(sim.devices) == 1 else [])
+        f"thesis apple {AA.THESIS_APPLE}, baseline gains; {n_cpu} cores; every MJX stage in its own "
+        f"process with the XLA flags it names", flush=True)
+  pd = ",".join(map(str, per_device))
+  mjx = {"tuned": [r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0)],
+         "frozen": bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
+         "auto": bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
+         "default": bench.in_subprocess(n_cpu, "mjx", steps, per_device[-2], 0, tuned=False)}
+  print("MJX stages done", flush=True)
+  plant = bench.mjx_plant_params(sim, traj, per_device[-2], repeats=2 if args.quick else 3)
   controls, state = bench.open_loop_controls(sim, traj)
-  roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in sorted({1, n_cpu})]
-  mjb = [bench.mujoco_batch(sim, traj, big, n_cpu)]
+  roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in devices]
+  c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu), bench.mujoco_batch(sim, traj, big, n_cpu)]
   py = bench.python_loop(sim, traj)
-  train = bench.in_subprocess(n_cpu, "train", train_batch, train_updates)
+  freeze = bench.freeze_error(sim, 8 if args.quick else 100)
+  train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")
+           for k in ("before", "after")}
   comp = bench.compile_times(steps, 64 if not args.quick else 16, train_batch)
+  scripts = {} if args.no_scripts else bench.script_times(args.quick)
 
   best = lambda rows: max(rows, key=lambda r: r["env_steps_per_s"])
-  mjx_best = best(mjx_rows + sharded)
-  single_big = [r for r in mjx_rows if r["B"] == big][0]["env_steps_per_s"]
+  full, frozen, default, auto = best(mjx["tuned"]), best(mjx["frozen"]), best(mjx["default"]), best(mjx["auto"])
+  c_best = best(c_loops)
+  rate = lambda r: r["env_steps_per_s"]
   ratios = {
-      "mjx_vs_mujoco_rollout": mjx_best["env_steps_per_s"] / roll[-1]["env_steps_per_s"],
-      "mjx_vs_mujoco_batch": mjx_best["env_steps_per_s"] / mjb[0]["env_steps_per_s"],
-      "mjx_vs_python_loop": mjx_best["env_steps_per_s"] / py["env_steps_per_s"],
+      "mjx_vs_mujoco_rollout": rate(full) / rate(roll[-1]),
+      "mjx_frozen_vs_mujoco_rollout": rate(frozen) / rate(roll[-1]),
+      "mjx_vs_c_closed_loop": rate(full) / rate(c_best),
+      "mjx_frozen_vs_c_closed_loop": rate(frozen) / rate(c_best),
+      "tuned_vs_default_flags": rate(full) / rate(default),
+      "frozen_vs_full_model": rate(frozen) / rate(full),
+      "auto_welds_vs_full_model": rate(auto) / rate(full),
+      "mjx_auto_welds_vs_mujoco_rollout": rate(auto) / rate(roll[-1]),
+      "rollout_closed_loop_vs_mujoco_batch": rate(c_loops[0]) / rate(c_loops[1]),
+      "mjx_vs_python_loop": rate(full) / rate(py),
+      "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
   }
   for k in ("params", "payload", "noise"):
     name = "plant_params" if k == "params" else f"plant_{k}"
     ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
-  if sharded:
-    ratios["sharded_vs_single_device"] = [r for r in sharded if r["B"] == big][0]["env_steps_per_s"] / single_big
-  report = {"environment": bench.environment(), "horizon_steps": steps, "mjx": mjx_rows,
-            "mjx_sharded": sharded, "mjx_plant_params": plant, "mujoco_rollout": roll, "mujoco_batch": mjb, "python_loop": py,
-            "training": train, "compile": comp, "ratios": ratios,
-            "best_mjx": {"B": mjx_best["B"], "devices": mjx_best["devices"]}}
+  from pidtune import xla
+
+  report = {"environment": bench.environment(), "horizon_steps": steps, "xla_tuned_flags": list(xla.TUNED_CPU_FLAGS),
+            "mjx": mjx, "mjx_plant_params": plant, "mujoco_rollout": roll, "c_closed_loop": c_loops[0],
+            "mujoco_batch": c_loops[1], "python_loop": py, "freeze_error": freeze, "training": train,
+            "compile": comp, "scripts": scripts, "ratios": ratios,
+            "best_mjx": {k: {"B": r["B"], "devices": r["devices"]} for k, r in
+                         (("tuned", full), ("frozen", frozen), ("auto", auto), ("default", default))}}
 
   fmt = lambda x: f"{x:,.0f}"
-  rows = ([{"what": f"MJX closed loop, B={r['B']}, {r['devices']} device(s)", **r} for r in mjx_rows + sharded]
-          + [{"what": f"MJX closed loop, B={plant[k]['B']}, {what}", **plant[k]}
+  label = {"tuned": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
+           "auto": "tuned flags, the welds a run chooses", "default": "XLA default flags"}
+  rows = ([{"what": f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}" + (f" (welded: {', '.join(r['welded'])})" if r['welded'] else ''), **r}
+           for k in ("default", "tuned", "frozen", "auto") for r in mjx[k]]
+          + [{"what": f"MJX, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),
                              ("params", "PlantParams as arguments (nominal), alternating"),
                              ("payload", "PlantParams with a 0.2 kg payload, alternating"),
                              ("noise", "PlantParams with 1e-4 encoder noise, alternating"))]
-          + [{"what": f"mujoco.rollout open loop, B={r['B']}, {r['threads']} thread(s)", **r} for r in roll]
-          + [{"what": f"mujoco.batch closed loop + numpy PID, B={r['B']}, {r['threads']} thread(s)", **r} for r in mjb]
+          + [{"what": f"mujoco.rollout open loop (the C ceiling), B={r['B']}, {r['threads']} thread(s)", **r}
+             for r in roll]
+          + [{"what": f"C closed loop, Rollout per control step, B={c_loops[0]['B']}, {c_loops[0]['threads']} threads",
+              **c_loops[0]},
+             {"what": f"C closed loop, mujoco.batch, B={c_loops[1]['B']}, {c_loops[1]['threads']} threads", **c_loops[1]}]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])
-  md = table(rows, [("stage", lambda r: r["what"]), ("env-steps/s", lambda r: fmt(r["env_steps_per_s"])),
-                    ("rollouts/s", lambda r: f"{r['env_steps_per_s'] / (steps * sim.substeps):,.1f}"),
-                    ("wall s", lambda r: f"{r['wall_s']:.3f}"), ("peak RSS MB", lambda r: fmt(r["peak_rss_mb"]))])
+  md = ("Every MJX stage runs in its own process; tuned flags = "
+        f"`{' '.join(xla.TUNED_CPU_FLAGS)}`. MJX stages are the best of one warm call each.\n\n")
+  md += table(rows, [("stage", lambda r: r["what"]), ("env-steps/s", lambda r: fmt(r["env_steps_per_s"])),
+                     ("rollouts/s", lambda r: f"{r['env_steps_per_s'] / (steps * sim.substeps):,.1f}"),
+                     ("wall s", lambda r: f"{r['wall_s']:.3f}"), ("peak RSS MB", lambda r: fmt(r["peak_rss_mb"]))])
   md += "\n" + table([{"k": k, "v": v} for k, v in ratios.items()],
-                     [("ratio", lambda r: r["k"]), ("value", lambda r: f"{r['v']:.2f}x")])
+                      [("ratio", lambda r: r["k"]), ("value", lambda r: f"{r['v']:.2f}x")])
+  md += "\n" + table([{"k": k, **v} for k, v in freeze.items() if k != "gains"],
+                      [("welded-model reward error", lambda r: f"{r['k']} (welded: {', '.join(r['welded'])})"),
+                       ("median relative", lambda r: f"{r['median']:.1e}"), ("max relative", lambda r: f"{r['max']:.1e}")])
   md += "\n" + table([{"k": k, **v} for k, v in comp.items()],
-                     [("first call", lambda r: f"{r['k']} (B={r['B']})"),
-                      ("s", lambda r: f"{r['first_call_s']:.1f}"),
-                      ("whole process s", lambda r: f"{r['process_s']:.1f}"),
-                      ("peak RSS MB", lambda r: fmt(r["peak_rss_mb"]))])
-  md += (f"\nactor-critic training at the thesis apple (whole {plan(sim.arm, AA.THESIS_APPLE).q_cmd.shape[1]}-step "
-         f"motion), B={train['B']} on {train['devices']} device(s): {train['updates_per_s']:.2f} updates/s "
-         f"({train['rollouts_per_s']:.0f} rollouts/s), peak RSS {train['peak_rss_mb']:.0f} MB\n")
+                      [("first call", lambda r: f"{r['k']} (B={r['B']})"),
+                       ("s", lambda r: f"{r['first_call_s']:.1f}"),
+                       ("whole process s", lambda r: f"{r['process_s']:.1f}"),
+                       ("peak RSS MB", lambda r: fmt(r["peak_rss_mb"]))])
+  md += "\n" + table([{"k": k, **v} for k, v in train.items()],
+                      [("actor-critic at the thesis apple (whole motion)", lambda r: f"{r['k']}: B={r['B']}, "
+                        f"{r['devices']} devices, welded: {', '.join(r['welded']) or 'none'}"),
+                       ("updates/s", lambda r: f"{r['updates_per_s']:.2f}"),
+                       ("rollouts/s", lambda r: f"{r['rollouts_per_s']:.0f}")])
+  if scripts.get("note"):
+    md += f"\nscripts: {scripts['note']}\n"
+  elif scripts:
+    md += "\n" + table([{"k": k, **v} for k, v in scripts.items()],
+                        [("script (default settings; before = XLA defaults + --full-model)", lambda r: r["k"]),
+                         ("whole process s", lambda r: f"{r['process_s']:.1f}"),
+                         ("training s", lambda r: f"{r['train_s']:.1f}" if "train_s" in r else ""),
+                         ("updates/s", lambda r: f"{r['updates_per_s']:.2f}" if "updates_per_s" in r else "")])
   env = report["environment"]
-  md += f"\n{env['device']} ({env['cpu_count']} cores, {env['machine']}), jax {env['jax']}, mujoco {env['mujoco']}, flax {env['flax']}\n"
+  md += (f"\n{env['device']} ({env['cpu_count']} cores, {env['machine']}), jax {env['jax']}, "
+         f"mujoco {env['mujoco']}, flax {env['flax']}\n")
   print(md)
   (args.out / "bench.json").write_text(json.dumps(report, indent=2))
   (args.out / "bench.md").write_text(md)

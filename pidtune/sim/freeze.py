@@ -1,0 +1,89 @@
+"""Which joints a tuning run may weld in place (`Simulator(weld=...)`), decided by C MuJoCo.
+
+A joint is a candidate when it is not tuned and its command never leaves home over the task's
+motions (`Trajectories.constant_joints`). Welding removes its dynamics, and whether that matters
+depends on the joint: on the thesis arm the rail (when the apple is at the home height) and the
+gripper roll change the reward by under 1e-5 relative, while the two light, lightly damped
+fingers swing under the arm's accelerations and welding them changes it by up to 1.3e-3 (README,
+"Speed"). So each candidate is probed: the reward of a few gain sets across the gain box on a few
+of the task's motions, on the full model and with the joint welded, in float64 C MuJoCo
+(`batch_closed_loop`, about a second in all, no compilation). A joint is welded only if every
+probe's reward moves by at most `MAX_RELATIVE_ERROR`, and the chosen set is checked together.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pidtune import gains as G
+from pidtune import settings as S
+from pidtune.robots.arm import Arm, build_arm
+from pidtune.sim.reference import batch_closed_loop
+from pidtune.sim.reward import trapezoid_weights
+from pidtune.sim.trajectory import Trajectories
+
+#: The largest relative reward change a weld may cause on any probe.
+MAX_RELATIVE_ERROR = 1e-4
+
+
+def probe_gains(arm: Arm, joints, pid: S.PIDDefaults = S.PIDDefaults()) -> np.ndarray:
+  """`[P, J, 3]`: the baseline, the middle of the box, and high Kp and Ki with Kd at a quarter and
+  at 45 % of its range: across the box, but short of the top of Kd, where on the thesis arm J2's
+  500 Hz velocity loop chatters (README) and any change of the plant, welded or not, moves the
+  reward by 1e-3: a probe there would measure the chatter, not the weld."""
+  low, high = G.bounds(joints, arm.robot)
+  at = lambda kp, ki, kd: low + (high - low) * np.array([kp, ki, kd])
+  return np.stack([G.baseline(joints, pid, arm.robot), at(0.5, 0.5, 0.5), at(1.0, 1.0, 0.25), at(1.0, 1.0, 0.45)])
+
+
+def _rewards(arm: Arm, full: Arm, sim: S.SimSettings, traj: Trajectories, joints, gains) -> np.ndarray:
+  """Rewards `[P, N]` (NaN where a probe crashes) of gains `[P, J, 3]` on every motion of `traj`."""
+  P, N = len(gains), len(traj)
+  cols = [full.index(n) for n in arm.names]
+  g = np.repeat(sim.pid.gain_array(arm)[None], P * N, axis=0)
+  g[:, [arm.index(j) for j in joints]] = np.repeat(gains, N, axis=0)
+  idx = np.tile(np.arange(N), P)
+  q_cmd, v_cmd = traj.q_cmd[idx][..., cols], traj.v_cmd[idx][..., cols]
+  q = batch_closed_loop(arm, sim, g, q_cmd, v_cmd)
+  tuned = [arm.index(j) for j in joints]
+  e = np.abs(q_cmd - q)[..., tuned]
+  lo, hi = arm.joint_range[tuned, 0], arm.joint_range[tuned, 1]
+  bad = (~np.isfinite(q[..., tuned]) | (q[..., tuned] < lo) | (q[..., tuned] > hi) | (e > sim.crash_error)).any(-1)
+  crashed = (bad & traj.mask[idx]).any(-1)
+  w = trapezoid_weights(traj.mask, traj.dt)[idx]
+  r = -(w[..., None] * np.where(np.isfinite(e), e, 0.0)).sum((1, 2))
+  return np.where(crashed, np.nan, r).reshape(P, N)
+
+
+def choose_welds(full: Arm, sim: S.SimSettings, traj: Trajectories, joints,
+                 max_error: float = MAX_RELATIVE_ERROR, probes: int = 2) -> tuple[tuple, dict]:
+  """`(weld, report)`: the `(name, position)` pairs to weld, and each candidate's measured largest
+  relative reward change (`report["candidates"]`) and the chosen set's (`report["chosen"]`).
+  `probes`: how many of the task's motions to probe (evenly spaced over them)."""
+  candidates = traj.constant_joints(full, joints)
+  report = {"max_relative_error": max_error, "candidates": {}, "chosen": 0.0}
+  if not candidates:
+    return (), report
+  sub = traj.take(np.unique(np.linspace(0, len(traj) - 1, min(probes, len(traj))).round().astype(int)))
+  gains = probe_gains(full, joints, sim.pid)
+  ref = _rewards(full, full, sim, sub, joints, gains)
+
+  def error(weld) -> float:
+    arm = build_arm(full.robot, sim.sim_dt, weld=weld)
+    r = _rewards(arm, full, sim, sub, joints, gains)
+    if (np.isnan(r) != np.isnan(ref)).any():
+      return float("inf")  # a weld that changes whether a probe crashes
+    ok = ~np.isnan(ref)
+    return float(np.max(np.abs(r[ok] - ref[ok]) / np.abs(ref[ok]), initial=0.0))
+
+  for c in candidates:
+    report["candidates"][c[0]] = error((c,))
+  weld = [c for c in candidates if report["candidates"][c[0]] <= max_error]
+  while weld:
+    report["chosen"] = error(tuple(weld))
+    if report["chosen"] <= max_error:
+      break
+    weld.remove(max(weld, key=lambda c: report["candidates"][c[0]]))  # drop the worst, try again
+  if not weld:
+    report["chosen"] = 0.0
+  return tuple(weld), report
