@@ -38,6 +38,14 @@ from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
 
+#: Largest per-device batch of one jitted call when the batch is sharded over several XLA *host*
+#: devices. Measured here (jax 0.10.2, 2 host devices on 2 cores, with and without the tuned flags):
+#: 1024 rollouts per device run; 2048 or more never return, every XLA thread asleep in a futex
+#: wait (the CPU client's shared thread pool wedges). One device runs 4096 and more. Larger
+#: batches are therefore split into calls of at most this many rollouts per device.
+MAX_PER_DEVICE = 1024
+
+
 @struct.dataclass
 class Traces:
   """Per-step records, `[B, T, ...]`: the measured state fed to the PID at each step, the command,
@@ -93,6 +101,11 @@ class Simulator:
     # built on first use. Without a payload the nominal structure is kept: the payload body
     # alone costs a third of the throughput (measured, B = 1024), so only a payload pays it.
     self._perturbed: dict[bool, tuple] = {}
+    # Rollouts per jitted call: SimSettings.chunk_size, but at most MAX_PER_DEVICE per device when
+    # the batch is sharded over several host devices (see MAX_PER_DEVICE).
+    n_dev = len(self.devices)
+    host = self.devices[0].platform == "cpu"
+    self.chunk_size = min(sim.chunk_size, MAX_PER_DEVICE * n_dev) if host and n_dev > 1 else sim.chunk_size
     self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
@@ -205,7 +218,7 @@ class Simulator:
         noise; default seed 0. Used only with `params`.
 
     Returns:
-      A `RolloutResult` of numpy arrays. Work goes in chunks of `SimSettings.chunk_size`.
+      A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
 
     Raises:
       ValueError: bad gains (shape, NaN, out of range), joints, plant parameters, or a
@@ -240,7 +253,7 @@ class Simulator:
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     n_dev = len(self.devices)
-    chunk = min(B, self.sim.chunk_size)
+    chunk = min(B, self.chunk_size)
     chunk = -(-chunk // n_dev) * n_dev  # a multiple of the device count
     put = lambda x, dtype=jnp.float32: jax.device_put(np.asarray(x, dtype), self._batch_sharding)
     parts = []
@@ -268,14 +281,14 @@ class Simulator:
   def reward_fn(self, joints):
     """A pure `(data, gains [B, J, 3], idx [B]) -> (reward [B], crashed [B])` for use under jit.
 
-    A batch larger than `SimSettings.chunk_size` is simulated `chunk_size` rollouts at a time
+    A batch larger than `self.chunk_size` is simulated `chunk_size` rollouts at a time
     (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
     the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
     No host-side validation happens here: the caller produces gains inside their ranges.
     """
     tuned = tuple(self.arm.index(j) for j in G.check_joints(joints, self.arm))
     n_dev = len(self.devices)
-    chunk = self.sim.chunk_size
+    chunk = self.chunk_size
 
     def batch_of(data, gains, idx):
       batch = (gains, data["q_cmd"][idx], data["v_cmd"][idx], data["w"][idx], data["mask"][idx])

@@ -63,7 +63,8 @@ def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 
     g = np.repeat(G.baseline()[None], B, axis=0)
     wall = time_call(lambda: one.rollout(g, traj), repeats)
     steps = B * T * sim.substeps
-    rows.append({"B": B, "devices": len(sim.devices), "per_device": B // len(sim.devices), "wall_s": wall,
+    rows.append({"B": B, "devices": len(sim.devices), "per_device": B // len(sim.devices),
+                 "calls": -(-B // one.chunk_size), "wall_s": wall,
                  "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb(),
                  "welded": [n for n, _ in sim.weld], "xla": xla.record()})
   return rows
@@ -255,8 +256,9 @@ def compile_times(steps: int, batch: int, train_batch: int) -> dict:
 def script_times(quick: bool) -> dict:
   """Wall time of the experiment scripts on their default settings (`--updates 2` with `quick`),
   before (XLA's default flags, the full model: `PIDTUNE_XLA_DEFAULTS=1 ... --full-model`) and
-  after (pidtune's defaults), each in a new process with a warm compilation cache (a first run
-  fills it); and the cold start of single_apple.py (empty cache) to its first logged update."""
+  after (pidtune's defaults), each once in a new process with the user's compilation cache as it
+  is (compiling is seconds of a minutes-long run); and the cold start of single_apple.py (an
+  empty cache) to its first logged update."""
   root = Path(__file__).resolve().parents[2] / "experiments"
   if not (root / "single_apple.py").is_file():
     return {"note": f"no experiments/ beside the package ({root}); run from a source checkout"}
@@ -267,11 +269,10 @@ def script_times(quick: bool) -> dict:
       for when, env_add, flags in (("before", {"PIDTUNE_XLA_DEFAULTS": "1"}, ["--full-model"]), ("after", {}, [])):
         env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | env_add
         cmd = [sys.executable, str(root / f"{script}.py"), "--no-progress", *extra, *flags]
-        for i in range(2):  # the first run fills the cache; the second is timed
-          run_dir = Path(tmp) / f"{script}-{when}-{i}"
-          t0 = time.perf_counter()
-          subprocess.run(cmd + ["--run-dir", str(run_dir)], env=env, capture_output=True, check=True)
-          total = time.perf_counter() - t0
+        run_dir = Path(tmp) / f"{script}-{when}"
+        t0 = time.perf_counter()
+        subprocess.run(cmd + ["--run-dir", str(run_dir)], env=env, capture_output=True, check=True)
+        total = time.perf_counter() - t0
         res = json.loads((run_dir / "result.json").read_text())
         out[f"{script} {when}"] = {"process_s": total, "train_s": res["wall_s"], "updates": res["updates"],
                                    "updates_per_s": res["updates"] / res["wall_s"], "batch": res["batch"]}

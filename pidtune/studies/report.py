@@ -23,13 +23,27 @@ def table(rows, cols) -> str:
   return head + "".join("| " + " | ".join(f(r) for _, f in cols) + " |\n" for r in rows)
 
 
+def scripts_table(scripts: dict) -> str:
+  if not scripts:
+    return ""
+  if scripts.get("note"):
+    return f"\nscripts: {scripts['note']}\n"
+  return "\n" + table([{"k": k, **v} for k, v in scripts.items()],
+                      [("script (default settings; before = XLA defaults + --full-model)", lambda r: r["k"]),
+                       ("whole process s", lambda r: f"{r['process_s']:.1f}"),
+                       ("training s", lambda r: f"{r['train_s']:.1f}" if "train_s" in r else ""),
+                       ("updates/s", lambda r: f"{r['updates_per_s']:.2f}" if "updates_per_s" in r else "")])
+
+
 def main(argv=None, prog: str | None = None) -> int:
   p = cliargs.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--quick", action="store_true", help="short horizon, small batches")
   p.add_argument("--out", type=Path, default=Path("bench_out"), help="directory for bench.json/md")
   p.add_argument("--steps", type=int, default=None, help="control steps per rollout (horizon)")
   p.add_argument("--no-scripts", action="store_true",
-                 help="skip timing single_apple.py / multi_apple.py before and after (minutes)")
+                 help="skip timing single_apple.py / multi_apple.py before and after (~40 min here)")
+  p.add_argument("--only-scripts", action="store_true",
+                 help="only time the scripts: writes scripts.json / scripts.md to --out")
   args = p.parse_args(argv)
   if args.steps is not None and args.steps < 1:
     cliargs.fail(f"--steps must be an integer >= 1 (control steps), got {args.steps}")
@@ -44,6 +58,14 @@ def main(argv=None, prog: str | None = None) -> int:
   from pidtune.studies import bench  # JAX from here on
 
   enable_compilation_cache()
+  if args.only_scripts:
+    args.out.mkdir(parents=True, exist_ok=True)
+    scripts = bench.script_times(args.quick)
+    md = scripts_table(scripts)
+    print(md)
+    (args.out / "scripts.json").write_text(json.dumps({"environment": bench.environment(), "scripts": scripts}, indent=2))
+    (args.out / "scripts.md").write_text(md)
+    return 0
   steps = args.steps or (100 if args.quick else 500)
   per_device = [16, 64] if args.quick else [64, 256, 1024, 4096]
   n_cpu = os.cpu_count() or 1
@@ -106,7 +128,12 @@ def main(argv=None, prog: str | None = None) -> int:
   fmt = lambda x: f"{x:,.0f}"
   label = {"tuned": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
            "auto": "tuned flags, the welds a run chooses", "default": "XLA default flags"}
-  rows = ([{"what": f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}" + (f" (welded: {', '.join(r['welded'])})" if r['welded'] else ''), **r}
+  def mjx_what(k, r):
+    calls = f" in {r['calls']} calls" if r["calls"] > 1 else ""
+    welded = f" (welded: {', '.join(r['welded'])})" if r["welded"] else ""
+    return f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}{calls}{welded}"
+
+  rows = ([{"what": mjx_what(k, r), **r}
            for k in ("default", "tuned", "frozen", "auto") for r in mjx[k]]
           + [{"what": f"MJX, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),
@@ -139,14 +166,7 @@ def main(argv=None, prog: str | None = None) -> int:
                         f"{r['devices']} devices, welded: {', '.join(r['welded']) or 'none'}"),
                        ("updates/s", lambda r: f"{r['updates_per_s']:.2f}"),
                        ("rollouts/s", lambda r: f"{r['rollouts_per_s']:.0f}")])
-  if scripts.get("note"):
-    md += f"\nscripts: {scripts['note']}\n"
-  elif scripts:
-    md += "\n" + table([{"k": k, **v} for k, v in scripts.items()],
-                        [("script (default settings; before = XLA defaults + --full-model)", lambda r: r["k"]),
-                         ("whole process s", lambda r: f"{r['process_s']:.1f}"),
-                         ("training s", lambda r: f"{r['train_s']:.1f}" if "train_s" in r else ""),
-                         ("updates/s", lambda r: f"{r['updates_per_s']:.2f}" if "updates_per_s" in r else "")])
+  md += scripts_table(scripts)
   env = report["environment"]
   md += (f"\n{env['device']} ({env['cpu_count']} cores, {env['machine']}), jax {env['jax']}, "
          f"mujoco {env['mujoco']}, flax {env['flax']}\n")

@@ -117,3 +117,18 @@ def test_bad_settings_refused_before_any_work(tmp_path, cfg, needle):
   with pytest.raises(ValueError, match=needle):
     Run(cfg(), tmp_path / "never")
   assert not (tmp_path / "never").exists()
+
+
+def test_run_records_flags_and_welds_and_results_use_the_full_model(trained):
+  run, result = trained
+  env = json.loads((run.dir / "settings.json").read_text())["environment"]
+  assert "XLA_FLAGS" in env and env["train_model_welded"] == [list(w) for w in run.train_sim.weld]
+  assert [n for n, _ in run.train_sim.weld] == list(result["train_model_welded"])
+  assert run.train_sim.weld and run.sim.weld == ()  # trained welded, scored on the full model
+  full = run.sim.rollout(np.array([[list(result["policy"]["gains"]["J1"])]]), run.train_traj, ("J1",))
+  assert result["policy"]["reward"] == float(full.reward[0])
+
+
+def test_full_model_option(tmp_path):
+  run = Run(dataclasses.replace(config(updates=1), freeze=False), tmp_path / "full")
+  assert run.train_sim is run.sim and run.sim.weld == ()

@@ -61,3 +61,55 @@ def test_welded_simulator_refuses_plant_parameters(frozen, thesis_traj):
 def test_tuned_joint_cannot_be_welded_away(frozen, thesis_traj):
   with pytest.raises(ValueError, match="unknown joint 'rail'"):
     frozen.rollout(np.array([[[100.0, 0.0, 1.0]]]), thesis_traj, joints=("rail",))
+
+
+# ---- which joints a run welds (pidtune.sim.freeze) ----------------------------------------------
+
+@pytest.fixture(scope="module")
+def chosen(arm, simulator, thesis_traj):
+  from pidtune.sim.freeze import choose_welds
+
+  return choose_welds(arm, simulator.sim, thesis_traj, ("J1", "J2"))
+
+
+def test_a_run_welds_only_what_its_probes_allow(chosen):
+  weld, report = chosen
+  # Measured: the rail and gripper roll change no probe by 1e-8; each finger by 2e-5 / 5e-5, both
+  # together by more than 1e-4, so the worse finger stays a joint.
+  assert [n for n, _ in weld] == ["rail", "gripper_roll", "finger_left"]
+  assert set(report["candidates"]) == {"rail", "gripper_roll", "finger_left", "finger_right"}
+  assert report["chosen"] <= report["max_relative_error"] == 1e-4
+
+
+def test_chosen_welds_hold_on_gains_the_probes_never_tried(arm, simulator, thesis_traj, chosen):
+  """Out of sample, in float64 C MuJoCo: GAINS (not probe points) on the chosen welded model."""
+  from pidtune.robots.arm import build_arm
+
+  weld, _ = chosen
+  welded = build_arm(arm.robot, simulator.sim.sim_dt, weld=weld)
+  cols = [arm.index(n) for n in welded.names]
+  w, mask = trapezoid_weights(thesis_traj.mask, thesis_traj.dt)[0], thesis_traj.mask[0]
+  for g in GAINS[1:]:
+    full_g = simulator.default_gains.copy()
+    full_g[[arm.index("J1"), arm.index("J2")]] = g
+    weld_g = np.delete(full_g, [arm.index(n) for n, _ in weld], axis=0)
+    a = closed_loop(arm, simulator.sim, full_g, thesis_traj.q_cmd[0], thesis_traj.v_cmd[0], w=w, mask=mask)
+    b = closed_loop(welded, simulator.sim, weld_g, thesis_traj.q_cmd[0][:, cols], thesis_traj.v_cmd[0][:, cols],
+                    w=w, mask=mask)
+    ra, rb = a["joint_error"][[1, 2]].sum(), b["joint_error"][[welded.index("J1"), welded.index("J2")]].sum()
+    assert abs(rb - ra) / ra <= 1e-4, (g.tolist(), ra, rb)
+
+
+def test_the_tolerance_decides(arm, simulator, thesis_traj):
+  from pidtune.sim.freeze import choose_welds
+
+  assert choose_welds(arm, simulator.sim, thesis_traj, ("J1", "J2"), max_error=0.0)[0] == ()
+  every = choose_welds(arm, simulator.sim, thesis_traj, ("J1", "J2"), max_error=np.inf)[0]
+  assert every == thesis_traj.constant_joints(arm, ("J1", "J2"))
+
+
+def test_a_joint_the_task_moves_is_never_welded(arm, simulator):
+  from pidtune.sim.trajectory import plan
+
+  high = plan(arm, np.array([[0.0, 0.625, 0.8]]))  # above home: the rail moves
+  assert "rail" not in dict(high.constant_joints(arm, ("J1", "J2")))

@@ -1,5 +1,6 @@
-"""The batch sharded over two XLA host devices gives the unsharded results, bit for bit; the
-mujoco.batch reference agrees with the plain mj_step loop."""
+"""The batch sharded over two XLA host devices gives the unsharded results, bit for bit, and a
+large chunk is split so that it returns; the mujoco.batch reference agrees with the plain mj_step
+loop."""
 
 import json
 import os
@@ -24,8 +25,13 @@ from pidtune.sim.trajectory import plan
 sim = Simulator()
 traj = plan(sim.arm, AA.THESIS_APPLE)
 res = sim.rollout(GAINS, traj, ("J1", "J2"))
+# 2048 rollouts per device in one call never return on 2 host devices (MAX_PER_DEVICE): split
+from pidtune import settings as S
+big = Simulator(S.SimSettings(chunk_size=4096))
+r_big = big.rollout(np.repeat(GAINS[:1], 4096, axis=0), traj.head(20)).reward
 print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),
-                  "error": res.joint_error.tolist()}))
+                  "error": res.joint_error.tolist(), "big_chunk": big.chunk_size,
+                  "big_rewards": sorted(set(r_big.tolist()))}))
 """
 
 
@@ -37,6 +43,7 @@ def test_sharded_equals_unsharded(traced):
   assert p.returncode == 0, p.stderr[-3000:]
   out = json.loads(p.stdout.strip().splitlines()[-1])
   assert out["devices"] == 2
+  assert out["big_chunk"] == 2048 and len(out["big_rewards"]) == 1  # returned, every row the same
   np.testing.assert_array_equal(np.float32(out["reward"]), traced.reward)
   np.testing.assert_array_equal(np.float32(out["error"]), traced.joint_error)
 
