@@ -1,6 +1,6 @@
 """The batch sharded over two XLA host devices gives the unsharded results, bit for bit, and a
-large chunk is split so that it returns; the mujoco.batch reference agrees with the plain mj_step
-loop."""
+large chunk is split so that it returns; the mujoco.batch and mujoco.rollout references agree with
+the plain mj_step loop."""
 
 import json
 import os
@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-from pidtune.sim.reference import batch_closed_loop, closed_loop
+from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
 
 from helpers import GAINS
 
@@ -56,5 +56,18 @@ def test_mujoco_batch_reference_matches_mj_step_loop(simulator, thesis_traj):
   v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 2, axis=0)
   qs = batch_closed_loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
   for i in range(2):
+    ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
+    np.testing.assert_array_equal(qs[i], ref["q"])
+
+
+def test_mujoco_rollout_reference_matches_mj_step_loop(simulator, thesis_traj):
+  """The benchmark's other C closed loop: one `Rollout` call per control step, bit for bit."""
+  T = 300
+  g = np.repeat(simulator.default_gains[None], 3, axis=0)
+  g[:, 1:3] = GAINS[:3]
+  q_cmd = np.repeat(thesis_traj.q_cmd[:, :T], 3, axis=0)
+  v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 3, axis=0)
+  qs = rollout_closed_loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
+  for i in range(3):
     ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
     np.testing.assert_array_equal(qs[i], ref["q"])
