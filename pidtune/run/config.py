@@ -83,7 +83,7 @@ class RunConfig:
   """`a2c` (the thesis' actor-critic, batched) or `random` (uniform random search)."""
   freeze: bool = True
   """Tune on a model with the untuned joints the task never moves welded in place, each only if
-  C MuJoCo probes show it moves no reward by more than 1e-4 relative (`pidtune.sim.freeze`;
+  C MuJoCo probes show it moves no reward by more than 1e-5 relative (a tenth of the 1e-4 target) (`pidtune.sim.freeze`;
   README "Speed"). Results and evaluation always use the full model."""
 
   def load_robot(self):

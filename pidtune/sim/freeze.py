@@ -9,6 +9,10 @@ fingers swing under the arm's accelerations and welding them changes it by up to
 of the task's motions, on the full model and with the joint welded, in float64 C MuJoCo
 (`batch_closed_loop`, about a second in all, no compilation). A joint is welded only if every
 probe's reward moves by at most `MAX_RELATIVE_ERROR`, and the chosen set is checked together.
+
+The target is 1e-4 relative for any gain set a tuner may try; the probes see four. With the probe
+bound at 1e-4 a gain set the probes never tried was measured at 1.37e-4 (a one-joint run on a
+fast motion, in tests/run), so the probe bound is ten times tighter than the target.
 """
 
 from __future__ import annotations
@@ -22,8 +26,8 @@ from pidtune.sim.reference import batch_closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
-#: The largest relative reward change a weld may cause on any probe.
-MAX_RELATIVE_ERROR = 1e-4
+#: The largest relative reward change a weld may cause on any probe (a tenth of the 1e-4 target).
+MAX_RELATIVE_ERROR = 1e-5
 
 
 def probe_gains(arm: Arm, joints, pid: S.PIDDefaults = S.PIDDefaults()) -> np.ndarray:

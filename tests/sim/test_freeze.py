@@ -74,11 +74,12 @@ def chosen(arm, simulator, thesis_traj):
 
 def test_a_run_welds_only_what_its_probes_allow(chosen):
   weld, report = chosen
-  # Measured: the rail and gripper roll change no probe by 1e-8; each finger by 2e-5 / 5e-5, both
-  # together by more than 1e-4, so the worse finger stays a joint.
-  assert [n for n, _ in weld] == ["rail", "gripper_roll", "finger_left"]
+  # Measured: the rail and gripper roll change no probe by 1e-8; the fingers by 2e-5 and 5e-5,
+  # above the probe bound of 1e-5, so they stay joints.
+  assert [n for n, _ in weld] == ["rail", "gripper_roll"]
   assert set(report["candidates"]) == {"rail", "gripper_roll", "finger_left", "finger_right"}
-  assert report["chosen"] <= report["max_relative_error"] == 1e-4
+  assert report["candidates"]["finger_left"] > 1e-5 and report["candidates"]["rail"] < 1e-8
+  assert report["chosen"] <= report["max_relative_error"] == 1e-5
 
 
 def test_chosen_welds_hold_on_gains_the_probes_never_tried(arm, simulator, thesis_traj, chosen):
