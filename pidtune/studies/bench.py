@@ -24,7 +24,7 @@ from mujoco import rollout as mj_rollout
 from pidtune import gains as G
 from pidtune import xla
 from pidtune.robots.apple_arm import constants as AA
-from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
+from pidtune.sim.reference import closed_loop, rollout_closed_loop
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import Trajectories, plan
 
@@ -148,15 +148,16 @@ def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, r
           "peak_rss_mb": peak_rss_mb()}
 
 
-def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) -> dict:
-  """Closed loop on `mujoco.rollout`: one `Rollout.rollout(nstep=substeps)` call per control step
-  on a persistent thread pool, the PID in numpy between calls (`rollout_closed_loop`)."""
+def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int, loop=rollout_closed_loop) -> dict:
+  """A C closed loop at the baseline gains: `loop` is `rollout_closed_loop` (one
+  `Rollout.rollout(nstep=substeps)` call per control step on a persistent thread pool) or
+  `batch_closed_loop` (`mujoco.batch`); the PID in numpy between C steps on `threads` threads."""
   g = np.repeat(sim.default_gains[None], nbatch, axis=0)
   g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
   q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
   v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
   t0 = time.perf_counter()
-  rollout_closed_loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
+  loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
   wall = time.perf_counter() - t0
   return {"threads": threads, "B": nbatch, "wall_s": wall,
           "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall, "peak_rss_mb": peak_rss_mb()}
@@ -169,20 +170,6 @@ def python_loop(sim: Simulator, traj: Trajectories) -> dict:
   closed_loop(sim.arm, sim.sim, gains_all, traj.q_cmd[0], traj.v_cmd[0])
   wall = time.perf_counter() - t0
   return {"B": 1, "wall_s": wall, "env_steps_per_s": traj.q_cmd.shape[1] * sim.substeps / wall,
-          "peak_rss_mb": peak_rss_mb()}
-
-
-def mujoco_batch(sim: Simulator, traj: Trajectories, nbatch: int, threads: int) -> dict:
-  """Closed loop on `mujoco.batch`: the PID in numpy over all arms, C steps on `threads` threads."""
-  g = np.repeat(sim.default_gains[None], nbatch, axis=0)
-  g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
-  q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
-  v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
-  t0 = time.perf_counter()
-  batch_closed_loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
-  wall = time.perf_counter() - t0
-  return {"threads": threads, "B": nbatch, "wall_s": wall,
-          "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall,
           "peak_rss_mb": peak_rss_mb()}
 
 

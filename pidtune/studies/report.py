@@ -53,6 +53,7 @@ def main(argv=None, prog: str | None = None) -> int:
     cliargs.fail(f"--out {str(args.out)!r}: directory {str(args.out.parent)!r} does not exist")
 
   from pidtune.cache import enable_compilation_cache
+  from pidtune.sim.reference import batch_closed_loop, rollout_closed_loop
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
   from pidtune.studies import bench  # JAX from here on
@@ -88,7 +89,7 @@ def main(argv=None, prog: str | None = None) -> int:
   plant = bench.mjx_plant_params(sim, traj, per_device[-2], repeats=2 if args.quick else 3)
   controls, state = bench.open_loop_controls(sim, traj)
   roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in devices]
-  c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu), bench.mujoco_batch(sim, traj, big, n_cpu)]
+  c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu, loop) for loop in (rollout_closed_loop, batch_closed_loop)]
   py = bench.python_loop(sim, traj)
   freeze = bench.freeze_error(sim, 8 if args.quick else 100)
   train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")

@@ -8,10 +8,10 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
+from helpers import GAINS
 
 from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
-
-from helpers import GAINS
 
 SCRIPT = """
 import json, sys
@@ -48,26 +48,15 @@ def test_sharded_equals_unsharded(traced):
   np.testing.assert_array_equal(np.float32(out["error"]), traced.joint_error)
 
 
-def test_mujoco_batch_reference_matches_mj_step_loop(simulator, thesis_traj):
-  T = 300
-  g = np.repeat(simulator.default_gains[None], 2, axis=0)
-  g[:, 1:3] = GAINS[:2]
-  q_cmd = np.repeat(thesis_traj.q_cmd[:, :T], 2, axis=0)
-  v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 2, axis=0)
-  qs = batch_closed_loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
-  for i in range(2):
-    ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
-    np.testing.assert_array_equal(qs[i], ref["q"])
-
-
-def test_mujoco_rollout_reference_matches_mj_step_loop(simulator, thesis_traj):
-  """The benchmark's other C closed loop: one `Rollout` call per control step, bit for bit."""
+@pytest.mark.parametrize("loop", [batch_closed_loop, rollout_closed_loop])
+def test_c_closed_loops_match_the_mj_step_loop(simulator, thesis_traj, loop):
+  """The benchmark's C closed loops (`mujoco.batch`; one `Rollout` call per control step), bit for bit."""
   T = 300
   g = np.repeat(simulator.default_gains[None], 3, axis=0)
   g[:, 1:3] = GAINS[:3]
   q_cmd = np.repeat(thesis_traj.q_cmd[:, :T], 3, axis=0)
   v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 3, axis=0)
-  qs = rollout_closed_loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
+  qs = loop(simulator.arm, simulator.sim, g, q_cmd, v_cmd, nthread=2)
   for i in range(3):
     ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
     np.testing.assert_array_equal(qs[i], ref["q"])
