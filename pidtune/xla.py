@@ -53,5 +53,5 @@ def configure(devices: int | None = None) -> None:
 
 def record() -> dict:
   """What a run directory and bench.json record of the XLA setup."""
-  return {"XLA_FLAGS": os.environ.get("XLA_FLAGS", ""),
-          "tuned_cpu_flags": [f for f in TUNED_CPU_FLAGS if _has(os.environ.get("XLA_FLAGS", ""), f)]}
+  flags = os.environ.get("XLA_FLAGS", "")
+  return {"XLA_FLAGS": flags, "tuned_cpu_flags": [f for f in TUNED_CPU_FLAGS if f in flags.split()]}

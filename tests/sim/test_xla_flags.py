@@ -50,6 +50,13 @@ def test_flags_are_added_without_overriding_the_users():
   assert xla.flags_for("", None, tuned=False) == ""
 
 
+def test_record_names_a_tuned_flag_only_as_set(monkeypatch):
+  monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=true")  # the user's own value
+  assert xla.record()["tuned_cpu_flags"] == []
+  monkeypatch.setenv("XLA_FLAGS", xla.flags_for("", 2))
+  assert xla.record()["tuned_cpu_flags"] == ["--xla_cpu_use_fusion_emitters=false"]
+
+
 def test_crashes_are_flagged_under_the_tuned_flags(simulator):
   from pidtune.robots.apple_arm import constants as AA
   from pidtune.sim.trajectory import plan
