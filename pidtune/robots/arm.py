@@ -109,7 +109,6 @@ def _weld(spec: mujoco.MjSpec, model: mujoco.MjModel, mjcf: str, q: float) -> No
   off = q - model.qpos0[model.jnt_qposadr[jid]]  # from the joint's reference position
   pos, quat = model.body_pos[bid].copy(), model.body_quat[bid].copy()
   axis, anchor = model.jnt_axis[jid], model.jnt_pos[jid]
-  shift = np.zeros(3)
   if int(model.jnt_type[jid]) == int(mujoco.mjtJoint.mjJNT_HINGE):
     rot = np.zeros(4)
     mujoco.mju_axisAngle2Quat(rot, axis, off)

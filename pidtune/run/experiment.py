@@ -106,7 +106,7 @@ class Run:
       states, featurize = self.task.features(self.sim.arm), (lambda x: x)
     # Training may run on a model with the joints the motions never move welded (cfg.freeze);
     # every reward in result.json comes from `self.sim`, the full model.
-    weld, self.weld_report = (choose_welds(self.sim.arm, cfg.sim, self.train_traj, self.joints, probes=4)
+    weld, self.weld_report = (choose_welds(self.sim.arm, cfg.sim, self.train_traj, self.joints)
                               if cfg.freeze else ((), {}))
     self.train_sim = Simulator(cfg.sim, arm=self.sim.arm, weld=weld) if weld else self.sim
     self.data = self.train_sim.traj_data(self.train_traj)

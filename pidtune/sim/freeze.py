@@ -22,6 +22,7 @@ import numpy as np
 from pidtune import gains as G
 from pidtune import settings as S
 from pidtune.robots.arm import Arm, build_arm
+from pidtune.sim import law
 from pidtune.sim.reference import batch_closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
@@ -52,7 +53,7 @@ def _rewards(arm: Arm, full: Arm, sim: S.SimSettings, traj: Trajectories, joints
   tuned = [arm.index(j) for j in joints]
   e = np.abs(q_cmd - q)[..., tuned]
   lo, hi = arm.joint_range[tuned, 0], arm.joint_range[tuned, 1]
-  bad = (~np.isfinite(q[..., tuned]) | (q[..., tuned] < lo) | (q[..., tuned] > hi) | (e > sim.crash_error)).any(-1)
+  bad = law.crash(np, q[..., tuned], q_cmd[..., tuned], lo, hi, sim.crash_error)
   crashed = (bad & traj.mask[idx]).any(-1)
   w = trapezoid_weights(traj.mask, traj.dt)[idx]
   r = -(w[..., None] * np.where(np.isfinite(e), e, 0.0)).sum((1, 2))
@@ -60,7 +61,7 @@ def _rewards(arm: Arm, full: Arm, sim: S.SimSettings, traj: Trajectories, joints
 
 
 def choose_welds(full: Arm, sim: S.SimSettings, traj: Trajectories, joints,
-                 max_error: float = MAX_RELATIVE_ERROR, probes: int = 2) -> tuple[tuple, dict]:
+                 max_error: float = MAX_RELATIVE_ERROR, probes: int = 4) -> tuple[tuple, dict]:
   """`(weld, report)`: the `(name, position)` pairs to weld, and each candidate's measured largest
   relative reward change (`report["candidates"]`) and the chosen set's (`report["chosen"]`).
   `probes`: how many of the task's motions to probe (evenly spaced over them)."""
@@ -84,7 +85,7 @@ def choose_welds(full: Arm, sim: S.SimSettings, traj: Trajectories, joints,
     report["candidates"][c[0]] = error((c,))
   weld = [c for c in candidates if report["candidates"][c[0]] <= max_error]
   while weld:
-    report["chosen"] = error(tuple(weld))
+    report["chosen"] = error(tuple(weld)) if len(weld) > 1 else report["candidates"][weld[0][0]]
     if report["chosen"] <= max_error:
       break
     weld.remove(max(weld, key=lambda c: report["candidates"][c[0]]))  # drop the worst, try again

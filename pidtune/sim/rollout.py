@@ -86,8 +86,8 @@ class Simulator:
     self.sim = sim
     self.substeps = sim.substeps
     self.full_arm = arm if arm is not None else load_arm(sim_dt=sim.sim_dt)
-    self.weld = tuple((str(n), float(q)) for n, q in weld)
-    self.arm = build_arm(self.full_arm.robot, sim.sim_dt, weld=self.weld) if self.weld else self.full_arm
+    weld = tuple((str(n), float(q)) for n, q in weld)
+    self.arm = build_arm(self.full_arm.robot, sim.sim_dt, weld=weld) if weld else self.full_arm
     # columns of the full arm's [.., J_all] arrays that the (welded) arm controls
     self._cols = np.array([self.full_arm.index(n) for n in self.arm.names])
     if abs(self.arm.model.opt.timestep - sim.sim_dt) > 1e-12:
@@ -110,6 +110,11 @@ class Simulator:
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
     self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
+
+  @property
+  def weld(self) -> tuple[tuple[str, float], ...]:
+    """The `(joint name, position)` pairs this simulator's model welds (`Arm.welded`)."""
+    return self.arm.welded
 
   def _on_device(self, model):
     """`(mjx model, mjx home state, MjData at home)` of a C model: the keyframe, then forward."""

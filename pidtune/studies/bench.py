@@ -173,6 +173,22 @@ def python_loop(sim: Simulator, traj: Trajectories) -> dict:
           "peak_rss_mb": peak_rss_mb()}
 
 
+def thesis_simulator(model: str = "full") -> Simulator:
+  """The simulator of the thesis apple's motion: the `full` model, `all` (every joint the motion
+  never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`)."""
+  sim = Simulator()
+  if model == "full":
+    return sim
+  traj = plan(sim.arm, AA.THESIS_APPLE)
+  if model == "all":
+    weld = traj.constant_joints(sim.arm, ("J1", "J2"))
+  else:
+    from pidtune.sim.freeze import choose_welds
+
+    weld = choose_welds(sim.arm, sim.sim, traj, ("J1", "J2"))[0]
+  return Simulator(sim.sim, arm=sim.arm, weld=weld)
+
+
 def _trainer(sim: Simulator, batch: int):
   from pidtune.tuners.a2c.train import AgentSettings, Trainer
 
@@ -186,12 +202,7 @@ def training_rate(batch: int, updates: int, frozen: bool = False) -> dict:
   `frozen`: on the training model with the welds `single_apple.py` chooses by default."""
   from pidtune.tuners.a2c.train import schedule
 
-  sim = Simulator()
-  if frozen:  # the welds single_apple.py chooses (`pidtune.sim.freeze`)
-    from pidtune.sim.freeze import choose_welds
-
-    weld = choose_welds(sim.arm, sim.sim, plan(sim.arm, AA.THESIS_APPLE), ("J1", "J2"))[0]
-    sim = Simulator(sim.sim, arm=sim.arm, weld=weld)
+  sim = thesis_simulator("run" if frozen else "full")
   trainer, data = _trainer(sim, batch)
   state = trainer.init()
   idx = schedule(1, batch, 0, updates, 0)
@@ -251,10 +262,11 @@ def script_times(quick: bool) -> dict:
     return {"note": f"no experiments/ beside the package ({root}); run from a source checkout"}
   out = {}
   extra = ["--updates", "2", "--log-every", "1"] if quick else []
+  base = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}  # each script sets its own
   with tempfile.TemporaryDirectory() as tmp:
     for script in ("single_apple", "multi_apple"):
       for when, env_add, flags in (("before", {"PIDTUNE_XLA_DEFAULTS": "1"}, ["--full-model"]), ("after", {}, [])):
-        env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | env_add
+        env = base | env_add
         cmd = [sys.executable, str(root / f"{script}.py"), "--no-progress", *extra, *flags]
         run_dir = Path(tmp) / f"{script}-{when}"
         t0 = time.perf_counter()
@@ -263,7 +275,7 @@ def script_times(quick: bool) -> dict:
         res = json.loads((run_dir / "result.json").read_text())
         out[f"{script} {when}"] = {"process_s": total, "train_s": res["wall_s"], "updates": res["updates"],
                                    "updates_per_s": res["updates"] / res["wall_s"], "batch": res["batch"]}
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | {"PIDTUNE_JAX_CACHE": str(Path(tmp) / "cold")}
+    env = base | {"PIDTUNE_JAX_CACHE": str(Path(tmp) / "cold")}
     run_dir = Path(tmp) / "cold-run"
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, str(root / "single_apple.py"), "--no-progress", "--log-every", "1",
@@ -305,16 +317,9 @@ def _main(argv):
     print(json.dumps(compile_probe(argv[1], int(argv[2]), int(argv[3]))))
   elif argv[0] == "train":
     print(json.dumps(training_rate(int(argv[1]), int(argv[2]), argv[3:] == ["1"])))
-  elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES FROZEN(0/1)
-    sim = Simulator()
-    traj = plan(sim.arm, AA.THESIS_APPLE).head(int(argv[1]))
-    if argv[3] == "1":  # every joint the motion never moves
-      sim = Simulator(sim.sim, arm=sim.arm, weld=traj.constant_joints(sim.arm, ("J1", "J2")))
-    elif argv[3] == "auto":  # those a training run welds (`pidtune.sim.freeze`)
-      from pidtune.sim.freeze import choose_welds
-
-      full = plan(sim.arm, AA.THESIS_APPLE)
-      sim = Simulator(sim.sim, arm=sim.arm, weld=choose_welds(sim.arm, sim.sim, full, ("J1", "J2"))[0])
+  elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES WELDS (0: none, 1: every constant joint, auto: a run's)
+    sim = thesis_simulator({"0": "full", "1": "all", "auto": "run"}[argv[3]])
+    traj = plan(sim.full_arm, AA.THESIS_APPLE).head(int(argv[1]))
     n = len(sim.devices)
     print(json.dumps(mjx_closed_loop(sim, traj, [int(b) * n for b in argv[2].split(",")])))
 
