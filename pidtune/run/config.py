@@ -60,7 +60,8 @@ class AgentSettings:
       G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
-TUNER_NAMES = ("a2c", "random", "sobol", "cmaes")
+TUNER_NAMES = ("a2c", "random", "sobol", "cmaes", "grad", "relay")
+RELAY_RULES = ("zn", "tl", "zn-no-overshoot")  # pidtune.tuners.relay.RULES (no JAX here)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +82,14 @@ class RunConfig:
   """Task file (TOML) to train on, for any robot; None: the apples above (thesis arm)."""
   tuner: str = "a2c"
   """`a2c` (the thesis' actor-critic, batched), `random` (uniform random search), `sobol` (a
-  scrambled Sobol design over the gain box) or `cmaes` (CMA-ES in the normalised box, evosax)."""
+  scrambled Sobol design over the gain box), `cmaes` (CMA-ES in the normalised box, evosax),
+  `grad` (Adam on the reward's gradient through the MJX rollout) or `relay` (a relay-feedback
+  experiment per joint and a tuning rule)."""
+  per_candidate: int = 1
+  """Black-box and gradient tuners: motions each candidate gain set is scored on per update (the
+  batch's rollouts split among batch / per_candidate candidates)."""
+  relay_rule: str = "tl"
+  """`relay`: the rule from the ultimate gain and period (zn, tl, zn-no-overshoot)."""
   freeze: bool = True
   """Tune on a model with the untuned joints the task never moves welded in place, each only if
   C MuJoCo probes show it moves no reward by more than 1e-5 relative (a tenth of the 1e-4 target) (`pidtune.sim.freeze`;
@@ -114,6 +122,13 @@ class RunConfig:
       raise ValueError(f"freeze must be true or false, got {self.freeze!r}")
     if self.tuner not in TUNER_NAMES:
       raise ValueError(f"tuner must be one of {', '.join(TUNER_NAMES)}, got {self.tuner!r}")
+    if not _is_int(self.per_candidate) or self.per_candidate < 1 or self.agent.batch % self.per_candidate:
+      raise ValueError(f"per_candidate must be an integer >= 1 dividing the batch {self.agent.batch}, "
+                       f"got {self.per_candidate!r}")
+    if self.tuner == "a2c" and self.per_candidate != 1:
+      raise ValueError("per_candidate is for the black-box and gradient tuners; the actor-critic sees every motion")
+    if self.relay_rule not in RELAY_RULES:
+      raise ValueError(f"relay_rule must be one of {', '.join(RELAY_RULES)}, got {self.relay_rule!r}")
     robot = self.load_robot()
     self.agent.validate(robot)
     if not _is_int(self.updates) or self.updates < 1:

@@ -35,25 +35,36 @@ from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import plan, plan_targets
 from pidtune.studies import analysis, plots
 from pidtune.tuners.a2c.train import Trainer, TrainState, schedule
+from pidtune.tuners import relay
 from pidtune.tuners.cmaes import CMAES
+from pidtune.tuners.grad import GradAscent
 from pidtune.tuners.random_search import RandomSearch
 from pidtune.tuners.sobol import SobolSearch
 
-#: Black-box tuners by name (the actor-critic, `a2c`, is built by `make_tuner` itself).
-TUNERS = {"random": RandomSearch, "sobol": SobolSearch, "cmaes": CMAES}
+#: Black-box and gradient tuners by name (`a2c` and `relay` are built by `make_tuner` itself).
+TUNERS = {"random": RandomSearch, "sobol": SobolSearch, "cmaes": CMAES, "grad": GradAscent}
 
 
-def make_tuner(cfg: RunConfig, reward_fn, states, robot, featurize):
-  """The run's tuner behind the interface of `pidtune.tuners.base` (`cfg.tuner`)."""
+def make_tuner(cfg: RunConfig, reward_fn, states, robot, featurize, relay_report: dict | None = None):
+  """The run's tuner behind the interface of `pidtune.tuners.base` (`cfg.tuner`); `reward_fn`
+  differentiable for `grad`; `relay_report` (`relay.experiment`) for `relay`."""
   if cfg.tuner == "a2c":
     return Trainer(cfg.agent, reward_fn, states, robot=robot, featurize=featurize)
   low, high = G.bounds(cfg.agent.joints, robot)
+  args = (cfg.agent.joints, cfg.agent.batch, reward_fn, low, high, cfg.agent.seed)
+  if cfg.tuner == "relay":
+    return relay.RelayTuner(*args, report=relay_report)
   extra = {"budget": cfg.updates * cfg.agent.batch} if cfg.tuner == "sobol" else {}
-  return TUNERS[cfg.tuner](cfg.agent.joints, cfg.agent.batch, reward_fn, low, high, cfg.agent.seed, **extra)
+  return TUNERS[cfg.tuner](*args, per_candidate=cfg.per_candidate, **extra)
+
+
+def _is_key(x) -> bool:
+  return isinstance(x, jax.Array) and jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)
 
 
 def _ckpt_state(state: TrainState) -> TrainState:
-  return state.replace(key=jax.random.key_data(state.key))
+  """The state with every typed PRNG key as its key data (what orbax can write)."""
+  return jax.tree.map(lambda x: jax.random.key_data(x) if _is_key(x) else x, state)
 
 
 def _digest(state: TrainState) -> str:
@@ -119,8 +130,12 @@ class Run:
     self.train_sim = Simulator(cfg.sim, arm=self.sim.arm, weld=weld) if weld else self.sim
     self.data = self.train_sim.traj_data(self.train_traj)
     reward_fn = self.train_sim.reward_fn(self.joints, perturb=cfg.perturb if cfg.randomize else None,
-                                         samples=cfg.plant_samples, objective=cfg.objective)
-    self.tuner = make_tuner(cfg, reward_fn, states, robot, featurize)
+                                         samples=cfg.plant_samples, objective=cfg.objective,
+                                         remat=cfg.tuner == "grad")
+    relay_report = None
+    if cfg.tuner == "relay":  # the experiment at the first motion's target, on the full model
+      relay_report = relay.experiment(self.sim, cfg.traj, self._plan_first, self.joints, cfg.relay_rule)
+    self.tuner = make_tuner(cfg, reward_fn, states, robot, featurize, relay_report)
     self.ckpt = ocp.StandardCheckpointer()
     if resume:
       self.state, self.wall_s = self._restore()
@@ -129,6 +144,13 @@ class Run:
       write_json(self.dir / "settings.json", {**cfg.to_json(), "environment": self._environment()})
       self.state, self.wall_s = self.tuner.init(), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
+
+  def _plan_first(self, traj_settings):
+    """The run's first motion (its first apple or target) planned with `traj_settings` (its
+    hold: `traj_settings.grasp_time`)."""
+    if self.task is None:
+      return plan(self.sim.arm, np.array(self.cfg.train_apples[:1]), traj_settings, self.cfg.sim.ctrl_dt)
+    return plan_targets(self.sim.arm, self.task.targets[:1], traj_settings, self.cfg.sim.ctrl_dt)
 
   def _environment(self) -> dict:
     """Recorded beside the settings (never compared on resume): the XLA flags, the devices, the
@@ -174,7 +196,8 @@ class Run:
         raise InputError(f"checkpoint file {str(f)!r} is missing")
       if _sha256(f) != want:
         raise InputError(f"checkpoint file {str(f)!r} is damaged (its sha256 differs from pidtune.json)")
-    target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(self.tuner.init()))
+    fresh = self.tuner.init()
+    target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(fresh))
     try:
       raw = self.ckpt.restore(path, target)
     except Exception as err:  # orbax raises many types for a corrupt or mismatched tree
@@ -185,7 +208,7 @@ class Run:
     # orbax commits what it restores to one device, which clashes with the batch's sharding over
     # every device inside the jitted update (the resume failure of issue 7).
     raw = jax.tree.map(lambda x: jnp.asarray(np.asarray(x)), raw)
-    state = raw.replace(key=jax.random.wrap_key_data(raw.key))
+    state = jax.tree.map(lambda t, r: jax.random.wrap_key_data(r) if _is_key(t) else r, fresh, raw)
     if int(state.step) != meta["step"]:
       raise InputError(f"checkpoint {str(path)!r} holds step {int(state.step)}, its metadata says {meta['step']}")
     if "sha256" in meta and _digest(state) != meta["sha256"]:
@@ -280,8 +303,8 @@ class Run:
   # ---- training -------------------------------------------------------------------------------
 
   def train(self, progress: bool = True, until: int | None = None) -> None:
-    """Trains to `cfg.updates` (or stops after the block that reaches `until`, as an interrupted
-    run would)."""
+    """Trains to `cfg.updates`, or to update `until` (the leaderboard's budgets; a test's
+    interrupted run): blocks of `log_every` updates, the last one cut at the stop."""
     cfg = self.cfg
     stop = cfg.updates if until is None else min(until, cfg.updates)
     n_apples, B = len(self.train_traj), cfg.agent.batch
@@ -297,7 +320,7 @@ class Run:
         writer.writeheader()
       while int(self.state.step) < stop:
         step = int(self.state.step)
-        k = min(cfg.log_every, cfg.updates - step)
+        k = min(cfg.log_every, stop - step)
         idx = schedule(n_apples, B, step, k, cfg.agent.seed)
         self.state, m = self.tuner.run(self.state, self.data, idx)
         m = jax.tree.map(np.asarray, m)
@@ -346,7 +369,8 @@ class Run:
     result = {"experiment": cfg.experiment, "joints": list(joints), "updates": int(self.state.step),
               "batch": cfg.agent.batch, "tuner": cfg.tuner, "plant": cfg.sim.plant, "motion": cfg.traj.motion,
               "randomize": cfg.randomize, "train_model_welded": dict(self.train_sim.weld),
-              "rollouts": int(self.state.step) * cfg.agent.batch, **self.tuner.summary(self.state),
+              "rollouts": int(self.state.step) * cfg.agent.batch + (len(joints) if cfg.tuner == "relay" else 0),
+              **self.tuner.summary(self.state),
               "crash_rate": float(smp["crashed"].mean()),
               "wall_s": float(self.wall_s)}
     if self.task is not None:  # a task: one gain set for all its motions, scored on each

@@ -21,10 +21,16 @@ JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 class Common:
   preset: Literal["default", "thesis"] = "default"
   """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
-  tuner: Literal["a2c", "random", "sobol", "cmaes"] = "a2c"
+  tuner: Literal["a2c", "random", "sobol", "cmaes", "grad", "relay"] = "a2c"
   """`a2c`: the thesis' actor-critic (batched); `random`: uniform random search; `sobol`: a
-  scrambled Sobol design over the gain box; `cmaes`: CMA-ES (population = batch); the same budget
-  (updates x batch rollouts)."""
+  scrambled Sobol design over the gain box; `cmaes`: CMA-ES (population = batch); `grad`: Adam on
+  the reward's gradient through the MJX rollout (batch chains; a gradient costs several
+  rollouts); `relay`: a relay experiment per joint and a tuning rule (one update scores it). The
+  same budget: updates x batch rollouts."""
+  per_candidate: int = 1
+  """random/sobol/cmaes/grad: motions each candidate is scored on (batch / this candidates per update)."""
+  relay_rule: Literal["zn", "tl", "zn-no-overshoot"] = "tl"
+  """--tuner relay: Ziegler-Nichols, Tyreus-Luyben or ZN without overshoot."""
   updates: int | None = None
   """Number of updates (None: the preset's)."""
   batch: int | None = None
@@ -113,7 +119,8 @@ def _plant(cli: Common, robot=None) -> dict:
     note(f"robot {robot.name!r} has no drives file: the ideal plant (perfect sensor, torque source); "
          f"add one for the realistic plant (README, 'The plant')")
     plant = "ideal"
-  return dict(sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg),
+  return dict(per_candidate=cli.per_candidate, relay_rule=cli.relay_rule,
+              sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg),
               traj=dataclasses.replace(S.TrajectorySettings(), motion=cli.motion),
               randomize=cli.randomize, plant_samples=cli.plant_samples, objective=cli.objective,
               freeze=not cli.full_model)

@@ -70,15 +70,44 @@ def accumulate(xp, err, crashed, inside, w, q, q_cmd):
   return err + add
 
 
-def quantize(xp, q, lsb):
-  """The encoder's reading of q: the nearest multiple of `lsb` `[J]` (round half to even)."""
-  return lsb * xp.round(q / lsb)
+def quantize(xp, q, lsb, through=None):
+  """The encoder's reading of q: the nearest multiple of `lsb` `[J]` (round half to even).
+
+  `through` (JAX only): a boolean mask `[J]` of joints whose reading gets a straight-through
+  derivative (1 instead of rounding's 0, the value unchanged) for a gradient through the rollout
+  (`--tuner grad`): the tuned joints, so the gradient keeps their feedback path. The others keep
+  rounding's true zero derivative: their readings sit within an LSB for most of a motion, and a
+  straight-through derivative there linearises a loop that the real, quantised one never closes
+  (the gradient then grew to 1e15 at every gain set tried, measured)."""
+  if through is None:
+    return lsb * xp.round(q / lsb)
+  x = q / lsb
+  return lsb * xp.where(through, _round_straight_through()(x), xp.round(x))
 
 
-def sense(xp, q, noise, q_prev, v_prev, lsb, a_v, dt):
+_ROUND = []
+
+
+def _round_straight_through():
+  """`jnp.round` with the identity as its JVP (built on first use: no JAX import for numpy)."""
+  if not _ROUND:
+    import jax
+    import jax.numpy as jnp
+
+    @jax.custom_jvp
+    def round_st(x):
+      return jnp.round(x)
+
+    round_st.defjvp(lambda primals, tangents: (jnp.round(primals[0]), tangents[0]))
+    _ROUND.append(round_st)
+  return _ROUND[0]
+
+
+def sense(xp, q, noise, q_prev, v_prev, lsb, a_v, dt, through=None):
   """One encoder sample and velocity estimate: `(q^s_k, v^s_k)` from the true q, this step's
-  noise, the previous reading `q_prev` and estimate `v_prev` (see the module docstring)."""
-  q_s = quantize(xp, q + noise, lsb)
+  noise, the previous reading `q_prev` and estimate `v_prev` (see the module docstring;
+  `through`: see `quantize`)."""
+  q_s = quantize(xp, q + noise, lsb, through)
   return q_s, v_prev + a_v * ((q_s - q_prev) / dt - v_prev)
 
 
@@ -106,3 +135,9 @@ def drive(xp, tau_prev, u, a_t, v, u_max, w0):
   lo, hi = torque_limits(xp, v, u_max, w0)
   tau = tau_prev + a_t * (u - tau_prev)
   return xp.clip(tau, lo, hi), (tau >= hi) | (tau <= lo)
+
+
+def relay(xp, e, hysteresis, r_prev):
+  """A relay with hysteresis on the error e `[J]`: +1 above +hysteresis, -1 below -hysteresis,
+  else its previous output `r_prev` (Astrom and Hagglund's relay-feedback test)."""
+  return xp.where(e > hysteresis, 1.0, xp.where(e < -hysteresis, -1.0, r_prev))

@@ -62,6 +62,19 @@ class Traces:
 
 
 @struct.dataclass
+class RelayTest:
+  """A relay-feedback experiment (Astrom-Hagglund) inside a rollout, per joint `[J_all]` of the
+  simulator's arm: where `mask`, from the motion's grasp step (the arrival at the target) to step
+  `stop`, the joint's PID is replaced by the relay u = +-amplitude on the sign of the measured
+  error, switching only past +-hysteresis (rad or m). `pidtune.tuners.relay` runs it."""
+
+  mask: jnp.ndarray  # [J] bool
+  amplitude: jnp.ndarray  # [J] Nm or N
+  hysteresis: jnp.ndarray  # [J]
+  stop: jnp.ndarray  # () step
+
+
+@struct.dataclass
 class RolloutResult:
   """reward `[B]` (crashed -> crash_reward), crashed `[B]` bool, joint_error `[B, J]` the integral
   of |e| dt per tuned joint (rad s; frozen at the crash step for a crashed rollout), traces."""
@@ -116,7 +129,7 @@ class Simulator:
     n_dev = len(self.devices)
     host = self.devices[0].platform == "cpu"
     self.chunk_size = min(sim.chunk_size, MAX_PER_DEVICE * n_dev) if host and n_dev > 1 else sim.chunk_size
-    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload", "lines", "metrics"))
+    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload", "lines", "metrics", "remat"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
     self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
@@ -154,7 +167,33 @@ class Simulator:
     qfrc_of = (lambda f: f) if np.array_equal(dadr, np.arange(nv)) else (lambda f: jnp.zeros(nv).at[dadr].set(f))
     return ctrl_of, qfrc_of
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool):
+  def _scan(self, control_step, carry0, xs, remat: bool):
+    """The control loop over `xs = (q_cmd, v_cmd, w, mask, ...)`: one `lax.scan`, or with `remat`
+    (a gradient through the rollout) a scan of ~sqrt(T) segments, each under `jax.checkpoint`, so
+    the backward pass keeps ~2 sqrt(T) carries instead of T steps' intermediates. The padding up to
+    whole segments holds the last command outside the motion (mask False, weight 0: nothing added)."""
+    if not remat:
+      return jax.lax.scan(control_step, carry0, xs, unroll=self.sim.unroll)
+    T = xs[0].shape[0]
+    seg = max(1, int(round(T ** 0.5)))
+    n = -(-T // seg)
+    pad = n * seg - T
+    q_cmd, v_cmd, w, mask, *rest = xs
+    padded = (jnp.concatenate([q_cmd, jnp.repeat(q_cmd[-1:], pad, axis=0)]),
+              jnp.concatenate([v_cmd, jnp.zeros((pad,) + v_cmd.shape[1:], v_cmd.dtype)]),
+              jnp.concatenate([w, jnp.zeros((pad,), w.dtype)]),
+              jnp.concatenate([mask, jnp.zeros((pad,), mask.dtype)]),
+              *(jnp.arange(n * seg) for _ in rest))  # the only other input: the step index
+    segments = jax.tree.map(lambda a: a.reshape((n, seg) + a.shape[1:]), padded)
+
+    @jax.checkpoint
+    def segment(carry, x):
+      return jax.lax.scan(control_step, carry, x)
+
+    carry, _ = jax.lax.scan(segment, carry0, segments)
+    return carry, None
+
+  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False):
     """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest
     path, and the one the thesis reproduction's pinned rewards come from."""
     arm, sim = self.arm, self.sim
@@ -189,15 +228,18 @@ class Simulator:
     J = gains_all.shape[0]
     carry0 = (d0, jnp.zeros(J), jnp.array(False), jnp.zeros(J))
     xs = (q_cmd, v_cmd, w, mask)
-    (_, _, crashed, err), out = jax.lax.scan(control_step, carry0, xs, unroll=sim.unroll)
+    (_, _, crashed, err), out = self._scan(control_step, carry0, xs, remat)
     return crashed, err, out
 
   def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, traces: bool,
-                 noise: bool, payload: bool, lines: tuple[int, int], metrics: bool):
+                 noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
+                 tuned: tuple[int, ...] = (), relay: RelayTest | None = None):
     """One rollout on a perturbed or realistic plant (`pidtune.sim.law`, both plants; the ideal
     plant's nominal rollout is `_one`). `params`: this rollout's `PlantParams` over this
     simulator's (possibly welded) model; `grasp`: the step the payload is picked up at; `lines`:
-    the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1)."""
+    the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1);
+    `remat`: a gradient rollout (`_scan`), `tuned`: its straight-through joints (`law.quantize`);
+    `relay`: a relay experiment (`RelayTest`), or None."""
     arm, sim = self.arm, self.sim
     qadr, dadr = arm.qpos_adr, arm.dof_adr
     lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
@@ -219,23 +261,29 @@ class Simulator:
       lsb = jnp.asarray(dr.lsb()[cols])
       a_v, a_t = (jnp.asarray(a[cols]) for a in dr.alphas(dt))
       w0 = jnp.asarray(dr.no_load_speed[cols])
+      # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
+      through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
     ctrl_of, qfrc_of = self._scatters()
 
     def control_step(carry, x):
-      d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat = carry
+      d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat, r_prev = carry
       qc, vc, wk, mk, k = x
       q, v = d.qpos[qadr], d.qvel[dadr]
       n_k = 0.0
       if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints
         n_k = params.q_noise_std * jax.random.normal(jax.random.fold_in(key, k), (J_full,))[cols]
       if self.realistic:
-        q_s, v_s = law.sense(jnp, q, n_k, sens[0], sens[1], lsb, a_v, dt)
+        q_s, v_s = law.sense(jnp, q, n_k, sens[0], sens[1], lsb, a_v, dt, through)
         sens = (q_s, v_s)
         hq, hv = law.push(jnp, hq, q_s), law.push(jnp, hv, v_s)
         q_meas, v_meas = law.delayed(hq, params.sensor_delay), law.delayed(hv, params.sensor_delay)
       else:
         q_meas, v_meas = q + n_k, v
       u, i_term = law.pid(jnp, gains_all, i_clamp, u_max, i_term, q_meas, v_meas, qc, vc, dt)
+      if relay is not None:
+        on = relay.mask & (k >= grasp) & (k < relay.stop)
+        r = law.relay(jnp, qc - q_meas, relay.hysteresis, r_prev)
+        u, r_prev = jnp.where(on, relay.amplitude * r, u), jnp.where(on, r, r_prev)
       if self.realistic:
         hu = law.push(jnp, hu, u)
         tau, sat = law.drive(jnp, tau, law.delayed(hu, params.actuator_delay), a_t, v, u_max, w0)
@@ -256,7 +304,7 @@ class Simulator:
         peak = jnp.where(live, jnp.maximum(peak, jnp.abs(tau)), peak)
         nsat = nsat + (sat & live)
       out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
-      return (d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat), out
+      return (d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat, r_prev), out
 
     J = gains_all.shape[0]
     q0 = d0.qpos[qadr]
@@ -264,14 +312,16 @@ class Simulator:
     q_s0 = law.quantize(jnp, q0, lsb) if self.realistic else q0
     ls, la = lines
     carry0 = (d0, z, jnp.array(False), z, (q_s0, z), jnp.broadcast_to(q_s0, (ls, J)), jnp.zeros((ls, J)),
-              jnp.zeros((la, J)), z, z, jnp.zeros(J, jnp.int32))
+              jnp.zeros((la, J)), z, z, jnp.zeros(J, jnp.int32), jnp.ones(J))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]))
-    (_, _, crashed, err, *_, peak, nsat), out = jax.lax.scan(control_step, carry0, xs, unroll=sim.unroll)
+    (_, _, crashed, err, *_, peak, nsat), out = self._scan(control_step, carry0, xs, remat)
     return crashed, err, out, peak, nsat / jnp.maximum(mask.sum(), 1)
 
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, *,
+  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, relay=None, *,
                tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False,
-               lines: tuple[int, int] = (1, 1), metrics: bool = False):
+               lines: tuple[int, int] = (1, 1), metrics: bool = False, remat: bool = False):
+    if remat and traces:
+      raise ValueError("traces are not kept in a rematerialised (gradient) rollout")
     idx = np.asarray(tuned)
     gains_all = jnp.broadcast_to(jnp.asarray(self.default_gains, jnp.float32),
                                  (gains.shape[0],) + self.default_gains.shape)
@@ -281,14 +331,18 @@ class Simulator:
     # than passing the model as a traced argument. Gains, commands and the perturbed plant
     # fields (`PlantParams`, when given) stay arguments.
     if params is None:
-      one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces)
+      one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, remat=remat)
       crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask)
       peak = sat = None
     else:
       m, d0 = self._perturbed[payload][:2]
       one = functools.partial(self._one_plant, m, d0, traces=traces, noise=noise, payload=payload,
-                              lines=lines, metrics=metrics)
-      crashed, err, out, peak, sat = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys)
+                              lines=lines, metrics=metrics, remat=remat, tuned=tuned)
+      if relay is None:
+        crashed, err, out, peak, sat = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys)
+      else:
+        crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], relay=a[-1]))(
+            gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, relay)
       peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
@@ -342,7 +396,8 @@ class Simulator:
     return plant.sample(key, n, self.nominal_params(), perturb, self.payload_range(perturb))
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
-              params: plant.PlantParams | None = None, key=None, metrics: bool = False) -> RolloutResult:
+              params: plant.PlantParams | None = None, key=None, metrics: bool = False,
+              relay: RelayTest | None = None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -357,6 +412,7 @@ class Simulator:
       key: a `jax.random.key` (or an int seed) split into one key per rollout, for sensor
         noise; default seed 0. Or B keys (typed, `[B]`), one per rollout as given.
       metrics: also return each tuned joint's peak torque and time at the torque bound.
+      relay: a relay experiment per rollout (`RelayTest`, fields `[B, ...]`), or None.
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -377,7 +433,7 @@ class Simulator:
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
     keys, noise, payload, lines = None, False, False, (1, 1)
-    if params is None and (self.realistic or metrics or self.sim.payload):
+    if params is None and (self.realistic or metrics or self.sim.payload or relay is not None):
       params = self.nominal_params()
     if params is not None:
       params = params.check(self.full_arm.model, len(self.full_arm.names))
@@ -406,6 +462,9 @@ class Simulator:
           put(traj.grasp[t], np.int32),
           jax.tree.map(lambda a: put(a[rows], np.int32 if a.dtype.kind in "iu" else jnp.float32), params),
           put(keys[rows], np.uint32))
+      if relay is not None:
+        extra = extra + (RelayTest(put(np.asarray(relay.mask)[rows], bool), put(np.asarray(relay.amplitude)[rows]),
+                                   put(np.asarray(relay.hysteresis)[rows]), put(np.asarray(relay.stop)[rows], np.int32)),)
       res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
                       put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)
@@ -425,7 +484,7 @@ class Simulator:
             "grasp": jnp.asarray(traj.grasp, jnp.int32)}
 
   def reward_fn(self, joints, perturb: S.Perturbations | None = None, samples: int = 1,
-                objective: str = "mean"):
+                objective: str = "mean", remat: bool = False):
     """A pure `(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B])` for use under
     jit. `key` (a `jax.random.key`) seeds the realistic plant's sensor noise and, with `perturb`,
     the perturbed plant each rollout draws (domain randomisation, `plant.sample`); the ideal
@@ -439,6 +498,11 @@ class Simulator:
     A batch larger than `self.chunk_size` is simulated `chunk_size` rollouts at a time
     (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
     the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
+    `remat`: a function to differentiate (`jax.grad` with respect to the gains, `--tuner grad`):
+    the control loop runs under `jax.checkpoint` in segments (`_scan`), so the backward pass's
+    memory grows as sqrt(T), not T. A crashed rollout's reward (the constant crash reward) has a
+    zero gradient.
+
     No host-side validation happens here: the caller produces gains inside their ranges.
     """
     S.check_scoring(perturb is not None, samples, objective)
@@ -472,7 +536,7 @@ class Simulator:
         extra = dict(noise=noise, payload=payload, lines=lines)
       if n_dev > 1 and gains.shape[0] % n_dev == 0:
         batch = jax.lax.with_sharding_constraint(batch, self._batch_sharding)
-      res = self._rollout(*batch, tuned=tuned, traces=False, **extra)
+      res = self._rollout(*batch, tuned=tuned, traces=False, remat=remat, **extra)
       return res.reward, res.crashed
 
     def chunked(data, gains, idx, key):

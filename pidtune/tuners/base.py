@@ -9,7 +9,8 @@ the run directory) and runs K updates per call, fused in one jitted `lax.scan`:
 
 `metrics` is an `UpdateMetrics`-like pytree `[K, ...]` with at least `reward_mean`, `reward_max`,
 `crash_rate`, and the samples `gains [K, B, J, 3]`, `reward`, `crashed`, `idx` (every rollout is
-kept, so the budget is counted in rollouts: B per update). `metric_fields` / `metric_row` give the
+kept, so the budget is counted in rollouts: B per update; `reward_mean`, `reward_max` and
+`crash_rate` are over the update's candidates). `metric_fields` / `metric_row` give the
 tuner's own columns of metrics.csv. The actor-critic (`tuners/a2c`) is a fused update of this
 kind; a black-box tuner writes only `ask` and `tell` on `AskTell`, and `run` is built from them.
 """
@@ -51,21 +52,34 @@ class BestSoFar:
 
 
 class AskTell:
-  """Base of black-box tuners: subclasses write `init_tuner(key)`, `ask(state) -> (gains [B, J, 3],
+  """Base of black-box tuners: subclasses write `init_tuner(key)`, `ask(state) -> (gains [P, J, 3],
   state)` and `tell(state, gains, reward, crashed) -> state`, all pure JAX. The run directory sees
-  the interface above; the tuner state carries `best` (a `BestSoFar`), `key` and `step`."""
+  the interface above; the tuner state carries `best` (a `BestSoFar`), `key`, `step` and
+  `plant_key` (the plant's noise and perturbations, one key per update folded from it).
+
+  `per_candidate` m: each candidate gain set is scored on m motions of the update's batch (the
+  mean reward; crashed if any crashes), so an update asks P = B / m candidates for its B rollouts.
+  On a task of many motions (the multi-apple task) a candidate scored on one motion is ranked by
+  how easy its motion was; m > 1 averages that out at the same budget in rollouts.
+
+  Nothing seed-dependent is compiled into the jitted update (the seed enters through the state),
+  so runs that differ only in the seed share one compiled program."""
 
   name = "black-box"
 
-  def __init__(self, joints, batch: int, reward_fn: RewardFn, low, high, seed: int = 0):
-    self.joints, self.batch, self.reward_fn, self.seed = tuple(joints), batch, reward_fn, seed
+  def __init__(self, joints, batch: int, reward_fn: RewardFn, low, high, seed: int = 0,
+               per_candidate: int = 1):
+    if per_candidate < 1 or batch % per_candidate:
+      raise ValueError(f"per_candidate {per_candidate} must divide the batch {batch}")
+    self.joints, self.reward_fn, self.seed = tuple(joints), reward_fn, seed
+    self.per_candidate, self.batch = per_candidate, batch // per_candidate  # candidates per update
     self.low, self.high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)  # [J, 3]
     self.run = jax.jit(self._run)
 
   # -- the interface ----------------------------------------------------------------------------
 
   def init(self):
-    return self.init_tuner(jax.random.key(self.seed))
+    return self.init_tuner(jax.random.key(self.seed)).replace(plant_key=jax.random.key(self.seed + 1_000_003))
 
   def recommend(self, state, states):
     """The best gain set found so far, for every motion: `[N, J, 3]`."""
@@ -86,20 +100,33 @@ class AskTell:
 
   # -- built from ask / tell --------------------------------------------------------------------
 
-  def _update(self, data, state, idx):
-    plant_key = jax.random.fold_in(jax.random.key(self.seed + 1_000_003), state.step)  # one per update
-    gains, state = self.ask(state)
-    reward, crashed = self.reward_fn(data, gains, idx, plant_key)
-    state = self.tell(state, gains, reward, crashed)
+  def _score(self, data, gains, idx, key):
+    """`((reward [P], crashed [P]), (gains, reward, crashed) [B] per rollout)` of P candidates
+    on the update's B motions `idx` (`per_candidate` each)."""
+    m = self.per_candidate
+    g = jnp.repeat(gains, m, axis=0) if m > 1 else gains
+    reward, crashed = self.reward_fn(data, g, idx, key)
+    if m == 1:
+      return (reward, crashed), (g, reward, crashed)
+    return (reward.reshape(-1, m).mean(-1), crashed.reshape(-1, m).any(-1)), (g, reward, crashed)
+
+  @staticmethod
+  def _better(best: BestSoFar, gains, reward, crashed) -> BestSoFar:
     ok = jnp.where(crashed, -jnp.inf, reward)
     i = jnp.argmax(ok)
-    better = ok[i] > state.best.reward
-    best = BestSoFar(gains=jnp.where(better, gains[i], state.best.gains),
-                     reward=jnp.where(better, ok[i], state.best.reward))
+    better = ok[i] > best.reward
+    return BestSoFar(gains=jnp.where(better, gains[i], best.gains), reward=jnp.where(better, ok[i], best.reward))
+
+  def _update(self, data, state, idx):
+    plant_key = jax.random.fold_in(state.plant_key, state.step)  # one per update
+    gains, state = self.ask(state)
+    (reward, crashed), rollouts = self._score(data, gains, idx, plant_key)
+    state = self.tell(state, gains, reward, crashed)
+    best = self._better(state.best, gains, reward, crashed)
     state = state.replace(best=best, step=state.step + 1)
     m = BlackBoxMetrics(reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
-                        best_reward=best.reward, best_gains=best.gains, gains=gains, reward=reward,
-                        crashed=crashed, idx=idx)
+                        best_reward=best.reward, best_gains=best.gains, gains=rollouts[0],
+                        reward=rollouts[1], crashed=rollouts[2], idx=idx)
     return state, m
 
   def _run(self, state, data, idx_block):

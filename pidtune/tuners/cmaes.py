@@ -28,17 +28,18 @@ class CMAState:
   step: jnp.ndarray
   es: object  # evosax's CMA_ES State
   x: jnp.ndarray  # [B, 3J] the last generation, in the normalised box (tell needs it)
+  plant_key: jax.Array | None = None  # set by AskTell.init
 
 
 class CMAES(AskTell):
   name = "cmaes"
 
-  def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0):
-    super().__init__(joints, batch, reward_fn, low, high, seed)
+  def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, per_candidate: int = 1):
+    super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)
     from evosax.algorithms import CMA_ES
 
     self.dim = int(self.low.size)
-    self.es = CMA_ES(population_size=batch, solution=jnp.zeros(self.dim))
+    self.es = CMA_ES(population_size=self.batch, solution=jnp.zeros(self.dim))
     self.params = self.es.default_params.replace(std_init=STD_INIT)
 
   def init_tuner(self, key) -> CMAState:

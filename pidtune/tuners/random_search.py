@@ -18,6 +18,7 @@ class RandomState:
   best: BestSoFar
   key: jax.Array
   step: jnp.ndarray
+  plant_key: jax.Array | None = None  # set by AskTell.init
 
 
 class RandomSearch(AskTell):

@@ -15,14 +15,14 @@ def _leaves(state):
           for x in jax.tree.leaves(state)]
 
 
-@pytest.mark.parametrize("tuner", ["random", "sobol", "cmaes"])
+@pytest.mark.parametrize("tuner", ["random", "sobol", "cmaes", "grad", "relay"])
 def test_tuner_run_directory_resumes_bit_for_bit(tmp_path, tuner):
   from pidtune.run.experiment import Run
 
   ref = Run(config(updates=8, tuner=tuner), tmp_path / "ref")
   ref.train(progress=False)
   result = ref.finish()
-  assert result["tuner"] == tuner and result["rollouts"] == 64
+  assert result["tuner"] == tuner and result["rollouts"] == 64 + (1 if tuner == "relay" else 0)
   d = tmp_path / "cut"
   Run(config(updates=8, tuner=tuner), d).train(progress=False, until=4)
   resumed = Run.resume(d)

@@ -1,0 +1,92 @@
+"""Tuners side by side at equal budgets, seeds and plant (README, "Leaderboard").
+
+    python experiments/leaderboard.py                   # the full leaderboard (about 2 h on 2 cores)
+    python experiments/leaderboard.py --quick --out-dir /tmp/lb     # a minute-scale check (CI)
+    python experiments/leaderboard.py --plants realistic --seeds 3 --max-budget 4096
+
+Runs a2c, random, sobol, cmaes and grad for several seeds (realistic plant: 5 seeds, budgets 256,
+1024, 4096, 16384 rollouts; ideal plant: 3 seeds, up to 4096 -- the ideal plant was cut first to fit
+2 hours), relay once per rule, on the thesis apple and the multi-apple task (100 training apples,
+scored on 100 held-out ones), and a per-apple CMA-ES oracle on 20 held-out apples. Everything
+streams into --out-dir and a re-run resumes where it stopped (`pidtune.studies.leaderboard`);
+a re-run with other settings into the same folder is refused. The tables: `leaderboard.md`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+  from pidtune import cliargs, xla
+  from pidtune.studies.leaderboard import ITERATIVE, Plan
+
+  p = cliargs.Parser(prog="leaderboard.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p.add_argument("--quick", action="store_true", help="a tiny plan (ideal plant, 2 seeds, budgets 16 and 32)")
+  p.add_argument("--out-dir", type=Path, default=Path("studies/leaderboard"))
+  p.add_argument("--plants", nargs="+", choices=["realistic", "ideal"], default=None)
+  p.add_argument("--tasks", nargs="+", choices=["thesis", "multi"], default=None)
+  p.add_argument("--tuners", nargs="+", choices=list(ITERATIVE), default=None)
+  p.add_argument("--seeds", type=int, default=None, help="seeds on every plant (default: 5 realistic, 3 ideal)")
+  p.add_argument("--max-budget", type=int, default=None, help="leave out the budgets above this")
+  p.add_argument("--no-relay", action="store_true")
+  args = p.parse_args(argv)
+  plan = Plan.quick() if args.quick else Plan()
+  if args.plants:
+    plan = dataclasses.replace(plan, plants=tuple(args.plants))
+  if args.tasks:
+    plan = dataclasses.replace(plan, tasks=tuple(args.tasks))
+  if args.tuners:
+    plan = dataclasses.replace(plan, tuners=tuple(args.tuners))
+  if args.no_relay:
+    plan = dataclasses.replace(plan, relay_rules=())
+  if args.seeds is not None:
+    if args.seeds < 1:
+      cliargs.fail("--seeds must be >= 1")
+    plan = dataclasses.replace(plan, seeds={k: args.seeds for k in plan.seeds})
+  budgets = {k: tuple(b for b in v if args.max_budget is None or b <= args.max_budget) for k, v in plan.budgets.items()}
+  if any(not budgets.get(k) for k in plan.plants):
+    cliargs.fail(f"--max-budget {args.max_budget} leaves no budget (smallest: {min(min(v) for v in plan.budgets.values())})")
+  plan = dataclasses.replace(plan, budgets=budgets)
+  missing = [k for k in plan.plants if k not in plan.seeds or k not in plan.budgets]
+  if missing:
+    cliargs.fail(f"--plants {' '.join(missing)}: not in this plan (--quick runs the ideal plant)")
+  # the folder's plan is checked before anything runs: a resume must be the same leaderboard
+  out = args.out_dir
+  if out.exists() and not out.is_dir():
+    cliargs.fail(f"--out-dir {str(out)!r} is a file")
+  plan_file = out / "plan.json"
+  want = json.loads(json.dumps(dataclasses.asdict(plan)))
+  if plan_file.is_file():
+    try:
+      have = json.loads(plan_file.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+      cliargs.fail(f"{str(plan_file)!r} is not JSON: move the folder aside or give another --out-dir")
+    if have != want:
+      cliargs.fail(f"{str(out)!r} holds a leaderboard of other settings ({str(plan_file)!r}); give another --out-dir")
+  elif out.is_dir() and any(out.iterdir()):
+    cliargs.fail(f"--out-dir {str(out)!r} is not empty and holds no leaderboard plan.json")
+
+  xla.configure()
+  from pidtune.cache import enable_compilation_cache
+  from pidtune.files import write_json
+  from pidtune.studies.leaderboard import Leaderboard, summarize
+
+  enable_compilation_cache()
+  out.mkdir(parents=True, exist_ok=True)
+  if not plan_file.is_file():
+    write_json(plan_file, want)
+  command = "python experiments/leaderboard.py " + " ".join(argv if argv is not None else sys.argv[1:])
+  Leaderboard(plan, out, progress=lambda s: print(s, flush=True)).run_all()
+  summary = summarize(out, plan, command.strip())
+  print((out / "leaderboard.md").read_text())
+  print(f"wrote {out / 'leaderboard.md'}, {out / 'leaderboard.json'}, {out / 'leaderboard.png'}")
+  return 0 if summary["table"] else 1
+
+
+if __name__ == "__main__":
+  sys.exit(main())

@@ -1,0 +1,455 @@
+"""Tuners side by side at equal budgets (`experiments/leaderboard.py`; README, "Leaderboard").
+
+Every tuner (a2c, random, sobol, cmaes, grad) runs as a `pidtune train` run directory per plant,
+task and seed, stopped at each budget in rollouts to score its recommendation; relay is run once
+per rule (it is deterministic). Tasks: `thesis` (both joints at the thesis apple; the score is the
+recommendation's reward there) and `multi` (train on the multi-apple task's training apples,
+score the recommendation on its held-out apples: a fixed-gain tuner's one set on every apple,
+the actor-critic's policy per apple; the score is the mean reward). Every score is one
+evaluation rollout per motion on the nominal plant with noise seed 0 (paired: every tuner sees
+the same noise), as `pidtune evaluate` measures.
+
+The budget of `grad` is in rollout-equivalents: one gradient evaluation of B chains counts as
+`cost` x B rollouts, with `cost` the time of the jitted value-and-gradient over the time of the
+jitted forward reward on the same B gain sets (best of 3 each, measured once per plant and task
+before the first grad run; `grad_cost.json`).
+
+Everything streams to `--out-dir`: `runs/` (the run directories, resumed), `leaderboard.csv` (one
+row per plant, task, tuner, seed and budget, appended as measured), `heldout.jsonl` (per-apple
+held-out rewards at each run's final budget), `oracle.json` (per-apple CMA-ES optima on the
+first held-out apples); a re-run skips what is there and resumes the rest. The summary:
+`leaderboard.md`, `leaderboard.json`, `leaderboard.png`.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pidtune.files import write_json
+
+ITERATIVE = ("a2c", "random", "sobol", "cmaes", "grad")
+RELAY_RULES = ("zn", "tl")
+FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "reward", "best_sample",
+          "crash_rate", "wall_s", "rollouts_per_s")
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+  """What the leaderboard runs. Defaults: the full leaderboard sized for 2 h on 2 cores (README)."""
+
+  plants: tuple[str, ...] = ("realistic", "ideal")
+  tasks: tuple[str, ...] = ("thesis", "multi")
+  tuners: tuple[str, ...] = ITERATIVE
+  relay_rules: tuple[str, ...] = RELAY_RULES
+  seeds: dict = dataclasses.field(default_factory=lambda: {"realistic": 5, "ideal": 3})
+  budgets: dict = dataclasses.field(default_factory=lambda: {"realistic": (256, 1024, 4096, 16384),
+                                                             "ideal": (256, 1024, 4096)})
+  batch: int = 64  # rollouts per update, every tuner
+  grad_chains: int = 16  # grad's chains on the thesis task (x per_candidate on multi)
+  per_candidate: int = 4  # multi task: apples each black-box / grad candidate is scored on
+  n_train: int = 100
+  n_test: int = 100
+  oracle_apples: int = 20
+  oracle_budget: int = 1024  # per-apple CMA-ES rollouts (population 32)
+  log_every: int = 16
+
+  @classmethod
+  def quick(cls) -> "Plan":
+    return cls(plants=("ideal",), seeds={"ideal": 2}, budgets={"ideal": (16, 32)}, batch=8,
+               grad_chains=2, per_candidate=2, n_train=4, n_test=4, oracle_apples=2,
+               oracle_budget=32, log_every=2)
+
+
+def _read_rows(path: Path) -> list[dict]:
+  if not path.is_file():
+    return []
+  raw = path.read_text()
+  lines = raw.splitlines(keepends=True)
+  if lines and not lines[-1].endswith("\n"):  # a kill mid-row: drop the torn line
+    path.write_text("".join(lines[:-1]))
+  with open(path, newline="") as f:
+    return list(csv.DictReader(f))
+
+
+def _append(path: Path, row: dict) -> None:
+  new = not path.is_file() or path.stat().st_size == 0
+  with open(path, "a", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=FIELDS)
+    if new:
+      w.writeheader()
+    w.writerow(row)
+
+
+def _key(r) -> tuple:
+  return (r["plant"], r["task"], r["tuner"], str(r["seed"]), str(r["budget"]))
+
+
+class Leaderboard:
+  def __init__(self, plan: Plan, out: Path, progress=print):
+    self.plan, self.out, self.say = plan, Path(out), progress
+    self.out.mkdir(parents=True, exist_ok=True)
+    self.csv = self.out / "leaderboard.csv"
+    self.done = {_key(r) for r in _read_rows(self.csv)}
+    self._sims, self._test = {}, {}
+
+  # ---- settings of one run --------------------------------------------------------------------
+
+  def config(self, plant: str, task: str, tuner: str, seed: int, updates: int):
+    from pidtune.run import presets as P
+
+    p = self.plan
+    batch = p.batch
+    per = p.per_candidate if task == "multi" and tuner != "a2c" else 1
+    if tuner == "grad":
+      batch = p.grad_chains * per
+    common = dict(tuner=tuner, plant=plant, batch=batch, updates=updates, log_every=p.log_every,
+                  per_candidate=per, seed=0)
+    if task == "thesis":
+      cfg = P.single_config(P.SingleApple(**common))
+    else:
+      cfg = P.multi_config(P.MultiApple(n_train=p.n_train, n_test=p.n_test, **common))
+    # the task's apples come from seed 0 for every run; the seed is the tuner's
+    return dataclasses.replace(cfg, experiment=f"leaderboard-{plant}-{task}-{tuner}",
+                               agent=dataclasses.replace(cfg.agent, seed=seed))
+
+  # ---- scoring --------------------------------------------------------------------------------
+
+  def _score(self, run, gains_per_motion) -> np.ndarray:
+    """The evaluation rewards of gains `[N, J, 3]` on the task's scoring motions (the thesis
+    apple, or every held-out apple), one rollout each, noise seed 0."""
+    traj = run.train_traj.take([0]) if run.cfg.test_apples == () else self._test_traj(run)
+    res = run.sim.rollout(np.asarray(gains_per_motion, np.float64), traj, run.joints, key=0)
+    return np.asarray(res.reward, np.float64)
+
+  def _test_traj(self, run):
+    k = (run.cfg.sim.plant, run.cfg.test_apples)
+    if k not in self._test:
+      from pidtune.sim.trajectory import plan
+
+      self._test[k] = plan(run.sim.arm, np.array(run.cfg.test_apples), run.cfg.traj, run.cfg.sim.ctrl_dt)
+    return self._test[k]
+
+  def _recommendation(self, run, task: str) -> np.ndarray:
+    states = np.array(run.cfg.train_apples[:1] if task == "thesis" else run.cfg.test_apples)
+    return np.asarray(run.tuner.recommend(run.state, states))
+
+  # ---- grad's cost in rollouts ---------------------------------------------------------------
+
+  def _known_cost(self, plant: str, task: str) -> float | None:
+    path = self.out / "grad_cost.json"
+    costs = json.loads(path.read_text()) if path.is_file() else {}
+    return float(costs[f"{plant}/{task}"]["cost"]) if f"{plant}/{task}" in costs else None
+
+  def grad_cost(self, run, plant: str, task: str) -> float:
+    path = self.out / "grad_cost.json"
+    costs = json.loads(path.read_text()) if path.is_file() else {}
+    name = f"{plant}/{task}"
+    if name in costs:
+      return float(costs[name]["cost"])
+    import jax
+    import jax.numpy as jnp
+
+    tuner = run.tuner
+    fwd = run.train_sim.reward_fn(run.joints)
+    B = tuner.batch * tuner.per_candidate
+    g = jnp.asarray(np.random.default_rng(0).uniform(tuner.low, tuner.high, (B,) + tuner.low.shape), jnp.float32)
+    idx = jnp.asarray(np.arange(B) % len(run.train_traj))
+    key = jax.random.key(0)
+    f = jax.jit(lambda g: fwd(run.data, g, idx, key)[0])
+    vg = jax.jit(jax.value_and_grad(lambda g: tuner.reward_fn(run.data, g, idx, key)[0].sum()))
+    times = {}
+    for name_f, fn in (("forward_s", f), ("value_and_grad_s", vg)):
+      jax.block_until_ready(fn(g))  # compile
+      best = np.inf
+      for _ in range(3):
+        t = time.perf_counter()
+        jax.block_until_ready(fn(g))
+        best = min(best, time.perf_counter() - t)
+      times[name_f] = best
+    costs[name] = {**times, "batch": B, "cost": times["value_and_grad_s"] / times["forward_s"]}
+    write_json(path, costs)
+    self.say(f"grad cost {name}: {costs[name]['cost']:.2f} rollouts per gradient evaluation")
+    return float(costs[name]["cost"])
+
+  # ---- one run, stopped at every budget -------------------------------------------------------
+
+  def run_cell(self, plant: str, task: str, tuner: str, seed: int) -> None:
+    from pidtune.run.experiment import Run
+
+    budgets = self.plan.budgets[plant]
+    todo = [b for b in budgets if (plant, task, tuner, str(seed), str(b)) not in self.done]
+    if not todo:
+      return
+    d = self.out / "runs" / f"{plant}-{task}-{tuner}-s{seed}"
+    has_ckpt = (d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir())
+    if d.exists() and not has_ckpt:  # killed before its first checkpoint: nothing to keep
+      shutil.rmtree(d)
+    # updates per budget: grad's from its measured cost per rollout
+    probe = self.config(plant, task, tuner, seed, 1)
+    B = probe.agent.batch
+    if tuner == "grad":
+      cost = self._known_cost(plant, task)
+      if cost is None:  # measured once, on a probe run of these settings
+        probe_dir = self.out / "probe"
+        if probe_dir.exists():
+          shutil.rmtree(probe_dir)
+        cost = self.grad_cost(Run(probe, probe_dir), plant, task)
+        shutil.rmtree(probe_dir)
+      steps = [max(1, int(round(b / (cost * B)))) for b in budgets]
+    else:
+      cost = 1.0
+      steps = [b // B for b in budgets]
+      if any(b % B for b in budgets):
+        raise ValueError(f"budgets {budgets} must be multiples of the batch {B}")
+    run = Run.resume(d) if has_ckpt else Run(self.config(plant, task, tuner, seed, steps[-1]), d)
+    for b, u in zip(budgets, steps):
+      if (plant, task, tuner, str(seed), str(b)) in self.done:
+        continue
+      run.train(progress=False, until=u)
+      smp = run.samples()
+      upto = smp["step"] <= u
+      ok = upto & ~smp["crashed"]
+      best_sample = float(smp["reward"][ok].max()) if ok.any() and task == "thesis" else float("nan")
+      rec = self._recommendation(run, task)
+      scores = self._score(run, rec)
+      rollouts = u * B * cost
+      row = dict(plant=plant, task=task, tuner=tuner, seed=seed, budget=b, updates=u,
+                 rollouts=round(rollouts, 1), reward=float(scores.mean()), best_sample=best_sample,
+                 crash_rate=float(smp["crashed"][upto].mean()), wall_s=round(run.wall_s, 2),
+                 rollouts_per_s=round(rollouts / max(run.wall_s, 1e-9), 1))
+      if task == "multi" and b == budgets[-1]:
+        self._heldout(plant, tuner, seed, scores, rec)
+      _append(self.csv, row)
+      self.done.add(_key(row))
+      self.say(f"{plant:9s} {task:6s} {tuner:6s} seed {seed} budget {b:6d}: reward {row['reward']:.6f} "
+               f"({row['wall_s']:.0f} s)")
+
+  def _heldout(self, plant, tuner, seed, scores, gains) -> None:
+    with open(self.out / "heldout.jsonl", "a") as f:
+      f.write(json.dumps({"plant": plant, "tuner": tuner, "seed": seed, "reward": scores.tolist(),
+                          "gains": np.asarray(gains).tolist()}) + "\n")
+
+  # ---- relay: deterministic, one experiment per rule ------------------------------------------
+
+  def run_relay(self, plant: str, task: str, rule: str) -> None:
+    name = f"relay-{rule}"
+    if (plant, task, name, "0", "0") in self.done:
+      return
+    from pidtune.run.experiment import Run
+    from pidtune.tuners import relay
+
+    d = self.out / "runs" / f"{plant}-{task}-{name}"
+    if d.exists():
+      shutil.rmtree(d)  # nothing to resume: the experiment is a few rollouts
+    cfg = dataclasses.replace(self.config(plant, task, "relay", 0, 1), relay_rule=rule)
+    t0 = time.perf_counter()
+    run = Run(cfg, d)  # runs the experiment (relay.experiment) at the first training apple
+    wall = time.perf_counter() - t0
+    rep = run.tuner.report
+    n = len(run.joints)
+    gains = np.broadcast_to(np.array(rep["gains"]), (1 if task == "thesis" else len(run.cfg.test_apples), n, 3))
+    scores = self._score(run, gains)
+    row = dict(plant=plant, task=task, tuner=name, seed=0, budget=0, updates=0, rollouts=rep["rollouts"],
+               reward=float(scores.mean()), best_sample=float("nan"), crash_rate=0.0, wall_s=round(wall, 2),
+               rollouts_per_s=float("nan"))
+    if task == "multi":
+      self._heldout(plant, name, 0, scores, gains)
+    write_json(self.out / f"relay-{plant}-{task}-{rule}.json", rep)
+    shutil.rmtree(d)
+    _append(self.csv, row)
+    self.done.add(_key(row))
+    self.say(f"{plant:9s} {task:6s} {name}: reward {row['reward']:.6f}, gains {np.round(rep['gains'], 3).tolist()}")
+
+  # ---- the per-apple oracle -------------------------------------------------------------------
+
+  def oracle(self, plant: str) -> dict:
+    """Per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`)."""
+    from pidtune.run.experiment import Run
+    from pidtune.tuners.a2c.train import schedule
+    from pidtune.tuners.cmaes import CMAES
+
+    path = self.out / "oracle.json"
+    allo = json.loads(path.read_text()) if path.is_file() else {}
+    have = allo.get(plant, {})
+    n = self.plan.oracle_apples
+    if len(have) >= n:
+      return have
+    cfg = self.config(plant, "multi", "cmaes", 0, 1)
+    cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
+    d = self.out / "oracle-run"
+    if d.exists():
+      shutil.rmtree(d)
+    run = Run(cfg, d)  # a simulator, trajectories and reward function for these apples
+    pop = min(32, self.plan.batch)
+    gens = max(1, self.plan.oracle_budget // pop)
+    from pidtune import gains as G
+
+    low, high = G.bounds(run.joints)
+    es = CMAES(run.joints, pop, run.train_sim.reward_fn(run.joints), low, high, seed=0)
+    for i in range(n):
+      if str(i) in have:
+        continue
+      idx = np.full((gens, pop), i)
+      state, _ = es.run(es.init(), run.data, idx)
+      have[str(i)] = {"gains": np.asarray(state.best.gains).tolist(), "sampled": float(state.best.reward)}
+      allo[plant] = have
+      write_json(path, allo)
+      self.say(f"oracle {plant} apple {i}: {float(state.best.reward):.6f}")
+    # re-scored as every method is: the 100 held-out apples in one batch, noise seed 0
+    g = np.broadcast_to(G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm), (len(cfg.test_apples), len(run.joints), 3)).copy()
+    for i in range(n):
+      g[i] = have[str(i)]["gains"]
+    scores = self._score(run, g)
+    for i in range(n):
+      have[str(i)]["reward"] = float(scores[i])
+    allo[plant] = have
+    write_json(path, allo)
+    shutil.rmtree(d)
+    return have
+
+  def run_all(self) -> None:
+    p = self.plan
+    for plant in p.plants:
+      for task in p.tasks:
+        for rule in p.relay_rules:
+          self.run_relay(plant, task, rule)
+        for tuner in p.tuners:
+          for seed in range(p.seeds[plant]):
+            self.run_cell(plant, task, tuner, seed)
+      if "multi" in p.tasks and p.oracle_apples:
+        self.oracle(plant)
+
+
+# ---- the summary ------------------------------------------------------------------------------
+
+def _q(x, q):
+  return float(np.percentile(x, q)) if len(x) else float("nan")
+
+
+def summarize(out: Path, plan: Plan, command: str) -> dict:
+  """`leaderboard.{json,md,png}` from what `out` holds (any part of the plan that is done)."""
+  out = Path(out)
+  rows = _read_rows(out / "leaderboard.csv")
+  for r in rows:
+    for k in ("budget", "updates", "seed"):
+      r[k] = int(r[k])
+    for k in ("rollouts", "reward", "best_sample", "crash_rate", "wall_s", "rollouts_per_s"):
+      r[k] = float(r[k])
+  table = []
+  for plant in plan.plants:
+    for task in plan.tasks:
+      names = [t for t in plan.tuners] + [f"relay-{r}" for r in plan.relay_rules]
+      for tuner in names:
+        budgets = (0,) if tuner.startswith("relay") else plan.budgets[plant]
+        for b in budgets:
+          sel = [r for r in rows if (r["plant"], r["task"], r["tuner"], r["budget"]) == (plant, task, tuner, b)]
+          if not sel:
+            continue
+          rew = np.array([r["reward"] for r in sel])
+          table.append(dict(plant=plant, task=task, tuner=tuner, budget=b, seeds=len(sel),
+                            rollouts=float(np.median([r["rollouts"] for r in sel])),
+                            median=float(np.median(rew)), q25=_q(rew, 25), q75=_q(rew, 75),
+                            best=float(rew.max()), worst=float(rew.min()),
+                            wall_s=float(np.median([r["wall_s"] for r in sel])),
+                            rollouts_per_s=float(np.median([r["rollouts_per_s"] for r in sel]))))
+  regret = _regret(out, plan)
+  summary = {"command": command, "plan": dataclasses.asdict(plan), "table": table, "regret": regret}
+  if (out / "grad_cost.json").is_file():
+    summary["grad_cost"] = json.loads((out / "grad_cost.json").read_text())
+  write_json(out / "leaderboard.json", summary)
+  (out / "leaderboard.md").write_text(_markdown(summary))
+  if table:
+    _figure(out / "leaderboard.png", rows, plan)
+  return summary
+
+
+def _regret(out: Path, plan: Plan) -> list[dict]:
+  """Held-out regret against the best gain set known per apple: the per-apple CMA-ES optimum, or
+  any method's own set where it scored higher on that apple (so regret >= 0)."""
+  path = out / "heldout.jsonl"
+  if not path.is_file() or not (out / "oracle.json").is_file():
+    return []
+  recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+  oracle = json.loads((out / "oracle.json").read_text())
+  table = []
+  for plant in plan.plants:
+    if plant not in oracle:
+      continue
+    n = len(oracle[plant])
+    mine = [r for r in recs if r["plant"] == plant]
+    if not mine:
+      continue
+    best = np.array([oracle[plant][str(i)]["reward"] for i in range(n)])
+    best = np.maximum(best, np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    for tuner in sorted({r["tuner"] for r in mine}, key=lambda t: (t.startswith("relay"), t)):
+      per_seed = [(best - np.array(r["reward"][:n])) / np.abs(best) for r in mine if r["tuner"] == tuner]
+      med = [float(np.median(x)) for x in per_seed]
+      table.append(dict(plant=plant, tuner=tuner, seeds=len(per_seed), apples=n,
+                        median=float(np.median(med)), q25=_q(med, 25), q75=_q(med, 75),
+                        worst_apple=float(np.max(per_seed))))
+  return table
+
+
+def _markdown(summary: dict) -> str:
+  lines = [f"# Leaderboard\n\n`{summary['command']}`\n",
+           "Reward of each tuner's recommendation (higher is better; 0 is perfect tracking): the median "
+           "over seeds and its interquartile range, at each budget in rollouts (grad: rollout-equivalents). "
+           "thesis: at the thesis apple; multi: the mean over the held-out apples.\n",
+           "| plant | task | tuner | budget | seeds | median reward | IQR | wall s | rollouts/s |",
+           "|---|---|---|---|---|---|---|---|---|"]
+  for r in summary["table"]:
+    b = f"{r['rollouts']:.0f}" if r["tuner"].startswith("relay") else str(r["budget"])
+    lines.append(f"| {r['plant']} | {r['task']} | {r['tuner']} | {b} | {r['seeds']} | {r['median']:.6f} | "
+                 f"{r['q25']:.6f} .. {r['q75']:.6f} | {r['wall_s']:.0f} | {r['rollouts_per_s']:.0f} |")
+  if summary["regret"]:
+    lines += ["", "Held-out regret at the final budget against the best gain set known per apple "
+              "(median over apples, then the median and IQR over seeds; worst: the worst apple of any seed).", "",
+              "| plant | tuner | seeds | apples | median regret | IQR | worst apple |", "|---|---|---|---|---|---|---|"]
+    for r in summary["regret"]:
+      lines.append(f"| {r['plant']} | {r['tuner']} | {r['seeds']} | {r['apples']} | {100 * r['median']:.1f} % | "
+                   f"{100 * r['q25']:.1f} .. {100 * r['q75']:.1f} % | {100 * r['worst_apple']:.1f} % |")
+  if "grad_cost" in summary:
+    lines += ["", "grad's cost per gradient evaluation, in forward rollouts of the same batch: "
+              + ", ".join(f"{k} {v['cost']:.2f} (B = {v['batch']})" for k, v in summary["grad_cost"].items())]
+  return "\n".join(lines) + "\n"
+
+
+def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  panels = [(p, t) for p in plan.plants for t in plan.tasks]
+  fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+  for ax, (plant, task) in zip(axes[0], panels):
+    for tuner in plan.tuners:
+      sel = [r for r in rows if (r["plant"], r["task"], r["tuner"]) == (plant, task, tuner)]
+      if not sel:
+        continue
+      bs = sorted({r["budget"] for r in sel})
+      x = [np.median([r["rollouts"] for r in sel if r["budget"] == b]) for b in bs]
+      err = [np.array([-r["reward"] for r in sel if r["budget"] == b]) for b in bs]
+      line, = ax.plot(x, [np.median(e) for e in err], marker="o", label=tuner)
+      ax.fill_between(x, [_q(e, 25) for e in err], [_q(e, 75) for e in err], color=line.get_color(), alpha=0.2)
+    for rule, m in zip(plan.relay_rules, ("*", "X")):
+      sel = [r for r in rows if (r["plant"], r["task"], r["tuner"]) == (plant, task, f"relay-{rule}")]
+      if sel:
+        ax.scatter([max(sel[0]["rollouts"], 1)], [-sel[0]["reward"]], marker=m, s=80, color="k", label=f"relay-{rule}", zorder=5)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("rollouts (grad: rollout-equivalents)")
+    ax.set_ylabel("- reward (tracking error integral, rad s)")
+    ax.set_title(f"{plant} plant, {task}")
+    ax.grid(True, which="both", alpha=0.3)
+  axes[0][0].legend(fontsize=7)
+  fig.tight_layout()
+  fig.savefig(path, dpi=110)
+  plt.close(fig)

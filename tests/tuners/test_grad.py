@@ -1,0 +1,83 @@
+"""Gradient ascent: the rollout's gradient against central finite differences of the forward
+rollout (ideal plant), and the tuner on toy objectives with a known optimum, crashes and NaN
+gradients (its run directory: tests/tuners/test_resume.py)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from helpers import APPLE, FAST
+from pidtune import gains as G
+from pidtune.tuners.a2c.train import schedule
+from pidtune.tuners.grad import GradAscent
+
+LOW, HIGH = G.bounds(("J1", "J2"))
+TARGET = np.array([[700.0, 0.3, 20.0], [250.0, 0.8, 60.0]])
+
+
+def test_rollout_gradient_matches_finite_differences(simulator):
+  from pidtune.sim.trajectory import plan
+
+  traj = plan(simulator.arm, np.array([APPLE]), FAST, simulator.sim.ctrl_dt)
+  data = simulator.traj_data(traj)
+  idx = jnp.zeros(2, int)
+  fwd = jax.jit(lambda g: simulator.reward_fn(("J1", "J2"))(data, g, idx)[0])
+  grad_fn = simulator.reward_fn(("J1", "J2"), remat=True)
+  vg = jax.jit(jax.value_and_grad(lambda g: grad_fn(data, g, idx)[0].sum()))
+  g0 = jnp.array([[[300.0, 0.5, 20.0], [200.0, 0.5, 5.0]], [[80.0, 0.2, 2.0], [60.0, 0.9, 1.0]]])
+  value, grad = vg(g0)
+  # the checkpointed (segmented) loop computes the same rewards as the plain scan
+  np.testing.assert_allclose(float(value), float(fwd(g0).sum()), rtol=1e-6)
+  for joint, gain, h in [(0, 0, 1.0), (1, 0, 1.0), (0, 2, 0.1), (1, 2, 0.1), (0, 1, 0.05)]:
+    e = jnp.zeros_like(g0).at[:, joint, gain].set(h)
+    fd = (fwd(g0 + e) - fwd(g0 - e)) / (2 * h)
+    np.testing.assert_allclose(np.asarray(grad[:, joint, gain]), np.asarray(fd), rtol=0.05, atol=1e-7)
+
+
+@jax.custom_jvp
+def _nan_slope(x, bad):
+  return x
+
+
+# the value is x; the derivative NaN where `bad`: a finite reward with a non-finite gradient
+_nan_slope.defjvp(lambda p, t: (p[0], t[0] * jnp.where(p[1], jnp.nan, 1.0)))
+
+
+def toy(data, gains, idx, key=None):
+  """A quadratic with its optimum at TARGET; J1 Kp > 950 crashes; J2 Kd > 80 gives a NaN gradient."""
+  u = (gains - TARGET) / (HIGH - LOW)
+  r = -jnp.sum(u ** 2, axis=(-1, -2))
+  r = _nan_slope(r, gains[:, 1, 2] > 80.0)
+  crashed = gains[:, 0, 0] > 950.0
+  return jnp.where(crashed, -3.0, r), crashed
+
+
+def test_grad_ascent_finds_the_toy_optimum_and_counts_crashes_and_nan_gradients():
+  tuner = GradAscent(("J1", "J2"), 32, toy, LOW, HIGH, seed=1)
+  state, m = tuner.run(tuner.init(), {}, schedule(1, 32, 0, 100, 0))
+  g = np.asarray(tuner.recommend(state, np.zeros((1, 3))))[0]
+  assert np.all(np.abs(g - TARGET) / (HIGH - LOW) < 0.01), g
+  s = tuner.summary(state)
+  # uniform starts: ~5 % of chains start in the crash region, ~20 % in the NaN one
+  assert s["crashed_grads"] > 0 and s["nonfinite_grads"] > 0
+  assert int(np.asarray(m.bad_grads)[-1]) == s["crashed_grads"] + s["nonfinite_grads"]
+  assert np.all(np.isfinite(np.asarray(state.x))) and np.all((np.asarray(state.x) >= 0) & (np.asarray(state.x) <= 1))
+
+
+@pytest.mark.parametrize("per_candidate", [4])
+def test_grad_ascent_scores_each_chain_on_several_motions(per_candidate):
+  """A toy whose optimum depends on the motion (idx): the chains find the mean optimum."""
+  shift = jnp.array([-0.1, 0.1, -0.05, 0.05])
+
+  def per_motion(data, gains, idx, key=None):
+    u = (gains - TARGET) / (HIGH - LOW) - shift[idx][:, None, None]
+    r = -jnp.sum(u ** 2, axis=(-1, -2))
+    return r, jnp.zeros_like(r, bool)
+
+  tuner = GradAscent(("J1", "J2"), 16, per_motion, LOW, HIGH, seed=0, per_candidate=per_candidate)
+  idx = np.tile(np.arange(4), (100, 4))  # every candidate sees the 4 motions each update
+  state, m = tuner.run(tuner.init(), {}, idx)
+  assert tuner.batch == 4 and np.asarray(m.gains).shape == (100, 16, 2, 3)
+  g = np.asarray(tuner.recommend(state, np.zeros((1, 3))))[0]
+  assert np.all(np.abs(g - TARGET) / (HIGH - LOW) < 0.01), g
