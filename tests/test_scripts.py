@@ -49,6 +49,9 @@ def test_multi_apple_script(tmp_path):
     (["--apple", "0", "0.9", "0.5"], "y=0.9 is outside the workspace"),
     (["--plant-samples", "3"], "plant_samples > 1 scores each gain set on several perturbed plants: it needs randomize"),
     (["--motion", "quick"], "invalid choice: 'quick'"),
+    (["--tuner", "cmaes", "--per-candidate", "3"], "per_candidate must be an integer >= 1 dividing the batch 64"),
+    (["--per-candidate", "2"], "per_candidate is for the black-box and gradient tuners"),
+    (["--tuner", "relay", "--relay-rule", "amigo"], "invalid choice: 'amigo'"),
 ])
 def test_bad_settings_fail_fast(tmp_path, args, needle):
   p = run_script("single_apple.py", *args, "--run-dir", str(tmp_path / "x"), "--no-progress")

@@ -212,6 +212,11 @@ class Leaderboard:
     for b, u in zip(budgets, steps):
       if (plant, task, tuner, str(seed), str(b)) in self.done:
         continue
+      if int(run.state.step) > u:  # its row was deleted by hand: the run cannot go back
+        from pidtune.files import InputError
+
+        raise InputError(f"{str(self.csv)!r} lacks the row of budget {b} of {str(d)!r}, which is past it "
+                         f"(update {int(run.state.step)}); delete that run directory to redo it")
       run.train(progress=False, until=u)
       smp = run.samples()
       upto = smp["step"] <= u
@@ -315,16 +320,22 @@ class Leaderboard:
     return have
 
   def run_all(self) -> None:
+    """Relay, then one round per seed over every plant, task and tuner (the oracle after the
+    first): a leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
     p = self.plan
     for plant in p.plants:
       for task in p.tasks:
         for rule in p.relay_rules:
           self.run_relay(plant, task, rule)
-        for tuner in p.tuners:
-          for seed in range(p.seeds[plant]):
+    for seed in range(max(p.seeds.values())):
+      for plant in p.plants:
+        if seed >= p.seeds[plant]:
+          continue
+        for task in p.tasks:
+          for tuner in p.tuners:
             self.run_cell(plant, task, tuner, seed)
-      if "multi" in p.tasks and p.oracle_apples:
-        self.oracle(plant)
+        if seed == 0 and "multi" in p.tasks and p.oracle_apples:
+          self.oracle(plant)
 
 
 # ---- the summary ------------------------------------------------------------------------------

@@ -1,0 +1,96 @@
+"""experiments/leaderboard.py --quick: the rows, tables and figure it writes, the scores against
+an independent evaluation of a run's recommendation, a SIGKILLed leaderboard resumed to the same
+rows, and a folder of another leaderboard refused."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ARGS = ["--quick", "--tuners", "a2c", "cmaes"]
+STABLE = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "reward", "best_sample", "crash_rate")
+
+
+def _run(out, *extra, wait=True):
+  cmd = [sys.executable, str(ROOT / "experiments" / "leaderboard.py"), *ARGS, "--out-dir", str(out), *extra]
+  if not wait:
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+  return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=1500)
+
+
+def _rows(out, task=None):
+  with open(out / "leaderboard.csv", newline="") as f:
+    return sorted(tuple(r[k] for k in STABLE) for r in csv.DictReader(f) if task in (None, r["task"]))
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory):
+  out = tmp_path_factory.mktemp("lb") / "board"
+  res = _run(out)
+  assert res.returncode == 0, res.stdout + res.stderr
+  return out
+
+
+def test_quick_leaderboard_writes_every_row_table_and_figure(board):
+  rows = _rows(board)
+  # 2 tasks x 2 tuners x 2 seeds x 2 budgets, and 2 relay rules x 2 tasks
+  assert len(rows) == 2 * 2 * 2 * 2 + 4
+  summary = json.loads((board / "leaderboard.json").read_text())
+  assert {r["tuner"] for r in summary["table"]} == {"a2c", "cmaes", "relay-zn", "relay-tl"}
+  assert all(r["seeds"] == 2 for r in summary["table"] if not r["tuner"].startswith("relay"))
+  assert all(r["q25"] <= r["median"] <= r["q75"] for r in summary["table"])
+  assert {r["tuner"] for r in summary["regret"]} == {"a2c", "cmaes", "relay-zn", "relay-tl"}
+  assert all(r["median"] >= 0 for r in summary["regret"])  # against the best set known per apple
+  md = (board / "leaderboard.md").read_text()
+  assert "| ideal | multi | cmaes | 32 | 2 |" in md and "Held-out regret" in md
+  assert (board / "leaderboard.png").stat().st_size > 10_000
+
+
+def test_scores_match_an_independent_evaluation_of_the_recommendation(board):
+  """The final-budget row of a thesis run: its recommendation (the best sample) re-simulated
+  with `pidtune evaluate`'s code path (one rollout) gives the row's reward."""
+  from pidtune.run.experiment import Run
+
+  run = Run.resume(board / "runs" / "ideal-thesis-cmaes-s1")
+  g = np.asarray(run.tuner.recommend(run.state, np.array(run.cfg.train_apples)))[0]
+  with open(board / "leaderboard.csv", newline="") as f:
+    row = [r for r in csv.DictReader(f) if (r["task"], r["tuner"], r["seed"], r["budget"]) == ("thesis", "cmaes", "1", "32")][0]
+  assert float(row["reward"]) == pytest.approx(run._eval(run.train_traj, 0, g), rel=1e-6)
+  held = [json.loads(x) for x in (board / "heldout.jsonl").read_text().splitlines()]
+  a2c = [h for h in held if h["tuner"] == "a2c"]
+  assert len(a2c) == 2 and len(a2c[0]["reward"]) == 4  # per held-out apple, the policy's own gains
+  assert np.ptp(np.array(a2c[0]["gains"])[:, 0, 0]) > 0
+
+
+def test_sigkilled_leaderboard_resumes_to_the_same_rows(board, tmp_path):
+  """The thesis task alone (a shorter run): killed, re-run, the rows of the uninterrupted board."""
+  out = tmp_path / "cut"
+  p = _run(out, "--tasks", "thesis", wait=False)
+  deadline = time.time() + 1200
+  while time.time() < deadline:  # kill it once a few rows are in
+    if (out / "leaderboard.csv").is_file() and len((out / "leaderboard.csv").read_text().splitlines()) >= 5:
+      break
+    time.sleep(0.5)
+  os.kill(p.pid, signal.SIGKILL)
+  p.wait()
+  n_before = len((out / "leaderboard.csv").read_text().splitlines())
+  assert n_before < 1 + len(_rows(board, "thesis"))  # it was stopped before the end
+  res = _run(out, "--tasks", "thesis")
+  assert res.returncode == 0, res.stdout + res.stderr
+  assert _rows(out) == _rows(board, "thesis")
+
+
+def test_a_folder_of_another_leaderboard_is_refused(board):
+  before = (board / "leaderboard.csv").read_bytes()
+  res = _run(board, "--seeds", "3")
+  assert res.returncode == 2 and res.stderr.count("\n") == 1
+  assert "holds a leaderboard of other settings" in res.stderr
+  assert (board / "leaderboard.csv").read_bytes() == before
