@@ -314,7 +314,7 @@ class Simulator:
     carry0 = (d0, z, jnp.array(False), z, (q_s0, z), jnp.broadcast_to(q_s0, (ls, J)), jnp.zeros((ls, J)),
               jnp.zeros((la, J)), z, z, jnp.zeros(J, jnp.int32), jnp.ones(J))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]))
-    (_, _, crashed, err, *_, peak, nsat), out = self._scan(control_step, carry0, xs, remat)
+    (_, _, crashed, err, *_, peak, nsat, _), out = self._scan(control_step, carry0, xs, remat)
     return crashed, err, out, peak, nsat / jnp.maximum(mask.sum(), 1)
 
   def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, relay=None, *,

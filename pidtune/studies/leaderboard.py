@@ -391,8 +391,8 @@ def _regret(out: Path, plan: Plan) -> list[dict]:
   oracle = json.loads((out / "oracle.json").read_text())
   table = []
   for plant in plan.plants:
-    if plant not in oracle:
-      continue
+    if plant not in oracle or any("reward" not in v for v in oracle[plant].values()):
+      continue  # not done (yet)
     n = len(oracle[plant])
     mine = [r for r in recs if r["plant"] == plant]
     if not mine:
@@ -408,11 +408,40 @@ def _regret(out: Path, plan: Plan) -> list[dict]:
   return table
 
 
+def _pivot(summary: dict) -> list[str]:
+  """One table per plant and task: tuners by budget, median [IQR] of the reward (x 1000)."""
+  plan = summary["plan"]
+  lines = []
+  for plant in plan["plants"]:
+    for task in plan["tasks"]:
+      sel = [r for r in summary["table"] if (r["plant"], r["task"]) == (plant, task)]
+      if not sel:
+        continue
+      budgets = list(plan["budgets"][plant])
+      seeds = sorted({r["seeds"] for r in sel if not r["tuner"].startswith("relay")})
+      lines += ["", f"**{plant} plant, {task}** (reward x 1000: median [IQR] over {'/'.join(map(str, seeds))} seeds)", "",
+                "| tuner | " + " | ".join(str(b) for b in budgets) + " | wall s, largest budget |",
+                "|---" * (len(budgets) + 2) + "|"]
+      for tuner in dict.fromkeys(r["tuner"] for r in sel):
+        rows = {r["budget"]: r for r in sel if r["tuner"] == tuner}
+        if tuner.startswith("relay"):
+          r = rows[0]
+          cells = [f"{1000 * r['median']:.2f} ({r['rollouts']:.0f} rollouts)"] + [""] * (len(budgets) - 1)
+          wall = r["wall_s"]
+        else:
+          cells = [f"{1000 * rows[b]['median']:.2f} [{1000 * rows[b]['q25']:.2f}, {1000 * rows[b]['q75']:.2f}]"
+                   if b in rows else "" for b in budgets]
+          wall = rows[max(rows)]["wall_s"]
+        lines.append(f"| {tuner} | " + " | ".join(cells) + f" | {wall:.0f} |")
+  return lines
+
+
 def _markdown(summary: dict) -> str:
   lines = [f"# Leaderboard\n\n`{summary['command']}`\n",
            "Reward of each tuner's recommendation (higher is better; 0 is perfect tracking): the median "
            "over seeds and its interquartile range, at each budget in rollouts (grad: rollout-equivalents). "
-           "thesis: at the thesis apple; multi: the mean over the held-out apples.\n",
+           "thesis: at the thesis apple; multi: the mean over the held-out apples.",
+           *_pivot(summary), "", "Every row:", "",
            "| plant | task | tuner | budget | seeds | median reward | IQR | wall s | rollouts/s |",
            "|---|---|---|---|---|---|---|---|---|"]
   for r in summary["table"]:
