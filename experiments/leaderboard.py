@@ -1,12 +1,12 @@
 """Tuners side by side at equal budgets, seeds and plant (README, "Leaderboard").
 
-    python experiments/leaderboard.py                   # the full leaderboard (about 2 h on 2 cores)
+    python experiments/leaderboard.py                   # the leaderboard (about 2 h on 2 cores)
     python experiments/leaderboard.py --quick --out-dir /tmp/lb     # a minute-scale check (CI)
     python experiments/leaderboard.py --plants realistic --seeds 3 --max-budget 4096
 
-Runs a2c, random, sobol, cmaes and grad for several seeds (realistic plant: 5 seeds, budgets 256,
-1024, 4096, 16384 rollouts; ideal plant: 3 seeds, up to 4096 -- the ideal plant was cut first to fit
-2 hours), relay once per rule, on the thesis apple and the multi-apple task (100 training apples,
+Runs a2c, random, sobol, cmaes and grad for several seeds (realistic plant: budgets 256, 1024,
+4096, 16384 rollouts; ideal plant: up to 4096; 3 seeds each -- to fit 2 hours the ideal plant was
+cut first, then the seeds: `--seeds 5` for the issue's five), relay once per rule, on the thesis apple and the multi-apple task (100 training apples,
 scored on 100 held-out ones), and a per-apple CMA-ES oracle on 20 held-out apples. Everything
 streams into --out-dir and a re-run resumes where it stopped (`pidtune.studies.leaderboard`);
 a re-run with other settings into the same folder is refused. The tables: `leaderboard.md`.
@@ -31,7 +31,7 @@ def main(argv=None) -> int:
   p.add_argument("--plants", nargs="+", choices=["realistic", "ideal"], default=None)
   p.add_argument("--tasks", nargs="+", choices=["thesis", "multi"], default=None)
   p.add_argument("--tuners", nargs="+", choices=list(ITERATIVE), default=None)
-  p.add_argument("--seeds", type=int, default=None, help="seeds on every plant (default: 5 realistic, 3 ideal)")
+  p.add_argument("--seeds", type=int, default=None, help="seeds on every plant (default: 3)")
   p.add_argument("--max-budget", type=int, default=None, help="leave out the budgets above this")
   p.add_argument("--no-relay", action="store_true")
   args = p.parse_args(argv)

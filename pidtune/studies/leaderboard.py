@@ -42,13 +42,15 @@ FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "re
 
 @dataclasses.dataclass(frozen=True)
 class Plan:
-  """What the leaderboard runs. Defaults: the full leaderboard sized for 2 h on 2 cores (README)."""
+  """What the leaderboard runs. Defaults: sized for about 2 h on 2 cores (measured: README,
+  "Leaderboard"): the issue's 5 seeds did not fit, so the ideal plant was cut first (3 seeds,
+  budgets up to 4,096), then the realistic plant's seeds (3; `--seeds 5` for all five)."""
 
   plants: tuple[str, ...] = ("realistic", "ideal")
   tasks: tuple[str, ...] = ("thesis", "multi")
   tuners: tuple[str, ...] = ITERATIVE
   relay_rules: tuple[str, ...] = RELAY_RULES
-  seeds: dict = dataclasses.field(default_factory=lambda: {"realistic": 5, "ideal": 3})
+  seeds: dict = dataclasses.field(default_factory=lambda: {"realistic": 3, "ideal": 3})
   budgets: dict = dataclasses.field(default_factory=lambda: {"realistic": (256, 1024, 4096, 16384),
                                                              "ideal": (256, 1024, 4096)})
   batch: int = 64  # rollouts per update, every tuner
@@ -353,6 +355,7 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
       r[k] = int(r[k])
     for k in ("rollouts", "reward", "best_sample", "crash_rate", "wall_s", "rollouts_per_s"):
       r[k] = float(r[k])
+  rows = [r for r in rows if r["plant"] in plan.seeds and r["seed"] < plan.seeds[r["plant"]]]  # this plan's seeds
   table = []
   for plant in plan.plants:
     for task in plan.tasks:
@@ -388,6 +391,7 @@ def _regret(out: Path, plan: Plan) -> list[dict]:
   if not path.is_file() or not (out / "oracle.json").is_file():
     return []
   recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+  recs = [r for r in recs if r["plant"] in plan.seeds and r["seed"] < plan.seeds[r["plant"]]]
   oracle = json.loads((out / "oracle.json").read_text())
   table = []
   for plant in plan.plants:
@@ -467,9 +471,9 @@ def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
 
-  panels = [(p, t) for p in plan.plants for t in plan.tasks]
-  fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
-  for ax, (plant, task) in zip(axes[0], panels):
+  fig, axes = plt.subplots(len(plan.plants), len(plan.tasks), figsize=(5.2 * len(plan.tasks), 3.8 * len(plan.plants)),
+                           squeeze=False)
+  for ax, (plant, task) in zip(axes.ravel(), [(p, t) for p in plan.plants for t in plan.tasks]):
     for tuner in plan.tuners:
       sel = [r for r in rows if (r["plant"], r["task"], r["tuner"]) == (plant, task, tuner)]
       if not sel:
@@ -487,7 +491,7 @@ def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("rollouts (grad: rollout-equivalents)")
     ax.set_ylabel("- reward (tracking error integral, rad s)")
-    ax.set_title(f"{plant} plant, {task}")
+    ax.set_title(f"{plant} plant, {task}: median, IQR over seeds")
     ax.grid(True, which="both", alpha=0.3)
   axes[0][0].legend(fontsize=7)
   fig.tight_layout()
