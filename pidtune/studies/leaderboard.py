@@ -89,6 +89,12 @@ def _append(path: Path, row: dict) -> None:
     w.writerow(row)
 
 
+def _grad_costs(out: Path) -> dict:
+  """`grad_cost.json` of a leaderboard folder: `{"plant/task": {"cost", "batch", ...}}`, or {}."""
+  path = Path(out) / "grad_cost.json"
+  return json.loads(path.read_text()) if path.is_file() else {}
+
+
 def _key(r) -> tuple:
   return (r["plant"], r["task"], r["tuner"], str(r["seed"]), str(r["budget"]))
 
@@ -145,16 +151,13 @@ class Leaderboard:
   # ---- grad's cost in rollouts ---------------------------------------------------------------
 
   def _known_cost(self, plant: str, task: str) -> float | None:
-    path = self.out / "grad_cost.json"
-    costs = json.loads(path.read_text()) if path.is_file() else {}
+    costs = _grad_costs(self.out)
     return float(costs[f"{plant}/{task}"]["cost"]) if f"{plant}/{task}" in costs else None
 
   def grad_cost(self, run, plant: str, task: str) -> float:
-    path = self.out / "grad_cost.json"
-    costs = json.loads(path.read_text()) if path.is_file() else {}
+    """Measures grad's cost per gradient evaluation on `run` and records it in `grad_cost.json`."""
+    costs = _grad_costs(self.out)
     name = f"{plant}/{task}"
-    if name in costs:
-      return float(costs[name]["cost"])
     import jax
     import jax.numpy as jnp
 
@@ -176,7 +179,7 @@ class Leaderboard:
         best = min(best, time.perf_counter() - t)
       times[name_f] = best
     costs[name] = {**times, "batch": B, "cost": times["value_and_grad_s"] / times["forward_s"]}
-    write_json(path, costs)
+    write_json(self.out / "grad_cost.json", costs)
     self.say(f"grad cost {name}: {costs[name]['cost']:.2f} rollouts per gradient evaluation")
     return float(costs[name]["cost"])
 
@@ -375,8 +378,9 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
                             rollouts_per_s=float(np.median([r["rollouts_per_s"] for r in sel]))))
   regret = _regret(out, plan)
   summary = {"command": command, "plan": dataclasses.asdict(plan), "table": table, "regret": regret}
-  if (out / "grad_cost.json").is_file():
-    summary["grad_cost"] = json.loads((out / "grad_cost.json").read_text())
+  costs = _grad_costs(out)
+  if costs:
+    summary["grad_cost"] = costs
   write_json(out / "leaderboard.json", summary)
   (out / "leaderboard.md").write_text(_markdown(summary))
   if table:
