@@ -38,6 +38,28 @@ def _gains_by_joint(specs) -> dict:
   return given
 
 
+def _gains_from_file(gf, path) -> dict:
+  """The tuned joints' gains of an exported file for the thesis arm, checked against the arm's
+  description: the joints it holds at their defaults, the clamps and torque limits must be the
+  arm's, as `pidtune evaluate` simulates those."""
+  from pidtune.robots import apple_arm
+
+  arm = apple_arm.robot()
+  if gf.robot not in (arm.name, "?") or gf.meta.get("robot_file"):
+    raise ValueError(f"gain file {str(path)!r} is for robot {gf.robot!r}; pidtune evaluate runs the thesis arm")
+  specs = {j.name: j for j in arm.joints}
+  for j in gf.joints:
+    spec = specs.get(j.name)
+    if spec is None:
+      raise ValueError(f"gain file {str(path)!r}: joint {j.name!r} is not a joint of {arm.name}")
+    if j.i_clamp != spec.i_clamp:
+      raise ValueError(f"gain file {str(path)!r}: {j.name} i_clamp {j.i_clamp:g} differs from the arm's {spec.i_clamp:g}")
+    if not j.tuned and (j.kp, j.ki, j.kd) != tuple(spec.gains):
+      raise ValueError(f"gain file {str(path)!r}: {j.name} is not marked tuned but its gains "
+                       f"{j.kp:g}/{j.ki:g}/{j.kd:g} differ from the arm's defaults {'/'.join(f'{x:g}' for x in spec.gains)}")
+  return {j.name: (j.kp, j.ki, j.kd) for j in gf.joints if j.tuned}
+
+
 def _baseline_with(joints, given: dict):
   """`[J, 3]`: the baseline gains of `joints` with the `given` joints' replaced, checked."""
   from pidtune import gains as G
@@ -57,6 +79,13 @@ def _evaluate(args) -> int:
   # Everything is validated before JAX is imported and the simulator built.
   kinematics.inverse_kinematics(args.apple)
   given = _gains_by_joint(args.gains)
+  if args.gains_file:
+    from pidtune.export import read
+
+    for j, g in _gains_from_file(read(args.gains_file), args.gains_file).items():
+      if j in given:
+        raise ValueError(f"--gains names {j}, which --gains-file {args.gains_file!r} sets too; give it once")
+      given[j] = g
   joints = G.check_joints(tuple(dict.fromkeys(tuple(args.joints) + tuple(given))))
   gains = _baseline_with(joints, given)
   if args.trace:
@@ -243,19 +272,23 @@ def _sweep_plots(args, joints, data) -> None:
   if not swept:
     cliargs.note("no gain varies in this design: the reward-vs-gain and heat-map figures are skipped")
     return
+  apples = args.apple or [list(AA.THESIS_APPLE)]
+  where = f"apple {apples[0]}" if len(apples) == 1 else f"{len(apples)} apples"
   plots.sweep_reward_vs_gain(Path(f"{stem}.reward_vs_gain.png"), data["gains"], data["reward"],
-                             data["crashed"], names,
-                             f"sweep {Path(args.out).name}")
-  pair = args.heatmap.split(",") if args.heatmap else [names[i] for i in swept[:2]]
-  if len(pair) != 2:
+                             data["crashed"], names, f"sweep {Path(args.out).name}, {where}")
+  if len(swept) < 2:
     cliargs.note("only one gain varies: the heat map is skipped")
     return
-  ix, iy = names.index(pair[0]), names.index(pair[1])
+  if args.heatmap:
+    ix, iy = (names.index(n) for n in args.heatmap.split(","))
+  else:
+    ix, iy = plots.informative_pair(data["gains"], data["reward"], data["crashed"], swept)
   if np.ptp(X[:, ix]) == 0 or np.ptp(X[:, iy]) == 0:
-    cliargs.note(f"{pair[0]} or {pair[1]} does not vary in this design: the heat map is skipped")
+    cliargs.note(f"{names[ix]} or {names[iy]} does not vary in this design: the heat map is skipped")
     return
-  plots.sweep_heatmap(Path(f"{stem}.heatmap_{pair[0]}_{pair[1]}.png"), data["gains"], data["reward"],
-                      data["crashed"], names, ix, iy, "best reward over the other gains")
+  plots.sweep_heatmap(Path(f"{stem}.heatmap_{names[ix]}_{names[iy]}.png"), data["gains"], data["reward"],
+                      data["crashed"], names, ix, iy,
+                      f"{Path(args.out).name}, {where}: best reward over the other gains")
 
 
 def _plant_flags(p) -> None:
@@ -322,6 +355,10 @@ def main(argv=None) -> int:
   from pidtune import xla
 
   argv = cliargs.join_negative_values(list(sys.argv[1:] if argv is None else argv), {"--apple"})
+  if argv[:1] == ["render"]:  # MuJoCo reads MUJOCO_GL when imported: choose the offscreen backend first
+    from pidtune.export.video import choose_gl
+
+    choose_gl()
   if argv[:1] == ["bench"]:  # one device here, every core in its own subprocess (see the report)
     from pidtune.studies.report import main as bench_main
 
@@ -333,12 +370,17 @@ def main(argv=None) -> int:
   sub = p.add_subparsers(dest="command", required=True)
   sub.add_parser("train", help="tune gains in a run directory (pidtune train --help)", add_help=False)
   sub.add_parser("bench", help="the benchmark (pidtune bench --help)", add_help=False)
+  from pidtune.export import commands
+
+  commands.add_parsers(sub)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple")
   e.add_argument("--apple", type=_apple, default=list(AA.THESIS_APPLE),
                  help="X,Y,Z of the apple in metres (default: the thesis apple 0,0.625,0.5)")
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
                  help="gains of one joint (repeat per joint); J1 and J2 default to the thesis "
                       "baseline 15,0,1 and 30,0,1, other joints to their fixed defaults.")
+  e.add_argument("--gains-file", metavar="FILE",
+                 help="the tuned gains of a file pidtune export wrote (ros2 / hebi / json / yaml)")
   e.add_argument("--joints", nargs="+", default=["J1", "J2"], metavar="JOINT",
                  help="joints whose tracking error the reward sums (default: J1 J2); any joint "
                       "named in --gains is added")
@@ -395,6 +437,8 @@ def main(argv=None) -> int:
   _perturb_flags(r)
   args = p.parse_args(argv)
   try:
+    if args.command in ("export", "render"):
+      return getattr(commands, args.command)(args)
     if args.command == "robustness":
       return _robustness(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)

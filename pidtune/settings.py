@@ -148,3 +148,43 @@ class SimSettings:
           f"ctrl_dt={self.ctrl_dt} must be a positive multiple of sim_dt={self.sim_dt}"
       )
     return n
+
+
+@dataclasses.dataclass(frozen=True)
+class GateLimits:
+  """The safety gate's limits (`pidtune export`; `pidtune.export.gate`): a gain set is written
+  only if, over every held-out motion on the nominal plant and every perturbed plant, it stays
+  within all of them. The defaults, each with its reason (thesis arm: 1.0 m stretched):
+
+  * `max_crash_rate` 0: a crash is a joint out of its range or an error above `crash_error`; on
+    the robot that is a collision or a fault stop, so none is allowed.
+  * `worst_error_ratio` 1: the set's worst reward (integral |e| dt, any motion, any plant) may be
+    at most this times the fallback's (the baseline gains', same motions and plants): a set that
+    fails worse than the gains one would revert to is no improvement to hand over.
+  * `max_peak_torque` 1: peak |torque| as a fraction of the joint's torque limit. The PID's output
+    is clipped at the limit, so the default only reports; set e.g. 0.8 to keep a torque reserve.
+  * `max_saturation` 0.10: fraction of a motion a tuned joint spends at its torque bound. At the
+    bound the loop is open (the gains no longer shape the response); beyond a tenth of the motion
+    the tracking figures describe the drive's limit rather than the gains.
+  * `max_overshoot` 0.01 rad: how far a tuned joint passes a commanded rest position in the
+    direction it came from. 0.01 rad on the 1 m arm moves the gripper up to 10 mm, a seventh of an
+    apple's ~70 mm diameter: more would push the apple or the branch.
+  * `max_final_error` 0.01 rad: |commanded - actual| of a tuned joint at the end of the motion,
+    by the same reasoning (the gripper within 10 mm of where the motion ends).
+
+  Units of the last two: rad for hinges, m for slides."""
+
+  max_crash_rate: float = 0.0
+  worst_error_ratio: float = 1.0
+  max_peak_torque: float = 1.0
+  max_saturation: float = 0.10
+  max_overshoot: float = 0.01
+  max_final_error: float = 0.01
+
+  def validate(self) -> None:
+    for f in dataclasses.fields(self):
+      v = getattr(self, f.name)
+      if not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0):
+        raise ValueError(f"gate limit {f.name} must be a finite number >= 0, got {v!r}")
+    if self.max_crash_rate > 1 or self.max_saturation > 1:
+      raise ValueError("gate limits max_crash_rate and max_saturation are fractions in [0, 1]")

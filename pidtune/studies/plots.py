@@ -14,18 +14,23 @@ from pidtune import settings as S
 
 
 def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title: str):
-  """Fig. 6.1 / 6.5 / 6.9: every sampled reward per update (crashes left out), the batch mean and
-  the baseline as a red line."""
+  """Fig. 6.1 / 6.5 / 6.9, as the error: every sampled -reward (the integral of |e| dt) per update
+  on a log scale (crashes left out), the batch mean, the best so far and the baseline. On a linear
+  reward axis the baseline sets the range and squeezes the learning into its top few percent."""
   fig = Figure(figsize=(8, 4.5))
   ax = fig.subplots()
   ok = ~crashed
-  ax.scatter(step[ok], reward[ok], s=3, alpha=0.3, label="samples (crashes excluded)")
+  err = np.maximum(-np.asarray(reward, np.float64), 1e-12)
+  ax.scatter(step[ok], err[ok], s=3, alpha=0.3, label="samples (crashes excluded)")
   steps = np.unique(step)
-  means = [reward[(step == s) & ok].mean() if np.any((step == s) & ok) else np.nan for s in steps]
+  means = [err[(step == s) & ok].mean() if np.any((step == s) & ok) else np.nan for s in steps]
+  best = np.fmin.accumulate([err[(step == s) & ok].min() if np.any((step == s) & ok) else np.nan for s in steps])
   ax.plot(steps, means, color="k", lw=1, label="batch mean")
-  ax.axhline(baseline, color="r", lw=1.5, label=f"baseline {baseline:.4f}")
-  ax.set(xlabel="update", ylabel="reward (-integral |e| dt)", title=title)
-  ax.legend(loc="lower right")
+  ax.plot(steps, best, color="g", lw=1.2, label=f"best so far ({best[-1]:.4g})")
+  ax.axhline(-baseline, color="r", lw=1.5, label=f"baseline {-baseline:.4g}")
+  ax.set_yscale("log")
+  ax.set(xlabel="update", ylabel="-reward = integral |e| dt (rad s), log scale", title=title)
+  ax.legend(loc="upper right", fontsize=8)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
 
@@ -43,15 +48,38 @@ def gains_over_steps(path: Path, step, gains, crashed, joint: str, low, high):
   fig.savefig(path, dpi=110)
 
 
+def robust_limits(values, lo: float = 5, hi: float = 95) -> tuple[float, float]:
+  """Colour limits from the `lo`-th and `hi`-th percentiles: a few outliers do not stretch the
+  scale (values beyond it take the end colours)."""
+  v = np.asarray(values, np.float64)
+  v = v[np.isfinite(v)]
+  if v.size == 0:
+    return 0.0, 1.0
+  a, b = np.percentile(v, [lo, hi])
+  return (float(a), float(b)) if b > a else (float(a) - 0.5, float(a) + 0.5)
+
+
 def gains_vs_reward(path: Path, gains, reward, crashed, joint: str):
-  """Fig. 6.4 / 6.8 / 6.13: (Kp, Ki, Kd) of every sample, coloured by its reward."""
-  fig = Figure(figsize=(7, 6))
-  ax = fig.add_subplot(projection="3d")
+  """Fig. 6.4 / 6.8 / 6.13 as three 2-D panels (Kp-Kd, Kp-Ki, Kd-Ki) of every sample, coloured by
+  its error (-reward, log scale) within its 5-95 % range; crashes left out. The thesis' 3-D scatter
+  hid one axis behind the others and let a few outliers set the colour scale."""
+  from matplotlib.colors import LogNorm
+
   ok = ~crashed
-  sc = ax.scatter(gains[ok, 0], gains[ok, 1], gains[ok, 2], c=reward[ok], cmap="coolwarm", s=4)
-  ax.set(xlabel="Kp", ylabel="Ki", zlabel="Kd", title=f"{joint}: gains coloured by reward")
-  fig.colorbar(sc, ax=ax, shrink=0.6, label="reward")
-  fig.tight_layout()
+  err = np.maximum(-np.asarray(reward, np.float64)[ok], 1e-12)
+  g = np.asarray(gains)[ok]
+  lo, hi = robust_limits(np.log10(err))
+  norm = LogNorm(10 ** lo, 10 ** hi)
+  fig = Figure(figsize=(13, 4.2), layout="constrained")
+  axes = fig.subplots(1, 3)
+  order = np.argsort(-err)  # the best samples drawn last, on top
+  sc = None
+  for ax, (x, y) in zip(axes, ((0, 2), (0, 1), (2, 1))):
+    sc = ax.scatter(g[order, x], g[order, y], c=err[order], cmap="viridis_r", norm=norm, s=5)
+    ax.set(xlabel=S.GAIN_NAMES[x], ylabel=S.GAIN_NAMES[y], title=f"{joint}: {S.GAIN_NAMES[x]} vs {S.GAIN_NAMES[y]}")
+  if sc is not None:
+    fig.colorbar(sc, ax=list(axes), label="-reward = integral |e| dt, lower is better\n(5-95 % colour range)",
+                 extend="both")
   fig.savefig(path, dpi=110)
 
 
@@ -74,6 +102,27 @@ def _axis(values: np.ndarray, bins: int = 25):
     return u, np.searchsorted(u, values)
   edges = np.linspace(values.min(), values.max(), bins + 1)
   return 0.5 * (edges[1:] + edges[:-1]), np.clip(np.digitize(values, edges) - 1, 0, bins - 1)
+
+
+def informative_pair(gains, reward, crashed, swept) -> tuple[int, int]:
+  """The two swept gain columns that explain most of the reward's variance one at a time
+  (correlation ratio eta^2 over 10 bins of each gain; crashes left out): the heat map's default
+  pair. On the thesis arm Ki's range does little, so Kp x Ki, the first pair, shows least."""
+  X = gains.reshape(len(gains), -1)
+  ok = ~crashed
+  r = np.asarray(reward, np.float64)[ok]
+  if r.size < 2:
+    return tuple(swept[:2])
+  score = {}
+  for i in swept:
+    x = X[ok, i]
+    _, bins = _axis(x, 10)
+    total = r.var()
+    means = np.array([r[bins == b].mean() for b in np.unique(bins)])
+    counts = np.array([np.sum(bins == b) for b in np.unique(bins)])
+    score[i] = float(np.sum(counts * (means - r.mean()) ** 2) / (len(r) * total)) if total > 0 else 0.0
+  a, b = sorted(swept, key=lambda i: -score[i])[:2]
+  return (a, b) if a < b else (b, a)
 
 
 def sweep_heatmap(path: Path, gains, reward, crashed, names, ix, iy, title: str):

@@ -1,0 +1,283 @@
+"""`pidtune export` and `pidtune render`: flags, checks before any work, and the two jobs."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import math
+import os
+import sys
+import tempfile
+import types
+from pathlib import Path
+
+import numpy as np
+
+from pidtune import settings as S
+
+EXIT_REFUSED = 1  # the gate refused the gains (usage errors exit 2)
+
+
+def _source_flags(p, gains_file: bool) -> None:
+  g = p.add_argument_group("where the gains come from (exactly one)")
+  g.add_argument("--run", metavar="DIR", help="a finished run directory (its result.json, settings.json)")
+  g.add_argument("--which", default="policy", choices=["policy", "best_sample"],
+                 help="with --run: the recommendation (policy, default) or the best sample")
+  g.add_argument("--sweep-best", metavar="OUT.best.json", help="a sweep's best-gains file")
+  g.add_argument("--entry", type=int, default=0, help="with --sweep-best: which apple's entry (default 0)")
+  g.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
+                 help="gains on the command line, a joint per flag (thesis arm)")
+  if gains_file:
+    g.add_argument("--gains-file", metavar="FILE", help="an exported file (any format pidtune export writes)")
+  p.add_argument("--plant", choices=list(S.PLANTS), default=None,
+                 help="simulate this plant (default: the source's: the run's, the sweep's; realistic for --gains)")
+  p.add_argument("--motion", choices=list(S.MOTIONS), default=None,
+                 help="motion preset (default: the source's; slow for --gains)")
+
+
+def add_parsers(sub) -> None:
+  from pidtune import cli
+  from pidtune.export import FORMATS, ros2_control
+
+  e = sub.add_parser("export", help="write tuned gains for a robot's controller, after a safety gate")
+  _source_flags(e, gains_file=False)
+  e.add_argument("--format", required=True, choices=list(FORMATS),
+                 help="ros2: ros2_control joint_trajectory_controller parameters; hebi: HEBI gains XML; "
+                      "json / yaml: pidtune's plain gain file")
+  e.add_argument("--out", required=True, help="the file to write (checked before any work)")
+  e.add_argument("--ros-distro", default="jazzy", choices=list(ros2_control.DISTROS),
+                 help="with --format ros2: the release whose parameter keys to write (default jazzy)")
+  e.add_argument("--controller-name", default=ros2_control.DEFAULT_CONTROLLER,
+                 help="with --format ros2: the controller's name in the file")
+  e.add_argument("--report", help="the gate's report (JSON; default OUT.gate.json), written pass or fail")
+  e.add_argument("--force", action="store_true",
+                 help="write the file even if the gate fails (its header then says so)")
+  e.add_argument("--overwrite", action="store_true", help="replace an existing file and report")
+  e.add_argument("--gate-targets", type=int, default=100, help="held-out motions on the nominal plant (default 100)")
+  e.add_argument("--gate-plants", type=int, default=64, help="perturbed plants (default 64; 0: none)")
+  e.add_argument("--seed", type=int, default=0, help="seed of the perturbed plants and the sensor noise")
+  e.add_argument("--gate-settle", type=float, default=0.5,
+                 help="s the gate's motions hold at home after the return, where the final error is read "
+                      "(default 0.5: the thesis' hold at the apple)")
+  lim = S.GateLimits()
+  for f in dataclasses.fields(lim):
+    e.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
+                   help=f"gate limit (default {getattr(lim, f.name):g}; see pidtune.settings.GateLimits)")
+  cli._perturb_flags(e)
+
+  r = sub.add_parser("render", help="video (MP4 / GIF) of one motion: baseline and tuned gains side by side")
+  _source_flags(r, gains_file=True)
+  r.add_argument("--apple", type=cli._apple, default=None,
+                 help="X,Y,Z of the apple (thesis arm; default the run's first apple, else the thesis apple)")
+  r.add_argument("--out", default=None, help="MP4 file")
+  r.add_argument("--gif", default=None, help="GIF file (for a README)")
+  r.add_argument("--width", type=int, default=320, help="pixels of each panel (a multiple of 16)")
+  r.add_argument("--height", type=int, default=240, help="pixels of each panel (a multiple of 16)")
+  r.add_argument("--fps", type=float, default=25.0, help="frames per second of the video")
+  r.add_argument("--speed", type=float, default=1.0, help="motion seconds per video second")
+  r.add_argument("--gif-every", type=int, default=2, help="GIF: keep every N-th frame (default 2)")
+  r.add_argument("--overwrite", action="store_true", help="replace existing files")
+
+
+def _resolve(args, gains_file: bool = False):
+  """The `Source` of the flags, exactly one of them, read and checked (no JAX)."""
+  from pidtune import cli
+  from pidtune.export import read, source
+
+  given = [n for n, v in (("--run", args.run), ("--sweep-best", args.sweep_best), ("--gains", args.gains),
+                          ("--gains-file", getattr(args, "gains_file", None))) if v]
+  if len(given) != 1:
+    raise ValueError(f"give exactly one of --run, --sweep-best, --gains{', --gains-file' if gains_file else ''} "
+                     f"(given: {', '.join(given) or 'none'})")
+  if args.run:
+    src = source.from_run(args.run, args.which)
+  elif args.sweep_best:
+    src = source.from_sweep(args.sweep_best, args.entry)
+  elif args.gains:
+    src = source.from_cli(cli._gains_by_joint(args.gains), "realistic", "slow")
+  else:
+    gf = read(args.gains_file)
+    src = source.Source(kind="file", path=args.gains_file, which=gf.meta.get("format"),
+                        gains={n: list(g) for n, g in zip(gf.tuned_names, gf.gains())},
+                        plant=gf.meta.get("plant", "realistic"), motion=gf.meta.get("motion", "slow"),
+                        robot_file=gf.meta.get("robot_file"), task=gf.meta.get("task", {}).get("name", ""))
+  return dataclasses.replace(src, plant=args.plant or src.plant, motion=args.motion or src.motion)
+
+
+def _simulator(src, robot):
+  from pidtune import cli
+
+  if src.plant == "realistic" or src.motion == "fast":
+    robot.load_drives()  # the realistic plant and the fast motion need the drives file: read it now
+  cli._start_jax()
+  from pidtune.sim.rollout import Simulator
+
+  sim_settings = S.SimSettings(plant=src.plant)
+  sim_settings.validate()
+  return Simulator(sim_settings, arm=robot.load(sim_settings.sim_dt))
+
+
+def _finite(x):
+  """JSON-safe: non-finite floats (an unmeasurable figure) as None."""
+  if isinstance(x, float):
+    return x if math.isfinite(x) else None
+  if isinstance(x, dict):
+    return {k: _finite(v) for k, v in x.items()}
+  if isinstance(x, list):
+    return [_finite(v) for v in x]
+  return x
+
+
+def export(args) -> int:
+  from pidtune import __version__, cli, cliargs, gains as G
+  from pidtune.export import dumps, gainset, gate, source
+  from pidtune.files import check_new_file, write_atomic, write_json
+
+  src = _resolve(args)
+  robot = source.load_robot(src)
+  joints, gains = source.check(src, robot)
+  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)})
+  limits.validate()
+  perturb = cli._perturb(args)
+  if args.gate_targets < 1:
+    raise ValueError(f"--gate-targets must be >= 1, got {args.gate_targets}")
+  if args.gate_plants < 0:
+    raise ValueError(f"--gate-plants must be >= 0, got {args.gate_plants}")
+  if not (math.isfinite(args.gate_settle) and args.gate_settle >= 0):
+    raise ValueError(f"--gate-settle must be a time >= 0 s, got {args.gate_settle}")
+  out = check_new_file(args.out, args.overwrite)
+  report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
+  arm0 = robot.load()
+  base = G.baseline(joints, robot=arm0)
+  meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+          "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": S.SimSettings.ctrl_dt,
+          "source": src.record(), "fallback": G.as_dict(base, joints)}
+  dumps(gainset.from_arm(arm0, dict(zip(joints, gains)), meta), args.format, args.ros_distro,
+        args.controller_name)  # the format's own checks, before the gate's work
+
+  sim = _simulator(src, robot)
+  traj, what = source.heldout(src, sim.arm, S.TrajectorySettings(motion=src.motion, settle_time=args.gate_settle),
+                              sim.sim.ctrl_dt, args.gate_targets)
+  print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
+        file=sys.stderr)
+  rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed)
+  rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=args.gate_settle, format=args.format, out=str(out),
+             forced=bool(args.force and not rep["passed"]))
+  write_json(report, _finite(rep))
+  _print_checks(rep)
+  if not rep["passed"] and not args.force:
+    cliargs.error(f"export refused: the safety gate failed: {rep['failed'][0]}")
+    for line in rep["failed"][1:]:
+      print(f"pidtune: also failed: {line}", file=sys.stderr)
+    print(f"report   {report}\nnothing written to {out} (--force writes it anyway, and says so in it)", file=sys.stderr)
+    return EXIT_REFUSED
+  meta.update(task={"name": src.task, "heldout": what},
+              gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report))
+  write_atomic(out, dumps(gainset.from_arm(sim.arm, dict(zip(joints, gains)), meta), args.format,
+                          args.ros_distro, args.controller_name))
+  verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
+  print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
+  return 0
+
+
+def _print_checks(rep: dict) -> None:
+  print(f"{'figure':<34} {'tuned':>11} {'baseline':>11} {'limit':>11}  ")
+  for c in rep["checks"]:
+    pct = c["unit"] in ("", "of the motion")
+    f = (lambda v: f"{100 * v:.2f} %") if pct else (lambda v: f"{v:.4g}")
+    print(f"{c['figure']:<34} {f(c['value']):>11} {f(c['baseline']):>11} {f(c['limit']):>11}  "
+          f"{'ok' if c['passed'] else 'FAIL'}")
+
+
+def _temp_beside(path: Path) -> Path:
+  fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+  os.close(fd)
+  return Path(tmp)
+
+
+def render(args) -> int:
+  from pidtune import cli, gains as G
+  from pidtune.export import source, video
+  from pidtune.files import check_new_file
+
+  src = _resolve(args, gains_file=True)
+  robot = source.load_robot(src)
+  joints, gains = source.check(src, robot)
+  if not (args.out or args.gif):
+    raise ValueError("give --out FILE.mp4 and/or --gif FILE.gif")
+  for n in ("width", "height"):
+    v = getattr(args, n)
+    if v < 16 or v % 16:
+      raise ValueError(f"--{n} must be a multiple of 16 (the video codec's block), got {v}")
+  if not (args.fps > 0 and args.speed > 0 and args.gif_every >= 1):
+    raise ValueError("--fps and --speed must be > 0, --gif-every >= 1")
+  outs = [check_new_file(p, args.overwrite) for p in (args.out, args.gif) if p]
+  apple = args.apple
+  if apple is not None and src.robot_file is not None:
+    raise ValueError("--apple is for the thesis arm; a task run renders its first target")
+  video.choose_gl()
+  problem = video.gl_problem()
+  if problem:
+    raise ValueError(problem)
+  sim = _simulator(src, robot)
+  from pidtune.sim.trajectory import plan, plan_targets
+
+  ts = S.TrajectorySettings(motion=src.motion)
+  if src.task_file is not None:
+    from pidtune.robots.tasks import load_task
+
+    task = load_task(src.task_file, sim.arm)
+    traj = plan_targets(sim.arm, task.targets[:1], ts, sim.sim.ctrl_dt, holds=task.holds[:1])
+  else:
+    from pidtune.robots.apple_arm import constants as AA
+
+    if apple is None and src.kind == "run":
+      from pidtune.run.config import load_settings
+
+      apple = list(load_settings(src.path).train_apples[0])
+    traj = plan(sim.arm, np.array([apple or list(AA.THESIS_APPLE)]), ts, sim.sim.ctrl_dt)
+  base = G.baseline(joints, robot=sim.arm)
+  # one rollout per gain set, as `pidtune evaluate` runs it (B = 1: the same noise, the same reward)
+  runs = [sim.rollout(g[None], traj, joints, traces=True) for g in (base, gains)]
+  res = types.SimpleNamespace(reward=np.concatenate([r.reward for r in runs]),
+                              crashed=np.concatenate([r.crashed for r in runs]),
+                              traces=types.SimpleNamespace(qpos=np.concatenate([r.traces.qpos for r in runs]),
+                                                           q_cmd=runs[0].traces.q_cmd))
+  n = int(traj.mask[0].sum())
+  arm, idx = sim.arm, [sim.arm.index(j) for j in joints]
+  qpos = res.traces.qpos[:, :n]
+  q_cmd = res.traces.q_cmd[0, :n]
+  ghost = np.repeat(arm.home_qpos[None], n, axis=0)
+  ghost[:, arm.qpos_adr] = q_cmd
+  err = np.abs(q_cmd[None, :, idx] - qpos[..., arm.qpos_adr[idx]])
+  fmt = lambda g: " ".join(f"{j} {g[a][0]:.0f}/{g[a][1]:.2f}/{g[a][2]:.1f}" for a, j in enumerate(joints))
+  labels = ((f"baseline, reward {res.reward[0]:.4f}", fmt(base)), (f"tuned, reward {res.reward[1]:.4f}", fmt(gains)))
+  title = (f"{src.plant} plant, {src.motion} motion, apple {np.round(traj.apples[0], 3).tolist()}; "
+           f"ghost = commanded pose")
+  focus = [traj.apples[0]] if np.all(np.isfinite(traj.apples[0])) else []
+  if arm.robot.site is not None:  # the tool at home
+    import mujoco
+
+    d = mujoco.MjData(arm.model)
+    d.qpos[:] = arm.home_qpos
+    mujoco.mj_kinematics(arm.model, d)
+    focus.append(d.site(arm.robot.site).xpos.copy())
+  frames = video.frames(arm.model, qpos[0], qpos[1], ghost, err[0], err[1], traj.t[:n], joints,
+                        labels, apple=traj.apples[0], fps=args.fps, speed=args.speed,
+                        width=args.width, height=args.height, title=title, focus=focus or None)
+  tmp = {p: _temp_beside(p) for p in outs}
+  mask = os.umask(0)
+  os.umask(mask)
+  try:
+    count = video.write(frames, mp4=str(tmp[outs[0]]) if args.out else None,
+                        gif=str(tmp[outs[-1]]) if args.gif else None, fps=args.fps, gif_every=args.gif_every)
+    for p, t in tmp.items():
+      os.chmod(t, 0o666 & ~mask)  # mkstemp's 0600 would hide the video from other users
+      os.replace(t, p)
+  finally:
+    for t in tmp.values():
+      t.unlink(missing_ok=True)
+  print(json.dumps({"frames": count, "files": [str(p) for p in outs], "baseline_reward": float(res.reward[0]),
+                    "tuned_reward": float(res.reward[1]), "crashed": res.crashed.tolist()}))
+  return 0

@@ -1,0 +1,124 @@
+"""What an exported file holds: every PID-controlled joint's gains, clamps and torque limit, and
+the metadata that says where they come from (robot, plant, task, run, the safety gate's figures,
+the fallback gains). Each format (`ros2_control`, `hebi`, `plain`) writes and reads this one
+object. No JAX here."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+
+from pidtune.files import InputError
+
+#: The comment line that carries the metadata as one JSON object, in every format.
+META_TAG = "pidtune-meta:"
+#: The metadata's own version (a reader refuses a newer one).
+META_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class JointGains:
+  """One joint: pidtune's name, the MJCF name (what a controller calls it), whether it was tuned
+  (else the robot's default gains), Kp, Ki, Kd (SI: Nm/rad, Nm/(rad s), Nm s/rad for hinges), the
+  bound on the integral term (Nm) and the torque limit (Nm) pidtune's PID clips its output to."""
+
+  name: str
+  mjcf: str
+  tuned: bool
+  kp: float
+  ki: float
+  kd: float
+  i_clamp: float
+  torque_limit: float
+
+
+@dataclasses.dataclass(frozen=True)
+class GainFile:
+  robot: str
+  joints: tuple[JointGains, ...]
+  meta: dict = dataclasses.field(default_factory=dict, compare=False)
+
+  @property
+  def tuned_names(self) -> tuple[str, ...]:
+    return tuple(j.name for j in self.joints if j.tuned)
+
+  def gains(self, names=None) -> np.ndarray:
+    """`[J, 3]` (Kp, Ki, Kd) of `names` (default: the tuned joints), in that order."""
+    by = {j.name: j for j in self.joints}
+    names = self.tuned_names if names is None else names
+    missing = [n for n in names if n not in by]
+    if missing:
+      raise InputError(f"the gain file has no joint {missing[0]!r} (it has {', '.join(by)})")
+    return np.array([[by[n].kp, by[n].ki, by[n].kd] for n in names], dtype=np.float64)
+
+
+def from_arm(arm, gains: dict, meta: dict, names=None) -> GainFile:
+  """A `GainFile` of `arm`'s controlled joints (or `names` of them): the joints in `gains`
+  (`{name: [Kp, Ki, Kd]}`) marked tuned, the others at the robot's default gains."""
+  names = arm.names if names is None else tuple(names)
+  joints = []
+  for n in names:
+    a = arm.index(n)
+    g = gains.get(n, arm.default_gains[a])
+    joints.append(JointGains(name=n, mjcf=arm.joint_names[a], tuned=n in gains, kp=float(g[0]),
+                             ki=float(g[1]), kd=float(g[2]), i_clamp=float(arm.i_clamp[a]),
+                             torque_limit=float(arm.torque_limit[a])))
+  meta = {"version": META_VERSION, **meta, "robot": arm.robot.name,
+          "joint_names": {j.name: j.mjcf for j in joints}, "tuned": [j.name for j in joints if j.tuned],
+          "torque_limits": {j.name: j.torque_limit for j in joints}}
+  return GainFile(robot=arm.robot.name, joints=tuple(joints), meta=meta)
+
+
+def meta_line(meta: dict) -> str:
+  """The metadata as one comment-safe line (no `--`, which an XML comment may not hold)."""
+  return f"{META_TAG} " + json.dumps(meta, separators=(",", ":")).replace("--", "-\\u002d")
+
+
+def parse_meta(text: str, path) -> dict:
+  """The metadata of a file's `pidtune-meta:` comment line; {} when it has none."""
+  for line in text.splitlines():
+    s = line.strip().lstrip("#").strip()
+    if s.startswith("<!--"):
+      s = s[4:].strip()
+    if s.startswith(META_TAG):
+      body = s[len(META_TAG):].strip()
+      if body.endswith("-->"):
+        body = body[:-3].strip()
+      try:
+        meta = json.loads(body)
+      except json.JSONDecodeError as err:
+        raise InputError(f"gain file {str(path)!r}: its {META_TAG} line is not valid JSON ({err})") from None
+      if not isinstance(meta, dict):
+        raise InputError(f"gain file {str(path)!r}: its {META_TAG} line is not a JSON object")
+      if meta.get("version", 0) > META_VERSION:
+        raise InputError(f"gain file {str(path)!r} was written by a newer pidtune (metadata version "
+                         f"{meta['version']}; this one reads {META_VERSION})")
+      return meta
+  return {}
+
+
+def summary_lines(gf: GainFile) -> list[str]:
+  """Human-readable header lines (without comment markers) every format starts with."""
+  m = gf.meta
+  gate = m.get("gate", {})
+  src = m.get("source", {})
+  lines = [f"pidtune export of PID gains: robot {gf.robot}, plant {m.get('plant')}, motion {m.get('motion')}, "
+           f"task {m.get('task', {}).get('name', '?')}",
+           f"from {src.get('kind', '?')} {src.get('path', '')} {src.get('which', '')}".rstrip(),
+           f"written {m.get('written', '?')} by pidtune {m.get('pidtune', '?')}"]
+  if gate:
+    verdict = "PASSED" if gate.get("passed") else "FAILED"
+    lines.append(f"safety gate: {verdict} on {gate.get('targets')} held-out motions and "
+                 f"{gate.get('plants')} perturbed plants" + (" -- WRITTEN ANYWAY (--force)" if m.get("forced") else ""))
+    lines += [f"  {c}" for c in gate.get("failed", [])]
+  fb = m.get("fallback", {})
+  if fb:
+    lines.append("fallback (revert to these, the robot's baseline gains): "
+                 + "; ".join(f"{gf.meta['joint_names'].get(n, n)} Kp={g[0]:g} Ki={g[1]:g} Kd={g[2]:g}" for n, g in fb.items()))
+  dt = m.get("ctrl_dt")
+  if dt:
+    lines.append(f"pidtune simulated a {1 / dt:g} Hz PID loop (ctrl_dt {dt:g} s): run the controller at that rate")
+  lines.append("all metadata, machine-readable: the pidtune-meta line")
+  return lines

@@ -1,0 +1,51 @@
+"""The plain gain file, JSON or YAML, for anything that is not ros2_control or HEBI:
+
+    {"format": "pidtune-gains", "robot": ..., "pidtune": {metadata},
+     "joints": {"J1": {"mjcf": "shoulder", "tuned": true, "kp": .., "ki": .., "kd": ..,
+                       "i_clamp": .., "torque_limit": ..}, ...}}
+
+in pidtune's law and units (`pidtune.sim.law`)."""
+
+from __future__ import annotations
+
+import json
+
+import yaml
+
+from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, summary_lines
+from pidtune.files import InputError
+
+_FIELDS = ("mjcf", "tuned", "kp", "ki", "kd", "i_clamp", "torque_limit")
+
+
+def _doc(gf: GainFile, fmt: str) -> dict:
+  return {"format": "pidtune-gains", "robot": gf.robot, "pidtune": {**gf.meta, "format": fmt},
+          "joints": {j.name: {f: getattr(j, f) for f in _FIELDS} for j in gf.joints}}
+
+
+def dump_json(gf: GainFile) -> str:
+  return json.dumps(_doc(gf, "json"), indent=2) + "\n"
+
+
+def dump_yaml(gf: GainFile) -> str:
+  doc = _doc(gf, "yaml")
+  head = "\n".join(f"# {s}" for s in summary_lines(GainFile(gf.robot, gf.joints, doc["pidtune"])))
+  return head + f"\n# {meta_line(doc['pidtune'])}\n" + yaml.safe_dump(doc, sort_keys=False, width=120)
+
+
+def load(text: str, path, fmt: str) -> GainFile:
+  try:
+    doc = json.loads(text) if fmt == "json" else yaml.safe_load(text)
+  except (json.JSONDecodeError, yaml.YAMLError) as err:
+    raise InputError(f"gain file {str(path)!r} is not valid {fmt.upper()} ({str(err).splitlines()[0]})") from None
+  if not isinstance(doc, dict) or doc.get("format") != "pidtune-gains" or not isinstance(doc.get("joints"), dict):
+    raise InputError(f"gain file {str(path)!r}: not a pidtune gain file (no format: pidtune-gains / joints)")
+  meta = doc.get("pidtune") or parse_meta(text, path)
+  joints = []
+  for name, e in doc["joints"].items():
+    try:
+      joints.append(JointGains(name=name, mjcf=str(e["mjcf"]), tuned=bool(e["tuned"]),
+                               **{f: float(e[f]) for f in _FIELDS[2:]}))
+    except (KeyError, TypeError, ValueError):
+      raise InputError(f"gain file {str(path)!r}: joint {name!r} needs {', '.join(_FIELDS)}") from None
+  return GainFile(robot=str(doc.get("robot", "?")), joints=tuple(joints), meta=meta)

@@ -1,0 +1,133 @@
+"""ros2_control's `joint_trajectory_controller` (JTC) parameters file: a `gains:` map per MJCF
+joint name, for the effort command interface.
+
+The JTC's effort law per joint (ros2_controllers, control_toolbox's `Pid`), error e = q* - q:
+
+    u = k_ff v* + k_p e + i_term + k_d (v* - v),   i_term += k_i e dt,   clamps in effort units
+
+pidtune's (`pidtune.sim.law.pid`) is the same law with k_ff = 0: the same sign (commanded minus
+measured), the derivative on the velocity error (what the JTC hands its `Pid` as `error_dot`),
+the integral accumulated as the *term* (Nm) and bounded by `i_clamp`, the output clipped at the
+joint's torque limit. The mapping written here:
+
+    p, i, d            = Kp, Ki, Kd                       (Nm/rad, Nm/(rad s), Nm s/rad)
+    i_clamp_max / _min = +i_clamp / -i_clamp              (Nm, bounds on the integral term)
+    u_clamp_max / _min = +torque limit / -torque limit    (Nm)
+    ff_velocity_scale  = 0                                (pidtune has no velocity feed-forward)
+    antiwindup_strategy = none                            (the clamps above, nothing else)
+
+Where they differ (README, "Export"): the newest control_toolbox `Pid` computes u with the
+integral term of the previous period and then integrates, pidtune integrates first (a one-period
+lag of Ki e dt, below 1e-6 Nm per period for these gains); Humble's JTC (`--ros-distro humble`)
+has one symmetric `i_clamp` and no output clamp (the hardware's effort limit clips instead), and
+its `Pid` lets the accumulated term wind up past the clamp while it clamps only its contribution.
+The gains assume pidtune's PID period (ctrl_dt): the controller_manager's update_rate must match.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import yaml
+
+from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, summary_lines
+from pidtune.files import InputError
+
+DISTROS = ("jazzy", "humble")
+DEFAULT_CONTROLLER = "joint_trajectory_controller"
+
+
+def definition(distro: str) -> dict:
+  """The JTC's parameter names and types for `distro` (`jtc_keys.toml`, with its sources)."""
+  if distro not in DISTROS:
+    raise InputError(f"--ros-distro must be one of {', '.join(DISTROS)}, got {distro!r}")
+  return tomllib.loads((Path(__file__).parent / "jtc_keys.toml").read_text())[distro]
+
+
+def _gains_entry(j: JointGains, distro: str) -> dict:
+  if distro == "humble":
+    return {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp": j.i_clamp, "ff_velocity_scale": 0.0}
+  return {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp_max": j.i_clamp, "i_clamp_min": -j.i_clamp,
+          "u_clamp_max": j.torque_limit, "u_clamp_min": -j.torque_limit, "ff_velocity_scale": 0.0,
+          "antiwindup_strategy": "none"}
+
+
+_TYPES = {"double": float, "string": str, "bool": bool, "string_array": list}
+
+
+def check_params(params: dict, distro: str) -> None:
+  """Every key of a `ros__parameters` block that pidtune writes is one the controller declares,
+  with its type and, where it has one, an allowed value. Raises InputError naming the key."""
+  d = definition(distro)
+  for k, v in params.items():
+    if k == "gains":
+      continue
+    if k not in d["top"]:
+      raise InputError(f"{k!r} is not a {distro} joint_trajectory_controller parameter")
+    _check_value(k, v, d["top"][k], d.get("choices", {}).get(k), distro)
+  for joint, entry in params.get("gains", {}).items():
+    for k, v in entry.items():
+      if k not in d["gains"]:
+        raise InputError(f"gains.{joint}.{k} is not a {distro} joint_trajectory_controller parameter "
+                         f"(it declares {', '.join(d['gains'])})")
+      _check_value(f"gains.{joint}.{k}", v, d["gains"][k], d.get("choices", {}).get(k), distro)
+
+
+def _check_value(key, v, kind, choices, distro) -> None:
+  ok = isinstance(v, _TYPES[kind]) and not (kind == "double" and isinstance(v, bool))
+  if not ok:
+    raise InputError(f"{key} must be a {kind} for the {distro} joint_trajectory_controller, got {v!r}")
+  vals = v if isinstance(v, list) else [v]
+  if choices is not None and any(x not in choices for x in vals):
+    raise InputError(f"{key} = {v!r}: the {distro} joint_trajectory_controller allows {', '.join(choices)}")
+
+
+def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLLER) -> str:
+  """The parameters file's text: a comment header (summary and the metadata line), the
+  controller_manager's block (update_rate: pidtune's PID rate; the controller's type), then
+  `controller: ros__parameters: {joints, command_interfaces, state_interfaces, gains}`."""
+  params = {"joints": [j.mjcf for j in gf.joints], "command_interfaces": ["effort"],
+            "state_interfaces": ["position", "velocity"],
+            "gains": {j.mjcf: _gains_entry(j, distro) for j in gf.joints}}
+  check_params(params, distro)
+  meta = {**gf.meta, "format": "ros2_control", "ros_distro": distro, "controller": controller}
+  head = [f"# {s}" for s in summary_lines(GainFile(gf.robot, gf.joints, meta))]
+  head.insert(1, f"# joint_trajectory_controller parameters, ROS 2 {distro} keys (effort interface)")
+  manager = {"update_rate": int(round(1 / gf.meta["ctrl_dt"])) if gf.meta.get("ctrl_dt") else 500,
+             controller: {"type": definition(distro)["controller_type"]}}
+  body = yaml.safe_dump({"controller_manager": {"ros__parameters": manager}, controller: {"ros__parameters": params}},
+                        sort_keys=False, default_flow_style=False, width=120)
+  return "\n".join(head + [f"# {meta_line(meta)}"]) + "\n" + body
+
+
+def load(text: str, path) -> GainFile:
+  """Reads a parameters file back (the JTC block, by its `gains:` map; joint names mapped through
+  the metadata's `joint_names`)."""
+  try:
+    doc = yaml.safe_load(text)
+  except yaml.YAMLError as err:
+    raise InputError(f"gain file {str(path)!r} is not valid YAML ({str(err).splitlines()[0]})") from None
+  meta = parse_meta(text, path)
+  blocks = [(k, v["ros__parameters"]) for k, v in (doc or {}).items()
+            if isinstance(v, dict) and isinstance(v.get("ros__parameters"), dict)] if isinstance(doc, dict) else []
+  blocks = [(k, p) for k, p in blocks if isinstance(p.get("gains"), dict)]
+  if len(blocks) != 1:
+    raise InputError(f"gain file {str(path)!r}: expected one controller with ros__parameters.gains, "
+                     f"found {len(blocks)}")
+  _, params = blocks[0]
+  distro = meta.get("ros_distro") or ("humble" if any("i_clamp" in e for e in params["gains"].values()) else "jazzy")
+  check_params(params, distro)
+  names = {m: n for n, m in meta.get("joint_names", {}).items()}
+  tuned = set(meta.get("tuned", []))
+  joints = []
+  for mjcf in params.get("joints", list(params["gains"])):
+    e = params["gains"].get(mjcf)
+    if e is None or not all(k in e for k in ("p", "i", "d")):
+      raise InputError(f"gain file {str(path)!r}: joint {mjcf!r} has no p, i, d gains")
+    name = names.get(mjcf, mjcf)
+    clamp = e.get("i_clamp", e.get("i_clamp_max", 0.0))
+    joints.append(JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=float(e["p"]), ki=float(e["i"]),
+                             kd=float(e["d"]), i_clamp=float(clamp),
+                             torque_limit=float(e.get("u_clamp_max", meta.get("torque_limits", {}).get(name, float("inf"))))))
+  return GainFile(robot=meta.get("robot", "?"), joints=tuple(joints), meta=meta)

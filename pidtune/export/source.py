@@ -1,0 +1,113 @@
+"""Where exported gains come from, resolved before any simulation: a run directory (its
+result.json and settings.json), a sweep's best-gains file (`OUT.best.json`, its plant record
+beside it) or gains given on the command line; and the held-out motions the gate runs them on."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from pidtune import gains as G
+from pidtune.files import InputError, read_json
+
+#: The gate's held-out apples for the thesis arm when a run has none of its own: the multi-apple
+#: experiment's test set (`experiments/multi_apple.py` defaults: 100 apples, seed 0 + 1000).
+HELDOUT_APPLES, HELDOUT_SEED = 100, 1000
+
+
+@dataclasses.dataclass(frozen=True)
+class Source:
+  kind: str  # "run", "sweep" or "gains"
+  path: str | None
+  which: str | None
+  gains: dict  # {joint: [Kp, Ki, Kd]} of the tuned joints
+  plant: str
+  motion: str
+  robot_file: str | None = None  # None: the thesis arm
+  task_file: str | None = None
+  test_apples: tuple = ()  # a multi-apple run's own test set
+  task: str = ""  # what the gains were tuned for, in words
+
+  def record(self) -> dict:
+    return {"kind": self.kind, "path": self.path, "which": self.which}
+
+
+def from_run(run_dir, which: str = "policy") -> Source:
+  from pidtune.run.config import load_settings
+  from pidtune.studies.robustness import gains_from_run
+
+  cfg = load_settings(run_dir)
+  _, gains = gains_from_run(run_dir, which)
+  return Source(kind="run", path=str(run_dir), which=which, gains=gains, plant=cfg.sim.plant,
+                motion=cfg.traj.motion, robot_file=cfg.robot, task_file=cfg.task,
+                test_apples=tuple(cfg.test_apples), task=_task_words(cfg))
+
+
+def _task_words(cfg) -> str:
+  if cfg.task is not None:
+    return f"task file {cfg.task}"
+  if len(cfg.train_apples) == 1:
+    return f"{cfg.experiment}: the motion to apple {list(cfg.train_apples[0])} and back"
+  return f"{cfg.experiment}: {len(cfg.train_apples)} training apples, {len(cfg.test_apples)} test apples"
+
+
+def from_sweep(best_json, index: int = 0) -> Source:
+  """Entry `index` of a sweep's `OUT.best.json` (the best gains per apple)."""
+  best = read_json(best_json, "sweep best-gains file")
+  if not isinstance(best, list) or not best:
+    raise InputError(f"sweep best-gains file {str(best_json)!r} holds no entries")
+  if not 0 <= index < len(best):
+    raise InputError(f"--entry {index}: {str(best_json)!r} has entries 0..{len(best) - 1}")
+  e = best[index]
+  if not isinstance(e, dict) or "gains" not in e:
+    raise InputError(f"entry {index} of {str(best_json)!r} has no gains (every row of its apple crashed?)")
+  stem = str(best_json)[:-len(".best.json")] if str(best_json).endswith(".best.json") else str(best_json)
+  rec = Path(stem + ".plant.json")
+  plant = read_json(rec, "sweep plant record") if rec.exists() else {"plant": "ideal", "motion": "slow"}
+  return Source(kind="sweep", path=str(best_json), which=f"entry {index} (apple {e.get('apple')})",
+                gains={j: [float(x) for x in g] for j, g in e["gains"].items()},
+                plant=plant.get("plant", "ideal"), motion=plant.get("motion", "slow"),
+                task=f"the sweep's best gains at apple {e.get('apple')}")
+
+
+def from_cli(given: dict, plant: str, motion: str) -> Source:
+  return Source(kind="gains", path=None, which="--gains", gains={j: list(g) for j, g in given.items()},
+                plant=plant, motion=motion, task="gains given on the command line")
+
+
+def load_robot(src: Source):
+  from pidtune.robots import apple_arm
+  from pidtune.robots.robot import load_robot as load
+
+  return apple_arm.robot() if src.robot_file is None else load(src.robot_file)
+
+
+def check(src: Source, robot) -> tuple[tuple[str, ...], np.ndarray]:
+  """`(joints, gains [J, 3])` of the source, validated against the robot's ranges."""
+  joints = G.check_joints(tuple(src.gains), robot)
+  return joints, G.check_gains(np.array([src.gains[j] for j in joints]), joints, robot)[0]
+
+
+def heldout(src: Source, arm, traj_settings, ctrl_dt: float, n: int):
+  """`(Trajectories, what)`: the gate's held-out motions, at most n of them, and a line saying
+  which: a task's targets, a multi-apple run's test apples, else the thesis arm's multi-apple
+  test set."""
+  from pidtune.sim.trajectory import plan, plan_targets
+
+  if src.task_file is not None:
+    from pidtune.robots.tasks import load_task
+
+    task = load_task(src.task_file, arm)
+    k = min(n, len(task.targets))
+    return (plan_targets(arm, task.targets[:k], traj_settings, ctrl_dt, holds=task.holds[:k]),
+            f"the first {k} targets of task {task.name!r} ({src.task_file})")
+  if src.test_apples:
+    apples, what = np.array(src.test_apples[:n]), f"the run's first {min(n, len(src.test_apples))} test apples"
+  else:
+    from pidtune.run.presets import sample_apples
+
+    apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:n]
+    what = f"the multi-apple test set's first {len(apples)} apples (seed {HELDOUT_SEED})"
+  return plan(arm, apples, traj_settings, ctrl_dt), what
