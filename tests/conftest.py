@@ -3,10 +3,15 @@
 The tests mirror the package (tests/sim, tests/robots, ...); shared constants and helpers live in
 tests/helpers.py, importable from every folder because this file puts tests/ on the path."""
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
+
+# Offscreen OpenGL for the render tests: MuJoCo reads MUJOCO_GL when first imported (as
+# `pidtune render` sets it before importing MuJoCo).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 

@@ -107,14 +107,15 @@ def _resolve(args, gains_file: bool = False):
 
 def _simulator(src, robot):
   from pidtune import cli
+  from pidtune.export import source
 
   if src.plant == "realistic" or src.motion == "fast":
     robot.load_drives()  # the realistic plant and the fast motion need the drives file: read it now
+  sim_settings = source.sim_settings(src)
+  sim_settings.validate()
   cli._start_jax()
   from pidtune.sim.rollout import Simulator
 
-  sim_settings = S.SimSettings(plant=src.plant)
-  sim_settings.validate()
   return Simulator(sim_settings, arm=robot.load(sim_settings.sim_dt))
 
 
@@ -148,16 +149,17 @@ def export(args) -> int:
     raise ValueError(f"--gate-settle must be a time >= 0 s, got {args.gate_settle}")
   out = check_new_file(args.out, args.overwrite)
   report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
-  arm0 = robot.load()
-  base = G.baseline(joints, robot=arm0)
+  arm0 = robot.load(source.sim_settings(src).sim_dt)
+  base = G.baseline(joints, source.sim_settings(src).pid, robot=arm0)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-          "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": S.SimSettings.ctrl_dt,
+          "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion,
+          "ctrl_dt": source.sim_settings(src).ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
-  dumps(gainset.from_arm(arm0, dict(zip(joints, gains)), meta), args.format, args.ros_distro,
+  dumps(gainset.from_arm(arm0, dict(zip(joints, gains)), meta, source.sim_settings(src).pid), args.format, args.ros_distro,
         args.controller_name)  # the format's own checks, before the gate's work
 
   sim = _simulator(src, robot)
-  traj, what = source.heldout(src, sim.arm, S.TrajectorySettings(motion=src.motion, settle_time=args.gate_settle),
+  traj, what = source.heldout(src, sim.arm, source.traj_settings(src, settle_time=args.gate_settle),
                               sim.sim.ctrl_dt, args.gate_targets)
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
         file=sys.stderr)
@@ -174,7 +176,7 @@ def export(args) -> int:
     return EXIT_REFUSED
   meta.update(task={"name": src.task, "heldout": what},
               gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report))
-  write_atomic(out, dumps(gainset.from_arm(sim.arm, dict(zip(joints, gains)), meta), args.format,
+  write_atomic(out, dumps(gainset.from_arm(sim.arm, dict(zip(joints, gains)), meta, sim.sim.pid), args.format,
                           args.ros_distro, args.controller_name))
   verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
   print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
@@ -223,7 +225,7 @@ def render(args) -> int:
   sim = _simulator(src, robot)
   from pidtune.sim.trajectory import plan, plan_targets
 
-  ts = S.TrajectorySettings(motion=src.motion)
+  ts = source.traj_settings(src)
   if src.task_file is not None:
     from pidtune.robots.tasks import load_task
 
@@ -237,7 +239,7 @@ def render(args) -> int:
 
       apple = list(load_settings(src.path).train_apples[0])
     traj = plan(sim.arm, np.array([apple or list(AA.THESIS_APPLE)]), ts, sim.sim.ctrl_dt)
-  base = G.baseline(joints, robot=sim.arm)
+  base = G.baseline(joints, sim.sim.pid, robot=sim.arm)
   # one rollout per gain set, as `pidtune evaluate` runs it (B = 1: the same noise, the same reward)
   runs = [sim.rollout(g[None], traj, joints, traces=True) for g in (base, gains)]
   res = types.SimpleNamespace(reward=np.concatenate([r.reward for r in runs]),

@@ -54,16 +54,19 @@ class GainFile:
     return np.array([[by[n].kp, by[n].ki, by[n].kd] for n in names], dtype=np.float64)
 
 
-def from_arm(arm, gains: dict, meta: dict, names=None) -> GainFile:
-  """A `GainFile` of `arm`'s controlled joints (or `names` of them): the joints in `gains`
-  (`{name: [Kp, Ki, Kd]}`) marked tuned, the others at the robot's default gains."""
-  names = arm.names if names is None else tuple(names)
+def from_arm(arm, gains: dict, meta: dict, pid=None) -> GainFile:
+  """A `GainFile` of all `arm`'s controlled joints: the joints in `gains` (`{name: [Kp, Ki, Kd]}`)
+  marked tuned, the others at the default gains the simulation used (the robot's, with `pid`'s
+  overrides, a `PIDDefaults`); the integral clamps likewise."""
+  from pidtune import settings as S
+
+  pid = S.PIDDefaults() if pid is None else pid
+  defaults, clamps = pid.gain_array(arm), pid.clamp_array(arm)
   joints = []
-  for n in names:
-    a = arm.index(n)
-    g = gains.get(n, arm.default_gains[a])
+  for a, n in enumerate(arm.names):
+    g = gains.get(n, defaults[a])
     joints.append(JointGains(name=n, mjcf=arm.joint_names[a], tuned=n in gains, kp=float(g[0]),
-                             ki=float(g[1]), kd=float(g[2]), i_clamp=float(arm.i_clamp[a]),
+                             ki=float(g[1]), kd=float(g[2]), i_clamp=float(clamps[a]),
                              torque_limit=float(arm.torque_limit[a])))
   meta = {"version": META_VERSION, **meta, "robot": arm.robot.name,
           "joint_names": {j.name: j.mjcf for j in joints}, "tuned": [j.name for j in joints if j.tuned],

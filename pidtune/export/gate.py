@@ -72,13 +72,17 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int) -> dict:
     i = int(np.argmax(x[:, a]))
     return float(x[i, a]), i
 
+  import mujoco
+
   per_joint = {}
   for a, j in enumerate(joints):
+    jid = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_JOINT, arm.joint_names[idx[a]])
+    unit = "m" if arm.model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
     pk, ipk = largest(peak, a)
     st, ist = largest(res.saturation, a)
     ov, iov = largest(np.where(ok, over, -np.inf), a)
     fe, ife = largest(np.where(ok, fin, -np.inf), a)
-    per_joint[j] = {"peak_torque": pk, "peak_torque_nm": float(res.peak_torque[ipk, a]), "peak_torque_at": ipk,
+    per_joint[j] = {"unit": unit, "peak_torque": pk, "peak_torque_nm": float(res.peak_torque[ipk, a]), "peak_torque_at": ipk,
                     "saturation": st, "saturation_at": ist, "overshoot": ov, "overshoot_at": iov,
                     "final_error": fe, "final_error_at": ife}
   iw = int(np.argmin(reward))
@@ -110,9 +114,9 @@ def _checks(t: dict, b: dict, limits: S.GateLimits, n_nominal: int) -> list[dict
                   f["peak_torque_at"], fb["peak_torque"]),
             check(f"{j} time at the torque bound", "--max-saturation", f["saturation"], limits.max_saturation,
                   "of the motion", f["saturation_at"], fb["saturation"]),
-            check(f"{j} overshoot", "--max-overshoot", f["overshoot"], limits.max_overshoot, "rad or m",
+            check(f"{j} overshoot", "--max-overshoot", f["overshoot"], limits.max_overshoot, f["unit"],
                   f["overshoot_at"], fb["overshoot"]),
-            check(f"{j} final error", "--max-final-error", f["final_error"], limits.max_final_error, "rad or m",
+            check(f"{j} final error", "--max-final-error", f["final_error"], limits.max_final_error, f["unit"],
                   f["final_error_at"], fb["final_error"])]
   for c in out:  # a figure nobody could measure (every rollout crashed) fails
     if not np.isfinite(c["value"]):

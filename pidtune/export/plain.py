@@ -24,7 +24,10 @@ def _doc(gf: GainFile, fmt: str) -> dict:
 
 
 def dump_json(gf: GainFile) -> str:
-  return json.dumps(_doc(gf, "json"), indent=2) + "\n"
+  """JSON has no comments: the summary lines go in as `summary`, before the gains."""
+  doc = _doc(gf, "json")
+  doc = {"format": doc["format"], "summary": summary_lines(GainFile(gf.robot, gf.joints, doc["pidtune"])), **doc}
+  return json.dumps(doc, indent=2) + "\n"
 
 
 def dump_yaml(gf: GainFile) -> str:

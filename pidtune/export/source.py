@@ -29,6 +29,8 @@ class Source:
   task_file: str | None = None
   test_apples: tuple = ()  # a multi-apple run's own test set
   task: str = ""  # what the gains were tuned for, in words
+  traj: object = None  # the run's TrajectorySettings (its motion limits); None: the defaults
+  sim: object = None  # the run's SimSettings; None: the defaults
 
   def record(self) -> dict:
     return {"kind": self.kind, "path": self.path, "which": self.which}
@@ -38,11 +40,15 @@ def from_run(run_dir, which: str = "policy") -> Source:
   from pidtune.run.config import load_settings
   from pidtune.studies.robustness import gains_from_run
 
-  cfg = load_settings(run_dir)
+  try:
+    cfg = load_settings(run_dir)
+  except InputError as err:  # its words are a resume's
+    raise InputError(str(err).replace("cannot resume: ", "").replace("cannot resume ", "run ")) from None
   _, gains = gains_from_run(run_dir, which)
   return Source(kind="run", path=str(run_dir), which=which, gains=gains, plant=cfg.sim.plant,
                 motion=cfg.traj.motion, robot_file=cfg.robot, task_file=cfg.task,
-                test_apples=tuple(cfg.test_apples), task=_task_words(cfg))
+                test_apples=tuple(cfg.test_apples), task=_task_words(cfg), traj=cfg.traj,
+                sim=cfg.sim)
 
 
 def _task_words(cfg) -> str:
@@ -90,7 +96,21 @@ def check(src: Source, robot) -> tuple[tuple[str, ...], np.ndarray]:
   return joints, G.check_gains(np.array([src.gains[j] for j in joints]), joints, robot)[0]
 
 
-def heldout(src: Source, arm, traj_settings, ctrl_dt: float, n: int):
+def traj_settings(src: Source, **changes):
+  """The source's motion settings (a run's own limits and hold) with `src.motion` and `changes`."""
+  from pidtune import settings as S
+
+  return dataclasses.replace(src.traj or S.TrajectorySettings(), motion=src.motion, **changes)
+
+
+def sim_settings(src: Source):
+  """The source's simulator settings (a run's own periods, crash test, PID overrides) on `src.plant`."""
+  from pidtune import settings as S
+
+  return dataclasses.replace(src.sim or S.SimSettings(), plant=src.plant)
+
+
+def heldout(src: Source, arm, ts, ctrl_dt: float, n: int):
   """`(Trajectories, what)`: the gate's held-out motions, at most n of them, and a line saying
   which: a task's targets, a multi-apple run's test apples, else the thesis arm's multi-apple
   test set."""
@@ -101,7 +121,7 @@ def heldout(src: Source, arm, traj_settings, ctrl_dt: float, n: int):
 
     task = load_task(src.task_file, arm)
     k = min(n, len(task.targets))
-    return (plan_targets(arm, task.targets[:k], traj_settings, ctrl_dt, holds=task.holds[:k]),
+    return (plan_targets(arm, task.targets[:k], ts, ctrl_dt, holds=task.holds[:k]),
             f"the first {k} targets of task {task.name!r} ({src.task_file})")
   if src.test_apples:
     apples, what = np.array(src.test_apples[:n]), f"the run's first {min(n, len(src.test_apples))} test apples"
@@ -110,4 +130,4 @@ def heldout(src: Source, arm, traj_settings, ctrl_dt: float, n: int):
 
     apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:n]
     what = f"the multi-apple test set's first {len(apples)} apples (seed {HELDOUT_SEED})"
-  return plan(arm, apples, traj_settings, ctrl_dt), what
+  return plan(arm, apples, ts, ctrl_dt), what

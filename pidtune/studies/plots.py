@@ -33,6 +33,7 @@ def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title:
   ax.legend(loc="upper right", fontsize=8)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
+  return fig
 
 
 def gains_over_steps(path: Path, step, gains, crashed, joint: str, low, high):
@@ -46,6 +47,7 @@ def gains_over_steps(path: Path, step, gains, crashed, joint: str, low, high):
            title=f"{joint} {S.GAIN_NAMES[k]}")
   fig.tight_layout()
   fig.savefig(path, dpi=110)
+  return fig
 
 
 def robust_limits(values, lo: float = 5, hi: float = 95) -> tuple[float, float]:
@@ -81,6 +83,7 @@ def gains_vs_reward(path: Path, gains, reward, crashed, joint: str):
     fig.colorbar(sc, ax=list(axes), label="-reward = integral |e| dt, lower is better\n(5-95 % colour range)",
                  extend="both")
   fig.savefig(path, dpi=110)
+  return fig
 
 
 def reward_over_apples(path: Path, apples, baseline, policy, title: str):
@@ -93,6 +96,7 @@ def reward_over_apples(path: Path, apples, baseline, policy, title: str):
     ax.set(xlabel="x (m)", ylabel="y (m)", title=f"{title}: {name}, mean {r.mean():.4f}")
   fig.colorbar(sc, ax=axes, label="reward")
   fig.savefig(path, dpi=110)
+  return fig
 
 
 def _axis(values: np.ndarray, bins: int = 25):
@@ -150,6 +154,7 @@ def sweep_heatmap(path: Path, gains, reward, crashed, names, ix, iy, title: str)
   ax.set(xlabel=names[ix], ylabel=names[iy], title=title)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
+  return fig
 
 
 def sweep_reward_vs_gain(path: Path, gains, reward, crashed, names, title: str):
@@ -167,3 +172,4 @@ def sweep_reward_vs_gain(path: Path, gains, reward, crashed, names, title: str):
   fig.suptitle(title)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
+  return fig

@@ -1,0 +1,99 @@
+"""`pidtune export` end to end (in process, small gates): each format written after the gate,
+read back, and `pidtune evaluate --gains-file` giving the very reward of the gains it came from;
+the gate refusing J2 Kd at its maximum with its report (exit 1, nothing written) and `--force`
+writing it with the refusal in its header; and every input checked before any work."""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from pidtune import cli
+from pidtune.export import gainset, read
+from pidtune.files import write_json
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from helpers import config  # noqa: E402
+
+GATE = ["--gate-targets", "2", "--gate-plants", "2"]
+J1 = [600.0, 0.5, 30.0]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+  """A finished single-apple run as export reads it (settings.json, result.json): the tiny test
+  run's settings (ideal plant, J1, a 1 s motion), its recommendation J1 = 600/0.5/30."""
+  d = tmp_path_factory.mktemp("run")
+  write_json(d / "settings.json", {**config().to_json(), "environment": {}})
+  write_json(d / "result.json", {"policy": {"gains": {"J1": J1}}, "best_sample": {"gains": {"J1": J1}}})
+  return d
+
+
+def _evaluate(capsys, *flags) -> dict:
+  assert cli.main(["evaluate", "--json", "--plant", "ideal", "--apple", "0.2,0.6,0.5", *flags]) == 0
+  return json.loads(capsys.readouterr().out)
+
+
+@pytest.mark.parametrize("fmt, suffix, extra", [("ros2", ".yaml", []), ("ros2", ".yaml", ["--ros-distro", "humble"]),
+                                                ("hebi", ".xml", []), ("json", ".json", []), ("yaml", ".yml", [])])
+def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, fmt, suffix, extra, tmp_path, capsys):
+  out = tmp_path / f"gains{suffix}"
+  assert cli.main(["export", "--run", str(run_dir), "--format", fmt, "--out", str(out), *GATE, *extra]) == 0
+  assert "gate     PASSED" in capsys.readouterr().out
+  gf = read(out)
+  assert gf.gains().tolist() == [J1] and gf.tuned_names == ("J1",)
+  meta = gf.meta
+  assert meta["gate"]["passed"] and not meta["forced"] and meta["source"] == {"kind": "run", "path": str(run_dir),
+                                                                                "which": "policy"}
+  assert meta["plant"] == "ideal" and meta["fallback"] == {"J1": [15.0, 0.0, 1.0]}
+  report = json.loads(Path(f"{out}.gate.json").read_text())
+  assert report["passed"] and report["targets"] == 2 and report["plants"] == 2
+  from_file = _evaluate(capsys, "--gains-file", str(out))
+  direct = _evaluate(capsys, "--gains", "J1=" + ",".join(repr(x) for x in J1))
+  assert from_file == direct  # the same reward, error and gains, bit for bit
+
+
+def test_the_gate_refuses_j2_kd_at_its_maximum_with_its_report(tmp_path, capsys):
+  out = tmp_path / "bad.yaml"
+  flags = ["export", "--gains", "J2=30,0,100", "--plant", "ideal", "--format", "ros2", "--out", str(out), *GATE]
+  assert cli.main(flags) == 1
+  errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("pidtune: error")]
+  assert len(errors) == 1 and errors[0].startswith("pidtune: error: export refused: the safety gate failed: ")
+  assert not out.exists()
+  report = json.loads(Path(f"{out}.gate.json").read_text())
+  failed = {c["figure"] for c in report["checks"] if not c["passed"]}
+  assert not report["passed"] and "J2 time at the torque bound" in failed
+  sat = next(c for c in report["checks"] if c["figure"] == "J2 time at the torque bound")
+  assert sat["value"] > 0.1 and sat["baseline"] == 0.0  # the baseline's J2 (Kd 1) never saturates
+
+  assert cli.main(flags + ["--force", "--overwrite"]) == 0  # written anyway, and saying so
+  text = out.read_text()
+  assert "safety gate: FAILED" in text and "WRITTEN ANYWAY (--force)" in text
+  meta = gainset.parse_meta(text, out)
+  assert meta["forced"] and not meta["gate"]["passed"] and meta["gate"]["failed"]
+  assert read(out).gains().tolist() == [[30.0, 0.0, 100.0]]
+
+
+@pytest.mark.parametrize("flags, match", [
+    (["--gains", "J1=1,0,0", "--run", "x"], "give exactly one of"),
+    (["--gains", "J1=1,0,0", "--max-saturation", "2"], "max_crash_rate and max_saturation are fractions"),
+    (["--gains", "J1=1,0,0", "--gate-plants", "-1"], "--gate-plants must be >= 0"),
+    (["--gains", "J1=5000,0,0"], "allowed range"),
+    (["--run", "/nonexistent/run"], "no such directory"),
+    (["--sweep-best", "/nonexistent.best.json"], "does not exist"),
+])
+def test_bad_input_is_one_line_before_any_work(flags, match, tmp_path, capsys):
+  out = tmp_path / "g.yaml"
+  assert cli.main(["export", "--format", "ros2", "--out", str(out), *flags]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 1 and match in err[0], err
+  assert not out.exists() and not Path(f"{out}.gate.json").exists()
+
+
+def test_an_existing_file_is_refused_before_the_gate(tmp_path, capsys):
+  out = tmp_path / "g.yaml"
+  out.write_text("mine")
+  assert cli.main(["export", "--gains", "J1=1,0,0", "--format", "ros2", "--out", str(out)]) == 2
+  assert "already exists" in capsys.readouterr().err and out.read_text() == "mine"
+  assert not Path(f"{out}.gate.json").exists()

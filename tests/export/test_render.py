@@ -1,0 +1,61 @@
+"""`pidtune render` headless: small frames of the arm that are not blank, the ghost drawn where
+the commanded pose differs, and the MP4 and GIF written and readable. Skipped, saying why, where
+no offscreen OpenGL (EGL or OSMesa) exists."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pidtune import cli
+from pidtune.export import video
+
+pytestmark = pytest.mark.skipif(video.gl_problem() is not None, reason=str(video.gl_problem()))
+
+
+@pytest.fixture(scope="module")
+def arm():
+  from pidtune.robots import apple_arm
+
+  return apple_arm.robot().load()
+
+
+def test_a_frame_shows_the_arm_and_its_ghost(arm):
+  panel = video.Panel(arm.model, 96, 64, apple=np.array([0.0, 0.625, 0.5]))
+  try:
+    home = arm.home_qpos.copy()
+    plain = panel.render(home, home)
+    moved = home.copy()
+    moved[arm.qpos_adr[arm.index("J1")]] += 0.6
+    ghosted = panel.render(home, moved)
+  finally:
+    panel.close()
+  assert plain.shape == (64, 96, 3) and plain.dtype == np.uint8
+  assert plain.std() > 10 and len(np.unique(plain.reshape(-1, 3), axis=0)) > 20  # not a blank frame
+  changed = np.any(plain != ghosted, axis=-1).mean()
+  assert 0.001 < changed < 0.5  # the ghost of the moved shoulder shows, the scene stays
+
+
+def test_render_writes_a_video_and_a_gif(tmp_path, capsys):
+  import imageio.v3 as iio
+
+  mp4, gif = tmp_path / "m.mp4", tmp_path / "m.gif"
+  assert cli.main(["render", "--gains", "J1=600,0.5,30", "--plant", "ideal", "--out", str(mp4), "--gif", str(gif),
+                   "--width", "64", "--height", "48", "--fps", "2", "--gif-every", "1"]) == 0
+  out = json.loads(capsys.readouterr().out)
+  frames = iio.imread(gif, index=None)
+  assert out["frames"] == len(frames) >= 10  # a 5.5 s motion at 2 frames per second
+  assert frames.shape[1:3] == (48 + 144, 128)  # two panels side by side, the error strip under them
+  assert all(f.std() > 10 for f in frames)
+  assert out["tuned_reward"] > out["baseline_reward"]
+  import imageio.v2 as iio2
+
+  with iio2.get_reader(mp4) as reader:  # ffmpeg (imageio-ffmpeg) decodes what it encoded
+    assert reader.count_frames() == out["frames"]
+    assert reader.get_data(0).std() > 10
+
+
+def test_render_refuses_an_odd_size_before_any_work(tmp_path, capsys):
+  assert cli.main(["render", "--gains", "J1=600,0.5,30", "--gif", str(tmp_path / "m.gif"), "--width", "50"]) == 2
+  assert "multiple of 16" in capsys.readouterr().err
+  assert not (tmp_path / "m.gif").exists()
