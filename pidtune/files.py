@@ -20,6 +20,7 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
   mode = "wb" if isinstance(data, bytes) else "w"
   fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
   try:
+    os.fchmod(fd, 0o666 & ~current_umask())  # what open() would give, not mkstemp's private 0600
     with os.fdopen(fd, mode) as f:
       f.write(data)
       f.flush()
@@ -29,6 +30,13 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     Path(tmp).unlink(missing_ok=True)
     raise
   return path
+
+
+def current_umask() -> int:
+  """The process's umask (read by setting it and putting it back)."""
+  mask = os.umask(0o022)
+  os.umask(mask)
+  return mask
 
 
 def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:

@@ -184,11 +184,13 @@ def export(args) -> int:
 
 
 def _print_checks(rep: dict) -> None:
-  print(f"{'figure':<34} {'tuned':>11} {'baseline':>11} {'limit':>11}  ")
+  """The gate's table: each figure over all rollouts, over the nominal plant's alone, the
+  baseline's (all rollouts) and the limit."""
+  print(f"{'figure':<32} {'tuned':>10} {'(nominal)':>10} {'baseline':>10} {'limit':>10}")
   for c in rep["checks"]:
     pct = c["unit"] in ("", "of the motion")
     f = (lambda v: f"{100 * v:.2f} %") if pct else (lambda v: f"{v:.4g}")
-    print(f"{c['figure']:<34} {f(c['value']):>11} {f(c['baseline']):>11} {f(c['limit']):>11}  "
+    print(f"{c['figure']:<32} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} {f(c['limit']):>10}  "
           f"{'ok' if c['passed'] else 'FAIL'}")
 
 
@@ -268,9 +270,10 @@ def render(args) -> int:
   frames = video.frames(arm.model, qpos[0], qpos[1], ghost, err[0], err[1], traj.t[:n], joints,
                         labels, apple=traj.apples[0], fps=args.fps, speed=args.speed,
                         width=args.width, height=args.height, title=title, focus=focus or None)
+  from pidtune.files import current_umask
+
   tmp = {p: _temp_beside(p) for p in outs}
-  mask = os.umask(0)
-  os.umask(mask)
+  mask = current_umask()
   try:
     count = video.write(frames, mp4=str(tmp[outs[0]]) if args.out else None,
                         gif=str(tmp[outs[-1]]) if args.gif else None, fps=args.fps, gif_every=args.gif_every)

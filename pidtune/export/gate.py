@@ -72,6 +72,9 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int) -> dict:
     i = int(np.argmax(x[:, a]))
     return float(x[i, a]), i
 
+  def nominal(x, a):  # the same figure over the held-out motions on the nominal plant alone
+    return float(np.max(x[:n_nominal, a]))
+
   import mujoco
 
   per_joint = {}
@@ -84,12 +87,16 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int) -> dict:
     fe, ife = largest(np.where(ok, fin, -np.inf), a)
     per_joint[j] = {"unit": unit, "peak_torque": pk, "peak_torque_nm": float(res.peak_torque[ipk, a]), "peak_torque_at": ipk,
                     "saturation": st, "saturation_at": ist, "overshoot": ov, "overshoot_at": iov,
-                    "final_error": fe, "final_error_at": ife}
+                    "final_error": fe, "final_error_at": ife,
+                    "nominal": {"peak_torque": nominal(peak, a), "saturation": nominal(res.saturation, a),
+                                "overshoot": nominal(np.where(ok, over, -np.inf), a),
+                                "final_error": nominal(np.where(ok, fin, -np.inf), a)}}
   iw = int(np.argmin(reward))
   return {"gains": {j: [float(x) for x in gg] for j, gg in zip(joints, np.asarray(gains))},
           "rollouts": int(len(reward)), "crash_rate": float(crashed.mean()), "crashes": int(crashed.sum()),
           "crashed_at": np.flatnonzero(crashed).tolist()[:20], "worst_reward": float(reward[iw]), "worst_at": iw,
           "median_reward": float(np.median(reward)), "nominal_median_reward": float(np.median(reward[:n_nominal])),
+          "nominal": {"crash_rate": float(crashed[:n_nominal].mean()), "worst_reward": float(reward[:n_nominal].min())},
           "joints": per_joint, "rewards": reward.tolist()}
 
 
@@ -99,25 +106,29 @@ def _where(i: int, n_nominal: int) -> str:
 
 def _checks(t: dict, b: dict, limits: S.GateLimits, n_nominal: int) -> list[dict]:
   """Each limit against the tuned set's figure `t` (the baseline's `b` beside it)."""
-  def check(name, flag, value, limit, unit, at, base):
+  def check(name, flag, value, limit, unit, at, base, nominal):
     return {"figure": name, "flag": flag, "value": value, "limit": limit, "unit": unit,
-            "passed": bool(value <= limit), "where": None if at is None else _where(at, n_nominal), "baseline": base}
+            "passed": bool(value <= limit), "where": None if at is None or value <= 0 else _where(at, n_nominal),
+            "baseline": base, "nominal": nominal}
 
-  worst_ratio = (-t["worst_reward"]) / max(-b["worst_reward"], 1e-12)
+  def ratio(worst, base):
+    return (-worst) / max(-base, 1e-12)
+
   out = [check("crash rate", "--max-crash-rate", t["crash_rate"], limits.max_crash_rate, "",
-               t["crashed_at"][0] if t["crashed_at"] else None, b["crash_rate"]),
-         check("worst error / baseline's worst", "--worst-error-ratio", worst_ratio, limits.worst_error_ratio, "x",
-               t["worst_at"], 1.0)]
+               t["crashed_at"][0] if t["crashed_at"] else None, b["crash_rate"], t["nominal"]["crash_rate"]),
+         check("worst error / baseline's worst", "--worst-error-ratio", ratio(t["worst_reward"], b["worst_reward"]),
+               limits.worst_error_ratio, "x", t["worst_at"], 1.0,
+               ratio(t["nominal"]["worst_reward"], b["nominal"]["worst_reward"]))]
   for j, f in t["joints"].items():
-    fb = b["joints"][j]
+    fb, fn = b["joints"][j], f["nominal"]
     out += [check(f"{j} peak torque / limit", "--max-peak-torque", f["peak_torque"], limits.max_peak_torque, "x",
-                  f["peak_torque_at"], fb["peak_torque"]),
+                  f["peak_torque_at"], fb["peak_torque"], fn["peak_torque"]),
             check(f"{j} time at the torque bound", "--max-saturation", f["saturation"], limits.max_saturation,
-                  "of the motion", f["saturation_at"], fb["saturation"]),
+                  "of the motion", f["saturation_at"], fb["saturation"], fn["saturation"]),
             check(f"{j} overshoot", "--max-overshoot", f["overshoot"], limits.max_overshoot, f["unit"],
-                  f["overshoot_at"], fb["overshoot"]),
+                  f["overshoot_at"], fb["overshoot"], fn["overshoot"]),
             check(f"{j} final error", "--max-final-error", f["final_error"], limits.max_final_error, f["unit"],
-                  f["final_error_at"], fb["final_error"])]
+                  f["final_error_at"], fb["final_error"], fn["final_error"])]
   for c in out:  # a figure nobody could measure (every rollout crashed) fails
     if not np.isfinite(c["value"]):
       c["passed"] = False
@@ -165,5 +176,6 @@ def summary(rep: dict) -> dict:
   return {"passed": rep["passed"], "failed": rep["failed"], "targets": rep["targets"], "plants": rep["plants"],
           "seed": rep["seed"], "limits": rep["limits"],
           "figures": {k: t[k] for k in ("crash_rate", "worst_reward", "median_reward", "nominal_median_reward")}
-          | {"joints": {j: {k: v for k, v in f.items() if not k.endswith("_at")} for j, f in t["joints"].items()}},
+          | {"joints": {j: {k: v for k, v in f.items() if not k.endswith("_at") and k != "nominal"}
+                        for j, f in t["joints"].items()}},
           "baseline_worst_reward": rep["baseline"]["worst_reward"]}

@@ -1,0 +1,100 @@
+# pidtune export of PID gains: robot apple_arm, plant realistic, motion slow, task single_apple-both: the motion to apple [0.0, 0.625, 0.5] and back
+# joint_trajectory_controller parameters, ROS 2 jazzy keys (effort interface)
+# from run runs/randomized policy
+# written 2026-12-15T05:10:43+00:00 by pidtune 0.1.0
+# safety gate: PASSED on 100 held-out motions and 64 perturbed plants
+# fallback (revert to these, the robot's baseline gains): shoulder Kp=15 Ki=0 Kd=1; elbow Kp=30 Ki=0 Kd=1
+# pidtune simulated a 500 Hz PID loop (ctrl_dt 0.002 s): run the controller at that rate
+# all metadata, machine-readable: the pidtune-meta line
+# pidtune-meta: {"version":1,"pidtune":"0.1.0","written":"2026-12-15T05:10:43+00:00","robot_file":null,"plant":"realistic","motion":"slow","ctrl_dt":0.002,"source":{"kind":"run","path":"runs/randomized","which":"policy"},"fallback":{"J1":[15.0,0.0,1.0],"J2":[30.0,0.0,1.0]},"task":{"name":"single_apple-both: the motion to apple [0.0, 0.625, 0.5] and back","heldout":"the multi-apple test set's first 100 apples (seed 1000)"},"gate":{"passed":true,"failed":[],"targets":100,"plants":64,"seed":0,"limits":{"max_crash_rate":0.0,"worst_error_ratio":1.0,"max_peak_torque":1.0,"max_saturation":0.1,"max_overshoot":0.01,"max_final_error":0.01},"figures":{"crash_rate":0.0,"worst_reward":-0.02030075155198574,"median_reward":-0.008825768250972033,"nominal_median_reward":-0.007560402387753129,"joints":{"J1":{"unit":"rad","peak_torque":0.788719654083252,"peak_torque_nm":12.619514465332031,"saturation":0.005079175345599651,"overshoot":0.004107952117919922,"final_error":0.0004150271415710449},"J2":{"unit":"rad","peak_torque":0.4324794080522325,"peak_torque_nm":3.8923146724700928,"saturation":0.0,"overshoot":0.009847283363342285,"final_error":0.00045311450958251953}}},"baseline_worst_reward":-0.5189240574836731},"forced":false,"report":"docs/export/randomized_run.ros2.yaml.gate.json","robot":"apple_arm","joint_names":{"rail":"rail","J1":"shoulder","J2":"elbow","wrist":"wrist","gripper_roll":"gripper_roll","finger_left":"finger_left","finger_right":"finger_right"},"tuned":["J1","J2"],"torque_limits":{"rail":100.0,"J1":16.0,"J2":9.0,"wrist":4.1,"gripper_roll":4.1,"finger_left":0.52,"finger_right":0.52},"format":"ros2_control","ros_distro":"jazzy","controller":"joint_trajectory_controller"}
+controller_manager:
+  ros__parameters:
+    update_rate: 500
+    joint_trajectory_controller:
+      type: joint_trajectory_controller/JointTrajectoryController
+joint_trajectory_controller:
+  ros__parameters:
+    joints:
+    - rail
+    - shoulder
+    - elbow
+    - wrist
+    - gripper_roll
+    - finger_left
+    - finger_right
+    command_interfaces:
+    - effort
+    state_interfaces:
+    - position
+    - velocity
+    gains:
+      rail:
+        p: 4000.0
+        i: 4000.0
+        d: 300.0
+        i_clamp_max: 60.0
+        i_clamp_min: -60.0
+        u_clamp_max: 100.0
+        u_clamp_min: -100.0
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      shoulder:
+        p: 501.7005920410156
+        i: 0.21272821724414825
+        d: 38.769779205322266
+        i_clamp_max: 2.0
+        i_clamp_min: -2.0
+        u_clamp_max: 16.0
+        u_clamp_min: -16.0
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      elbow:
+        p: 243.88636779785156
+        i: 0.8031120300292969
+        d: 3.472008228302002
+        i_clamp_max: 2.0
+        i_clamp_min: -2.0
+        u_clamp_max: 9.0
+        u_clamp_min: -9.0
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      wrist:
+        p: 20.0
+        i: 0.5
+        d: 0.2
+        i_clamp_max: 1.0
+        i_clamp_min: -1.0
+        u_clamp_max: 4.1
+        u_clamp_min: -4.1
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      gripper_roll:
+        p: 10.0
+        i: 0.5
+        d: 0.1
+        i_clamp_max: 1.0
+        i_clamp_min: -1.0
+        u_clamp_max: 4.1
+        u_clamp_min: -4.1
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      finger_left:
+        p: 2.0
+        i: 0.0
+        d: 0.02
+        i_clamp_max: 0.1
+        i_clamp_min: -0.1
+        u_clamp_max: 0.52
+        u_clamp_min: -0.52
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
+      finger_right:
+        p: 2.0
+        i: 0.0
+        d: 0.02
+        i_clamp_max: 0.1
+        i_clamp_min: -0.1
+        u_clamp_max: 0.52
+        u_clamp_min: -0.52
+        ff_velocity_scale: 0.0
+        antiwindup_strategy: none
