@@ -149,14 +149,17 @@ def export(args) -> int:
     raise ValueError(f"--gate-settle must be a time >= 0 s, got {args.gate_settle}")
   out = check_new_file(args.out, args.overwrite)
   report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
-  arm0 = robot.load(source.sim_settings(src).sim_dt)
-  base = G.baseline(joints, source.sim_settings(src).pid, robot=arm0)
+  ss = source.sim_settings(src)
+  base = G.baseline(joints, ss.pid, robot=robot)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-          "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion,
-          "ctrl_dt": source.sim_settings(src).ctrl_dt,
+          "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
-  dumps(gainset.from_arm(arm0, dict(zip(joints, gains)), meta, source.sim_settings(src).pid), args.format, args.ros_distro,
-        args.controller_name)  # the format's own checks, before the gate's work
+
+  def text(arm) -> str:
+    gf = gainset.from_arm(arm, dict(zip(joints, gains)), meta, ss.pid)
+    return dumps(gf, args.format, args.ros_distro, args.controller_name)
+
+  text(robot.load(ss.sim_dt))  # the format's own checks, before the gate's work
 
   sim = _simulator(src, robot)
   traj, what = source.heldout(src, sim.arm, source.traj_settings(src, settle_time=args.gate_settle),
@@ -164,20 +167,20 @@ def export(args) -> int:
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
         file=sys.stderr)
   rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed)
-  rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=args.gate_settle, format=args.format, out=str(out),
-             forced=bool(args.force and not rep["passed"]))
+  rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=args.gate_settle, format=args.format,
+             out=str(out), forced=bool(args.force and not rep["passed"]))
   write_json(report, _finite(rep))
   _print_checks(rep)
   if not rep["passed"] and not args.force:
     cliargs.error(f"export refused: the safety gate failed: {rep['failed'][0]}")
     for line in rep["failed"][1:]:
       print(f"pidtune: also failed: {line}", file=sys.stderr)
-    print(f"report   {report}\nnothing written to {out} (--force writes it anyway, and says so in it)", file=sys.stderr)
+    print(f"report   {report}\nnothing written to {out} (--force writes it anyway, and says so in it)",
+          file=sys.stderr)
     return EXIT_REFUSED
   meta.update(task={"name": src.task, "heldout": what},
               gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report))
-  write_atomic(out, dumps(gainset.from_arm(sim.arm, dict(zip(joints, gains)), meta, sim.sim.pid), args.format,
-                          args.ros_distro, args.controller_name))
+  write_atomic(out, text(sim.arm))
   verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
   print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
   return 0
@@ -190,8 +193,8 @@ def _print_checks(rep: dict) -> None:
   for c in rep["checks"]:
     pct = c["unit"] in ("", "of the motion")
     f = (lambda v: f"{100 * v:.2f} %") if pct else (lambda v: f"{v:.4g}")
-    print(f"{c['figure']:<32} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} {f(c['limit']):>10}  "
-          f"{'ok' if c['passed'] else 'FAIL'}")
+    print(f"{c['figure']:<32} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} "
+          f"{f(c['limit']):>10}  {'ok' if c['passed'] else 'FAIL'}")
 
 
 def _temp_beside(path: Path) -> Path:

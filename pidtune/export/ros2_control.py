@@ -116,7 +116,9 @@ def load(text: str, path) -> GainFile:
     raise InputError(f"gain file {str(path)!r}: expected one controller with ros__parameters.gains, "
                      f"found {len(blocks)}")
   _, params = blocks[0]
-  distro = meta.get("ros_distro") or ("humble" if any("i_clamp" in e for e in params["gains"].values()) else "jazzy")
+  humble = set(definition("humble")["gains"])  # a file without metadata: Humble's if its keys allow
+  distro = meta.get("ros_distro") or ("humble" if all(set(e) <= humble for e in params["gains"].values()
+                                                      if isinstance(e, dict)) else "jazzy")
   check_params(params, distro)
   names = {m: n for n, m in meta.get("joint_names", {}).items()}
   tuned = set(meta.get("tuned", []))

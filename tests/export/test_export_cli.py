@@ -97,3 +97,19 @@ def test_an_existing_file_is_refused_before_the_gate(tmp_path, capsys):
   assert cli.main(["export", "--gains", "J1=1,0,0", "--format", "ros2", "--out", str(out)]) == 2
   assert "already exists" in capsys.readouterr().err and out.read_text() == "mine"
   assert not Path(f"{out}.gate.json").exists()
+
+
+def test_a_sweeps_best_gains_file_is_a_source_with_its_plant(tmp_path):
+  from pidtune.export import source
+
+  best = tmp_path / "s.csv.best.json"
+  write_json(best, [{"apple": [0.0, 0.625, 0.5], "rows": 4, "crashed": 4},
+                    {"apple": [0.2, 0.6, 0.5], "rows": 4, "crashed": 0, "gains": {"J1": J1, "J2": [30.0, 0.0, 1.0]},
+                     "reward": -0.01}])
+  write_json(tmp_path / "s.csv.plant.json", {"plant": "realistic", "motion": "fast", "randomize": False})
+  src = source.from_sweep(best, 1)
+  assert src.gains == {"J1": J1, "J2": [30.0, 0.0, 1.0]} and (src.plant, src.motion) == ("realistic", "fast")
+  with pytest.raises(ValueError, match="every row of its apple crashed"):
+    source.from_sweep(best, 0)
+  with pytest.raises(ValueError, match="has entries 0..1"):
+    source.from_sweep(best, 2)
