@@ -12,7 +12,8 @@ plant i on motion i mod N. Figures per gain set, over all N + P rollouts:
 
 Overshoot: on every stretch where the command is at rest (v* = 0) after a move, the largest
 excursion of the true joint position past the rest position in the direction of that move,
-max(0, (q - q*) sign(q*_rest - q*_before)). Final error: |q* - q| at the motion's last step.
+max(0, (q - q*) sign(q*_rest - q*_before)). Final error: |q* - q| at the motion's last step
+(the end of the hold at home that `pidtune export` adds, `--gate-settle`).
 Both from the true position (the encoder's reading is what the PID sees, not where the arm is).
 """
 

@@ -113,3 +113,19 @@ def test_a_sweeps_best_gains_file_is_a_source_with_its_plant(tmp_path):
     source.from_sweep(best, 0)
   with pytest.raises(ValueError, match="has entries 0..1"):
     source.from_sweep(best, 2)
+
+
+@pytest.mark.parametrize("damage", ["truncate result", "garble settings"])
+def test_a_damaged_run_directory_is_one_line(run_dir, damage, tmp_path, capsys):
+  import shutil
+
+  d = tmp_path / "run"
+  shutil.copytree(run_dir, d)
+  name = "result.json" if damage == "truncate result" else "settings.json"
+  text = (d / name).read_text()
+  (d / name).write_text(text[: len(text) // 2] if damage == "truncate result" else text.replace("{", "[", 3))
+  out = tmp_path / "g.yaml"
+  assert cli.main(["export", "--run", str(d), "--format", "ros2", "--out", str(out)]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 1 and name in err[0] and "cannot resume" not in err[0], err
+  assert not out.exists()
