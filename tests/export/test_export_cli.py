@@ -129,3 +129,37 @@ def test_a_damaged_run_directory_is_one_line(run_dir, damage, tmp_path, capsys):
   err = capsys.readouterr().err.strip().splitlines()
   assert len(err) == 1 and name in err[0] and "cannot resume" not in err[0], err
   assert not out.exists()
+
+
+def test_a_task_run_on_another_robot_is_gated_on_its_targets_and_exported(tmp_path, capsys):
+  """Any robot: a three-joint arm with a task file (tests/robots/three_link), its run's gains
+  gated on the task's targets, written under its MJCF joint names, and rendered."""
+  import dataclasses
+
+  from pidtune import settings as S
+  from pidtune.run.config import AgentSettings, RunConfig
+
+  robot = Path(__file__).resolve().parents[1] / "robots" / "three_link"
+  cfg = RunConfig(experiment="train-three_link-points", agent=AgentSettings(joints=("yaw", "pitch", "elbow"), batch=8),
+                  updates=6, log_every=3, robot=str(robot / "three_link.toml"), task=str(robot / "points.toml"),
+                  sim=dataclasses.replace(S.SimSettings(), plant="ideal"))
+  d = tmp_path / "run"
+  d.mkdir()
+  write_json(d / "settings.json", {**cfg.to_json(), "environment": {}})
+  gains = {"yaw": [60.0, 0.5, 2.0], "pitch": [90.0, 1.0, 3.0], "elbow": [60.0, 0.5, 2.0]}
+  write_json(d / "result.json", {"policy": {"gains": gains}})
+  out = tmp_path / "arm.ros2.yaml"
+  rc = cli.main(["export", "--run", str(d), "--format", "ros2", "--out", str(out), "--gate-plants", "2", "--force"])
+  assert rc == 0
+  report = json.loads(Path(f"{out}.gate.json").read_text())
+  assert report["targets"] == 2 and "task 'points'" in report["heldout"]
+  gf = read(out)
+  assert gf.robot == "three_link" and [j.mjcf for j in gf.joints] == ["yaw", "pitch", "elbow"]
+  assert gf.gains().tolist() == list(gains.values())
+  capsys.readouterr()
+  from pidtune.export import video
+
+  if video.gl_problem() is None:
+    gif = tmp_path / "arm.gif"
+    assert cli.main(["render", "--run", str(d), "--gif", str(gif), "--width", "64", "--height", "48", "--fps", "4"]) == 0
+    assert json.loads(capsys.readouterr().out)["frames"] > 2
