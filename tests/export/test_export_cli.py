@@ -30,6 +30,9 @@ def run_dir(tmp_path_factory):
   return d
 
 
+_DIRECT = []
+
+
 def _evaluate(capsys, *flags) -> dict:
   assert cli.main(["evaluate", "--json", "--plant", "ideal", "--apple", "0.2,0.6,0.5", *flags]) == 0
   return json.loads(capsys.readouterr().out)
@@ -50,8 +53,9 @@ def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, fmt, suffix, extra
   report = json.loads(Path(f"{out}.gate.json").read_text())
   assert report["passed"] and report["targets"] == 2 and report["plants"] == 2
   from_file = _evaluate(capsys, "--gains-file", str(out))
-  direct = _evaluate(capsys, "--gains", "J1=" + ",".join(repr(x) for x in J1))
-  assert from_file == direct  # the same reward, error and gains, bit for bit
+  if not _DIRECT:  # the gains' own evaluation, once for every format
+    _DIRECT.append(_evaluate(capsys, "--gains", "J1=" + ",".join(repr(x) for x in J1)))
+  assert from_file == _DIRECT[0]  # the same reward, error and gains, bit for bit
 
 
 def test_the_gate_refuses_j2_kd_at_its_maximum_with_its_report(tmp_path, capsys):
