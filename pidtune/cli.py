@@ -48,12 +48,16 @@ def _gains_from_file(gf, path) -> dict:
   if gf.robot not in (arm.name, "?") or gf.meta.get("robot_file"):
     raise ValueError(f"gain file {str(path)!r} is for robot {gf.robot!r}; pidtune evaluate runs the thesis arm")
   specs = {j.name: j for j in arm.joints}
+  limits = dict(zip(arm.names, arm.load().torque_limit))  # MuJoCo only (no JAX): the model's limits
   for j in gf.joints:
     spec = specs.get(j.name)
     if spec is None:
       raise ValueError(f"gain file {str(path)!r}: joint {j.name!r} is not a joint of {arm.name}")
     if j.i_clamp != spec.i_clamp:
       raise ValueError(f"gain file {str(path)!r}: {j.name} i_clamp {j.i_clamp:g} differs from the arm's {spec.i_clamp:g}")
+    if np.isfinite(j.torque_limit) and j.torque_limit != limits[j.name]:  # Humble's files state none
+      raise ValueError(f"gain file {str(path)!r}: {j.name} torque limit {j.torque_limit:g} differs from the "
+                       f"arm's {limits[j.name]:g}")
     if not j.tuned and (j.kp, j.ki, j.kd) != tuple(spec.gains):
       raise ValueError(f"gain file {str(path)!r}: {j.name} is not marked tuned but its gains "
                        f"{j.kp:g}/{j.ki:g}/{j.kd:g} differ from the arm's defaults {'/'.join(f'{x:g}' for x in spec.gains)}")
