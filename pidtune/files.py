@@ -3,6 +3,7 @@ errors name the file. No JAX here, so entry points can check their inputs before
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -13,23 +14,37 @@ class InputError(ValueError):
   """Bad input or a file that is not what it should be; entry points print it as one line."""
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> Path:
-  """Writes `data` to `path` through a temporary file in the same folder and an atomic rename:
-  a reader (or a killed writer) sees the old file or the new one, never a torn one."""
-  path = Path(path)
-  mode = "wb" if isinstance(data, bytes) else "w"
-  fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+@contextlib.contextmanager
+def atomic_paths(*paths: str | Path):
+  """Temporary files beside each of `paths` (same folder, the umask's permissions rather than
+  mkstemp's private 0600, the same suffix last so a writer that picks its format by it still
+  can): on success each is renamed over its path, on any error they are all removed. A reader
+  (or a killed writer) sees the old files or the new ones, never a torn one."""
+  paths = [Path(p) for p in paths]
+  tmps = []
   try:
-    os.fchmod(fd, 0o666 & ~current_umask())  # what open() would give, not mkstemp's private 0600
-    with os.fdopen(fd, mode) as f:
+    for p in paths:
+      fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=f".tmp{p.suffix}")
+      tmps.append(Path(tmp))
+      os.fchmod(fd, 0o666 & ~current_umask())
+      os.close(fd)
+    yield tmps
+    for t, p in zip(tmps, paths):
+      os.replace(t, p)
+  finally:
+    for t in tmps:
+      t.unlink(missing_ok=True)
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+  """Writes `data` to `path` through a temporary file in the same folder and an atomic rename
+  (`atomic_paths`), flushed to disk before the rename."""
+  with atomic_paths(path) as (tmp,):
+    with open(tmp, "wb" if isinstance(data, bytes) else "w") as f:
       f.write(data)
       f.flush()
       os.fsync(f.fileno())
-    os.replace(tmp, path)
-  except BaseException:
-    Path(tmp).unlink(missing_ok=True)
-    raise
-  return path
+  return Path(path)
 
 
 def current_umask() -> int:

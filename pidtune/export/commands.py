@@ -6,12 +6,7 @@ import dataclasses
 import datetime
 import json
 import math
-import os
 import sys
-import tempfile
-import types
-from pathlib import Path
-
 import numpy as np
 
 from pidtune import settings as S
@@ -83,7 +78,7 @@ def add_parsers(sub) -> None:
 def _resolve(args, gains_file: bool = False):
   """The `Source` of the flags, exactly one of them, read and checked (no JAX)."""
   from pidtune import cli
-  from pidtune.export import read, source
+  from pidtune.export import source
 
   given = [n for n, v in (("--run", args.run), ("--sweep-best", args.sweep_best), ("--gains", args.gains),
                           ("--gains-file", getattr(args, "gains_file", None))) if v]
@@ -97,11 +92,7 @@ def _resolve(args, gains_file: bool = False):
   elif args.gains:
     src = source.from_cli(cli._gains_by_joint(args.gains), "realistic", "slow")
   else:
-    gf = read(args.gains_file)
-    src = source.Source(kind="file", path=args.gains_file, which=gf.meta.get("format"),
-                        gains={n: list(g) for n, g in zip(gf.tuned_names, gf.gains())},
-                        plant=gf.meta.get("plant", "realistic"), motion=gf.meta.get("motion", "slow"),
-                        robot_file=gf.meta.get("robot_file"), task=gf.meta.get("task", {}).get("name", ""))
+    src = source.from_file(args.gains_file)
   return dataclasses.replace(src, plant=args.plant or src.plant, motion=args.motion or src.motion)
 
 
@@ -197,16 +188,10 @@ def _print_checks(rep: dict) -> None:
           f"{f(c['limit']):>10}  {'ok' if c['passed'] else 'FAIL'}")
 
 
-def _temp_beside(path: Path) -> Path:
-  fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-  os.close(fd)
-  return Path(tmp)
-
-
 def render(args) -> int:
   from pidtune import cli, gains as G
   from pidtune.export import source, video
-  from pidtune.files import check_new_file
+  from pidtune.files import atomic_paths, check_new_file
 
   src = _resolve(args, gains_file=True)
   robot = source.load_robot(src)
@@ -247,19 +232,16 @@ def render(args) -> int:
   base = G.baseline(joints, sim.sim.pid, robot=sim.arm)
   # one rollout per gain set, as `pidtune evaluate` runs it (B = 1: the same noise, the same reward)
   runs = [sim.rollout(g[None], traj, joints, traces=True) for g in (base, gains)]
-  res = types.SimpleNamespace(reward=np.concatenate([r.reward for r in runs]),
-                              crashed=np.concatenate([r.crashed for r in runs]),
-                              traces=types.SimpleNamespace(qpos=np.concatenate([r.traces.qpos for r in runs]),
-                                                           q_cmd=runs[0].traces.q_cmd))
+  reward = [float(r.reward[0]) for r in runs]
   n = int(traj.mask[0].sum())
   arm, idx = sim.arm, [sim.arm.index(j) for j in joints]
-  qpos = res.traces.qpos[:, :n]
-  q_cmd = res.traces.q_cmd[0, :n]
+  qpos = [r.traces.qpos[0, :n] for r in runs]
+  q_cmd = runs[0].traces.q_cmd[0, :n]  # the same command for both
   ghost = np.repeat(arm.home_qpos[None], n, axis=0)
   ghost[:, arm.qpos_adr] = q_cmd
-  err = np.abs(q_cmd[None, :, idx] - qpos[..., arm.qpos_adr[idx]])
+  err = [np.abs(q_cmd[:, idx] - q[:, arm.qpos_adr[idx]]) for q in qpos]
   fmt = lambda g: " ".join(f"{j} {g[a][0]:.0f}/{g[a][1]:.2f}/{g[a][2]:.1f}" for a, j in enumerate(joints))
-  labels = ((f"baseline, reward {res.reward[0]:.4f}", fmt(base)), (f"tuned, reward {res.reward[1]:.4f}", fmt(gains)))
+  labels = ((f"baseline, reward {reward[0]:.4f}", fmt(base)), (f"tuned, reward {reward[1]:.4f}", fmt(gains)))
   title = (f"{src.plant} plant, {src.motion} motion, apple {np.round(traj.apples[0], 3).tolist()}; "
            f"ghost = commanded pose")
   focus = [traj.apples[0]] if np.all(np.isfinite(traj.apples[0])) else []
@@ -273,19 +255,9 @@ def render(args) -> int:
   frames = video.frames(arm.model, qpos[0], qpos[1], ghost, err[0], err[1], traj.t[:n], joints,
                         labels, apple=traj.apples[0], fps=args.fps, speed=args.speed,
                         width=args.width, height=args.height, title=title, focus=focus or None)
-  from pidtune.files import current_umask
-
-  tmp = {p: _temp_beside(p) for p in outs}
-  mask = current_umask()
-  try:
-    count = video.write(frames, mp4=str(tmp[outs[0]]) if args.out else None,
-                        gif=str(tmp[outs[-1]]) if args.gif else None, fps=args.fps, gif_every=args.gif_every)
-    for p, t in tmp.items():
-      os.chmod(t, 0o666 & ~mask)  # mkstemp's 0600 would hide the video from other users
-      os.replace(t, p)
-  finally:
-    for t in tmp.values():
-      t.unlink(missing_ok=True)
-  print(json.dumps({"frames": count, "files": [str(p) for p in outs], "baseline_reward": float(res.reward[0]),
-                    "tuned_reward": float(res.reward[1]), "crashed": res.crashed.tolist()}))
+  with atomic_paths(*outs) as tmps:
+    count = video.write(frames, mp4=str(tmps[0]) if args.out else None, gif=str(tmps[-1]) if args.gif else None,
+                        fps=args.fps, gif_every=args.gif_every)
+  print(json.dumps({"frames": count, "files": [str(p) for p in outs], "baseline_reward": reward[0],
+                    "tuned_reward": reward[1], "crashed": [bool(r.crashed[0]) for r in runs]}))
   return 0

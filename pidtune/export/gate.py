@@ -64,34 +64,23 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int) -> dict:
   reward, crashed = res.reward.astype(np.float64), res.crashed
   q = res.traces.qpos[..., arm.qpos_adr[idx]]
   q_cmd, v_cmd = res.traces.q_cmd[..., idx], res.traces.v_cmd[..., idx]
-  over = overshoot(q, q_cmd, v_cmd, traj.mask)
-  fin = final_error(q, q_cmd, traj.mask)
-  peak = res.peak_torque / arm.torque_limit[idx]
   ok = ~crashed[:, None]  # after a crash the state is frozen or meaningless: no overshoot or final error
-
-  def largest(x, a):
-    i = int(np.argmax(x[:, a]))
-    return float(x[i, a]), i
-
-  def nominal(x, a):  # the same figure over the held-out motions on the nominal plant alone
-    return float(np.max(x[:n_nominal, a]))
+  figures = {"peak_torque": res.peak_torque / arm.torque_limit[idx], "saturation": res.saturation,
+             "overshoot": np.where(ok, overshoot(q, q_cmd, v_cmd, traj.mask), -np.inf),
+             "final_error": np.where(ok, final_error(q, q_cmd, traj.mask), -np.inf)}
 
   import mujoco
 
   per_joint = {}
   for a, j in enumerate(joints):
     jid = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_JOINT, arm.joint_names[idx[a]])
-    unit = "m" if arm.model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
-    pk, ipk = largest(peak, a)
-    st, ist = largest(res.saturation, a)
-    ov, iov = largest(np.where(ok, over, -np.inf), a)
-    fe, ife = largest(np.where(ok, fin, -np.inf), a)
-    per_joint[j] = {"unit": unit, "peak_torque": pk, "peak_torque_nm": float(res.peak_torque[ipk, a]), "peak_torque_at": ipk,
-                    "saturation": st, "saturation_at": ist, "overshoot": ov, "overshoot_at": iov,
-                    "final_error": fe, "final_error_at": ife,
-                    "nominal": {"peak_torque": nominal(peak, a), "saturation": nominal(res.saturation, a),
-                                "overshoot": nominal(np.where(ok, over, -np.inf), a),
-                                "final_error": nominal(np.where(ok, fin, -np.inf), a)}}
+    f = {"unit": "m" if arm.model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"}
+    for name, x in figures.items():  # the largest, the rollout it is in, and over the nominal plant alone
+      i = int(np.argmax(x[:, a]))
+      f[name], f[f"{name}_at"] = float(x[i, a]), i
+    f["peak_torque_nm"] = float(res.peak_torque[f["peak_torque_at"], a])
+    f["nominal"] = {name: float(np.max(x[:n_nominal, a])) for name, x in figures.items()}
+    per_joint[j] = f
   iw = int(np.argmin(reward))
   return {"gains": {j: [float(x) for x in gg] for j, gg in zip(joints, np.asarray(gains))},
           "rollouts": int(len(reward)), "crash_rate": float(crashed.mean()), "crashes": int(crashed.sum()),

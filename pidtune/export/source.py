@@ -1,6 +1,7 @@
 """Where exported gains come from, resolved before any simulation: a run directory (its
 result.json and settings.json), a sweep's best-gains file (`OUT.best.json`, its plant record
-beside it) or gains given on the command line; and the held-out motions the gate runs them on."""
+beside it), gains given on the command line or an exported file (`pidtune render`); and the held-out
+motions the gate runs them on."""
 
 from __future__ import annotations
 
@@ -81,6 +82,17 @@ def from_sweep(best_json, index: int = 0) -> Source:
 def from_cli(given: dict, plant: str, motion: str) -> Source:
   return Source(kind="gains", path=None, which="--gains", gains={j: list(g) for j, g in given.items()},
                 plant=plant, motion=motion, task="gains given on the command line")
+
+
+def from_file(path) -> Source:
+  """An exported gain file (any format), its plant, motion and robot from its metadata."""
+  from pidtune.export import read
+
+  gf = read(path)
+  return Source(kind="file", path=str(path), which=gf.meta.get("format"),
+                gains={n: list(g) for n, g in zip(gf.tuned_names, gf.gains())},
+                plant=gf.meta.get("plant", "realistic"), motion=gf.meta.get("motion", "slow"),
+                robot_file=gf.meta.get("robot_file"), task=gf.meta.get("task", {}).get("name", ""))
 
 
 def load_robot(src: Source):

@@ -95,6 +95,11 @@ def _grad_costs(out: Path) -> dict:
   return json.loads(path.read_text()) if path.is_file() else {}
 
 
+def _in_plan(r: dict, plan: "Plan") -> bool:
+  """A row or record of one of the plan's seeds (a folder may hold more, from a larger plan)."""
+  return r["plant"] in plan.seeds and int(r["seed"]) < plan.seeds[r["plant"]]
+
+
 def _key(r) -> tuple:
   return (r["plant"], r["task"], r["tuner"], str(r["seed"]), str(r["budget"]))
 
@@ -358,7 +363,7 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
       r[k] = int(r[k])
     for k in ("rollouts", "reward", "best_sample", "crash_rate", "wall_s", "rollouts_per_s"):
       r[k] = float(r[k])
-  rows = [r for r in rows if r["plant"] in plan.seeds and r["seed"] < plan.seeds[r["plant"]]]  # this plan's seeds
+  rows = [r for r in rows if _in_plan(r, plan)]
   table = []
   for plant in plan.plants:
     for task in plan.tasks:
@@ -395,7 +400,7 @@ def _regret(out: Path, plan: Plan) -> list[dict]:
   if not path.is_file() or not (out / "oracle.json").is_file():
     return []
   recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
-  recs = [r for r in recs if r["plant"] in plan.seeds and r["seed"] < plan.seeds[r["plant"]]]
+  recs = [r for r in recs if _in_plan(r, plan)]
   oracle = json.loads((out / "oracle.json").read_text())
   table = []
   for plant in plan.plants:

@@ -23,8 +23,9 @@ def reward_over_steps(path: Path, step, reward, crashed, baseline: float, title:
   err = np.maximum(-np.asarray(reward, np.float64), 1e-12)
   ax.scatter(step[ok], err[ok], s=3, alpha=0.3, label="samples (crashes excluded)")
   steps = np.unique(step)
-  means = [err[(step == s) & ok].mean() if np.any((step == s) & ok) else np.nan for s in steps]
-  best = np.fmin.accumulate([err[(step == s) & ok].min() if np.any((step == s) & ok) else np.nan for s in steps])
+  per_step = [err[(step == s) & ok] for s in steps]
+  means = [e.mean() if e.size else np.nan for e in per_step]
+  best = np.fmin.accumulate([e.min() if e.size else np.nan for e in per_step])
   ax.plot(steps, means, color="k", lw=1, label="batch mean")
   ax.plot(steps, best, color="g", lw=1.2, label=f"best so far ({best[-1]:.4g})")
   ax.axhline(-baseline, color="r", lw=1.5, label=f"baseline {-baseline:.4g}")
@@ -117,14 +118,14 @@ def informative_pair(gains, reward, crashed, swept) -> tuple[int, int]:
   r = np.asarray(reward, np.float64)[ok]
   if r.size < 2:
     return tuple(swept[:2])
+  total = r.var()
   score = {}
   for i in swept:
-    x = X[ok, i]
-    _, bins = _axis(x, 10)
-    total = r.var()
-    means = np.array([r[bins == b].mean() for b in np.unique(bins)])
-    counts = np.array([np.sum(bins == b) for b in np.unique(bins)])
-    score[i] = float(np.sum(counts * (means - r.mean()) ** 2) / (len(r) * total)) if total > 0 else 0.0
+    _, bins = _axis(X[ok, i], 10)
+    counts = np.bincount(bins)
+    filled = counts > 0
+    means = np.bincount(bins, weights=r)[filled] / counts[filled]
+    score[i] = float(np.sum(counts[filled] * (means - r.mean()) ** 2) / (len(r) * total)) if total > 0 else 0.0
   a, b = sorted(swept, key=lambda i: -score[i])[:2]
   return (a, b) if a < b else (b, a)
 
