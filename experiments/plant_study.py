@@ -62,6 +62,7 @@ def main(argv=None) -> int:
   enable_compilation_cache()
   from pidtune import gains as G, settings as S
   from pidtune.robots.apple_arm import constants as AA
+  from pidtune.problem import on_simulator
   from pidtune.run.presets import sample_apples
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
@@ -77,9 +78,10 @@ def main(argv=None) -> int:
 
   def sweep(apples, gains, name):
     out = args.out_dir / f"{name}.csv"
-    _, done = SW.check_sweep(apples, gains, joints, out)
+    problem = on_simulator(sim, apples, joints=joints, traj=traj_s)
+    done = SW.check_sweep(problem, gains, out)
     SW.write_plant_record(SW.plant_record(out, record, done), record)
-    stats = SW.run_sweep(sim, apples, gains, joints, out, traj_s, progress=not args.no_progress, seed=args.seed)
+    stats = SW.run_sweep(problem, gains, out, progress=not args.no_progress, seed=args.seed)
     print(f"{name}: {stats['rows']} rows, {stats['new_rows']} new in {stats['wall_s']:.1f} s", file=sys.stderr)
     return SW.load(out, joints), stats
 

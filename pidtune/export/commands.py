@@ -22,7 +22,11 @@ def _source_flags(p, gains_file: bool) -> None:
   g.add_argument("--sweep-best", metavar="OUT.best.json", help="a sweep's best-gains file")
   g.add_argument("--entry", type=int, default=0, help="with --sweep-best: which apple's entry (default 0)")
   g.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
-                 help="gains on the command line, a joint per flag (thesis arm)")
+                 help="gains on the command line, a joint per flag (the robot's joint names)")
+  p.add_argument("--robot", metavar="ROBOT.toml", default=None,
+                 help="with --gains: the robot (default the thesis arm); a run, sweep or file names its own")
+  p.add_argument("--task", metavar="TASK.toml", default=None,
+                 help="with --gains: the task the gains are for (needed with --robot)")
   if gains_file:
     g.add_argument("--gains-file", metavar="FILE", help="an exported file (any format pidtune export writes)")
   p.add_argument("--plant", choices=list(S.PLANTS), default=None,
@@ -32,7 +36,7 @@ def _source_flags(p, gains_file: bool) -> None:
 
 
 def add_parsers(sub) -> None:
-  from pidtune import cli
+  from pidtune import flags as F
   from pidtune.export import FORMATS, ros2_control
 
   e = sub.add_parser("export", help="write tuned gains for a robot's controller, after a safety gate")
@@ -50,6 +54,9 @@ def add_parsers(sub) -> None:
                  help="write the file even if the gate fails (its header then says so)")
   e.add_argument("--overwrite", action="store_true", help="replace an existing file and report")
   e.add_argument("--gate-targets", type=int, default=100, help="held-out motions on the nominal plant (default 100)")
+  e.add_argument("--gate-task", metavar="TASK.toml", default=None,
+                 help="a task run's held-out motions: this task file (default: targets drawn near the task's, "
+                      "which the tuner never saw)")
   e.add_argument("--gate-plants", type=int, default=64, help="perturbed plants (default 64; 0: none)")
   e.add_argument("--seed", type=int, default=0, help="seed of the perturbed plants and the sensor noise")
   e.add_argument("--gate-settle", type=float, default=0.5,
@@ -59,11 +66,11 @@ def add_parsers(sub) -> None:
   for f in dataclasses.fields(lim):
     e.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
                    help=f"gate limit (default {getattr(lim, f.name):g}; see pidtune.settings.GateLimits)")
-  cli._perturb_flags(e)
+  F.perturb_flags(e)
 
   r = sub.add_parser("render", help="video (MP4 / GIF) of one motion: baseline and tuned gains side by side")
   _source_flags(r, gains_file=True)
-  r.add_argument("--apple", type=cli._apple, default=None,
+  r.add_argument("--apple", type=F.apple, default=None,
                  help="X,Y,Z of the apple (thesis arm; default the run's first apple, else the thesis apple)")
   r.add_argument("--out", default=None, help="MP4 file")
   r.add_argument("--gif", default=None, help="GIF file (for a README)")
@@ -77,7 +84,7 @@ def add_parsers(sub) -> None:
 
 def _resolve(args, gains_file: bool = False):
   """The `Source` of the flags, exactly one of them, read and checked (no JAX)."""
-  from pidtune import cli
+  from pidtune import flags as F
   from pidtune.export import source
 
   given = [n for n, v in (("--run", args.run), ("--sweep-best", args.sweep_best), ("--gains", args.gains),
@@ -90,24 +97,27 @@ def _resolve(args, gains_file: bool = False):
   elif args.sweep_best:
     src = source.from_sweep(args.sweep_best, args.entry)
   elif args.gains:
-    src = source.from_cli(cli._gains_by_joint(args.gains), "realistic", "slow")
+    robot = F.robot_of(args)
+    if args.robot is not None and args.task is None:
+      raise ValueError(f"--gains for robot {robot.name!r} need the task they are for: --task FILE")
+    src = source.from_cli(F.gains_by_joint(args.gains, robot), "realistic", "slow", args.robot, args.task)
   else:
     src = source.from_file(args.gains_file)
+  if not args.gains and (args.robot is not None or args.task is not None):
+    raise ValueError("--robot and --task go with --gains; a run, a sweep and a gain file name their own")
   return dataclasses.replace(src, plant=args.plant or src.plant, motion=args.motion or src.motion)
 
 
-def _simulator(src, robot):
-  from pidtune import cli
+def _problem(src, joints, apples=None, **traj_changes):
+  """The source's `Problem` (its robot, task or the thesis arm's apple, plant, periods, motion),
+  host side: every file read and checked, no JAX."""
   from pidtune.export import source
+  from pidtune.problem import load_problem
 
-  if src.plant == "realistic" or src.motion == "fast":
-    robot.load_drives()  # the realistic plant and the fast motion need the drives file: read it now
-  sim_settings = source.sim_settings(src)
-  sim_settings.validate()
-  cli._start_jax()
-  from pidtune.sim.rollout import Simulator
-
-  return Simulator(sim_settings, arm=robot.load(sim_settings.sim_dt))
+  if src.task_file is not None:
+    apples = None
+  return load_problem(robot=src.robot_file, task=src.task_file, apples=apples, joints=joints,
+                      sim=source.sim_settings(src), traj=source.traj_settings(src, **traj_changes))
 
 
 def _finite(x):
@@ -122,7 +132,7 @@ def _finite(x):
 
 
 def export(args) -> int:
-  from pidtune import __version__, cli, cliargs, gains as G
+  from pidtune import __version__, cliargs, flags as F, gains as G
   from pidtune.export import dumps, gainset, gate, source
   from pidtune.files import check_new_file, write_atomic, write_json
 
@@ -131,7 +141,7 @@ def export(args) -> int:
   joints, gains = source.check(src, robot)
   limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)})
   limits.validate()
-  perturb = cli._perturb(args)
+  perturb = F.perturb(args)
   if args.gate_targets < 1:
     raise ValueError(f"--gate-targets must be >= 1, got {args.gate_targets}")
   if args.gate_plants < 0:
@@ -145,16 +155,25 @@ def export(args) -> int:
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
           "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
+  if src.task_file is not None:  # what `pidtune evaluate / render --gains-file` rebuild the problem from
+    from pathlib import Path
+
+    meta["robot_file"] = str(Path(src.robot_file).resolve()) if src.robot_file else None
+    meta["task_file"] = str(Path(src.task_file).resolve())
 
   def text(arm) -> str:
     gf = gainset.from_arm(arm, dict(zip(joints, gains)), meta, ss.pid)
     return dumps(gf, args.format, args.ros_distro, args.controller_name)
 
-  text(robot.load(ss.sim_dt))  # the format's own checks, before the gate's work
+  if args.gate_task is not None and src.task_file is None:
+    raise ValueError("--gate-task is for the gains of a task (a task run, or --gains with --task)")
+  problem = _problem(src, joints, settle_time=args.gate_settle)
+  text(problem.arm)  # the format's own checks, before the gate's work
+  heldout = source.heldout(src, problem, args.gate_targets, args.seed, args.gate_task)  # host: IK, Ruckig
 
-  sim = _simulator(src, robot)
-  traj, what = source.heldout(src, sim.arm, source.traj_settings(src, settle_time=args.gate_settle),
-                              sim.sim.ctrl_dt, args.gate_targets)
+  F.start_jax()
+  sim = problem.simulator
+  traj, what = heldout
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
         file=sys.stderr)
   rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed)
@@ -189,7 +208,7 @@ def _print_checks(rep: dict) -> None:
 
 
 def render(args) -> int:
-  from pidtune import cli, gains as G
+  from pidtune import flags as F, gains as G
   from pidtune.export import source, video
   from pidtune.files import atomic_paths, check_new_file
 
@@ -209,26 +228,22 @@ def render(args) -> int:
   if apple is not None and src.robot_file is not None:
     raise ValueError("--apple is for the thesis arm; a task run renders its first target")
   video.choose_gl()
-  problem = video.gl_problem()
-  if problem:
-    raise ValueError(problem)
-  sim = _simulator(src, robot)
-  from pidtune.sim.trajectory import plan, plan_targets
-
-  ts = source.traj_settings(src)
-  if src.task_file is not None:
-    from pidtune.robots.tasks import load_task
-
-    task = load_task(src.task_file, sim.arm)
-    traj = plan_targets(sim.arm, task.targets[:1], ts, sim.sim.ctrl_dt, holds=task.holds[:1])
-  else:
+  gl = video.gl_problem()
+  if gl:
+    raise ValueError(gl)
+  if src.task_file is None:
     from pidtune.robots.apple_arm import constants as AA
 
     if apple is None and src.kind == "run":
       from pidtune.run.config import load_settings
 
       apple = list(load_settings(src.path).train_apples[0])
-    traj = plan(sim.arm, np.array([apple or list(AA.THESIS_APPLE)]), ts, sim.sim.ctrl_dt)
+    apple = apple or list(AA.THESIS_APPLE)
+  problem = _problem(src, joints, apples=[apple] if apple is not None else None)
+  if problem.task.kind != "apples":  # a task: its first target
+    problem = problem.with_task(problem.task.take([0]))
+  F.start_jax()
+  sim, traj = problem.simulator, problem.traj
   base = G.baseline(joints, sim.sim.pid, robot=sim.arm)
   # one rollout per gain set, as `pidtune evaluate` runs it (B = 1: the same noise, the same reward)
   runs = [sim.rollout(g[None], traj, joints, traces=True) for g in (base, gains)]
@@ -242,8 +257,10 @@ def render(args) -> int:
   err = [np.abs(q_cmd[:, idx] - q[:, arm.qpos_adr[idx]]) for q in qpos]
   fmt = lambda g: " ".join(f"{j} {g[a][0]:.0f}/{g[a][1]:.2f}/{g[a][2]:.1f}" for a, j in enumerate(joints))
   labels = ((f"baseline, reward {reward[0]:.4f}", fmt(base)), (f"tuned, reward {reward[1]:.4f}", fmt(gains)))
-  title = (f"{src.plant} plant, {src.motion} motion, apple {np.round(traj.apples[0], 3).tolist()}; "
-           f"ghost = commanded pose")
+  point = np.round(traj.apples[0], 3).tolist()
+  where = (f"apple {point}" if problem.task.kind == "apples" else
+           f"task {problem.task.name!r}, target 0" + (f" {point}" if np.all(np.isfinite(traj.apples[0])) else ""))
+  title = f"{src.plant} plant, {src.motion} motion, {where}; ghost = commanded pose"
   focus = [traj.apples[0]] if np.all(np.isfinite(traj.apples[0])) else []
   if arm.robot.site is not None:  # the tool at home
     import mujoco

@@ -73,15 +73,19 @@ def from_sweep(best_json, index: int = 0) -> Source:
   stem = str(best_json)[:-len(".best.json")] if str(best_json).endswith(".best.json") else str(best_json)
   rec = Path(stem + ".plant.json")
   plant = read_json(rec, "sweep plant record") if rec.exists() else {"plant": "ideal", "motion": "slow"}
-  return Source(kind="sweep", path=str(best_json), which=f"entry {index} (apple {e.get('apple')})",
+  where = f"apple {e.get('apple')}" if "target" not in e else f"target {e['target']} of task file {plant.get('task')}"
+  return Source(kind="sweep", path=str(best_json), which=f"entry {index} ({where})",
                 gains={j: [float(x) for x in g] for j, g in e["gains"].items()},
                 plant=plant.get("plant", "ideal"), motion=plant.get("motion", "slow"),
-                task=f"the sweep's best gains at apple {e.get('apple')}")
+                robot_file=plant.get("robot"), task_file=plant.get("task"),
+                task=f"the sweep's best gains at {where}")
 
 
-def from_cli(given: dict, plant: str, motion: str) -> Source:
+def from_cli(given: dict, plant: str, motion: str, robot_file=None, task_file=None) -> Source:
   return Source(kind="gains", path=None, which="--gains", gains={j: list(g) for j, g in given.items()},
-                plant=plant, motion=motion, task="gains given on the command line")
+                plant=plant, motion=motion, robot_file=None if robot_file is None else str(robot_file),
+                task_file=None if task_file is None else str(task_file),
+                task="gains given on the command line" + (f" for task file {task_file}" if task_file else ""))
 
 
 def from_file(path) -> Source:
@@ -92,7 +96,8 @@ def from_file(path) -> Source:
   return Source(kind="file", path=str(path), which=gf.meta.get("format"),
                 gains={n: list(g) for n, g in zip(gf.tuned_names, gf.gains())},
                 plant=gf.meta.get("plant", "realistic"), motion=gf.meta.get("motion", "slow"),
-                robot_file=gf.meta.get("robot_file"), task=gf.meta.get("task", {}).get("name", ""))
+                robot_file=gf.meta.get("robot_file"), task_file=gf.meta.get("task_file"),
+                task=gf.meta.get("task", {}).get("name", ""))
 
 
 def load_robot(src: Source):
@@ -122,19 +127,33 @@ def sim_settings(src: Source):
   return dataclasses.replace(src.sim or S.SimSettings(), plant=src.plant)
 
 
-def heldout(src: Source, arm, ts, ctrl_dt: float, n: int):
+#: A task's held-out motions (`Task.nearby`): each moved joint's target shifted by up to this share of
+#: its range. 5 %: near enough to be the same job, far enough that no held-out target is a training one.
+NEARBY_SPREAD = 0.05
+
+
+def heldout(src: Source, problem, n: int, seed: int = 0, task_file=None):
   """`(Trajectories, what)`: the gate's held-out motions, at most n of them, and a line saying
-  which: a task's targets, a multi-apple run's test apples, else the thesis arm's multi-apple
-  test set."""
-  from pidtune.sim.trajectory import plan, plan_targets
+  which: a held-out task file; for a task's gains, targets drawn near the task's (which the tuner
+  never saw); a multi-apple run's test apples; else the thesis arm's multi-apple test set. The
+  motions are planned with the problem's motion settings (its hold at home after the return)."""
+  from pidtune.problem import load_task
 
+  if task_file is not None:
+    task = load_task(task_file, problem.arm)
+    task = task.take(np.arange(min(n, len(task))))
+    return problem.with_task(task).traj, f"the {len(task)} targets of held-out task file {task_file}"
   if src.task_file is not None:
-    from pidtune.robots.tasks import load_task
+    try:
+      task = problem.task.nearby(problem.arm, n, seed, NEARBY_SPREAD)
+    except ValueError as err:
+      raise InputError(f"task file {src.task_file!r}: {err}") from None
+    return (problem.with_task(task).traj,
+            f"{len(task)} targets drawn near the {len(problem.task)} of task {problem.task.name!r} "
+            f"({src.task_file}; each moved joint shifted by up to {NEARBY_SPREAD:.0%} of its range, seed {seed}), "
+            f"none of them a training target")
+  from pidtune.robots.apple_arm.apples import apple_task
 
-    task = load_task(src.task_file, arm)
-    k = min(n, len(task.targets))
-    return (plan_targets(arm, task.targets[:k], ts, ctrl_dt, holds=task.holds[:k]),
-            f"the first {k} targets of task {task.name!r} ({src.task_file})")
   if src.test_apples:
     apples, what = np.array(src.test_apples[:n]), f"the run's first {min(n, len(src.test_apples))} test apples"
   else:
@@ -142,4 +161,4 @@ def heldout(src: Source, arm, ts, ctrl_dt: float, n: int):
 
     apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:n]
     what = f"the multi-apple test set's first {len(apples)} apples (seed {HELDOUT_SEED})"
-  return plan(arm, apples, ts, ctrl_dt), what
+  return problem.with_task(apple_task(problem.arm, apples)).traj, what

@@ -36,19 +36,55 @@ IK_RESTARTS = 16
 
 @dataclasses.dataclass(frozen=True)
 class Task:
-  """`targets [N, J_all]` joint targets (the robot's joint order), `holds [N]` s, `points [N, 3]`
-  the site positions they reach (NaN for joint-space tasks)."""
+  """`targets [N, J_all]` joint targets (the robot's joint order), `holds [N]` s (None: every
+  motion holds `TrajectorySettings.grasp_time`), `points [N, 3]` the Cartesian positions they
+  reach (NaN for joint-space tasks). `kind`: "joints", "site" (a task file) or "apples" (the
+  thesis' apples, `pidtune.robots.apple_arm.apples`: the policy sees the apple's coordinates)."""
 
   name: str
   targets: np.ndarray
-  holds: np.ndarray
+  holds: np.ndarray | None
   points: np.ndarray
   source: Path | None = None
+  kind: str = "joints"
+
+  def __len__(self) -> int:
+    return len(self.targets)
 
   def features(self, arm) -> np.ndarray:
-    """`[N, J_all]` the targets scaled to [-1, 1] over the joint ranges (the policy's input)."""
+    """The policy's input per motion: the apple `[N, 3]` (m) for the thesis' apples, else the
+    targets `[N, J_all]` scaled to [-1, 1] over the joint ranges."""
+    if self.kind == "apples":
+      return np.asarray(self.points)
     lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
     return 2 * (self.targets - lo) / (hi - lo) - 1
+
+  def nearby(self, arm, n: int, seed: int = 0, spread: float = 0.05) -> "Task":
+    """n motions near this task's but none of them its own: target i mod N with every joint it
+    moves (target != home) shifted by U[-spread, spread] x that joint's range (at least 1 % of
+    the range away from the training value), inside the range; the holds are the task's. For a
+    gate's held-out motions: targets the tuner never saw, of the same job."""
+    if n < 1:
+      raise ValueError(f"held-out motions: n must be >= 1, got {n}")
+    lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
+    rng = np.random.default_rng(seed)
+    src = np.arange(n) % len(self)
+    base = self.targets[src]
+    moved = np.abs(base - arm.home) > 1e-9
+    mag = rng.uniform(0.01, 1.0, base.shape) * spread * (hi - lo)
+    step = np.where(rng.random(base.shape) < 0.5, -mag, mag)
+    # a step that would leave the range goes the other way
+    step = np.where((base + step < lo) | (base + step > hi), -step, step)
+    targets = np.where(moved, np.clip(base + step, lo, hi), base)
+    holds = None if self.holds is None else self.holds[src]
+    return dataclasses.replace(self, name=f"{self.name} (near)", targets=targets, holds=holds,
+                               points=np.full((n, 3), np.nan))
+
+  def take(self, idx) -> "Task":
+    """The motions at `idx` (an int array) as a task of their own."""
+    idx = np.asarray(idx)
+    return dataclasses.replace(self, targets=self.targets[idx], points=self.points[idx],
+                               holds=None if self.holds is None else self.holds[idx])
 
 
 def _err(path, msg) -> ValueError:
@@ -160,4 +196,4 @@ def load_task(path: str | Path, arm) -> Task:
       j = bad[0]
       raise _err(path, f"target {i}: {arm.names[j]} = {q[j]:g} is outside its range [{lo[j]:g}, {hi[j]:g}]")
   return Task(name=str(raw.get("name", path.stem)), targets=targets, holds=np.array(holds),
-              points=points, source=path)
+              points=points, source=path, kind=kind)

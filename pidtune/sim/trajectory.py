@@ -14,7 +14,6 @@ import numpy as np
 import ruckig
 
 from pidtune import settings as S
-from pidtune.robots.apple_arm import kinematics
 from pidtune.robots.arm import Arm
 
 
@@ -123,13 +122,10 @@ def _sample(traj: ruckig.Trajectory, t: np.ndarray):
 
 
 def joint_targets(arm: Arm, apples) -> np.ndarray:
-  """`[N, J_all]` joint targets: IK for rail/J1/J2/wrist, home for the gripper joints."""
-  ik = kinematics.inverse_kinematics(apples)
-  tgt = np.repeat(arm.home[None], ik.shape[0], axis=0)
-  for col, name in enumerate(("rail", "J1", "J2", "wrist")):
-    tgt[:, arm.index(name)] = ik[:, col]
-  _check_in_range(arm, tgt, "apple")
-  return tgt
+  """The thesis arm's joint targets of `apples` (`pidtune.robots.apple_arm.apples.joint_targets`)."""
+  from pidtune.robots.apple_arm.apples import joint_targets as targets
+
+  return targets(arm, apples)
 
 
 def _check_in_range(arm: Arm, targets, what: str) -> None:
@@ -152,19 +148,19 @@ def fast_limits(arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def plan(arm: Arm, apples, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
          ctrl_dt: float = S.SimSettings.ctrl_dt) -> Trajectories:
-  """Plans and samples home -> apple -> hold -> home for each apple (the thesis arm's IK).
+  """Home -> apple -> hold -> home for each apple `[N, 3]` (or `[3]`, m) of the thesis arm: the
+  apples as a task (`apple_task`), planned as every task is (`plan_task`)."""
+  from pidtune.robots.apple_arm.apples import apple_task
 
-  Args:
-    arm: the loaded arm.
-    apples: `[N, 3]` (or `[3]`) apple positions in metres.
-    traj_settings: Ruckig limits (None: the robot's) and the hold time.
-    ctrl_dt: s, sampling period (the PID period).
+  return plan_task(arm, apple_task(arm, apples), traj_settings, ctrl_dt)
 
-  Returns:
-    `Trajectories` with `T = ceil(max duration / ctrl_dt) + 1` samples.
-  """
-  targets = joint_targets(arm, apples)
-  return plan_targets(arm, targets, traj_settings, ctrl_dt, apples=kinematics.check_apples(apples))
+
+def plan_task(arm: Arm, task, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),
+              ctrl_dt: float = S.SimSettings.ctrl_dt) -> Trajectories:
+  """Every motion of a `pidtune.robots.tasks.Task`: home -> target -> hold -> home, with the
+  task's holds (or `grasp_time` where it has none); `T = ceil(max duration / ctrl_dt) + 1`
+  samples. The trajectories' `apples` are the task's Cartesian points (NaN for joint targets)."""
+  return plan_targets(arm, task.targets, traj_settings, ctrl_dt, apples=task.points, holds=task.holds)
 
 
 def plan_targets(arm: Arm, targets, traj_settings: S.TrajectorySettings = S.TrajectorySettings(),

@@ -1,8 +1,10 @@
-"""Batch gain sweeps: a design of gain sets x a set of apples, evaluated in bounded chunks and
-streamed to CSV, resumable, with the best gains per apple and plots.
+"""Batch gain sweeps: a design of gain sets x the motions of a `Problem` (the thesis arm's apples,
+or a task's targets), evaluated in bounded chunks and streamed to CSV, resumable, with the best
+gains per motion and plots.
 
-Row r of a sweep is apple `r // N`, gain set `r % N` (N gain sets): the order is fixed by the
-design, so an interrupted sweep resumes at the first row missing from its CSV.
+Row r of a sweep is motion `r // N`, gain set `r % N` (N gain sets): the order is fixed by the
+design, so an interrupted sweep resumes at the first row missing from its CSV. A row's first
+columns name its motion: `x, y, z` for an apple, `target` (its index in the task file) for a task.
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ import numpy as np
 
 from pidtune import gains as G, settings as S
 from pidtune.files import line_ending, write_json
-from pidtune.robots.apple_arm import kinematics
 
 #: The largest design a sweep accepts (rows = apples x gain sets): 1e7 rows is about 17 h at the
 #: ~160 full-length motions/s of a 2-core CPU, and its gains array alone is 0.5-1 GB.
@@ -35,8 +36,19 @@ def gain_columns(joints) -> list[str]:
   return [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES]
 
 
-def columns(joints) -> list[str]:
-  return ["x", "y", "z", *gain_columns(joints), "reward", "crashed", *[f"{j}.error" for j in joints]]
+#: The motion columns of a sweep CSV: an apple's coordinates (m), or a task target's index.
+XYZ, TARGET = ("x", "y", "z"), ("target",)
+
+
+def columns(joints, keys=XYZ) -> list[str]:
+  return [*keys, *gain_columns(joints), "reward", "crashed", *[f"{j}.error" for j in joints]]
+
+
+def motion_keys(problem) -> tuple[np.ndarray, tuple[str, ...]]:
+  """`(keys [A, k], key columns)` of the problem's motions: apples `[A, 3]`, or target indices."""
+  if problem.task.kind == "apples":
+    return np.asarray(problem.task.points, np.float64), XYZ
+  return np.arange(len(problem), dtype=np.float64)[:, None], TARGET
 
 
 def _gain_slot(name: str, joints) -> tuple[int, int]:
@@ -48,12 +60,12 @@ def _gain_slot(name: str, joints) -> tuple[int, int]:
   return joints.index(joint), S.GAIN_NAMES.index(gain)
 
 
-def grid_design(specs, joints) -> np.ndarray:
+def grid_design(specs, joints, robot=None) -> np.ndarray:
   """Full grid from `["J1.Kp=0:1000:41", ...]` (start:stop:points, inclusive, `numpy.linspace`);
   gains not named stay at the baseline. Returns `[N, J, 3]`."""
-  joints = G.check_joints(joints)
-  base = G.baseline(joints)
-  low, high = G.bounds(joints)
+  joints = G.check_joints(joints, robot)
+  base = G.baseline(joints, robot=robot)
+  low, high = G.bounds(joints, robot)
   axes = []
   for spec in specs:
     name, sep, rng = spec.partition("=")
@@ -85,21 +97,21 @@ def grid_design(specs, joints) -> np.ndarray:
   return out
 
 
-def sobol_design(n: int, joints, seed: int = 0) -> np.ndarray:
+def sobol_design(n: int, joints, seed: int = 0, robot=None) -> np.ndarray:
   """`n` scrambled Sobol points over every gain range of the swept joints, `[n, J, 3]`."""
-  joints = G.check_joints(joints)
+  joints = G.check_joints(joints, robot)
   if n < 1:
     raise ValueError(f"--samples must be >= 1, got {n}")
   check_size(n, f"--samples {n}")
   from scipy.stats import qmc  # 0.5 s to import: only when a Sobol design is asked for
   u = qmc.Sobol(d=3 * len(joints), scramble=True, seed=seed).random(n)
-  lo, hi = (b.reshape(-1) for b in G.bounds(joints))
+  lo, hi = (b.reshape(-1) for b in G.bounds(joints, robot))
   return (lo + (hi - lo) * u).reshape(n, len(joints), 3)
 
 
-def read_gains_csv(path, joints) -> np.ndarray:
+def read_gains_csv(path, joints, robot=None) -> np.ndarray:
   """Gain sets from a CSV with the columns `J1.Kp, J1.Ki, J1.Kd, ...` of every swept joint."""
-  joints = G.check_joints(joints)
+  joints = G.check_joints(joints, robot)
   path = Path(path)
   if not path.is_file():
     raise FileNotFoundError(f"gains CSV {str(path)!r} does not exist")
@@ -119,7 +131,7 @@ def read_gains_csv(path, joints) -> np.ndarray:
       check_size(len(rows), f"gains CSV {str(path)!r}")
   if not rows:
     raise ValueError(f"gains CSV {str(path)!r} has no rows")
-  return G.check_gains(np.array(rows).reshape(len(rows), len(joints), 3), joints)
+  return G.check_gains(np.array(rows).reshape(len(rows), len(joints), 3), joints, robot)
 
 
 def design_rows(apples: np.ndarray, gains: np.ndarray, start: int, stop: int):
@@ -146,8 +158,8 @@ class Existing:
   eol: str = "\r\n"  # csv.writer's default
 
 
-def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int | None = None
-                   ) -> Existing:
+def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int | None = None,
+                   keys=XYZ) -> Existing:
   """Checks, without changing a byte, that `path` holds this sweep's rows first, first+1, ...
   (a torn last line is allowed); refuses any other file."""
   if not path.exists():
@@ -155,7 +167,7 @@ def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int 
   if not path.is_file():
     raise ValueError(f"--out {str(path)!r} is not a file")
   raw = path.read_bytes()
-  header = ",".join(columns(joints))
+  header = ",".join(columns(joints, keys))
   keep = raw.rfind(b"\n") + 1  # complete lines end at a newline
   if keep == 0:  # no complete line: empty, or our own torn header, or someone else's file
     if header.encode().startswith(raw.rstrip(b"\r")):
@@ -175,7 +187,7 @@ def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int 
   if n > last - first:
     raise ValueError(f"{str(path)!r} holds {n} rows, more than this sweep's {last - first}")
   if n:
-    width = len(columns(joints))
+    width = len(columns(joints, keys))
     try:
       data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     except ValueError:
@@ -185,7 +197,7 @@ def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int 
     a, g = design_rows(apples, gains, first, first + n)
     want = np.concatenate([apples[a], gains[g].reshape(n, -1)], axis=1)
     if not np.allclose(data[:, :want.shape[1]], want, rtol=1e-12, atol=1e-12):
-      raise ValueError(f"{str(path)!r} holds another sweep's rows (apples or gains differ); "
+      raise ValueError(f"{str(path)!r} holds another sweep's rows (motions or gains differ); "
                        f"choose another --out")
   return Existing(rows=n, keep=keep, size=len(raw), eol=eol.decode())
 
@@ -218,26 +230,23 @@ def write_plant_record(path: Path, record: dict) -> None:
     write_json(path, record)
 
 
-def check_sweep(apples, gains, joints, out, block: tuple[int, int] | None = None
-                ) -> tuple[np.ndarray, int]:
-  """All validation of a sweep, before any simulation; reads `out`, never writes it.
-  Returns (apples [A, 3], rows done).
+def check_sweep(problem, gains, out, block: tuple[int, int] | None = None) -> int:
+  """All validation of a sweep of `gains [N, J, 3]` over the problem's motions, before any
+  simulation; reads `out`, never writes it. Returns the rows done.
 
   `block`: this process's rows `[start, stop)` of a multi-process sweep (default: all rows)."""
-  apples, _, existing = _check(apples, gains, joints, out, block)
-  return apples, existing.rows
+  return _check(problem, gains, out, block)[2].rows
 
 
-def _check(apples, gains, joints, out, block):
-  apples = kinematics.check_apples(apples)
-  kinematics.inverse_kinematics(apples)
-  G.check_gains(gains, joints)
-  check_size(len(apples) * len(gains), "the sweep")
+def _check(problem, gains, out, block):
+  keys, names = motion_keys(problem)
+  problem.check_gains(gains)
+  check_size(len(keys) * len(gains), "the sweep")
   out = Path(out)
   if not out.parent.is_dir():
     raise FileNotFoundError(f"directory {str(out.parent)!r} does not exist")
-  first, last = block or (0, len(apples) * len(gains))
-  return apples, out, _existing_rows(out, tuple(joints), apples, gains, first, last)
+  first, last = block or (0, len(keys) * len(gains))
+  return keys, out, _existing_rows(out, tuple(problem.joints), keys, gains, first, last, names)
 
 
 def score_rows(simulator, gains, traj, joints, rows, perturb: S.Perturbations | None = None,
@@ -265,30 +274,28 @@ def score_rows(simulator, gains, traj, joints, rows, perturb: S.Perturbations | 
   return score, res.crashed.reshape(n, samples).any(-1), res.joint_error.reshape(n, samples, -1).mean(1)
 
 
-def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectorySettings(),
-              chunk: int | None = None, progress: bool = True,
+def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = True,
               block: tuple[int, int] | None = None, perturb: S.Perturbations | None = None,
               samples: int = 1, objective: str = "mean", seed: int = 0) -> dict:
-  """Evaluates every (apple, gain set) row of `block` (default: all) not yet in `out`, streaming
+  """Evaluates every (motion, gain set) row of `block` (default: all) not yet in `out`, streaming
   rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
   was checked to be this sweep's; rows keep the file's line ending. Rows are scored by
-  `score_rows` (`perturb`, `samples`, `objective`, `seed`).
+  `score_rows` (`perturb`, `samples`, `objective`, `seed`) on `problem.simulator`.
 
   Returns `{"rows": rows of the block, "new_rows": evaluated now, "wall_s": s, "rows_per_s": ...}`.
   """
-  from pidtune.sim.trajectory import plan
-
-  joints = G.check_joints(joints)
+  joints = problem.joints
   gains = np.asarray(gains, np.float64)
-  apples, out, existing = _check(apples, gains, joints, out, block)
+  keys, out, existing = _check(problem, gains, out, block)
   done = existing.rows
-  first, last = block or (0, len(apples) * len(gains))
+  first, last = block or (0, len(keys) * len(gains))
+  simulator = problem.simulator
   chunk = chunk or simulator.sim.chunk_size
   if chunk < 1:
     raise ValueError(f"chunk must be >= 1, got {chunk}")
   from tqdm import tqdm
 
-  traj = plan(simulator.arm, apples, traj_settings, simulator.sim.ctrl_dt) if first + done < last else None
+  traj = problem.traj
   if existing.size > existing.keep:  # the torn tail of an interrupted write
     os.truncate(out, existing.keep)
   t0 = time.perf_counter()
@@ -296,14 +303,16 @@ def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectoryS
   with open(out, "a", newline="") as f:
     w = csv.writer(f, lineterminator=existing.eol)
     if existing.keep == 0:
-      w.writerow(columns(joints))
+      w.writerow(columns(joints, motion_keys(problem)[1]))
+    integer = keys.shape[1] == 1  # a target index
     for start in range(first + done, last, chunk):
       stop = min(start + chunk, last)
-      a, g = design_rows(apples, gains, start, stop)
+      a, g = design_rows(keys, gains, start, stop)
       reward, crashed, error = score_rows(simulator, gains[g], traj.take(a), joints, np.arange(start, stop),
                                           perturb, samples, objective, seed)
       for i in range(stop - start):
-        w.writerow([*map(repr, apples[a[i]].tolist()), *map(repr, gains[g[i]].reshape(-1).tolist()),
+        key = [str(int(keys[a[i], 0]))] if integer else [*map(repr, keys[a[i]].tolist())]
+        w.writerow([*key, *map(repr, gains[g[i]].reshape(-1).tolist()),
                     repr(float(reward[i])), int(crashed[i]),
                     *map(repr, error[i].astype(float).tolist())])
       f.flush()
@@ -316,11 +325,15 @@ def run_sweep(simulator, apples, gains, joints, out, traj_settings=S.TrajectoryS
 
 
 def load(out, joints) -> dict[str, np.ndarray]:
-  """A sweep CSV as arrays: apples `[R, 3]`, gains `[R, J, 3]`, reward, crashed, error `[R, J]`."""
+  """A sweep CSV as arrays: apples `[R, 3]` (a task's sweep: target indices `[R, 1]`), gains
+  `[R, J, 3]`, reward, crashed, error `[R, J]`; `keys`: the motion columns' names."""
+  with open(out, newline="") as f:
+    k = 1 if f.readline().startswith(TARGET[0] + ",") else 3
   d = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
   J = len(joints)
-  return {"apples": d[:, :3], "gains": d[:, 3:3 + 3 * J].reshape(-1, J, 3), "reward": d[:, 3 + 3 * J],
-          "crashed": d[:, 4 + 3 * J].astype(bool), "error": d[:, 5 + 3 * J:]}
+  return {"apples": d[:, :k], "gains": d[:, k:k + 3 * J].reshape(-1, J, 3), "reward": d[:, k + 3 * J],
+          "crashed": d[:, k + 1 + 3 * J].astype(bool), "error": d[:, k + 2 + 3 * J:],
+          "keys": TARGET if k == 1 else XYZ}
 
 
 def best_per_apple(data: dict, joints) -> list[dict]:
@@ -331,7 +344,8 @@ def best_per_apple(data: dict, joints) -> list[dict]:
   for u in np.argsort(first):
     rows = np.flatnonzero(inverse == u)
     ok = rows[~data["crashed"][rows]]
-    entry = {"apple": uniq[u].tolist(), "rows": int(rows.size), "crashed": int(rows.size - ok.size)}
+    where = {"target": int(uniq[u][0])} if data.get("keys") == TARGET else {"apple": uniq[u].tolist()}
+    entry = {**where, "rows": int(rows.size), "crashed": int(rows.size - ok.size)}
     if ok.size:
       b = ok[np.argmax(data["reward"][ok])]
       entry.update(gains=G.as_dict(data["gains"][b], joints), reward=float(data["reward"][b]),

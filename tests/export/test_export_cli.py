@@ -153,10 +153,12 @@ def test_a_task_run_on_another_robot_is_gated_on_its_targets_and_exported(tmp_pa
   gains = {"yaw": [60.0, 0.5, 2.0], "pitch": [90.0, 1.0, 3.0], "elbow": [60.0, 0.5, 2.0]}
   write_json(d / "result.json", {"policy": {"gains": gains}})
   out = tmp_path / "arm.ros2.yaml"
-  rc = cli.main(["export", "--run", str(d), "--format", "ros2", "--out", str(out), "--gate-plants", "2", "--force"])
+  rc = cli.main(["export", "--run", str(d), "--format", "ros2", "--out", str(out), "--gate-plants", "2",
+                 "--gate-targets", "4", "--force"])
   assert rc == 0
   report = json.loads(Path(f"{out}.gate.json").read_text())
-  assert report["targets"] == 2 and "task 'points'" in report["heldout"]
+  # held out: 4 targets near the task's 2, none of them a training target (Task.nearby)
+  assert report["targets"] == 4 and "drawn near the 2 of task 'points'" in report["heldout"]
   gf = read(out)
   assert gf.robot == "three_link" and [j.mjcf for j in gf.joints] == ["yaw", "pitch", "elbow"]
   assert gf.gains().tolist() == list(gains.values())

@@ -96,4 +96,4 @@ def test_evaluate_refuses_a_file_whose_torque_limit_was_edited(gain_file, tmp_pa
   path = tmp_path / "g.yaml"
   path.write_text(dumps(gain_file, "ros2").replace("u_clamp_max: 16.0", "u_clamp_max: 20.0"))
   assert cli.main(["evaluate", "--gains-file", str(path)]) == 2
-  assert "J1 torque limit 20 differs from the arm's 16" in capsys.readouterr().err
+  assert "J1 torque limit 20 differs from the robot's 16" in capsys.readouterr().err

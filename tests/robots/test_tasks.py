@@ -69,3 +69,23 @@ def test_bad_task_names_the_file_and_the_problem(three, tmp_path, text, needle):
   p.write_text(text)
   with pytest.raises(ValueError, match=needle.replace("[", r"\[").replace("(", r"\(")):
     load_task(p, three)
+
+
+def test_nearby_targets_are_new_targets_of_the_same_job(three):
+  """The gate's held-out motions of a task (`Task.nearby`): every moved joint shifted by 1-100 %
+  of `spread` x its range (so never a training target), inside the range; unmoved joints stay
+  home; the same seed draws the same targets."""
+  task = load_task(HERE / "reach.toml", three)
+  near = task.nearby(three, 10, seed=3, spread=0.05)
+  lo, hi = three.joint_range[:, 0], three.joint_range[:, 1]
+  base = task.targets[np.arange(10) % 2]
+  moved = np.abs(base - three.home) > 1e-9
+  shift = np.abs(near.targets - base)
+  assert np.all((near.targets >= lo) & (near.targets <= hi))
+  assert np.all(shift[~moved] == 0)
+  clipped = np.isclose(near.targets, lo) | np.isclose(near.targets, hi)
+  assert np.all((shift[moved] >= 0.01 * 0.05 * (hi - lo)[np.nonzero(moved)[1]] - 1e-12) | clipped[moved])
+  assert np.all(shift[moved] <= 0.05 * (hi - lo)[np.nonzero(moved)[1]] + 1e-12)
+  assert not any(np.allclose(t, b) for t in near.targets for b in task.targets)
+  np.testing.assert_array_equal(near.holds, task.holds[np.arange(10) % 2])
+  np.testing.assert_array_equal(task.nearby(three, 10, seed=3).targets, near.targets)

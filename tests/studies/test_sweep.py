@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pidtune import cli, gains as G
+from pidtune.problem import on_simulator
 from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.evaluate import evaluate
 from pidtune.studies import sweep as SW
@@ -37,7 +38,7 @@ def tiny(tmp_path_factory, simulator):
   out = tmp_path_factory.mktemp("sweep") / "s.csv"
   gains = SW.grid_design(["J1.Kp=100:800:2", "J1.Kd=1:20:2"], ("J1", "J2"))
   apples = np.array([AA.THESIS_APPLE, (0.2, 0.6, 0.5)])
-  stats = SW.run_sweep(simulator, apples, gains, ("J1", "J2"), out, chunk=3, progress=False)
+  stats = SW.run_sweep(on_simulator(simulator, apples), gains, out, chunk=3, progress=False)
   return out, gains, apples, stats
 
 
@@ -68,19 +69,19 @@ def test_interrupted_sweep_resumes_without_lost_or_repeated_rows(tiny, tmp_path,
   lines = full.split(b"\r\n")
   part = tmp_path / "part.csv"
   part.write_bytes(b"\r\n".join(lines[:4]) + b"\r\n" + lines[4][:10])  # 3 rows and a torn fourth
-  stats = SW.run_sweep(simulator, apples, gains, ("J1", "J2"), part, chunk=3, progress=False)
+  stats = SW.run_sweep(on_simulator(simulator, apples), gains, part, chunk=3, progress=False)
   assert stats["new_rows"] == 5
   assert part.read_bytes() == full  # the repair keeps the file's line endings
 
 
-def test_output_that_is_not_a_sweep_is_refused_untouched(tiny, tmp_path):
+def test_output_that_is_not_a_sweep_is_refused_untouched(tiny, tmp_path, simulator):
   _, gains, apples, _ = tiny
   for name, content in (("result.json", b'{\n  "reward": -1.0\n}'), ("note.txt", b"one line"),
                         ("bin.csv", b"\xff\xfe\x00\n\x01"), ("short.csv", b"x,y,z\n1,2\n")):
     p = tmp_path / name
     p.write_bytes(content)
     with pytest.raises(ValueError, match="not a sweep CSV|another sweep's rows|not .* numbers"):
-      SW.check_sweep(apples, gains, ("J1", "J2"), p)
+      SW.check_sweep(on_simulator(simulator, apples), gains, p)
     assert p.read_bytes() == content, name
 
 
@@ -99,15 +100,15 @@ def test_one_gain_set_over_several_apples_finishes(tmp_path, capsys):
   assert [b["apple"] for b in best] == [[0.1, 0.6, 0.5], [-0.2, 0.7, 0.5]]
 
 
-def test_output_with_another_sweeps_rows_is_refused(tiny, tmp_path):
+def test_output_with_another_sweeps_rows_is_refused(tiny, tmp_path, simulator):
   out, gains, apples, _ = tiny
   before = out.read_bytes()
   with pytest.raises(ValueError, match="another sweep's rows"):
-    SW.check_sweep(apples, gains[::-1], ("J1", "J2"), out)
+    SW.check_sweep(on_simulator(simulator, apples), gains[::-1], out)
   other = tmp_path / "other.csv"
   other.write_text("a,b,c\n1,2,3\n")
   with pytest.raises(ValueError, match="another sweep's rows"):
-    SW.check_sweep(apples, gains, ("J1", "J2"), other)
+    SW.check_sweep(on_simulator(simulator, apples), gains, other)
   assert out.read_bytes() == before
 
 
@@ -166,7 +167,7 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
   parts = [SW.load(f"{out}.part{i}of2.csv", ("J1",)) for i in range(2)]
   assert [len(p["reward"]) for p in parts] == [3, 3]
   single = tmp_path / "single.csv"
-  SW.run_sweep(simulator, [AA.THESIS_APPLE], SW.sobol_design(6, ("J1",), 0), ("J1",), single,
+  SW.run_sweep(on_simulator(simulator, [AA.THESIS_APPLE], joints=("J1",)), SW.sobol_design(6, ("J1",), 0), single,
                progress=False)
   ref = SW.load(single, ("J1",))
   np.testing.assert_array_equal(np.concatenate([p["gains"] for p in parts]), ref["gains"])
@@ -184,7 +185,7 @@ def test_realistic_rows_do_not_depend_on_the_chunking(tmp_path, realistic):
   rows = []
   for chunk in (2, 5):
     out = tmp_path / f"c{chunk}.csv"
-    SW.run_sweep(realistic, apples, gains, ("J1", "J2"), out, fast, chunk=chunk, progress=False,
+    SW.run_sweep(on_simulator(realistic, apples, traj=fast), gains, out, chunk=chunk, progress=False,
                  perturb=pert, samples=2, objective="p5", seed=9)
     rows.append(SW.load(out, ("J1", "J2")))
   np.testing.assert_array_equal(rows[0]["reward"], rows[1]["reward"])

@@ -1,0 +1,133 @@
+"""Flags shared by the `pidtune` commands (robot, task, apple, gains, plant, perturbations) and the
+`Problem` they name. No JAX here: every command checks its flags and builds its Problem's host
+side (the robot file, the MJCF, the task, the drives file) before `start_jax`."""
+
+from __future__ import annotations
+
+import argparse
+
+from pidtune import settings as S
+from pidtune.files import InputError
+
+
+def apple(text: str):
+  parts = text.split(",")
+  try:
+    xyz = [float(p) for p in parts]
+  except ValueError:
+    xyz = []
+  if len(xyz) != 3:
+    raise argparse.ArgumentTypeError(f"apple {text!r} must read X,Y,Z in metres, e.g. 0,0.625,0.5 "
+                                     f"or -0.3,0.6,0.5")
+  return xyz
+
+
+def problem_flags(p, apples: str = "one") -> None:
+  """`--robot`, `--task` and (`apples` "one" or "many": one --apple or repeatable) `--apple`."""
+  p.add_argument("--robot", metavar="ROBOT.toml", default=None,
+                 help="a robot description (README, 'Bring your own robot'); default: the thesis arm")
+  p.add_argument("--task", metavar="TASK.toml", default=None,
+                 help="a task file (targets by joint name or site points); needed with --robot")
+  if apples == "one":
+    p.add_argument("--apple", type=apple, default=None,
+                   help="X,Y,Z of the apple in metres (thesis arm; default the thesis apple 0,0.625,0.5)")
+  elif apples == "many":
+    p.add_argument("--apple", type=apple, action="append", default=None,
+                   help="X,Y,Z of an apple (thesis arm; repeat for several; default the thesis apple)")
+
+
+def plant_flags(p) -> None:
+  p.add_argument("--plant", choices=list(S.PLANTS), default="realistic",
+                 help="realistic (default): the drives' encoder, latency, torque lag, speed-torque "
+                      "line and payload; ideal: the thesis' perfect sensor and torque source")
+  p.add_argument("--motion", choices=list(S.MOTIONS), default="slow",
+                 help="slow (default): the robot file's limits; fast: near the datasheet speeds")
+
+
+def perturb_flags(p) -> None:
+  d = S.Perturbations()
+  p.add_argument("--mass", type=float, default=d.mass, help=f"link masses x U[1-m, 1+m] (default {d.mass})")
+  p.add_argument("--friction", type=float, nargs=2, default=list(d.friction), metavar=("LO", "HI"),
+                 help=f"friction x log-uniform [LO, HI] (default {d.friction[0]} {d.friction[1]})")
+  p.add_argument("--payload", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                 help="payload kg, uniform (default: the drives file's range, 0.1 0.3)")
+  p.add_argument("--latency", type=int, default=d.latency,
+                 help=f"sensor delay +- this many control periods (default {d.latency})")
+
+
+def perturb(args) -> S.Perturbations:
+  p = S.Perturbations(mass=args.mass, friction=tuple(args.friction),
+                      payload=None if args.payload is None else tuple(args.payload), latency=args.latency)
+  p.validate()
+  return p
+
+
+def gains_by_joint(specs, robot=None) -> dict:
+  """`{joint: (Kp, Ki, Kd)}` of `--gains JOINT=KP,KI,KD` flags, by the robot's joint names."""
+  from pidtune import gains as G
+
+  given = {}
+  for spec in specs:
+    j, g = G.parse_gain_spec(spec, robot)
+    if j in given:
+      raise ValueError(f"--gains names {j} twice ({j}={','.join(map(repr, given[j]))} and {spec!r}); "
+                       f"give each joint once")
+    given[j] = g
+  return given
+
+
+def robot_of(args):
+  """The `Robot` the flags name (`--robot`, default the thesis arm); one line if it is bad."""
+  from pidtune.problem import _robot
+
+  return _robot(getattr(args, "robot", None))
+
+
+def problem(args, joints=None, apples=None, sim: S.SimSettings | None = None,
+            traj: S.TrajectorySettings | None = None):
+  """The `Problem` of a command's flags (`--robot`, `--task`, `--apple`, `--plant`, `--motion`)."""
+  from pidtune.problem import load_problem
+
+  if apples is None:
+    a = getattr(args, "apple", None)
+    apples = None if a is None else (a if isinstance(a[0], list) else [a])
+  sim = sim if sim is not None else S.SimSettings(plant=args.plant)
+  traj = traj if traj is not None else S.TrajectorySettings(motion=args.motion)
+  return load_problem(robot=getattr(args, "robot", None), task=getattr(args, "task", None), apples=apples,
+                      joints=joints, sim=sim, traj=traj)
+
+
+def gains_from_file(gf, path, problem) -> dict:
+  """The tuned joints' gains of an exported file, checked against the problem's robot: the joints
+  it holds at their defaults, the clamps and torque limits must be the robot's, as the simulation
+  uses those."""
+  import numpy as np
+
+  robot, arm = problem.robot, problem.arm
+  if gf.robot not in (robot.name, "?"):
+    raise InputError(f"gain file {str(path)!r} is for robot {gf.robot!r}, not {robot.name!r}; give its "
+                     f"robot with --robot")
+  limits = dict(zip(arm.names, arm.torque_limit))
+  for j in gf.joints:
+    if j.name not in robot.names:
+      raise InputError(f"gain file {str(path)!r}: joint {j.name!r} is not a joint of {robot.name} "
+                       f"({', '.join(robot.names)})")
+    spec = robot.joint(j.name)
+    if j.i_clamp != spec.i_clamp:
+      raise InputError(f"gain file {str(path)!r}: {j.name} i_clamp {j.i_clamp:g} differs from the robot's "
+                       f"{spec.i_clamp:g}")
+    if np.isfinite(j.torque_limit) and j.torque_limit != limits[j.name]:  # Humble's files state none
+      raise InputError(f"gain file {str(path)!r}: {j.name} torque limit {j.torque_limit:g} differs from the "
+                       f"robot's {limits[j.name]:g}")
+    if not j.tuned and (j.kp, j.ki, j.kd) != tuple(spec.gains):
+      raise InputError(f"gain file {str(path)!r}: {j.name} is not marked tuned but its gains "
+                       f"{j.kp:g}/{j.ki:g}/{j.kd:g} differ from the robot's defaults "
+                       f"{'/'.join(f'{x:g}' for x in spec.gains)}")
+  return {j.name: (j.kp, j.ki, j.kd) for j in gf.joints if j.tuned}
+
+
+def start_jax() -> None:
+  """After validation: JAX's persistent compilation cache (this imports JAX)."""
+  from pidtune.cache import enable_compilation_cache
+
+  enable_compilation_cache()
