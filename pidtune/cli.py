@@ -18,9 +18,6 @@ def _evaluate(args) -> int:
 
   # Everything is validated before JAX is imported and the simulator built: the robot, the MJCF,
   # the task or apple, the gains, the drives file.
-  sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg)
-  sim_settings.validate()
-  traj_settings = S.TrajectorySettings(motion=args.motion)
   if args.gains_file:
     from pidtune.export import read
 
@@ -30,6 +27,9 @@ def _evaluate(args) -> int:
       if args.task is None and args.apple is None:
         args.task = gf.meta.get("task_file")
   robot = F.robot_of(args)
+  sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg)
+  sim_settings.validate()
+  traj_settings = S.TrajectorySettings(motion=args.motion)
   given = F.gains_by_joint(args.gains, robot)
   if args.gains_file:
     problem0 = F.problem(args, joints=None, sim=sim_settings, traj=traj_settings)

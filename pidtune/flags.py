@@ -37,9 +37,10 @@ def problem_flags(p, apples: str = "one") -> None:
 
 
 def plant_flags(p) -> None:
-  p.add_argument("--plant", choices=list(S.PLANTS), default="realistic",
-                 help="realistic (default): the drives' encoder, latency, torque lag, speed-torque "
-                      "line and payload; ideal: the thesis' perfect sensor and torque source")
+  p.add_argument("--plant", choices=list(S.PLANTS), default=None,
+                 help="realistic (default; ideal for a robot without a drives file): the drives' encoder, "
+                      "latency, torque lag, speed-torque line and payload; ideal: the thesis' perfect sensor "
+                      "and torque source")
   p.add_argument("--motion", choices=list(S.MOTIONS), default="slow",
                  help="slow (default): the robot file's limits; fast: near the datasheet speeds")
 
@@ -77,10 +78,20 @@ def gains_by_joint(specs, robot=None) -> dict:
 
 
 def robot_of(args):
-  """The `Robot` the flags name (`--robot`, default the thesis arm); one line if it is bad."""
+  """The `Robot` the flags name (`--robot`, default the thesis arm); one line if it is bad. No
+  `--plant` given: `args.plant` becomes realistic, or ideal (with a note) for a robot without a
+  drives file, as `pidtune train` chooses."""
   from pidtune.problem import _robot
 
-  return _robot(getattr(args, "robot", None))
+  robot = _robot(getattr(args, "robot", None))
+  if hasattr(args, "plant") and args.plant is None:
+    args.plant = "realistic" if robot.drives is not None else "ideal"
+    if robot.drives is None:
+      from pidtune.cliargs import note
+
+      note(f"robot {robot.name!r} has no drives file: the ideal plant (perfect sensor, torque source); "
+           f"add one for the realistic plant (README, 'The plant')")
+  return robot
 
 
 def problem(args, joints=None, apples=None, sim: S.SimSettings | None = None,
@@ -91,10 +102,16 @@ def problem(args, joints=None, apples=None, sim: S.SimSettings | None = None,
   if apples is None:
     a = getattr(args, "apple", None)
     apples = None if a is None else (a if isinstance(a[0], list) else [a])
+  from pidtune.cliargs import note
+
+  robot_of(args)  # resolves --plant
   sim = sim if sim is not None else S.SimSettings(plant=args.plant)
   traj = traj if traj is not None else S.TrajectorySettings(motion=args.motion)
-  return load_problem(robot=getattr(args, "robot", None), task=getattr(args, "task", None), apples=apples,
-                      joints=joints, sim=sim, traj=traj)
+  p = load_problem(robot=getattr(args, "robot", None), task=getattr(args, "task", None), apples=apples,
+                   joints=joints, sim=sim, traj=traj)
+  for line in p.notes:
+    note(line)
+  return p
 
 
 def gains_from_file(gf, path, problem) -> dict:

@@ -37,7 +37,7 @@ class Problem:
   """
 
   def __init__(self, robot, arm, task, joints, sim: S.SimSettings, traj_settings: S.TrajectorySettings,
-               robot_file: str | None = None, task_file: str | None = None):
+               robot_file: str | None = None, task_file: str | None = None, probe_contacts: bool = False):
     from pidtune.sim.trajectory import plan_task
 
     self.robot, self.arm, self.task = robot, arm, task
@@ -45,6 +45,8 @@ class Problem:
     self.sim, self.traj_settings = sim, traj_settings
     self.robot_file, self.task_file = robot_file, task_file
     self.traj = plan_task(arm, task, traj_settings, sim.ctrl_dt)
+    #: what the user should know of how the model is simulated (entry points print them)
+    self.notes = list(arm.notes) + (contacts(arm, self.traj, robot.contacts) if probe_contacts else [])
 
   @property
   def is_thesis_arm(self) -> bool:
@@ -109,6 +111,69 @@ class Problem:
     sim = self.simulator
     fn = sim.reward_fn(self.joints, perturb=perturb, samples=samples, objective=objective, remat=remat)
     return sim.traj_data(self.traj if traj is None else traj), fn
+
+
+#: The contact probe's margin (m): the commanded poses must keep every geom pair this far apart, a
+#: reserve for the tracking error (the gate's crash test allows 0.5 rad, far more; a motion that
+#: strays that far is a crash, whatever the contacts would have done).
+CONTACT_MARGIN = 0.01
+#: The probe looks at every this-many-th control step of each motion (1 ms steps: every 10 ms).
+CONTACT_STRIDE = 10
+
+
+def contacts(arm, traj, setting="auto") -> list[str]:
+  """Contacts and the constraint solver in pidtune's compiled copy of the model (`arm.model`,
+  changed in place; the MJCF on disk never is). `setting` is the robot file's `contacts`:
+  False: both off; True: as the MJCF has them; "auto": off when no geom pair comes within
+  `CONTACT_MARGIN` at any commanded pose of the motions (C MuJoCo's own collision detection at
+  every `CONTACT_STRIDE`-th step), else kept. The constraint solver goes off with the contacts
+  only where it has nothing else to do (no equality constraints, no limited tendons): joint
+  limits need none, as a motion past a joint's range is a crash. Returns the notes to print."""
+  import mujoco
+
+  m = arm.model
+  off = mujoco.mjtDisableBit
+  if m.opt.disableflags & off.mjDSBL_CONTACT or m.ngeom == 0:
+    return []
+  if setting is True:
+    return ["contacts and the constraint solver stay on (robot file: contacts = true): each physics step "
+            "detects and solves them, which MJX pays for on every rollout (pidtune bench measures it)"]
+  hit = None
+  if setting == "auto":
+    d = mujoco.MjData(m)
+    margin = m.geom_margin.copy()
+    m.geom_margin[:] = margin + CONTACT_MARGIN
+    try:
+      for i in range(len(traj)):
+        steps = np.flatnonzero(traj.mask[i])[::CONTACT_STRIDE]
+        for k in steps:
+          d.qpos[:] = arm.home_qpos
+          d.qpos[arm.qpos_adr] = traj.q_cmd[i, k]
+          mujoco.mj_kinematics(m, d)
+          mujoco.mj_collision(m, d)
+          if d.ncon:
+            c = d.contact[0]
+            hit = (i, float(traj.t[k]), m.geom(c.geom1).name or f"geom {c.geom1}",
+                   m.geom(c.geom2).name or f"geom {c.geom2}")
+            break
+        if hit:
+          break
+    finally:
+      m.geom_margin[:] = margin
+  if hit is not None:
+    i, t, g1, g2 = hit
+    return [f"contacts stay on: at motion {i}, t = {t:.2f} s, the commanded pose brings {g1} and {g2} within "
+            f"{CONTACT_MARGIN * 100:g} cm; MJX detects and solves contacts on every physics step, which is "
+            f"much slower (pidtune bench measures it); contacts = false in the robot file turns them off"]
+  m.opt.disableflags |= off.mjDSBL_CONTACT
+  why = ("robot file: contacts = false" if setting is False else
+         f"no geom pair comes within {CONTACT_MARGIN * 100:g} cm along the commanded motions")
+  solver = m.neq == 0 and not np.any(m.tendon_limited if m.ntendon else [])
+  if solver:
+    m.opt.disableflags |= off.mjDSBL_CONSTRAINT
+  return [f"contacts {'and the constraint solver ' if solver else ''}are off in pidtune's copy of the model "
+          f"({why}; the MJCF is unchanged)" + ("" if solver else "; the constraint solver stays on for the "
+                                               "model's equality constraints or tendon limits")]
 
 
 def _robot(robot_file):
@@ -193,11 +258,18 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
   try:
     joints = G.check_joints(tuple(joints), rob)
     return Problem(rob, arm, motions, joints, sim, traj, robot_file=None if robot is None else str(robot),
-                   task_file=None if task is None else str(task))
+                   task_file=None if task is None else str(task), probe_contacts=True)
   except InputError:
     raise
   except ValueError as err:
     raise InputError(str(err)) from None
+
+
+def from_config(cfg) -> Problem:
+  """The `Problem` of a run's settings (`pidtune.run.config.RunConfig`): its robot, its task file
+  or training apples, tuned joints, plant and motion settings."""
+  return load_problem(robot=cfg.robot, task=cfg.task, apples=None if cfg.task is not None else np.array(cfg.train_apples),
+                      joints=cfg.agent.joints, sim=cfg.sim, traj=cfg.traj)
 
 
 def problem_from(problem: Problem, **changes) -> Problem:

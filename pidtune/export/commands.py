@@ -114,10 +114,15 @@ def _problem(src, joints, apples=None, **traj_changes):
   from pidtune.export import source
   from pidtune.problem import load_problem
 
+  from pidtune.cliargs import note
+
   if src.task_file is not None:
     apples = None
-  return load_problem(robot=src.robot_file, task=src.task_file, apples=apples, joints=joints,
-                      sim=source.sim_settings(src), traj=source.traj_settings(src, **traj_changes))
+  p = load_problem(robot=src.robot_file, task=src.task_file, apples=apples, joints=joints,
+                   sim=source.sim_settings(src), traj=source.traj_settings(src, **traj_changes))
+  for line in p.notes:
+    note(line)
+  return p
 
 
 def _finite(x):

@@ -27,6 +27,7 @@ class Arm:
   friction: np.ndarray  # [J_all] Coulomb friction (the MJCF frictionloss, applied smoothly)
   home_qpos: np.ndarray  # [nq] the home keyframe
   welded: tuple[tuple[str, float], ...] = ()  # joints fixed in place (`build_arm(weld=...)`), by name
+  notes: tuple[str, ...] = ()  # what the user should know of how the model was read (entry points print them)
 
   @property
   def names(self) -> tuple[str, ...]:
@@ -70,16 +71,41 @@ def _is_motor(m: mujoco.MjModel, a: int) -> bool:
           and int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE))
 
 
-def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, path) -> float:
+def _own_attributes(path) -> list[set[str]] | None:
+  """The attributes each actuator element of the MJCF sets itself, in model order (None where the
+  file cannot be read that way, e.g. actuators in an included file): a limit not among them came
+  from a `<default>` class."""
+  import xml.etree.ElementTree as ET
+
+  try:
+    root = ET.parse(path).getroot()
+  except (ET.ParseError, OSError):
+    return None
+  if root.find(".//include") is not None:
+    return None
+  return [set(e.attrib) for sec in root.iter("actuator") for e in sec]
+
+
+def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, path,
+                  own: list[set[str]] | None = None, notes: list | None = None) -> float:
   """The rule of `pidtune.robots.robot`: description, motor ctrlrange x gear, forcerange,
-  the joint's actuatorfrcrange."""
+  the joint's actuatorfrcrange. A limit that comes from a `<default>` class, not from the
+  actuator's own element, is named in `notes`."""
   if spec_limit is not None:
     return float(spec_limit)
   gear = abs(m.actuator_gear[a, 0])
+
+  def inherited(attr, value):
+    if notes is not None and own is not None and len(own) == m.nu and attr not in own[a]:
+      notes.append(f"joint {name!r}: torque limit {value:g} comes from a <default> class's {attr} of its "
+                   f"actuator {m.actuator(a).name or a!r}, not from the actuator itself; give the robot file a "
+                   f"torque_limit for it if that is not the drive's limit")
+    return value
+
   if _is_motor(m, a) and m.actuator_ctrllimited[a]:
-    return float(np.max(np.abs(m.actuator_ctrlrange[a])) * gear)
+    return inherited("ctrlrange", float(np.max(np.abs(m.actuator_ctrlrange[a])) * gear))
   if m.actuator_forcelimited[a]:
-    return float(np.max(np.abs(m.actuator_forcerange[a])) * gear)
+    return inherited("forcerange", float(np.max(np.abs(m.actuator_forcerange[a])) * gear))
   if m.jnt_actfrclimited[jid]:
     return float(np.max(np.abs(m.jnt_actfrcrange[jid])))
   raise ValueError(f"joint {name!r} of {str(path)!r} has no torque limit: give the robot file a "
@@ -154,6 +180,11 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
       raise ValueError(f"model {str(path)!r} has no {kind.name.split('_', 1)[1].lower()} named {name!r}")
     return i
 
+  names = [model.joint(i).name for i in range(model.njnt)]
+  for i, j in enumerate(robot.joints):
+    if j.mjcf not in names:
+      raise ValueError(f"joint {i + 1} ({j.name}): mjcf {j.mjcf!r} is not a joint of {path.name}; its joints: "
+                       f"{', '.join(n for n in names if n) or 'none'}")
   jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
   acts = []
   for j, jid in zip(robot.joints, jids):
@@ -162,7 +193,9 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
       raise ValueError(f"joint {j.mjcf!r} of {str(path)!r} has no actuator; pidtune drives a joint "
                        f"through its actuator (add a <motor joint={j.mjcf!r} .../>)")
     acts.append(found[0])
-  limits = [_torque_limit(model, j.torque_limit, a, jid, j.mjcf, path)
+  notes: list[str] = []
+  own = _own_attributes(path)
+  limits = [_torque_limit(model, j.torque_limit, a, jid, j.mjcf, path, own, notes)
             for j, a, jid in zip(robot.joints, acts, jids)]
   convert = [i for i, a in enumerate(acts) if not (_is_motor(model, a) and model.actuator_gear[a, 0] == 1.0
                                                     and model.actuator_ctrllimited[a]
@@ -217,7 +250,7 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
       qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),
       torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
       friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy(),
-      welded=tuple((n, float(q)) for n, q in weld))
+      welded=tuple((n, float(q)) for n, q in weld), notes=tuple(notes))
 
 
 def load_arm(path: str | Path | None = None, sim_dt: float = S.SimSettings.sim_dt) -> Arm:

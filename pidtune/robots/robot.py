@@ -6,6 +6,9 @@
     site = "tool"                # optional: the site Cartesian targets refer to
     drives = "drives.toml"       # optional: the drives the realistic plant models
                                  # (pidtune/robots/drives.py); without it only --plant ideal runs
+    contacts = "auto"            # optional: "auto" (default): contacts and the constraint solver
+                                 # off in pidtune's copy when the motions cannot make contact;
+                                 # true: keep the MJCF's; false: off
 
     [defaults]                   # any joint field, for every joint that does not set it
     gain_low = [0, 0, 0]
@@ -38,12 +41,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pidtune.files import read_toml
+from pidtune.files import InputError, read_toml
 from pidtune.settings import GAIN_NAMES
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
                  "max_velocity", "max_acceleration", "max_jerk"}
-_TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives"}
+_TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,6 +75,7 @@ class Robot:
   site: str | None = None
   source: Path | None = None  # the TOML it was read from
   drives: Path | None = None  # its drives file (the realistic plant's numbers), if it has one
+  contacts: str | bool = "auto"  # "auto", True (keep the MJCF's) or False (off); see `pidtune.problem`
 
   def load_drives(self):
     """The robot's `Drives` (`pidtune.robots.drives`), in its joint order; ValueError when it has
@@ -105,8 +109,8 @@ class Robot:
     return build_arm(self, sim_dt)
 
 
-def _err(path, msg) -> ValueError:
-  return ValueError(f"robot file {str(path)!r}: {msg}")
+def _err(path, msg) -> InputError:
+  return InputError(f"robot file {str(path)!r}: {msg}")
 
 
 def _floats(path, where, v, n=None):
@@ -183,5 +187,8 @@ def load_robot(path: str | Path) -> Robot:
     if not isinstance(drives, str) or not (path.parent / drives).is_file():
       raise _err(path, f"drives {drives!r} must name a file beside the robot file")
     drives = (path.parent / drives).resolve()
+  contacts = raw.get("contacts", "auto")
+  if contacts not in ("auto", True, False) or isinstance(contacts, int) and not isinstance(contacts, bool):
+    raise _err(path, f"contacts must be \"auto\", true or false, got {contacts!r}")
   return Robot(name=raw["name"], mjcf=mjcf, joints=tuple(joints), home=raw.get("home", "home"),
-               site=raw.get("site"), source=path, drives=drives)
+               site=raw.get("site"), source=path, drives=drives, contacts=contacts)

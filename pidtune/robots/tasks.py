@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidtune.files import read_toml
+from pidtune.files import InputError, read_toml
 
 IK_TOLERANCE = 1e-3  # m: a site target further than this from the solved pose is refused
 IK_DAMPING = 1e-2  # lambda of the damped least squares step, m
@@ -87,8 +87,8 @@ class Task:
                                holds=None if self.holds is None else self.holds[idx])
 
 
-def _err(path, msg) -> ValueError:
-  return ValueError(f"task file {str(path)!r}: {msg}")
+def _err(path, msg) -> InputError:
+  return InputError(f"task file {str(path)!r}: {msg}")
 
 
 def solve_site(arm, site: str, points: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from pidtune import cliargs, xla
 from pidtune import gains as G
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
-from pidtune.robots.tasks import load_task
+from pidtune.problem import from_config
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
 from pidtune.sim.freeze import choose_welds
 from pidtune.sim.rollout import Simulator
@@ -97,7 +97,9 @@ class Run:
     `single_apple`), when given, must be the kind of experiment that made it."""
     return cls(load_settings(run_dir, kind), run_dir, resume=True)
 
-  def __init__(self, cfg: RunConfig, run_dir: Path, resume: bool = False):
+  def __init__(self, cfg: RunConfig, run_dir: Path, resume: bool = False, problem=None):
+    """`problem`: the run's `Problem` (`pidtune.problem.from_config(cfg)`), when the caller has
+    built it already (the scripts build it before JAX, to check every file first)."""
     cfg.validate()  # everything is checked before anything is created or written
     self.cfg, self.dir = cfg, Path(run_dir)
     self.joints = cfg.agent.joints
@@ -107,17 +109,14 @@ class Run:
       self._check_samples()
     else:
       check_new_run_dir(self.dir)
-    robot = cfg.load_robot()
-    self.sim = Simulator(cfg.sim, arm=robot.load(cfg.sim.sim_dt))
-    if cfg.task is None:  # the thesis' apples: the policy sees the apple
-      self.task = None
-      self.train_traj = plan(self.sim.arm, np.array(cfg.train_apples), cfg.traj, cfg.sim.ctrl_dt)
-      states, featurize = np.array(cfg.train_apples), None
-    else:  # any robot and task: the policy sees each motion's scaled target
-      self.task = load_task(cfg.task, self.sim.arm)
-      self.train_traj = plan_targets(self.sim.arm, self.task.targets, cfg.traj, cfg.sim.ctrl_dt,
-                                     holds=self.task.holds)
-      states, featurize = self.task.features(self.sim.arm), (lambda x: x)
+    self.problem = problem if problem is not None else from_config(cfg)
+    robot = self.problem.robot
+    self.sim = self.problem.simulator
+    self.train_traj = self.problem.traj
+    # the thesis' apples: the policy sees the apple; a task file: each motion's scaled target
+    self.task = None if cfg.task is None else self.problem.task
+    states = self.problem.task.features(self.sim.arm)
+    featurize = None if self.task is None else (lambda x: x)
     # Training may run on a model with the joints the motions never move welded (cfg.freeze);
     # every reward in result.json comes from `self.sim`, the full model.
     # Only on the ideal plant: on the realistic one the encoder's quantisation and noise amplify

@@ -25,8 +25,10 @@ def parse(cli_cls, argv=None, description: str | None = None, prog: str | None =
 
 
 def prepare(cli, to_config, kind: str):
-  """`(RunConfig, run_dir, resume)` after every check that needs no JAX; raises ValueError /
+  """`(RunConfig, run_dir, resume, Problem)` after every check that needs no JAX (the robot file,
+  its MJCF, the task file, the drives file: `pidtune.problem.from_config`); raises ValueError /
   FileExistsError / FileNotFoundError with the one-line reason."""
+  from pidtune.problem import from_config
   from pidtune.run.config import check_new_run_dir, default_run_dir, load_settings
 
   if cli.resume is not None:
@@ -35,12 +37,17 @@ def prepare(cli, to_config, kind: str):
     if given:
       flags = ", ".join("--" + g.replace("_", "-") for g in given)
       raise ValueError(f"--resume continues a run with its own settings; drop {flags}")
-    return load_settings(cli.resume, kind), cli.resume, True
+    cfg = load_settings(cli.resume, kind)
+    return cfg, cli.resume, True, from_config(cfg)
   cfg = to_config(cli)
   cfg.validate()
   if cfg.kind != kind:  # pragma: no cover - a preset of the wrong kind is a programming error
     raise AssertionError(f"{cfg.experiment} is not a {kind} experiment")
-  return cfg, check_new_run_dir(cli.run_dir or default_run_dir(cfg.experiment)), False
+  run_dir = check_new_run_dir(cli.run_dir or default_run_dir(cfg.experiment))
+  problem = from_config(cfg)
+  for line in problem.notes:
+    cliargs.note(line)
+  return cfg, run_dir, False, problem
 
 
 def main(cli_cls, to_config, kind: str, argv=None, description: str | None = None,
@@ -51,7 +58,7 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
   xla.configure()  # before JAX: one host device per core (the batch is sharded), tuned CPU flags
   cli = parse(cli_cls, argv, description, prog=prog or f"{kind}.py")
   try:
-    cfg, run_dir, resume = prepare(cli, to_config, kind)
+    cfg, run_dir, resume, problem = prepare(cli, to_config, kind)
   except (ValueError, FileExistsError, FileNotFoundError) as err:
     cliargs.fail(err)
 
@@ -60,7 +67,7 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
 
   enable_compilation_cache()
   try:
-    run = Run(cfg, run_dir, resume=resume)
+    run = Run(cfg, run_dir, resume=resume, problem=problem)
   except (InputError, FileExistsError, FileNotFoundError) as err:
     cliargs.fail(err)
   print(f"run directory: {run.dir}", flush=True)

@@ -35,6 +35,48 @@ def scripts_table(scripts: dict) -> str:
                        ("updates/s", lambda r: f"{r['updates_per_s']:.2f}" if "updates_per_s" in r else "")])
 
 
+def _robot_bench(args) -> int:
+  """`pidtune bench --robot R --task T`: the user's robot's MJX throughput (each stage >= 0.5 s)."""
+  from pidtune import flags as F, xla
+  from pidtune.files import InputError, write_atomic, write_json
+
+  if args.out.exists() and not args.out.is_dir():
+    cliargs.fail(f"--out {str(args.out)!r} is a file; give a directory for bench_robot.json and bench_robot.md")
+  args.apple, args.motion = None, "slow"
+  try:
+    problem = F.problem(args)
+  except (InputError, FileNotFoundError) as err:
+    cliargs.fail(err)
+  import mujoco
+
+  xla.configure()
+  F.start_jax()
+  from pidtune.studies import bench
+
+  batches = [16, 64] if args.quick else [64, 256, 1024]
+  off = problem.arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+  mjcf_contacts = not (mujoco.MjModel.from_xml_path(str(problem.robot.mjcf)).opt.disableflags
+                       & mujoco.mjtDisableBit.mjDSBL_CONTACT)
+  rows = bench.robot_rollouts(problem, batches)
+  if mjcf_contacts and off:  # pidtune turned them off: what keeping them would cost
+    rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=True)
+  report = {"environment": bench.environment(), "robot": problem.robot.name, "task": problem.task_file,
+            "plant": problem.sim.plant, "joints": list(problem.joints), "min_stage_s": bench.MIN_STAGE_S,
+            "contacts_in_mjcf": bool(mjcf_contacts), "contacts_in_pidtune": not off, "rows": rows}
+  args.out.mkdir(parents=True, exist_ok=True)
+  write_json(args.out / "bench_robot.json", report)
+  md = [f"# {problem.robot.name}: MJX rollouts ({problem.sim.plant} plant, its first motion, default gains)", "",
+        "| B | devices | contacts | env-steps/s | rollouts/s | s per call (timed calls) |", "|---|---|---|---|---|---|"]
+  for r in rows:
+    c = "as pidtune runs it" if r["contacts"] is None else ("on" if r["contacts"] else "off")
+    md.append(f"| {r['B']} | {r['devices']} | {c} | {r['env_steps_per_s']:,.0f} | {r['rollouts_per_s']:,.1f} | "
+              f"{r['wall_s']:.3f} ({r['timed_calls']}) |")
+  text = "\n".join(md) + "\n"
+  write_atomic(args.out / "bench_robot.md", text.encode())
+  print(text)
+  return 0
+
+
 def main(argv=None, prog: str | None = None) -> int:
   p = cliargs.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--quick", action="store_true", help="short horizon, small batches")
@@ -44,7 +86,14 @@ def main(argv=None, prog: str | None = None) -> int:
                  help="skip timing single_apple.py / multi_apple.py before and after (~40 min here)")
   p.add_argument("--only-scripts", action="store_true",
                  help="only time the scripts: writes scripts.json / scripts.md to --out")
+  p.add_argument("--robot", default=None, metavar="ROBOT.toml",
+                 help="benchmark this robot instead (needs --task): MJX throughput of its motions, and the "
+                      "cost of contacts where its MJCF has them on; writes bench_robot.json/md")
+  p.add_argument("--task", default=None, metavar="TASK.toml", help="with --robot: the task whose first motion runs")
+  p.add_argument("--plant", choices=list(S.PLANTS), default="ideal", help="with --robot: the plant (default ideal)")
   args = p.parse_args(argv)
+  if args.robot is not None or args.task is not None:
+    return _robot_bench(args)
   if args.steps is not None and args.steps < 1:
     cliargs.fail(f"--steps must be an integer >= 1 (control steps), got {args.steps}")
   if args.out.exists() and not args.out.is_dir():

@@ -89,7 +89,8 @@ def test_bad_robot_file_names_the_file_and_field(tmp_path, edit, needle):
 
 def test_a_joint_the_model_lacks_is_refused(tmp_path):
   path = _copy_robot(tmp_path, toml_edit=lambda s: s.replace('mjcf = "elbow"', 'mjcf = "knee"'))
-  with pytest.raises(ValueError, match="has no joint named 'knee'"):
+  with pytest.raises(ValueError, match=r"joint 3 \(knee\): mjcf 'knee' is not a joint of three_link.xml; "
+                                       r"its joints: yaw, pitch, elbow"):
     load_robot(path).load()
 
 
