@@ -59,6 +59,16 @@ class Arm:
   def i_clamp(self) -> np.ndarray:
     return np.array([j.i_clamp for j in self.robot.joints], dtype=np.float64)
 
+  def check_targets(self, targets, what: str) -> None:
+    """Raises ValueError naming the first of `targets [N, J_all]` with a joint outside its range."""
+    lo, hi = self.joint_range[:, 0], self.joint_range[:, 1]
+    for i, q in enumerate(targets):
+      bad = np.flatnonzero(~np.isfinite(q) | (q < lo) | (q > hi))
+      if bad.size:
+        j = bad[0]
+        raise ValueError(f"{what} {i}: joint {self.names[j]} target {q[j]:.4f} is outside its "
+                         f"range [{lo[j]:g}, {hi[j]:g}]")
+
   def trajectory_limits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ruckig's max velocity, acceleration, jerk `[J_all]` each."""
     js = self.robot.joints

@@ -128,16 +128,6 @@ def joint_targets(arm: Arm, apples) -> np.ndarray:
   return targets(arm, apples)
 
 
-def _check_in_range(arm: Arm, targets, what: str) -> None:
-  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
-  for i, q in enumerate(targets):
-    bad = np.flatnonzero(~np.isfinite(q) | (q < lo) | (q > hi))
-    if bad.size:
-      j = bad[0]
-      raise ValueError(f"{what} {i}: joint {arm.names[j]} target {q[j]:.4f} is outside its "
-                       f"range [{lo[j]:g}, {hi[j]:g}]")
-
-
 def fast_limits(arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
   """The `fast` preset's (max_velocity, max_acceleration, max_jerk) `[J_all]` from the robot's
   drives file (its `fast_*` fields, near the actuators' datasheet speeds)."""
@@ -174,7 +164,7 @@ def plan_targets(arm: Arm, targets, traj_settings: S.TrajectorySettings = S.Traj
   targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
   if targets.ndim != 2 or targets.shape[1] != n or targets.shape[0] == 0:
     raise ValueError(f"joint targets must have shape [N, {n}] ({', '.join(names)}), got {targets.shape}")
-  _check_in_range(arm, targets, "target")
+  arm.check_targets(targets, "target")
   if traj_settings.motion not in S.MOTIONS:
     raise ValueError(f"motion must be one of {', '.join(S.MOTIONS)}, got {traj_settings.motion!r}")
   robot_lim = arm.trajectory_limits() if traj_settings.motion == "slow" else fast_limits(arm)

@@ -19,13 +19,7 @@ def joint_targets(arm, apples) -> np.ndarray:
   tgt = np.repeat(arm.home[None], ik.shape[0], axis=0)
   for col, name in enumerate(IK_JOINTS):
     tgt[:, arm.index(name)] = ik[:, col]
-  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
-  for i, q in enumerate(tgt):
-    bad = np.flatnonzero(~np.isfinite(q) | (q < lo) | (q > hi))
-    if bad.size:
-      j = bad[0]
-      raise ValueError(f"apple {i}: joint {arm.names[j]} target {q[j]:.4f} is outside its "
-                       f"range [{lo[j]:g}, {hi[j]:g}]")
+  arm.check_targets(tgt, "apple")
   return tgt
 
 
