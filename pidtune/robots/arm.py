@@ -8,8 +8,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from pidtune import settings as S
-from pidtune.robots.robot import Robot, load_robot
 
 
 @dataclasses.dataclass(frozen=True)
@@ -18,7 +16,7 @@ class Arm:
 
   model: mujoco.MjModel
   path: Path
-  robot: Robot
+  robot: "Robot"  # pidtune.robots.robot.Robot (not imported: robot.py builds arms, never the reverse)
   qpos_adr: np.ndarray  # [J_all] int, index into qpos
   dof_adr: np.ndarray  # [J_all] int, index into qvel / qfrc
   act_id: np.ndarray  # [J_all] int, index into ctrl
@@ -165,7 +163,7 @@ def _weld(spec: mujoco.MjSpec, model: mujoco.MjModel, mjcf: str, q: float) -> No
   spec.delete(spec.joint(mjcf))
 
 
-def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
+def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
               weld: tuple[tuple[str, float], ...] = ()) -> Arm:
   """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.
 
@@ -261,11 +259,3 @@ def build_arm(robot: Robot, sim_dt: float | None = None, payload: bool = False,
       torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
       friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy(),
       welded=tuple((n, float(q)) for n, q in weld), notes=tuple(notes))
-
-
-def load_arm(path: str | Path | None = None, sim_dt: float = S.SimSettings.sim_dt) -> Arm:
-  """The arm of a robot description (TOML; default: the thesis arm shipped with pidtune)."""
-  from pidtune.robots import apple_arm
-
-  robot = apple_arm.robot() if path is None else load_robot(path)
-  return build_arm(robot, sim_dt)

@@ -33,7 +33,8 @@ for _line in _out.getvalue().splitlines():
     print(_line, file=sys.stderr)
 
 from pidtune import gains as G, settings as S
-from pidtune.robots.arm import Arm, build_arm, load_arm
+from pidtune.robots.apple_arm import load_arm
+from pidtune.robots.arm import Arm, build_arm
 from pidtune.sim import law, plant
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from pidtune.robots.apple_arm import constants as AA, kinematics as K
-from pidtune.robots.arm import load_arm
+from pidtune.robots.apple_arm import load_arm
 from pidtune.sim.trajectory import joint_targets
 
 ARM = load_arm()
