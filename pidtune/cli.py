@@ -167,7 +167,8 @@ def _robustness(args) -> int:
   from pidtune.studies import robustness as R
 
   runs = [(run, *R.gains_from_run(run, args.which)) for run in args.run or []]
-  if runs and args.robot is None and args.task is None and args.apple is None:  # a task run's robot and task
+  if (runs and args.robot is None and args.task is None and args.apple is None
+      and (Path(runs[0][0]) / "settings.json").is_file()):  # a task run's robot and task
     from pidtune.export.source import from_run
 
     src = from_run(runs[0][0], args.which)
