@@ -17,6 +17,7 @@ import numpy as np
 
 from pidtune import gains as G, settings as S
 from pidtune.files import InputError, read_json
+from pidtune.tuners import registry
 from pidtune.robots.apple_arm import kinematics
 
 
@@ -60,7 +61,7 @@ class AgentSettings:
       G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
-TUNER_NAMES = ("a2c", "random", "sobol", "cmaes", "grad", "relay")
+TUNER_NAMES = registry.NAMES
 RELAY_RULES = ("zn", "tl", "zn-no-overshoot")  # pidtune.tuners.relay.RULES (no JAX here)
 
 

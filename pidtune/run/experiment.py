@@ -28,34 +28,11 @@ from tqdm import tqdm
 from pidtune import cliargs, xla
 from pidtune import gains as G
 from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
-from pidtune.problem import from_config
+from pidtune.run.training import prepare
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
-from pidtune.sim.freeze import choose_welds
-from pidtune.sim.rollout import Simulator
-from pidtune.sim.trajectory import plan, plan_targets
+from pidtune.sim.trajectory import plan
 from pidtune.studies import analysis, plots
-from pidtune.tuners.a2c.train import Trainer, TrainState, schedule
-from pidtune.tuners import relay
-from pidtune.tuners.cmaes import CMAES
-from pidtune.tuners.grad import GradAscent
-from pidtune.tuners.random_search import RandomSearch
-from pidtune.tuners.sobol import SobolSearch
-
-#: Black-box and gradient tuners by name (`a2c` and `relay` are built by `make_tuner` itself).
-TUNERS = {"random": RandomSearch, "sobol": SobolSearch, "cmaes": CMAES, "grad": GradAscent}
-
-
-def make_tuner(cfg: RunConfig, reward_fn, states, robot, featurize, relay_report: dict | None = None):
-  """The run's tuner behind the interface of `pidtune.tuners.base` (`cfg.tuner`); `reward_fn`
-  differentiable for `grad`; `relay_report` (`relay.experiment`) for `relay`."""
-  if cfg.tuner == "a2c":
-    return Trainer(cfg.agent, reward_fn, states, robot=robot, featurize=featurize)
-  low, high = G.bounds(cfg.agent.joints, robot)
-  args = (cfg.agent.joints, cfg.agent.batch, reward_fn, low, high, cfg.agent.seed)
-  if cfg.tuner == "relay":
-    return relay.RelayTuner(*args, report=relay_report)
-  extra = {"budget": cfg.updates * cfg.agent.batch} if cfg.tuner == "sobol" else {}
-  return TUNERS[cfg.tuner](*args, per_candidate=cfg.per_candidate, **extra)
+from pidtune.tuners.a2c.train import TrainState, schedule
 
 
 def _is_key(x) -> bool:
@@ -109,32 +86,11 @@ class Run:
       self._check_samples()
     else:
       check_new_run_dir(self.dir)
-    self.problem = problem if problem is not None else from_config(cfg)
-    robot = self.problem.robot
-    self.sim = self.problem.simulator
-    self.train_traj = self.problem.traj
-    # the thesis' apples: the policy sees the apple; a task file: each motion's scaled target
+    self.training = prepare(cfg, problem)
+    t = self.training
+    self.problem, self.sim, self.train_sim, self.data = t.problem, t.sim, t.train_sim, t.data
+    self.train_traj, self.tuner, self.weld_report = t.train_traj, t.tuner, t.weld_report
     self.task = None if cfg.task is None else self.problem.task
-    states = self.problem.task.features(self.sim.arm)
-    featurize = None if self.task is None else (lambda x: x)
-    # Training may run on a model with the joints the motions never move welded (cfg.freeze);
-    # every reward in result.json comes from `self.sim`, the full model.
-    # Only on the ideal plant: on the realistic one the encoder's quantisation and noise amplify
-    # any change of the model (a weld the ideal probe puts at 2e-9 moved a realistic reward by 2e-2
-    # at a chattering gain set, measured), so it trains on the full model.
-    if cfg.freeze and cfg.sim.plant == "ideal":
-      weld, self.weld_report = choose_welds(self.sim.arm, cfg.sim, self.train_traj, self.joints)
-    else:
-      weld, self.weld_report = (), ({"skipped": "the realistic plant trains on the full model"} if cfg.freeze else {})
-    self.train_sim = Simulator(cfg.sim, arm=self.sim.arm, weld=weld) if weld else self.sim
-    self.data = self.train_sim.traj_data(self.train_traj)
-    reward_fn = self.train_sim.reward_fn(self.joints, perturb=cfg.perturb if cfg.randomize else None,
-                                         samples=cfg.plant_samples, objective=cfg.objective,
-                                         remat=cfg.tuner == "grad")
-    relay_report = None
-    if cfg.tuner == "relay":  # the experiment at the first motion's target, on the full model
-      relay_report = relay.experiment(self.sim, cfg.traj, self._plan_first, self.joints, cfg.relay_rule)
-    self.tuner = make_tuner(cfg, reward_fn, states, robot, featurize, relay_report)
     self.ckpt = ocp.StandardCheckpointer()
     if resume:
       self.state, self.wall_s = self._restore()
@@ -143,13 +99,6 @@ class Run:
       write_json(self.dir / "settings.json", {**cfg.to_json(), "environment": self._environment()})
       self.state, self.wall_s = self.tuner.init(), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
-
-  def _plan_first(self, traj_settings):
-    """The run's first motion (its first apple or target) planned with `traj_settings` (its
-    hold: `traj_settings.grasp_time`)."""
-    if self.task is None:
-      return plan(self.sim.arm, np.array(self.cfg.train_apples[:1]), traj_settings, self.cfg.sim.ctrl_dt)
-    return plan_targets(self.sim.arm, self.task.targets[:1], traj_settings, self.cfg.sim.ctrl_dt)
 
   def _environment(self) -> dict:
     """Recorded beside the settings (never compared on resume): the XLA flags, the devices, the

@@ -13,6 +13,7 @@ import numpy as np
 from pidtune import settings as S
 from pidtune.robots.apple_arm import constants as AA
 from pidtune.run.config import AgentSettings, RunConfig
+from pidtune.tuners import registry
 
 JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 
@@ -21,7 +22,7 @@ JOINT_CHOICES = {"J1": ("J1",), "J2": ("J2",), "both": ("J1", "J2")}
 class Common:
   preset: Literal["default", "thesis"] = "default"
   """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
-  tuner: Literal["a2c", "random", "sobol", "cmaes", "grad", "relay"] = "a2c"
+  tuner: Literal[registry.NAMES] = "a2c"
   """`a2c`: the thesis' actor-critic (batched); `random`: uniform random search; `sobol`: a
   scrambled Sobol design over the gain box; `cmaes`: CMA-ES (population = batch); `grad`: Adam on
   the reward's gradient through the MJX rollout (batch chains; a gradient costs several

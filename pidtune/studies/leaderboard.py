@@ -33,8 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import write_json
+from pidtune.tuners import registry
 
-ITERATIVE = ("a2c", "random", "sobol", "cmaes", "grad")
+ITERATIVE = registry.ITERATIVE
 RELAY_RULES = ("zn", "tl")
 FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "reward", "best_sample",
           "crash_rate", "wall_s", "rollouts_per_s")
@@ -206,12 +207,10 @@ class Leaderboard:
     B = probe.agent.batch
     if tuner == "grad":
       cost = self._known_cost(plant, task)
-      if cost is None:  # measured once, on a probe run of these settings
-        probe_dir = self.out / "probe"
-        if probe_dir.exists():
-          shutil.rmtree(probe_dir)
-        cost = self.grad_cost(Run(probe, probe_dir), plant, task)
-        shutil.rmtree(probe_dir)
+      if cost is None:  # measured once, on these settings' set-up (no run directory)
+        from pidtune.run.training import prepare
+
+        cost = self.grad_cost(prepare(probe), plant, task)
       steps = [max(1, int(round(b / (cost * B)))) for b in budgets]
     else:
       cost = 1.0
@@ -257,15 +256,14 @@ class Leaderboard:
     name = f"relay-{rule}"
     if (plant, task, name, "0", "0") in self.done:
       return
-    from pidtune.run.experiment import Run
-    from pidtune.tuners import relay
+    from pidtune.run.training import prepare
 
     d = self.out / "runs" / f"{plant}-{task}-{name}"
     if d.exists():
-      shutil.rmtree(d)  # nothing to resume: the experiment is a few rollouts
+      shutil.rmtree(d)  # a leaderboard of an earlier version made one; nothing in it is needed
     cfg = dataclasses.replace(self.config(plant, task, "relay", 0, 1), relay_rule=rule)
     t0 = time.perf_counter()
-    run = Run(cfg, d)  # runs the experiment (relay.experiment) at the first training apple
+    run = prepare(cfg)  # runs the experiment (relay.experiment) at the first training apple
     wall = time.perf_counter() - t0
     rep = run.tuner.report
     n = len(run.joints)
@@ -277,7 +275,6 @@ class Leaderboard:
     if task == "multi":
       self._heldout(plant, name, 0, scores, gains)
     write_json(self.out / f"relay-{plant}-{task}-{rule}.json", rep)
-    shutil.rmtree(d)
     _append(self.csv, row)
     self.done.add(_key(row))
     self.say(f"{plant:9s} {task:6s} {name}: reward {row['reward']:.6f}, gains {np.round(rep['gains'], 3).tolist()}")
@@ -286,8 +283,7 @@ class Leaderboard:
 
   def oracle(self, plant: str) -> dict:
     """Per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`)."""
-    from pidtune.run.experiment import Run
-    from pidtune.tuners.a2c.train import schedule
+    from pidtune.run.training import prepare
     from pidtune.tuners.cmaes import CMAES
 
     path = self.out / "oracle.json"
@@ -300,8 +296,8 @@ class Leaderboard:
     cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
     d = self.out / "oracle-run"
     if d.exists():
-      shutil.rmtree(d)
-    run = Run(cfg, d)  # a simulator, trajectories and reward function for these apples
+      shutil.rmtree(d)  # a leaderboard of an earlier version made one; nothing in it is needed
+    run = prepare(cfg)  # a simulator, trajectories and reward function for these apples
     pop = min(32, self.plan.batch)
     gens = max(1, self.plan.oracle_budget // pop)
     from pidtune import gains as G
@@ -326,7 +322,6 @@ class Leaderboard:
       have[str(i)]["reward"] = float(scores[i])
     allo[plant] = have
     write_json(path, allo)
-    shutil.rmtree(d)
     return have
 
   def run_all(self) -> None:

@@ -76,6 +76,12 @@ class AskTell:
     self.low, self.high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)  # [J, 3]
     self.run = jax.jit(self._run)
 
+  @classmethod
+  def create(cls, setup):
+    """The tuner of a run (`pidtune.tuners.registry.Setup`): the gain box of its problem, its batch,
+    seed and `per_candidate`."""
+    return cls(*setup.box_args(), per_candidate=setup.cfg.per_candidate)
+
   # -- the interface ----------------------------------------------------------------------------
 
   def init(self):

@@ -128,6 +128,20 @@ class RelayTuner(AskTell):
 
   name = "relay"
 
+  @classmethod
+  def create(cls, setup):
+    """Runs the experiment at the problem's first motion (holding `grasp_time` there), on the
+    problem's full model, with the run's rule; then the tuner that scores its gains."""
+    import dataclasses
+
+    from pidtune.sim.trajectory import plan_task
+
+    problem, cfg = setup.problem, setup.cfg
+    first = dataclasses.replace(problem.task.take([0]), holds=None)
+    report = experiment(problem.simulator, cfg.traj, lambda ts: plan_task(problem.arm, first, ts, cfg.sim.ctrl_dt),
+                        problem.joints, cfg.relay_rule)
+    return cls(*setup.box_args(), report=report)
+
   def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, report: dict | None = None):
     super().__init__(joints, batch, reward_fn, low, high, seed)
     self.report = report

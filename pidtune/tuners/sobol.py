@@ -26,6 +26,12 @@ class SobolState:
 class SobolSearch(AskTell):
   name = "sobol"
 
+  @classmethod
+  def create(cls, setup):
+    """The design sized to the run's budget (updates x batch rollouts)."""
+    cfg = setup.cfg
+    return cls(*setup.box_args(), per_candidate=cfg.per_candidate, budget=cfg.updates * cfg.agent.batch)
+
   def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, budget: int | None = None,
                per_candidate: int = 1):
     super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)

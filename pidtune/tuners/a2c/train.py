@@ -61,6 +61,13 @@ def _finite(tree) -> jnp.ndarray:
 class Trainer:
   """Owns the network definitions and the jitted update; all mutable state is a `TrainState`."""
 
+  @classmethod
+  def create(cls, setup):
+    """The run's actor-critic (`pidtune.tuners.registry.Setup`): its agent settings, the motions'
+    states, the problem's robot (its gain ranges)."""
+    return cls(setup.cfg.agent, setup.reward_fn, setup.states, robot=setup.problem.robot,
+               featurize=setup.featurize)
+
   def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None,
                featurize=None):
     """`apples [N, F]`: the training set's states (apples, or any task's features); `featurize`:
