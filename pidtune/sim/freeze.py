@@ -22,7 +22,6 @@ import numpy as np
 from pidtune import gains as G
 from pidtune import settings as S
 from pidtune.robots.arm import Arm, build_arm
-from pidtune.sim import law
 from pidtune.sim.reference import batch_closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
@@ -42,21 +41,17 @@ def probe_gains(arm: Arm, joints, pid: S.PIDDefaults = S.PIDDefaults()) -> np.nd
 
 
 def _rewards(arm: Arm, full: Arm, sim: S.SimSettings, traj: Trajectories, joints, gains) -> np.ndarray:
-  """Rewards `[P, N]` (NaN where a probe crashes) of gains `[P, J, 3]` on every motion of `traj`."""
+  """Rewards `[P, N]` (NaN where a probe crashes) of gains `[P, J, 3]` on every motion of `traj`,
+  accounted as every rollout is (`pidtune.sim.step`: a crash on any controlled joint)."""
   P, N = len(gains), len(traj)
   cols = [full.index(n) for n in arm.names]
   g = np.repeat(sim.pid.gain_array(arm)[None], P * N, axis=0)
   g[:, [arm.index(j) for j in joints]] = np.repeat(gains, N, axis=0)
   idx = np.tile(np.arange(N), P)
   q_cmd, v_cmd = traj.q_cmd[idx][..., cols], traj.v_cmd[idx][..., cols]
-  q = batch_closed_loop(arm, sim, g, q_cmd, v_cmd)
-  tuned = [arm.index(j) for j in joints]
-  e = np.abs(q_cmd - q)[..., tuned]
-  lo, hi = arm.joint_range[tuned, 0], arm.joint_range[tuned, 1]
-  bad = law.crash(np, q[..., tuned], q_cmd[..., tuned], lo, hi, sim.crash_error)
-  crashed = (bad & traj.mask[idx]).any(-1)
   w = trapezoid_weights(traj.mask, traj.dt)[idx]
-  r = -(w[..., None] * np.where(np.isfinite(e), e, 0.0)).sum((1, 2))
+  _, crashed, err = batch_closed_loop(arm, sim, g, q_cmd, v_cmd, w=w, mask=traj.mask[idx])
+  r = -err[:, [arm.index(j) for j in joints]].sum(-1)
   return np.where(crashed, np.nan, r).reshape(P, N)
 
 

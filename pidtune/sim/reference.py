@@ -10,8 +10,16 @@ import numpy as np
 
 from pidtune import settings as S
 from pidtune.robots.arm import Arm
-from pidtune.sim import law
+from pidtune.sim import step
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
+
+
+def _plant(arm: Arm, sim: S.SimSettings, friction=None, **drive) -> step.Plant:
+  """The control step's constants (`pidtune.sim.step.Plant`) of `arm` under `sim`, in numpy."""
+  return step.Plant(i_clamp=sim.pid.clamp_array(arm), u_max=arm.torque_limit,
+                    friction=arm.friction if friction is None else friction,
+                    lo=arm.joint_range[:, 0], hi=arm.joint_range[:, 1], dt=sim.ctrl_dt,
+                    friction_velocity=sim.friction_velocity, crash_error=sim.crash_error, **drive)
 
 
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -49,50 +57,35 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
-  i_clamp = sim.pid.clamp_array(arm)
   J = len(arm.qpos_adr)
   fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
-  lo, hi = arm.joint_range[:, 0], arm.joint_range[:, 1]
-  u_max, dt = arm.torque_limit, sim.ctrl_dt
+  dt = sim.ctrl_dt
   T = q_cmd.shape[0]
   w = np.full(T, dt) if w is None else w
   mask = np.ones(T, bool) if mask is None else mask
   grasp = T if grasp is None else grasp
-  i_term, crashed, err = np.zeros(J), False, np.zeros(J)
-  peak, nsat = np.zeros(J), np.zeros(J)
-  qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
+  drive = {}
   if realistic:
-    lsb, (a_v, a_t), w0 = dr.lsb(), dr.alphas(dt), dr.no_load_speed
-    ds, da = int(params.sensor_delay), int(params.actuator_delay)
-    q_s = law.quantize(np, d.qpos[arm.qpos_adr].copy(), lsb)
-    v_s, tau = np.zeros(J), np.zeros(J)
-    hq, hv, hu = np.tile(q_s, (ds + 1, 1)), np.zeros((ds + 1, J)), np.zeros((da + 1, J))
+    (a_v, a_t) = dr.alphas(dt)
+    drive = dict(lsb=dr.lsb(), a_v=a_v, a_t=a_t, w0=dr.no_load_speed, sensor_delay=int(params.sensor_delay),
+                 actuator_delay=int(params.actuator_delay))
+  pl = _plant(arm, sim, fric, **drive)
+  lines = (pl.sensor_delay + 1, pl.actuator_delay + 1)
+  s = step.init(np, pl, d.qpos[arm.qpos_adr].copy(), lines)
+  qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
   for k in range(T):
     q, v = d.qpos[arm.qpos_adr].copy(), d.qvel[arm.dof_adr].copy()
     n_k = 0.0 if q_noise is None else q_noise[k]
-    if realistic:
-      q_s, v_s = law.sense(np, q, n_k, q_s, v_s, lsb, a_v, dt)
-      hq, hv = law.push(np, hq, q_s), law.push(np, hv, v_s)
-      q_meas, v_meas = law.delayed(hq, ds), law.delayed(hv, ds)
-    else:
-      q_meas, v_meas = q + n_k, v
-    u, i_term = law.pid(np, gains_all, i_clamp, u_max, i_term, q_meas, v_meas, q_cmd[k], v_cmd[k], dt)
-    if realistic:
-      hu = law.push(np, hu, u)
-      tau, sat = law.drive(np, tau, law.delayed(hu, da), a_t, v, u_max, w0)
-    else:
-      tau, sat = u, np.abs(u) >= u_max
+    tau, f, sat, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], n_k, k)
     d.ctrl[arm.act_id] = tau
     d.qfrc_applied[:] = 0.0
-    d.qfrc_applied[arm.dof_adr] = law.friction(np, fric, v, sim.friction_velocity)
+    d.qfrc_applied[arm.dof_adr] = f
     model = m if k >= grasp else m_free
     for _ in range(sim.substeps):
       mujoco.mj_step(model, d)
-    crashed = crashed | bool(law.crash(np, q, q_cmd[k], lo, hi, sim.crash_error) & mask[k])
-    err = law.accumulate(np, err, np.array(crashed), np.array(mask[k]), np.array(w[k]), q, q_cmd[k])
-    if mask[k] and not crashed:
-      peak, nsat = np.maximum(peak, np.abs(tau)), nsat + sat
+    s = step.account(np, pl, s, q, q_cmd[k], np.array(mask[k]), np.array(w[k]), tau, sat, metrics)
     qs[k], qpos[k] = q, d.qpos
+  crashed, err, peak, nsat = bool(s.crashed), s.err, s.peak, s.nsat
   out = {"q": qs, "qpos": qpos, "crashed": crashed, "joint_error": err}
   if metrics:
     out.update(peak_torque=peak, saturation=nsat / max(int(mask.sum()), 1))
@@ -100,11 +93,14 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
 
 
 def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
-                      v_cmd: np.ndarray, nthread: int = 0) -> np.ndarray:
+                      v_cmd: np.ndarray, nthread: int = 0, w: np.ndarray | None = None,
+                      mask: np.ndarray | None = None):
   """The same closed loop for B arms with `mujoco.batch` (C threads, GIL released per step).
 
   gains_all `[B, J_all, 3]`, q_cmd / v_cmd `[B, T, J_all]`. Returns q `[B, T, J_all]` read before
-  each control step. Bit-identical to `closed_loop` per arm (mujoco.batch's own guarantee).
+  each control step. Bit-identical to `closed_loop` per arm (mujoco.batch's own guarantee). With
+  `w`, `mask` `[B, T]` (trapezoid weights, the motion): `(q, crashed [B], joint_error [B, J_all])`
+  accounted per step as every rollout is (`step.account`).
   """
   import mujoco.batch
 
@@ -114,19 +110,20 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   batch.reset(keyframe=m.key(arm.robot.home).id)
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
   ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
-  i_clamp = sim.pid.clamp_array(arm)
-  i_term = np.zeros((B, len(arm.qpos_adr)))
+  pl = _plant(arm, sim)
+  s = step.init(np, pl, np.zeros((B, len(arm.qpos_adr))))
   qs = np.empty((B, T, len(arm.qpos_adr)))
   for k in range(T):
     q, v = qpos[:, arm.qpos_adr], qvel[:, arm.dof_adr]
-    ctrl[:, arm.act_id], i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q, v,
-                                            q_cmd[:, k], v_cmd[:, k], sim.ctrl_dt)
+    ctrl[:, arm.act_id], f_j, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[:, k], v_cmd[:, k])
     f = np.zeros_like(qfrc)
-    f[:, arm.dof_adr] = law.friction(np, arm.friction, v, sim.friction_velocity)
+    f[:, arm.dof_adr] = f_j
     qfrc[:] = f
     qs[:, k] = q
     batch.step(nstep=sim.substeps)
-  return qs
+    if w is not None:
+      s = step.account(np, pl, s, q, q_cmd[:, k], mask[:, k], w[:, k])
+  return qs if w is None else (qs, s.crashed, s.err)
 
 
 def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -153,8 +150,8 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
   qvel = 1 + m.nq + arm.dof_adr
   spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
   control = np.zeros((B, 1, m.nu + m.nv))
-  i_clamp = sim.pid.clamp_array(arm)
-  i_term = np.zeros((B, J))
+  pl = _plant(arm, sim)
+  s = step.init(np, pl, np.zeros((B, J)))
   qs = np.empty((T, B, J))
   q_cmd, v_cmd = np.ascontiguousarray(q_cmd.transpose(1, 0, 2)), np.ascontiguousarray(v_cmd.transpose(1, 0, 2))
   out = np.empty((B, sim.substeps, state.shape[1]))
@@ -164,10 +161,9 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
     models = [m] * B  # skip_checks takes the per-rollout model list as given
     for k in range(T):
       q, v = state[:, qpos], state[:, qvel]
-      u, i_term = law.pid(np, gains_all, i_clamp, arm.torque_limit, i_term, q, v, q_cmd[k],
-                          v_cmd[k], sim.ctrl_dt)
+      u, f, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k])
       control[:, 0, arm.act_id] = u
-      control[:, 0, m.nu + arm.dof_adr] = law.friction(np, arm.friction, v, sim.friction_velocity)
+      control[:, 0, m.nu + arm.dof_adr] = f
       qs[k] = q
       pool.rollout(models, datas, state, control, control_spec=spec, nstep=sim.substeps, state=out,
                    skip_checks=True, chunk_size=chunk)

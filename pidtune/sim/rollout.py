@@ -35,7 +35,7 @@ for _line in _out.getvalue().splitlines():
 from pidtune import gains as G, settings as S
 from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.arm import Arm, build_arm
-from pidtune.sim import law, plant
+from pidtune.sim import plant, step
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
@@ -63,16 +63,15 @@ class Traces:
 
 
 @struct.dataclass
-class RelayTest:
-  """A relay-feedback experiment (Astrom-Hagglund) inside a rollout, per joint `[J_all]` of the
-  simulator's arm: where `mask`, from the motion's grasp step (the arrival at the target) to step
-  `stop`, the joint's PID is replaced by the relay u = +-amplitude on the sign of the measured
-  error, switching only past +-hysteresis (rad or m). `pidtune.tuners.relay` runs it."""
+class Hook:
+  """A law override inside a rollout (a tuner's experiment, e.g. the relay's): after the PID, at
+  control step k, `fn(params, grasp, k, e_meas [J], u [J], state [J]) -> (u, state)` with this
+  rollout's `params` (a pytree, fields `[B, ...]` as given to `Simulator.rollout`) and the
+  motion's grasp step; its state starts at ones `[J]`. `fn` is static (part of the compiled
+  program): the simulator knows no tuner, only this hook."""
 
-  mask: jnp.ndarray  # [J] bool
-  amplitude: jnp.ndarray  # [J] Nm or N
-  hysteresis: jnp.ndarray  # [J]
-  stop: jnp.ndarray  # () step
+  params: object
+  fn: object = struct.field(pytree_node=False)
 
 
 @struct.dataclass
@@ -194,14 +193,22 @@ class Simulator:
     carry, _ = jax.lax.scan(segment, carry0, segments)
     return carry, None
 
+  def _plant(self, params=None, lsb=None, a_v=None, a_t=None, w0=None, through=None) -> step.Plant:
+    """The control step's constants of this simulator's arm (`pidtune.sim.step.Plant`), as device
+    arrays; `params` (`PlantParams`): the rollout's friction scale and delays."""
+    arm, sim = self.arm, self.sim
+    fric = jnp.asarray(arm.friction) if params is None else jnp.asarray(arm.friction) * params.friction_scale
+    delays = {} if params is None else dict(sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay)
+    return step.Plant(i_clamp=jnp.asarray(self.i_clamp), u_max=jnp.asarray(arm.torque_limit), friction=fric,
+                      lo=jnp.asarray(arm.joint_range[:, 0]), hi=jnp.asarray(arm.joint_range[:, 1]),
+                      dt=sim.ctrl_dt, friction_velocity=sim.friction_velocity, crash_error=sim.crash_error,
+                      lsb=lsb, a_v=a_v, a_t=a_t, w0=w0, through=through, **delays)
+
   def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False):
     """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest
     path, and the one the thesis reproduction's pinned rewards come from."""
-    arm, sim = self.arm, self.sim
-    qadr, dadr = arm.qpos_adr, arm.dof_adr
-    lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
-    u_max, fric = jnp.asarray(arm.torque_limit), jnp.asarray(arm.friction)
-    i_clamp = jnp.asarray(self.i_clamp)
+    qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
+    pl = self._plant()
 
     def substep(d, _):
       return mjx.step(m, d), None
@@ -209,44 +216,37 @@ class Simulator:
     ctrl_of, qfrc_of = self._scatters()
 
     def control_step(carry, x):
-      d, i_term, crashed, err = carry
+      d, s = carry
       qc, vc, wk, mk = x[:4]
       q, v = d.qpos[qadr], d.qvel[dadr]
-      u, i_term = law.pid(jnp, gains_all, i_clamp, u_max, i_term, q, v, qc, vc, sim.ctrl_dt)
-      f = law.friction(jnp, fric, v, sim.friction_velocity)
-      ctrl, qfrc = ctrl_of(u), qfrc_of(f)
+      tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc)
+      ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
       if self.substeps == 1:
         d = mjx.step(m, d)
       else:
         d, _ = jax.lax.scan(substep, d, None, length=self.substeps)
-      crashed = crashed | (law.crash(jnp, q, qc, lo, hi, sim.crash_error) & mk)
       # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
-      err = law.accumulate(jnp, err, crashed, mk, wk, q, qc)
+      s = step.account(jnp, pl, s, q, qc, mk, wk)
       out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
-      return (d, i_term, crashed, err), out
+      return (d, s), out
 
-    J = gains_all.shape[0]
-    carry0 = (d0, jnp.zeros(J), jnp.array(False), jnp.zeros(J))
+    carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr]))
     xs = (q_cmd, v_cmd, w, mask)
-    (_, _, crashed, err), out = self._scan(control_step, carry0, xs, remat)
-    return crashed, err, out
+    (_, s), out = self._scan(control_step, carry0, xs, remat)
+    return s.crashed, s.err, out
 
   def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, traces: bool,
                  noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
-                 tuned: tuple[int, ...] = (), relay: RelayTest | None = None):
-    """One rollout on a perturbed or realistic plant (`pidtune.sim.law`, both plants; the ideal
+                 tuned: tuple[int, ...] = (), hook: Hook | None = None):
+    """One rollout on a perturbed or realistic plant (`pidtune.sim.step`, both plants; the ideal
     plant's nominal rollout is `_one`). `params`: this rollout's `PlantParams` over this
     simulator's (possibly welded) model; `grasp`: the step the payload is picked up at; `lines`:
     the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1);
     `remat`: a gradient rollout (`_scan`), `tuned`: its straight-through joints (`law.quantize`);
-    `relay`: a relay experiment (`RelayTest`), or None."""
+    `hook`: a law override (`Hook`), or None."""
     arm, sim = self.arm, self.sim
     qadr, dadr = arm.qpos_adr, arm.dof_adr
-    lo, hi = jnp.asarray(arm.joint_range[:, 0]), jnp.asarray(arm.joint_range[:, 1])
-    u_max = jnp.asarray(arm.torque_limit)
-    fric = jnp.asarray(arm.friction) * params.friction_scale
-    i_clamp = jnp.asarray(self.i_clamp)
     dt = sim.ctrl_dt
     cols, J_full = self._cols, len(self.full_arm.names)
     lay = self._perturbed[payload][2]
@@ -259,38 +259,24 @@ class Simulator:
       key = jax.random.wrap_key_data(key)
     if self.realistic:
       dr = self.drives
-      lsb = jnp.asarray(dr.lsb()[cols])
       a_v, a_t = (jnp.asarray(a[cols]) for a in dr.alphas(dt))
-      w0 = jnp.asarray(dr.no_load_speed[cols])
       # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
       through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
+      pl = self._plant(params, lsb=jnp.asarray(dr.lsb()[cols]), a_v=a_v, a_t=a_t,
+                       w0=jnp.asarray(dr.no_load_speed[cols]), through=through)
+    else:
+      pl = self._plant(params)
+    law_hook = None if hook is None else functools.partial(hook.fn, hook.params, grasp)
     ctrl_of, qfrc_of = self._scatters()
 
     def control_step(carry, x):
-      d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat, r_prev = carry
+      d, s = carry
       qc, vc, wk, mk, k = x
       q, v = d.qpos[qadr], d.qvel[dadr]
       n_k = 0.0
       if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints
         n_k = params.q_noise_std * jax.random.normal(jax.random.fold_in(key, k), (J_full,))[cols]
-      if self.realistic:
-        q_s, v_s = law.sense(jnp, q, n_k, sens[0], sens[1], lsb, a_v, dt, through)
-        sens = (q_s, v_s)
-        hq, hv = law.push(jnp, hq, q_s), law.push(jnp, hv, v_s)
-        q_meas, v_meas = law.delayed(hq, params.sensor_delay), law.delayed(hv, params.sensor_delay)
-      else:
-        q_meas, v_meas = q + n_k, v
-      u, i_term = law.pid(jnp, gains_all, i_clamp, u_max, i_term, q_meas, v_meas, qc, vc, dt)
-      if relay is not None:
-        on = relay.mask & (k >= grasp) & (k < relay.stop)
-        r = law.relay(jnp, qc - q_meas, relay.hysteresis, r_prev)
-        u, r_prev = jnp.where(on, relay.amplitude * r, u), jnp.where(on, r, r_prev)
-      if self.realistic:
-        hu = law.push(jnp, hu, u)
-        tau, sat = law.drive(jnp, tau, law.delayed(hu, params.actuator_delay), a_t, v, u_max, w0)
-      else:
-        tau, sat = u, jnp.abs(u) >= u_max
-      f = law.friction(jnp, fric, v, sim.friction_velocity)
+      tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook)
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
       d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
@@ -298,27 +284,16 @@ class Simulator:
         d = mjx.step(mk_model, d)
       else:
         d, _ = jax.lax.scan(lambda dd, _: (mjx.step(mk_model, dd), None), d, None, length=self.substeps)
-      crashed = crashed | (law.crash(jnp, q, qc, lo, hi, sim.crash_error) & mk)
-      err = law.accumulate(jnp, err, crashed, mk, wk, q, qc)
-      if metrics:
-        live = mk & ~crashed
-        peak = jnp.where(live, jnp.maximum(peak, jnp.abs(tau)), peak)
-        nsat = nsat + (sat & live)
+      s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
       out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
-      return (d, i_term, crashed, err, sens, hq, hv, hu, tau, peak, nsat, r_prev), out
+      return (d, s), out
 
-    J = gains_all.shape[0]
-    q0 = d0.qpos[qadr]
-    z = jnp.zeros(J)
-    q_s0 = law.quantize(jnp, q0, lsb) if self.realistic else q0
-    ls, la = lines
-    carry0 = (d0, z, jnp.array(False), z, (q_s0, z), jnp.broadcast_to(q_s0, (ls, J)), jnp.zeros((ls, J)),
-              jnp.zeros((la, J)), z, z, jnp.zeros(J, jnp.int32), jnp.ones(J))
+    carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]))
-    (_, _, crashed, err, *_, peak, nsat, _), out = self._scan(control_step, carry0, xs, remat)
-    return crashed, err, out, peak, nsat / jnp.maximum(mask.sum(), 1)
+    (_, s), out = self._scan(control_step, carry0, xs, remat)
+    return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1)
 
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, relay=None, *,
+  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, *,
                tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False,
                lines: tuple[int, int] = (1, 1), metrics: bool = False, remat: bool = False):
     if remat and traces:
@@ -339,11 +314,11 @@ class Simulator:
       m, d0 = self._perturbed[payload][:2]
       one = functools.partial(self._one_plant, m, d0, traces=traces, noise=noise, payload=payload,
                               lines=lines, metrics=metrics, remat=remat, tuned=tuned)
-      if relay is None:
+      if hook is None:
         crashed, err, out, peak, sat = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys)
       else:
-        crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], relay=a[-1]))(
-            gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, relay)
+        crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
+            gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, hook)
       peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
@@ -398,7 +373,7 @@ class Simulator:
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
               params: plant.PlantParams | None = None, key=None, metrics: bool = False,
-              relay: RelayTest | None = None) -> RolloutResult:
+              hook: Hook | None = None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -413,7 +388,7 @@ class Simulator:
       key: a `jax.random.key` (or an int seed) split into one key per rollout, for sensor
         noise; default seed 0. Or B keys (typed, `[B]`), one per rollout as given.
       metrics: also return each tuned joint's peak torque and time at the torque bound.
-      relay: a relay experiment per rollout (`RelayTest`, fields `[B, ...]`), or None.
+      hook: a law override (`Hook`: its params' fields `[B, ...]`), or None.
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -434,7 +409,7 @@ class Simulator:
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
     keys, noise, payload, lines = None, False, False, (1, 1)
-    if params is None and (self.realistic or metrics or self.sim.payload or relay is not None):
+    if params is None and (self.realistic or metrics or self.sim.payload or hook is not None):
       params = self.nominal_params()
     if params is not None:
       params = params.check(self.full_arm.model, len(self.full_arm.names))
@@ -463,9 +438,10 @@ class Simulator:
           put(traj.grasp[t], np.int32),
           jax.tree.map(lambda a: put(a[rows], np.int32 if a.dtype.kind in "iu" else jnp.float32), params),
           put(keys[rows], np.uint32))
-      if relay is not None:
-        extra = extra + (RelayTest(put(np.asarray(relay.mask)[rows], bool), put(np.asarray(relay.amplitude)[rows]),
-                                   put(np.asarray(relay.hysteresis)[rows]), put(np.asarray(relay.stop)[rows], np.int32)),)
+      if hook is not None:
+        kinds = {"b": bool, "i": np.int32, "u": np.int32}
+        cast = lambda a: put(np.asarray(a)[rows], kinds.get(np.asarray(a).dtype.kind, np.float32))
+        extra = extra + (Hook(jax.tree.map(cast, hook.params), hook.fn),)
       res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
                       put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)

@@ -36,7 +36,29 @@ import numpy as np
 from flax import struct
 
 from pidtune import gains as G
+from pidtune.sim import law
 from pidtune.tuners.base import AskTell, BestSoFar
+
+
+@struct.dataclass
+class RelayTest:
+  """A relay-feedback experiment (Astrom-Hagglund) inside a rollout, per joint `[J_all]` of the
+  simulator's arm: where `mask`, from the motion's grasp step (the arrival at the target) to step
+  `stop`, the joint's PID is replaced by the relay u = +-amplitude on the sign of the measured
+  error, switching only past +-hysteresis (rad or m). Run as the rollout's `Hook` (`relay_law`)."""
+
+  mask: jnp.ndarray  # [J] bool
+  amplitude: jnp.ndarray  # [J] Nm or N
+  hysteresis: jnp.ndarray  # [J]
+  stop: jnp.ndarray  # () step
+
+
+def relay_law(test: RelayTest, grasp, k, e, u, r_prev):
+  """The relay in place of the PID where the test is on (`Hook.fn`): `(u, relay output)`."""
+  on = test.mask & (k >= grasp) & (k < test.stop)
+  r = law.relay(jnp, e, test.hysteresis, r_prev)
+  return jnp.where(on, test.amplitude * r, u), jnp.where(on, r, r_prev)
+
 
 #: Kp / K_u, Ti / P_u, Td / P_u of each rule (see the module docstring).
 RULES = {"zn": (0.6, 0.5, 0.125), "tl": (1 / 2.2, 2.2, 1 / 6.3), "zn-no-overshoot": (0.2, 0.5, 1 / 3)}
@@ -80,7 +102,7 @@ def experiment(sim, traj_settings, target_traj_fn, joints, rule: str = "tl") -> 
   `{"gains": [J, 3] clipped to the box, "raw": [J, 3], "clipped": [[bool] * 3] * J, "ku", "pu",
   "amplitude", "rollouts"}`. `target_traj_fn(traj_settings)` plans the motion to the target with
   those timing settings (the hold is set here)."""
-  from pidtune.sim.rollout import RelayTest
+  from pidtune.sim.rollout import Hook
 
   joints = G.check_joints(joints, sim.arm)
   traj = target_traj_fn(dataclasses.replace(traj_settings, grasp_time=HOLD_S)).take([0])
@@ -97,7 +119,7 @@ def experiment(sim, traj_settings, target_traj_fn, joints, rule: str = "tl") -> 
     amp[i, c] = AMPLITUDE * sim.arm.torque_limit[c]
     eps[i, c] = HYSTERESIS_COUNTS * lsb[c] if lsb is not None else HYSTERESIS_IDEAL
   test = RelayTest(mask=mask, amplitude=amp, hysteresis=eps, stop=np.full(n, grasp + hold))
-  res = sim.rollout(np.repeat(base[None], n, axis=0), traj, joints, traces=True, relay=test)
+  res = sim.rollout(np.repeat(base[None], n, axis=0), traj, joints, traces=True, hook=Hook(test, relay_law))
   out = {"rule": rule, "ku": [], "pu": [], "amplitude": [], "raw": [], "rollouts": n, "relay_s": HOLD_S}
   for i, c in enumerate(cols):
     y = res.traces.q[i, grasp + hold // 2: grasp + hold, c]
