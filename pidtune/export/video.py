@@ -69,6 +69,10 @@ class Panel:
     self.r = mujoco.Renderer(model, height, width)
     self.d, self.ghost = mujoco.MjData(model), mujoco.MjData(model)
     self.cam, self.opt, self.pert = camera(model, focus), mujoco.MjvOption(), mujoco.MjvPerturb()
+    # every geom group the model uses (MuJoCo shows groups 0-2 by default; published models often
+    # put their meshes in group 2 or 3, their collision geoms in another)
+    self.opt.geomgroup[:] = 0
+    self.opt.geomgroup[np.unique(model.geom_group).clip(0, len(self.opt.geomgroup) - 1)] = 1
     self.apple = None if apple is None or not np.all(np.isfinite(apple)) else np.asarray(apple, np.float64)
 
   def render(self, qpos, qpos_cmd) -> np.ndarray:
@@ -79,7 +83,7 @@ class Panel:
     mujoco.mj_kinematics(self.m, self.d)
     mujoco.mj_kinematics(self.m, self.ghost)
     scn = self.r.scene
-    self.r.update_scene(self.d, self.cam)
+    self.r.update_scene(self.d, self.cam, self.opt)
     n0 = scn.ngeom
     mujoco.mjv_addGeoms(self.m, self.ghost, self.opt, self.pert, mujoco.mjtCatBit.mjCAT_DYNAMIC, scn)
     for i in range(n0, scn.ngeom):
@@ -106,16 +110,20 @@ def error_strip(t, err_base, err_tuned, joints, width: int, height: int, title: 
   canvas = FigureCanvasAgg(fig)
   ax = fig.add_axes((0.08, 0.2, 0.76, 0.68))
   floor = 1e-6
-  for a, j in enumerate(joints):
-    line, = ax.plot(t, np.maximum(err_base[:, a], floor), "--", lw=1, label=f"{j} baseline")
-    ax.plot(t, np.maximum(err_tuned[:, a], floor), "-", lw=1.2, color=line.get_color(), label=f"{j} tuned")
+  for a, j in enumerate(joints):  # one legend entry per joint (its colour), two for the styles
+    line, = ax.plot(t, np.maximum(err_base[:, a], floor), "--", lw=1)
+    ax.plot(t, np.maximum(err_tuned[:, a], floor), "-", lw=1.2, color=line.get_color(), label=j)
+  ax.plot([], [], "k--", lw=1, label="baseline")
+  ax.plot([], [], "k-", lw=1.2, label="tuned")
   ax.set_yscale("log")
   ax.set_xlim(t[0], t[-1])
   ax.set_xlabel("time (s)", fontsize=7, labelpad=1)
   ax.set_ylabel("|q* - q| (rad)", fontsize=7)
   ax.tick_params(labelsize=6, pad=1)
   ax.set_title(title, fontsize=7, pad=2)
-  ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False, handlelength=1.8)
+  rows = max(1, int(0.68 * height / 11))  # legend rows that fit the axes' height at 6 pt
+  ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False, handlelength=1.8,
+            ncol=-(-(len(joints) + 2) // rows), columnspacing=0.8)
   canvas.draw()
   img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
   x0, x1 = ax.transData.transform([(t[0], 1.0), (t[-1], 1.0)])[:, 0]
@@ -128,15 +136,24 @@ def error_strip(t, err_base, err_tuned, joints, width: int, height: int, title: 
   return img, x_pixel
 
 
+#: Pillow's default bitmap font: about this many pixels a character, and a line.
+CHAR_PX, LINE_PX = 6, 13
+
+
 def label(img: np.ndarray, lines) -> np.ndarray:
-  """`img` with the text `lines` written in its top-left corner (Pillow's default font)."""
+  """`img` with the text `lines` written in its top-left corner (Pillow's default font), each line
+  wrapped at spaces to the image's width (a six-joint arm's gains do not fit one line)."""
+  import textwrap
+
   from PIL import Image, ImageDraw
 
   im = Image.fromarray(img)
   draw = ImageDraw.Draw(im)
+  width = max(8, (img.shape[1] - 8) // CHAR_PX)
+  lines = [part for text in lines for part in textwrap.wrap(text, width) or [""]]
   for i, text in enumerate(lines):
-    draw.rectangle((0, 13 * i, 6 * len(text) + 8, 13 * i + 13), fill=(0, 0, 0))
-    draw.text((4, 13 * i + 1), text, fill=(255, 255, 255))
+    draw.rectangle((0, LINE_PX * i, CHAR_PX * len(text) + 8, LINE_PX * (i + 1)), fill=(0, 0, 0))
+    draw.text((4, LINE_PX * i + 1), text, fill=(255, 255, 255))
   return np.asarray(im)
 
 

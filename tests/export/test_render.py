@@ -59,3 +59,36 @@ def test_render_refuses_an_odd_size_before_any_work(tmp_path, capsys):
   assert cli.main(["render", "--gains", "J1=600,0.5,30", "--gif", str(tmp_path / "m.gif"), "--width", "50"]) == 2
   assert "multiple of 16" in capsys.readouterr().err
   assert not (tmp_path / "m.gif").exists()
+
+
+def test_geoms_in_a_hidden_group_are_drawn_as_in_group_0():
+  """A published model's geoms in group 3 (hidden by MuJoCo's default options): the panel shows
+  every group the model uses, so the frame equals the same model's with its geoms in group 0."""
+  from pathlib import Path
+
+  import mujoco
+
+  xml = (Path(__file__).resolve().parents[1] / "robots" / "three_link" / "three_link.xml").read_text()
+  img = []
+  for group in ("0", "3"):
+    m = mujoco.MjModel.from_xml_string(xml.replace('<geom type="capsule"', f'<geom group="{group}" type="capsule"'))
+    assert set(m.geom_group) == {int(group)}
+    panel = video.Panel(m, 64, 48)
+    try:
+      img.append(panel.render(m.key_qpos[0], m.key_qpos[0]))
+    finally:
+      panel.close()
+  np.testing.assert_array_equal(img[1], img[0])
+  assert (img[0].astype(int).sum(-1) > 60).mean() > 0.01  # the arm is there, not a black panel
+
+
+def test_long_labels_wrap_inside_the_panel():
+  """A six-joint arm's gain line, wider than the panel, wraps at spaces: every line's backing box
+  ends inside the image, and the text takes several lines."""
+  img = np.full((96, 160, 3), 128, np.uint8)
+  text = " ".join(f"joint{k} 300/1.00/40.0" for k in range(6))
+  out = video.label(img, ["tuned, reward -0.0123", text])
+  black = np.all(out == 0, axis=-1)
+  rows = np.flatnonzero(black.any(1))
+  assert rows.max() >= 3 * video.LINE_PX  # the label, then at least three lines of gains
+  assert not black[:, -1].any()  # nothing runs off the right edge
