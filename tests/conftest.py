@@ -23,6 +23,23 @@ from helpers import GAINS  # noqa: E402
 
 enable_compilation_cache()
 
+#: The files that take minutes cold (measured: `pytest --durations`), collected first, longest
+#: first: pytest-xdist (`--dist loadfile`) hands files to its workers in collection order, so no
+#: worker is left to run a long file alone at the end.
+SLOW_FIRST = ("test_benchmark.py", "studies/test_leaderboard.py", "tuners/test_resume.py", "test_faults.py",
+              "test_scripts.py", "tuners/test_grad.py", "studies/test_sweep.py", "sim/test_realistic.py",
+              "run/test_experiment.py", "test_problem.py", "export/test_export_cli.py")
+
+
+def pytest_collection_modifyitems(config, items):
+  root = Path(__file__).resolve().parent
+  rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+
+  def key(item):
+    rel = Path(str(item.fspath)).resolve().relative_to(root).as_posix()
+    return rank.get(rel, len(SLOW_FIRST))
+
+  items.sort(key=key)  # stable: the order within a file, and of the other files, is kept
 
 
 @pytest.fixture(scope="session")

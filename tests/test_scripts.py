@@ -59,26 +59,6 @@ def test_bad_settings_fail_fast(tmp_path, args, needle):
   assert not (tmp_path / "x").exists()
 
 
-def test_benchmark_quick(tmp_path):
-  """The harness in CI's quick mode: every stage but the script timings runs and the report has
-  its ratios, the flags of each MJX stage recorded."""
-  p = subprocess.run([sys.executable, str(ROOT / "experiments" / "benchmark.py"), "--quick",
-                      "--steps", "50", "--no-scripts", "--out", str(tmp_path)], cwd=ROOT, capture_output=True,
-                     text=True, timeout=900, env={k: v for k, v in os.environ.items() if k != "XLA_FLAGS"})
-  assert p.returncode == 0, p.stderr[-3000:]
-  report = json.loads((tmp_path / "bench.json").read_text())
-  assert {"mjx_vs_mujoco_rollout", "mjx_frozen_vs_mujoco_rollout", "mjx_vs_c_closed_loop",
-          "tuned_vs_default_flags", "plant_params_vs_constant_model"} <= set(report["ratios"])
-  assert all(v > 0 for v in report["ratios"].values())
-  assert {"rollout cold", "rollout warm", "train_update cold", "train_update warm"} <= set(report["compile"])
-  assert report["training"]["after"]["updates_per_s"] > 0 and (tmp_path / "bench.md").is_file()
-  flags = {k: {r["xla"]["XLA_FLAGS"] for r in rows} for k, rows in report["mjx"].items()}
-  assert all("--xla_cpu_use_fusion_emitters=false" in f for f in flags["tuned"] | flags["frozen"])
-  assert not any("fusion_emitters" in f for f in flags["default"])
-  assert report["mjx"]["frozen"][0]["welded"] == ["rail", "gripper_roll", "finger_left", "finger_right"]
-  assert report["freeze_error"]["thesis_apple"]["max"] < 2e-4
-
-
 def test_plant_study_script(tmp_path):
   p = run_script("plant_study.py", "--samples", "4", "--apples", "2", "--regret-samples", "3",
                  "--out-dir", str(tmp_path / "study"), "--no-progress", "--motion", "fast")

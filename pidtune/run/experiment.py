@@ -35,6 +35,15 @@ from pidtune.studies import analysis, plots
 from pidtune.tuners.a2c.train import TrainState, schedule
 
 
+def _strong(state):
+  """The state with every weakly typed array made strong: the fused update's outputs are strongly
+  typed, so a first call on `init()`'s weak scalars (`jnp.array(0)`, ...) would compile the update
+  a second time for the second block (measured: two compiles of `jit(_run)` per run). The same
+  dtypes, so the same numbers (a resumed run, restored from strong arrays, already ran so)."""
+  return jax.tree.map(lambda x: x if _is_key(x) or not getattr(x, "weak_type", False)
+                      else jnp.array(x, dtype=x.dtype), state)
+
+
 def _is_key(x) -> bool:
   return isinstance(x, jax.Array) and jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)
 
@@ -97,7 +106,7 @@ class Run:
     else:
       self.dir.mkdir(parents=True, exist_ok=True)
       write_json(self.dir / "settings.json", {**cfg.to_json(), "environment": self._environment()})
-      self.state, self.wall_s = self.tuner.init(), 0.0
+      self.state, self.wall_s = _strong(self.tuner.init()), 0.0
     (self.dir / "samples").mkdir(exist_ok=True)
 
   def _environment(self) -> dict:
@@ -270,7 +279,11 @@ class Run:
         step = int(self.state.step)
         k = min(cfg.log_every, stop - step)
         idx = schedule(n_apples, B, step, k, cfg.agent.seed)
-        self.state, m = self.tuner.run(self.state, self.data, idx)
+        # the state replicated over the batch's mesh at every call: the update's outputs come back
+        # sharded as its compiled program chose (some leaves over the batch axis), and inputs of
+        # another sharding than the first call's would compile the update again
+        state = jax.device_put(self.state, self.train_sim.replicated)
+        self.state, m = self.tuner.run(state, self.data, idx)
         m = jax.tree.map(np.asarray, m)
         wall = time.perf_counter() - t0
         for i in range(k):

@@ -132,7 +132,10 @@ class Simulator:
     self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload", "lines", "metrics", "remat"))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
-    self._batch_sharding = NamedSharding(Mesh(np.array(self.devices), ("batch",)), P("batch"))
+    mesh = Mesh(np.array(self.devices), ("batch",))
+    self._batch_sharding = NamedSharding(mesh, P("batch"))
+    #: an array (or a tuner's state) replicated over the same devices
+    self.replicated = NamedSharding(mesh, P())
 
   @property
   def weld(self) -> tuple[tuple[str, float], ...]:

@@ -30,17 +30,27 @@ def run_dir(tmp_path_factory):
   return d
 
 
-_DIRECT = []
-
-
 def _evaluate(capsys, *flags) -> dict:
   assert cli.main(["evaluate", "--json", "--plant", "ideal", "--apple", "0.2,0.6,0.5", *flags]) == 0
   return json.loads(capsys.readouterr().out)
 
 
+@pytest.fixture(scope="module")
+def direct() -> dict:
+  """The gains' own evaluation (`--gains`), once for every format of the round trip."""
+  import contextlib
+  import io
+
+  buf = io.StringIO()
+  with contextlib.redirect_stdout(buf):
+    assert cli.main(["evaluate", "--json", "--plant", "ideal", "--apple", "0.2,0.6,0.5",
+                     "--gains", "J1=" + ",".join(repr(x) for x in J1)]) == 0
+  return json.loads(buf.getvalue())
+
+
 @pytest.mark.parametrize("fmt, suffix, extra", [("ros2", ".yaml", []), ("ros2", ".yaml", ["--ros-distro", "humble"]),
                                                 ("hebi", ".xml", []), ("json", ".json", []), ("yaml", ".yml", [])])
-def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, fmt, suffix, extra, tmp_path, capsys):
+def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, direct, fmt, suffix, extra, tmp_path, capsys):
   out = tmp_path / f"gains{suffix}"
   assert cli.main(["export", "--run", str(run_dir), "--format", fmt, "--out", str(out), *GATE, *extra]) == 0
   assert "gate     PASSED" in capsys.readouterr().out
@@ -53,9 +63,7 @@ def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, fmt, suffix, extra
   report = json.loads(Path(f"{out}.gate.json").read_text())
   assert report["passed"] and report["targets"] == 2 and report["plants"] == 2
   from_file = _evaluate(capsys, "--gains-file", str(out))
-  if not _DIRECT:  # the gains' own evaluation, once for every format
-    _DIRECT.append(_evaluate(capsys, "--gains", "J1=" + ",".join(repr(x) for x in J1)))
-  assert from_file == _DIRECT[0]  # the same reward, error and gains, bit for bit
+  assert from_file == direct  # the same reward, error and gains, bit for bit
 
 
 def test_the_gate_refuses_j2_kd_at_its_maximum_with_its_report(tmp_path, capsys):

@@ -14,9 +14,13 @@ from pidtune.sim.reward import trapezoid_weights
 from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
 
 # Measured on the code before plant parameters and the shared law existed (commit 726a705 plus
-# the fault fixes, one XLA device, jax 0.10.2, mujoco-mjx 3.17.0): the refactor must leave every
-# float unchanged. Batch shape matters in the last bits (README, "Use"), so each is pinned for the
-# shape it was measured at.
+# the fault fixes, one XLA device, jax 0.10.2, mujoco-mjx 3.17.0), and unchanged to the last bit by
+# every refactor since (the Problem, the step composed once). Held here to a tolerance, not to the
+# bit: an XLA or CPU change may reassociate the float32 sums of ~2,700 steps (1e-6 relative is a
+# few float32 ulps of the integral); the bit-for-bit claim is the determinism test below, and
+# the README's printed baseline is `tests/test_cli.py`'s. Batch shape matters in the last bits
+# (README, "Use"), so each is pinned for the shape it was measured at.
+PINNED_RTOL = 1e-6
 PINNED_B1 = -0.2540268898010254  # baseline, B = 1 (what `pidtune evaluate` prints)
 PINNED_B4 = [-0.254026859998703, -0.005182151682674885, -0.024090588092803955, -0.004147383384406567]
 PINNED_B4_ERROR = [[0.2030373215675354, 0.0509895384311676], [0.003236432559788227, 0.0019457191228866577],
@@ -25,13 +29,23 @@ MULTI_APPLES = np.array([[0.0, 0.625, 0.5], [-0.3, 0.6, 0.5], [0.4, 0.7, 0.5], [
 PINNED_MULTI = [-0.254026859998703, -0.006994438357651234, -0.01885794661939144, -0.0035155590157955885]
 
 
-def test_todays_rewards_are_unchanged_to_the_last_digit(simulator, thesis_traj, traced):
+def test_todays_rewards_are_unchanged(simulator, thesis_traj, traced):
   from pidtune.sim.trajectory import plan
 
-  assert traced.reward.tolist() == PINNED_B4
-  assert traced.joint_error.tolist() == PINNED_B4_ERROR
-  assert simulator.rollout(GAINS[:1], thesis_traj).reward.tolist() == [PINNED_B1]
-  assert simulator.rollout(GAINS, plan(simulator.arm, MULTI_APPLES)).reward.tolist() == PINNED_MULTI
+  np.testing.assert_allclose(traced.reward, PINNED_B4, rtol=PINNED_RTOL, err_msg="reward, B = 4")
+  np.testing.assert_allclose(traced.joint_error, PINNED_B4_ERROR, rtol=PINNED_RTOL, err_msg="joint_error, B = 4")
+  np.testing.assert_allclose(simulator.rollout(GAINS[:1], thesis_traj).reward, [PINNED_B1], rtol=PINNED_RTOL,
+                             err_msg="reward, B = 1")
+  np.testing.assert_allclose(simulator.rollout(GAINS, plan(simulator.arm, MULTI_APPLES)).reward, PINNED_MULTI,
+                             rtol=PINNED_RTOL, err_msg="reward, 4 apples")
+
+
+def test_a_rollout_is_deterministic(simulator, thesis_traj, traced):
+  """The same call twice gives the same floats to the last bit (no hidden state, no race)."""
+  again = simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), traces=True)
+  np.testing.assert_array_equal(again.reward, traced.reward)
+  np.testing.assert_array_equal(again.joint_error, traced.joint_error)
+  np.testing.assert_array_equal(again.traces.qpos, traced.traces.qpos)
 
 
 def perturbed(sim, n):
