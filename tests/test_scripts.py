@@ -39,7 +39,16 @@ def test_multi_apple_script(tmp_path):
   assert p.returncode == 0, p.stderr[-3000:]
   result = json.loads((d / "result.json").read_text())
   assert result["test_total"] == 3 and len(result["test"]) == 3
-  assert 0 <= result["test_improved"] <= 3
+  rows = result["test"]
+  assert result["test_improved"] == sum(r["policy_reward"] > r["baseline_reward"] for r in rows)
+  # a row's policy reward is what `pidtune evaluate` gives its apple and gains (one rollout, to the bit)
+  r = rows[0]
+  flags = [f"--gains={j}=" + ",".join(repr(x) for x in g) for j, g in r["gains"].items()]
+  apple = ",".join(repr(x) for x in r["apple"])
+  p = subprocess.run([sys.executable, "-m", "pidtune.cli", "evaluate", "--json", f"--apple={apple}", *flags],
+                     capture_output=True, text=True, timeout=600, cwd=ROOT)
+  assert p.returncode == 0, p.stderr[-3000:]
+  assert json.loads(p.stdout)["reward"] == r["policy_reward"]
   assert (d / "reward_over_apples_test.png").is_file() and (d / "reward_over_apples_train.png").is_file()
   assert 0 <= result["train_improved"] <= 4
 

@@ -25,7 +25,23 @@ def test_train_any_robot_on_a_task_file(tmp_path):
   assert result["robot"] == "three_link" and result["updates"] == 6
   assert list(result["policy"]["gains"]) == ["yaw", "pitch", "elbow"]  # every tuned joint
   assert len(result["best_sample"]["per_target"]) == 2
-  assert result["best_sample"]["reward"] >= max(result["baseline"]["reward"], -3.0) or result["crash_rate"] > 0
+  # result.json's figures as an outside evaluation gives them: each target's reward of the best
+  # sample's gains, one rollout per target (B = 1), from `pidtune evaluate`, to the bit
+  best = result["best_sample"]
+  flags = [f"--gains={j}=" + ",".join(repr(x) for x in g) for j, g in best["gains"].items()]
+  p = pidtune("evaluate", "--robot", ROBOT / "three_link.toml", "--task", ROBOT / "points.toml",
+              "--plant", "ideal", "--json", *flags)
+  assert p.returncode == 0, p.stderr[-3000:]
+  assert [t["reward"] for t in json.loads(p.stdout)["per_target"]] == best["per_target"]
+  # and the best sample is the best non-crashed sample the run drew
+  import numpy as np
+
+  blocks = [np.load(f) for f in sorted((d / "samples").glob("*.npz"))]
+  reward = np.concatenate([b["reward"].reshape(-1) for b in blocks])
+  crashed = np.concatenate([b["crashed"].reshape(-1) for b in blocks])
+  gains = np.concatenate([b["gains"].reshape(-1, 3, 3) for b in blocks])
+  i = int(np.argmax(np.where(crashed, -np.inf, reward)))
+  assert gains[i].tolist() == list(best["gains"].values())
   settings = json.loads((d / "settings.json").read_text())
   assert settings["experiment"] == "train-three_link-points" and settings["task"].endswith("points.toml")
   rows = (d / "metrics.csv").read_text()
