@@ -219,7 +219,8 @@ def _sweep_plots(args, problem, data) -> None:
   skipped with a note: a finished sweep never fails on its figures."""
   from pathlib import Path
 
-  from pidtune.studies import plots, sweep as SW
+  from pidtune.run import plots
+  from pidtune.studies import sweep as SW
 
   names = SW.gain_columns(problem.joints)
   X = data["gains"].reshape(len(data["gains"]), -1)

@@ -71,16 +71,16 @@ def read_json(path: str | Path, what: str = "file"):
 
 
 def read_toml(path: str | Path, what: str) -> dict:
-  """Parses a TOML file; FileNotFoundError / ValueError naming it (`what`: "robot file", ...)."""
+  """Parses a TOML file; `InputError` naming it (`what`: "robot file", ...), as `read_json`."""
   import tomllib
 
   path = Path(path)
   if not path.is_file():
-    raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+    raise InputError(f"{what} {str(path)!r} does not exist")
   try:
     return tomllib.loads(path.read_text())
   except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-    raise ValueError(f"{what} {str(path)!r}: not valid TOML ({err})") from None
+    raise InputError(f"{what} {str(path)!r}: not valid TOML ({err})") from None
 
 
 def check_new_file(path: str | Path, overwrite: bool = False, flag: str = "--overwrite") -> Path:

@@ -11,6 +11,11 @@ import dataclasses
 
 import numpy as np
 
+
+def is_int(v) -> bool:
+  """An integer setting (a Python or numpy int, not a bool)."""
+  return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
 GAIN_NAMES = ("Kp", "Ki", "Kd")
 
 @dataclasses.dataclass(frozen=True)
@@ -136,10 +141,14 @@ class SimSettings:
       raise ValueError(f"payload must be a mass >= 0 in kg, got {self.payload!r}")
     if self.plant not in PLANTS:
       raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
-    self.substeps  # noqa: B018  (the ctrl_dt / sim_dt pair)
+    self._substeps()  # the ctrl_dt / sim_dt pair
 
   @property
   def substeps(self) -> int:
+    """Physics steps per control step (`ctrl_dt / sim_dt`, checked)."""
+    return self._substeps()
+
+  def _substeps(self) -> int:
     if not (self.sim_dt > 0 and self.ctrl_dt > 0):
       raise ValueError(f"sim_dt={self.sim_dt} and ctrl_dt={self.ctrl_dt} must be > 0")
     n = round(self.ctrl_dt / self.sim_dt)

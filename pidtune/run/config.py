@@ -18,47 +18,8 @@ import numpy as np
 from pidtune import gains as G, settings as S
 from pidtune.files import InputError, read_json
 from pidtune.tuners import registry
+from pidtune.tuners.a2c.settings import AgentSettings  # noqa: F401  (a run's learner settings)
 from pidtune.robots.apple_arm import kinematics
-
-
-def _is_int(v) -> bool:
-  return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
-
-
-@dataclasses.dataclass(frozen=True)
-class AgentSettings:
-  """The learner. Defaults: the batched preset measured best here (see README)."""
-
-  joints: tuple[str, ...] = ("J1", "J2")
-  """Tuned joints, thesis names."""
-  batch: int = 64
-  """Gain samples (and apples) per update; 1 is the thesis' single-sample A2C."""
-  lr_actor: float = 1e-3
-  """Adam learning rate alpha of the actor."""
-  lr_critic: float = 1e-3
-  """Adam learning rate beta of the critic."""
-  clip_norm: float = 1.0
-  """Global-norm gradient clipping (thesis 5.2.2)."""
-  hidden: int = 256
-  """Hidden width of both MLPs (thesis 5.1.3: 256)."""
-  init_sigma: float = 1.0
-  """Initial policy spread in the pre-sigmoid space."""
-  init_gains: tuple[tuple[float, float, float], ...] | None = None
-  """Initial policy mean gains per tuned joint; None: the middle of every range."""
-  seed: int = 0
-
-  def validate(self, robot=None) -> None:
-    G.check_joints(self.joints, robot)
-    if not _is_int(self.batch) or self.batch < 1:
-      raise ValueError(f"batch must be an integer >= 1, got {self.batch!r}")
-    for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
-      v = getattr(self, name)
-      if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {v}")
-    if not _is_int(self.hidden) or self.hidden < 1:
-      raise ValueError(f"hidden must be >= 1, got {self.hidden}")
-    if self.init_gains is not None:
-      G.check_gains(np.asarray(self.init_gains), self.joints, robot)
 
 
 TUNER_NAMES = registry.NAMES
@@ -123,7 +84,7 @@ class RunConfig:
       raise ValueError(f"freeze must be true or false, got {self.freeze!r}")
     if self.tuner not in TUNER_NAMES:
       raise ValueError(f"tuner must be one of {', '.join(TUNER_NAMES)}, got {self.tuner!r}")
-    if not _is_int(self.per_candidate) or self.per_candidate < 1 or self.agent.batch % self.per_candidate:
+    if not S.is_int(self.per_candidate) or self.per_candidate < 1 or self.agent.batch % self.per_candidate:
       raise ValueError(f"per_candidate must be an integer >= 1 dividing the batch {self.agent.batch}, "
                        f"got {self.per_candidate!r}")
     if self.tuner == "a2c" and self.per_candidate != 1:
@@ -132,9 +93,9 @@ class RunConfig:
       raise ValueError(f"relay_rule must be one of {', '.join(RELAY_RULES)}, got {self.relay_rule!r}")
     robot = self.load_robot()
     self.agent.validate(robot)
-    if not _is_int(self.updates) or self.updates < 1:
+    if not S.is_int(self.updates) or self.updates < 1:
       raise ValueError(f"updates must be an integer >= 1, got {self.updates!r}")
-    if not _is_int(self.log_every) or self.log_every < 1:
+    if not S.is_int(self.log_every) or self.log_every < 1:
       raise ValueError(f"log_every must be an integer >= 1, got {self.log_every!r}")
     if self.task is not None:
       if self.train_apples or self.test_apples:

@@ -31,7 +31,7 @@ from pidtune.files import InputError, line_ending, read_json, write_atomic, writ
 from pidtune.run.training import prepare
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
 from pidtune.sim.trajectory import plan
-from pidtune.studies import analysis, plots
+from pidtune.run import analysis, plots
 from pidtune.tuners.a2c.train import TrainState, schedule
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 import shutil
 import time
@@ -32,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidtune.files import write_json
+from pidtune.files import write_atomic, write_json
 from pidtune.tuners import registry
 
 ITERATIVE = registry.ITERATIVE
@@ -73,12 +74,11 @@ class Plan:
 def _read_rows(path: Path) -> list[dict]:
   if not path.is_file():
     return []
-  raw = path.read_text()
-  lines = raw.splitlines(keepends=True)
-  if lines and not lines[-1].endswith("\n"):  # a kill mid-row: drop the torn line
-    path.write_text("".join(lines[:-1]))
-  with open(path, newline="") as f:
-    return list(csv.DictReader(f))
+  raw = path.read_bytes()
+  keep = raw[: raw.rfind(b"\n") + 1]
+  if keep != raw:  # a kill mid-row: drop the torn line (atomically; the file's line endings kept)
+    write_atomic(path, keep)
+  return list(csv.DictReader(io.StringIO(keep.decode(), newline="")))
 
 
 def _append(path: Path, row: dict) -> None:
@@ -382,7 +382,7 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
   if costs:
     summary["grad_cost"] = costs
   write_json(out / "leaderboard.json", summary)
-  (out / "leaderboard.md").write_text(_markdown(summary))
+  write_atomic(out / "leaderboard.md", _markdown(summary))
   if table:
     _figure(out / "leaderboard.png", rows, plan)
   return summary
@@ -470,13 +470,10 @@ def _markdown(summary: dict) -> str:
 
 
 def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
-  import matplotlib
+  from matplotlib.figure import Figure  # the object API: no pyplot, no backend switch
 
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
-
-  fig, axes = plt.subplots(len(plan.plants), len(plan.tasks), figsize=(5.2 * len(plan.tasks), 3.8 * len(plan.plants)),
-                           squeeze=False)
+  fig = Figure(figsize=(5.2 * len(plan.tasks), 3.8 * len(plan.plants)))
+  axes = fig.subplots(len(plan.plants), len(plan.tasks), squeeze=False)
   for ax, (plant, task) in zip(axes.ravel(), [(p, t) for p in plan.plants for t in plan.tasks]):
     for tuner in plan.tuners:
       sel = [r for r in rows if (r["plant"], r["task"], r["tuner"]) == (plant, task, tuner)]
@@ -500,4 +497,3 @@ def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
   axes[0][0].legend(fontsize=7)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)

@@ -79,14 +79,12 @@ def report(sim, gain_sets: dict[str, np.ndarray], traj, joints, n: int = 256,
 def figure(path: Path, rep: dict) -> Path:
   """Reward over the plants per gain set (box 5-95 %, median; log of the error), and the time at
   the torque bound per joint."""
-  import matplotlib
-
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
+  from matplotlib.figure import Figure  # the object API: no pyplot, no backend switch
 
   labels = list(rep["gain_sets"])
   sets = [rep["gain_sets"][k] for k in labels]
-  fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [3, 2]})
+  fig = Figure(figsize=(11, 4.2))
+  a, b = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 2]})
   err = [np.maximum(-np.asarray(s["rewards"]), 1e-9) for s in sets]
   a.boxplot(err, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
   a.set_xticks(range(1, len(labels) + 1), [f"{k}\ncrash {s['crash_rate']:.0%}" for k, s in zip(labels, sets)],
@@ -104,5 +102,4 @@ def figure(path: Path, rep: dict) -> Path:
   b.legend(fontsize=7)
   fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
   return path

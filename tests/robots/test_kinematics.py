@@ -3,6 +3,8 @@
 import mujoco
 import numpy as np
 import pytest
+
+from pidtune.files import InputError
 from hypothesis import given, settings, strategies as st
 
 from pidtune.robots.apple_arm import constants as AA, kinematics as K
@@ -67,5 +69,5 @@ def test_wrong_shape():
 
 
 def test_missing_model_file(tmp_path):
-  with pytest.raises(FileNotFoundError, match="does not exist"):
+  with pytest.raises(InputError, match="does not exist"):
     load_arm(tmp_path / "nope.xml")

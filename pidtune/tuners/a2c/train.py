@@ -13,7 +13,7 @@ import optax
 from flax import nnx, struct
 
 from pidtune import gains as G, settings as S
-from pidtune.run.config import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
+from pidtune.tuners.a2c.settings import AgentSettings  # noqa: F401  (re-exported: the learner's settings)
 from pidtune.tuners.a2c import agent as A
 
 # reward_fn(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B]); data is a pytree of arrays.

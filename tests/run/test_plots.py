@@ -4,7 +4,7 @@ not stretch, and the sweep heat map's default pair the one that explains the rew
 
 import numpy as np
 
-from pidtune.studies import plots
+from pidtune.run import plots
 
 
 def _samples(rng, n=600):

@@ -1,0 +1,45 @@
+"""The actor-critic's settings (no JAX: entry points check them before JAX is imported)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pidtune import gains as G, settings as S
+
+
+@dataclasses.dataclass(frozen=True)
+class AgentSettings:
+  """The learner. Defaults: the batched preset measured best here (see README)."""
+
+  joints: tuple[str, ...] = ("J1", "J2")
+  """Tuned joints, thesis names."""
+  batch: int = 64
+  """Gain samples (and apples) per update; 1 is the thesis' single-sample A2C."""
+  lr_actor: float = 1e-3
+  """Adam learning rate alpha of the actor."""
+  lr_critic: float = 1e-3
+  """Adam learning rate beta of the critic."""
+  clip_norm: float = 1.0
+  """Global-norm gradient clipping (thesis 5.2.2)."""
+  hidden: int = 256
+  """Hidden width of both MLPs (thesis 5.1.3: 256)."""
+  init_sigma: float = 1.0
+  """Initial policy spread in the pre-sigmoid space."""
+  init_gains: tuple[tuple[float, float, float], ...] | None = None
+  """Initial policy mean gains per tuned joint; None: the middle of every range."""
+  seed: int = 0
+
+  def validate(self, robot=None) -> None:
+    G.check_joints(self.joints, robot)
+    if not S.is_int(self.batch) or self.batch < 1:
+      raise ValueError(f"batch must be an integer >= 1, got {self.batch!r}")
+    for name in ("lr_actor", "lr_critic", "clip_norm", "init_sigma"):
+      v = getattr(self, name)
+      if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {v}")
+    if not S.is_int(self.hidden) or self.hidden < 1:
+      raise ValueError(f"hidden must be >= 1, got {self.hidden}")
+    if self.init_gains is not None:
+      G.check_gains(np.asarray(self.init_gains), self.joints, robot)
