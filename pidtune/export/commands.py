@@ -266,16 +266,25 @@ def render(args) -> int:
   where = (f"apple {point}" if problem.task.kind == "apples" else
            f"task {problem.task.name!r}, target 0" + (f" {point}" if np.all(np.isfinite(traj.apples[0])) else ""))
   title = f"{src.plant} plant, {src.motion} motion, {where}; ghost = commanded pose"
-  focus = [traj.apples[0]] if np.all(np.isfinite(traj.apples[0])) else []
-  if arm.robot.site is not None:  # the tool at home
+  target = np.asarray(traj.apples[0], np.float64)  # the apple, or a site task's point
+  focus = []
+  if arm.robot.site is not None:  # the tool at home, and at a joint task's target (its marker)
     import mujoco
 
     d = mujoco.MjData(arm.model)
-    d.qpos[:] = arm.home_qpos
-    mujoco.mj_kinematics(arm.model, d)
-    focus.append(d.site(arm.robot.site).xpos.copy())
+    for q in ([] if np.all(np.isfinite(target)) else [traj.targets[0]]) + [None]:
+      d.qpos[:] = arm.home_qpos
+      if q is not None:
+        d.qpos[arm.qpos_adr] = q
+      mujoco.mj_kinematics(arm.model, d)
+      if q is not None:
+        target = d.site(arm.robot.site).xpos.copy()
+      else:
+        focus.append(d.site(arm.robot.site).xpos.copy())
+  if np.all(np.isfinite(target)):
+    focus.insert(0, target)
   frames = video.frames(arm.model, qpos[0], qpos[1], ghost, err[0], err[1], traj.t[:n], joints,
-                        labels, apple=traj.apples[0], fps=args.fps, speed=args.speed,
+                        labels, apple=target, fps=args.fps, speed=args.speed,
                         width=args.width, height=args.height, title=title, focus=focus or None)
   with atomic_paths(*outs) as tmps:
     count = video.write(frames, mp4=str(tmps[0]) if args.out else None, gif=str(tmps[-1]) if args.gif else None,

@@ -157,8 +157,10 @@ def load_robot(path: str | Path) -> Robot:
     low = _floats(path, f"{where}.gain_low", j.get("gain_low", [0.0, 0.0, 0.0]), 3)
     high = _floats(path, f"{where}.gain_high", j.get("gain_high", [1000.0, 1.0, 100.0]), 3)
     gains = _floats(path, f"{where}.gains", j["gains"], 3)
-    if np.any(low < 0) or np.any(high < low):
-      raise _err(path, f"{where}: gain ranges must satisfy 0 <= gain_low <= gain_high")
+    for k, g in enumerate(GAIN_NAMES):
+      if not 0 <= low[k] <= high[k]:
+        raise _err(path, f"{where}: {g} range gain_low {low[k]:g} .. gain_high {high[k]:g} must satisfy "
+                         f"0 <= gain_low <= gain_high")
     lim = {k: float(_floats(path, f"{where}.{k}", j[k])) for k in ("i_clamp", "max_velocity",
                                                                     "max_acceleration", "max_jerk")}
     if lim["i_clamp"] < 0 or min(lim["max_velocity"], lim["max_acceleration"], lim["max_jerk"]) <= 0:

@@ -80,6 +80,8 @@ def test_a_joint_without_torque_limit_is_refused_by_name(tmp_path):
     (lambda s: s.replace("[defaults]", "colour = 1\n[defaults]"), "unknown field(s) colour"),
     (lambda s: s.replace("max_jerk = 20.0", "max_jerk = -1"), "trajectory limits > 0"),
     (lambda s: s + "\n[[joint\n", "not valid TOML"),
+    (lambda s: s.replace("gain_low = [0.0, 0.0, 0.0]", "gain_low = [0.0, 6.0, 0.0]"),
+     "joint 1 (yaw): Ki range gain_low 6 .. gain_high 5 must satisfy 0 <= gain_low <= gain_high"),
 ])
 def test_bad_robot_file_names_the_file_and_field(tmp_path, edit, needle):
   path = _copy_robot(tmp_path, toml_edit=edit)
