@@ -60,6 +60,8 @@ def _robot_bench(args) -> int:
   rows = bench.robot_rollouts(problem, batches)
   if mjcf_contacts and off:  # pidtune turned them off: what keeping them would cost
     rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=True)
+  elif not off:  # they stay on (a pose comes near a contact): what they cost against none
+    rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=False)
   report = {"environment": bench.environment(), "robot": problem.robot.name, "task": problem.task_file,
             "plant": problem.sim.plant, "joints": list(problem.joints), "min_stage_s": bench.MIN_STAGE_S,
             "contacts_in_mjcf": bool(mjcf_contacts), "contacts_in_pidtune": not off, "rows": rows}
@@ -117,7 +119,10 @@ def main(argv=None, prog: str | None = None) -> int:
     (args.out / "scripts.md").write_text(md)
     return 0
   steps = args.steps or (100 if args.quick else 500)
-  per_device = [16, 64] if args.quick else [64, 256, 1024, 4096]
+  # quick (CI): one batch size per stage, every stage still run; its walls are timer-sized, so
+  # its ratios show the harness works, not a speed (the README quotes only the full run's)
+  per_device = [16] if args.quick else [64, 256, 1024, 4096]
+  mid = per_device[-2] if len(per_device) > 1 else per_device[0]  # the default flags' and plant stages' size
   n_cpu = os.cpu_count() or 1
   devices = sorted({1, n_cpu})
   big = per_device[-1] * n_cpu  # the C stages' batch: the largest MJX batch
@@ -133,9 +138,9 @@ def main(argv=None, prog: str | None = None) -> int:
   mjx = {"tuned": [r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0)],
          "frozen": bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
          "auto": bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
-         "default": bench.in_subprocess(n_cpu, "mjx", steps, per_device[-2], 0, tuned=False)}
+         "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False)}
   print("MJX stages done", flush=True)
-  plant = bench.mjx_plant_params(sim, traj, per_device[-2], repeats=2 if args.quick else 3)
+  plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3)
   controls, state = bench.open_loop_controls(sim, traj)
   roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in devices]
   c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu, loop) for loop in (rollout_closed_loop, batch_closed_loop)]
