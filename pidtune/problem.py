@@ -62,10 +62,30 @@ class Problem:
 
     return Simulator(self.sim, arm=self.arm)
 
+  def welds(self) -> tuple[tuple, dict]:
+    """`(weld, report)` of `pidtune.sim.freeze.choose_welds` for these motions and joints (probed
+    in C MuJoCo once per Problem)."""
+    if "_welds" not in self.__dict__:
+      from pidtune.sim.freeze import choose_welds
+
+      self.__dict__["_welds"] = choose_welds(self.simulator.arm, self.sim, self.traj, self.joints)
+    return self.__dict__["_welds"]
+
+  def welded_simulator(self, weld):
+    """The simulator of this plant on the model with `weld` fixed in place (built once per weld)."""
+    if not weld:
+      return self.simulator
+    sims = self.__dict__.setdefault("_welded", {})
+    if weld not in sims:
+      from pidtune.sim.rollout import Simulator
+
+      sims[weld] = Simulator(self.sim, arm=self.simulator.arm, weld=weld)
+    return sims[weld]
+
   def with_task(self, task, joints=None) -> "Problem":
     """The same robot, plant and compiled simulator on other motions (held-out targets, the gate's)."""
     p = Problem.__new__(Problem)
-    p.__dict__.update(self.__dict__)
+    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
     p.task = task
     p.joints = self.joints if joints is None else G.check_joints(joints, self.robot)
     from pidtune.sim.trajectory import plan_task
@@ -267,9 +287,22 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
 
 def from_config(cfg) -> Problem:
   """The `Problem` of a run's settings (`pidtune.run.config.RunConfig`): its robot, its task file
-  or training apples, tuned joints, plant and motion settings."""
-  return load_problem(robot=cfg.robot, task=cfg.task, apples=None if cfg.task is not None else np.array(cfg.train_apples),
-                      joints=cfg.agent.joints, sim=cfg.sim, traj=cfg.traj)
+  or training apples, tuned joints, plant and motion settings. Within one process the same
+  settings give the same Problem (the last `FROM_CONFIG_CACHE` kept): its compiled simulator is
+  shared by every run of them — a resumed run, the leaderboard's seeds and relay rules — which
+  then trace and compile its rollouts once, not once a run. The same programs, the same numbers."""
+  apples = None if cfg.task is not None else tuple(tuple(float(x) for x in a) for a in cfg.train_apples)
+  return _from_settings(cfg.robot, cfg.task, apples, tuple(cfg.agent.joints), cfg.sim, cfg.traj)
+
+
+#: Problems `from_config` keeps per process (each holds its MJX model and compiled rollouts).
+FROM_CONFIG_CACHE = 8
+
+
+@functools.lru_cache(maxsize=FROM_CONFIG_CACHE)
+def _from_settings(robot, task, apples, joints, sim, traj) -> Problem:
+  return load_problem(robot=robot, task=task, apples=None if apples is None else np.array(apples),
+                      joints=joints, sim=sim, traj=traj)
 
 
 def problem_from(problem: Problem, **changes) -> Problem:

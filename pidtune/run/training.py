@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 
 from pidtune.problem import from_config
-from pidtune.sim.freeze import choose_welds
 from pidtune.sim.rollout import Simulator
 from pidtune.tuners import registry
 
@@ -50,10 +49,10 @@ def prepare(cfg, problem=None) -> Training:
   problem = problem if problem is not None else from_config(cfg)
   sim, joints = problem.simulator, problem.joints
   if cfg.freeze and cfg.sim.plant == "ideal":
-    weld, report = choose_welds(sim.arm, cfg.sim, problem.traj, joints)
+    weld, report = problem.welds()
   else:
     weld, report = (), ({"skipped": "the realistic plant trains on the full model"} if cfg.freeze else {})
-  train_sim = Simulator(cfg.sim, arm=sim.arm, weld=weld) if weld else sim
+  train_sim = problem.welded_simulator(weld)
   reward_fn = train_sim.reward_fn(joints, perturb=cfg.perturb if cfg.randomize else None,
                                   samples=cfg.plant_samples, objective=cfg.objective,
                                   remat=cfg.tuner == "grad")
