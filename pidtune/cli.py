@@ -29,19 +29,14 @@ def _evaluate(args) -> int:
   robot = F.robot_of(args)
   sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg)
   sim_settings.validate()
-  traj_settings = S.TrajectorySettings(motion=args.motion)
   given = F.gains_by_joint(args.gains, robot)
+  problem = F.problem(args, sim=sim_settings, traj=S.TrajectorySettings(motion=args.motion))
   if args.gains_file:
-    problem0 = F.problem(args, joints=None, sim=sim_settings, traj=traj_settings)
-    for j, g in F.gains_from_file(gf, args.gains_file, problem0).items():
+    for j, g in F.gains_from_file(gf, args.gains_file, problem).items():
       if j in given:
         raise ValueError(f"--gains names {j}, which --gains-file {args.gains_file!r} sets too; give it once")
       given[j] = g
-  from pidtune.problem import THESIS_JOINTS
-
-  default = THESIS_JOINTS if args.robot is None else robot.tuned
-  joints = tuple(dict.fromkeys(tuple(args.joints or default) + tuple(given)))
-  problem = F.problem(args, joints=joints, sim=sim_settings, traj=traj_settings)
+  problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
   gains = problem.gains_with(given)
   if args.trace:
     check_new_file(args.trace, args.overwrite)
@@ -83,18 +78,10 @@ def _evaluate(args) -> int:
   return 0
 
 
-def _default_joints(args, robot):
-  from pidtune.problem import THESIS_JOINTS
-
-  return tuple(args.joints) if args.joints else (THESIS_JOINTS if args.robot is None else robot.tuned)
-
-
 def _sweep(args) -> int:
-  from pidtune import flags as F, gains as G
+  from pidtune import flags as F
   from pidtune.studies import sweep as SW
 
-  robot = F.robot_of(args)
-  joints = G.check_joints(_default_joints(args, robot), robot)
   modes = [m for m in ("grid", "samples", "gains_csv") if getattr(args, m) is not None]
   if len(modes) != 1:
     given = ", ".join("--" + m.replace("_", "-") for m in modes) or "none"
@@ -103,6 +90,9 @@ def _sweep(args) -> int:
     raise ValueError(f"--chunk must be an integer >= 1 (rollouts per call), got {args.chunk}")
   if args.num_processes < 1:
     raise ValueError(f"--num-processes must be >= 1, got {args.num_processes}")
+  F.robot_of(args)  # resolves --plant
+  problem = F.problem(args, sim=S.SimSettings(chunk_size=args.chunk, plant=args.plant))
+  robot, joints = problem.robot, problem.joints
   if args.grid is not None:
     gains = SW.grid_design(args.grid, joints, robot)
   elif args.samples is not None:
@@ -114,7 +104,6 @@ def _sweep(args) -> int:
     pair = args.heatmap.split(",")
     if len(pair) != 2 or not all(n in names for n in pair) or pair[0] == pair[1]:
       raise ValueError(f"--heatmap {args.heatmap!r} must name two different gains of {', '.join(names)}")
-  problem = F.problem(args, joints=joints, sim=S.SimSettings(chunk_size=args.chunk, plant=args.plant))
   total = len(problem) * len(gains)
   block = None
   if args.num_processes > 1:  # one process of a multi-host sweep: its block of rows, its own CSV
@@ -162,7 +151,7 @@ def _sweep(args) -> int:
 def _robustness(args) -> int:
   from pathlib import Path
 
-  from pidtune import flags as F, gains as G
+  from pidtune import flags as F
   from pidtune.files import write_json
   from pidtune.studies import robustness as R
 
@@ -173,11 +162,10 @@ def _robustness(args) -> int:
 
     src = from_run(runs[0][0], args.which)
     args.robot, args.task = src.robot_file, src.task_file
-  robot = F.robot_of(args)
   if not args.joints and runs:  # the joints the (first) run tuned
     args.joints = list(runs[0][2])
-  joints = G.check_joints(_default_joints(args, robot), robot)
-  problem = F.problem(args, joints=joints)
+  problem = F.problem(args)
+  robot, joints = problem.robot, problem.joints
   sets = {}
   if args.baseline or not (args.gains or args.run):
     sets["baseline"] = problem.baseline()

@@ -94,24 +94,30 @@ def robot_of(args):
   return robot
 
 
+def announce(problem):
+  """`problem`, its notes printed (`pidtune: note: ...`: how its model is simulated)."""
+  from pidtune.cliargs import note
+
+  for line in problem.notes:
+    note(line)
+  return problem
+
+
 def problem(args, joints=None, apples=None, sim: S.SimSettings | None = None,
             traj: S.TrajectorySettings | None = None):
-  """The `Problem` of a command's flags (`--robot`, `--task`, `--apple`, `--plant`, `--motion`)."""
+  """The `Problem` of a command's flags (`--robot`, `--task`, `--apple`, `--plant`, `--motion`),
+  its notes printed. `joints` None: `--joints` if the command has it, else the robot's default."""
   from pidtune.problem import load_problem
 
   if apples is None:
     a = getattr(args, "apple", None)
     apples = None if a is None else (a if isinstance(a[0], list) else [a])
-  from pidtune.cliargs import note
-
   robot_of(args)  # resolves --plant
   sim = sim if sim is not None else S.SimSettings(plant=args.plant)
   traj = traj if traj is not None else S.TrajectorySettings(motion=args.motion)
-  p = load_problem(robot=getattr(args, "robot", None), task=getattr(args, "task", None), apples=apples,
-                   joints=joints, sim=sim, traj=traj)
-  for line in p.notes:
-    note(line)
-  return p
+  joints = joints if joints is not None else getattr(args, "joints", None)
+  return announce(load_problem(robot=getattr(args, "robot", None), task=getattr(args, "task", None),
+                               apples=apples, joints=joints, sim=sim, traj=traj))
 
 
 def gains_from_file(gf, path, problem) -> dict:

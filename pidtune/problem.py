@@ -14,6 +14,7 @@ the field, the value and what is allowed.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from pathlib import Path
 
@@ -38,6 +39,8 @@ class Problem:
 
   def __init__(self, robot, arm, task, joints, sim: S.SimSettings, traj_settings: S.TrajectorySettings,
                robot_file: str | None = None, task_file: str | None = None, probe_contacts: bool = False):
+    import mujoco
+
     from pidtune.sim.trajectory import plan_task
 
     self.robot, self.arm, self.task = robot, arm, task
@@ -45,12 +48,10 @@ class Problem:
     self.sim, self.traj_settings = sim, traj_settings
     self.robot_file, self.task_file = robot_file, task_file
     self.traj = plan_task(arm, task, traj_settings, sim.ctrl_dt)
+    #: whether the model as read has contacts on (before the contact probe may turn them off)
+    self.mjcf_contacts = not arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     #: what the user should know of how the model is simulated (entry points print them)
     self.notes = list(arm.notes) + (contacts(arm, self.traj, robot.contacts) if probe_contacts else [])
-
-  @property
-  def is_thesis_arm(self) -> bool:
-    return self.robot_file is None
 
   def __len__(self) -> int:
     return len(self.task)
@@ -84,13 +85,17 @@ class Problem:
 
   def with_task(self, task, joints=None) -> "Problem":
     """The same robot, plant and compiled simulator on other motions (held-out targets, the gate's)."""
-    p = Problem.__new__(Problem)
-    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
-    p.task = task
-    p.joints = self.joints if joints is None else G.check_joints(joints, self.robot)
     from pidtune.sim.trajectory import plan_task
 
-    p.traj = plan_task(self.arm, task, self.traj_settings, self.sim.ctrl_dt)
+    p = self.with_joints(self.joints if joints is None else joints)
+    p.task, p.traj = task, plan_task(self.arm, task, self.traj_settings, self.sim.ctrl_dt)
+    return p
+
+  def with_joints(self, joints) -> "Problem":
+    """The same robot, plant, motions and compiled simulator with other tuned joints."""
+    p = Problem.__new__(Problem)
+    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
+    p.joints = G.check_joints(joints, self.robot)
     return p
 
   # ---- gains ----------------------------------------------------------------------------------
@@ -118,7 +123,7 @@ class Problem:
   def rollout(self, gains, motions=None, **kw):
     """Host call: gain sets `[B, J, 3]` on the motions `motions` (indices `[B]` or one index;
     default all motions, or motion 0 for every set when B differs). Keyword arguments go to
-    `Simulator.rollout` (params, key, metrics, traces, relay)."""
+    `Simulator.rollout` (params, key, metrics, traces, hook)."""
     g = self.check_gains(gains)
     if motions is None:
       motions = np.arange(len(self.traj)) if len(g) == len(self.traj) else np.zeros(1, int)
@@ -196,49 +201,44 @@ def contacts(arm, traj, setting="auto") -> list[str]:
                                                "model's equality constraints or tendon limits")]
 
 
+@contextlib.contextmanager
+def _input_errors(where: str = ""):
+  """A bad input found inside (a ValueError or a missing file) as one `InputError`, prefixed by
+  `where` (e.g. the robot file) unless it is an `InputError` already, which names its file."""
+  try:
+    yield
+  except InputError:
+    raise
+  except (ValueError, FileNotFoundError) as err:
+    raise InputError(f"{where}{err}") from None
+
+
 def _robot(robot_file):
   from pidtune.robots import apple_arm
   from pidtune.robots.robot import load_robot
 
   if robot_file is None:
     return apple_arm.robot()
-  try:
+  with _input_errors():
     return load_robot(robot_file)
-  except FileNotFoundError as err:
-    raise InputError(str(err)) from None
 
 
 def build_arm(robot, sim_dt: float, robot_file=None):
   """The robot's compiled model; an MJCF problem (a missing joint, no torque limit, ...) as one
   `InputError` naming the robot file."""
-  try:
+  with _input_errors(f"robot file {str(robot_file)!r}: " if robot_file is not None else ""):
     return robot.load(sim_dt)
-  except InputError:
-    raise
-  except ValueError as err:
-    where = f"robot file {str(robot_file)!r}: " if robot_file is not None else ""
-    raise InputError(f"{where}{err}") from None
 
 
 def load_task(task_file, arm, apples=None):
   """The motions: a task file, or (the thesis arm) apples; one `InputError` for a bad one."""
   from pidtune.robots import tasks
+  from pidtune.robots.apple_arm.apples import apple_task
 
   if task_file is not None and apples is not None:
     raise InputError("give either --task FILE or --apple X,Y,Z, not both")
-  if task_file is not None:
-    try:
-      return tasks.load_task(task_file, arm)
-    except FileNotFoundError as err:
-      raise InputError(str(err)) from None
-    except ValueError as err:
-      raise InputError(str(err)) from None
-  from pidtune.robots.apple_arm.apples import apple_task
-
-  try:
-    return apple_task(arm, apples)
-  except ValueError as err:
-    raise InputError(str(err)) from None
+  with _input_errors():
+    return tasks.load_task(task_file, arm) if task_file is not None else apple_task(arm, apples)
 
 
 def load_problem(robot: str | Path | None = None, task: str | Path | None = None, apples=None,
@@ -261,28 +261,17 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
   if robot is not None and apples is not None:
     raise InputError("--apple is for the thesis arm (its closed-form IK); give another robot a --task FILE")
   if sim.plant == "realistic" or traj.motion == "fast":
-    try:
+    with _input_errors():
       rob.load_drives()
-    except FileNotFoundError as err:
-      raise InputError(str(err)) from None
-    except InputError:
-      raise
-    except ValueError as err:
-      raise InputError(str(err)) from None
   arm = build_arm(rob, sim.sim_dt, robot)
   if task is None and apples is None:
     apples = [list(AA.THESIS_APPLE)]
   motions = load_task(task, arm, apples)
   if joints is None:
     joints = THESIS_JOINTS if robot is None else rob.tuned
-  try:
-    joints = G.check_joints(tuple(joints), rob)
-    return Problem(rob, arm, motions, joints, sim, traj, robot_file=None if robot is None else str(robot),
+  with _input_errors():
+    return Problem(rob, arm, motions, tuple(joints), sim, traj, robot_file=None if robot is None else str(robot),
                    task_file=None if task is None else str(task), probe_contacts=True)
-  except InputError:
-    raise
-  except ValueError as err:
-    raise InputError(str(err)) from None
 
 
 def from_config(cfg) -> Problem:
@@ -303,17 +292,6 @@ FROM_CONFIG_CACHE = 8
 def _from_settings(robot, task, apples, joints, sim, traj) -> Problem:
   return load_problem(robot=robot, task=task, apples=None if apples is None else np.array(apples),
                       joints=joints, sim=sim, traj=traj)
-
-
-def problem_from(problem: Problem, **changes) -> Problem:
-  """`problem` rebuilt with other settings (`sim=`, `traj=`, `joints=`, `task=`/`apples=`)."""
-  kw = dict(robot=problem.robot_file, task=problem.task_file, joints=problem.joints, sim=problem.sim,
-            traj=problem.traj_settings)
-  if problem.task.kind == "apples" and "task" not in changes:
-    kw["apples"] = problem.task.points
-  kw.update(changes)
-  return load_problem(**kw)
-
 
 
 def on_simulator(sim, apples=None, task=None, joints=THESIS_JOINTS,

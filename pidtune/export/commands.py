@@ -112,17 +112,13 @@ def _problem(src, joints, apples=None, **traj_changes):
   """The source's `Problem` (its robot, task or the thesis arm's apple, plant, periods, motion),
   host side: every file read and checked, no JAX."""
   from pidtune.export import source
+  from pidtune.flags import announce
   from pidtune.problem import load_problem
-
-  from pidtune.cliargs import note
 
   if src.task_file is not None:
     apples = None
-  p = load_problem(robot=src.robot_file, task=src.task_file, apples=apples, joints=joints,
-                   sim=source.sim_settings(src), traj=source.traj_settings(src, **traj_changes))
-  for line in p.notes:
-    note(line)
-  return p
+  return announce(load_problem(robot=src.robot_file, task=src.task_file, apples=apples, joints=joints,
+                               sim=source.sim_settings(src), traj=source.traj_settings(src, **traj_changes)))
 
 
 def _finite(x):

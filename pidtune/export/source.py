@@ -144,10 +144,7 @@ def heldout(src: Source, problem, n: int, seed: int = 0, task_file=None):
     task = task.take(np.arange(min(n, len(task))))
     return problem.with_task(task).traj, f"the {len(task)} targets of held-out task file {task_file}"
   if src.task_file is not None:
-    try:
-      task = problem.task.nearby(problem.arm, n, seed, NEARBY_SPREAD)
-    except ValueError as err:
-      raise InputError(f"task file {src.task_file!r}: {err}") from None
+    task = problem.task.nearby(problem.arm, n, seed, NEARBY_SPREAD)  # n >= 1: checked by the caller
     return (problem.with_task(task).traj,
             f"{len(task)} targets drawn near the {len(problem.task)} of task {problem.task.name!r} "
             f"({src.task_file}; each moved joint shifted by up to {NEARBY_SPREAD:.0%} of its range, seed {seed}), "

@@ -28,6 +28,7 @@ def prepare(cli, to_config, kind: str):
   """`(RunConfig, run_dir, resume, Problem)` after every check that needs no JAX (the robot file,
   its MJCF, the task file, the drives file: `pidtune.problem.from_config`); raises ValueError /
   FileExistsError / FileNotFoundError with the one-line reason."""
+  from pidtune.flags import announce
   from pidtune.problem import from_config
   from pidtune.run.config import check_new_run_dir, default_run_dir, load_settings
 
@@ -44,10 +45,7 @@ def prepare(cli, to_config, kind: str):
   if cfg.kind != kind:  # pragma: no cover - a preset of the wrong kind is a programming error
     raise AssertionError(f"{cfg.experiment} is not a {kind} experiment")
   run_dir = check_new_run_dir(cli.run_dir or default_run_dir(cfg.experiment))
-  problem = from_config(cfg)
-  for line in problem.notes:
-    cliargs.note(line)
-  return cfg, run_dir, False, problem
+  return cfg, run_dir, False, announce(from_config(cfg))
 
 
 def main(cli_cls, to_config, kind: str, argv=None, description: str | None = None,

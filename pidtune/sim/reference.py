@@ -14,14 +14,6 @@ from pidtune.sim import step
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
 
 
-def _plant(arm: Arm, sim: S.SimSettings, friction=None, **drive) -> step.Plant:
-  """The control step's constants (`pidtune.sim.step.Plant`) of `arm` under `sim`, in numpy."""
-  return step.Plant(i_clamp=sim.pid.clamp_array(arm), u_max=arm.torque_limit,
-                    friction=arm.friction if friction is None else friction,
-                    lo=arm.joint_range[:, 0], hi=arm.joint_range[:, 1], dt=sim.ctrl_dt,
-                    friction_velocity=sim.friction_velocity, crash_error=sim.crash_error, **drive)
-
-
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
                 v_cmd: np.ndarray, params: PlantParams | None = None, q_noise: np.ndarray | None = None,
                 w: np.ndarray | None = None, mask: np.ndarray | None = None, grasp: int | None = None,
@@ -69,7 +61,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
     (a_v, a_t) = dr.alphas(dt)
     drive = dict(lsb=dr.lsb(), a_v=a_v, a_t=a_t, w0=dr.no_load_speed, sensor_delay=int(params.sensor_delay),
                  actuator_delay=int(params.actuator_delay))
-  pl = _plant(arm, sim, fric, **drive)
+  pl = step.constants(np, arm, sim, fric, **drive)
   lines = (pl.sensor_delay + 1, pl.actuator_delay + 1)
   s = step.init(np, pl, d.qpos[arm.qpos_adr].copy(), lines)
   qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
@@ -110,7 +102,7 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   batch.reset(keyframe=m.key(arm.robot.home).id)
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
   ctrl, qfrc = batch.bind("ctrl"), batch.bind("qfrc_applied")
-  pl = _plant(arm, sim)
+  pl = step.constants(np, arm, sim)
   s = step.init(np, pl, np.zeros((B, len(arm.qpos_adr))))
   qs = np.empty((B, T, len(arm.qpos_adr)))
   for k in range(T):
@@ -150,7 +142,7 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
   qvel = 1 + m.nq + arm.dof_adr
   spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
   control = np.zeros((B, 1, m.nu + m.nv))
-  pl = _plant(arm, sim)
+  pl = step.constants(np, arm, sim)
   s = step.init(np, pl, np.zeros((B, J)))
   qs = np.empty((T, B, J))
   q_cmd, v_cmd = np.ascontiguousarray(q_cmd.transpose(1, 0, 2)), np.ascontiguousarray(v_cmd.transpose(1, 0, 2))

@@ -116,7 +116,6 @@ class Simulator:
     self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.model)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     self.default_gains = sim.pid.gain_array(self.arm)
-    self.i_clamp = sim.pid.clamp_array(self.arm)
     self.realistic = sim.plant == "realistic"
     # The realistic plant's drives (`pidtune.robots.drives`), over the full arm's joints.
     self.drives = self.full_arm.robot.load_drives() if self.realistic else None
@@ -196,16 +195,13 @@ class Simulator:
     carry, _ = jax.lax.scan(segment, carry0, segments)
     return carry, None
 
-  def _plant(self, params=None, lsb=None, a_v=None, a_t=None, w0=None, through=None) -> step.Plant:
-    """The control step's constants of this simulator's arm (`pidtune.sim.step.Plant`), as device
-    arrays; `params` (`PlantParams`): the rollout's friction scale and delays."""
-    arm, sim = self.arm, self.sim
-    fric = jnp.asarray(arm.friction) if params is None else jnp.asarray(arm.friction) * params.friction_scale
-    delays = {} if params is None else dict(sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay)
-    return step.Plant(i_clamp=jnp.asarray(self.i_clamp), u_max=jnp.asarray(arm.torque_limit), friction=fric,
-                      lo=jnp.asarray(arm.joint_range[:, 0]), hi=jnp.asarray(arm.joint_range[:, 1]),
-                      dt=sim.ctrl_dt, friction_velocity=sim.friction_velocity, crash_error=sim.crash_error,
-                      lsb=lsb, a_v=a_v, a_t=a_t, w0=w0, through=through, **delays)
+  def _plant(self, params=None, **drive) -> step.Plant:
+    """The control step's constants of this simulator's arm (`step.constants`), as device arrays;
+    `params` (`PlantParams`): the rollout's friction scale and delays."""
+    if params is None:
+      return step.constants(jnp, self.arm, self.sim, **drive)
+    return step.constants(jnp, self.arm, self.sim, jnp.asarray(self.arm.friction) * params.friction_scale,
+                          sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay, **drive)
 
   def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False):
     """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest

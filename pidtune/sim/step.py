@@ -49,6 +49,16 @@ class Plant(NamedTuple):
     return self.lsb is not None
 
 
+def constants(xp, arm, sim, friction=None, **drive) -> Plant:
+  """The `Plant` of `arm` under `SimSettings` `sim` as `xp` arrays (numpy for the C loops,
+  jax.numpy for MJX): its clamps, limits, ranges and friction (default the MJCF's; a perturbed
+  plant's scaled one), and `drive` (the realistic plant's fields, the delays) as given."""
+  return Plant(i_clamp=xp.asarray(sim.pid.clamp_array(arm)), u_max=xp.asarray(arm.torque_limit),
+               friction=xp.asarray(arm.friction) if friction is None else friction,
+               lo=xp.asarray(arm.joint_range[:, 0]), hi=xp.asarray(arm.joint_range[:, 1]), dt=sim.ctrl_dt,
+               friction_velocity=sim.friction_velocity, crash_error=sim.crash_error, **drive)
+
+
 class State(NamedTuple):
   """The loop's memory, `[..., J]` per joint: the integral term, the encoder's last reading and
   velocity estimate, the delay lines `[L, J]`, the drive's torque, crash flag, error integral,

@@ -53,6 +53,23 @@ def time_call(fn, repeats: int = 1) -> float:
   return best
 
 
+#: A benchmark stage is timed over repeated calls until it has run at least this long (s): a ratio
+#: of timer-sized walls is not a figure.
+MIN_STAGE_S = 0.5
+
+
+def time_for(fn, min_s: float = MIN_STAGE_S) -> tuple[float, int]:
+  """`(seconds per call, calls)`: `fn` after one warm-up call, repeated until `min_s` have passed."""
+  fn()
+  n, t0 = 0, time.perf_counter()
+  while True:
+    fn()
+    n += 1
+    wall = time.perf_counter() - t0
+    if wall >= min_s:
+      return wall / n, n
+
+
 def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 1) -> list[dict]:
   """The MJX rollout at each total batch B (one jitted call each: `chunk_size` is raised to B)."""
   rows = []
@@ -67,6 +84,34 @@ def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 
                  "calls": -(-B // one.chunk_size), "wall_s": wall,
                  "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb(),
                  "welded": [n for n, _ in sim.weld], "xla": xla.record()})
+  return rows
+
+
+def robot_rollouts(problem, batches, contacts_on: bool | None = None) -> list[dict]:
+  """MJX throughput of a user's `Problem` (its robot, task and plant) at each batch B, the
+  robot's default gains on its first motion: env-steps/s, each stage timed >= `MIN_STAGE_S`.
+  `contacts_on`: with True / False, the same on a copy of the model with contacts (and the
+  constraint solver) on / off, to measure what they cost."""
+  import mujoco
+
+  arm = problem.arm
+  if contacts_on is not None:
+    m = arm.model.__copy__()
+    bits = mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    m.opt.disableflags = (m.opt.disableflags & ~bits) if contacts_on else (m.opt.disableflags | bits)
+    arm = dataclasses.replace(arm, model=m)
+  traj = problem.traj.take([0])
+  T = int(traj.mask[0].sum())
+  traj = traj.head(T)
+  rows = []
+  for B in batches:
+    sim = Simulator(dataclasses.replace(problem.sim, chunk_size=max(B, problem.sim.chunk_size)), arm=arm)
+    g = np.repeat(problem.baseline()[None], B, axis=0)
+    wall, calls = time_for(lambda: sim.rollout(g, traj, problem.joints))
+    steps = B * T * sim.substeps
+    rows.append({"B": B, "devices": len(sim.devices), "wall_s": wall, "timed_calls": calls,
+                 "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall,
+                 "contacts": None if contacts_on is None else contacts_on})
   return rows
 
 
@@ -332,47 +377,3 @@ def _main(argv):
 if __name__ == "__main__":
   _main(sys.argv[1:])
 
-
-#: A benchmark stage is timed over repeated calls until it has run at least this long (s): a ratio
-#: of timer-sized walls is not a figure.
-MIN_STAGE_S = 0.5
-
-
-def time_for(fn, min_s: float = MIN_STAGE_S) -> tuple[float, int]:
-  """`(seconds per call, calls)`: `fn` after one warm-up call, repeated until `min_s` have passed."""
-  fn()
-  n, t0 = 0, time.perf_counter()
-  while True:
-    fn()
-    n += 1
-    wall = time.perf_counter() - t0
-    if wall >= min_s:
-      return wall / n, n
-
-
-def robot_rollouts(problem, batches, contacts_on: bool | None = None) -> list[dict]:
-  """MJX throughput of a user's `Problem` (its robot, task and plant) at each batch B, the
-  robot's default gains on its first motion: env-steps/s, each stage timed >= `MIN_STAGE_S`.
-  `contacts_on`: with True / False, the same on a copy of the model with contacts (and the
-  constraint solver) on / off, to measure what they cost."""
-  import mujoco
-
-  arm = problem.arm
-  if contacts_on is not None:
-    m = arm.model.__copy__()
-    bits = mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
-    m.opt.disableflags = (m.opt.disableflags & ~bits) if contacts_on else (m.opt.disableflags | bits)
-    arm = dataclasses.replace(arm, model=m)
-  traj = problem.traj.take([0])
-  T = int(traj.mask[0].sum())
-  traj = traj.head(T)
-  rows = []
-  for B in batches:
-    sim = Simulator(dataclasses.replace(problem.sim, chunk_size=max(B, problem.sim.chunk_size)), arm=arm)
-    g = np.repeat(problem.baseline()[None], B, axis=0)
-    wall, calls = time_for(lambda: sim.rollout(g, traj, problem.joints))
-    steps = B * T * sim.substeps
-    rows.append({"B": B, "devices": len(sim.devices), "wall_s": wall, "timed_calls": calls,
-                 "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall,
-                 "contacts": None if contacts_on is None else contacts_on})
-  return rows

@@ -55,8 +55,7 @@ def _robot_bench(args) -> int:
 
   batches = [16, 64] if args.quick else [64, 256, 1024]
   off = problem.arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
-  mjcf_contacts = not (mujoco.MjModel.from_xml_path(str(problem.robot.mjcf)).opt.disableflags
-                       & mujoco.mjtDisableBit.mjDSBL_CONTACT)
+  mjcf_contacts = problem.mjcf_contacts
   rows = bench.robot_rollouts(problem, batches)
   if mjcf_contacts and off:  # pidtune turned them off: what keeping them would cost
     rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=True)
