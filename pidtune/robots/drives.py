@@ -16,6 +16,8 @@ from pidtune.files import read_toml
 
 DRIVE_FIELDS = ("counts_per_unit", "noise_counts", "velocity_cutoff", "torque_bandwidth", "no_load_speed",
                 "fast_max_velocity", "fast_max_acceleration", "fast_max_jerk")
+#: A series-elastic drive's fields: all or none per drive (`pidtune.sim.law`, "series-elastic").
+SPRING_FIELDS = ("spring_stiffness", "spring_stiffness_full", "spring_damping", "peak_torque", "torque_loop_damping")
 PLANT_FIELDS = ("sensor_delay", "actuator_delay", "payload", "payload_range")
 
 
@@ -38,6 +40,14 @@ class Drives:
   payload: float
   payload_range: tuple[float, float]
   source: Path | None = None
+  #: `[J_all]` bool: the drive has a spring (its SPRING_FIELDS given); those fields `[J_all]`,
+  #: 0 where it has none.
+  series_elastic: np.ndarray | None = None
+  spring_stiffness: np.ndarray | None = None
+  spring_stiffness_full: np.ndarray | None = None
+  spring_damping: np.ndarray | None = None
+  peak_torque: np.ndarray | None = None
+  torque_loop_damping: np.ndarray | None = None
 
   def lsb(self) -> np.ndarray:
     """`[J_all]` the quantisation step (rad or m)."""
@@ -95,19 +105,27 @@ def load_drives(path: str | Path, joint_names) -> Drives:
     where = f"drive {i + 1} ({name or '?'})"
     if not isinstance(name, str):
       raise _err(path, f"{where}: 'name' (the robot's joint name) is required")
-    if set(d) - {"name", *DRIVE_FIELDS}:
-      raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - {'name', *DRIVE_FIELDS}))}")
+    if set(d) - {"name", *DRIVE_FIELDS, *SPRING_FIELDS}:
+      raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - {'name', *DRIVE_FIELDS, *SPRING_FIELDS}))}")
     missing = [f for f in DRIVE_FIELDS if f not in d]
     if missing:
       raise _err(path, f"{where}: {', '.join(missing)} required")
+    spring = [f for f in SPRING_FIELDS if f in d]
+    if spring and len(spring) < len(SPRING_FIELDS):
+      raise _err(path, f"{where}: a series-elastic drive needs all of {', '.join(SPRING_FIELDS)}; "
+                       f"missing {', '.join(f for f in SPRING_FIELDS if f not in d)}")
     if name in by_name:
       raise _err(path, f"{where}: joint {name!r} has two drives")
-    by_name[name] = {f: float(_number(path, f"{where}.{f}", d[f], strict=f != "noise_counts")) for f in DRIVE_FIELDS}
+    by_name[name] = {f: float(_number(path, f"{where}.{f}", d[f], strict=f not in ("noise_counts", "spring_damping")))
+                     for f in (*DRIVE_FIELDS, *spring)}
+    if spring and by_name[name]["spring_stiffness_full"] < by_name[name]["spring_stiffness"]:
+      raise _err(path, f"{where}: spring_stiffness_full must be >= spring_stiffness (a hardening spring)")
   unknown = set(by_name) - set(joint_names)
   if unknown:
     raise _err(path, f"drives for unknown joint(s) {', '.join(sorted(unknown))}; the robot has {', '.join(joint_names)}")
   missing = [n for n in joint_names if n not in by_name]
   if missing:
     raise _err(path, f"no [[drive]] for joint(s) {', '.join(missing)}")
-  cols = {f: np.array([by_name[n][f] for n in joint_names]) for f in DRIVE_FIELDS}
-  return Drives(**cols, **delays, payload=payload, payload_range=pr, source=path)
+  cols = {f: np.array([by_name[n].get(f, 0.0) for n in joint_names]) for f in (*DRIVE_FIELDS, *SPRING_FIELDS)}
+  sea = np.array([SPRING_FIELDS[0] in by_name[n] for n in joint_names])
+  return Drives(**cols, **delays, payload=payload, payload_range=pr, source=path, series_elastic=sea)

@@ -32,7 +32,24 @@ The realistic plant (`SimSettings.plant = "realistic"`; numbers: the robot's dri
               the speed-torque line: hi(v) = u_max clip(1 - max(v, 0) / w_0, 0, 1), lo(v) = -hi(-v))
 
 with a = 1 - exp(-2 pi f dt) for the filter's cutoff and the drive's bandwidth f, and w_0 the
-no-load speed. The error and the crash test use the true q_k (the reward is the true tracking
+no-load speed.
+
+A series-elastic drive (a drives file's `spring_stiffness`; the thesis arm's X-Series J1 and J2)
+replaces the lag by the drive's own physics, per joint, with the motor-side inertia J_m (the MJCF
+armature, which then leaves the link), the spring's deflection delta = theta_m - q and the drive's
+on-board torque loop, integrated `n` times per control step (h = dt / n, the link's q advancing at
+its velocity v over the step):
+
+    spring    tau_s = k0 delta + c delta^3 + b (omega_m - v)       (hardening: tangent k0 at rest,
+              k_full at the peak torque: c = (k_full - k0) / (3 delta_f^2), delta_f = 3 tau_f / (2 k0 + k_full))
+    loop      tau_m = clip(u + K (u - tau_el) - D (omega_m - v), lo(omega_m), hi(omega_m))
+              K = J_m w_c^2 / k0 - 1, D = 2 zeta w_c J_m - b   (w_c = 2 pi f: with the link held, the
+              spring torque follows u as a second-order system of natural frequency w_c, damping zeta)
+    motor     omega_m += h (tau_m - tau_s) / J_m,  theta_m += h omega_m     (semi-implicit Euler)
+
+with tau_el the spring's elastic torque (what the drive measures from its deflection sensor), the
+motor's speed-torque line at the drive's peak torque, and the link given the mean of tau_s over
+the step (held over the physics substeps). The error and the crash test use the true q_k (the reward is the true tracking
 error), the friction the true v_k. The buffers start at rest at home: every delayed reading the
 home position, every delayed command 0.
 """
@@ -135,6 +152,35 @@ def drive(xp, tau_prev, u, a_t, v, u_max, w0):
   lo, hi = torque_limits(xp, v, u_max, w0)
   tau = tau_prev + a_t * (u - tau_prev)
   return xp.clip(tau, lo, hi), (tau >= hi) | (tau <= lo)
+
+
+def spring_cubic(k0, k_full, tau_full):
+  """`c` of the hardening spring tau_el = k0 delta + c delta^3 whose tangent stiffness is k_full
+  at the torque tau_full (numpy or jax arrays; c = 0 where k_full = k0)."""
+  d_f = 3.0 * tau_full / (2.0 * k0 + k_full)
+  return (k_full - k0) / (3.0 * d_f**2)
+
+
+def series_elastic(xp, theta, omega, u, q, v, k0, c, b, J_m, w_c, zeta, u_peak, w0, dt, n):
+  """One control step of a series-elastic drive (see the module docstring): `(tau_s, saturated,
+  theta, omega)` `[..., J]`, the mean spring torque on the link over the step, whether the motor
+  sat on its speed-torque line in any of the `n` (static) inner steps, and the motor's new
+  position and velocity. Every argument broadcasts over `[..., J]`."""
+  h = dt / n
+  K = J_m * w_c**2 / k0 - 1.0
+  D = 2.0 * zeta * w_c * J_m - b
+  tau_sum, sat = 0.0, False
+  for i in range(n):
+    delta, rate = theta - (q + v * (i * h)), omega - v
+    tau_el = k0 * delta + c * delta**3
+    tau_s = tau_el + b * rate
+    lo, hi = torque_limits(xp, omega, u_peak, w0)
+    tau_m = u + K * (u - tau_el) - D * rate
+    sat = sat | (tau_m >= hi) | (tau_m <= lo)
+    omega = omega + h * (xp.clip(tau_m, lo, hi) - tau_s) / J_m
+    theta = theta + h * omega
+    tau_sum = tau_sum + tau_s
+  return tau_sum / n, sat, theta, omega
 
 
 def relay(xp, e, hysteresis, r_prev):

@@ -13,6 +13,13 @@ site. A rollout given no `PlantParams` runs the nominal model (no payload body) 
                              step (`Trajectories.grasp`) to its end
     friction_scale  [J_all]  Coulomb friction (MJCF frictionloss) of each controlled joint x s
     damping_scale   [nv]     joint damping x s
+    armature_scale  [J_all]  each controlled joint's armature (the MJCF's reflected rotor inertia) x s;
+                             behind a series-elastic drive's spring it is the motor side's inertia
+                             and the link's dof keeps none (`pidtune.sim.law`, "series-elastic")
+    stiffness       [J_all]  a series-elastic drive's spring stiffness at rest, Nm/rad (its
+                             stiffness at the peak torque scales with it); unused elsewhere
+    torque_bandwidth [J_all] Hz: the drive's torque lag, or a series-elastic drive's torque loop
+                             (realistic plant only)
     q_noise_std     [J_all]  std of white noise on each measured position (rad or m), drawn per
                              control step from the rollout's PRNG key; 0 = a perfect encoder
     sensor_delay    [] int   control periods between a sample and the PID reading it (realistic
@@ -45,13 +52,18 @@ class PlantParams:
   q_noise_std: np.ndarray
   sensor_delay: np.ndarray = struct.field(default_factory=lambda: np.zeros((), np.int32))
   actuator_delay: np.ndarray = struct.field(default_factory=lambda: np.zeros((), np.int32))
+  armature_scale: np.ndarray | None = None
+  stiffness: np.ndarray | None = None
+  torque_bandwidth: np.ndarray | None = None
 
   @classmethod
   def nominal(cls, model, n_joints: int) -> "PlantParams":
-    """The MJCF's own plant: every scale 1, no payload, no sensor noise, no delay."""
+    """The MJCF's own plant: every scale 1, no payload, no sensor noise, no delay (and no drive:
+    stiffness and torque bandwidth 0, which only the realistic plant reads)."""
     return cls(mass_scale=np.ones(model.nbody), payload=np.zeros(()),
                friction_scale=np.ones(n_joints), damping_scale=np.ones(model.nv),
-               q_noise_std=np.zeros(n_joints))
+               q_noise_std=np.zeros(n_joints), armature_scale=np.ones(n_joints),
+               stiffness=np.zeros(n_joints), torque_bandwidth=np.zeros(n_joints))
 
   @classmethod
   def nominal_realistic(cls, model, drives) -> "PlantParams":
@@ -60,17 +72,22 @@ class PlantParams:
     n = len(drives.noise_counts)
     return dataclasses.replace(cls.nominal(model, n), payload=np.array(drives.payload), q_noise_std=drives.noise_std(),
                                sensor_delay=np.array(drives.sensor_delay, np.int32),
-                               actuator_delay=np.array(drives.actuator_delay, np.int32))
+                               actuator_delay=np.array(drives.actuator_delay, np.int32),
+                               stiffness=np.asarray(drives.spring_stiffness, float),
+                               torque_bandwidth=np.asarray(drives.torque_bandwidth, float))
 
   def check(self, model, n_joints: int) -> "PlantParams":
     """As float64 arrays with a leading batch axis `[B, ...]`; raises ValueError naming the field,
     the shape or the bad value."""
     want = {"mass_scale": (model.nbody,), "payload": (), "friction_scale": (n_joints,),
-            "damping_scale": (model.nv,), "q_noise_std": (n_joints,), "sensor_delay": (), "actuator_delay": ()}
+            "damping_scale": (model.nv,), "q_noise_std": (n_joints,), "sensor_delay": (), "actuator_delay": (),
+            "armature_scale": (n_joints,), "stiffness": (n_joints,), "torque_bandwidth": (n_joints,)}
+    default = {"armature_scale": 1.0, "stiffness": 0.0, "torque_bandwidth": 0.0}  # a PlantParams built without them
     out = {}
     batch = None
     for name, shape in want.items():
-      raw = np.asarray(getattr(self, name))
+      raw = getattr(self, name)
+      raw = np.full(shape, default[name]) if raw is None else np.asarray(raw)
       if name.endswith("_delay"):
         if raw.dtype.kind not in "iu" or np.any(raw < 0):
           raise ValueError(f"plant parameter {name} must be integers >= 0 (control periods), got {raw.tolist()!r}")
@@ -102,13 +119,17 @@ class Layout:
   body_ids: np.ndarray
   payload: int | None  # None: a model without the payload body (a batch with no payload)
   subtree: np.ndarray
+  #: `[J]` the controlled joints' dof addresses (the payload body adds none), and whether each
+  #: joint's rotor sits behind a series-elastic drive's spring (then its dof keeps no armature)
+  joint_dofs: np.ndarray | None = None
+  behind_spring: np.ndarray | None = None
 
 
-def layout(nominal_model, perturbed_model) -> Layout:
+def layout(nominal_model, perturbed_model, joint_dofs=None, behind_spring=None) -> Layout:
   names = [perturbed_model.body(i).name for i in range(perturbed_model.nbody)]
   ids = np.array([names.index(nominal_model.body(i).name) for i in range(nominal_model.nbody)])
   return Layout(body_ids=ids, payload=names.index(PAYLOAD_BODY) if PAYLOAD_BODY in names else None,
-                subtree=subtree_matrix(perturbed_model))
+                subtree=subtree_matrix(perturbed_model), joint_dofs=joint_dofs, behind_spring=behind_spring)
 
 
 def has_payload(params: PlantParams) -> bool:
@@ -116,18 +137,19 @@ def has_payload(params: PlantParams) -> bool:
   return bool(np.any(np.asarray(params.payload) > 0))
 
 
-def perturbed_model(arm, payload: bool, robot=None):
+def perturbed_model(arm, payload: bool, robot=None, behind_spring=None):
   """`(MjModel, Layout)` that perturbed rollouts of `arm` run on: the nominal model, or with
   `payload` a copy with the payload body at the robot's site (welded as `arm` is: then `robot`
-  must be the full robot description the weld was made from). Shared by the MJX rollout and the
-  C reference, so both perturb the same model."""
+  must be the full robot description the weld was made from). `behind_spring [J]`: the arm's
+  joints whose rotor sits behind a spring (the realistic plant's series-elastic drives). Shared by
+  the MJX rollout and the C reference, so both perturb the same model."""
   if payload:
     from pidtune.robots.arm import build_arm
 
     pm = build_arm(robot or arm.robot, arm.model.opt.timestep, payload=True, weld=arm.welded).model
   else:
     pm = arm.model
-  return pm, layout(arm.model, pm)
+  return pm, layout(arm.model, pm, np.asarray(arm.dof_adr), behind_spring)
 
 
 def _payload_inertia(xp, mass):
@@ -144,7 +166,8 @@ def subtree_matrix(model) -> np.ndarray:
 
 def perturbed_fields(xp, model_fields: dict, params: PlantParams, lay: Layout) -> dict:
   """New `body_mass [nbody_p]`, `body_inertia [nbody_p, 3]`, `body_subtreemass [nbody_p]`,
-  `dof_damping [nv]` of the perturbed model for one rollout's params (unbatched)."""
+  `dof_damping [nv]`, `dof_armature [nv]` of the perturbed model for one rollout's params
+  (unbatched): the controlled joints' armature x armature_scale, none behind a spring."""
   n = model_fields["body_mass"].shape[0]
   scale = _set(xp, xp.ones(n), lay.body_ids, params.mass_scale)
   mass = model_fields["body_mass"] * scale
@@ -152,8 +175,13 @@ def perturbed_fields(xp, model_fields: dict, params: PlantParams, lay: Layout) -
   if lay.payload is not None:
     mass = _set(xp, mass, lay.payload, mass[lay.payload] + params.payload)
     inertia = _set(xp, inertia, lay.payload, inertia[lay.payload] + _payload_inertia(xp, params.payload))
+  a_s = 1.0 if params.armature_scale is None else params.armature_scale  # a PlantParams built without it
+  arm_j = model_fields["dof_armature"][lay.joint_dofs] * a_s
+  if lay.behind_spring is not None:
+    arm_j = xp.where(lay.behind_spring, 0.0, arm_j)
   return {"body_mass": mass, "body_inertia": inertia, "body_subtreemass": xp.asarray(lay.subtree) @ mass,
-          "dof_damping": model_fields["dof_damping"] * params.damping_scale}
+          "dof_damping": model_fields["dof_damping"] * params.damping_scale,
+          "dof_armature": _set(xp, model_fields["dof_armature"], lay.joint_dofs, arm_j)}
 
 
 def _set(xp, a, i, v):
@@ -168,7 +196,8 @@ def apply_mjx(m, params: PlantParams, lay: Layout):
   """An MJX model (the perturbed one) with one rollout's fields (call inside the vmapped rollout)."""
   import jax.numpy as jnp
 
-  nominal = {"body_mass": m.body_mass, "body_inertia": m.body_inertia, "dof_damping": m.dof_damping}
+  nominal = {"body_mass": m.body_mass, "body_inertia": m.body_inertia, "dof_damping": m.dof_damping,
+             "dof_armature": m.dof_armature}
   return m.replace(**perturbed_fields(jnp, nominal, params, lay))
 
 
@@ -178,7 +207,7 @@ def apply_mujoco(model, params: PlantParams, lay: Layout):
 
   m = copy.copy(model)
   nominal = {"body_mass": model.body_mass.copy(), "body_inertia": model.body_inertia.copy(),
-             "dof_damping": model.dof_damping.copy()}
+             "dof_damping": model.dof_damping.copy(), "dof_armature": model.dof_armature.copy()}
   for k, v in perturbed_fields(np, nominal, params, lay).items():
     getattr(m, k)[:] = v
   return m
@@ -191,7 +220,9 @@ def to_welded(params: PlantParams, full_model, welded_model, cols) -> PlantParam
   dofs = [int(full_model.jnt_dofadr[full_model.joint(welded_model.joint(j).name).id])
           for j in range(welded_model.njnt)]
   return params.replace(mass_scale=params.mass_scale[:, bodies], damping_scale=params.damping_scale[:, dofs],
-                        friction_scale=params.friction_scale[:, cols], q_noise_std=params.q_noise_std[:, cols])
+                        friction_scale=params.friction_scale[:, cols], q_noise_std=params.q_noise_std[:, cols],
+                        armature_scale=params.armature_scale[:, cols], stiffness=params.stiffness[:, cols],
+                        torque_bandwidth=params.torque_bandwidth[:, cols])
 
 
 def sample(key, n: int, nominal: PlantParams, perturb, payload_range) -> PlantParams:
@@ -214,7 +245,9 @@ def sample(key, n: int, nominal: PlantParams, perturb, payload_range) -> PlantPa
       damping_scale=tile(nominal.damping_scale), q_noise_std=tile(nominal.q_noise_std),
       sensor_delay=jnp.maximum(0, jnp.asarray(nominal.sensor_delay, jnp.int32)
                                + jax.random.randint(k_lat, (n,), -l, l + 1)).astype(jnp.int32),
-      actuator_delay=tile(jnp.asarray(nominal.actuator_delay, jnp.int32)))
+      actuator_delay=tile(jnp.asarray(nominal.actuator_delay, jnp.int32)),
+      armature_scale=tile(nominal.armature_scale), stiffness=tile(nominal.stiffness),
+      torque_bandwidth=tile(nominal.torque_bandwidth))
 
 
 def carried(fields_free: dict, fields_load: dict, on):

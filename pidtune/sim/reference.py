@@ -43,7 +43,8 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   if params is None:
     m = m_free = arm.model
   else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
-    pm, lay = perturbed_model(arm, has_payload(params))
+    spring = dr.series_elastic if realistic and dr.series_elastic.any() else None
+    pm, lay = perturbed_model(arm, has_payload(params), behind_spring=spring)
     m = apply_mujoco(pm, params, lay)
     m_free = apply_mujoco(pm, params.replace(payload=np.zeros(())), lay)
   d = mujoco.MjData(m)
@@ -58,8 +59,9 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   grasp = T if grasp is None else grasp
   drive = {}
   if realistic:
-    (a_v, a_t) = dr.alphas(dt)
-    drive = dict(lsb=dr.lsb(), a_v=a_v, a_t=a_t, w0=dr.no_load_speed, sensor_delay=int(params.sensor_delay),
+    p1 = params.check(arm.model, J)
+    p1 = p1.replace(**{f: getattr(p1, f)[0] for f in ("armature_scale", "stiffness", "torque_bandwidth")})
+    drive = dict(step.drive_fields(np, arm, dr, dt, np.arange(J), p1), sensor_delay=int(params.sensor_delay),
                  actuator_delay=int(params.actuator_delay))
   pl = step.constants(np, arm, sim, fric, **drive)
   lines = (pl.sensor_delay + 1, pl.actuator_delay + 1)
@@ -161,3 +163,110 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
                    skip_checks=True, chunk_size=chunk)
       state = out[:, -1].copy()
   return qs.transpose(1, 0, 2)
+
+
+def rotor_model(arm: Arm, joints, fine_dt: float) -> tuple[mujoco.MjModel, np.ndarray]:
+  """`(model, rotor dofs [Js])`: `arm`'s model with a rotor joint per joint of `joints` (indices
+  into the arm's joints), coaxial with it on the parent body, carrying the joint's armature (which
+  leaves the link), at timestep `fine_dt`: a series-elastic drive as an extra joint per drive
+  (MjSpec), the oracle `series_elastic_closed_loop` runs its spring and torque loop on."""
+  spec = mujoco.MjSpec.from_file(str(arm.robot.mjcf))
+  m = arm.model
+  for i in joints:
+    name = arm.joint_names[i]
+    jid = m.joint(name).id
+    bid = int(m.jnt_bodyid[jid])
+    anchor = np.zeros(3)
+    mujoco.mju_rotVecQuat(anchor, m.jnt_pos[jid], m.body_quat[bid])
+    parent = spec.body(m.body(int(m.body_parentid[bid])).name)
+    rotor = parent.add_body(name=f"rotor_{name}", pos=m.body_pos[bid] + anchor, quat=m.body_quat[bid].copy(),
+                            mass=1e-6, inertia=[1e-10] * 3, explicitinertial=True)
+    rotor.add_joint(name=f"rotor_{name}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=m.jnt_axis[jid].copy(),
+                    armature=float(m.dof_armature[m.jnt_dofadr[jid]]))
+    spec.joint(name).armature = 0.0
+  for key in spec.keys:  # sized here, set below by name (the rotors' place in qpos is the compiler's)
+    k = m.key(key.name).id
+    key.qpos, key.qvel = list(m.key_qpos[k]) + [0.0] * len(joints), list(m.key_qvel[k]) + [0.0] * len(joints)
+  spec.option.timestep = fine_dt
+  model = spec.compile()
+  for k in range(model.nkey):  # each rotor starts where its link is (the spring at rest)
+    qpos = np.zeros(model.nq)
+    for j in range(m.njnt):
+      a, b = m.jnt_qposadr[j], model.jnt_qposadr[model.joint(m.joint(j).name).id]
+      width = {0: 7, 1: 4}.get(int(m.jnt_type[j]), 1)
+      qpos[b:b + width] = m.key_qpos[k][a:a + width]
+    for i in joints:
+      name = arm.joint_names[i]
+      qpos[model.jnt_qposadr[model.joint(f"rotor_{name}").id]] = qpos[model.jnt_qposadr[model.joint(name).id]]
+    model.key_qpos[k] = qpos
+    model.key_qvel[k] = 0.0
+  return model, np.array([model.jnt_dofadr[model.joint(f"rotor_{arm.joint_names[i]}").id] for i in joints])
+
+
+def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
+                               v_cmd: np.ndarray, fine_dt: float = 0.25e-3) -> np.ndarray:
+  """The realistic plant's closed loop with each series-elastic drive as a rotor joint of its own
+  (`rotor_model`), integrated by C MuJoCo at `fine_dt`: the spring's and the motor's torques are
+  applied to the link and the rotor at every physics step, the drive's torque loop runs at every
+  one, the PID, the velocity estimate, the delays and the other drives' lag every control period.
+  The oracle of the law's two-mass drive (`pidtune.sim.law.series_elastic`), written from the
+  law's module docstring, not from `step.control`; the encoders do not round and add no noise.
+  Returns the controlled joints' q `[T, J_all]` before each control step."""
+  dr = arm.robot.load_drives()
+  sp = np.flatnonzero(dr.series_elastic)
+  model, rdof = rotor_model(arm, sp, fine_dt)
+  d = mujoco.MjData(model)
+  mujoco.mj_resetDataKeyframe(model, d, model.key(arm.robot.home).id)
+  mujoco.mj_forward(model, d)
+  qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in arm.joint_names])
+  dadr = np.array([model.jnt_dofadr[model.joint(n).id] for n in arm.joint_names])
+  aid = np.array([model.actuator(arm.model.actuator(int(a)).name).id for a in arm.act_id])
+  rq = np.array([model.jnt_qposadr[model.joint(f"rotor_{arm.joint_names[i]}").id] for i in sp])
+  dt, n = sim.ctrl_dt, int(round(sim.ctrl_dt / fine_dt))
+  a_t = 1.0 - np.exp(-2 * np.pi * dr.torque_bandwidth * dt)
+  i_clamp, u_max = sim.pid.clamp_array(arm), arm.torque_limit
+  k0, kf, b = dr.spring_stiffness[sp], dr.spring_stiffness_full[sp], dr.spring_damping[sp]
+  u_pk, zeta, w0 = dr.peak_torque[sp], dr.torque_loop_damping[sp], dr.no_load_speed
+  J_m = arm.model.dof_armature[arm.dof_adr[sp]]
+  w_c = 2 * np.pi * dr.torque_bandwidth[sp]
+  c = (kf - k0) / (3 * (3 * u_pk / (2 * k0 + kf)) ** 2)
+  K, D = J_m * w_c**2 / k0 - 1, 2 * zeta * w_c * J_m - b
+  a_v = 1.0 - np.exp(-2 * np.pi * dr.velocity_cutoff * dt)
+  T = q_cmd.shape[0]
+  i_term, tau = np.zeros(len(qadr)), np.zeros(len(qadr))
+  out = np.empty((T, len(qadr)))
+  q_prev, v_s = d.qpos[qadr].copy(), np.zeros(len(qadr))
+  readings = [(q_prev, v_s)] * (dr.sensor_delay + 1)
+  commands = [np.zeros(len(qadr))] * (dr.actuator_delay + 1)
+  for k in range(T):
+    q, v = d.qpos[qadr].copy(), d.qvel[dadr].copy()
+    out[k] = q
+    v_s = v_s + a_v * ((q - q_prev) / dt - v_s)
+    q_prev = q
+    readings = readings[1:] + [(q, v_s)]
+    q_m, v_m = readings[0]
+    e = q_cmd[k] - q_m
+    i_term = np.clip(i_term + gains_all[:, 1] * e * dt, -i_clamp, i_clamp)
+    commands = commands[1:] + [np.clip(gains_all[:, 0] * e + i_term + gains_all[:, 2] * (v_cmd[k] - v_m), -u_max, u_max)]
+    u = commands[0]
+    hi = u_max * np.clip(1 - np.maximum(v, 0) / w0, 0, 1)
+    lo = -u_max * np.clip(1 - np.maximum(-v, 0) / w0, 0, 1)
+    tau = np.clip(tau + a_t * (u - tau), lo, hi)
+    ctrl = tau.copy()
+    ctrl[sp] = 0.0
+    d.ctrl[aid] = ctrl
+    f = -arm.friction * np.tanh(v / sim.friction_velocity)
+    for _ in range(n):
+      th, om = d.qpos[rq], d.qvel[rdof]
+      delta, rate = th - d.qpos[qadr[sp]], om - d.qvel[dadr[sp]]
+      tau_el = k0 * delta + c * delta**3
+      tau_s = tau_el + b * rate
+      hi_m = u_pk * np.clip(1 - np.maximum(om, 0) / w0[sp], 0, 1)
+      lo_m = -u_pk * np.clip(1 - np.maximum(-om, 0) / w0[sp], 0, 1)
+      tau_m = np.clip(u[sp] + K * (u[sp] - tau_el) - D * rate, lo_m, hi_m)
+      d.qfrc_applied[:] = 0.0
+      d.qfrc_applied[dadr] = f
+      d.qfrc_applied[dadr[sp]] += tau_s
+      d.qfrc_applied[rdof] = tau_m - tau_s
+      mujoco.mj_step(model, d)
+  return out

@@ -119,6 +119,9 @@ class Simulator:
     self.realistic = sim.plant == "realistic"
     # The realistic plant's drives (`pidtune.robots.drives`), over the full arm's joints.
     self.drives = self.full_arm.robot.load_drives() if self.realistic else None
+    #: `[J]` the (welded) arm's joints with a series-elastic drive (realistic plant), or None
+    self.behind_spring = (np.asarray(self.drives.series_elastic[self._cols])
+                          if self.realistic and self.drives.series_elastic.any() else None)
     # Perturbed rollouts: by whether the batch carries a payload, (MJX model, home state, Layout),
     # built on first use. Without a payload the nominal structure is kept: the payload body
     # alone costs a third of the throughput (measured, B = 1024), so only a payload pays it.
@@ -153,7 +156,7 @@ class Simulator:
     """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once."""
     if payload in self._perturbed:
       return
-    pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot)
+    pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot, behind_spring=self.behind_spring)
     m, d0 = (self.mjx_model, self.mjx_data0) if pm is self.arm.model else self._on_device(pm)[:2]
     self._perturbed[payload] = (m, d0, lay)
 
@@ -257,12 +260,9 @@ class Simulator:
     if noise:
       key = jax.random.wrap_key_data(key)
     if self.realistic:
-      dr = self.drives
-      a_v, a_t = (jnp.asarray(a[cols]) for a in dr.alphas(dt))
       # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
       through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
-      pl = self._plant(params, lsb=jnp.asarray(dr.lsb()[cols]), a_v=a_v, a_t=a_t,
-                       w0=jnp.asarray(dr.no_load_speed[cols]), through=through)
+      pl = self._plant(params, through=through, **step.drive_fields(jnp, arm, self.drives, dt, cols, params))
     else:
       pl = self._plant(params)
     law_hook = None if hook is None else functools.partial(hook.fn, hook.params, grasp)

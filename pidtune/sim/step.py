@@ -43,6 +43,17 @@ class Plant(NamedTuple):
   sensor_delay: Any = 0  # control periods
   actuator_delay: Any = 0
   through: Any = None  # straight-through rounding mask (a gradient rollout; `law.quantize`)
+  # Series-elastic drives (`law.series_elastic`): `spring` the static numpy indices `[Js]` of the
+  # joints that have one (None: none has), the fields below `[Js]`, over those joints only.
+  spring: Any = None
+  k0: Any = None  # stiffness at rest (Nm/rad)
+  c: Any = None  # the hardening spring's cubic coefficient (`law.spring_cubic`)
+  b_s: Any = None  # the spring's damping (Nm s/rad)
+  J_m: Any = None  # the motor side's inertia (the MJCF armature)
+  w_c: Any = None  # the torque loop's bandwidth (rad/s)
+  zeta: Any = None  # its damping ratio
+  u_peak: Any = None  # the motor's peak torque (its speed-torque line)
+  inner: int = 1  # the drive's integration steps per control step
 
   @property
   def realistic(self) -> bool:
@@ -57,6 +68,36 @@ def constants(xp, arm, sim, friction=None, **drive) -> Plant:
                friction=xp.asarray(arm.friction) if friction is None else friction,
                lo=xp.asarray(arm.joint_range[:, 0]), hi=xp.asarray(arm.joint_range[:, 1]), dt=sim.ctrl_dt,
                friction_velocity=sim.friction_velocity, crash_error=sim.crash_error, **drive)
+
+
+#: The largest integration step of a series-elastic drive's motor and torque loop (s): 8 steps per
+#: 2 ms control period. Its stiffest mode (J2 at full load, ~680 rad/s) then gets h w = 0.17; the
+#: mean spring torque of a step moves by 0.75 % of the command at most against 4x finer steps
+#: (measured, J1 saturating on its peak torque; tests/sim/test_spring.py).
+DRIVE_STEP = 0.25e-3
+
+
+def drive_fields(xp, arm, drives, dt: float, cols, params) -> dict:
+  """The realistic plant's drive fields of `Plant` for `arm` (the simulator's, possibly welded)
+  from the full arm's `drives` at columns `cols`, and one rollout's (or the nominal) `params`
+  (`PlantParams` over `arm`'s joints: armature_scale, stiffness, torque_bandwidth `[..., J]`)."""
+  import numpy as np
+
+  a_v = xp.asarray(drives.alphas(dt)[0][cols])
+  bw = params.torque_bandwidth
+  out = dict(lsb=xp.asarray(drives.lsb()[cols]), a_v=a_v, a_t=1.0 - xp.exp(-2 * np.pi * bw * dt),
+             w0=xp.asarray(drives.no_load_speed[cols]))
+  sp = np.flatnonzero(drives.series_elastic[cols])
+  if sp.size:
+    k0 = params.stiffness[..., sp]
+    ratio = xp.asarray(drives.spring_stiffness_full[cols][sp] / drives.spring_stiffness[cols][sp])
+    u_peak = xp.asarray(drives.peak_torque[cols][sp])
+    out.update(spring=sp, k0=k0, c=law.spring_cubic(k0, k0 * ratio, u_peak),
+               b_s=xp.asarray(drives.spring_damping[cols][sp]),
+               J_m=xp.asarray(arm.model.dof_armature[arm.dof_adr][sp]) * params.armature_scale[..., sp],
+               w_c=2 * np.pi * bw[..., sp], zeta=xp.asarray(drives.torque_loop_damping[cols][sp]), u_peak=u_peak,
+               inner=max(1, int(np.ceil(dt / DRIVE_STEP - 1e-9))))
+  return out
 
 
 class State(NamedTuple):
@@ -76,6 +117,8 @@ class State(NamedTuple):
   peak: Any
   nsat: Any
   hook: Any
+  theta_m: Any = None  # a series-elastic drive's motor position and velocity (output side)
+  omega_m: Any = None
 
 
 def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> State:
@@ -88,13 +131,18 @@ def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> S
   return State(i_term=z, q_s=q_s0, v_s=z, hq=hq, hv=xp.zeros((ls,) + q0.shape) if plant.realistic else None,
                hu=xp.zeros((la,) + q0.shape) if plant.realistic else None, tau=z,
                crashed=xp.zeros(q0.shape[:-1], bool), err=z, peak=z, nsat=xp.zeros(q0.shape, xp.int32),
-               hook=xp.ones(q0.shape) if hook0 is None else hook0)
+               hook=xp.ones(q0.shape) if hook0 is None else hook0,
+               theta_m=None if plant.spring is None else q0[..., plant.spring],
+               omega_m=None if plant.spring is None else z[..., plant.spring])
 
 
 def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k=None,
             hook: Callable | None = None):
-  """`(tau, f, saturated, state)`: the drive's torque and the friction force `[..., J]` to hold
-  over the physics substeps, whether the torque bound limits it, and the new state. `noise`:
+  """`(tau, f, saturated, state)`: the drive's torque (ctrl) and the friction force `[..., J]` to
+  hold over the physics substeps, whether the torque bound limits it, and the new state. A
+  series-elastic joint's torque is its spring's, applied with the friction (its ctrl 0: the spring
+  is a passive element, not bounded by the actuator's ctrlrange); `state.tau` is every joint's
+  torque on its link. `noise`:
   this step's encoder noise (None: none added on the ideal plant; 0.0 is added as given);
   `hook(k, e_meas, u, hook_state) -> (u, hook_state)`: a law override inside the loop."""
   if plant.realistic:
@@ -111,12 +159,29 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     s = s._replace(hook=h)
   if plant.realistic:
     hu = law.push(xp, s.hu, u)
-    tau, sat = law.drive(xp, s.tau, law.delayed(hu, plant.actuator_delay), plant.a_t, v, plant.u_max, plant.w0)
+    u_d = law.delayed(hu, plant.actuator_delay)
+    tau, sat = law.drive(xp, s.tau, u_d, plant.a_t, v, plant.u_max, plant.w0)
     s = s._replace(hu=hu, tau=tau)
   else:
     tau, sat = u, xp.abs(u) >= plant.u_max
   f = law.friction(xp, plant.friction, v, plant.friction_velocity)
+  if plant.spring is not None:
+    sp = plant.spring
+    tau_s, sat_s, th, om = law.series_elastic(xp, s.theta_m, s.omega_m, u_d[..., sp], q[..., sp], v[..., sp],
+                                              plant.k0, plant.c, plant.b_s, plant.J_m, plant.w_c, plant.zeta,
+                                              plant.u_peak, plant.w0[..., sp], plant.dt, plant.inner)
+    s = s._replace(tau=_put(xp, tau, sp, tau_s), theta_m=th, omega_m=om)
+    f, tau, sat = _put(xp, f, sp, f[..., sp] + tau_s), _put(xp, tau, sp, 0.0), _put(xp, sat, sp, sat_s)
   return tau, f, sat, s
+
+
+def _put(xp, a, idx, v):
+  """a with `a[..., idx] = v` (a copy; jax.numpy or numpy)."""
+  if hasattr(a, "at"):
+    return a.at[..., idx].set(v)
+  a = a.copy()
+  a[..., idx] = v
+  return a
 
 
 def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, tau=None, sat=None, metrics: bool = False) -> State:
@@ -128,5 +193,6 @@ def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, tau=None, sat=None,
   s = s._replace(crashed=crashed, err=err)
   if metrics:
     live = (inside & ~crashed)[..., None]
-    s = s._replace(peak=xp.where(live, xp.maximum(s.peak, xp.abs(tau)), s.peak), nsat=s.nsat + (sat & live))
+    on_link = s.tau if plant.realistic else tau  # a spring's torque is not in ctrl (`control`)
+    s = s._replace(peak=xp.where(live, xp.maximum(s.peak, xp.abs(on_link)), s.peak), nsat=s.nsat + (sat & live))
   return s

@@ -110,7 +110,9 @@ def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run
     np.testing.assert_allclose(mjx_run.traces.q[b], ref["q"], atol=1e-2, err_msg=f"plant {b}")
     assert bool(mjx_run.crashed[b]) == ref["crashed"]
     np.testing.assert_allclose(mjx_run.joint_error[b], ref["joint_error"][tuned], rtol=1e-2, err_msg=f"plant {b}")
-    np.testing.assert_allclose(mjx_run.peak_torque[b], ref["peak_torque"][tuned], rtol=2e-2, atol=1e-2)
+    # The peak of a series-elastic joint's spring torque moves with those count flips: measured 3.7 %
+    # (J1, with noise) and 5 % (J2, without); 0.2 % with the encoders' rounding off (1e9 counts).
+    np.testing.assert_allclose(mjx_run.peak_torque[b], ref["peak_torque"][tuned], rtol=7e-2, atol=1e-2)
     np.testing.assert_allclose(mjx_run.saturation[b], ref["saturation"][tuned], atol=1e-2)
 
 

@@ -22,9 +22,11 @@
   * The timestep is overwritten at load time from SimSettings.sim_dt.
 
   Sources of the numbers (datasheet figures rounded; reasoning where no datasheet gives it):
-  [X8-16] HEBI X8-16 (shoulder J1): 16 Nm peak torque, ~15 RPM (1.6 rad/s) max speed, ~0.5 kg.
-  [X8-9]  HEBI X8-9 (elbow J2): 9 Nm peak torque, ~30 RPM (3.1 rad/s) max speed, ~0.5 kg.
-          (HEBI hardware docs, "Maximum Performance Range": an X8-9 gives 9 Nm or 30 RPM.)
+  [X8-16] HEBI X8-16 (shoulder J1): 16 Nm continuous torque, ~15 RPM (1.6 rad/s) max speed, ~0.5 kg.
+  [X8-9]  HEBI X8-9 (elbow J2): 9 Nm continuous torque, ~30 RPM (3.1 rad/s) max speed, ~0.5 kg.
+          (HEBI hardware docs, "Maximum Performance Range": an X8-9 gives 9 Nm or 30 RPM. The
+          peaks are 38 and 20 Nm, hebi_description's effort limits: the realistic plant's
+          series-elastic drive, drives.toml, lets the motor use them.)
   [XM430] Dynamixel XM430-W350 (wrist, gripper roll): 4.1 Nm stall at 12 V, 46 RPM, 82 g.
   [XL330] Dynamixel XL330-M288 (fingers): 0.52 Nm stall at 5 V, 18 g.
   [ARM]   Armature = rotor inertia x gear ratio^2. HEBI gives neither number; a small BLDC rotor of
@@ -127,7 +129,8 @@
   </worldbody>
 
   <actuator>
-    <!-- Torque (force) motors; ctrlrange is the actuator's peak torque, used as the PID saturation. -->
+    <!-- Torque (force) motors; ctrlrange is the drive's continuous torque (X8: HEBI's figure; the
+         others' stall torque), used as the PID's saturation: the command never asks for more. -->
     <motor name="rail" joint="rail" ctrlrange="-100 100"/>                 <!-- [RAIL] -->
     <motor name="shoulder" joint="shoulder" ctrlrange="-16 16"/>           <!-- [X8-16] -->
     <motor name="elbow" joint="elbow" ctrlrange="-9 9"/>                   <!-- [X8-9] -->
