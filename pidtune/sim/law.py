@@ -169,6 +169,9 @@ def series_elastic(xp, theta, omega, u, q, v, k0, c, b, J_m, w_c, zeta, u_peak, 
   h = dt / n
   K = J_m * w_c**2 / k0 - 1.0
   D = 2.0 * zeta * w_c * J_m - b
+  # h / J_m once: `omega + h * x / J_m` compiled to different roundings for different batch sizes
+  # (XLA folds the constant h in one program, not the other), and the loop amplifies an ulp.
+  h_J = h / J_m
   tau_sum, sat = 0.0, False
   for i in range(n):
     delta, rate = theta - (q + v * (i * h)), omega - v
@@ -177,7 +180,7 @@ def series_elastic(xp, theta, omega, u, q, v, k0, c, b, J_m, w_c, zeta, u_peak, 
     lo, hi = torque_limits(xp, omega, u_peak, w0)
     tau_m = u + K * (u - tau_el) - D * rate
     sat = sat | (tau_m >= hi) | (tau_m <= lo)
-    omega = omega + h * (xp.clip(tau_m, lo, hi) - tau_s) / J_m
+    omega = omega + (xp.clip(tau_m, lo, hi) - tau_s) * h_J
     theta = theta + h * omega
     tau_sum = tau_sum + tau_s
   return tau_sum / n, sat, theta, omega
