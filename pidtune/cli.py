@@ -296,6 +296,9 @@ def main(argv=None) -> int:
   from pidtune.export import commands
 
   commands.add_parsers(sub)
+  from pidtune.identify import commands as identify
+
+  identify.add_parsers(sub)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple, or a task's motions")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
@@ -362,6 +365,8 @@ def main(argv=None) -> int:
   try:
     if args.command in ("export", "render"):
       return getattr(commands, args.command)(args)
+    if args.command in ("excite", "calibrate"):
+      return getattr(identify, args.command)(args)
     if args.command == "robustness":
       return _robustness(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)

@@ -18,6 +18,10 @@ DRIVE_FIELDS = ("counts_per_unit", "noise_counts", "velocity_cutoff", "torque_ba
                 "fast_max_velocity", "fast_max_acceleration", "fast_max_jerk")
 #: A series-elastic drive's fields: all or none per drive (`pidtune.sim.law`, "series-elastic").
 SPRING_FIELDS = ("spring_stiffness", "spring_stiffness_full", "spring_damping", "peak_torque", "torque_loop_damping")
+#: Optional per drive: the joint's Coulomb friction (Nm or N), viscous damping (Nm s/rad or N s/m)
+#: and armature (kg m^2 or kg) on the realistic plant in place of the MJCF's (`pidtune calibrate`
+#: writes them; the ideal plant keeps the MJCF's).
+OVERRIDE_FIELDS = ("friction", "damping", "armature")
 PLANT_FIELDS = ("sensor_delay", "actuator_delay", "payload", "payload_range")
 
 
@@ -48,6 +52,10 @@ class Drives:
   spring_damping: np.ndarray | None = None
   peak_torque: np.ndarray | None = None
   torque_loop_damping: np.ndarray | None = None
+  #: `[J_all]` OVERRIDE_FIELDS, NaN where the file gives none (the MJCF's then)
+  friction: np.ndarray | None = None
+  damping: np.ndarray | None = None
+  armature: np.ndarray | None = None
 
   def lsb(self) -> np.ndarray:
     """`[J_all]` the quantisation step (rad or m)."""
@@ -105,8 +113,9 @@ def load_drives(path: str | Path, joint_names) -> Drives:
     where = f"drive {i + 1} ({name or '?'})"
     if not isinstance(name, str):
       raise _err(path, f"{where}: 'name' (the robot's joint name) is required")
-    if set(d) - {"name", *DRIVE_FIELDS, *SPRING_FIELDS}:
-      raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - {'name', *DRIVE_FIELDS, *SPRING_FIELDS}))}")
+    known = {"name", *DRIVE_FIELDS, *SPRING_FIELDS, *OVERRIDE_FIELDS}
+    if set(d) - known:
+      raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - known))}")
     missing = [f for f in DRIVE_FIELDS if f not in d]
     if missing:
       raise _err(path, f"{where}: {', '.join(missing)} required")
@@ -118,6 +127,7 @@ def load_drives(path: str | Path, joint_names) -> Drives:
       raise _err(path, f"{where}: joint {name!r} has two drives")
     by_name[name] = {f: float(_number(path, f"{where}.{f}", d[f], strict=f not in ("noise_counts", "spring_damping")))
                      for f in (*DRIVE_FIELDS, *spring)}
+    by_name[name].update({f: float(_number(path, f"{where}.{f}", d[f], strict=False)) for f in OVERRIDE_FIELDS if f in d})
     if spring and by_name[name]["spring_stiffness_full"] < by_name[name]["spring_stiffness"]:
       raise _err(path, f"{where}: spring_stiffness_full must be >= spring_stiffness (a hardening spring)")
   unknown = set(by_name) - set(joint_names)
@@ -128,4 +138,5 @@ def load_drives(path: str | Path, joint_names) -> Drives:
     raise _err(path, f"no [[drive]] for joint(s) {', '.join(missing)}")
   cols = {f: np.array([by_name[n].get(f, 0.0) for n in joint_names]) for f in (*DRIVE_FIELDS, *SPRING_FIELDS)}
   sea = np.array([SPRING_FIELDS[0] in by_name[n] for n in joint_names])
-  return Drives(**cols, **delays, payload=payload, payload_range=pr, source=path, series_elastic=sea)
+  over = {f: np.array([by_name[n].get(f, np.nan) for n in joint_names]) for f in OVERRIDE_FIELDS}
+  return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea)

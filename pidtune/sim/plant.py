@@ -66,11 +66,34 @@ class PlantParams:
                stiffness=np.zeros(n_joints), torque_bandwidth=np.zeros(n_joints))
 
   @classmethod
-  def nominal_realistic(cls, model, drives) -> "PlantParams":
+  def nominal_realistic(cls, model, drives, arm=None) -> "PlantParams":
     """The realistic plant's nominal rollout: the MJCF's bodies, the drives file's encoder noise,
-    payload and delays (`pidtune.robots.drives.Drives`)."""
+    payload, delays, springs and torque bandwidths (`pidtune.robots.drives.Drives`), and where
+    the file gives them (`arm`, the full arm, needed then), its joints' friction, damping and
+    armature in place of the MJCF's."""
     n = len(drives.noise_counts)
-    return dataclasses.replace(cls.nominal(model, n), payload=np.array(drives.payload), q_noise_std=drives.noise_std(),
+    p = cls.nominal(model, n)
+    over = {f: getattr(drives, f) for f in ("friction", "damping", "armature")
+            if getattr(drives, f) is not None and np.any(np.isfinite(getattr(drives, f)))}
+    if over:
+      if arm is None:
+        raise ValueError("the drives file sets friction / damping / armature: nominal_realistic needs the arm")
+      dofs = np.asarray(arm.dof_adr)
+      base = {"friction": np.asarray(arm.friction, float), "damping": model.dof_damping[dofs],
+              "armature": model.dof_armature[dofs]}
+      scales = {}
+      for f, v in over.items():
+        given = np.isfinite(v)
+        if np.any(given & (base[f] <= 0)):
+          j = int(np.flatnonzero(given & (base[f] <= 0))[0])
+          raise ValueError(f"drives file {str(drives.source)!r}: joint {j + 1} sets {f}, which its MJCF has as 0; "
+                           f"set a nonzero {f} in the MJCF (pidtune scales the MJCF's)")
+        scales[f] = np.where(given, v / np.where(base[f] > 0, base[f], 1.0), 1.0)
+      damping = p.damping_scale.copy()
+      damping[dofs] = scales.get("damping", np.ones(n))
+      p = dataclasses.replace(p, friction_scale=scales.get("friction", np.ones(n)), damping_scale=damping,
+                              armature_scale=scales.get("armature", np.ones(n)))
+    return dataclasses.replace(p, payload=np.array(drives.payload), q_noise_std=drives.noise_std(),
                                sensor_delay=np.array(drives.sensor_delay, np.int32),
                                actuator_delay=np.array(drives.actuator_delay, np.int32),
                                stiffness=np.asarray(drives.spring_stiffness, float),

@@ -35,7 +35,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   realistic = sim.plant == "realistic"
   dr = arm.robot.load_drives() if realistic else None
   if params is None and realistic:
-    params = PlantParams.nominal_realistic(arm.model, dr)
+    params = PlantParams.nominal_realistic(arm.model, dr, arm)
   if params is None and sim.payload:
     params = PlantParams.nominal(arm.model, len(arm.names))
   if params is not None and sim.payload is not None:

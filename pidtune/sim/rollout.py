@@ -50,16 +50,20 @@ MAX_PER_DEVICE = 1024
 
 @struct.dataclass
 class Traces:
-  """Per-step records, `[B, T, ...]`: the measured state fed to the PID at each step, the command,
-  the applied ctrl/qfrc_applied (held over the step) and qpos after the step."""
+  """Per-step records, `[B, T, ...]`: the true state at each control step, the command, the
+  applied ctrl/qfrc_applied (held over the step), qpos after the step, and the reading the PID
+  used (the realistic plant's delayed encoder and velocity estimate; the ideal plant's state plus
+  its noise): what a host would log."""
 
-  q: jnp.ndarray  # [B, T, J_all]
-  v: jnp.ndarray  # [B, T, J_all]
-  q_cmd: jnp.ndarray  # [B, T, J_all]
-  v_cmd: jnp.ndarray  # [B, T, J_all]
+  q: jnp.ndarray  # [B, T, J]
+  v: jnp.ndarray  # [B, T, J]
+  q_cmd: jnp.ndarray  # [B, T, J]
+  v_cmd: jnp.ndarray  # [B, T, J]
   ctrl: jnp.ndarray  # [B, T, nu]
   qfrc_applied: jnp.ndarray  # [B, T, nv]
   qpos: jnp.ndarray  # [B, T, nq]
+  q_read: jnp.ndarray  # [B, T, J]
+  v_read: jnp.ndarray  # [B, T, J]
 
 
 @struct.dataclass
@@ -230,7 +234,7 @@ class Simulator:
         d, _ = jax.lax.scan(substep, d, None, length=self.substeps)
       # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
       s = step.account(jnp, pl, s, q, qc, mk, wk)
-      out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
+      out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q, v) if traces else None
       return (d, s), out
 
     carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr]))
@@ -284,7 +288,10 @@ class Simulator:
       else:
         d, _ = jax.lax.scan(lambda dd, _: (mjx.step(mk_model, dd), None), d, None, length=self.substeps)
       s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
-      out = (q, v, qc, vc, ctrl, qfrc, d.qpos) if traces else None
+      out = None
+      if traces:
+        q_r, v_r = step.reading(jnp, pl, s, q, v, n_k)
+        out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q_r, v_r)
       return (d, s), out
 
     carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines))
@@ -341,7 +348,8 @@ class Simulator:
     """This simulator's nominal plant over the full arm's model (unbatched): the realistic
     plant's drives-file noise, payload and delays, or the ideal plant's MJCF as it is."""
     m, J = self.full_arm.model, len(self.full_arm.names)
-    p = plant.PlantParams.nominal_realistic(m, self.drives) if self.realistic else plant.PlantParams.nominal(m, J)
+    p = (plant.PlantParams.nominal_realistic(m, self.drives, self.full_arm) if self.realistic
+         else plant.PlantParams.nominal(m, J))
     return p if self.sim.payload is None else dataclasses.replace(p, payload=np.array(float(self.sim.payload)))
 
   @functools.cached_property

@@ -184,6 +184,14 @@ def _put(xp, a, idx, v):
   return a
 
 
+def reading(xp, plant: Plant, s: State, q, v, noise=0.0):
+  """`(q, v)` the PID read at this step, after `control`: the realistic plant's delayed reading
+  and velocity estimate (from the state's delay lines), or the true state plus the noise."""
+  if plant.realistic:
+    return law.delayed(s.hq, plant.sensor_delay), law.delayed(s.hv, plant.sensor_delay)
+  return q + noise, v
+
+
 def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, tau=None, sat=None, metrics: bool = False) -> State:
   """The state after a physics step: the crash test and the error integral on the true `q` read
   before it (`law.crash`, `law.accumulate`); with `metrics`, the peak |torque| and the steps at

@@ -1,0 +1,232 @@
+"""`pidtune excite` and `pidtune calibrate`: every input checked (one line, exit 2) and every output
+path checked before any work; outputs written atomically."""
+
+from __future__ import annotations
+
+import datetime
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pidtune import settings as S
+from pidtune.files import InputError, write_atomic, write_json
+
+
+def add_parsers(sub) -> None:
+  x = sub.add_parser("excite", help="an excitation motion for calibrate: CSV + FollowJointTrajectory YAML, "
+                                    "and the log the robot's nominal plant would give")
+  x.add_argument("--robot", metavar="ROBOT.toml", default=None, help="a robot description (default: the thesis arm)")
+  x.add_argument("--joints", nargs="+", default=None,
+                 help="joints to excite (default: J1 J2 on the thesis arm, every tunable joint of a --robot)")
+  x.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
+  c = sub.add_parser("calibrate", help="identify the realistic plant from a log of the robot; write a "
+                                       "calibrated drives file, a robot file naming it, and a report")
+  c.add_argument("--robot", metavar="ROBOT.toml", default=None, help="a robot description (default: the thesis arm)")
+  c.add_argument("--log", required=True, help="the log: CSV (README, 'Calibrate'), or a ROS 2 bag")
+  c.add_argument("--held-out", metavar="LOG", help="a second log, not fitted, to check the calibrated plant on")
+  c.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
+                 help="the gains that ran on the robot while it logged (a joint per flag; the others the "
+                      "robot file's defaults)")
+  c.add_argument("--gains-file", metavar="FILE", help="the gains that ran, as a file pidtune export wrote")
+  c.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
+  c.add_argument("--iterations", type=int, default=12, help="most Levenberg-Marquardt iterations (default 12)")
+
+
+def _out_dir(path) -> Path:
+  p = Path(path)
+  if p.exists() and (not p.is_dir() or any(p.iterdir())):
+    raise InputError(f"--out {str(p)!r} exists and is not an empty directory; pidtune does not overwrite it")
+  return p
+
+
+def excite(args) -> int:
+  from pidtune import flags as F
+  from pidtune.robots.arm import build_arm
+
+  robot = F.robot_of(args)
+  out = _out_dir(args.out)
+  sim = S.SimSettings(plant="realistic" if robot.drives is not None else "ideal")
+  arm = build_arm(robot, sim.sim_dt)
+  from pidtune.problem import THESIS_JOINTS
+
+  joints = tuple(args.joints or (THESIS_JOINTS if args.robot is None else robot.tuned))
+  for j in joints:
+    arm.index(j)
+  from pidtune.identify.excite import excitation, trajectory_yaml
+  from pidtune.identify.logs import Log, write_log
+
+  traj = excitation(arm, joints, sim.ctrl_dt)
+  cols = [arm.index(j) for j in joints]
+  gains = arm.default_gains[cols]
+  F.start_jax()
+  from pidtune.identify.fit import simulate_log
+
+  log = simulate_log(arm, sim, traj, joints, gains, source=f"pidtune excite, {sim.plant} plant of {robot.name}")
+  out.mkdir(parents=True, exist_ok=True)
+  write_log(out / "excitation.csv", Log(time=traj.t, joints=joints, position=traj.q_cmd[0][:, cols],
+                                        reference=traj.q_cmd[0][:, cols], reference_velocity=traj.v_cmd[0][:, cols]))
+  write_atomic(out / "excitation.yaml", trajectory_yaml(arm, joints, traj))
+  write_log(out / "simulated_log.csv", log)
+  write_json(out / "excitation.json", {"robot": robot.name, "joints": list(joints), "duration_s": float(traj.duration[0]),
+                                       "ctrl_dt": sim.ctrl_dt,
+                                       "gains": {j: [float(x) for x in g] for j, g in zip(joints, gains)},
+                                       "note": "run excitation.yaml under these gains (the robot file's defaults), "
+                                               "log it, then: pidtune calibrate --log LOG --out DIR"})
+  print(f"excitation of {', '.join(joints)}: {traj.duration[0]:.1f} s -> {out}/excitation.csv, excitation.yaml; "
+        f"the {sim.plant} plant's log of it: {out}/simulated_log.csv")
+  print("gains to run it under: " + "  ".join(f"{j}={','.join(f'{x:g}' for x in g)}" for j, g in zip(joints, gains)))
+  return 0
+
+
+def calibrate(args) -> int:
+  from pidtune import flags as F
+  from pidtune.robots.arm import build_arm
+
+  robot = F.robot_of(args)
+  if robot.drives is None:
+    raise InputError(f"robot {robot.name!r} has no drives file: calibrate identifies the realistic plant, which "
+                     f"a drives file describes (README, 'Bring your own robot')")
+  out = _out_dir(args.out)
+  sim = S.SimSettings(plant="realistic")
+  arm = build_arm(robot, sim.sim_dt)
+  from pidtune.identify.logs import read_log, resample
+
+  logs = [resample(read_log(p, arm, sim.ctrl_dt), sim.ctrl_dt) for p in [args.log] + ([args.held_out] if args.held_out else [])]
+  given = F.gains_by_joint(args.gains, robot)
+  if args.gains_file:
+    from pidtune.export import read
+
+    for j, g in read(args.gains_file).gains.items():
+      given.setdefault(j, g)
+  gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in logs[0].joints], float)
+  if args.iterations < 1:
+    raise InputError(f"--iterations must be >= 1, got {args.iterations}")
+  F.start_jax()
+  from pidtune.identify.fit import calibrate as fit_plant, score
+
+  fit = fit_plant(arm, sim, logs[0], gains, max_iter=args.iterations, progress=lambda t: print(f"calibrate: {t}"))
+  held = None
+  if args.held_out:
+    h = logs[1]
+    hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
+    held = {"log": str(args.held_out), "rms_nominal": score(arm, sim, h, hg, None).tolist(),
+            "rms_calibrated": score(arm, sim, h, hg, fit).tolist()}
+  out.mkdir(parents=True, exist_ok=True)
+  drives_text = calibrated_drives(robot, arm, fit)
+  write_atomic(out / "drives.toml", drives_text)
+  write_atomic(out / "robot.toml", _robot_file(robot, out))
+  report = _report(robot, fit, logs[0], held)
+  write_json(out / "calibration.json", report)
+  write_atomic(out / "calibration.md", _markdown(report))
+  for w in fit.warnings():
+    print(f"pidtune: warning: {w}")
+  print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
+        + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
+                    zip(logs[0].joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
+  print(f"-> {out}/drives.toml, robot.toml (use it: --robot {out}/robot.toml), calibration.md")
+  return 0
+
+
+def calibrated_drives(robot, arm, fit) -> str:
+  """The robot's drives file with the fitted numbers in place, each with its interval and the log."""
+  import tomllib
+
+  src = Path(robot.drives)
+  raw = tomllib.loads(src.read_text())
+  fitted = {(p.joint, p.kind): (v, lo, hi, ok) for p, v, lo, hi, ok in
+            zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)}
+  key = {"stiffness": "spring_stiffness"}
+  stamp = datetime.date.today().isoformat()
+  lines = [f"# Calibrated by pidtune calibrate on {stamp} from the log {fit.source!r}; the robot's drives file",
+           f"# was {str(src)!r}. A fitted number carries its 95 % interval (Gauss-Newton, residuals' autocorrelation",
+           "# counted); one the log did not excite says so and keeps the fit's guess. Everything else as the source file.",
+           "", "[plant]",
+           f"# round-trip delay {fit.delay} periods, fitted (nominal {fit.nominal_delay}); a host log sees only the sum,",
+           "# split as the source file splits it",
+           f"sensor_delay = {fit.sensor_delay}", f"actuator_delay = {fit.actuator_delay}"]
+  for k in ("payload", "payload_range"):
+    lines.append(f"{k} = {json.dumps(raw['plant'][k])}")
+  for d in raw["drive"]:
+    lines += ["", "[[drive]]", f"name = {json.dumps(d['name'])}"]
+    stiff_ratio = d.get("spring_stiffness_full", 0) / d["spring_stiffness"] if "spring_stiffness" in d else None
+    for f, v in d.items():
+      if f == "name":
+        continue
+      kind = {"spring_stiffness": "stiffness"}.get(f, f)
+      if (d["name"], kind) in fitted:
+        fv, lo, hi, ok = fitted[(d["name"], kind)]
+        lines.append(f"# fitted: 95 % [{lo:.5g}, {hi:.5g}]" + ("" if ok else " NOT EXCITED by the log"))
+        v = float(f"{fv:.5g}")
+      elif f == "spring_stiffness_full" and (d["name"], "stiffness") in fitted:
+        v = float(f"{fitted[(d['name'], 'stiffness')][0] * stiff_ratio:.5g}")
+        lines.append("# scaled with the fitted spring_stiffness (the source file's ratio)")
+      elif f == "noise_counts" and d["name"] in fit_joints(fit):
+        i = fit_joints(fit).index(d["name"])
+        v = float(f"{fit.noise_std[i] * d['counts_per_unit']:.4g}")
+        lines.append("# read off the log (second differences)")
+      lines.append(f"{f} = {json.dumps(v)}")
+    for kind in ("friction", "damping", "armature"):
+      if (d["name"], kind) in fitted and kind not in d:
+        fv, lo, hi, ok = fitted[(d["name"], kind)]
+        lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
+                     + ("" if ok else " NOT EXCITED by the log"))
+        lines.append(f"{kind} = {float(f'{fv:.5g}')}")
+  del key
+  return "\n".join(lines) + "\n"
+
+
+UNIT = {"friction": "Nm or N", "damping": "Nm s/rad or N s/m", "armature": "kg m^2 or kg"}
+
+
+def fit_joints(fit) -> list[str]:
+  return list(dict.fromkeys(p.joint for p in fit.pars))
+
+
+def _robot_file(robot, out: Path) -> str:
+  """A copy of the robot file naming the calibrated drives file (its MJCF by absolute path)."""
+  src = Path(robot.source)
+  text = src.read_text()
+  import re
+
+  text = re.sub(r'(?m)^mjcf\s*=.*$', f"mjcf = {json.dumps(str(Path(robot.mjcf).resolve()))}", text, count=1)
+  text = re.sub(r'(?m)^drives\s*=.*$', 'drives = "drives.toml"   # calibrated by pidtune calibrate', text, count=1)
+  return f"# {src.name} with the calibrated drives file (pidtune calibrate -> {out}).\n" + text
+
+
+def _report(robot, fit, log, held) -> dict:
+  return {"robot": robot.name, "log": fit.source, "samples": int(log.time.size), "wall_s": fit.wall_s,
+          "rollouts": fit.rollouts,
+          "parameters": [{"name": p.name, "unit": __import__("pidtune.identify.fit", fromlist=["UNITS"]).UNITS[p.kind],
+                          "nominal": p.nominal, "value": float(v), "low": float(lo), "high": float(hi),
+                          "bounds": [p.low, p.high], "excited": bool(ok)}
+                         for p, v, lo, hi, ok in zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)],
+          "delay": {"round_trip": fit.delay, "sensor": fit.sensor_delay, "actuator": fit.actuator_delay,
+                    "nominal": fit.nominal_delay},
+          "noise_std": dict(zip(log.joints, fit.noise_std.tolist())),
+          "rms_nominal": dict(zip(log.joints, fit.rms_nominal.tolist())),
+          "rms_calibrated": dict(zip(log.joints, fit.rms_fit.tolist())),
+          "floor": dict(zip(log.joints, fit.floor.tolist())),
+          "held_out": held, "warnings": fit.warnings(), "history": fit.history}
+
+
+def _markdown(r: dict) -> str:
+  lines = [f"# Calibration of {r['robot']}", "", f"Log: `{r['log']}`, {r['samples']} samples; "
+           f"{r['rollouts']} rollouts in {r['wall_s']:.1f} s.", "",
+           "| parameter | nominal | fitted | 95 % interval | excited |", "|---|---|---|---|---|"]
+  for p in r["parameters"]:
+    lines.append(f"| {p['name']} ({p['unit']}) | {p['nominal']:.4g} | {p['value']:.4g} | "
+                 f"{p['low']:.4g} .. {p['high']:.4g} | {'yes' if p['excited'] else '**no**'} |")
+  d = r["delay"]
+  lines += ["", f"Round-trip delay: {d['round_trip']} periods (nominal {d['nominal']}; sensor {d['sensor']}, "
+            f"actuator {d['actuator']}: only the sum is seen from a host log).", "",
+            "| joint | encoder noise | RMS nominal | RMS calibrated | floor |", "|---|---|---|---|---|"]
+  for j in r["rms_nominal"]:
+    lines.append(f"| {j} | {r['noise_std'][j]:.3g} | {r['rms_nominal'][j]:.3g} | {r['rms_calibrated'][j]:.3g} | "
+                 f"{r['floor'][j]:.3g} |")
+  if r["held_out"]:
+    h = r["held_out"]
+    lines += ["", f"Held-out log `{h['log']}`: RMS nominal {h['rms_nominal']}, calibrated {h['rms_calibrated']}."]
+  if r["warnings"]:
+    lines += ["", "Warnings:"] + [f"- {w}" for w in r["warnings"]]
+  return "\n".join(lines) + "\n"

@@ -1,0 +1,310 @@
+"""Identifies a robot's realistic plant from a log (`pidtune calibrate`): the log is replayed in
+closed loop (the log's reference under the gains that ran on the robot) on a batch of candidate
+plants, and the simulated reading of each logged joint (what the controller saw: `Traces.q`, the
+delayed encoder) is compared with the logged position.
+
+Parameters, per logged joint, inside box bounds (`BOUNDS`): Coulomb friction, viscous damping,
+armature (the reflected rotor inertia: the motor side of a series-elastic drive), spring stiffness
+(series-elastic drives), torque bandwidth; for the plant, the loop's round-trip delay in control
+periods. The encoder noise is read off the log itself (second differences), not fitted.
+
+Optimiser: Levenberg-Marquardt in log-parameter space on a finite-difference Jacobian computed as
+one batch (the 2P + 1 plants of a central stencil in one jitted rollout: pidtune's batch is the
+Jacobian), three damping factors tried as a second batch; the delay by a scan over its integers
+before and after. Chosen by measurement over CMA-ES across the batch (README, "Calibrate").
+
+Intervals: 95 % from the Gauss-Newton covariance s^2 (J J^T)^-1 at the optimum, s^2 inflated by
+(1 + rho) / (1 - rho) for the residuals' lag-1 autocorrelation rho (they are not white: a model
+error shows as a slow wave). A parameter whose interval is wider than a factor EXCITED_FACTOR
+either way, or that sits on its bound, is reported as not excited by the log.
+
+A host-side log sees the command go out and the reading come back: only the round-trip delay is
+identifiable; it is split as the drives file splits it (the actuator's share first).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pidtune import settings as S
+from pidtune.identify.logs import Log
+from pidtune.sim.plant import PlantParams
+from pidtune.sim.trajectory import Trajectories
+
+#: Box bounds of each parameter: ("x", lo, hi) a factor of the nominal value, ("abs", lo, hi)
+#: absolute. Friction and damping: a factor of 4 either way (gear trains and lubricants vary by
+#: that much with temperature and wear; reasoning); armature x [0.5, 2] (the rotor's inertia is
+#: known to within that from its size; reasoning); stiffness 30 to 1000 Nm/rad (the X-Series'
+#: range, HEBI forum [HEBI-K] in drives.toml); torque bandwidth 5 to 60 Hz (tens of Hz for a
+#: series-elastic actuator's torque loop, ASSUMED as in drives.toml, a decade around it).
+BOUNDS = {"friction": ("x", 0.25, 4.0), "damping": ("x", 0.25, 4.0), "armature": ("x", 0.5, 2.0),
+          "stiffness": ("abs", 30.0, 1000.0), "torque_bandwidth": ("abs", 5.0, 60.0)}
+UNITS = {"friction": "Nm", "damping": "Nm s/rad", "armature": "kg m^2", "stiffness": "Nm/rad", "torque_bandwidth": "Hz"}
+#: Finite-difference step in log-parameter space (5 %): large against an encoder count's jump of
+#: the residual, small against the bounds.
+FD_STEP = 0.05
+MAX_DELAY = 4
+EXCITED_FACTOR = 1.5
+
+
+@dataclasses.dataclass(frozen=True)
+class Parameter:
+  joint: str
+  kind: str
+  nominal: float
+  low: float
+  high: float
+
+  @property
+  def name(self) -> str:
+    return f"{self.joint}.{self.kind}"
+
+
+def parameters(arm, drives, joints) -> list[Parameter]:
+  """The identifiable parameters of `joints` (their nominal: the MJCF's, or the drives file's
+  override), skipping any whose nominal is 0 (a factor of 0 identifies nothing)."""
+  out = []
+  for j in joints:
+    i = arm.index(j)
+    dof = int(arm.dof_adr[i])
+    nominal = {"friction": float(arm.friction[i]), "damping": float(arm.model.dof_damping[dof]),
+               "armature": float(arm.model.dof_armature[dof]), "torque_bandwidth": float(drives.torque_bandwidth[i])}
+    for f in ("friction", "damping", "armature"):
+      v = getattr(drives, f)
+      if v is not None and np.isfinite(v[i]):
+        nominal[f] = float(v[i])
+    if drives.series_elastic[i]:
+      nominal["stiffness"] = float(drives.spring_stiffness[i])
+    for kind in BOUNDS:
+      if kind not in nominal or nominal[kind] <= 0:
+        continue
+      how, lo, hi = BOUNDS[kind]
+      lo, hi = (lo * nominal[kind], hi * nominal[kind]) if how == "x" else (lo, hi)
+      out.append(Parameter(j, kind, nominal[kind], lo, hi))
+  return out
+
+
+def split_delay(total: int, drives) -> tuple[int, int]:
+  """`(sensor, actuator)` periods of a round-trip delay, the actuator's share as the drives file's."""
+  act = min(int(total), int(drives.actuator_delay))
+  return int(total) - act, act
+
+
+def noise_of(log: Log, lsb) -> np.ndarray:
+  """`[J]` the encoder noise std (rad or m) read off the logged positions: the variance of the
+  second difference is 6 s^2 for white noise s, plus the rounding's lsb^2 / 12 x 6 (the motion's
+  own second difference, ~a dt^2, is far below a count)."""
+  d2 = np.diff(log.position, 2, axis=0)
+  return np.sqrt(np.maximum(d2.var(0) / 6.0 - lsb**2 / 12.0, 0.0))
+
+
+class Replay:
+  """The log's motion on a simulator of `arm` (the joints the log does not name welded at home),
+  under the gains that ran; `__call__(values [B, P], delays [B])` -> the simulated readings of
+  the logged joints `[B, T, J]`."""
+
+  def __init__(self, arm, sim: S.SimSettings, log: Log, gains, pars: list[Parameter]):
+    from pidtune.sim.rollout import Simulator
+
+    self.arm, self.log, self.pars = arm, log, pars
+    weld = tuple((n, float(arm.home[arm.index(n)])) for n in arm.names if n not in log.joints)
+    self.sim = Simulator(sim, arm, weld=weld)
+    self.drives = self.sim.drives
+    dt = sim.ctrl_dt
+    T = log.time.size
+    q_cmd, v_cmd = np.repeat(arm.home[None], T, 0), np.zeros((T, len(arm.names)))
+    ref_v = log.reference_velocity if log.reference_velocity is not None else np.gradient(log.reference, dt, axis=0)
+    for c, j in enumerate(log.joints):
+      q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = log.reference[:, c], ref_v[:, c]
+    self.traj = Trajectories(t=dt * np.arange(T), q_cmd=q_cmd[None], v_cmd=v_cmd[None], mask=np.ones((1, T), bool),
+                             duration=np.array([dt * (T - 1)]), apples=np.zeros((1, 3)), targets=q_cmd[None, -1])
+    self.gains = np.asarray(gains, float)  # [J_log, 3]
+    self.nominal = self.sim.nominal_params()
+    self.cols = [self.sim.arm.index(j) for j in log.joints]
+
+  def plants(self, values, delays) -> PlantParams:
+    B = values.shape[0]
+    nom, arm = self.nominal, self.arm
+    tile = lambda a: np.repeat(np.asarray(a, float)[None], B, 0)
+    fr, dm, am = tile(nom.friction_scale), tile(nom.damping_scale), tile(nom.armature_scale)
+    st, bw = tile(nom.stiffness), tile(nom.torque_bandwidth)
+    for p, par in enumerate(self.pars):
+      i = arm.index(par.joint)
+      v = values[:, p]
+      if par.kind == "friction":
+        fr[:, i] = v / arm.friction[i]
+      elif par.kind == "damping":
+        dof = int(arm.dof_adr[i])
+        dm[:, dof] = v / arm.model.dof_damping[dof]
+      elif par.kind == "armature":
+        am[:, i] = v / arm.model.dof_armature[int(arm.dof_adr[i])]
+      elif par.kind == "stiffness":
+        st[:, i] = v
+      else:
+        bw[:, i] = v
+    sd = np.array([split_delay(d, self.drives) for d in delays], np.int32)
+    return PlantParams(mass_scale=tile(nom.mass_scale), payload=np.zeros(B), friction_scale=fr, damping_scale=dm,
+                       q_noise_std=np.zeros((B, len(arm.names))), sensor_delay=sd[:, 0], actuator_delay=sd[:, 1],
+                       armature_scale=am, stiffness=st, torque_bandwidth=bw)
+
+  def __call__(self, values, delays) -> np.ndarray:
+    values, delays = np.atleast_2d(values), np.asarray(delays, int).reshape(-1)
+    B = values.shape[0]
+    # every call at one batch size (the stencil's, padded by repetition): one compile per fit
+    n = max(B, 2 * len(self.pars) + 1)
+    rows = np.minimum(np.arange(n), B - 1)
+    res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
+                           traces=True, params=self.plants(values[rows], delays[rows]), key=0)
+    return np.asarray(res.traces.q_read)[:B, :, self.cols]
+
+
+@dataclasses.dataclass
+class Fit:
+  """What `calibrate` found: per parameter its value and 95 % interval, whether the log excites
+  it; the round-trip delay and its split; the encoder noise per joint; the RMS position error
+  (rad or m) of the replay on the nominal and on the calibrated plant; the optimiser's record."""
+
+  pars: list[Parameter]
+  values: np.ndarray
+  low: np.ndarray
+  high: np.ndarray
+  excited: np.ndarray
+  delay: int
+  sensor_delay: int
+  actuator_delay: int
+  nominal_delay: int
+  noise_std: np.ndarray
+  rms_nominal: np.ndarray
+  rms_fit: np.ndarray
+  floor: np.ndarray
+  wall_s: float
+  rollouts: int
+  history: list = dataclasses.field(default_factory=list)
+  source: str = ""
+
+  def warnings(self) -> list[str]:
+    return [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
+            f"{', on its bound' if (v <= p.low * 1.001 or v >= p.high * 0.999) else ''}); its value is the fit's "
+            f"guess, not a measurement" for p, v, lo, hi, ok in zip(self.pars, self.values, self.low, self.high, self.excited)
+            if not ok]
+
+
+def _rms(q, log: Log) -> np.ndarray:
+  return np.sqrt(np.mean((q - log.position) ** 2, axis=-2))
+
+
+def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, progress=None) -> Fit:
+  """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
+  (module docstring). `progress(text)`: called once per iteration."""
+  t0 = time.perf_counter()
+  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints))
+  pars, dr = rep.pars, rep.drives
+  lsb = dr.lsb()[[arm.index(j) for j in log.joints]]
+  noise = noise_of(log, lsb)
+  scale = np.sqrt(noise**2 + lsb**2 / 12.0)  # the reading's error floor per joint
+  lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
+  x = np.clip(np.log([p.nominal for p in pars]), lo, hi)
+  P = len(pars)
+  n_roll = 0
+
+  def residuals(X, delays):
+    nonlocal n_roll
+    q = rep(np.exp(X), delays)
+    n_roll += q.shape[0]
+    return ((q - log.position) / scale).reshape(q.shape[0], -1), q
+
+  def best_delay(x):
+    d = np.arange(MAX_DELAY + 1)
+    R, q = residuals(np.repeat(x[None], d.size, 0), d)
+    cost = (R**2).sum(1)
+    return int(d[np.argmin(cost)]), q[0], q[np.argmin(cost)]
+
+  nominal_delay = int(dr.sensor_delay + dr.actuator_delay)
+  delay, q_nominal_d0, _ = best_delay(x)
+  q_nominal = rep(np.exp(x)[None], [nominal_delay])[0]
+  history, lam = [], 1e-2
+  for it in range(max_iter):
+    X = np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)])
+    R, _ = residuals(X, np.full(2 * P + 1, delay))
+    r0, Jac = R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP)
+    cost0 = float(r0 @ r0)
+    A, g = Jac @ Jac.T, Jac @ r0
+    # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
+    n_lam = max(3, (2 * P + 1) // 3)
+    lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
+    steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
+                      for l in lams])
+    ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
+    trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
+    Rt, _ = residuals(trials, td)
+    costs = (Rt**2).sum(1)
+    k = int(np.argmin(costs))
+    history.append({"iteration": it, "cost": cost0, "delay": delay, "trial_costs": costs.tolist()})
+    if progress:
+      progress(f"iteration {it + 1}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]})")
+    if costs[k] < cost0:
+      step = np.max(np.abs(trials[k] - x))
+      converged = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
+      x, lam, delay = trials[k], tl[k], int(td[k])
+      if converged:
+        break
+    else:
+      lam *= 100
+      if lam > 1e6:
+        break
+  # the covariance at the optimum: one more stencil there
+  X = np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)])
+  R, q_all = residuals(X, np.full(2 * P + 1, delay))
+  r0, Jac = R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP)
+  N = r0.size
+  T = log.time.size
+  rr = r0.reshape(T, -1)
+  rho = float(np.clip(np.mean([np.corrcoef(rr[:-1, c], rr[1:, c])[0, 1] for c in range(rr.shape[1])]), 0.0, 0.999))
+  s2 = float(r0 @ r0) / max(N - P, 1) * (1 + rho) / (1 - rho)
+  cov = s2 * np.linalg.pinv(Jac @ Jac.T)
+  sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+  on_bound = (x <= lo + 1e-3) | (x >= hi - 1e-3)
+  excited = (1.96 * sd < np.log(EXCITED_FACTOR)) & ~on_bound
+  sens, act = split_delay(delay, dr)
+  return Fit(pars=pars, values=np.exp(x), low=np.exp(np.maximum(x - 1.96 * sd, lo)),
+             high=np.exp(np.minimum(x + 1.96 * sd, hi)), excited=excited, delay=delay, sensor_delay=sens,
+             actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise, rms_nominal=_rms(q_nominal, log),
+             rms_fit=_rms(q_all[0], log), floor=scale, wall_s=time.perf_counter() - t0, rollouts=n_roll,
+             history=history, source=log.source)
+
+
+def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit | None) -> np.ndarray:
+  """`[J]` the RMS position error (rad or m) of `log`'s replay on the calibrated plant (`fit`) or,
+  with None, the nominal one: a held-out log's check."""
+  rep = Replay(arm, sim, log, gains, fit.pars if fit is not None else parameters(arm, arm.robot.load_drives(), log.joints))
+  if fit is None:
+    dr = rep.drives
+    return _rms(rep(np.array([[p.nominal for p in rep.pars]]), [dr.sensor_delay + dr.actuator_delay])[0], log)
+  return _rms(rep(fit.values[None], [fit.delay])[0], log)
+
+
+def simulate_log(arm, sim: S.SimSettings, traj: Trajectories, joints, gains, params: PlantParams | None = None,
+                 key=0, source: str = "simulated") -> Log:
+  """The log a host would record running `traj` (one motion) under `gains` `[J, 3]` of `joints`
+  on `arm`'s plant `params` (default the nominal): per joint the reading the controller saw, the
+  reference, its velocity, the velocity estimate and the effort commanded (the PID's output,
+  replayed from the readings by the same law). The tests' hidden plants and the format's example."""
+  from pidtune.sim import law
+  from pidtune.sim.rollout import Simulator
+
+  simulator = Simulator(sim, arm)
+  res = simulator.rollout(np.asarray(gains)[None], traj, joints=tuple(joints), traces=True, params=params, key=key)
+  cols = [arm.index(j) for j in joints]
+  q, v = np.asarray(res.traces.q_read[0], float), np.asarray(res.traces.v_read[0], float)
+  qc, vc = traj.q_cmd[0], traj.v_cmd[0]
+  g_all = np.array(simulator.default_gains, float)
+  g_all[cols] = gains
+  i_term, u = np.zeros(len(arm.names)), np.empty_like(q)
+  clamp, u_max = sim.pid.clamp_array(arm), arm.torque_limit
+  for k in range(q.shape[0]):
+    u[k], i_term = law.pid(np, g_all, clamp, u_max, i_term, q[k], v[k], qc[k], vc[k], sim.ctrl_dt)
+  return Log(time=traj.t.copy(), joints=tuple(joints), position=q[:, cols], reference=qc[:, cols],
+             reference_velocity=vc[:, cols], velocity=v[:, cols], effort=u[:, cols], source=source)
