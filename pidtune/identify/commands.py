@@ -93,6 +93,9 @@ def calibrate(args) -> int:
   from pidtune.identify.logs import read_log, resample
 
   logs = [resample(read_log(p, arm, sim.ctrl_dt), sim.ctrl_dt) for p in [args.log] + ([args.held_out] if args.held_out else [])]
+  if len(logs) > 1 and logs[1].joints != logs[0].joints:
+    raise InputError(f"--held-out {args.held_out!r} logs {', '.join(logs[1].joints)}, --log {args.log!r} "
+                     f"{', '.join(logs[0].joints)}: give logs of the same joints")
   given = F.gains_by_joint(args.gains, robot)
   if args.gains_file:
     from pidtune.export import read
@@ -110,8 +113,8 @@ def calibrate(args) -> int:
   if args.held_out:
     h = logs[1]
     hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
-    held = {"log": str(args.held_out), "rms_nominal": score(arm, sim, h, hg, None).tolist(),
-            "rms_calibrated": score(arm, sim, h, hg, fit).tolist()}
+    rms_nominal, rms_fit = score(arm, sim, h, hg, fit)
+    held = {"log": str(args.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
   out.mkdir(parents=True, exist_ok=True)
   drives_text = calibrated_drives(robot, arm, fit)
   write_atomic(out / "drives.toml", drives_text)
@@ -136,7 +139,6 @@ def calibrated_drives(robot, arm, fit) -> str:
   raw = tomllib.loads(src.read_text())
   fitted = {(p.joint, p.kind): (v, lo, hi, ok) for p, v, lo, hi, ok in
             zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)}
-  key = {"stiffness": "spring_stiffness"}
   stamp = datetime.date.today().isoformat()
   lines = [f"# Calibrated by pidtune calibrate on {stamp} from the log {fit.source!r}; the robot's drives file",
            f"# was {str(src)!r}. A fitted number carries its 95 % interval (Gauss-Newton, residuals' autocorrelation",
@@ -161,8 +163,8 @@ def calibrated_drives(robot, arm, fit) -> str:
       elif f == "spring_stiffness_full" and (d["name"], "stiffness") in fitted:
         v = float(f"{fitted[(d['name'], 'stiffness')][0] * stiff_ratio:.5g}")
         lines.append("# scaled with the fitted spring_stiffness (the source file's ratio)")
-      elif f == "noise_counts" and d["name"] in fit_joints(fit):
-        i = fit_joints(fit).index(d["name"])
+      elif f == "noise_counts" and d["name"] in fit.joints:
+        i = fit.joints.index(d["name"])
         v = float(f"{fit.noise_std[i] * d['counts_per_unit']:.4g}")
         lines.append("# read off the log (second differences)")
       lines.append(f"{f} = {json.dumps(v)}")
@@ -172,15 +174,10 @@ def calibrated_drives(robot, arm, fit) -> str:
         lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
                      + ("" if ok else " NOT EXCITED by the log"))
         lines.append(f"{kind} = {float(f'{fv:.5g}')}")
-  del key
   return "\n".join(lines) + "\n"
 
 
 UNIT = {"friction": "Nm or N", "damping": "Nm s/rad or N s/m", "armature": "kg m^2 or kg"}
-
-
-def fit_joints(fit) -> list[str]:
-  return list(dict.fromkeys(p.joint for p in fit.pars))
 
 
 def _robot_file(robot, out: Path) -> str:
@@ -195,9 +192,11 @@ def _robot_file(robot, out: Path) -> str:
 
 
 def _report(robot, fit, log, held) -> dict:
+  from pidtune.identify.fit import UNITS
+
   return {"robot": robot.name, "log": fit.source, "samples": int(log.time.size), "wall_s": fit.wall_s,
           "rollouts": fit.rollouts,
-          "parameters": [{"name": p.name, "unit": __import__("pidtune.identify.fit", fromlist=["UNITS"]).UNITS[p.kind],
+          "parameters": [{"name": p.name, "unit": UNITS[p.kind],
                           "nominal": p.nominal, "value": float(v), "low": float(lo), "high": float(hi),
                           "bounds": [p.low, p.high], "excited": bool(ok)}
                          for p, v, lo, hi, ok in zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)],

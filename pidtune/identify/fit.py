@@ -124,6 +124,7 @@ class Replay:
     self.gains = np.asarray(gains, float)  # [J_log, 3]
     self.nominal = self.sim.nominal_params()
     self.cols = [self.sim.arm.index(j) for j in log.joints]
+    self.rollouts = 0  # simulated, the padding included
 
   def plants(self, values, delays) -> PlantParams:
     B = values.shape[0]
@@ -156,6 +157,7 @@ class Replay:
     # every call at one batch size (the stencil's, padded by repetition): one compile per fit
     n = max(B, 2 * len(self.pars) + 1)
     rows = np.minimum(np.arange(n), B - 1)
+    self.rollouts += n
     res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
                            traces=True, params=self.plants(values[rows], delays[rows]), key=0)
     return np.asarray(res.traces.q_read)[:B, :, self.cols]
@@ -168,6 +170,7 @@ class Fit:
   (rad or m) of the replay on the nominal and on the calibrated plant; the optimiser's record."""
 
   pars: list[Parameter]
+  joints: tuple[str, ...]  # the log's, the order of the per-joint arrays below
   values: np.ndarray
   low: np.ndarray
   high: np.ndarray
@@ -208,23 +211,16 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   x = np.clip(np.log([p.nominal for p in pars]), lo, hi)
   P = len(pars)
-  n_roll = 0
 
   def residuals(X, delays):
-    nonlocal n_roll
     q = rep(np.exp(X), delays)
-    n_roll += q.shape[0]
     return ((q - log.position) / scale).reshape(q.shape[0], -1), q
 
-  def best_delay(x):
-    d = np.arange(MAX_DELAY + 1)
-    R, q = residuals(np.repeat(x[None], d.size, 0), d)
-    cost = (R**2).sum(1)
-    return int(d[np.argmin(cost)]), q[0], q[np.argmin(cost)]
-
+  # the delay: a scan over its integers on the nominal plant (which gives the nominal's RMS too)
   nominal_delay = int(dr.sensor_delay + dr.actuator_delay)
-  delay, q_nominal_d0, _ = best_delay(x)
-  q_nominal = rep(np.exp(x)[None], [nominal_delay])[0]
+  scan = np.arange(max(MAX_DELAY, nominal_delay) + 1)
+  R, q = residuals(np.repeat(x[None], scan.size, 0), scan)
+  delay, q_nominal = int(scan[np.argmin((R**2).sum(1))]), q[nominal_delay]
   history, lam = [], 1e-2
   for it in range(max_iter):
     X = np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)])
@@ -269,21 +265,20 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   on_bound = (x <= lo + 1e-3) | (x >= hi - 1e-3)
   excited = (1.96 * sd < np.log(EXCITED_FACTOR)) & ~on_bound
   sens, act = split_delay(delay, dr)
-  return Fit(pars=pars, values=np.exp(x), low=np.exp(np.maximum(x - 1.96 * sd, lo)),
+  return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(np.maximum(x - 1.96 * sd, lo)),
              high=np.exp(np.minimum(x + 1.96 * sd, hi)), excited=excited, delay=delay, sensor_delay=sens,
              actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise, rms_nominal=_rms(q_nominal, log),
-             rms_fit=_rms(q_all[0], log), floor=scale, wall_s=time.perf_counter() - t0, rollouts=n_roll,
+             rms_fit=_rms(q_all[0], log), floor=scale, wall_s=time.perf_counter() - t0, rollouts=rep.rollouts,
              history=history, source=log.source)
 
 
-def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit | None) -> np.ndarray:
-  """`[J]` the RMS position error (rad or m) of `log`'s replay on the calibrated plant (`fit`) or,
-  with None, the nominal one: a held-out log's check."""
-  rep = Replay(arm, sim, log, gains, fit.pars if fit is not None else parameters(arm, arm.robot.load_drives(), log.joints))
-  if fit is None:
-    dr = rep.drives
-    return _rms(rep(np.array([[p.nominal for p in rep.pars]]), [dr.sensor_delay + dr.actuator_delay])[0], log)
-  return _rms(rep(fit.values[None], [fit.delay])[0], log)
+def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:
+  """`([J], [J])` the RMS position error (rad or m) of `log`'s replay on the nominal and on the
+  calibrated plant (`fit`, of the same joints): a held-out log's check, one batch."""
+  rep = Replay(arm, sim, log, gains, fit.pars)
+  dr = rep.drives
+  q = rep(np.stack([[p.nominal for p in fit.pars], fit.values]), [dr.sensor_delay + dr.actuator_delay, fit.delay])
+  return _rms(q[0], log), _rms(q[1], log)
 
 
 def simulate_log(arm, sim: S.SimSettings, traj: Trajectories, joints, gains, params: PlantParams | None = None,

@@ -65,12 +65,6 @@ class Drives:
     """`[J_all]` the encoder noise std (rad or m)."""
     return self.noise_counts / self.counts_per_unit
 
-  def alphas(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """`(velocity filter, torque lag)` coefficients `[J_all]` of the exact first-order discrete
-    filters at period dt: y += a (x - y), a = 1 - exp(-2 pi f dt)."""
-    return (1.0 - np.exp(-2 * np.pi * self.velocity_cutoff * dt),
-            1.0 - np.exp(-2 * np.pi * self.torque_bandwidth * dt))
-
 
 def _err(path, msg) -> ValueError:
   return ValueError(f"drives file {str(path)!r}: {msg}")

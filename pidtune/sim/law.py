@@ -138,6 +138,12 @@ def delayed(buf, d):
   return buf[buf.shape[0] - 1 - d]
 
 
+def lowpass(xp, f, dt):
+  """The coefficient a = 1 - exp(-2 pi f dt) of the exact first-order discrete filter of cutoff f
+  (Hz) at period dt, y += a (x - y): the velocity filter's and the torque lag's."""
+  return 1.0 - xp.exp(-2 * xp.pi * f * dt)
+
+
 def torque_limits(xp, v, u_max, w0):
   """`(lo, hi)` `[J]`: the speed-torque line at joint velocity v (motoring falls to 0 at the
   no-load speed w0; braking keeps the stall torque u_max)."""

@@ -198,8 +198,7 @@ def perturbed_fields(xp, model_fields: dict, params: PlantParams, lay: Layout) -
   if lay.payload is not None:
     mass = _set(xp, mass, lay.payload, mass[lay.payload] + params.payload)
     inertia = _set(xp, inertia, lay.payload, inertia[lay.payload] + _payload_inertia(xp, params.payload))
-  a_s = 1.0 if params.armature_scale is None else params.armature_scale  # a PlantParams built without it
-  arm_j = model_fields["dof_armature"][lay.joint_dofs] * a_s
+  arm_j = model_fields["dof_armature"][lay.joint_dofs] * params.armature_scale
   if lay.behind_spring is not None:
     arm_j = xp.where(lay.behind_spring, 0.0, arm_j)
   return {"body_mass": mass, "body_inertia": inertia, "body_subtreemass": xp.asarray(lay.subtree) @ mass,

@@ -5,6 +5,8 @@ plain Python loop), so a parity test checks MJX's physics and the rollout's plum
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 
@@ -12,6 +14,8 @@ from pidtune import settings as S
 from pidtune.robots.arm import Arm
 from pidtune.sim import step
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
+
+PLANT_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams))
 
 
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -40,6 +44,9 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
     params = PlantParams.nominal(arm.model, len(arm.names))
   if params is not None and sim.payload is not None:
     params = params.replace(payload=np.array(float(sim.payload)))
+  if params is not None:  # checked (every field, defaults filled), one rollout's
+    checked = params.check(arm.model, len(arm.names))
+    params = PlantParams(**{f: getattr(checked, f)[0] for f in PLANT_FIELDS})
   if params is None:
     m = m_free = arm.model
   else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
@@ -59,9 +66,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   grasp = T if grasp is None else grasp
   drive = {}
   if realistic:
-    p1 = params.check(arm.model, J)
-    p1 = p1.replace(**{f: getattr(p1, f)[0] for f in ("armature_scale", "stiffness", "torque_bandwidth")})
-    drive = dict(step.drive_fields(np, arm, dr, dt, np.arange(J), p1), sensor_delay=int(params.sensor_delay),
+    drive = dict(step.drive_fields(np, arm, dr, dt, np.arange(J), params), sensor_delay=int(params.sensor_delay),
                  actuator_delay=int(params.actuator_delay))
   pl = step.constants(np, arm, sim, fric, **drive)
   lines = (pl.sensor_delay + 1, pl.actuator_delay + 1)

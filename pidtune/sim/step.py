@@ -83,9 +83,9 @@ def drive_fields(xp, arm, drives, dt: float, cols, params) -> dict:
   (`PlantParams` over `arm`'s joints: armature_scale, stiffness, torque_bandwidth `[..., J]`)."""
   import numpy as np
 
-  a_v = xp.asarray(drives.alphas(dt)[0][cols])
   bw = params.torque_bandwidth
-  out = dict(lsb=xp.asarray(drives.lsb()[cols]), a_v=a_v, a_t=1.0 - xp.exp(-2 * np.pi * bw * dt),
+  out = dict(lsb=xp.asarray(drives.lsb()[cols]), a_v=xp.asarray(law.lowpass(np, drives.velocity_cutoff[cols], dt)),
+             a_t=law.lowpass(xp, bw, dt),
              w0=xp.asarray(drives.no_load_speed[cols]))
   sp = np.flatnonzero(drives.series_elastic[cols])
   if sp.size:

@@ -56,11 +56,13 @@ def test_eight_inner_steps_are_converged():
   a = _held(10.0, 50.0, 0.15, 30.0, 1.0, b=0.27, c=law.spring_cubic(50.0, 650.0, 38.0), n=8, u_peak=38.0)
   b = _held(10.0, 50.0, 0.15, 30.0, 1.0, b=0.27, c=law.spring_cubic(50.0, 650.0, 38.0), n=32, u_peak=38.0)
   assert np.max(np.abs(a - b)) < 1e-2 * 10.0
-  assert n_steps() == 8
+  # and the realistic plant integrates its drives in those 8 steps
+  from pidtune.sim.plant import PlantParams
 
-
-def n_steps():
-  return max(1, int(np.ceil(DT / step.DRIVE_STEP - 1e-9)))
+  arm = apple_arm.load_arm(sim_dt=DT)
+  dr = arm.robot.load_drives()
+  fields = step.drive_fields(np, arm, dr, DT, np.arange(len(arm.names)), PlantParams.nominal_realistic(arm.model, dr, arm))
+  assert fields["inner"] == 8
 
 
 @pytest.fixture(scope="module")
