@@ -242,7 +242,7 @@ class Simulator:
     (_, s), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out
 
-  def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, traces: bool,
+  def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, traces: bool,
                  noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
                  tuned: tuple[int, ...] = (), hook: Hook | None = None):
     """One rollout on a perturbed or realistic plant (`pidtune.sim.step`, both plants; the ideal
@@ -250,7 +250,8 @@ class Simulator:
     simulator's (possibly welded) model; `grasp`: the step the payload is picked up at; `lines`:
     the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1);
     `remat`: a gradient rollout (`_scan`), `tuned`: its straight-through joints (`law.quantize`);
-    `hook`: a law override (`Hook`), or None."""
+    `hook`: a law override (`Hook`), or None; `offset`: `[T, J]` added to the encoder's input at
+    each step (a log's own noise, replayed: `pidtune.identify.fit`), or None."""
     arm, sim = self.arm, self.sim
     qadr, dadr = arm.qpos_adr, arm.dof_adr
     dt = sim.ctrl_dt
@@ -274,11 +275,13 @@ class Simulator:
 
     def control_step(carry, x):
       d, s = carry
-      qc, vc, wk, mk, k = x
+      qc, vc, wk, mk, k, off_k = x
       q, v = d.qpos[qadr], d.qvel[dadr]
       n_k = 0.0
       if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints
         n_k = params.q_noise_std * jax.random.normal(jax.random.fold_in(key, k), (J_full,))[cols]
+      if off_k is not None:
+        n_k = n_k + off_k
       tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook)
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
@@ -295,11 +298,11 @@ class Simulator:
       return (d, s), out
 
     carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines))
-    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]))
+    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), offset)
     (_, s), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1)
 
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, *,
+  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, offset=None, *,
                tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False,
                lines: tuple[int, int] = (1, 1), metrics: bool = False, remat: bool = False):
     if remat and traces:
@@ -320,11 +323,9 @@ class Simulator:
       m, d0 = self._perturbed[payload][:2]
       one = functools.partial(self._one_plant, m, d0, traces=traces, noise=noise, payload=payload,
                               lines=lines, metrics=metrics, remat=remat, tuned=tuned)
-      if hook is None:
-        crashed, err, out, peak, sat = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys)
-      else:
-        crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
-            gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, hook)
+      # hook and offset: None (an empty pytree) or batched like the rest
+      crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
+          gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, hook)
       peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
@@ -380,7 +381,7 @@ class Simulator:
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
               params: plant.PlantParams | None = None, key=None, metrics: bool = False,
-              hook: Hook | None = None) -> RolloutResult:
+              hook: Hook | None = None, offset=None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -396,6 +397,8 @@ class Simulator:
         noise; default seed 0. Or B keys (typed, `[B]`), one per rollout as given.
       metrics: also return each tuned joint's peak torque and time at the torque bound.
       hook: a law override (`Hook`: its params' fields `[B, ...]`), or None.
+      offset: `[B or 1, T, len(joints)]` added to the encoder's input of the tuned joints at each
+        control step (the realistic plant only: a log's own noise, replayed), or None.
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -433,6 +436,15 @@ class Simulator:
       lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
+    if offset is not None:
+      offset = np.asarray(offset, float)
+      if not self.realistic:
+        raise ValueError("a reading offset needs the realistic plant (the ideal plant reads the exact state)")
+      if offset.ndim != 3 or offset.shape[0] not in (1, B) or offset.shape[1:] != (traj.q_cmd.shape[1], len(joints)):
+        raise ValueError(f"offset of shape {offset.shape}: give [1 or {B}, {traj.q_cmd.shape[1]}, {len(joints)}]")
+      full = np.zeros((offset.shape[0], offset.shape[1], len(self.arm.names)))
+      full[..., list(tuned)] = offset
+      offset = np.broadcast_to(full, (B,) + full.shape[1:])
     n_dev = len(self.devices)
     chunk = min(B, self.chunk_size)
     chunk = -(-chunk // n_dev) * n_dev  # a multiple of the device count
@@ -445,10 +457,11 @@ class Simulator:
           put(traj.grasp[t], np.int32),
           jax.tree.map(lambda a: put(a[rows], np.int32 if a.dtype.kind in "iu" else jnp.float32), params),
           put(keys[rows], np.uint32))
-      if hook is not None:
+      if hook is not None or offset is not None:
         kinds = {"b": bool, "i": np.int32, "u": np.int32}
         cast = lambda a: put(np.asarray(a)[rows], kinds.get(np.asarray(a).dtype.kind, np.float32))
-        extra = extra + (Hook(jax.tree.map(cast, hook.params), hook.fn),)
+        extra = extra + (None if hook is None else Hook(jax.tree.map(cast, hook.params), hook.fn),
+                         None if offset is None else cast(offset))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
                       put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)

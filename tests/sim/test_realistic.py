@@ -116,6 +116,27 @@ def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run
     np.testing.assert_allclose(mjx_run.saturation[b], ref["saturation"][tuned], atol=1e-2)
 
 
+def test_a_reading_offset_is_the_encoder_noise_given_from_outside(realistic, motion, mjx_run, plants):
+  """`rollout(offset=...)` (a log's noise replayed, `pidtune.identify.fit.Replay`): the tuned
+  joints' noise switched off and the very draws of `mjx_run` given as the offset reproduce it."""
+  T, J = motion.q_cmd.shape[1], len(realistic.arm.names)
+  tuned = [realistic.arm.index("J1"), realistic.arm.index("J2")]
+  std = np.asarray(plants.q_noise_std)
+  off = np.stack([noise_of(jax.random.key(11), 2, T, std[b], J)[b][:, tuned] for b in range(2)])
+  quiet = std.copy()
+  quiet[:, tuned] = 0.0
+  res = realistic.rollout(STABLE, motion, params=dataclasses.replace(plants, q_noise_std=quiet), key=11,
+                          traces=True, offset=off)
+  # the same noise, added in float64 here and in float32 there: a count may flip (see above)
+  np.testing.assert_allclose(res.traces.q[..., tuned], mjx_run.traces.q[..., tuned], atol=1e-3)
+  np.testing.assert_allclose(res.reward, mjx_run.reward, rtol=1e-2)
+  # and without the offset, the tuned joints' motion is another one
+  calm = realistic.rollout(STABLE, motion, params=dataclasses.replace(plants, q_noise_std=quiet), key=11)
+  assert np.all(np.abs(calm.reward - mjx_run.reward) > np.abs(res.reward - mjx_run.reward))
+  with pytest.raises(ValueError, match="offset of shape"):
+    realistic.rollout(STABLE, motion, params=plants, offset=off[:, :10])
+
+
 def test_noise_is_seeded_per_rollout_key(realistic, motion, mjx_run, plants):
   again = realistic.rollout(STABLE, motion, params=plants, key=11, metrics=True)
   np.testing.assert_array_equal(again.reward, mjx_run.reward)
