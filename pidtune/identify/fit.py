@@ -54,6 +54,10 @@ MAX_DELAY = 4
 #: 7.4e-4 rad (J1 / J2) at 40 Hz, 7.6e-4 / 7.9e-4 at 20, 2.0e-3 / 9.0e-4 at 10, 5.1e-4 / 9.0e-4 at 100.
 NOISE_CUTOFF = 40.0
 EXCITED_FACTOR = 1.5
+#: Points per parameter of the slices over the box after each Levenberg-Marquardt round, and the
+#: most rounds (a slice that beats the fit starts the next round from it).
+SLICE_POINTS = 5
+ROUNDS = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -237,7 +241,8 @@ def _rms(q, log: Log) -> np.ndarray:
 
 def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, progress=None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
-  (module docstring). `progress(text)`: called once per iteration."""
+  (module docstring). `max_iter`: the most Levenberg-Marquardt iterations per round;
+  `progress(text)`: called once per iteration."""
   t0 = time.perf_counter()
   rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints))
   pars, dr = rep.pars, rep.drives
@@ -247,50 +252,70 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   x = np.clip(np.log([p.nominal for p in pars]), lo, hi)
   P = len(pars)
+  width = 2 * P + 1  # the stencil's batch: every call is cut to it (one compiled batch size)
 
   def residuals(X, delays):
-    q = rep(np.exp(X), delays)
+    X, delays = np.atleast_2d(X), np.asarray(delays, int).reshape(-1)
+    q = np.concatenate([rep(np.exp(X[i:i + width]), delays[i:i + width]) for i in range(0, X.shape[0], width)])
     return ((q - log.position) / scale).reshape(q.shape[0], -1), q
+
+  def stencil(x, delay):
+    R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
+    return R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP), q[0]
 
   # the delay: a scan over its integers on the nominal plant (which gives the nominal's RMS too)
   nominal_delay = int(dr.sensor_delay + dr.actuator_delay)
   scan = np.arange(max(MAX_DELAY, nominal_delay) + 1)
   R, q = residuals(np.repeat(x[None], scan.size, 0), scan)
   delay, q_nominal = int(scan[np.argmin((R**2).sum(1))]), q[nominal_delay]
-  history, lam = [], 1e-2
-  for it in range(max_iter):
-    X = np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)])
-    R, _ = residuals(X, np.full(2 * P + 1, delay))
-    r0, Jac = R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP)
-    cost0 = float(r0 @ r0)
-    A, g = Jac @ Jac.T, Jac @ r0
-    # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
-    n_lam = max(3, (2 * P + 1) // 3)
-    lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
-    steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
-                      for l in lams])
-    ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
-    trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
-    Rt, _ = residuals(trials, td)
-    costs = (Rt**2).sum(1)
-    k = int(np.argmin(costs))
-    history.append({"iteration": it, "cost": cost0, "delay": delay, "trial_costs": costs.tolist()})
+  history, lam, it = [], 1e-2, 0
+  for rnd in range(ROUNDS):
+    for _ in range(max_iter):
+      r0, Jac, _ = stencil(x, delay)
+      cost0 = float(r0 @ r0)
+      A, g = Jac @ Jac.T, Jac @ r0
+      # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
+      n_lam = max(3, width // 3)
+      lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
+      steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
+                        for l in lams])
+      ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
+      trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
+      costs = (residuals(trials, td)[0] ** 2).sum(1)
+      k = int(np.argmin(costs))
+      it += 1
+      history.append({"iteration": it, "round": rnd, "cost": cost0, "delay": delay, "trial_costs": costs.tolist()})
+      if progress:
+        progress(f"iteration {it}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]})")
+      if costs[k] < cost0:
+        step = np.max(np.abs(trials[k] - x))
+        converged = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
+        x, lam, delay = trials[k], tl[k], int(td[k])
+        if converged:
+          break
+      else:
+        lam *= 100
+        if lam > 1e6:
+          break
+    # slices: each parameter alone over its box (the others at the fit), one batch. Gauss-Newton
+    # only sees its valley; a slice that beats the fit restarts it there, and the slices' costs
+    # widen an interval that the local curvature makes too narrow.
+    grid = np.linspace(0.0, 1.0, SLICE_POINTS)
+    S_x = np.repeat(x[None], P * SLICE_POINTS, 0)
+    for p in range(P):
+      S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p] = lo[p] + grid * (hi[p] - lo[p])
+    slice_costs = (residuals(np.concatenate([x[None], S_x]), np.full(1 + S_x.shape[0], delay))[0] ** 2).sum(1)
+    cost_x, slice_costs = float(slice_costs[0]), slice_costs[1:]
+    k = int(np.argmin(slice_costs))
+    history.append({"round": rnd, "slice_costs": slice_costs.tolist(), "cost": cost_x})
     if progress:
-      progress(f"iteration {it + 1}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]})")
-    if costs[k] < cost0:
-      step = np.max(np.abs(trials[k] - x))
-      converged = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
-      x, lam, delay = trials[k], tl[k], int(td[k])
-      if converged:
-        break
-    else:
-      lam *= 100
-      if lam > 1e6:
-        break
+      progress(f"slices: best {slice_costs[k]:.6g} ({pars[k // SLICE_POINTS].name} = "
+               f"{np.exp(S_x[k, k // SLICE_POINTS]):.4g}) against the fit's {cost_x:.6g}")
+    if slice_costs[k] >= cost_x * (1 - 1e-3) or rnd == ROUNDS - 1:
+      break
+    x, lam = S_x[k], 1e-2
   # the covariance at the optimum: one more stencil there
-  X = np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)])
-  R, q_all = residuals(X, np.full(2 * P + 1, delay))
-  r0, Jac = R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP)
+  r0, Jac, q_fit = stencil(x, delay)
   N = r0.size
   T = log.time.size
   rr = r0.reshape(T, -1)
@@ -298,14 +323,22 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   s2 = float(r0 @ r0) / max(N - P, 1) * (1 + rho) / (1 - rho)
   cov = s2 * np.linalg.pinv(Jac @ Jac.T)
   sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+  low, high = np.maximum(x - 1.96 * sd, lo), np.minimum(x + 1.96 * sd, hi)
+  # widened to every slice point whose cost is within the 95 % chi-square(1) band of the fit's
+  # (3.84 s^2), or below it: the log cannot tell those values from the fit
+  cost_fit = float(r0 @ r0)
+  for p in range(P):
+    c = slice_costs[p * SLICE_POINTS:(p + 1) * SLICE_POINTS]
+    near = S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p][c <= cost_fit + 3.84 * s2]
+    if near.size:
+      low[p], high[p] = min(low[p], near.min()), max(high[p], near.max())
   on_bound = (x <= lo + 1e-3) | (x >= hi - 1e-3)
-  excited = (1.96 * sd < np.log(EXCITED_FACTOR)) & ~on_bound
+  excited = ((high - low) / 2 < np.log(EXCITED_FACTOR)) & ~on_bound
   sens, act = split_delay(delay, dr)
-  return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(np.maximum(x - 1.96 * sd, lo)),
-             high=np.exp(np.minimum(x + 1.96 * sd, hi)), excited=excited, delay=delay, sensor_delay=sens,
-             actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise, rms_nominal=_rms(q_nominal, log),
-             rms_fit=_rms(q_all[0], log), floor=scale, wall_s=time.perf_counter() - t0, rollouts=rep.rollouts,
-             history=history, source=log.source)
+  return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(low), high=np.exp(high), excited=excited,
+             delay=delay, sensor_delay=sens, actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise,
+             rms_nominal=_rms(q_nominal, log), rms_fit=_rms(q_fit, log), floor=scale,
+             wall_s=time.perf_counter() - t0, rollouts=rep.rollouts, history=history, source=log.source)
 
 
 def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:

@@ -55,17 +55,16 @@ def _err(path, msg) -> InputError:
 
 
 def read_log(path: str | Path, arm, dt: float) -> Log:
-  """Reads a CSV log (a ROS 2 bag, a directory or `.mcap` / `.db3`, is refused for now) of the joints of `arm` (`pidtune.robots.arm.Arm`) and checks it (module docstring) for a PID
+  """Reads a CSV log or a ROS 2 bag (a directory, or its `.mcap` / `.db3`: `pidtune.identify.bags`)
+  of the joints of `arm` (`pidtune.robots.arm.Arm`) and checks it (module docstring) for a PID
   period `dt`. Raises one `InputError`."""
   robot = arm.robot
   path = Path(path)
   if not path.exists():
     raise _err(path, "no such file")
-  if path.is_dir() or path.suffix in (".mcap", ".db3"):
-    raise _err(path, "is a ROS 2 bag: not read yet (issue 20); write its joint states as the CSV this "
-                     "command reads (README, 'Calibrate')")
-  else:
-    log = _read_csv(path, robot)
+  from pidtune.identify import bags
+
+  log = bags.read_bag(path, robot) if bags.is_bag(path) else _read_csv(path, robot)
   check_log(log, arm, dt)
   return log
 

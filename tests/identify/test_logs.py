@@ -118,3 +118,108 @@ def test_the_trajectory_yaml_is_a_follow_joint_trajectory_goal(arm):
   times = [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in t["points"]]
   assert np.all(np.diff(times) > 0)
   np.testing.assert_allclose(t["points"][50]["positions"], traj.q_cmd[0, 500, [1, 2]], atol=1e-6)
+
+
+# --- ROS 2 bags ------------------------------------------------------------------------------
+
+#: control_msgs' own definitions of the controller state, as in ros-controls/control_msgs
+#: (msg/JointTrajectoryControllerState.msg, comments dropped): 4.8.0 (Humble) and 6.8.0.
+HUMBLE_STATE = """std_msgs/Header header
+string[] joint_names
+trajectory_msgs/JointTrajectoryPoint reference
+trajectory_msgs/JointTrajectoryPoint feedback
+trajectory_msgs/JointTrajectoryPoint error
+trajectory_msgs/JointTrajectoryPoint output
+trajectory_msgs/JointTrajectoryPoint desired
+trajectory_msgs/JointTrajectoryPoint actual
+string[] multi_dof_joint_names
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_reference
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_feedback
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_error
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_output
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_desired
+trajectory_msgs/MultiDOFJointTrajectoryPoint multi_dof_actual
+"""
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_bag_reads_back_as_its_log(arm, tmp_path, storage):
+  from pidtune.identify.bags import write_bag
+
+  log = _log(arm, velocity=np.zeros((1500, 2)) + 0.5)
+  bag = write_bag(tmp_path / "bag", log, arm.robot, storage)
+  back = read_log(bag, arm, DT)
+  assert back.joints == ("J1", "J2")
+  np.testing.assert_allclose(back.time, log.time, atol=1e-9)  # nanosecond stamps
+  for f in ("position", "reference", "velocity", "effort"):
+    np.testing.assert_array_equal(getattr(back, f), getattr(log, f), err_msg=f)
+  assert back.reference_velocity is None  # the log had none: empty arrays in the messages
+  with pytest.raises(InputError, match="never overwrites"):
+    write_bag(tmp_path / "bag", log, arm.robot, storage)
+
+
+def test_a_humble_bag_without_definitions_is_read_with_humbles_message(arm, tmp_path):
+  """A bag as Humble's rosbag2 writes it (no message definitions stored), its controller state in
+  control_msgs 4.8.0's layout, written here with rosbags alone."""
+  import sqlite3
+
+  from rosbags.rosbag2 import Writer
+  from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+  store = get_typestore(Stores.ROS2_HUMBLE)
+  name = "control_msgs/msg/JointTrajectoryControllerState"
+  store.register(get_types_from_msg(HUMBLE_STATE, name))
+  T = store.types
+  t0 = T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0)
+  pt = lambda p=(): T["trajectory_msgs/msg/JointTrajectoryPoint"](
+      positions=np.asarray(p, float), velocities=np.empty(0), accelerations=np.empty(0), effort=np.empty(0),
+      time_from_start=t0)
+  md = T["trajectory_msgs/msg/MultiDOFJointTrajectoryPoint"](transforms=[], velocities=[], accelerations=[],
+                                                             time_from_start=t0)
+  log = _log(arm)
+  path = tmp_path / "humble"
+  with Writer(path, version=8) as w:
+    c = w.add_connection("/jtc/controller_state", name, typestore=store)
+    for k in range(log.time.size):
+      ns = 5_000_000_000 + 2_000_000 * k
+      hdr = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                                     frame_id="")
+      msg = T[name](header=hdr, joint_names=["shoulder", "elbow"], reference=pt(log.reference[k]),
+                    feedback=pt(log.position[k]), error=pt(), output=pt(), desired=pt(log.reference[k]),
+                    actual=pt(log.position[k]), multi_dof_joint_names=[], multi_dof_reference=md,
+                    multi_dof_feedback=md, multi_dof_error=md, multi_dof_output=md, multi_dof_desired=md,
+                    multi_dof_actual=md)
+      w.write(c, ns, store.serialize_cdr(msg, name))
+  db = next(path.glob("*.db3"))
+  with sqlite3.connect(db) as con:
+    con.execute("DELETE FROM message_definitions")  # as Humble's bags: no definitions stored
+  back = read_log(path, arm, DT)
+  np.testing.assert_array_equal(back.position, log.position)
+  np.testing.assert_array_equal(back.reference, log.reference)
+  assert back.effort is None
+  back = read_log(db, arm, DT)  # the .db3 itself names its recording
+  np.testing.assert_array_equal(back.position, log.position)
+
+
+def test_a_bad_bag_is_one_line(arm, tmp_path):
+  from rosbags.rosbag2 import Writer
+  from rosbags.typesys import Stores, get_typestore
+
+  from pidtune.identify.bags import write_bag
+
+  store = get_typestore(Stores.ROS2_HUMBLE)
+  with Writer(tmp_path / "js", version=9) as w:  # joint states only: no reference
+    c = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+    w.write(c, 1, store.serialize_cdr(store.types["sensor_msgs/msg/JointState"](
+        header=store.types["std_msgs/msg/Header"](stamp=store.types["builtin_interfaces/msg/Time"](sec=1, nanosec=0),
+                                                  frame_id=""), name=["shoulder"], position=np.zeros(1),
+        velocity=np.zeros(1), effort=np.zeros(1)), "sensor_msgs/msg/JointState"))
+  garbled = write_bag(tmp_path / "g", _log(arm), arm.robot, "sqlite3")
+  db = next(garbled.glob("*.db3"))
+  db.write_bytes(db.read_bytes()[:3000])  # truncated
+  (tmp_path / "empty").mkdir()
+  for path, needle in ((tmp_path / "js", "has no control_msgs/msg/JointTrajectoryControllerState topic"),
+                       (garbled, "cannot be read as a ROS 2 bag"), (tmp_path / "empty", "no metadata.yaml")):
+    with pytest.raises(InputError) as e:
+      read_log(path, arm, DT)
+    assert needle in str(e.value) and "\n" not in str(e.value), str(e.value)
