@@ -185,7 +185,7 @@ def write_bag(path: str | Path, log: Log, robot, storage: str = "sqlite3") -> Pa
   point = lambda p=empty, v=empty, e=empty: Point(positions=p, velocities=v, accelerations=empty, effort=e,
                                                   time_from_start=zero)
   md = MDPoint(transforms=[], velocities=[], accelerations=[], time_from_start=zero)
-  opt = lambda a, k: empty if a is None else np.asarray(a[k], float)
+  opt = lambda a, k: empty if a is None else np.ascontiguousarray(a[k], float)  # CDR needs contiguous
   plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
   with Writer(path, version=9, storage_plugin=plugin) as w:
     cs = w.add_connection("/joint_trajectory_controller/controller_state", CONTROLLER_STATE, typestore=store)
@@ -193,7 +193,7 @@ def write_bag(path: str | Path, log: Log, robot, storage: str = "sqlite3") -> Pa
     for k, tk in enumerate(log.time):
       ns = int(round(float(tk) * 1e9)) + 1_000_000_000  # stamps from 1 s (0 reads as "no stamp")
       hdr = Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="")
-      q, r = np.asarray(log.position[k], float), np.asarray(log.reference[k], float)
+      q, r = np.ascontiguousarray(log.position[k], float), np.ascontiguousarray(log.reference[k], float)
       msg = CS(header=hdr, joint_names=names, reference=point(r, opt(log.reference_velocity, k)),
                feedback=point(q, opt(log.velocity, k)), error=point(r - q), output=point(e=opt(log.effort, k)),
                multi_dof_joint_names=[], multi_dof_reference=md, multi_dof_feedback=md, multi_dof_error=md,

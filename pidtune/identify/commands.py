@@ -122,6 +122,7 @@ def calibrate(args) -> int:
   report = _report(robot, fit, logs[0], held)
   write_json(out / "calibration.json", report)
   write_atomic(out / "calibration.md", _markdown(report))
+  _figure(out / "calibration.png", logs[0], fit)
   for w in fit.warnings():
     print(f"pidtune: warning: {w}")
   print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
@@ -142,7 +143,8 @@ def calibrated_drives(robot, arm, fit) -> str:
   stamp = datetime.date.today().isoformat()
   lines = [f"# Calibrated by pidtune calibrate on {stamp} from the log {fit.source!r}; the robot's drives file",
            f"# was {str(src)!r}. A fitted number carries its 95 % interval (Gauss-Newton, residuals' autocorrelation",
-           "# counted); one the log did not excite says so and keeps the fit's guess. Everything else as the source file.",
+           "# counted, widened to the values a slice over the box cannot tell from the fit); one the log did not",
+           "# excite says so and keeps the fit's guess. Everything else as the source file.",
            "", "[plant]",
            f"# round-trip delay {fit.delay} periods, fitted (nominal {fit.nominal_delay}); a host log sees only the sum,",
            "# split as the source file splits it",
@@ -206,7 +208,41 @@ def _report(robot, fit, log, held) -> dict:
           "rms_nominal": dict(zip(log.joints, fit.rms_nominal.tolist())),
           "rms_calibrated": dict(zip(log.joints, fit.rms_fit.tolist())),
           "floor": dict(zip(log.joints, fit.floor.tolist())),
+          "cost": fit.cost, "cost_roughness": fit.roughness,
           "held_out": held, "warnings": fit.warnings(), "history": fit.history}
+
+
+def _figure(path: Path, log, fit) -> None:
+  """Per joint: the logged reading against the replay on the nominal and the calibrated plant,
+  and the residuals of both, with the encoder's floor."""
+  import matplotlib
+
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  J = len(log.joints)
+  fig, ax = plt.subplots(2, J, figsize=(6 * J, 6), sharex=True, squeeze=False)
+  for c, j in enumerate(log.joints):
+    ax[0, c].plot(log.time, log.position[:, c], "k", lw=1, label="log")
+    ax[0, c].plot(log.time, fit.q_nominal[:, c], lw=0.8, label="nominal plant")
+    ax[0, c].plot(log.time, fit.q_fit[:, c], lw=0.8, label="calibrated plant")
+    ax[0, c].set_title(f"{j}: reading (rad or m)")
+    ax[1, c].plot(log.time, fit.q_nominal[:, c] - log.position[:, c], lw=0.6,
+                  label=f"nominal, RMS {fit.rms_nominal[c]:.2e}")
+    ax[1, c].plot(log.time, fit.q_fit[:, c] - log.position[:, c], lw=0.6,
+                  label=f"calibrated, RMS {fit.rms_fit[c]:.2e}")
+    for s in (-1, 1):
+      ax[1, c].axhline(s * fit.floor[c], color="k", ls=":", lw=0.8)
+    ax[1, c].set_title(f"{j}: replay - log (dotted: the encoder's floor)")
+    ax[1, c].set_xlabel("time (s)")
+    ax[0, c].legend(fontsize=8)
+    ax[1, c].legend(fontsize=8)
+  fig.tight_layout()
+  from pidtune.files import atomic_paths
+
+  with atomic_paths(path) as (tmp,):
+    fig.savefig(tmp, format="png", dpi=90)
+  plt.close(fig)
 
 
 def _markdown(r: dict) -> str:
@@ -223,6 +259,9 @@ def _markdown(r: dict) -> str:
   for j in r["rms_nominal"]:
     lines.append(f"| {j} | {r['noise_std'][j]:.3g} | {r['rms_nominal'][j]:.3g} | {r['rms_calibrated'][j]:.3g} | "
                  f"{r['floor'][j]:.3g} |")
+  lines += ["", f"Cost {r['cost']:.6g}; its roughness (spread over parameters nudged by 1e-4) "
+            f"{r['cost_roughness']:.3g}: an interval holds every value whose slice cost is within "
+            "twice that (or the chi-square band) of the fit's.", "", "![measured vs simulated](calibration.png)"]
   if r["held_out"]:
     h = r["held_out"]
     lines += ["", f"Held-out log `{h['log']}`: RMS nominal {h['rms_nominal']}, calibrated {h['rms_calibrated']}."]

@@ -57,7 +57,9 @@ EXCITED_FACTOR = 1.5
 #: Points per parameter of the slices over the box after each Levenberg-Marquardt round, and the
 #: most rounds (a slice that beats the fit starts the next round from it).
 SLICE_POINTS = 5
-ROUNDS = 3
+ROUNDS = 2
+#: Relative nudge of the parameters (in log space) that measures the cost's roughness.
+NUDGE = 1e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,6 +184,8 @@ class Replay:
                        armature_scale=am, stiffness=st, torque_bandwidth=bw)
 
   def __call__(self, values, delays) -> np.ndarray:
+    import jax
+
     values, delays = np.atleast_2d(values), np.asarray(delays, int).reshape(-1)
     B = values.shape[0]
     # every call at one batch size (the stencil's, padded by repetition): one compile per fit
@@ -189,8 +193,12 @@ class Replay:
     rows = np.minimum(np.arange(n), B - 1)
     self.rollouts += n
     params = self.plants(values[rows], delays[rows])
+    # one noise key for every row (common random numbers): the other joints' encoder noise, which
+    # the log does not hold, is the same draw for every candidate, so a candidate's cost does not
+    # depend on its row (measured: one candidate 1.09e5 in one row, 1.23e5 in another)
+    keys = jax.random.wrap_key_data(np.repeat(np.asarray(jax.random.key_data(jax.random.key(0)))[None], n, 0))
     res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
-                           traces=True, params=params, key=0, offset=self.offsets(params.sensor_delay))
+                           traces=True, params=params, key=keys, offset=self.offsets(params.sensor_delay))
     return np.asarray(res.traces.q_read)[:B, :, self.cols]
 
   def offsets(self, sensor_delay) -> np.ndarray:
@@ -227,6 +235,10 @@ class Fit:
   rollouts: int
   history: list = dataclasses.field(default_factory=list)
   source: str = ""
+  cost: float = float("nan")  # the fit's sum of squared scaled residuals
+  q_nominal: np.ndarray | None = None  # [T, J] the replay's readings on the nominal plant
+  q_fit: np.ndarray | None = None  # [T, J] and on the calibrated one
+  roughness: float = float("nan")  # the cost's spread over nudged copies of the fit (NUDGE)
 
   def warnings(self) -> list[str]:
     return [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
@@ -324,12 +336,18 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   cov = s2 * np.linalg.pinv(Jac @ Jac.T)
   sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
   low, high = np.maximum(x - 1.96 * sd, lo), np.minimum(x + 1.96 * sd, hi)
+  # The cost's roughness: the closed loop (friction's stick-slip, the encoders' counts) makes the
+  # cost jump by percents for a parameter change of 1e-4 (measured on the recovery study's
+  # hidden plant: 8 %), far beyond what s^2 says; its spread over nudged copies of the fit.
+  nudges = x + NUDGE * np.random.default_rng(0).standard_normal((width, P))
+  nudged = (residuals(nudges, np.full(width, delay))[0] ** 2).sum(1)
+  roughness = float(np.std(nudged))
   # widened to every slice point whose cost is within the 95 % chi-square(1) band of the fit's
-  # (3.84 s^2), or below it: the log cannot tell those values from the fit
+  # (3.84 s^2) or within twice the roughness, or below it: the log cannot tell those values from the fit
   cost_fit = float(r0 @ r0)
   for p in range(P):
     c = slice_costs[p * SLICE_POINTS:(p + 1) * SLICE_POINTS]
-    near = S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p][c <= cost_fit + 3.84 * s2]
+    near = S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p][c <= cost_fit + max(3.84 * s2, 2 * roughness)]
     if near.size:
       low[p], high[p] = min(low[p], near.min()), max(high[p], near.max())
   on_bound = (x <= lo + 1e-3) | (x >= hi - 1e-3)
@@ -338,7 +356,8 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(low), high=np.exp(high), excited=excited,
              delay=delay, sensor_delay=sens, actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise,
              rms_nominal=_rms(q_nominal, log), rms_fit=_rms(q_fit, log), floor=scale,
-             wall_s=time.perf_counter() - t0, rollouts=rep.rollouts, history=history, source=log.source)
+             wall_s=time.perf_counter() - t0, rollouts=rep.rollouts, history=history, source=log.source,
+             cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit)
 
 
 def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:

@@ -1,5 +1,6 @@
-"""`pidtune calibrate` end to end on a log from a hidden plant: the files it writes load, and the
-parameter the log excites most (Coulomb friction, moved 1.6x on J1) comes back towards the truth."""
+"""`pidtune calibrate` end to end on a log from a hidden plant, read from a ROS 2 bag: the files it
+writes load, and the parameter the log excites most (Coulomb friction, moved 1.6x on J1) comes back
+towards the truth; the same log as CSV is the held-out one."""
 
 import dataclasses
 import json
@@ -9,6 +10,7 @@ import numpy as np
 from pidtune import settings as S
 from pidtune.cli import main
 from pidtune.identify import excite as X
+from pidtune.identify.bags import write_bag
 from pidtune.identify.fit import simulate_log
 from pidtune.identify.logs import write_log
 from pidtune.robots.apple_arm import load_arm
@@ -20,15 +22,17 @@ def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(tmp_pa
 
   sim = S.SimSettings(plant="realistic")
   arm = load_arm(sim_dt=sim.sim_dt)
-  traj = X.excitation(arm, ("J1", "J2"), sim.ctrl_dt).head(3000)  # 6 s: the small amplitudes
+  traj = X.excitation(arm, ("J1", "J2"), sim.ctrl_dt).head(2500)  # 5 s: the small amplitudes
   nom = Simulator(sim, arm).nominal_params()
   fs = nom.friction_scale.copy()
   fs[arm.index("J1")] = 1.6
   hidden = dataclasses.replace(nom, friction_scale=fs, payload=np.zeros(()))
   gains = arm.default_gains[[arm.index("J1"), arm.index("J2")]]
-  log = write_log(tmp_path / "log.csv", simulate_log(arm, sim, traj, ("J1", "J2"), gains, hidden, key=3))
+  log = simulate_log(arm, sim, traj, ("J1", "J2"), gains, hidden, key=3)
+  bag = write_bag(tmp_path / "bag", log, arm.robot, "mcap")
+  csv = write_log(tmp_path / "log.csv", log)
   out = tmp_path / "cal"
-  assert main(["calibrate", "--log", str(log), "--out", str(out), "--iterations", "2"]) == 0
+  assert main(["calibrate", "--log", str(bag), "--held-out", str(csv), "--out", str(out), "--iterations", "2"]) == 0
   report = json.loads((out / "calibration.json").read_text())
   fr = next(p for p in report["parameters"] if p["name"] == "J1.friction")
   # truth 0.64 Nm, nominal 0.4: at least half the way there after two iterations
@@ -37,5 +41,7 @@ def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(tmp_pa
   dr = robot.load_drives()
   assert dr.friction[robot.names.index("J1")] == float(f"{fr['value']:.5g}")
   assert report["rms_calibrated"]["J1"] < report["rms_nominal"]["J1"]
+  assert report["held_out"]["rms_calibrated"][0] < report["held_out"]["rms_nominal"][0]
+  assert (out / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
   assert "calibrated in" in capsys.readouterr().out
-  assert main(["calibrate", "--log", str(log), "--out", str(out)]) == 2  # an output is never overwritten
+  assert main(["calibrate", "--log", str(csv), "--out", str(out)]) == 2  # an output is never overwritten

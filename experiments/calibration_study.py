@@ -1,0 +1,189 @@
+"""Does `pidtune calibrate` find the plant that made a log? (README, "Calibrate"): hidden plants of
+the thesis arm drawn at random, each one's log of the excitation motion (J1 and J2, encoder noise,
+the baseline gains) simulated and calibrated; per parameter the relative error, how often its
+interval holds the truth and how often the delay is exact; the fit's wall time; on a held-out log
+(the thesis motion on the same hidden plant, another noise key) the RMS error of the nominal and
+the calibrated plant against the encoder's noise floor.
+
+    python experiments/calibration_study.py                  # 20 plants (about an hour on 2 cores)
+    python experiments/calibration_study.py --plants 3 --seconds 10   # a quick look
+
+Hidden plants, per joint, log-uniform: Coulomb friction and viscous damping x [0.5, 2] of the
+nominal (inside calibrate's x [0.25, 4] box), armature x [0.7, 1.4], spring stiffness 30 to 1000
+Nm/rad and torque bandwidth 5 to 60 Hz (the issue's sensitivity ranges: the X-Series' forum range,
+a decade around the assumed 30 Hz); the round-trip delay 0 to 3 periods, split as the drives file
+splits it. One row per plant streams to `recovery.jsonl` in --out-dir (a killed study resumes at
+the next plant); the summary is `recovery.json` and `recovery.md` there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+RANGES = {"friction": ("x", 0.5, 2.0), "damping": ("x", 0.5, 2.0), "armature": ("x", 0.7, 1.4),
+          "stiffness": ("abs", 30.0, 1000.0), "torque_bandwidth": ("abs", 5.0, 60.0)}
+JOINTS = ("J1", "J2")
+
+
+def hidden_plant(rng, arm, nominal, pars, drives):
+  """`(PlantParams, truth {name: value}, delay)`: one random plant (module docstring)."""
+  from pidtune.identify.fit import split_delay
+
+  fr, dm, am = nominal.friction_scale.copy(), nominal.damping_scale.copy(), nominal.armature_scale.copy()
+  st, bw = nominal.stiffness.copy(), nominal.torque_bandwidth.copy()
+  truth = {}
+  for p in pars:
+    how, lo, hi = RANGES[p.kind]
+    v = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    value = v * p.nominal if how == "x" else v
+    i = arm.index(p.joint)
+    if p.kind == "friction":
+      fr[i] = value / arm.friction[i]
+    elif p.kind == "damping":
+      dof = int(arm.dof_adr[i])
+      dm[dof] = value / arm.model.dof_damping[dof]
+    elif p.kind == "armature":
+      am[i] = value / arm.model.dof_armature[int(arm.dof_adr[i])]
+    elif p.kind == "stiffness":
+      st[i] = value
+    else:
+      bw[i] = value
+    truth[p.name] = value
+  delay = int(rng.integers(0, 4))
+  sens, act = split_delay(delay, drives)
+  plant = dataclasses.replace(nominal, friction_scale=fr, damping_scale=dm, armature_scale=am, stiffness=st,
+                              torque_bandwidth=bw, sensor_delay=np.array(sens, np.int32),
+                              actuator_delay=np.array(act, np.int32), payload=np.zeros(()))
+  return plant, truth, delay
+
+
+def one_plant(seed: int, seconds: float, iterations: int) -> dict:
+  from pidtune import settings as S
+  from pidtune.identify import excite as X
+  from pidtune.identify.fit import calibrate, parameters, score, simulate_log
+  from pidtune.robots.apple_arm import constants as AA, load_arm
+  from pidtune.sim.rollout import Simulator
+  from pidtune.sim.trajectory import plan
+
+  sim = S.SimSettings(plant="realistic")
+  arm = load_arm(sim_dt=sim.sim_dt)
+  simulator = Simulator(sim, arm)
+  drives = simulator.drives
+  pars = parameters(arm, arm.robot.load_drives(), JOINTS)
+  plant, truth, delay = hidden_plant(np.random.default_rng(seed), arm, simulator.nominal_params(), pars, drives)
+  traj = X.excitation(arm, JOINTS, sim.ctrl_dt)
+  traj = traj.head(min(traj.q_cmd.shape[1], int(round(seconds / sim.ctrl_dt)) + 1))
+  gains = arm.default_gains[[arm.index(j) for j in JOINTS]]
+  log = simulate_log(arm, sim, traj, JOINTS, gains, plant, key=2 * seed + 1, source=f"hidden plant {seed}")
+  fit = calibrate(arm, sim, log, gains, max_iter=iterations)
+  held = simulate_log(arm, sim, plan(arm, AA.THESIS_APPLE), JOINTS, gains, plant, key=2 * seed + 2)
+  t0 = time.perf_counter()
+  rms_nom, rms_fit = score(arm, sim, held, gains, fit)
+  rows = []
+  for p, v, lo, hi, ok in zip(fit.pars, fit.values, fit.low, fit.high, fit.excited):
+    t = truth[p.name]
+    rows.append({"name": p.name, "kind": p.kind, "truth": t, "nominal": p.nominal, "fit": float(v), "low": float(lo),
+                 "high": float(hi), "excited": bool(ok), "rel_error": float(abs(v - t) / t),
+                 "nominal_rel_error": float(abs(p.nominal - t) / t), "covered": bool(lo <= t <= hi)})
+  return {"seed": seed, "seconds": float(log.duration), "delay_true": delay, "delay_fit": fit.delay,
+          "wall_s": fit.wall_s, "rollouts": fit.rollouts, "parameters": rows,
+          "floor": fit.floor.tolist(), "rms_fit_log": fit.rms_fit.tolist(), "rms_nominal_log": fit.rms_nominal.tolist(),
+          "held_out_rms_nominal": rms_nom.tolist(), "held_out_rms_fit": rms_fit.tolist(),
+          "held_out_score_s": time.perf_counter() - t0}
+
+
+def summarise(rows: list[dict]) -> dict:
+  kinds = sorted({p["name"] for r in rows for p in r["parameters"]}, key=lambda n: (n.split(".")[1], n))
+  per = {}
+  for n in kinds:
+    ps = [p for r in rows for p in r["parameters"] if p["name"] == n]
+    e = np.array([p["rel_error"] for p in ps])
+    per[n] = {"median_rel_error": float(np.median(e)), "worst_rel_error": float(e.max()),
+              "nominal_median_rel_error": float(np.median([p["nominal_rel_error"] for p in ps])),
+              "covered": float(np.mean([p["covered"] for p in ps])),
+              "flagged_not_excited": float(np.mean([not p["excited"] for p in ps]))}
+  floor = np.array([r["floor"] for r in rows])
+  held_fit, held_nom = np.array([r["held_out_rms_fit"] for r in rows]), np.array([r["held_out_rms_nominal"] for r in rows])
+  return {"plants": len(rows), "parameters": per,
+          "delay_exact": float(np.mean([r["delay_true"] == r["delay_fit"] for r in rows])),
+          "wall_s_median": float(np.median([r["wall_s"] for r in rows])),
+          "wall_s_worst": float(np.max([r["wall_s"] for r in rows])),
+          "held_out_fit_over_floor_median": np.median(held_fit / floor, 0).tolist(),
+          "held_out_fit_over_floor_worst": np.max(held_fit / floor, 0).tolist(),
+          "held_out_nominal_over_floor_median": np.median(held_nom / floor, 0).tolist()}
+
+
+def markdown(s: dict, cmd: str) -> str:
+  lines = [f"Recovery over {s['plants']} hidden plants (`{cmd}`): delay exact in {100 * s['delay_exact']:.0f} %, "
+           f"fit wall median {s['wall_s_median']:.0f} s (worst {s['wall_s_worst']:.0f} s) on this machine.", "",
+           "| parameter | median rel. error (nominal's) | worst | interval holds truth | flagged not excited |",
+           "|---|---|---|---|---|"]
+  for n, p in s["parameters"].items():
+    lines.append(f"| {n} | {100 * p['median_rel_error']:.1f} % ({100 * p['nominal_median_rel_error']:.0f} %) | "
+                 f"{100 * p['worst_rel_error']:.0f} % | {100 * p['covered']:.0f} % | {100 * p['flagged_not_excited']:.0f} % |")
+  f, w, nm = s["held_out_fit_over_floor_median"], s["held_out_fit_over_floor_worst"], s["held_out_nominal_over_floor_median"]
+  lines += ["", f"Held-out log (thesis motion), RMS / encoder floor, median (worst): calibrated J1 {f[0]:.2f} "
+            f"({w[0]:.2f}), J2 {f[1]:.2f} ({w[1]:.2f}); nominal J1 {nm[0]:.2f}, J2 {nm[1]:.2f}."]
+  return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+  from pidtune import cliargs, xla
+
+  p = cliargs.Parser(prog="calibration_study.py", description=__doc__,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+  p.add_argument("--plants", type=int, default=20)
+  p.add_argument("--seconds", type=float, default=30.0, help="of the excitation motion per log (default 30)")
+  p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations per round")
+  p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
+  args = p.parse_args(argv)
+  if args.plants < 1 or args.iterations < 1:
+    cliargs.fail("--plants and --iterations must be >= 1")
+  if not 2.0 <= args.seconds:
+    cliargs.fail(f"--seconds must be at least 2 (calibrate's shortest log), got {args.seconds:g}")
+  args.out_dir.mkdir(parents=True, exist_ok=True)
+  xla.configure()
+  from pidtune.cache import enable_compilation_cache
+  from pidtune.files import write_atomic
+
+  enable_compilation_cache()
+  stream = args.out_dir / "recovery.jsonl"
+  done = {}
+  if stream.is_file():  # resume: complete lines only (a killed write leaves a partial last line)
+    for line in stream.read_text().splitlines():
+      try:
+        r = json.loads(line)
+      except json.JSONDecodeError:
+        continue
+      if r.get("seconds_asked") == args.seconds and r.get("iterations") == args.iterations:
+        done[r["seed"]] = r
+    write_atomic(stream, "".join(json.dumps(r) + "\n" for r in done.values()))
+  for seed in range(args.plants):
+    if seed in done:
+      continue
+    r = one_plant(seed, args.seconds, args.iterations) | {"seconds_asked": args.seconds, "iterations": args.iterations}
+    with stream.open("a") as f:
+      f.write(json.dumps(r) + "\n")
+    done[seed] = r
+    print(f"plant {seed}: delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s, held-out RMS "
+          f"{np.round(r['held_out_rms_fit'], 6).tolist()} (nominal {np.round(r['held_out_rms_nominal'], 6).tolist()})",
+          flush=True)
+  rows = [done[s] for s in range(args.plants)]
+  s = summarise(rows)
+  cmd = "python experiments/calibration_study.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+  write_atomic(args.out_dir / "recovery.json", json.dumps({"summary": s, "plants": rows, "command": cmd}, indent=2))
+  md = markdown(s, cmd)
+  write_atomic(args.out_dir / "recovery.md", md)
+  print(md)
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main())
