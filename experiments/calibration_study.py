@@ -7,6 +7,7 @@ the calibrated plant against the encoder's noise floor.
 
     python experiments/calibration_study.py                  # 20 plants (about an hour on 2 cores)
     python experiments/calibration_study.py --plants 3 --seconds 10   # a quick look
+    python experiments/calibration_study.py --sysid          # and mujoco.sysid on the same logs
 
 Hidden plants, per joint, log-uniform: Coulomb friction and viscous damping x [0.5, 2] of the
 nominal (inside calibrate's x [0.25, 4] box), armature x [0.7, 1.4], spring stiffness 30 to 1000
@@ -64,39 +65,61 @@ def hidden_plant(rng, arm, nominal, pars, drives):
   return plant, truth, delay
 
 
-def one_plant(seed: int, seconds: float, iterations: int) -> dict:
+def case(seed: int, seconds: float):
+  """`(arm, sim, log, gains, plant, truth, delay)`: hidden plant `seed` and its log (deterministic)."""
   from pidtune import settings as S
   from pidtune.identify import excite as X
-  from pidtune.identify.fit import calibrate, parameters, score, simulate_log
-  from pidtune.robots.apple_arm import constants as AA, load_arm
+  from pidtune.identify.fit import parameters, simulate_log
+  from pidtune.robots.apple_arm import load_arm
   from pidtune.sim.rollout import Simulator
-  from pidtune.sim.trajectory import plan
 
   sim = S.SimSettings(plant="realistic")
   arm = load_arm(sim_dt=sim.sim_dt)
   simulator = Simulator(sim, arm)
-  drives = simulator.drives
   pars = parameters(arm, arm.robot.load_drives(), JOINTS)
-  plant, truth, delay = hidden_plant(np.random.default_rng(seed), arm, simulator.nominal_params(), pars, drives)
+  plant, truth, delay = hidden_plant(np.random.default_rng(seed), arm, simulator.nominal_params(), pars,
+                                     simulator.drives)
   traj = X.excitation(arm, JOINTS, sim.ctrl_dt)
   traj = traj.head(min(traj.q_cmd.shape[1], int(round(seconds / sim.ctrl_dt)) + 1))
   gains = arm.default_gains[[arm.index(j) for j in JOINTS]]
   log = simulate_log(arm, sim, traj, JOINTS, gains, plant, key=2 * seed + 1, source=f"hidden plant {seed}")
+  return arm, sim, log, gains, plant, truth, delay
+
+
+def _errors(pars, values, truth) -> list[dict]:
+  return [{"name": p.name, "kind": p.kind, "truth": truth[p.name], "nominal": p.nominal, "fit": float(v),
+           "rel_error": float(abs(v - truth[p.name]) / truth[p.name]),
+           "nominal_rel_error": float(abs(p.nominal - truth[p.name]) / truth[p.name])} for p, v in zip(pars, values)]
+
+
+def one_plant(seed: int, seconds: float, iterations: int) -> dict:
+  from pidtune.identify.fit import calibrate, score, simulate_log
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.sim.trajectory import plan
+
+  arm, sim, log, gains, plant, truth, delay = case(seed, seconds)
   fit = calibrate(arm, sim, log, gains, max_iter=iterations)
   held = simulate_log(arm, sim, plan(arm, AA.THESIS_APPLE), JOINTS, gains, plant, key=2 * seed + 2)
-  t0 = time.perf_counter()
   rms_nom, rms_fit = score(arm, sim, held, gains, fit)
-  rows = []
-  for p, v, lo, hi, ok in zip(fit.pars, fit.values, fit.low, fit.high, fit.excited):
-    t = truth[p.name]
-    rows.append({"name": p.name, "kind": p.kind, "truth": t, "nominal": p.nominal, "fit": float(v), "low": float(lo),
-                 "high": float(hi), "excited": bool(ok), "rel_error": float(abs(v - t) / t),
-                 "nominal_rel_error": float(abs(p.nominal - t) / t), "covered": bool(lo <= t <= hi)})
+  rows = _errors(fit.pars, fit.values, truth)
+  for r, lo, hi, ok in zip(rows, fit.low, fit.high, fit.excited):
+    r.update(low=float(lo), high=float(hi), excited=bool(ok), covered=bool(lo <= r["truth"] <= hi))
   return {"seed": seed, "seconds": float(log.duration), "delay_true": delay, "delay_fit": fit.delay,
-          "wall_s": fit.wall_s, "rollouts": fit.rollouts, "parameters": rows,
-          "floor": fit.floor.tolist(), "rms_fit_log": fit.rms_fit.tolist(), "rms_nominal_log": fit.rms_nominal.tolist(),
-          "held_out_rms_nominal": rms_nom.tolist(), "held_out_rms_fit": rms_fit.tolist(),
-          "held_out_score_s": time.perf_counter() - t0}
+          "wall_s": fit.wall_s, "rollouts": fit.rollouts, "parameters": rows, "cost": fit.cost,
+          "roughness": fit.roughness, "floor": fit.floor.tolist(), "rms_fit_log": fit.rms_fit.tolist(),
+          "rms_nominal_log": fit.rms_nominal.tolist(), "held_out_rms_nominal": rms_nom.tolist(),
+          "held_out_rms_fit": rms_fit.tolist()}
+
+
+def sysid_plant(seed: int, seconds: float, iterations: int) -> dict:
+  from pidtune.identify.fit import parameters
+  from pidtune.identify.sysid import calibrate_sysid
+
+  arm, sim, log, gains, plant, truth, delay = case(seed, seconds)
+  r = calibrate_sysid(arm, sim, log, gains, max_iter=iterations)
+  pars = parameters(arm, arm.robot.load_drives(), JOINTS)
+  return {"seed": seed, "delay_true": delay, "delay_fit": r["delay"], "wall_s": r["wall_s"], "rollouts": r["rollouts"],
+          "cost": r["cost"], "parameters": _errors(pars, r["values"], truth)}
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -120,6 +143,16 @@ def summarise(rows: list[dict]) -> dict:
           "held_out_nominal_over_floor_median": np.median(held_nom / floor, 0).tolist()}
 
 
+def summarise_sysid(rows: list[dict], ours: list[dict]) -> dict:
+  names = [p["name"] for p in rows[0]["parameters"]]
+  med = lambda rs, n: float(np.median([p["rel_error"] for r in rs for p in r["parameters"] if p["name"] == n]))
+  return {"plants": len(rows), "delay_exact": float(np.mean([r["delay_true"] == r["delay_fit"] for r in rows])),
+          "wall_s_median": float(np.median([r["wall_s"] for r in rows])),
+          "median_rel_error": {n: med(rows, n) for n in names},
+          "pidtune_median_rel_error_same_plants": {n: med(ours, n) for n in names},
+          "cost_ratio_sysid_over_pidtune_median": float(np.median([a["cost"] / b["cost"] for a, b in zip(rows, ours)]))}
+
+
 def markdown(s: dict, cmd: str) -> str:
   lines = [f"Recovery over {s['plants']} hidden plants (`{cmd}`): delay exact in {100 * s['delay_exact']:.0f} %, "
            f"fit wall median {s['wall_s_median']:.0f} s (worst {s['wall_s_worst']:.0f} s) on this machine.", "",
@@ -131,6 +164,14 @@ def markdown(s: dict, cmd: str) -> str:
   f, w, nm = s["held_out_fit_over_floor_median"], s["held_out_fit_over_floor_worst"], s["held_out_nominal_over_floor_median"]
   lines += ["", f"Held-out log (thesis motion), RMS / encoder floor, median (worst): calibrated J1 {f[0]:.2f} "
             f"({w[0]:.2f}), J2 {f[1]:.2f} ({w[1]:.2f}); nominal J1 {nm[0]:.2f}, J2 {nm[1]:.2f}."]
+  if "sysid" in s:
+    y = s["sysid"]
+    lines += ["", f"`mujoco.sysid.optimize` (backend `mujoco`) on the same residual, {y['plants']} plants: wall median "
+              f"{y['wall_s_median']:.0f} s, delay exact {100 * y['delay_exact']:.0f} % (fixed at the nominal scan), "
+              f"final cost / pidtune's median {y['cost_ratio_sysid_over_pidtune_median']:.2f}.", "",
+              "| parameter | mujoco.sysid median rel. error | pidtune's |", "|---|---|---|"]
+    for n, e in y["median_rel_error"].items():
+      lines.append(f"| {n} | {100 * e:.1f} % | {100 * y['pidtune_median_rel_error_same_plants'][n]:.1f} % |")
   return "\n".join(lines) + "\n"
 
 
@@ -143,6 +184,7 @@ def main(argv=None) -> int:
   p.add_argument("--seconds", type=float, default=30.0, help="of the excitation motion per log (default 30)")
   p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations per round")
   p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
+  p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
   args = p.parse_args(argv)
   if args.plants < 1 or args.iterations < 1:
     cliargs.fail("--plants and --iterations must be >= 1")
@@ -154,29 +196,41 @@ def main(argv=None) -> int:
   from pidtune.files import write_atomic
 
   enable_compilation_cache()
-  stream = args.out_dir / "recovery.jsonl"
-  done = {}
-  if stream.is_file():  # resume: complete lines only (a killed write leaves a partial last line)
-    for line in stream.read_text().splitlines():
-      try:
-        r = json.loads(line)
-      except json.JSONDecodeError:
-        continue
-      if r.get("seconds_asked") == args.seconds and r.get("iterations") == args.iterations:
-        done[r["seed"]] = r
-    write_atomic(stream, "".join(json.dumps(r) + "\n" for r in done.values()))
+  if args.sysid:
+    import importlib.util
+
+    if importlib.util.find_spec("colorama") is None or importlib.util.find_spec("absl") is None:
+      cliargs.fail("--sysid needs mujoco's sysid extra: pip install 'pidtune[sysid]'")
+
+  def resume(stream):
+    done = {}
+    if stream.is_file():  # complete lines only (a killed write leaves a partial last line)
+      for line in stream.read_text().splitlines():
+        try:
+          r = json.loads(line)
+        except json.JSONDecodeError:
+          continue
+        if r.get("seconds_asked") == args.seconds and r.get("iterations") == args.iterations:
+          done[r["seed"]] = r
+      write_atomic(stream, "".join(json.dumps(r) + "\n" for r in done.values()))
+    return done
+
+  tag = {"seconds_asked": args.seconds, "iterations": args.iterations}
+  streams = {"pidtune": args.out_dir / "recovery.jsonl", "sysid": args.out_dir / "sysid.jsonl"}
+  done = {k: resume(p) for k, p in streams.items() if k == "pidtune" or args.sysid}
   for seed in range(args.plants):
-    if seed in done:
-      continue
-    r = one_plant(seed, args.seconds, args.iterations) | {"seconds_asked": args.seconds, "iterations": args.iterations}
-    with stream.open("a") as f:
-      f.write(json.dumps(r) + "\n")
-    done[seed] = r
-    print(f"plant {seed}: delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s, held-out RMS "
-          f"{np.round(r['held_out_rms_fit'], 6).tolist()} (nominal {np.round(r['held_out_rms_nominal'], 6).tolist()})",
-          flush=True)
-  rows = [done[s] for s in range(args.plants)]
+    for k, fn in (("pidtune", one_plant), ("sysid", sysid_plant)):
+      if k not in done or seed in done[k]:
+        continue
+      r = fn(seed, args.seconds, args.iterations) | tag
+      with streams[k].open("a") as f:
+        f.write(json.dumps(r) + "\n")
+      done[k][seed] = r
+      print(f"plant {seed} ({k}): delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s", flush=True)
+  rows = [done["pidtune"][s] for s in range(args.plants)]
   s = summarise(rows)
+  if args.sysid:
+    s["sysid"] = summarise_sysid([done["sysid"][i] for i in range(args.plants)], rows)
   cmd = "python experiments/calibration_study.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
   write_atomic(args.out_dir / "recovery.json", json.dumps({"summary": s, "plants": rows, "command": cmd}, indent=2))
   md = markdown(s, cmd)

@@ -6,6 +6,7 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 
 from pidtune import settings as S
 from pidtune.cli import main
@@ -17,7 +18,9 @@ from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.robot import load_robot
 
 
-def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def case():
+  """The realistic plant with J1's Coulomb friction 1.6x (truth 0.64 Nm, nominal 0.4) and its log."""
   from pidtune.sim.rollout import Simulator
 
   sim = S.SimSettings(plant="realistic")
@@ -28,7 +31,11 @@ def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(tmp_pa
   fs[arm.index("J1")] = 1.6
   hidden = dataclasses.replace(nom, friction_scale=fs, payload=np.zeros(()))
   gains = arm.default_gains[[arm.index("J1"), arm.index("J2")]]
-  log = simulate_log(arm, sim, traj, ("J1", "J2"), gains, hidden, key=3)
+  return sim, arm, gains, simulate_log(arm, sim, traj, ("J1", "J2"), gains, hidden, key=3)
+
+
+def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(case, tmp_path, capsys):
+  sim, arm, gains, log = case
   bag = write_bag(tmp_path / "bag", log, arm.robot, "mcap")
   csv = write_log(tmp_path / "log.csv", log)
   out = tmp_path / "cal"
@@ -45,3 +52,15 @@ def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(tmp_pa
   assert (out / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
   assert "calibrated in" in capsys.readouterr().out
   assert main(["calibrate", "--log", str(csv), "--out", str(out)]) == 2  # an output is never overwritten
+
+
+def test_mujoco_sysid_on_the_same_residual_finds_the_friction_too(case):
+  """`mujoco.sysid.optimize` handed calibrate's residual (`pidtune.identify.sysid`): two of its
+  iterations move J1's friction at least half-way to the truth as well."""
+  from pidtune.identify.sysid import calibrate_sysid
+
+  sim, arm, gains, log = case
+  r = calibrate_sysid(arm, sim, log, gains, max_iter=2)
+  names = [f"{j}.{k}" for j in ("J1", "J2") for k in ("friction", "damping", "armature", "stiffness", "torque_bandwidth")]
+  fr = r["values"][names.index("J1.friction")]
+  assert abs(fr - 0.64) < 0.5 * abs(0.4 - 0.64)
