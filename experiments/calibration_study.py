@@ -122,6 +122,51 @@ def sysid_plant(seed: int, seconds: float, iterations: int) -> dict:
           "cost": r["cost"], "parameters": _errors(pars, r["values"], truth)}
 
 
+def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int = 4, score_keys: int = 16) -> dict:
+  """The loop: the best of one Sobol design of `n_gains` gain sets at the thesis apple, chosen on
+  the nominal, the calibrated (`fit_row`) and the hidden true plant (each gain set's mean over
+  `keys` noise keys, the same keys everywhere), each winner then scored on the true plant over
+  `score_keys` fresh keys (paired); the regret of each against the winner chosen on the truth."""
+  import jax
+
+  from pidtune.identify import fit as F
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.sim.rollout import Simulator
+  from pidtune.sim.trajectory import plan
+  from pidtune.studies.sweep import sobol_design
+
+  arm, sim, log, gains, plant, truth, delay = case(seed, seconds)
+  simulator = Simulator(sim, arm)
+  nom = simulator.nominal_params()
+  pars = F.parameters(arm, arm.robot.load_drives(), JOINTS)
+  values = np.array([next(p["fit"] for p in fit_row["parameters"] if p["name"] == q.name) for q in pars])
+  rep = F.Replay(arm, sim, log, gains, pars)
+  cal = jax.tree.map(lambda a: np.asarray(a)[0], rep.plants(values[None], [fit_row["delay_fit"]]))
+  with_task = lambda p: dataclasses.replace(p, payload=np.asarray(nom.payload), q_noise_std=np.asarray(nom.q_noise_std))
+  plants = {"nominal": nom, "calibrated": with_task(cal), "truth": with_task(plant)}
+  traj = plan(arm, AA.THESIS_APPLE)
+  design = sobol_design(n_gains, JOINTS, seed=0, robot=arm.robot)
+
+  def mean_reward(g, p, n_keys, base):
+    k = jax.random.split(jax.random.key(base), n_keys)
+    G_ = np.repeat(g, n_keys, 0)
+    K = jax.random.wrap_key_data(np.tile(np.asarray(jax.random.key_data(k)), (g.shape[0], 1)))
+    r = simulator.rollout(G_, traj, joints=JOINTS, params=p, key=K).reward
+    return r.reshape(g.shape[0], n_keys)
+
+  winners = {n: design[int(np.argmax(mean_reward(design, p, keys, 100).mean(1)))] for n, p in plants.items()}
+  W = np.stack(list(winners.values()))
+  on_truth = mean_reward(W, plants["truth"], score_keys, 200)  # [3, score_keys], paired by key
+  best = on_truth[2]
+  out = {"seed": seed, "gains": {n: w.tolist() for n, w in winners.items()},
+         "truth_reward_mean": dict(zip(winners, on_truth.mean(1).tolist()))}
+  for i, n in enumerate(("nominal", "calibrated")):
+    d = (best - on_truth[i]) / abs(best.mean())
+    out[f"{n}_regret"] = float(d.mean())
+    out[f"{n}_regret_ci95"] = float(1.96 * d.std(ddof=1) / np.sqrt(score_keys))
+  return out
+
+
 def summarise(rows: list[dict]) -> dict:
   kinds = sorted({p["name"] for r in rows for p in r["parameters"]}, key=lambda n: (n.split(".")[1], n))
   per = {}
@@ -164,6 +209,12 @@ def markdown(s: dict, cmd: str) -> str:
   f, w, nm = s["held_out_fit_over_floor_median"], s["held_out_fit_over_floor_worst"], s["held_out_nominal_over_floor_median"]
   lines += ["", f"Held-out log (thesis motion), RMS / encoder floor, median (worst): calibrated J1 {f[0]:.2f} "
             f"({w[0]:.2f}), J2 {f[1]:.2f} ({w[1]:.2f}); nominal J1 {nm[0]:.2f}, J2 {nm[1]:.2f}."]
+  if "loop" in s:
+    o = s["loop"]
+    lines += ["", f"The loop ({o['n_gains']} Sobol gain sets at the thesis apple, chosen on each plant over 4 shared "
+              f"noise keys, scored on the true plant over 16): regret against choosing on the truth, median (worst): "
+              f"nominal {100 * o['nominal_regret_median']:.1f} % ({100 * o['nominal_regret_worst']:.1f} %), "
+              f"calibrated {100 * o['calibrated_regret_median']:.1f} % ({100 * o['calibrated_regret_worst']:.1f} %)."]
   if "sysid" in s:
     y = s["sysid"]
     lines += ["", f"`mujoco.sysid.optimize` (backend `mujoco`) on the same residual, {y['plants']} plants: wall median "
@@ -184,6 +235,8 @@ def main(argv=None) -> int:
   p.add_argument("--seconds", type=float, default=30.0, help="of the excitation motion per log (default 30)")
   p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations per round")
   p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
+  p.add_argument("--loop", type=int, default=0, metavar="N",
+                 help="also the loop: N Sobol gain sets chosen on the nominal, calibrated and true plants, scored on the truth")
   p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
   args = p.parse_args(argv)
   if args.plants < 1 or args.iterations < 1:
@@ -228,7 +281,23 @@ def main(argv=None) -> int:
       done[k][seed] = r
       print(f"plant {seed} ({k}): delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s", flush=True)
   rows = [done["pidtune"][s] for s in range(args.plants)]
+  if args.loop:
+    stream = args.out_dir / "loop.jsonl"
+    loops = resume(stream)
+    for seed in range(args.plants):
+      if seed not in loops or loops[seed].get("n_gains") != args.loop:
+        r = loop_plant(seed, args.seconds, rows[seed], args.loop) | tag | {"n_gains": args.loop}
+        with stream.open("a") as f:
+          f.write(json.dumps(r) + "\n")
+        loops[seed] = r
+        print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:.3f}, calibrated {r['calibrated_regret']:.3f}",
+              flush=True)
   s = summarise(rows)
+  if args.loop:
+    L = [loops[i] for i in range(args.plants)]
+    s["loop"] = {"n_gains": args.loop, **{f"{n}_regret_median": float(np.median([r[f"{n}_regret"] for r in L]))
+                                          for n in ("nominal", "calibrated")},
+                 **{f"{n}_regret_worst": float(np.max([r[f"{n}_regret"] for r in L])) for n in ("nominal", "calibrated")}}
   if args.sysid:
     s["sysid"] = summarise_sysid([done["sysid"][i] for i in range(args.plants)], rows)
   cmd = "python experiments/calibration_study.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))

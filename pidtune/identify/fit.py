@@ -316,16 +316,24 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
     S_x = np.repeat(x[None], P * SLICE_POINTS, 0)
     for p in range(P):
       S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p] = lo[p] + grid * (hi[p] - lo[p])
-    slice_costs = (residuals(np.concatenate([x[None], S_x]), np.full(1 + S_x.shape[0], delay))[0] ** 2).sum(1)
-    cost_x, slice_costs = float(slice_costs[0]), slice_costs[1:]
+    # and the fit at every other delay (the delay's own slice: LM only tries its neighbours)
+    others = np.array([d for d in range(MAX_DELAY + 1) if d != delay])
+    costs = (residuals(np.concatenate([x[None], S_x, np.repeat(x[None], others.size, 0)]),
+                       np.concatenate([[delay], np.full(S_x.shape[0], delay), others]))[0] ** 2).sum(1)
+    cost_x, slice_costs, delay_costs = float(costs[0]), costs[1:1 + S_x.shape[0]], costs[1 + S_x.shape[0]:]
     k = int(np.argmin(slice_costs))
-    history.append({"round": rnd, "slice_costs": slice_costs.tolist(), "cost": cost_x})
+    history.append({"round": rnd, "slice_costs": slice_costs.tolist(), "cost": cost_x,
+                    "delay_costs": dict(zip(others.tolist(), delay_costs.tolist()))})
     if progress:
       progress(f"slices: best {slice_costs[k]:.6g} ({pars[k // SLICE_POINTS].name} = "
-               f"{np.exp(S_x[k, k // SLICE_POINTS]):.4g}) against the fit's {cost_x:.6g}")
-    if slice_costs[k] >= cost_x * (1 - 1e-3) or rnd == ROUNDS - 1:
+               f"{np.exp(S_x[k, k // SLICE_POINTS]):.4g}), best other delay {others[np.argmin(delay_costs)]} "
+               f"{delay_costs.min():.6g}, against the fit's {cost_x:.6g}")
+    if min(slice_costs[k], delay_costs.min()) >= cost_x * (1 - 1e-3) or rnd == ROUNDS - 1:
       break
-    x, lam = S_x[k], 1e-2
+    if delay_costs.min() < slice_costs[k]:
+      delay, lam = int(others[np.argmin(delay_costs)]), 1e-2
+    else:
+      x, lam = S_x[k], 1e-2
   # the covariance at the optimum: one more stencil there
   r0, Jac, q_fit = stencil(x, delay)
   N = r0.size
