@@ -238,6 +238,7 @@ def main(argv=None) -> int:
   p.add_argument("--loop", type=int, default=0, metavar="N",
                  help="also the loop: N Sobol gain sets chosen on the nominal, calibrated and true plants, scored on the truth")
   p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
+  p.add_argument("--sysid-plants", type=int, default=None, metavar="N", help="mujoco.sysid on the first N plants only")
   args = p.parse_args(argv)
   if args.plants < 1 or args.iterations < 1:
     cliargs.fail("--plants and --iterations must be >= 1")
@@ -271,9 +272,10 @@ def main(argv=None) -> int:
   tag = {"seconds_asked": args.seconds, "iterations": args.iterations}
   streams = {"pidtune": args.out_dir / "recovery.jsonl", "sysid": args.out_dir / "sysid.jsonl"}
   done = {k: resume(p) for k, p in streams.items() if k == "pidtune" or args.sysid}
+  n_sysid = args.plants if args.sysid_plants is None else min(args.sysid_plants, args.plants)
   for seed in range(args.plants):
     for k, fn in (("pidtune", one_plant), ("sysid", sysid_plant)):
-      if k not in done or seed in done[k]:
+      if k not in done or seed in done[k] or (k == "sysid" and seed >= n_sysid):
         continue
       r = fn(seed, args.seconds, args.iterations) | tag
       with streams[k].open("a") as f:
@@ -299,7 +301,7 @@ def main(argv=None) -> int:
                                           for n in ("nominal", "calibrated")},
                  **{f"{n}_regret_worst": float(np.max([r[f"{n}_regret"] for r in L])) for n in ("nominal", "calibrated")}}
   if args.sysid:
-    s["sysid"] = summarise_sysid([done["sysid"][i] for i in range(args.plants)], rows)
+    s["sysid"] = summarise_sysid([done["sysid"][i] for i in range(n_sysid)], rows[:n_sysid])
   cmd = "python experiments/calibration_study.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
   write_atomic(args.out_dir / "recovery.json", json.dumps({"summary": s, "plants": rows, "command": cmd}, indent=2))
   md = markdown(s, cmd)

@@ -8,15 +8,25 @@ armature (the reflected rotor inertia: the motor side of a series-elastic drive)
 (series-elastic drives), torque bandwidth; for the plant, the loop's round-trip delay in control
 periods. The encoder noise is read off the log itself (second differences), not fitted.
 
+The replay is the whole arm (the joints the log does not name hold home under their gains, with
+their drives file's noise, one draw shared by every candidate) and the log's own encoder noise is
+fed back into the logged joints' encoders (`log_noise`, `Replay`): the PID turns noise into motion,
+so a noise-free replay of the true plant misses its own log by several noise floors.
+
 Optimiser: Levenberg-Marquardt in log-parameter space on a finite-difference Jacobian computed as
 one batch (the 2P + 1 plants of a central stencil in one jitted rollout: pidtune's batch is the
-Jacobian), three damping factors tried as a second batch; the delay by a scan over its integers
-before and after. Chosen by measurement over CMA-ES across the batch (README, "Calibrate").
+Jacobian), damping factors x the delay's neighbours tried as a second batch; the delay first by
+a scan over its integers. After each round, slices: every parameter alone over its box and every
+other delay, one batch; one that beats the fit starts another round from it (ROUNDS). Compared
+with `mujoco.sysid.optimize` on the same residual in the recovery study (`pidtune.identify.sysid`,
+README "Calibrate").
 
-Intervals: 95 % from the Gauss-Newton covariance s^2 (J J^T)^-1 at the optimum, s^2 inflated by
-(1 + rho) / (1 - rho) for the residuals' lag-1 autocorrelation rho (they are not white: a model
-error shows as a slow wave). A parameter whose interval is wider than a factor EXCITED_FACTOR
-either way, or that sits on its bound, is reported as not excited by the log.
+Intervals (95 %): the cost's band is the chi-square one, 3.84 s^2, with s^2 from the residuals
+inflated by (1 + rho) / (1 - rho) for their lag-1 autocorrelation rho, or twice the cost's
+measured roughness (its spread over copies of the fit nudged by NUDGE), whichever is wider; a
+parameter's interval holds the values whose cost stays inside the band on the local quadratic
+model, widened to every slice point inside it. A parameter whose interval is wider than a factor
+EXCITED_FACTOR either way, or that sits on its bound, is reported as not excited by the log.
 
 A host-side log sees the command go out and the reading come back: only the round-trip delay is
 identifiable; it is split as the drives file splits it (the actuator's share first).
@@ -341,21 +351,23 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   rr = r0.reshape(T, -1)
   rho = float(np.clip(np.mean([np.corrcoef(rr[:-1, c], rr[1:, c])[0, 1] for c in range(rr.shape[1])]), 0.0, 0.999))
   s2 = float(r0 @ r0) / max(N - P, 1) * (1 + rho) / (1 - rho)
-  cov = s2 * np.linalg.pinv(Jac @ Jac.T)
-  sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-  low, high = np.maximum(x - 1.96 * sd, lo), np.minimum(x + 1.96 * sd, hi)
   # The cost's roughness: the closed loop (friction's stick-slip, the encoders' counts) makes the
   # cost jump by percents for a parameter change of 1e-4 (measured on the recovery study's
-  # hidden plant: 8 %), far beyond what s^2 says; its spread over nudged copies of the fit.
+  # hidden plants: 5 to 12 %), far beyond what s^2 says; its spread over nudged copies of the fit.
   nudges = x + NUDGE * np.random.default_rng(0).standard_normal((width, P))
   nudged = (residuals(nudges, np.full(width, delay))[0] ** 2).sum(1)
   roughness = float(np.std(nudged))
-  # widened to every slice point whose cost is within the 95 % chi-square(1) band of the fit's
-  # (3.84 s^2) or within twice the roughness, or below it: the log cannot tell those values from the fit
+  # The 95 % band of the cost: the chi-square(1) one (3.84 s^2) or twice the roughness, whichever
+  # is wider; an interval holds the parameter values whose cost stays inside it: on the local
+  # quadratic model sqrt(band x diag((J J^T)^-1)) either way of the fit, widened to every slice
+  # point inside it (or below the fit: the log cannot tell those values from the fit).
   cost_fit = float(r0 @ r0)
+  band = max(3.84 * s2, 2 * roughness)
+  half = np.sqrt(np.maximum(band * np.diag(np.linalg.pinv(Jac @ Jac.T)), 0.0))
+  low, high = np.maximum(x - half, lo), np.minimum(x + half, hi)
   for p in range(P):
     c = slice_costs[p * SLICE_POINTS:(p + 1) * SLICE_POINTS]
-    near = S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p][c <= cost_fit + max(3.84 * s2, 2 * roughness)]
+    near = S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p][c <= cost_fit + band]
     if near.size:
       low[p], high[p] = min(low[p], near.min()), max(high[p], near.max())
   on_bound = (x <= lo + 1e-3) | (x >= hi - 1e-3)
