@@ -247,7 +247,7 @@ def main(argv=None) -> int:
   args.out_dir.mkdir(parents=True, exist_ok=True)
   xla.configure()
   from pidtune.cache import enable_compilation_cache
-  from pidtune.files import write_atomic
+  from pidtune.files import append_jsonl, resume_jsonl, write_atomic
 
   enable_compilation_cache()
   if args.sysid:
@@ -256,20 +256,8 @@ def main(argv=None) -> int:
     if importlib.util.find_spec("colorama") is None or importlib.util.find_spec("absl") is None:
       cliargs.fail("--sysid needs mujoco's sysid extra: pip install 'pidtune[sysid]'")
 
-  def resume(stream):
-    done = {}
-    if stream.is_file():  # complete lines only (a killed write leaves a partial last line)
-      for line in stream.read_text().splitlines():
-        try:
-          r = json.loads(line)
-        except json.JSONDecodeError:
-          continue
-        if r.get("seconds_asked") == args.seconds and r.get("iterations") == args.iterations:
-          done[r["seed"]] = r
-      write_atomic(stream, "".join(json.dumps(r) + "\n" for r in done.values()))
-    return done
-
   tag = {"seconds_asked": args.seconds, "iterations": args.iterations}
+  resume = lambda stream: resume_jsonl(stream, tag, "seed")
   streams = {"pidtune": args.out_dir / "recovery.jsonl", "sysid": args.out_dir / "sysid.jsonl"}
   done = {k: resume(p) for k, p in streams.items() if k == "pidtune" or args.sysid}
   n_sysid = args.plants if args.sysid_plants is None else min(args.sysid_plants, args.plants)
@@ -278,8 +266,7 @@ def main(argv=None) -> int:
       if k not in done or seed in done[k] or (k == "sysid" and seed >= n_sysid):
         continue
       r = fn(seed, args.seconds, args.iterations) | tag
-      with streams[k].open("a") as f:
-        f.write(json.dumps(r) + "\n")
+      append_jsonl(streams[k], r)
       done[k][seed] = r
       print(f"plant {seed} ({k}): delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s", flush=True)
   rows = [done["pidtune"][s] for s in range(args.plants)]
@@ -289,8 +276,7 @@ def main(argv=None) -> int:
     for seed in range(args.plants):
       if seed not in loops or loops[seed].get("n_gains") != args.loop:
         r = loop_plant(seed, args.seconds, rows[seed], args.loop) | tag | {"n_gains": args.loop}
-        with stream.open("a") as f:
-          f.write(json.dumps(r) + "\n")
+        append_jsonl(stream, r)
         loops[seed] = r
         print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:.3f}, calibrated {r['calibrated_regret']:.3f}",
               flush=True)

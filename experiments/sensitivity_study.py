@@ -166,27 +166,17 @@ def main(argv=None) -> int:
   args.out_dir.mkdir(parents=True, exist_ok=True)
   xla.configure()
   from pidtune.cache import enable_compilation_cache
-  from pidtune.files import write_atomic
+  from pidtune.files import append_jsonl, resume_jsonl, write_atomic
 
   enable_compilation_cache()
   stream = args.out_dir / "sensitivity.jsonl"
-  done = {}
-  if stream.is_file():
-    for line in stream.read_text().splitlines():
-      try:
-        r = json.loads(line)
-      except json.JSONDecodeError:
-        continue
-      if r.get("samples") == args.samples and r.get("gate_plants") == args.gate_plants:
-        done[r["variant"]] = r
-    write_atomic(stream, "".join(json.dumps(r) + "\n" for r in done.values()))
+  done = resume_jsonl(stream, {"samples": args.samples, "gate_plants": args.gate_plants}, "variant")
   for name, v in chosen.items():
     if name in done:
       continue
     r = one_variant(write_variant(args.out_dir / "variants", name, v), args.samples, args.gate_plants)
     r |= {"variant": name, "values": v, "samples": args.samples, "gate_plants": args.gate_plants}
-    with stream.open("a") as f:
-      f.write(json.dumps(r) + "\n")
+    append_jsonl(stream, r)
     done[name] = r
     print(f"{name}: optimum {r['optimum_reward']:.4g}, main job {r['main_job_reward']:.4g}, gate main job "
           f"{'passes' if r['gate']['main_job']['passed'] else 'refused'}, optimum "

@@ -99,3 +99,28 @@ def line_ending(head: bytes) -> bytes:
   """The line ending of a file from its first bytes: `\\r\\n` if its first line has one, else `\\n`."""
   i = head.find(b"\n")
   return b"\r\n" if i > 0 and head[i - 1:i] == b"\r" else b"\n"
+
+
+def resume_jsonl(path: str | Path, match: dict, key: str) -> dict:
+  """A study's stream of one JSON object per line, for resuming: its complete rows whose fields
+  equal `match`, by `row[key]`; the file is rewritten (atomically) to just those, so the partial
+  last line of a killed write and the rows of other settings go."""
+  path, done = Path(path), {}
+  if path.is_file():
+    for line in path.read_text().splitlines():
+      try:
+        row = json.loads(line)
+      except json.JSONDecodeError:
+        continue
+      if isinstance(row, dict) and all(row.get(k) == v for k, v in match.items()):
+        done[row[key]] = row
+    write_atomic(path, "".join(json.dumps(r) + "\n" for r in done.values()))
+  return done
+
+
+def append_jsonl(path: str | Path, row: dict) -> None:
+  """Appends one row to a study's stream (`resume_jsonl`), flushed to disk."""
+  with Path(path).open("a") as f:
+    f.write(json.dumps(row) + "\n")
+    f.flush()
+    os.fsync(f.fileno())

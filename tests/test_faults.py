@@ -341,3 +341,21 @@ def test_bad_input_one_line_exit_2_nothing_written_before_jax(inputs, args, need
 def test_help_before_jax(args):
   rc, out, err = run(["-c", PROBE, *args], timeout=120)
   assert rc == 0 and "usage:" in out and err.strip() == "NO_JAX", err
+
+
+def test_a_study_stream_torn_by_a_kill_keeps_its_complete_rows(tmp_path):
+  """The studies' JSON-lines streams (calibration, sensitivity): a kill mid-write leaves a torn
+  last line; the resume keeps the complete rows of the same settings, drops the rest from the
+  file, and the next row appends after them."""
+  from pidtune.files import append_jsonl, resume_jsonl
+
+  p = tmp_path / "rows.jsonl"
+  rows = [{"seed": 0, "n": 3, "x": 1.5}, {"seed": 1, "n": 4, "x": 2.0}, {"seed": 2, "n": 3, "x": 0.25}]
+  text = "".join(json.dumps(r) + "\n" for r in rows) + json.dumps({"seed": 3, "n": 3})[:9]  # torn
+  p.write_text(text)
+  done = resume_jsonl(p, {"n": 3}, "seed")
+  assert sorted(done) == [0, 2] and done[2]["x"] == 0.25
+  assert [json.loads(line)["seed"] for line in p.read_text().splitlines()] == [0, 2]
+  append_jsonl(p, {"seed": 3, "n": 3})
+  assert sorted(resume_jsonl(p, {"n": 3}, "seed")) == [0, 2, 3]
+  assert resume_jsonl(tmp_path / "none.jsonl", {"n": 3}, "seed") == {}
