@@ -136,6 +136,8 @@ def calibrated_drives(robot, arm, fit) -> str:
   """The robot's drives file with the fitted numbers in place, each with its interval and the log."""
   import tomllib
 
+  from pidtune.identify.fit import UNRELIABLE
+
   src = Path(robot.drives)
   raw = tomllib.loads(src.read_text())
   fitted = {(p.joint, p.kind): (v, lo, hi, ok) for p, v, lo, hi, ok in
@@ -160,7 +162,8 @@ def calibrated_drives(robot, arm, fit) -> str:
       kind = {"spring_stiffness": "stiffness"}.get(f, f)
       if (d["name"], kind) in fitted:
         fv, lo, hi, ok = fitted[(d["name"], kind)]
-        lines.append(f"# fitted: 95 % [{lo:.5g}, {hi:.5g}]" + ("" if ok else " NOT EXCITED by the log"))
+        lines.append(f"# fitted: 95 % [{lo:.5g}, {hi:.5g}]" + ("" if ok else " NOT EXCITED by the log")
+                     + (" (calibrate does not identify this reliably yet: README 'Calibrate')" if kind in UNRELIABLE else ""))
         v = float(f"{fv:.5g}")
       elif f == "spring_stiffness_full" and (d["name"], "stiffness") in fitted:
         v = float(f"{fitted[(d['name'], 'stiffness')][0] * stiff_ratio:.5g}")

@@ -64,6 +64,10 @@ MAX_DELAY = 4
 #: 7.4e-4 rad (J1 / J2) at 40 Hz, 7.6e-4 / 7.9e-4 at 20, 2.0e-3 / 9.0e-4 at 10, 5.1e-4 / 9.0e-4 at 100.
 NOISE_CUTOFF = 40.0
 EXCITED_FACTOR = 1.5
+#: Kinds the recovery study (experiments/calibration_study.py, 20 hidden plants) finds unreliable:
+#: median errors of 22-41 % with intervals holding the truth on 0-10 % of the plants. Every fit
+#: of one says so (`Fit.warnings`) until the study says otherwise.
+UNRELIABLE = ("stiffness", "torque_bandwidth")
 #: Points per parameter of the slices over the box after each Levenberg-Marquardt round, and the
 #: most rounds (a slice that beats the fit starts the next round from it).
 SLICE_POINTS = 5
@@ -254,7 +258,10 @@ class Fit:
     return [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
             f"{', on its bound' if (v <= p.low * 1.001 or v >= p.high * 0.999) else ''}); its value is the fit's "
             f"guess, not a measurement" for p, v, lo, hi, ok in zip(self.pars, self.values, self.low, self.high, self.excited)
-            if not ok]
+            if not ok] + [
+        f"{', '.join(p.name for p in self.pars if p.kind == k)}: calibrate does not identify a {k.replace('_', ' ')} "
+        f"reliably yet (its recovery study, README 'Calibrate': intervals that miss the truth on most hidden "
+        f"plants); treat the value as a guess" for k in UNRELIABLE if any(p.kind == k for p in self.pars)]
 
 
 def _rms(q, log: Log) -> np.ndarray:
