@@ -211,7 +211,7 @@ def markdown(s: dict, cmd: str) -> str:
             f"({w[0]:.2f}), J2 {f[1]:.2f} ({w[1]:.2f}); nominal J1 {nm[0]:.2f}, J2 {nm[1]:.2f}."]
   if "loop" in s:
     o = s["loop"]
-    lines += ["", f"The loop ({o['n_gains']} Sobol gain sets at the thesis apple, chosen on each plant over 4 shared "
+    lines += ["", f"The loop ({o['plants']} plants, {o['n_gains']} Sobol gain sets at the thesis apple, chosen on each plant over 4 shared "
               f"noise keys, scored on the true plant over 16): regret against choosing on the truth, median (worst): "
               f"nominal {100 * o['nominal_regret_median']:.1f} % ({100 * o['nominal_regret_worst']:.1f} %), "
               f"calibrated {100 * o['calibrated_regret_median']:.1f} % ({100 * o['calibrated_regret_worst']:.1f} %)."]
@@ -237,6 +237,7 @@ def main(argv=None) -> int:
   p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
   p.add_argument("--loop", type=int, default=0, metavar="N",
                  help="also the loop: N Sobol gain sets chosen on the nominal, calibrated and true plants, scored on the truth")
+  p.add_argument("--loop-plants", type=int, default=None, metavar="M", help="the loop on the first M plants only")
   p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
   p.add_argument("--sysid-plants", type=int, default=None, metavar="N", help="mujoco.sysid on the first N plants only")
   args = p.parse_args(argv)
@@ -273,7 +274,8 @@ def main(argv=None) -> int:
   if args.loop:
     stream = args.out_dir / "loop.jsonl"
     loops = resume(stream)
-    for seed in range(args.plants):
+    n_loop = args.plants if args.loop_plants is None else min(args.loop_plants, args.plants)
+    for seed in range(n_loop):
       if seed not in loops or loops[seed].get("n_gains") != args.loop:
         r = loop_plant(seed, args.seconds, rows[seed], args.loop) | tag | {"n_gains": args.loop}
         append_jsonl(stream, r)
@@ -282,8 +284,8 @@ def main(argv=None) -> int:
               flush=True)
   s = summarise(rows)
   if args.loop:
-    L = [loops[i] for i in range(args.plants)]
-    s["loop"] = {"n_gains": args.loop, **{f"{n}_regret_median": float(np.median([r[f"{n}_regret"] for r in L]))
+    L = [loops[i] for i in range(n_loop)]
+    s["loop"] = {"n_gains": args.loop, "plants": n_loop, **{f"{n}_regret_median": float(np.median([r[f"{n}_regret"] for r in L]))
                                           for n in ("nominal", "calibrated")},
                  **{f"{n}_regret_worst": float(np.max([r[f"{n}_regret"] for r in L])) for n in ("nominal", "calibrated")}}
   if args.sysid:

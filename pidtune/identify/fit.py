@@ -360,7 +360,8 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   s2 = float(r0 @ r0) / max(N - P, 1) * (1 + rho) / (1 - rho)
   # The cost's roughness: the closed loop (friction's stick-slip, the encoders' counts) makes the
   # cost jump by percents for a parameter change of 1e-4 (measured on the recovery study's
-  # hidden plants: 5 to 12 %), far beyond what s^2 says; its spread over nudged copies of the fit.
+  # hidden plants: a std of 1 to 7 % of it over 20 fits of 30 s logs), far beyond what s^2 says; its
+  # spread over nudged copies of the fit.
   nudges = x + NUDGE * np.random.default_rng(0).standard_normal((width, P))
   nudged = (residuals(nudges, np.full(width, delay))[0] ** 2).sum(1)
   roughness = float(np.std(nudged))
