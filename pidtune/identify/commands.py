@@ -23,7 +23,7 @@ def add_parsers(sub) -> None:
   c = sub.add_parser("calibrate", help="identify the realistic plant from a log of the robot; write a "
                                        "calibrated drives file, a robot file naming it, and a report")
   c.add_argument("--robot", metavar="ROBOT.toml", default=None, help="a robot description (default: the thesis arm)")
-  c.add_argument("--log", required=True, help="the log: CSV (README, 'Calibrate'), or a ROS 2 bag")
+  c.add_argument("--log", required=True, help="the log: CSV, or a ROS 2 bag (a rosbag2 directory, .db3 or .mcap; README, 'Calibrate')")
   c.add_argument("--held-out", metavar="LOG", help="a second log, not fitted, to check the calibrated plant on")
   c.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
                  help="the gains that ran on the robot while it logged (a joint per flag; the others the "
