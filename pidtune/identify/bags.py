@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError
-from pidtune.identify.logs import Log
 
 CONTROLLER_STATE = "control_msgs/msg/JointTrajectoryControllerState"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -75,9 +74,11 @@ def _stamp(msg, t_bag: int) -> float:
   return (ns if ns > 0 else t_bag) * 1e-9
 
 
-def read_bag(path: str | Path, robot) -> Log:
-  """The log in a ROS 2 bag (module docstring) of `robot`'s joints that its controller state
-  names; one `InputError` line for a bag that cannot be read or holds no usable messages."""
+def read_bag(path: str | Path, robot) -> dict:
+  """The fields of the `pidtune.identify.logs.Log` in a ROS 2 bag (module docstring) of `robot`'s
+  joints that its controller state names (`logs.read_log` makes the Log and checks it: this module
+  imports no other of pidtune's identify modules); one `InputError` line for a bag that cannot be
+  read or holds no usable messages."""
   path = Path(path)
   _need_rosbags(path)
   from rosbags.highlevel import AnyReader, AnyReaderError
@@ -158,13 +159,13 @@ def read_bag(path: str | Path, robot) -> Log:
   if position is None:
     raise _err(path, "has no joint positions: neither the controller state's feedback nor a "
                      f"{JOINT_STATE} topic names every joint of {', '.join(joints)}")
-  return Log(time=t - t[0], joints=joints, position=position, reference=reference,
-             reference_velocity=field("reference", "velocities"), velocity=velocity, effort=effort,
-             source=str(path))
+  return dict(time=t - t[0], joints=joints, position=position, reference=reference,
+              reference_velocity=field("reference", "velocities"), velocity=velocity, effort=effort,
+              source=str(path))
 
 
-def write_bag(path: str | Path, log: Log, robot, storage: str = "sqlite3") -> Path:
-  """Writes `log` as a rosbag2 recording (`storage` "sqlite3" or "mcap") with one
+def write_bag(path: str | Path, log, robot, storage: str = "sqlite3") -> Path:
+  """Writes `log` (a `pidtune.identify.logs.Log`) as a rosbag2 recording (`storage` "sqlite3" or "mcap") with one
   `~/controller_state` message per sample, as joint_trajectory_controller publishes it, and the
   matching `/joint_states`: the tests' fixture and a format example. Never overwrites."""
   from rosbags.rosbag2 import StoragePlugin, Writer

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, write_atomic
+from pidtune.identify import bags
 
 REQUIRED = ("position", "reference")
 OPTIONAL = ("reference_velocity", "velocity", "effort")
@@ -62,9 +63,7 @@ def read_log(path: str | Path, arm, dt: float) -> Log:
   path = Path(path)
   if not path.exists():
     raise _err(path, "no such file")
-  from pidtune.identify import bags
-
-  log = bags.read_bag(path, robot) if bags.is_bag(path) else _read_csv(path, robot)
+  log = Log(**bags.read_bag(path, robot)) if bags.is_bag(path) else _read_csv(path, robot)
   check_log(log, arm, dt)
   return log
 
