@@ -158,6 +158,10 @@ class Replay:
     self.drives = self.sim.drives
     dt = sim.ctrl_dt
     self.noise = log_noise(log, dt)
+    lsb = self.drives.lsb()[[arm.index(j) for j in log.joints]]
+    self.noise_std = noise_of(log, lsb)  # [J] the encoder noise read off the log
+    self.scale = np.sqrt(self.noise_std**2 + lsb**2 / 12.0)  # the reading's error floor per joint
+    self.width = 2 * len(pars) + 1  # the stencil's batch: every call is cut to it (one compiled batch size)
     T = log.time.size
     q_cmd, v_cmd = np.repeat(arm.home[None], T, 0), np.zeros((T, len(arm.names)))
     ref_v = log.reference_velocity if log.reference_velocity is not None else np.gradient(log.reference, dt, axis=0)
@@ -214,6 +218,14 @@ class Replay:
     res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
                            traces=True, params=params, key=keys, offset=self.offsets(params.sensor_delay))
     return np.asarray(res.traces.q_read)[:B, :, self.cols]
+
+  def residuals(self, X, delays) -> tuple[np.ndarray, np.ndarray]:
+    """`(R [B, T * J], q [B, T, J])`: the readings of candidates `X` `[B, P]` (log-parameters) at
+    `delays` `[B]`, in calls of `width`, and their residuals against the log over the floor."""
+    X, delays = np.atleast_2d(X), np.asarray(delays, int).reshape(-1)
+    w = self.width
+    q = np.concatenate([self(np.exp(X[i:i + w]), delays[i:i + w]) for i in range(0, X.shape[0], w)])
+    return ((q - self.log.position) / self.scale).reshape(q.shape[0], -1), q
 
   def offsets(self, sensor_delay) -> np.ndarray:
     """`[B, T, J]` the log's noise at the encoder: a reading logged at step k left the encoder
@@ -274,19 +286,10 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   `progress(text)`: called once per iteration."""
   t0 = time.perf_counter()
   rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints))
-  pars, dr = rep.pars, rep.drives
-  lsb = dr.lsb()[[arm.index(j) for j in log.joints]]
-  noise = noise_of(log, lsb)
-  scale = np.sqrt(noise**2 + lsb**2 / 12.0)  # the reading's error floor per joint
+  pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   x = np.clip(np.log([p.nominal for p in pars]), lo, hi)
   P = len(pars)
-  width = 2 * P + 1  # the stencil's batch: every call is cut to it (one compiled batch size)
-
-  def residuals(X, delays):
-    X, delays = np.atleast_2d(X), np.asarray(delays, int).reshape(-1)
-    q = np.concatenate([rep(np.exp(X[i:i + width]), delays[i:i + width]) for i in range(0, X.shape[0], width)])
-    return ((q - log.position) / scale).reshape(q.shape[0], -1), q
 
   def stencil(x, delay):
     R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
@@ -382,8 +385,8 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, prog
   excited = ((high - low) / 2 < np.log(EXCITED_FACTOR)) & ~on_bound
   sens, act = split_delay(delay, dr)
   return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(low), high=np.exp(high), excited=excited,
-             delay=delay, sensor_delay=sens, actuator_delay=act, nominal_delay=nominal_delay, noise_std=noise,
-             rms_nominal=_rms(q_nominal, log), rms_fit=_rms(q_fit, log), floor=scale,
+             delay=delay, sensor_delay=sens, actuator_delay=act, nominal_delay=nominal_delay, noise_std=rep.noise_std,
+             rms_nominal=_rms(q_nominal, log), rms_fit=_rms(q_fit, log), floor=rep.scale,
              wall_s=time.perf_counter() - t0, rollouts=rep.rollouts, history=history, source=log.source,
              cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit)
 

@@ -31,13 +31,9 @@ def calibrate_sysid(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12
   t0 = time.perf_counter()
   rep = F.Replay(arm, sim, log, gains, F.parameters(arm, arm.robot.load_drives(), log.joints))
   pars, dr = rep.pars, rep.drives
-  lsb = dr.lsb()[[arm.index(j) for j in log.joints]]
-  scale = np.sqrt(F.noise_of(log, lsb) ** 2 + lsb**2 / 12.0)
-  width = 2 * len(pars) + 1
   scan = np.arange(max(F.MAX_DELAY, int(dr.sensor_delay + dr.actuator_delay)) + 1)
-  x0 = np.log([p.nominal for p in pars])
-  q = rep(np.exp(np.repeat(x0[None], scan.size, 0)), scan)
-  delay = int(scan[np.argmin((((q - log.position) / scale) ** 2).sum((1, 2)))])
+  R, _ = rep.residuals(np.repeat(np.log([p.nominal for p in pars])[None], scan.size, 0), scan)
+  delay = int(scan[np.argmin((R**2).sum(1))])
 
   params = sysid.ParameterDict()
   for p in pars:
@@ -47,9 +43,7 @@ def calibrate_sysid(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12
     """`mujoco.minimize` calls with one point `[P]` or a batch of columns `[P, m]`."""
     X = np.asarray(x, float)
     X = X[None] if X.ndim == 1 else X.T
-    q = np.concatenate([rep(np.exp(X[i:i + width]), np.full(min(width, X.shape[0] - i), delay))
-                        for i in range(0, X.shape[0], width)])
-    r = ((q - log.position) / scale).reshape(X.shape[0], -1)
+    r, _ = rep.residuals(X, np.full(X.shape[0], delay))
     return [r[0] if np.ndim(x) == 1 else r.T], None, None
 
   opt, res = sysid.optimize(params, residual_fn, optimizer="mujoco", verbose=False, max_iters=max_iter, eps=eps)
