@@ -133,6 +133,7 @@ def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int
   from pidtune.robots.apple_arm import constants as AA
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
+  from pidtune.studies.robustness import over_keys
   from pidtune.studies.sweep import sobol_design
 
   arm, sim, log, gains, plant, truth, delay = case(seed, seconds)
@@ -147,12 +148,7 @@ def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int
   traj = plan(arm, AA.THESIS_APPLE)
   design = sobol_design(n_gains, JOINTS, seed=0, robot=arm.robot)
 
-  def mean_reward(g, p, n_keys, base):
-    k = jax.random.split(jax.random.key(base), n_keys)
-    G_ = np.repeat(g, n_keys, 0)
-    K = jax.random.wrap_key_data(np.tile(np.asarray(jax.random.key_data(k)), (g.shape[0], 1)))
-    r = simulator.rollout(G_, traj, joints=JOINTS, params=p, key=K).reward
-    return r.reshape(g.shape[0], n_keys)
+  mean_reward = lambda g, p, n_keys, seed: over_keys(simulator, g, traj, JOINTS, n_keys, seed, params=p)
 
   winners = {n: design[int(np.argmax(mean_reward(design, p, keys, 100).mean(1)))] for n, p in plants.items()}
   W = np.stack(list(winners.values()))

@@ -70,8 +70,6 @@ def write_variant(root: Path, name: str, v: dict) -> Path:
 
 
 def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
-  import jax
-
   from pidtune import gains as G, settings as S
   from pidtune.export import gate
   from pidtune.robots.apple_arm import constants as AA
@@ -79,6 +77,7 @@ def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
   from pidtune.robots.robot import load_robot
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
+  from pidtune.studies.robustness import over_keys
   from pidtune.studies.sweep import sobol_design
 
   sim_s = S.SimSettings(plant="realistic")
@@ -87,11 +86,7 @@ def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
   sim = Simulator(sim_s, arm)
   traj = plan(arm, AA.THESIS_APPLE)
 
-  def rewards(g, n_keys, base):
-    k = np.asarray(jax.random.key_data(jax.random.split(jax.random.key(base), n_keys)))
-    K = jax.random.wrap_key_data(np.tile(k, (g.shape[0], 1)))
-    r = sim.rollout(np.repeat(g, n_keys, 0), traj, joints=JOINTS, key=K).reward
-    return r.reshape(g.shape[0], n_keys)
+  rewards = lambda g, n_keys, seed: over_keys(sim, g, traj, JOINTS, n_keys, seed)
 
   design = sobol_design(samples, JOINTS, seed=0, robot=robot)
   best = design[int(np.argmax(rewards(design, 4, 100).mean(1)))]

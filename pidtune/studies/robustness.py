@@ -45,6 +45,17 @@ def draw_plants(sim, n: int, perturb: S.Perturbations, seed: int):
   return jax.tree.map(np.asarray, sim.sample_plants(k_plant, n, perturb)), k_noise
 
 
+def over_keys(sim, gains, traj, joints, n_keys: int, seed: int, params=None) -> np.ndarray:
+  """`[n, n_keys]` the rewards of gain sets `gains` `[n, J, 3]` on `traj`, each over the same
+  `n_keys` noise keys (split from `seed`): paired across gain sets, plants and calls."""
+  import jax
+
+  k = np.asarray(jax.random.key_data(jax.random.split(jax.random.key(seed), n_keys)))
+  keys = jax.random.wrap_key_data(np.tile(k, (gains.shape[0], 1)))
+  r = sim.rollout(np.repeat(gains, n_keys, 0), traj, joints=joints, params=params, key=keys).reward
+  return r.reshape(gains.shape[0], n_keys)
+
+
 def report(sim, gain_sets: dict[str, np.ndarray], traj, joints, n: int = 256,
            perturb: S.Perturbations = S.Perturbations(), seed: int = 0) -> dict:
   """The report (a JSON-ready dict) of `gain_sets` `{label: [J, 3]}` over n plants."""
