@@ -264,6 +264,11 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
     with _input_errors():
       rob.load_drives()
   arm = build_arm(rob, sim.sim_dt, robot)
+  if sim.plant == "realistic":
+    from pidtune.robots.drives import body_ids
+
+    with _input_errors():
+      body_ids(rob.load_drives(), arm.model)
   if task is None and apples is None:
     apples = [list(AA.THESIS_APPLE)]
   motions = load_task(task, arm, apples)

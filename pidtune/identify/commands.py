@@ -31,6 +31,12 @@ def add_parsers(sub) -> None:
   c.add_argument("--gains-file", metavar="FILE", help="the gains that ran, as a file pidtune export wrote")
   c.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
   c.add_argument("--iterations", type=int, default=12, help="most Levenberg-Marquardt iterations (default 12)")
+  c.add_argument("--bodies", nargs="+", default=[], metavar="BODY",
+                 help="MJCF bodies whose mass scale to fit too (mass and rotational inertia x [0.5, 2] of the "
+                      "MJCF's; written as [[body]] tables)")
+  c.add_argument("--payload", action="store_true",
+                 help="fit the load the arm carried through the log at its site, x [0.25, 4] of the drives "
+                      "file's payload (written as the calibrated file's payload)")
 
 
 def _out_dir(path) -> Path:
@@ -105,10 +111,20 @@ def calibrate(args) -> int:
   gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in logs[0].joints], float)
   if args.iterations < 1:
     raise InputError(f"--iterations must be >= 1, got {args.iterations}")
-  F.start_jax()
-  from pidtune.identify.fit import calibrate as fit_plant, score
+  if len(set(args.bodies)) < len(args.bodies):
+    raise InputError(f"--bodies names a body twice: {' '.join(args.bodies)}")
+  from pidtune.identify.fit import calibrate as fit_plant, parameters, score
 
-  fit = fit_plant(arm, sim, logs[0], gains, max_iter=args.iterations, progress=lambda t: print(f"calibrate: {t}"))
+  from pidtune.robots.drives import body_ids
+
+  try:
+    body_ids(robot.load_drives(), arm.model)
+  except ValueError as err:
+    raise InputError(str(err)) from None
+  parameters(arm, robot.load_drives(), logs[0].joints, args.bodies, args.payload)  # its one-line errors, before JAX
+  F.start_jax()
+  fit = fit_plant(arm, sim, logs[0], gains, max_iter=args.iterations, progress=lambda t: print(f"calibrate: {t}"),
+                  bodies=tuple(args.bodies), payload=args.payload)
   held = None
   if args.held_out:
     h = logs[1]
@@ -151,8 +167,14 @@ def calibrated_drives(robot, arm, fit) -> str:
            f"# round-trip delay {fit.delay} periods, fitted (nominal {fit.nominal_delay}); a host log sees only the sum,",
            "# split as the source file splits it",
            f"sensor_delay = {fit.sensor_delay}", f"actuator_delay = {fit.actuator_delay}"]
-  for k in ("payload", "payload_range"):
-    lines.append(f"{k} = {json.dumps(raw['plant'][k])}")
+  if ("plant", "payload") in fitted:
+    fv, lo, hi, ok = fitted[("plant", "payload")]
+    lines += [f"# fitted: the load the arm carried through the log (kg), 95 % [{lo:.5g}, {hi:.5g}]"
+              + ("" if ok else " NOT EXCITED by the log") + f"; the source file's {raw['plant']['payload']}",
+              f"payload = {float(f'{fv:.5g}')}"]
+  else:
+    lines.append(f"payload = {json.dumps(raw['plant']['payload'])}")
+  lines.append(f"payload_range = {json.dumps(raw['plant']['payload_range'])}")
   for d in raw["drive"]:
     lines += ["", "[[drive]]", f"name = {json.dumps(d['name'])}"]
     stiff_ratio = d.get("spring_stiffness_full", 0) / d["spring_stiffness"] if "spring_stiffness" in d else None
@@ -179,6 +201,15 @@ def calibrated_drives(robot, arm, fit) -> str:
         lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
                      + ("" if ok else " NOT EXCITED by the log"))
         lines.append(f"{kind} = {float(f'{fv:.5g}')}")
+  scaled = dict(b for b in ((d["name"], d["mass_scale"]) for d in raw.get("body", [])))
+  for b in dict.fromkeys([*scaled, *(p.joint for p in fit.pars if p.kind == "mass_scale")]):
+    lines += ["", "[[body]]", f"name = {json.dumps(b)}"]
+    if (b, "mass_scale") in fitted:
+      fv, lo, hi, ok = fitted[(b, "mass_scale")]
+      lines += [f"# fitted: mass and rotational inertia x the MJCF's, 95 % [{lo:.5g}, {hi:.5g}]"
+                + ("" if ok else " NOT EXCITED by the log"), f"mass_scale = {float(f'{fv:.5g}')}"]
+    else:
+      lines.append(f"mass_scale = {json.dumps(scaled[b])}")
   return "\n".join(lines) + "\n"
 
 

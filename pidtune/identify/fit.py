@@ -50,9 +50,15 @@ from pidtune.sim.trajectory import Trajectories
 #: known to within that from its size; reasoning); stiffness 30 to 1000 Nm/rad (the X-Series'
 #: range, HEBI forum [HEBI-K] in drives.toml); torque bandwidth 5 to 60 Hz (tens of Hz for a
 #: series-elastic actuator's torque loop, ASSUMED as in drives.toml, a decade around it).
+#: Bodies (`calibrate(bodies=...)`, `--bodies`): a mass scale x [0.5, 2] of the MJCF's (a CAD or
+#: datasheet mass with an unmodelled cable, bracket or tool; reasoning); the payload at the robot's
+#: site (`payload=True`, `--payload`) x [0.25, 4] of the drives file's.
 BOUNDS = {"friction": ("x", 0.25, 4.0), "damping": ("x", 0.25, 4.0), "armature": ("x", 0.5, 2.0),
-          "stiffness": ("abs", 30.0, 1000.0), "torque_bandwidth": ("abs", 5.0, 60.0)}
-UNITS = {"friction": "Nm", "damping": "Nm s/rad", "armature": "kg m^2", "stiffness": "Nm/rad", "torque_bandwidth": "Hz"}
+          "stiffness": ("abs", 30.0, 1000.0), "torque_bandwidth": ("abs", 5.0, 60.0),
+          "mass_scale": ("x", 0.5, 2.0), "payload": ("x", 0.25, 4.0)}
+JOINT_KINDS = ("friction", "damping", "armature", "stiffness", "torque_bandwidth")
+UNITS = {"friction": "Nm", "damping": "Nm s/rad", "armature": "kg m^2", "stiffness": "Nm/rad", "torque_bandwidth": "Hz",
+         "mass_scale": "x", "payload": "kg"}
 #: Finite-difference step in log-parameter space (5 %): large against an encoder count's jump of
 #: the residual, small against the bounds.
 FD_STEP = 0.05
@@ -78,7 +84,7 @@ NUDGE = 1e-4
 
 @dataclasses.dataclass(frozen=True)
 class Parameter:
-  joint: str
+  joint: str  # the joint's name; a body's for kind "mass_scale", "plant" for "payload"
   kind: str
   nominal: float
   low: float
@@ -89,9 +95,19 @@ class Parameter:
     return f"{self.joint}.{self.kind}"
 
 
-def parameters(arm, drives, joints) -> list[Parameter]:
+def parameters(arm, drives, joints, bodies=(), payload: bool = False, kinds=JOINT_KINDS) -> list[Parameter]:
   """The identifiable parameters of `joints` (their nominal: the MJCF's, or the drives file's
-  override), skipping any whose nominal is 0 (a factor of 0 identifies nothing)."""
+  override), skipping any whose nominal is 0 (a factor of 0 identifies nothing); of `kinds` only;
+  then the mass scale of each of `bodies` (nominal: the drives file's `[[body]]`, else 1) and,
+  where `payload`, the payload (the drives file's, which must be > 0). Raises InputError for a
+  body the MJCF lacks or a payload of 0."""
+  import mujoco
+
+  from pidtune.files import InputError
+
+  unknown = set(kinds) - set(JOINT_KINDS)
+  if unknown:
+    raise ValueError(f"unknown parameter kind(s) {sorted(unknown)}; known: {', '.join(JOINT_KINDS)}")
   out = []
   for j in joints:
     i = arm.index(j)
@@ -104,13 +120,26 @@ def parameters(arm, drives, joints) -> list[Parameter]:
         nominal[f] = float(v[i])
     if drives.series_elastic[i]:
       nominal["stiffness"] = float(drives.spring_stiffness[i])
-    for kind in BOUNDS:
-      if kind not in nominal or nominal[kind] <= 0:
-        continue
-      how, lo, hi = BOUNDS[kind]
-      lo, hi = (lo * nominal[kind], hi * nominal[kind]) if how == "x" else (lo, hi)
-      out.append(Parameter(j, kind, nominal[kind], lo, hi))
+    for kind in kinds:
+      if kind in nominal and nominal[kind] > 0:
+        out.append(_bounded(j, kind, nominal[kind]))
+  scaled = dict(drives.body_mass_scale)
+  for b in bodies:
+    if mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, b) < 0:
+      raise InputError(f"--bodies: {b!r} is not a body of {arm.robot.name}'s MJCF")
+    out.append(_bounded(b, "mass_scale", float(scaled.get(b, 1.0))))
+  if payload:
+    if not drives.payload > 0:
+      raise InputError(f"--payload: the drives file {str(drives.source)!r} has payload = {drives.payload:g} kg; "
+                       f"set it to your guess of what the arm carried in the log (calibrate fits a factor of it)")
+    out.append(_bounded("plant", "payload", float(drives.payload)))
   return out
+
+
+def _bounded(name: str, kind: str, nominal: float) -> Parameter:
+  how, lo, hi = BOUNDS[kind]
+  lo, hi = (lo * nominal, hi * nominal) if how == "x" else (lo, hi)
+  return Parameter(name, kind, nominal, lo, hi)
 
 
 def split_delay(total: int, drives) -> tuple[int, int]:
@@ -167,8 +196,10 @@ class Replay:
     ref_v = log.reference_velocity if log.reference_velocity is not None else np.gradient(log.reference, dt, axis=0)
     for c, j in enumerate(log.joints):
       q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = log.reference[:, c], ref_v[:, c]
+    # grasp at step 0: a fitted payload is what the arm carried through the log
     self.traj = Trajectories(t=dt * np.arange(T), q_cmd=q_cmd[None], v_cmd=v_cmd[None], mask=np.ones((1, T), bool),
-                             duration=np.array([dt * (T - 1)]), apples=np.zeros((1, 3)), targets=q_cmd[None, -1])
+                             duration=np.array([dt * (T - 1)]), apples=np.zeros((1, 3)), targets=q_cmd[None, -1],
+                             grasp=np.zeros(1, np.int32))
     self.gains = np.asarray(gains, float)  # [J_log, 3]
     self.nominal = self.sim.nominal_params()
     self.cols = [self.sim.arm.index(j) for j in log.joints]
@@ -180,9 +211,18 @@ class Replay:
     tile = lambda a: np.repeat(np.asarray(a, float)[None], B, 0)
     fr, dm, am = tile(nom.friction_scale), tile(nom.damping_scale), tile(nom.armature_scale)
     st, bw = tile(nom.stiffness), tile(nom.torque_bandwidth)
+    ms, pl = tile(nom.mass_scale), np.zeros(B)
     for p, par in enumerate(self.pars):
-      i = arm.index(par.joint)
       v = values[:, p]
+      if par.kind == "mass_scale":
+        import mujoco
+
+        ms[:, mujoco.mj_name2id(self.sim.arm.model, mujoco.mjtObj.mjOBJ_BODY, par.joint)] = v
+        continue
+      if par.kind == "payload":
+        pl = v
+        continue
+      i = arm.index(par.joint)
       if par.kind == "friction":
         fr[:, i] = v / arm.friction[i]
       elif par.kind == "damping":
@@ -197,7 +237,7 @@ class Replay:
     sd = np.array([split_delay(d, self.drives) for d in delays], np.int32)
     q_noise = tile(nom.q_noise_std)
     q_noise[:, self.cols] = 0.0  # the logged joints' noise is the log's own (`offsets`)
-    return PlantParams(mass_scale=tile(nom.mass_scale), payload=np.zeros(B), friction_scale=fr, damping_scale=dm,
+    return PlantParams(mass_scale=ms, payload=pl, friction_scale=fr, damping_scale=dm,
                        q_noise_std=q_noise, sensor_delay=sd[:, 0], actuator_delay=sd[:, 1],
                        armature_scale=am, stiffness=st, torque_bandwidth=bw)
 
@@ -280,12 +320,14 @@ def _rms(q, log: Log) -> np.ndarray:
   return np.sqrt(np.mean((q - log.position) ** 2, axis=-2))
 
 
-def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, progress=None) -> Fit:
+def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, progress=None, bodies=(),
+              payload: bool = False, kinds=JOINT_KINDS) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
   (module docstring). `max_iter`: the most Levenberg-Marquardt iterations per round;
-  `progress(text)`: called once per iteration."""
+  `progress(text)`: called once per iteration; `bodies`, `payload`, `kinds`: what is fitted
+  besides the delay (`parameters`)."""
   t0 = time.perf_counter()
-  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints))
+  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, bodies, payload, kinds))
   pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   x = np.clip(np.log([p.nominal for p in pars]), lo, hi)

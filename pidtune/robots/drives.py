@@ -23,6 +23,9 @@ SPRING_FIELDS = ("spring_stiffness", "spring_stiffness_full", "spring_damping", 
 #: writes them; the ideal plant keeps the MJCF's).
 OVERRIDE_FIELDS = ("friction", "damping", "armature")
 PLANT_FIELDS = ("sensor_delay", "actuator_delay", "payload", "payload_range")
+#: Optional `[[body]]` tables: `name` (a body of the MJCF) and `mass_scale`, its mass and rotational
+#: inertia x that factor on the realistic plant (`pidtune calibrate --bodies` writes them).
+BODY_FIELDS = ("name", "mass_scale")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +59,9 @@ class Drives:
   friction: np.ndarray | None = None
   damping: np.ndarray | None = None
   armature: np.ndarray | None = None
+  #: `((body name, mass scale), ...)` from the `[[body]]` tables (checked against the MJCF where
+  #: the plant is built: `PlantParams.nominal_realistic`)
+  body_mass_scale: tuple = ()
 
   def lsb(self) -> np.ndarray:
     """`[J_all]` the quantisation step (rad or m)."""
@@ -85,8 +91,9 @@ def load_drives(path: str | Path, joint_names) -> Drives:
   `[[drive]]`); raises ValueError / FileNotFoundError naming the file and the field."""
   path = Path(path)
   raw = read_toml(path, "drives file")
-  if set(raw) - {"plant", "drive"}:
-    raise _err(path, f"unknown section(s) {', '.join(sorted(set(raw) - {'plant', 'drive'}))}; allowed: plant, drive")
+  if set(raw) - {"plant", "drive", "body"}:
+    raise _err(path, f"unknown section(s) {', '.join(sorted(set(raw) - {'plant', 'drive', 'body'}))}; "
+                     f"allowed: plant, drive, body")
   plant = raw.get("plant", {})
   if set(plant) != set(PLANT_FIELDS):
     missing, extra = set(PLANT_FIELDS) - set(plant), set(plant) - set(PLANT_FIELDS)
@@ -133,4 +140,28 @@ def load_drives(path: str | Path, joint_names) -> Drives:
   cols = {f: np.array([by_name[n].get(f, 0.0) for n in joint_names]) for f in (*DRIVE_FIELDS, *SPRING_FIELDS)}
   sea = np.array([SPRING_FIELDS[0] in by_name[n] for n in joint_names])
   over = {f: np.array([by_name[n].get(f, np.nan) for n in joint_names]) for f in OVERRIDE_FIELDS}
-  return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea)
+  bodies = []
+  for i, b in enumerate(raw.get("body", [])):
+    where = f"body {i + 1} ({b.get('name', '?')})"
+    if set(b) != set(BODY_FIELDS) or not isinstance(b["name"], str):
+      raise _err(path, f"{where}: a [[body]] has exactly name (an MJCF body) and mass_scale")
+    if b["name"] in dict(bodies):
+      raise _err(path, f"{where}: body {b['name']!r} is scaled twice")
+    bodies.append((b["name"], float(_number(path, f"{where}.mass_scale", b["mass_scale"]))))
+  return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea,
+                body_mass_scale=tuple(bodies))
+
+
+def body_ids(drives: Drives, model) -> list[tuple[int, float]]:
+  """`[(body id, mass scale)]` of the drives file's `[[body]]` tables in `model`; ValueError
+  naming the file for a body the MJCF lacks."""
+  import mujoco
+
+  out = []
+  for name, scale in drives.body_mass_scale:
+    b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    if b < 0:
+      raise _err(drives.source, f"[[body]] {name!r} is not a body of the MJCF")
+    out.append((b, scale))
+  return out
+

@@ -93,6 +93,13 @@ class PlantParams:
       damping[dofs] = scales.get("damping", np.ones(n))
       p = dataclasses.replace(p, friction_scale=scales.get("friction", np.ones(n)), damping_scale=damping,
                               armature_scale=scales.get("armature", np.ones(n)))
+    if drives.body_mass_scale:
+      from pidtune.robots.drives import body_ids
+
+      ms = p.mass_scale.copy()
+      for b, scale in body_ids(drives, model):
+        ms[b] = scale
+      p = dataclasses.replace(p, mass_scale=ms)
     return dataclasses.replace(p, payload=np.array(drives.payload), q_noise_std=drives.noise_std(),
                                sensor_delay=np.array(drives.sensor_delay, np.int32),
                                actuator_delay=np.array(drives.actuator_delay, np.int32),

@@ -16,11 +16,15 @@ from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
 # Measured on the code before plant parameters and the shared law existed (commit 726a705 plus
 # the fault fixes, one XLA device, jax 0.10.2, mujoco-mjx 3.17.0), and unchanged to the last bit by
 # every refactor since (the Problem, the step composed once). Held here to a tolerance, not to the
-# bit: an XLA or CPU change may reassociate the float32 sums of ~2,700 steps (1e-6 relative is a
-# few float32 ulps of the integral); the bit-for-bit claim is the determinism test below, and
-# the README's printed baseline is `tests/test_cli.py`'s. Batch shape matters in the last bits
-# (README, "Use"), so each is pinned for the shape it was measured at.
-PINNED_RTOL = 1e-6
+# bit: an XLA or CPU change may reassociate the float32 sums of ~2,700 steps; the bit-for-bit
+# claim is the determinism test below, and the README's printed baseline is `tests/test_cli.py`'s.
+# 1e-5 relative: a fresh install of the same versions on another machine of this kind (2026-12-17)
+# gave one of the four B = 4 rewards 2.6e-6 off (its CPU's vector width reorders the sums; 1e-6
+# had held on the machine that pinned them); about 80 float32 ulps, far below what a change of
+# the model or the law moves.
+# Batch shape matters in the last bits (README, "Use"), so each is pinned for the shape it was
+# measured at.
+PINNED_RTOL = 1e-5
 PINNED_B1 = -0.2540268898010254  # baseline, B = 1 (what `pidtune evaluate` prints)
 PINNED_B4 = [-0.254026859998703, -0.005182151682674885, -0.024090588092803955, -0.004147383384406567]
 PINNED_B4_ERROR = [[0.2030373215675354, 0.0509895384311676], [0.003236432559788227, 0.0019457191228866577],
