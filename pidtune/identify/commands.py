@@ -190,6 +190,11 @@ def calibrated_drives(robot, arm, fit) -> str:
       elif f == "spring_stiffness_full" and (d["name"], "stiffness") in fitted:
         v = float(f"{fitted[(d['name'], 'stiffness')][0] * stiff_ratio:.5g}")
         lines.append("# scaled with the fitted spring_stiffness (the source file's ratio)")
+      elif f == "calibrate":
+        lines.append("calibrate = { " + ", ".join(f"{k} = {json.dumps(b)}" for k, b in v.items()) + " }")
+        continue
+      elif f == "interval":  # below, merged with the fit's
+        continue
       elif f == "noise_counts" and d["name"] in fit.joints:
         i = fit.joints.index(d["name"])
         v = float(f"{fit.noise_std[i] * d['counts_per_unit']:.4g}")
@@ -201,16 +206,41 @@ def calibrated_drives(robot, arm, fit) -> str:
         lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
                      + ("" if ok else " NOT EXCITED by the log"))
         lines.append(f"{kind} = {float(f'{fv:.5g}')}")
+    known = {k: [float(f"{lo:.5g}"), float(f"{hi:.5g}")] for (j, k), (lo, hi) in _intervals(fit).items()
+             if j == d["name"]}
+    merged = d.get("interval", {}) | known
+    if known:
+      lines += ["# what the log pins down: perturbed plants (training with --randomize, robustness, the gate)",
+                "# draw each log-uniform over it; a kind the log did not excite, or that calibrate does not",
+                "# identify reliably yet, gets its whole box"]
+    if merged:
+      lines.append("interval = { " + ", ".join(f"{k} = {json.dumps(b)}" for k, b in merged.items()) + " }")
   scaled = dict(b for b in ((d["name"], d["mass_scale"]) for d in raw.get("body", [])))
   for b in dict.fromkeys([*scaled, *(p.joint for p in fit.pars if p.kind == "mass_scale")]):
     lines += ["", "[[body]]", f"name = {json.dumps(b)}"]
     if (b, "mass_scale") in fitted:
       fv, lo, hi, ok = fitted[(b, "mass_scale")]
+      lo, hi = _intervals(fit)[(b, "mass_scale")]
       lines += [f"# fitted: mass and rotational inertia x the MJCF's, 95 % [{lo:.5g}, {hi:.5g}]"
-                + ("" if ok else " NOT EXCITED by the log"), f"mass_scale = {float(f'{fv:.5g}')}"]
+                + ("" if ok else " NOT EXCITED by the log (the interval: its whole box)"),
+                f"mass_scale = {float(f'{fv:.5g}')}", f"interval = [{lo:.5g}, {hi:.5g}]"]
     else:
+      src_b = next(x for x in raw["body"] if x["name"] == b)
       lines.append(f"mass_scale = {json.dumps(scaled[b])}")
+      if "interval" in src_b:
+        lines.append(f"interval = {json.dumps(src_b['interval'])}")
   return "\n".join(lines) + "\n"
+
+
+def _intervals(fit) -> dict:
+  """`{(joint or body, kind): (low, high)}` what a perturbed plant draws from: the fit's 95 %
+  interval where the log excites the parameter and calibrate identifies its kind reliably, else
+  its whole box (the log cannot tell those values apart). The payload is not among them (the
+  drives file's payload_range is the task's)."""
+  from pidtune.identify.fit import UNRELIABLE
+
+  return {(p.joint, p.kind): ((lo, hi) if ok and p.kind not in UNRELIABLE else (p.low, p.high))
+          for p, lo, hi, ok in zip(fit.pars, fit.low, fit.high, fit.excited) if p.kind != "payload"}
 
 
 UNIT = {"friction": "Nm or N", "damping": "Nm s/rad or N s/m", "armature": "kg m^2 or kg"}

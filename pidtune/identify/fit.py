@@ -122,7 +122,7 @@ def parameters(arm, drives, joints, bodies=(), payload: bool = False, kinds=JOIN
       nominal["stiffness"] = float(drives.spring_stiffness[i])
     for kind in kinds:
       if kind in nominal and nominal[kind] > 0:
-        out.append(_bounded(j, kind, nominal[kind]))
+        out.append(_bounded(j, kind, nominal[kind], drives.calibrate_bounds.get((j, kind))))
   scaled = dict(drives.body_mass_scale)
   for b in bodies:
     if mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, b) < 0:
@@ -136,9 +136,10 @@ def parameters(arm, drives, joints, bodies=(), payload: bool = False, kinds=JOIN
   return out
 
 
-def _bounded(name: str, kind: str, nominal: float) -> Parameter:
+def _bounded(name: str, kind: str, nominal: float, box=None) -> Parameter:
+  """The parameter inside `box` `(low, high)` (the drives file's) or its kind's default box."""
   how, lo, hi = BOUNDS[kind]
-  lo, hi = (lo * nominal, hi * nominal) if how == "x" else (lo, hi)
+  lo, hi = box if box is not None else ((lo * nominal, hi * nominal) if how == "x" else (lo, hi))
   return Parameter(name, kind, nominal, lo, hi)
 
 

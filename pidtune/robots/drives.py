@@ -22,6 +22,12 @@ SPRING_FIELDS = ("spring_stiffness", "spring_stiffness_full", "spring_damping", 
 #: and armature (kg m^2 or kg) on the realistic plant in place of the MJCF's (`pidtune calibrate`
 #: writes them; the ideal plant keeps the MJCF's).
 OVERRIDE_FIELDS = ("friction", "damping", "armature")
+#: Optional per drive: `calibrate = {KIND = [low, high], ...}`, the box `pidtune calibrate` fits
+#: KIND inside (absolute, in KIND's unit) in place of its default (`pidtune.identify.fit.BOUNDS`);
+#: and `interval = {KIND = [low, high], ...}`, what is known of KIND (`pidtune calibrate` writes its
+#: 95 % intervals there): perturbed plants (training with --randomize, robustness, the gate) draw
+#: KIND log-uniform over it (`pidtune.sim.plant.sample`). A `[[body]]` may have an `interval` too.
+CALIBRATE_KINDS = ("friction", "damping", "armature", "stiffness", "torque_bandwidth")
 PLANT_FIELDS = ("sensor_delay", "actuator_delay", "payload", "payload_range")
 #: Optional `[[body]]` tables: `name` (a body of the MJCF) and `mass_scale`, its mass and rotational
 #: inertia x that factor on the realistic plant (`pidtune calibrate --bodies` writes them).
@@ -62,6 +68,11 @@ class Drives:
   #: `((body name, mass scale), ...)` from the `[[body]]` tables (checked against the MJCF where
   #: the plant is built: `PlantParams.nominal_realistic`)
   body_mass_scale: tuple = ()
+  #: `{(joint, kind): (low, high)}` from the drives' `calibrate` tables
+  calibrate_bounds: dict = dataclasses.field(default_factory=dict)
+  #: `{(joint or body, kind): (low, high)}` from the drives' and bodies' `interval` tables (a
+  #: body's kind: "mass_scale")
+  intervals: dict = dataclasses.field(default_factory=dict)
 
   def lsb(self) -> np.ndarray:
     """`[J_all]` the quantisation step (rad or m)."""
@@ -108,13 +119,13 @@ def load_drives(path: str | Path, joint_names) -> Drives:
   pr = tuple(float(_number(path, "plant.payload_range", v, strict=False)) for v in pr)
   if pr[0] > pr[1]:
     raise _err(path, f"plant.payload_range must have low <= high, got {list(pr)}")
-  by_name = {}
+  by_name, bounds, intervals = {}, {}, {}
   for i, d in enumerate(raw.get("drive", [])):
     name = d.get("name")
     where = f"drive {i + 1} ({name or '?'})"
     if not isinstance(name, str):
       raise _err(path, f"{where}: 'name' (the robot's joint name) is required")
-    known = {"name", *DRIVE_FIELDS, *SPRING_FIELDS, *OVERRIDE_FIELDS}
+    known = {"name", "calibrate", "interval", *DRIVE_FIELDS, *SPRING_FIELDS, *OVERRIDE_FIELDS}
     if set(d) - known:
       raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - known))}")
     missing = [f for f in DRIVE_FIELDS if f not in d]
@@ -126,6 +137,9 @@ def load_drives(path: str | Path, joint_names) -> Drives:
                        f"missing {', '.join(f for f in SPRING_FIELDS if f not in d)}")
     if name in by_name:
       raise _err(path, f"{where}: joint {name!r} has two drives")
+    for table, into, strict in (("calibrate", bounds, True), ("interval", intervals, False)):
+      for kind, box in _boxes(path, f"{where}.{table}", d.get(table, {}), CALIBRATE_KINDS, strict).items():
+        into[(name, kind)] = box
     by_name[name] = {f: float(_number(path, f"{where}.{f}", d[f], strict=f not in ("noise_counts", "spring_damping")))
                      for f in (*DRIVE_FIELDS, *spring)}
     by_name[name].update({f: float(_number(path, f"{where}.{f}", d[f], strict=False)) for f in OVERRIDE_FIELDS if f in d})
@@ -143,13 +157,31 @@ def load_drives(path: str | Path, joint_names) -> Drives:
   bodies = []
   for i, b in enumerate(raw.get("body", [])):
     where = f"body {i + 1} ({b.get('name', '?')})"
-    if set(b) != set(BODY_FIELDS) or not isinstance(b["name"], str):
-      raise _err(path, f"{where}: a [[body]] has exactly name (an MJCF body) and mass_scale")
+    if set(b) - {"interval"} != set(BODY_FIELDS) or not isinstance(b["name"], str):
+      raise _err(path, f"{where}: a [[body]] has exactly name (an MJCF body) and mass_scale (and an optional interval)")
     if b["name"] in dict(bodies):
       raise _err(path, f"{where}: body {b['name']!r} is scaled twice")
     bodies.append((b["name"], float(_number(path, f"{where}.mass_scale", b["mass_scale"]))))
+    if "interval" in b:
+      intervals[(b["name"], "mass_scale")] = _boxes(path, where, {"interval": b["interval"]}, ("interval",), False)["interval"]
   return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea,
-                body_mass_scale=tuple(bodies))
+                body_mass_scale=tuple(bodies), calibrate_bounds=bounds, intervals=intervals)
+
+
+def _boxes(path, where, table, kinds, strict: bool) -> dict:
+  """`{kind: (low, high)}` of a `{kind = [low, high]}` table, every one checked (0 < low, and
+  low < high where `strict`, else low <= high)."""
+  if not isinstance(table, dict) or set(table) - set(kinds):
+    raise _err(path, f"{where} must be a table of [low, high] for {', '.join(kinds)}, got {table!r}")
+  out = {}
+  for kind, b in table.items():
+    if not (isinstance(b, list) and len(b) == 2):
+      raise _err(path, f"{where}.{kind} must be [low, high], got {b!r}")
+    lo, hi = (float(_number(path, f"{where}.{kind}", v)) for v in b)
+    if not (lo < hi if strict else lo <= hi):
+      raise _err(path, f"{where}.{kind} must have low {'<' if strict else '<='} high, got {b!r}")
+    out[kind] = (lo, hi)
+  return out
 
 
 def body_ids(drives: Drives, model) -> list[tuple[int, float]]:

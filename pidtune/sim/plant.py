@@ -254,19 +254,28 @@ def to_welded(params: PlantParams, full_model, welded_model, cols) -> PlantParam
                         torque_bandwidth=params.torque_bandwidth[:, cols])
 
 
-def sample(key, n: int, nominal: PlantParams, perturb, payload_range) -> PlantParams:
+#: The fields `sample`'s `intervals` may give (the drives file's `interval` tables, in the
+#: fields' own units: scales of the MJCF's, or N m/rad and Hz).
+INTERVAL_FIELDS = ("mass_scale", "friction_scale", "damping_scale", "armature_scale", "stiffness", "torque_bandwidth")
+
+
+def sample(key, n: int, nominal: PlantParams, perturb, payload_range, intervals: dict | None = None) -> PlantParams:
   """n plants drawn around `nominal` (unbatched) from `key` (`jax.numpy`; usable under jit):
   every body's mass and inertia x U[1 - perturb.mass, 1 + perturb.mass]; each joint's friction x
   log-uniform over perturb.friction; payload U[payload_range]; the sensor delay + a uniform
-  integer in [-perturb.latency, perturb.latency], at least 0. The rest as `nominal`."""
+  integer in [-perturb.latency, perturb.latency], at least 0. The rest as `nominal`.
+  `intervals`: `{field: (low, high)}` arrays of the field's shape (NaN: not given), from a
+  calibration (`Simulator.plant_intervals`): where given, the field is drawn log-uniform over
+  [low, high] in place of the above."""
   import jax
   import jax.numpy as jnp
 
   k_mass, k_fric, k_pay, k_lat = jax.random.split(key, 4)
+  k_int = jax.random.fold_in(key, 1)  # the intervals' draws (the others as before intervals existed)
   m, (f_lo, f_hi), l = perturb.mass, perturb.friction, perturb.latency
   nb, J = np.shape(nominal.mass_scale)[-1], np.shape(nominal.friction_scale)[-1]
   tile = lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + np.shape(a))
-  return PlantParams(
+  out = dict(
       mass_scale=tile(nominal.mass_scale) * jax.random.uniform(k_mass, (n, nb), minval=1 - m, maxval=1 + m),
       payload=jax.random.uniform(k_pay, (n,), minval=payload_range[0], maxval=payload_range[1]),
       friction_scale=tile(nominal.friction_scale) * jnp.exp(
@@ -277,6 +286,15 @@ def sample(key, n: int, nominal: PlantParams, perturb, payload_range) -> PlantPa
       actuator_delay=tile(jnp.asarray(nominal.actuator_delay, jnp.int32)),
       armature_scale=tile(nominal.armature_scale), stiffness=tile(nominal.stiffness),
       torque_bandwidth=tile(nominal.torque_bandwidth))
+  for f, k in zip(INTERVAL_FIELDS, jax.random.split(k_int, len(INTERVAL_FIELDS))):
+    if intervals is None or f not in intervals:
+      continue
+    lo, hi = (np.asarray(a, float) for a in intervals[f])
+    given = np.isfinite(lo)
+    lo, hi = np.where(given, lo, 1.0), np.where(given, hi, 1.0)  # placeholders where not given
+    drawn = jnp.exp(jax.random.uniform(k, (n,) + lo.shape, minval=np.log(lo), maxval=np.log(hi)))
+    out[f] = jnp.where(given, drawn, out[f])
+  return PlantParams(**out)
 
 
 def carried(fields_free: dict, fields_load: dict, on):

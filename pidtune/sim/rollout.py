@@ -377,7 +377,41 @@ class Simulator:
     latency, the latency is not perturbed."""
     if not self.realistic:
       perturb = dataclasses.replace(perturb, latency=0)
-    return plant.sample(key, n, self.nominal_params(), perturb, self.payload_range(perturb))
+    return plant.sample(key, n, self.nominal_params(), perturb, self.payload_range(perturb), self.plant_intervals())
+
+  @functools.cached_property
+  def _intervals(self) -> dict | None:
+    dr, arm = self.drives, self.full_arm
+    if dr is None or not dr.intervals:
+      return None
+    from pidtune.robots.drives import body_ids
+
+    m, J = arm.model, len(arm.names)
+    nan = lambda k: (np.full(k, np.nan), np.full(k, np.nan))
+    out = {f: nan(k) for f, k in (("mass_scale", m.nbody), ("friction_scale", J), ("damping_scale", m.nv),
+                                  ("armature_scale", J), ("stiffness", J), ("torque_bandwidth", J))}
+    ids = dict((n, b) for (n, _), (b, _) in zip(dr.body_mass_scale, body_ids(dr, m)))
+    for (name, kind), (lo, hi) in dr.intervals.items():
+      if kind == "mass_scale":
+        if name not in ids:
+          raise ValueError(f"drives file {str(dr.source)!r}: an interval for body {name!r}, which has no mass_scale")
+        i, field, base = ids[name], "mass_scale", 1.0
+      else:
+        j = arm.index(name)
+        dof = int(arm.dof_adr[j])
+        i, field, base = {"friction": (j, "friction_scale", arm.friction[j]),
+                          "damping": (dof, "damping_scale", m.dof_damping[dof]),
+                          "armature": (j, "armature_scale", m.dof_armature[dof]),
+                          "stiffness": (j, "stiffness", 1.0), "torque_bandwidth": (j, "torque_bandwidth", 1.0)}[kind]
+        if not base > 0:
+          raise ValueError(f"drives file {str(dr.source)!r}: {name}.{kind} has an interval but the MJCF's {kind} is 0")
+      out[field][0][i], out[field][1][i] = lo / base, hi / base
+    return {f: v for f, v in out.items() if np.any(np.isfinite(v[0]))}
+
+  def plant_intervals(self) -> dict | None:
+    """The drives file's `interval` tables as `plant.sample`'s `intervals` (None: none), over the
+    full arm's model; the realistic plant only."""
+    return self._intervals if self.realistic else None
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
               params: plant.PlantParams | None = None, key=None, metrics: bool = False,

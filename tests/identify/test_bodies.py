@@ -48,11 +48,20 @@ def test_a_bodys_mass_scale_comes_back_and_the_drives_file_carries_it(setup, tmp
   # allows for two iterations in place of three, far below the nominal's 33 % error
   assert abs(fit.values[k] - 1.5) < 0.05 * 1.5
   assert fit.excited[k]
-  text = calibrated_drives(arm.robot, arm, fit)
+  # the source drives file with a calibrate box on J2: written back, it loads to the same box
+  src = tmp_path / "source_drives.toml"
+  src.write_text(open(arm.robot.drives).read().replace('name = "J2"', 'name = "J2"\ncalibrate = { damping = [0.05, 0.2] }', 1))
+  text = calibrated_drives(dataclasses.replace(arm.robot, drives=src), arm, fit)
   assert "[[body]]" in text and 'name = "forearm"' in text
   path = tmp_path / "drives.toml"
   path.write_text(text)
   dr = load_drives(path, arm.robot.names)
+  assert dr.calibrate_bounds == {("J2", "damping"): (0.05, 0.2)}
+  # the intervals perturbed plants draw from: the fit's 95 % ones (friction and the body are
+  # excited and reliable kinds)
+  i = {p.name: (lo, hi) for p, lo, hi in zip(fit.pars, fit.low, fit.high)}
+  for name, key in (("J1.friction", ("J1", "friction")), ("forearm.mass_scale", ("forearm", "mass_scale"))):
+    np.testing.assert_allclose(dr.intervals[key], i[name], rtol=1e-4)  # written to 5 digits
   assert dict(dr.body_mass_scale)["forearm"] == float(f"{fit.values[k]:.5g}")
   assert tomllib.loads(text)["body"][0]["mass_scale"] == dict(dr.body_mass_scale)["forearm"]
   p = PlantParams.nominal_realistic(arm.model, dr, arm)

@@ -218,6 +218,10 @@ def _drives_file(tmp_path, text):
     (lambda s: s.replace('name = "J2"', 'name = "J7"'), "unknown joint"),
     (lambda s: s.replace("no_load_speed = 1.571\n", ""), "no_load_speed required"),
     (lambda s: s + "\n[extra]\n", "unknown section"),
+    (lambda s: s.replace('name = "J1"', 'name = "J1"\ncalibrate = { friction = [0.6, 0.5] }'), "low < high"),
+    (lambda s: s.replace('name = "J1"', 'name = "J1"\ncalibrate = { mass = [0.5, 2] }'), "calibrate must be a table"),
+    (lambda s: s + '\n[[body]]\nname = "forearm"\nmass_scale = -1\n', "mass_scale must be > 0"),
+    (lambda s: s + '\n[[body]]\nname = "forearm"\n', "exactly name"),
 ])
 def test_bad_drives_file_refused_with_one_line(tmp_path, edit, needle):
   from pidtune.robots import apple_arm
@@ -265,3 +269,56 @@ def test_the_payload_is_a_setting_on_both_plants(realistic, simulator, motion):
   data = ideal_heavy.traj_data(motion)
   fn = jax.jit(ideal_heavy.reward_fn(("J1", "J2")))
   np.testing.assert_allclose(fn(data, STABLE[1:].astype(np.float32), np.zeros(1, np.int32))[0], r.reward, rtol=1e-5)
+
+
+def test_a_drives_files_calibrate_box_is_the_one_calibrate_fits_in(tmp_path):
+  """A drive's `calibrate = {KIND = [low, high]}` replaces that kind's default box; the others keep
+  theirs (written back by `calibrated_drives`: tests/identify/test_bodies.py)."""
+  from pidtune.identify.fit import BOUNDS, parameters
+  from pidtune.robots import apple_arm
+  from pidtune.robots.apple_arm import load_arm
+  from pidtune.robots.drives import load_drives
+
+  path = _drives_file(tmp_path, lambda s: s.replace('name = "J1"', 'name = "J1"\ncalibrate = { friction = [0.3, 0.7] }', 1))
+  dr = load_drives(path, apple_arm.robot().names)
+  pars = {p.name: p for p in parameters(load_arm(), dr, ("J1", "J2"))}
+  assert (pars["J1.friction"].low, pars["J1.friction"].high) == (0.3, 0.7)
+  _, lo, hi = BOUNDS["friction"]
+  assert (pars["J2.friction"].low, pars["J2.friction"].high) == (lo * pars["J2.friction"].nominal, hi * pars["J2.friction"].nominal)
+
+
+def test_a_drives_files_intervals_are_what_perturbed_plants_draw(tmp_path):
+  """Intervals (`interval = {KIND = [low, high]}` per drive, `[[body]]` interval): every perturbed
+  plant's value of that kind lies inside, 4096 draws reach within 2 % of both ends (log-uniform:
+  the chance that all 4096 miss the outer 2 % of the log-range on one side is (1 - 0.02)^4096
+  ~ 1e-36), the other joints' and kinds' draws are what they were without intervals."""
+  import jax
+  import mujoco
+
+  from pidtune.robots import apple_arm
+  from pidtune.robots.apple_arm import load_arm
+  from pidtune.sim.rollout import Simulator
+
+  edit = lambda s: (s.replace('name = "J1"', 'name = "J1"\ninterval = { friction = [0.3, 0.5], stiffness = [40, 90] }', 1)
+                    + '\n[[body]]\nname = "forearm"\nmass_scale = 1.1\ninterval = [1.0, 1.3]\n')
+  drives = _drives_file(tmp_path, edit)
+  src = apple_arm.robot()
+  robot = dataclasses.replace(src, drives=drives)
+  sim = S.SimSettings(plant="realistic")
+  arm = load_arm(sim_dt=sim.sim_dt)
+  calibrated = Simulator(sim, dataclasses.replace(arm, robot=robot))
+  plain = Simulator(sim, arm)
+  key = jax.random.key(5)
+  p = jax.tree.map(np.asarray, calibrated.sample_plants(key, 4096, S.Perturbations()))
+  q = jax.tree.map(np.asarray, plain.sample_plants(key, 4096, S.Perturbations()))
+  j1, j2 = arm.index("J1"), arm.index("J2")
+  fb = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, "forearm")
+  for got, lo, hi in ((p.friction_scale[:, j1] * arm.friction[j1], 0.3, 0.5), (p.stiffness[:, j1], 40.0, 90.0),
+                      (p.mass_scale[:, fb], 1.0, 1.3)):
+    assert np.all((got >= lo * (1 - 1e-6)) & (got <= hi * (1 + 1e-6)))
+    r = np.log(hi / lo)
+    assert np.log(got.min() / lo) < 0.02 * r and np.log(hi / got.max()) < 0.02 * r
+  np.testing.assert_array_equal(p.friction_scale[:, j2], q.friction_scale[:, j2])
+  np.testing.assert_array_equal(p.stiffness[:, j2], q.stiffness[:, j2])
+  np.testing.assert_array_equal(np.delete(p.mass_scale, fb, 1), np.delete(q.mass_scale, fb, 1))
+  np.testing.assert_array_equal(p.sensor_delay, q.sensor_delay)
