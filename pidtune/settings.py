@@ -175,25 +175,57 @@ class GateLimits:
   * `max_saturation` 0.10: fraction of a motion a tuned joint spends at its torque bound. At the
     bound the loop is open (the gains no longer shape the response); beyond a tenth of the motion
     the tracking figures describe the drive's limit rather than the gains.
-  * `max_overshoot` 0.01 rad: how far a tuned joint passes a commanded rest position in the
-    direction it came from. 0.01 rad on the 1 m arm moves the gripper up to 10 mm, a seventh of an
-    apple's ~70 mm diameter: more would push the apple or the branch.
-  * `max_final_error` 0.01 rad: |commanded - actual| of a tuned joint at the end of the motion,
-    by the same reasoning (the gripper within 10 mm of where the motion ends).
+  * overshoot: how far a tuned joint passes a commanded rest position in the direction it came
+    from, against the joint's goal tolerance (below): more would push the apple or the branch.
 
-  Units of the last two: rad for hinges, m for slides."""
+  The rest are the controller's own terms, below."""
 
   max_crash_rate: float = 0.0
   worst_error_ratio: float = 1.0
   max_peak_torque: float = 1.0
   max_saturation: float = 0.10
-  max_overshoot: float = 0.01
-  max_final_error: float = 0.01
+  #: The controller's own terms (ros2_control's joint_trajectory_controller `constraints`, read
+  #: from its source: `trajectory` a path tolerance while before the last point, `goal` a
+  #: tolerance after it, met with |velocity| <= `stopped_velocity_tolerance` within `goal_time`),
+  #: as lengths and a speed at the robot's site, mapped to each tuned joint by its lever
+  #: (`pidtune.export.gate.tolerances`); `JOINT=PATH,GOAL,GRASP` overrides in joint units:
+  #:
+  #: * `site_goal` 0.01 m: at the goal the gripper within 10 mm of where the motion ends, a
+  #:   seventh of an apple's ~70 mm diameter (the gate's rad limits before, 0.01 rad on a 1 m arm).
+  #: * `site_grasp` 0.01 m: over the hold at the target (the grasp) the same 10 mm, so the fingers
+  #:   close around the apple rather than on its side.
+  #: * `site_path` 0.05 m: while moving, 5x the goal's, the ratio of the joint_trajectory_
+  #:   controller documentation's example (trajectory 0.05, goal 0.01 rad); ASSUMED: no source
+  #:   gives an orchard's clearance.
+  #: * `site_stopped_velocity` 0 m/s, not checked (the controller's meaning of 0): the velocity the
+  #:   controller sees is the drive's estimate, whose noise at rest on the thesis arm's realistic
+  #:   plant reaches 0.29 rad/s (J1, median over 32 held-out rollouts of the largest |v| in the
+  #:   settle window, baseline gains; the true velocity's 0.015) - above any speed a drift argument
+  #:   gives (5 mm per 0.1 s at the site: 0.06 rad/s on J1), so a stopped check would fail on the
+  #:   sensor, not the gains. The settled goal error bounds the drift instead. Set > 0 (m/s at the
+  #:   site; the controller's one `stopped_velocity_tolerance` is it over the tuned joints' longest
+  #:   lever) for a drive with a cleaner estimate.
+  #: * `goal_time` 0.25 s: the goal met at most this after the motion's end (the controller's
+  #:   `goal_time`, whose 0 would wait forever); ASSUMED, half of the gate's 0.5 s hold at home, whose
+  #:   rest (the settle window) must hold the goal tolerance too.
+  site_path: float = 0.05
+  site_goal: float = 0.01
+  site_grasp: float = 0.01
+  site_stopped_velocity: float = 0.0
+  goal_time: float = 0.25
+  joint_tolerances: tuple = ()  # ((joint, path, goal, grasp), ...) in rad or m, in place of the site's
 
   def validate(self) -> None:
     for f in dataclasses.fields(self):
+      if f.name == "joint_tolerances":
+        for t in self.joint_tolerances:
+          if len(t) != 4 or not all(isinstance(x, (int, float)) and np.isfinite(x) and x > 0 for x in t[1:]):
+            raise ValueError(f"a joint tolerance is JOINT=PATH,GOAL,GRASP, each > 0, got {t!r}")
+        continue
       v = getattr(self, f.name)
       if not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0):
         raise ValueError(f"gate limit {f.name} must be a finite number >= 0, got {v!r}")
+    if not self.goal_time > 0:
+      raise ValueError("gate limit goal_time must be > 0 s (the controller's 0 would wait forever)")
     if self.max_crash_rate > 1 or self.max_saturation > 1:
       raise ValueError("gate limits max_crash_rate and max_saturation are fractions in [0, 1]")

@@ -62,10 +62,17 @@ def add_parsers(sub) -> None:
   e.add_argument("--gate-settle", type=float, default=0.5,
                  help="s the gate's motions hold at home after the return, where the final error is read "
                       "(default 0.5: the thesis' hold at the apple)")
+  e.add_argument("--gate-seeds", type=int, default=2,
+                 help="gate seeds (default 2: each its own perturbed plants and noise; every check must pass on all)")
   lim = S.GateLimits()
   for f in dataclasses.fields(lim):
+    if f.name == "joint_tolerances":
+      continue
     e.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
                    help=f"gate limit (default {getattr(lim, f.name):g}; see pidtune.settings.GateLimits)")
+  e.add_argument("--joint-tolerance", action="append", default=[], metavar="JOINT=PATH,GOAL,GRASP",
+                 help="a tuned joint's path, goal and grasp tolerances (rad or m) in place of the site's "
+                      "(--site-path, --site-goal, --site-grasp over its lever); a joint per flag")
   F.perturb_flags(e)
 
   r = sub.add_parser("render", help="video (MP4 / GIF) of one motion: baseline and tuned gains side by side")
@@ -140,8 +147,14 @@ def export(args) -> int:
   src = _resolve(args)
   robot = source.load_robot(src)
   joints, gains = source.check(src, robot)
-  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)})
+  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
+                           if f.name != "joint_tolerances"}, joint_tolerances=_joint_tolerances(args.joint_tolerance))
   limits.validate()
+  unknown = {t[0] for t in limits.joint_tolerances} - set(joints)
+  if unknown:
+    raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint (tuned: {', '.join(joints)})")
+  if args.gate_seeds < 1:
+    raise ValueError(f"--gate-seeds must be >= 1, got {args.gate_seeds}")
   perturb = F.perturb(args)
   if args.gate_targets < 1:
     raise ValueError(f"--gate-targets must be >= 1, got {args.gate_targets}")
@@ -177,7 +190,7 @@ def export(args) -> int:
   traj, what = heldout
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
         file=sys.stderr)
-  rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed)
+  rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed, args.gate_seeds)
   rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=args.gate_settle, format=args.format,
              out=str(out), forced=bool(args.force and not rep["passed"]))
   write_json(report, _finite(rep))
@@ -190,22 +203,43 @@ def export(args) -> int:
           file=sys.stderr)
     return EXIT_REFUSED
   meta.update(task={"name": src.task, "heldout": what},
-              gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report))
+              gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report),
+              constraints=rep["tolerances"])
   write_atomic(out, text(sim.arm))
   verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
   print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
   return 0
 
 
+def _joint_tolerances(flags) -> tuple:
+  """`--joint-tolerance JOINT=PATH,GOAL,GRASP` flags as `GateLimits.joint_tolerances`."""
+  out = []
+  for f in flags:
+    name, _, vals = f.partition("=")
+    try:
+      v = [float(x) for x in vals.split(",")]
+    except ValueError:
+      v = []
+    if not name or len(v) != 3 or not all(math.isfinite(x) and x > 0 for x in v):
+      raise ValueError(f"--joint-tolerance {f!r}: give JOINT=PATH,GOAL,GRASP, three numbers > 0 (rad or m)")
+    if name in (t[0] for t in out):
+      raise ValueError(f"--joint-tolerance names {name} twice")
+    out.append((name, *v))
+  return tuple(out)
+
+
 def _print_checks(rep: dict) -> None:
   """The gate's table: each figure over all rollouts, over the nominal plant's alone, the
   baseline's (all rollouts) and the limit."""
-  print(f"{'figure':<32} {'tuned':>10} {'(nominal)':>10} {'baseline':>10} {'limit':>10}")
+  n = len(rep.get("seeds", [0]))
+  print(f"{'figure':<34} {'tuned':>10} {'(nominal)':>10} {'baseline':>10} {'limit':>10}"
+        + ("  per gate seed" if n > 1 else ""))
   for c in rep["checks"]:
     pct = c["unit"] in ("", "of the motion")
     f = (lambda v: f"{100 * v:.2f} %") if pct else (lambda v: f"{v:.4g}")
-    print(f"{c['figure']:<32} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} "
-          f"{f(c['limit']):>10}  {'ok' if c['passed'] else 'FAIL'}")
+    print(f"{c['figure']:<34} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} "
+          f"{f(c['limit']):>10}  {'ok  ' if c['passed'] else 'FAIL'}"
+          + (f"  {' / '.join(f(v) for v in c['values'])}" if n > 1 else ""))
 
 
 def render(args) -> int:

@@ -60,8 +60,19 @@ def check_params(params: dict, distro: str) -> None:
   """Every key of a `ros__parameters` block that pidtune writes is one the controller declares,
   with its type and, where it has one, an allowed value. Raises InputError naming the key."""
   d = definition(distro)
+  for k, v in params.get("constraints", {}).items():
+    if k in d["constraints"]:
+      _check_value(f"constraints.{k}", v, d["constraints"][k], None, distro)
+    elif k in params.get("joints", []) and isinstance(v, dict):
+      for kk, vv in v.items():
+        if kk not in d["constraints_joint"]:
+          raise InputError(f"constraints.{k}.{kk} is not a {distro} joint_trajectory_controller parameter")
+        _check_value(f"constraints.{k}.{kk}", vv, d["constraints_joint"][kk], None, distro)
+    else:
+      raise InputError(f"constraints.{k} is not a {distro} joint_trajectory_controller parameter "
+                       f"(nor one of its joints)")
   for k, v in params.items():
-    if k == "gains":
+    if k in ("gains", "constraints"):
       continue
     if k not in d["top"]:
       raise InputError(f"{k!r} is not a {distro} joint_trajectory_controller parameter")
@@ -90,6 +101,8 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   params = {"joints": [j.mjcf for j in gf.joints], "command_interfaces": ["effort"],
             "state_interfaces": ["position", "velocity"],
             "gains": {j.mjcf: _gains_entry(j, distro) for j in gf.joints}}
+  if gf.meta.get("constraints"):
+    params["constraints"] = constraints(gf.meta["constraints"], {j.name: j.mjcf for j in gf.joints})
   check_params(params, distro)
   meta = {**gf.meta, "format": "ros2_control", "ros_distro": distro, "controller": controller}
   head = [f"# {s}" for s in summary_lines(GainFile(gf.robot, gf.joints, meta))]
@@ -99,6 +112,16 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   body = yaml.safe_dump({"controller_manager": {"ros__parameters": manager}, controller: {"ros__parameters": params}},
                         sort_keys=False, default_flow_style=False, width=120)
   return "\n".join(head + [f"# {meta_line(meta)}"]) + "\n" + body
+
+
+def constraints(tol: dict, mjcf: dict) -> dict:
+  """The controller's `constraints` block from the gate's tolerances (`gate.Tolerances.record`):
+  exactly the goal time, stopped-velocity tolerance and per-joint path (`trajectory`) and goal
+  tolerances the gains passed (the grasp tolerance has no key: the controller cannot hold it)."""
+  out = {"stopped_velocity_tolerance": float(tol["stopped_velocity_tolerance"]), "goal_time": float(tol["goal_time"])}
+  for j, t in tol["joints"].items():
+    out[mjcf[j]] = {"trajectory": float(t["trajectory"]), "goal": float(t["goal"])}
+  return out
 
 
 def load(text: str, path) -> GainFile:

@@ -39,16 +39,8 @@ def test_the_first_rest_has_no_move_before_it_and_a_still_joint_no_overshoot():
   assert gate.overshoot(still + 0.1, still, still, mask)[0, 0] == 0.0
 
 
-def test_final_error_is_read_at_the_motions_last_step():
-  q_cmd, v_cmd, mask = _motion()
-  q = q_cmd.copy()
-  q[0, 13, 0] = 0.507
-  q[0, 14, 0] = 9.0  # padding
-  assert gate.final_error(q, q_cmd, mask)[0, 0] == pytest.approx(0.007)
-
-
 @pytest.mark.parametrize("field, value", [("max_crash_rate", 2.0), ("max_saturation", -0.1),
-                                          ("max_overshoot", float("nan")), ("worst_error_ratio", True)])
+                                          ("site_goal", float("nan")), ("worst_error_ratio", True)])
 def test_bad_limits_are_refused(field, value):
   with pytest.raises(ValueError, match="gate limit"):
     S.GateLimits(**{field: value}).validate()
@@ -59,3 +51,84 @@ def test_a_failed_check_reads_as_one_line_with_its_flag_and_the_baseline():
        "unit": "of the motion", "passed": False, "where": "perturbed plant 0 (motion 0)", "baseline": 0.0}
   assert gate.describe(c) == ("J2 time at the torque bound 25.4 % at perturbed plant 0 (motion 0) > limit "
                               "10.0 % (--max-saturation); baseline 0.0 %")
+
+
+def _tol(stopped=0.0):
+  return gate.Tolerances(joints=("J",), path=np.array([0.1]), goal=np.array([0.02]), grasp=np.array([0.05]),
+                         stopped_velocity=stopped, goal_time=0.2, lever=np.ones(1), how=("given",))
+
+
+def _worked():
+  """`_motion` at dt = 0.1 s: the last point's time is step 11 (the first of the final rest, the
+  last moving step 10 + 1); the grasp is the rest at 1 (steps 5-8); the settle window is from
+  goal_time (2 steps) after the end to the mask's end: step 13 alone."""
+  q_cmd, v_cmd, mask = _motion()
+  q = q_cmd.copy()
+  q[0, 3, 0] = 0.6 - 0.08  # path error 0.08 while moving
+  q[0, 9, 0] = 0.8 + 0.09  # 0.09: the path's largest (step 9 is before the last point)
+  q[0, 6, 0] = 1.03  # 0.03 over the grasp
+  q[0, 11, 0] = 0.5 + 0.04  # outside the goal tolerance (0.02) at the end
+  q[0, 12, 0] = 0.5 + 0.01  # inside: the goal is met 1 step (0.1 s) after the end
+  q[0, 13, 0] = 0.5 + 0.015  # the settle window's error
+  q[0, 14, 0] = 9.0  # padding: never read
+  return q, q_cmd, v_cmd, mask
+
+
+def test_the_controllers_figures_on_a_hand_worked_motion():
+  q, q_cmd, v_cmd, mask = _worked()
+  v = np.zeros_like(q)
+  f = gate.controller_figures(q, v, q_cmd, v_cmd, mask, np.array([5]), 0.1, _tol())
+  assert f["path_error"][0, 0] == pytest.approx(0.09)
+  assert f["grasp_error"][0, 0] == pytest.approx(0.03)
+  assert f["goal_reached"][0] == pytest.approx(0.1)
+  assert f["held_error"][0, 0] == pytest.approx(0.015)
+  assert f["held_velocity"][0, 0] == 0.0
+
+
+def test_the_stopped_velocity_delays_the_goal_and_zero_means_unchecked():
+  q, q_cmd, v_cmd, mask = _worked()
+  v = np.zeros_like(q)
+  v[0, 12, 0] = 0.6  # moving at step 12: not stopped at a 0.5 tolerance, so the goal waits a step
+  v[0, 13, 0] = -0.3
+  f = gate.controller_figures(q, v, q_cmd, v_cmd, mask, np.array([5]), 0.1, _tol(stopped=0.5))
+  assert f["goal_reached"][0] == pytest.approx(0.2)
+  assert f["held_velocity"][0, 0] == pytest.approx(0.3)
+  f0 = gate.controller_figures(q, v, q_cmd, v_cmd, mask, np.array([5]), 0.1, _tol(stopped=0.0))
+  assert f0["goal_reached"][0] == pytest.approx(0.1)  # 0: the controller's "not checked"
+
+
+def test_a_goal_never_met_is_infinite_and_its_settled_error_the_offset():
+  q, q_cmd, v_cmd, mask = _worked()
+  q[0, 11:14, 0] = 0.6
+  f = gate.controller_figures(q, np.zeros_like(q), q_cmd, v_cmd, mask, np.array([5]), 0.1, _tol())
+  assert f["goal_reached"][0] == np.inf
+  assert f["held_error"][0, 0] == pytest.approx(0.1)
+
+
+def test_a_joints_lever_is_its_axis_distance_to_the_site():
+  """The thesis arm at home, against the planar chain written out from apple_arm.xml (vertical
+  shoulder, elbow and wrist axes; links 0.45, 0.35, then 0.1 to the gripper and 0.1 to the grip
+  site): |sum of the links after the joint| in the plane; the rail (a slide) 1 m per m. Tolerance
+  1e-9 m: float64 kinematics."""
+  from pidtune.robots.apple_arm import load_arm
+
+  arm = load_arm()
+  t2, t3 = float(arm.home_qpos[2]), float(arm.home_qpos[3])  # the elbow's and the wrist's home angles
+  u = lambda a: np.exp(1j * a)
+  j1 = abs(0.45 + 0.35 * u(t2) + 0.2 * u(t2 + t3))
+  j2 = abs(0.35 + 0.2 * u(t3))
+  got = gate.levers(arm, ("J1", "J2", "rail"), arm.home[None])
+  np.testing.assert_allclose(got, [j1, j2, 1.0], atol=1e-9)
+
+
+def test_site_tolerances_become_each_joints_and_a_joints_own_wins():
+  from pidtune.robots.apple_arm import load_arm
+
+  arm = load_arm()
+  lim = S.GateLimits(site_path=0.05, site_goal=0.01, site_grasp=0.02, joint_tolerances=(("J2", 0.3, 0.2, 0.1),))
+  tol = gate.tolerances(arm, ("J1", "J2"), lim, arm.home[None])
+  lv = gate.levers(arm, ("J1",), arm.home[None])[0]
+  np.testing.assert_allclose([tol.path[0], tol.goal[0], tol.grasp[0]], np.array([0.05, 0.01, 0.02]) / lv)
+  assert (tol.path[1], tol.goal[1], tol.grasp[1]) == (0.3, 0.2, 0.1) and tol.how == ("site", "given")
+  with pytest.raises(ValueError, match="does not tune"):
+    gate.tolerances(arm, ("J1",), lim, arm.home[None])
