@@ -299,6 +299,9 @@ def main(argv=None) -> int:
   from pidtune.identify import commands as identify
 
   identify.add_parsers(sub)
+  from pidtune import tune as tune_cmd
+
+  tune_cmd.add_parser(sub)
   e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple, or a task's motions")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
@@ -367,6 +370,8 @@ def main(argv=None) -> int:
       return getattr(commands, args.command)(args)
     if args.command in ("excite", "calibrate"):
       return getattr(identify, args.command)(args)
+    if args.command == "tune":
+      return tune_cmd.tune(args, p.parse_args)
     if args.command == "robustness":
       return _robustness(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)

@@ -112,6 +112,13 @@ def levers(arm, joints, qs) -> np.ndarray:
   return out
 
 
+def configurations(traj, every: int = 25) -> np.ndarray:
+  """`[N, J_all]` the commanded configurations of `traj`'s motions, every `every`-th step (50 ms
+  at the 2 ms period) and each target: where `levers` looks for a joint's farthest reach."""
+  rows = [traj.q_cmd[b, :int(traj.mask[b].sum()):every] for b in range(len(traj))]
+  return np.concatenate(rows + [traj.targets])
+
+
 def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
   """The gate's tolerances for `joints`: `limits`' site lengths over each joint's lever (`levers`
   over the configurations `qs`), or a joint's own (`limits.joint_tolerances`)."""
@@ -283,7 +290,7 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
   if not (isinstance(seeds, int) and seeds >= 1):
     raise ValueError(f"gate seeds must be an integer >= 1, got {seeds!r}")
   n = len(traj)
-  tol = tolerances(sim.arm, joints, limits, np.concatenate([traj.q_cmd[:, 0], traj.targets]))
+  tol = tolerances(sim.arm, joints, limits, configurations(traj))
   nominal = jax.tree.map(lambda a: np.broadcast_to(np.asarray(a), (n,) + np.shape(a)), sim.nominal_params())
   per_seed = []
   for s in range(seed, seed + seeds):
@@ -301,7 +308,7 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
     worst = max(range(seeds), key=lambda i: rows[i]["value"] if np.isfinite(rows[i]["value"]) else np.inf)
     c = dict(rows[worst])
     c.update(passed=all(r["passed"] for r in rows), seed=seed + worst, values=[r["value"] for r in rows],
-             margin=c["limit"] - c["value"], baseline=max(r["baseline"] for r in rows))
+             margin=float(c["limit"] - c["value"]), baseline=float(max(r["baseline"] for r in rows)))
     checks.append(c)
   failed = [describe(c) for c in checks if not c["passed"]]
   t, b, _ = per_seed[0]

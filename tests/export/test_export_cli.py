@@ -64,6 +64,23 @@ def test_export_reads_back_and_evaluates_bit_for_bit(run_dir, direct, fmt, suffi
   assert report["passed"] and report["targets"] == 2 and report["plants"] == 2
   from_file = _evaluate(capsys, "--gains-file", str(out))
   assert from_file == direct  # the same reward, error and gains, bit for bit
+  # what the gate verified is what the file carries: the tolerances, and for ros2 the
+  # controller's constraints block, every key one the controller's definition declares
+  tol = report["tolerances"]
+  assert meta["constraints"] == tol and report["seeds"] == [0, 1]
+  if fmt == "ros2":
+    import tomllib
+
+    import yaml
+
+    distro = "humble" if "humble" in extra else "jazzy"
+    d = tomllib.loads((Path(__file__).resolve().parents[2] / "pidtune/export/jtc_keys.toml").read_text())[distro]
+    (params,) = [v["ros__parameters"] for k, v in yaml.safe_load(out.read_text()).items() if k != "controller_manager"]
+    c = params["constraints"]
+    assert c["goal_time"] == tol["goal_time"] == 0.25 and c["stopped_velocity_tolerance"] == tol["stopped_velocity_tolerance"]
+    assert c["shoulder"] == {"trajectory": tol["joints"]["J1"]["trajectory"], "goal": tol["joints"]["J1"]["goal"]}
+    assert set(c) - set(d["constraints"]) <= set(params["joints"])
+    assert all(set(v) <= set(d["constraints_joint"]) for k, v in c.items() if k in params["joints"])
 
 
 def test_the_gate_refuses_j2_kd_at_its_maximum_with_its_report(tmp_path, capsys):

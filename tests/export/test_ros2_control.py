@@ -159,3 +159,19 @@ def test_humble_winds_up_past_the_clamp_where_pidtune_does_not():
   humble = _jtc_humble(0.0, ki, 0.0, clamp, e, zero, dt)
   np.testing.assert_allclose(ours[:500], humble[:500], atol=1e-15)  # the same until the clamp matters
   assert ours[-1] < clamp and humble[-1] == clamp
+
+
+@pytest.mark.parametrize("distro", ros2_control.DISTROS)
+def test_the_constraints_block_is_checked_against_the_definition(distro):
+  """The block the gate's tolerances become (`constraints`) passes the check; a key the controller
+  does not declare, or a joint the file does not control, is refused naming it."""
+  tol = {"goal_time": 0.25, "stopped_velocity_tolerance": 0.0,
+         "joints": {"J1": {"trajectory": 0.06, "goal": 0.012, "grasp": 0.012}}}
+  block = ros2_control.constraints(tol, {"J1": "shoulder"})
+  assert block == {"stopped_velocity_tolerance": 0.0, "goal_time": 0.25, "shoulder": {"trajectory": 0.06, "goal": 0.012}}
+  params = {"joints": ["shoulder"], "gains": {}, "constraints": block}
+  ros2_control.check_params(params, distro)
+  with pytest.raises(InputError, match="constraints.shoulder.grasp"):
+    ros2_control.check_params(params | {"constraints": block | {"shoulder": {"grasp": 0.01}}}, distro)
+  with pytest.raises(InputError, match="constraints.elbow"):
+    ros2_control.check_params(params | {"constraints": block | {"elbow": {"goal": 0.01}}}, distro)

@@ -1,0 +1,155 @@
+"""`pidtune tune`: one command from a robot and a task to a gated gain file. Constrained robust
+CMA-ES (`pidtune.tuners.constrained`) against the gate's own tolerances (from its held-out
+motions), then `pidtune export`'s gate and writer on the recommendation, and a one-page report
+(`OUT.tune.md`, `OUT.tune.json`). Every input and output path is checked before any work."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from pidtune import settings as S
+
+
+def add_parser(sub) -> None:
+  from pidtune import flags as F
+  from pidtune.export import FORMATS, ros2_control
+
+  t = sub.add_parser("tune", help="constrained robust tuning to a gated gain file (robot + task -> OUT)")
+  F.problem_flags(t)
+  F.plant_flags(t)
+  t.add_argument("--out", required=True, help="the gain file to write (checked before any work)")
+  t.add_argument("--format", default="ros2", choices=list(FORMATS), help="the file's format (default ros2)")
+  t.add_argument("--ros-distro", default="jazzy", choices=list(ros2_control.DISTROS))
+  t.add_argument("--generations", type=int, default=30, help="CMA-ES generations (default 30)")
+  t.add_argument("--popsize", type=int, default=16, help="candidates per generation (default 16)")
+  t.add_argument("--plants", type=int, default=4,
+                 help="perturbed plants (and noise keys) every candidate of a generation is scored on (default 4)")
+  t.add_argument("--score-plants", type=int, default=16,
+                 help="fresh plants the finalists are re-scored on, paired (default 16)")
+  t.add_argument("--unconstrained", action="store_true",
+                 help="the same search on the mean reward alone (the price of the constraints)")
+  t.add_argument("--seed", type=int, default=0, help="the tuner's, the plants' and the gate's seed")
+  t.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+  t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
+  t.add_argument("--gate-plants", type=int, default=64, help="the gate's perturbed plants (default 64)")
+  t.add_argument("--gate-seeds", type=int, default=2, help="the gate's seeds (default 2)")
+  lim = S.GateLimits()
+  for f in dataclasses.fields(lim):
+    if f.name != "joint_tolerances":
+      t.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
+                     help=f"gate limit (default {getattr(lim, f.name):g}; pidtune.settings.GateLimits)")
+  t.add_argument("--joint-tolerance", action="append", default=[], metavar="JOINT=PATH,GOAL,GRASP",
+                 help="a tuned joint's tolerances (rad or m) in place of the site's")
+  F.perturb_flags(t)
+
+
+def _export_argv(args, gains: dict) -> list[str]:
+  """The `pidtune export` command that gates and writes `gains` with this run's settings."""
+  argv = ["export", "--format", args.format, "--out", args.out, "--ros-distro", args.ros_distro,
+          "--gate-targets", str(args.gate_targets), "--gate-plants", str(args.gate_plants),
+          "--gate-seeds", str(args.gate_seeds), "--seed", str(args.seed), "--plant", args.plant,
+          "--motion", args.motion]
+  argv += [x for j, g in gains.items() for x in ("--gains", f"{j}=" + ",".join(repr(float(v)) for v in g))]
+  for k in ("robot", "task"):
+    if getattr(args, k):
+      argv += [f"--{k}", str(getattr(args, k))]
+  for f in dataclasses.fields(S.GateLimits):
+    if f.name != "joint_tolerances":
+      argv += ["--" + f.name.replace("_", "-"), repr(float(getattr(args, f.name)))]
+  for jt in args.joint_tolerance:
+    argv += ["--joint-tolerance", jt]
+  argv += ["--mass", repr(args.mass), "--friction", *map(repr, args.friction), "--latency", str(args.latency)]
+  if args.payload is not None:
+    argv += ["--payload", *map(repr, args.payload)]
+  if args.overwrite:
+    argv.append("--overwrite")
+  return argv
+
+
+def tune(args, parser_of) -> int:
+  """`parser_of(argv)`: the pidtune parser's namespace of an argv (for the export it runs)."""
+  from pidtune import flags as F
+  from pidtune.export import commands, gate, source
+  from pidtune.files import check_new_file, write_atomic, write_json
+  from pidtune.problem import load_problem
+
+  robot = F.robot_of(args)
+  if args.apple is not None and args.robot is not None:
+    raise ValueError("--apple is for the thesis arm; give another robot a --task FILE")
+  for n in ("generations", "plants", "score_plants", "gate_targets", "gate_seeds"):
+    if getattr(args, n) < 1:
+      raise ValueError(f"--{n.replace('_', '-')} must be >= 1, got {getattr(args, n)}")
+  if args.popsize < 2:
+    raise ValueError(f"--popsize must be >= 2, got {args.popsize}")
+  perturb = F.perturb(args)
+  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
+                           if f.name != "joint_tolerances"},
+                        joint_tolerances=commands._joint_tolerances(args.joint_tolerance))
+  limits.validate()
+  sim = S.SimSettings(plant=args.plant)
+  problem = F.announce(load_problem(robot=args.robot, task=args.task, apples=None if args.apple is None else [args.apple],
+                                    sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=0.5)))
+  export_args = parser_of(_export_argv(args, {j: [0.0, 0.0, 0.0] for j in problem.joints}))  # its checks, now
+  del export_args
+  out = Path(args.out)
+  reports = [check_new_file(f"{out}.tune.{ext}", args.overwrite, "--overwrite") for ext in ("json", "md")]
+  check_new_file(args.out, args.overwrite)
+  check_new_file(f"{args.out}.gate.json", args.overwrite, "--overwrite")
+  src = source.from_cli({}, args.plant, args.motion, args.robot, args.task)
+  heldout, what = source.heldout(src, problem, args.gate_targets, args.seed)  # host: IK, Ruckig
+  F.start_jax()
+  tol = gate.tolerances(problem.arm, problem.joints, limits, gate.configurations(heldout))
+  from pidtune.tuners import constrained
+
+  print(f"tune: constrained robust CMA-ES, {args.generations} x {args.popsize} candidates x {args.plants} plants "
+        f"({args.plant} plant, {args.motion} motion); tolerances from the gate's {what}", file=sys.stderr)
+  r = constrained.tune(problem, limits, perturb, generations=args.generations, popsize=args.popsize,
+                       plants=args.plants, score_plants=args.score_plants, seed=args.seed, tol=tol,
+                       constrained=not args.unconstrained, progress=lambda s: print(f"tune: {s}", file=sys.stderr))
+  gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
+  print(f"tune: recommendation {json.dumps(gains)}: reward {r['reward']:.6g} over {args.score_plants} fresh "
+        f"plants (95 % {r['reward_ci95'][0]:.6g} .. {r['reward_ci95'][1]:.6g}), "
+        f"{'feasible' if r['feasible'] else 'NOT feasible'} on them; {r['wall_s']:.0f} s", file=sys.stderr)
+  code = commands.export(parser_of(_export_argv(args, gains)))
+  rep = json.loads(Path(f"{args.out}.gate.json").read_text())
+  r.update(gains=gains, gate={"passed": rep["passed"], "failed": rep["failed"], "report": f"{args.out}.gate.json",
+                              "seeds": rep["seeds"]},
+           written=code == 0, export=" ".join(_export_argv(args, gains)))
+  write_json(reports[0], r)
+  write_atomic(reports[1], _markdown(r, rep, problem))
+  print(f"tune: report {reports[1]}")
+  return code
+
+
+def _markdown(r: dict, rep: dict, problem) -> str:
+  g = ", ".join(f"{j} ({', '.join(f'{x:.4g}' for x in v)})" for j, v in r["gains"].items())
+  lo, hi = r["reward_ci95"]
+  s = r["settings"]
+  lines = [f"# pidtune tune: {problem.robot.name}, {problem.task.name}", "",
+           f"Gains (Kp, Ki, Kd): {g}.", "",
+           f"Search: CMA-ES, {s['generations']} generations x {s['popsize']} candidates x {s['plants']} plants "
+           f"({'constrained' if s['constrained'] else 'UNCONSTRAINED'}), {r['rollouts']} rollouts, {r['wall_s']:.0f} s.",
+           f"Reward over {s['score_plants']} fresh plants: {r['reward']:.5g} (95 % {lo:.5g} .. {hi:.5g}); "
+           f"{'feasible' if r['feasible'] else 'not feasible'} on all of them.", "",
+           f"Gate ({len(rep['seeds'])} seeds, {rep['targets']} held-out motions, {rep['plants']} plants each): "
+           f"**{'PASSED' if rep['passed'] else 'REFUSED'}**" + ("" if r["written"] else " - nothing written"), "",
+           "| figure | tuned | baseline | limit | margin | per seed |", "|---|---|---|---|---|---|"]
+  for c in rep["checks"]:
+    f = (lambda v: f"{100 * v:.2f} %") if c["unit"] in ("", "of the motion") else (lambda v: f"{v:.4g}")
+    fv = lambda v: "inf" if v is None else f(v)
+    lines.append(f"| {c['figure']} | {fv(c['value'])} | {fv(c['baseline'])} | {f(c['limit'])} | "
+                 f"{fv(c['margin'])} | {' / '.join(fv(v) for v in c['values'])} |")
+  t = r["tolerances"]
+  lines += ["", f"Tolerances (the ros2 file's `constraints`): goal_time {t['goal_time']} s, stopped velocity "
+            f"{t['stopped_velocity_tolerance']:g} (0: not checked); "
+            + "; ".join(f"{j}: path {v['trajectory']:.4g}, goal {v['goal']:.4g}, grasp {v['grasp']:.4g} "
+                        f"(lever {v['lever_m']:.3g} m, from the {v['from']})" for j, v in t["joints"].items()), "",
+            "Finalists (re-scored on the same fresh plants):", "", "| gains | reward | feasible | violation |",
+            "|---|---|---|---|"]
+  for row in r["finalists"]:
+    lines.append(f"| {json.dumps(row['gains'])} | {row['reward']:.5g} | {row['feasible']} | {row['violation']:.3g} |")
+  lines += ["", f"Reproduce the export: `pidtune {r['export']}`"]
+  return "\n".join(lines) + "\n"

@@ -1,0 +1,219 @@
+"""Constrained robust tuning (`pidtune tune`): CMA-ES over the gain box whose objective is the
+expected tracking error over perturbed plants, subject to the safety gate's figures
+(`pidtune.export.gate`: the controller's path, grasp and settled-goal tolerances, the torque
+bound, the peak torque, overshoot, no crash) as constraints.
+
+Each generation draws `plants` perturbed plants (`Simulator.sample_plants`: the drives file's
+intervals where it has them, a calibrated one's) and as many noise keys, and scores every
+candidate on all of them (common random numbers: one candidate's advantage over another is not a
+luckier plant). A candidate's score is its mean reward over the plants; its violation the sum
+over the gate's figures of max(0, worst figure over the plants / its limit - 1), a crash counting
+as `CRASH_VIOLATION`. CMA-ES (evosax's, its ask and tell jitted, the rollouts outside with their
+traces, which the controller's figures need) minimises
+
+    fitness = -score                    (feasible: violation 0)
+            = INFEASIBLE + violation    (infeasible)
+
+`INFEASIBLE` (10) exceeds any feasible fitness (a non-crashed motion's error integral is bounded
+by the crash error times the motion's length, under 3 on the thesis arm), so every feasible
+candidate ranks before every infeasible one, and among infeasible ones the smaller violation ranks
+first (a ranking of feasible before infeasible, Deb's rule, in one number). CMA-ES uses only the
+ranks, so the scale of the violation does not matter beyond its order.
+
+The recommendation: the finalists (the best feasible candidate of the whole run, of each of the
+last `FINAL_GENERATIONS` generations, and the distribution's mean) are re-scored on `score_plants`
+fresh plants and keys, all finalists on the same ones (paired); the one with the best mean among
+those feasible on all of them wins, else (none feasible) the least violating.
+
+Host-side on purpose: the figures come from per-step traces (`Simulator.rollout(traces=True)`);
+a jitted in-scan version is future work (README, "Tune").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pidtune import settings as S
+
+INFEASIBLE = 10.0
+CRASH_VIOLATION = 100.0
+FINAL_GENERATIONS = 3
+#: The initial step in the normalised box (as `--tuner cmaes`).
+STD_INIT = 0.3
+
+
+@dataclasses.dataclass
+class Scored:
+  """Candidates `[P, J, 3]` scored on one set of plants: mean reward `[P]`, per-plant rewards
+  `[P, m]`, violation `[P]` (0: feasible), the worst figure over the plants per constraint
+  `{name: [P]}` (as a fraction of its limit) and crashes `[P]`."""
+
+  gains: np.ndarray
+  reward: np.ndarray
+  rewards: np.ndarray
+  violation: np.ndarray
+  ratios: dict
+  crashed: np.ndarray
+
+  @property
+  def feasible(self) -> np.ndarray:
+    return self.violation <= 0
+
+
+def constraint_ratios(res, traj, joints, arm, ctrl_dt: float, tol, limits: S.GateLimits) -> dict:
+  """`{constraint: [B]}` each rollout's worst figure over its tuned joints as a fraction of its
+  limit (1: at the limit), from a traced rollout with metrics (`res`), the gate's figures."""
+  import jax
+
+  from pidtune.export import gate
+
+  tr = jax.tree.map(np.asarray, res.traces)
+  idx = [arm.index(j) for j in joints]
+  q_cmd, v_cmd = tr.q_cmd[..., idx], tr.v_cmd[..., idx]
+  ctl = gate.controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
+                                ctrl_dt, tol)
+  q = tr.qpos[..., arm.qpos_adr[idx]]
+  out = {"saturation": np.asarray(res.saturation) / max(limits.max_saturation, 1e-12),
+         "peak_torque": np.asarray(res.peak_torque) / arm.torque_limit[idx] / max(limits.max_peak_torque, 1e-12),
+         "overshoot": gate.overshoot(q, q_cmd, v_cmd, traj.mask) / tol.goal,
+         "path_error": ctl["path_error"] / tol.path, "grasp_error": ctl["grasp_error"] / tol.grasp,
+         "held_error": ctl["held_error"] / tol.goal}
+  if tol.stopped_velocity > 0:
+    out["held_velocity"] = ctl["held_velocity"] / tol.stopped_velocity
+  return {k: np.max(v, axis=-1) for k, v in out.items()}
+
+
+def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> Scored:
+  """Every candidate of `gains` `[P, J, 3]` on every plant of `params` (`[m, ...]`) with its noise
+  key of `keys` (`[m]`), plant i on motion i mod len(traj): `P * m` rollouts in one call."""
+  import jax
+
+  P, m = len(gains), len(keys)
+  motions = traj.take(np.tile(np.arange(m) % len(traj), P))
+  g = np.repeat(np.asarray(gains, np.float64), m, axis=0)
+  p = jax.tree.map(lambda a: np.tile(np.asarray(a), (P,) + (1,) * (np.ndim(a) - 1)), params)
+  k = jax.random.wrap_key_data(np.tile(np.asarray(jax.random.key_data(keys)), (P, 1)))
+  res = sim.rollout(g, motions, joints, traces=True, metrics=True, params=p, key=k)
+  ratios = {n: v.reshape(P, m) for n, v in constraint_ratios(res, motions, joints, sim.arm, sim.sim.ctrl_dt,
+                                                             tol, limits).items()}
+  crashed = np.asarray(res.crashed).reshape(P, m)
+  rewards = np.asarray(res.reward, np.float64).reshape(P, m)
+  worst = {n: v.max(axis=1) for n, v in ratios.items()}
+  violation = sum(np.maximum(0.0, np.where(np.isfinite(v), v, 1e6) - 1.0) for v in worst.values())
+  violation = np.where(crashed.any(1), CRASH_VIOLATION + violation, violation)
+  return Scored(gains=np.asarray(gains, np.float64), reward=rewards.mean(1), rewards=rewards, violation=violation,
+                ratios=worst, crashed=crashed.any(1))
+
+
+def fitness(s: Scored, constrained: bool = True) -> np.ndarray:
+  """What CMA-ES minimises (module docstring); not `constrained`: -score, a crash INFEASIBLE
+  (the unconstrained problem at the same budget, plants and keys: the price of the constraints)."""
+  if not constrained:
+    return np.where(s.crashed, INFEASIBLE, -s.reward)
+  return np.where(s.feasible, -s.reward, INFEASIBLE + s.violation)
+
+
+def draw(sim, n: int, perturb: S.Perturbations, seed: int, stream: int):
+  """`(params [n, ...], keys [n])`: n perturbed plants and noise keys of (`seed`, `stream`)."""
+  import jax
+
+  key = jax.random.fold_in(jax.random.key(seed), stream)
+  k_plant, k_noise = jax.random.split(key)
+  params = jax.tree.map(np.asarray, sim.sample_plants(k_plant, n, perturb))
+  return params, jax.random.split(k_noise, n)
+
+
+def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbations = S.Perturbations(), *,
+         generations: int = 30, popsize: int = 16, plants: int = 4, score_plants: int = 16, seed: int = 0,
+         tol=None, constrained: bool = True, progress=None) -> dict:
+  """Constrained robust CMA-ES on `problem` (its motions, joints, plant and gain box; module
+  docstring). `tol`: the gate's tolerances (`gate.Tolerances`; default: from `limits` over the
+  problem's own motions; `pidtune tune` passes the gate's, from its held-out motions);
+  `constrained` False: the same search on the score alone. Returns the recommendation, its
+  re-scored figures, the finalists and the record of every generation (JSON-ready)."""
+  from pidtune.export import gate
+
+  sim, joints, traj = problem.simulator, problem.joints, problem.traj
+  tol = tol or gate.tolerances(sim.arm, joints, limits, gate.configurations(traj))
+
+  def score_fn(gains, stream: int, n: int) -> Scored:
+    params, keys = draw(sim, n, perturb, seed, stream)
+    return score(sim, joints, gains, traj, params, keys, tol, limits)
+
+  low, high = problem.bounds()
+  r = search(score_fn, low, high, generations=generations, popsize=popsize, plants=plants,
+             score_plants=score_plants, seed=seed, constrained=constrained, progress=progress)
+  r.update(joints=list(joints), tolerances=tol.record(),
+           finalists=[dict(row, gains={j: g for j, g in zip(joints, row["gains"])}) for row in r["finalists"]])
+  return r
+
+
+def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, score_plants: int, seed: int = 0,
+           constrained: bool = True, progress=None) -> dict:
+  """The search of `tune` over the box [`low`, `high`] (`[J, 3]`) with any scorer:
+  `score_fn(gains [P, J, 3], stream, n) -> Scored` on the n plants of `stream` (the same stream:
+  the same plants and keys for every candidate), generation g's stream g, the finalists'
+  10_000 (module docstring)."""
+  import jax
+  import jax.numpy as jnp
+  from evosax.algorithms import CMA_ES
+
+  if generations < 1 or popsize < 2 or plants < 1 or score_plants < 1:
+    raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
+  t0 = time.perf_counter()
+  low, high = (np.asarray(b, np.float64) for b in (low, high))
+  dim = low.size
+  es = CMA_ES(population_size=popsize, solution=jnp.zeros(dim))
+  params = es.default_params.replace(std_init=STD_INIT)
+  ask, tell = jax.jit(es.ask), jax.jit(es.tell)
+  key = jax.random.key(seed)
+  key, k = jax.random.split(key)
+  state = es.init(k, jnp.full(dim, 0.5), params)
+  to_gains = lambda x: low + (high - low) * np.clip(np.asarray(x, np.float64), 0.0, 1.0).reshape((-1,) + low.shape)
+  history, best, last = [], None, []
+  for gen in range(generations):
+    key, k_ask, k_tell = jax.random.split(key, 3)
+    x, state = ask(k_ask, state, params)
+    s = score_fn(to_gains(x), gen, plants)
+    outside = np.sum((np.asarray(x) - np.clip(np.asarray(x), 0, 1)) ** 2, axis=-1)
+    fit = fitness(s, constrained)
+    state, _ = tell(k_tell, x, jnp.asarray(fit + outside, jnp.float32), state, params)
+    i = int(np.argmin(fit))
+    ok = s.feasible[i] if constrained else not s.crashed[i]
+    if ok and (best is None or s.reward[i] > best[1]):
+      best = (s.gains[i], float(s.reward[i]))
+    last.append(s.gains[i])
+    history.append({"generation": gen, "feasible": int(s.feasible.sum()), "best_fitness": float(fit[i]),
+                    "best_reward": float(s.reward[i]), "best_feasible": bool(s.feasible[i]),
+                    "mean_violation": float(np.mean(s.violation)), "wall_s": time.perf_counter() - t0})
+    if progress:
+      progress(f"generation {gen + 1}/{generations}: {int(s.feasible.sum())}/{popsize} feasible, best "
+               + (f"reward {s.reward[i]:.5g}" if s.feasible[i] else f"violation {s.violation[i]:.3g}"))
+  finalists = ([best[0]] if best is not None else []) + last[-FINAL_GENERATIONS:] + [to_gains(state.mean)[0]]
+  finalists = np.unique(np.round(np.stack(finalists), 12), axis=0)
+  f = score_fn(finalists, 10_000, score_plants)  # fresh plants and keys: a stream no generation used
+  if not constrained:
+    pick = int(np.argmax(np.where(f.crashed, -np.inf, f.reward)))
+  elif f.feasible.any():
+    pick = int(np.argmax(np.where(f.feasible, f.reward, -np.inf)))
+  else:
+    pick = int(np.argmin(f.violation))
+  rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": _ci(f.rewards[a]),
+           "feasible": bool(f.feasible[a]), "violation": float(f.violation[a]),
+           "ratios": {n: float(v[a]) for n, v in f.ratios.items()}} for a in range(len(f.gains))]
+  return {"gains": f.gains[pick], "feasible": bool(f.feasible[pick]), "finalists": rows, "pick": pick,
+          "reward": float(f.reward[pick]), "reward_ci95": _ci(f.rewards[pick]), "history": history,
+          "rollouts": generations * popsize * plants + len(finalists) * score_plants,
+          "wall_s": time.perf_counter() - t0,
+          "settings": {"generations": generations, "popsize": popsize, "plants": plants,
+                       "score_plants": score_plants, "seed": seed, "constrained": constrained}}
+
+
+def _ci(x) -> list[float]:
+  """The mean's 95 % interval over plants (normal approximation, 1.96 standard errors)."""
+  x = np.asarray(x, np.float64)
+  h = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else np.inf
+  return [float(x.mean() - h), float(x.mean() + h)]

@@ -1,0 +1,65 @@
+"""The constrained robust search (`pidtune tune`'s) on a toy problem with a known constrained
+optimum, and `pidtune tune` end to end on the three-link test arm."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pidtune.tuners import constrained as C
+
+
+def _toy(gains, stream, n):
+  """reward = -|g - (0.8, 0.5, 0.5)|^2 plus one noise draw per plant shared by every candidate
+  (common random numbers: the ranking is noise-free), constraint g_0 <= 0.6 (its figure g_0 / 0.6);
+  the constrained optimum is g = (0.6, 0.5, 0.5), reward -0.04; the unconstrained one g_0 = 0.8."""
+  g = gains.reshape(len(gains), 3)
+  noise = np.random.default_rng(stream).normal(0, 1e-3, n)
+  rewards = -np.sum((g - [0.8, 0.5, 0.5]) ** 2, axis=1)[:, None] + noise[None]
+  ratio = g[:, 0] / 0.6
+  return C.Scored(gains=np.asarray(gains), reward=rewards.mean(1), rewards=rewards,
+                  violation=np.maximum(0.0, ratio - 1.0), ratios={"g0": ratio}, crashed=np.zeros(len(g), bool))
+
+
+@pytest.mark.parametrize("constrained, g0", [(True, 0.6), (False, 0.8)])
+def test_the_search_finds_the_toys_constrained_and_unconstrained_optimum(constrained, g0):
+  r = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), generations=40, popsize=16, plants=4, score_plants=16,
+               constrained=constrained)
+  g = r["gains"].reshape(3)
+  # 0.02: measured within 0.0001 (g_0) and 0.003 (the others) on seeds 0-2 after 40 generations of 16; a feasible
+  # candidate approaches the boundary from inside, so the constrained g_0 is at most 0.6
+  assert abs(g[0] - g0) < 0.02 and np.allclose(g[1:], 0.5, atol=0.05)
+  if constrained:
+    assert r["feasible"] and g[0] <= 0.6
+  assert r["rollouts"] == 40 * 16 * 4 + len(r["finalists"]) * 16
+
+
+def test_feasible_ranks_before_infeasible_and_less_violation_first():
+  s = C.Scored(gains=np.zeros((3, 1, 3)), reward=np.array([-2.9, -0.01, -0.01]), rewards=np.zeros((3, 1)),
+               violation=np.array([0.0, 0.5, 0.1]), ratios={}, crashed=np.zeros(3, bool))
+  assert list(np.argsort(C.fitness(s))) == [0, 2, 1]
+
+
+def test_tune_end_to_end_on_the_test_arm(tmp_path, capsys):
+  """`pidtune tune` on the three-link arm's task (ideal plant, a tiny budget): the gate runs on
+  the recommendation with the tuner's own tolerances, the file is written if it passes (else exit
+  1 and nothing written), the reports say which, and a second run refuses to overwrite them."""
+  from pathlib import Path
+
+  from pidtune import cli
+
+  robot = Path(__file__).resolve().parents[1] / "robots" / "three_link"
+  out = tmp_path / "arm.ros2.yaml"
+  argv = ["tune", "--robot", str(robot / "three_link.toml"), "--task", str(robot / "points.toml"), "--plant", "ideal",
+          "--out", str(out), "--generations", "2", "--popsize", "4", "--plants", "1", "--score-plants", "2",
+          "--gate-targets", "2", "--gate-plants", "1", "--gate-seeds", "1"]
+  rc = cli.main(argv)
+  r = json.loads(Path(f"{out}.tune.json").read_text())
+  gate = json.loads(Path(f"{out}.gate.json").read_text())
+  assert rc == (0 if gate["passed"] else 1) and out.exists() == gate["passed"] == r["gate"]["passed"]
+  assert gate["tolerances"] == r["tolerances"]  # tuned against exactly what the gate checked
+  assert r["rollouts"] == 2 * 4 * 1 + len(r["finalists"]) * 2 and set(r["gains"]) == {"yaw", "pitch", "elbow"}
+  assert "pidtune tune" in Path(f"{out}.tune.md").read_text()
+  capsys.readouterr()
+  assert cli.main(argv) == 2  # the outputs exist: refused before any work
+  assert "exists" in capsys.readouterr().err
