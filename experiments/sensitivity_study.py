@@ -87,6 +87,9 @@ def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
   traj = plan(arm, AA.THESIS_APPLE)
 
   rewards = lambda g, n_keys, seed: over_keys(sim, g, traj, JOINTS, n_keys, seed)
+  # the gate's motion holds at home after the return, as `pidtune export`'s (--gate-settle 0.5 s):
+  # its settle window is where the controller's goal tolerance is read
+  gate_traj = plan(arm, AA.THESIS_APPLE, S.TrajectorySettings(settle_time=0.5))
 
   design = sobol_design(samples, JOINTS, seed=0, robot=robot)
   best = design[int(np.argmax(rewards(design, 4, 100).mean(1)))]
@@ -94,7 +97,7 @@ def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
   base = G.baseline(JOINTS, robot=robot)
   verdicts = {}
   for name, g in (("main_job", MAIN_JOB), ("optimum", best)):
-    rep = gate.run(sim, g, base, JOINTS, traj, plants=gate_plants)
+    rep = gate.run(sim, g, base, JOINTS, gate_traj, plants=gate_plants)
     verdicts[name] = {"passed": rep["passed"], "failed": rep["failed"]}
   return {"optimum_gains": best.tolist(), "optimum_reward": float(scored[0].mean()),
           "optimum_reward_ci95": float(1.96 * scored[0].std(ddof=1) / 4.0),

@@ -112,6 +112,14 @@ def levers(arm, joints, qs) -> np.ndarray:
   return out
 
 
+def settle_steps(traj) -> np.ndarray:
+  """`[N]` control steps each motion rests at its end (from its last moving step to its mask's end)."""
+  moving = np.any(traj.v_cmd != 0, axis=2) & traj.mask
+  T = traj.mask.shape[1]
+  end = np.where(moving.any(1), T - np.argmax(moving[:, ::-1], axis=1), 0)
+  return traj.mask.sum(axis=1).astype(int) - end
+
+
 def configurations(traj, every: int = 25) -> np.ndarray:
   """`[N, J_all]` the commanded configurations of `traj`'s motions, every `every`-th step (50 ms
   at the 2 ms period) and each target: where `levers` looks for a joint's farthest reach."""
@@ -291,6 +299,11 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
     raise ValueError(f"gate seeds must be an integer >= 1, got {seeds!r}")
   n = len(traj)
   tol = tolerances(sim.arm, joints, limits, configurations(traj))
+  rest = settle_steps(traj)
+  if rest.min() * sim.sim.ctrl_dt <= tol.goal_time:
+    raise ValueError(f"the gate's motions rest {rest.min() * sim.sim.ctrl_dt:g} s at their end, not more than the "
+                     f"goal time {tol.goal_time:g} s: nothing is left to read the settled goal on "
+                     f"(--gate-settle must exceed --goal-time)")
   nominal = jax.tree.map(lambda a: np.broadcast_to(np.asarray(a), (n,) + np.shape(a)), sim.nominal_params())
   per_seed = []
   for s in range(seed, seed + seeds):

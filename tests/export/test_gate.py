@@ -132,3 +132,18 @@ def test_site_tolerances_become_each_joints_and_a_joints_own_wins():
   assert (tol.path[1], tol.goal[1], tol.grasp[1]) == (0.3, 0.2, 0.1) and tol.how == ("site", "given")
   with pytest.raises(ValueError, match="does not tune"):
     gate.tolerances(arm, ("J1",), lim, arm.home[None])
+
+
+def test_a_gate_on_motions_without_a_settle_window_is_refused_before_any_rollout():
+  from pidtune.robots.apple_arm import constants as AA, load_arm
+  from pidtune.sim.rollout import Simulator
+  from pidtune.sim.trajectory import plan
+
+  arm = load_arm()
+  sim = Simulator(S.SimSettings(plant="ideal"), arm)
+  g = arm.default_gains[[arm.index("J1")]]
+  traj = plan(arm, AA.THESIS_APPLE)  # no hold at home after the return
+  with pytest.raises(ValueError, match="--gate-settle must exceed --goal-time"):
+    gate.run(sim, g, g, ("J1",), traj, plants=0)
+  # the arrival at home plus 0.5 s of 2 ms periods
+  assert gate.settle_steps(plan(arm, AA.THESIS_APPLE, S.TrajectorySettings(settle_time=0.5)))[0] == 251
