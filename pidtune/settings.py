@@ -170,8 +170,10 @@ class GateLimits:
   * `worst_error_ratio` 1: the set's worst reward (integral |e| dt, any motion, any plant) may be
     at most this times the fallback's (the baseline gains', same motions and plants): a set that
     fails worse than the gains one would revert to is no improvement to hand over.
-  * `max_peak_torque` 1: peak |torque| as a fraction of the joint's torque limit. The PID's output
-    is clipped at the limit, so the default only reports; set e.g. 0.8 to keep a torque reserve.
+  * `max_peak_torque` 1: peak |torque| as a fraction of the joint's torque limit (a series-elastic
+    drive on the realistic plant: of its peak torque, since the link feels the spring, which the
+    command's clip does not bound). The PID's output is clipped at the limit, so on a stiff drive
+    the default only reports; set e.g. 0.8 to keep a torque reserve.
   * `max_saturation` 0.10: fraction of a motion a tuned joint spends at its torque bound. At the
     bound the loop is open (the gains no longer shape the response); beyond a tenth of the motion
     the tracking figures describe the drive's limit rather than the gains.

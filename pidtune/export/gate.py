@@ -84,6 +84,20 @@ class Tolerances:
                        for j, p, g, r, lv, h in zip(self.joints, self.path, self.goal, self.grasp, self.lever, self.how)}}
 
 
+def torque_rating(sim, joints) -> np.ndarray:
+  """`[J]` the torque the peak-torque figure is a fraction of: the joint's torque limit (what
+  the PID's output is clipped to), or on the realistic plant a series-elastic drive's peak torque
+  (its link feels the spring, which the command does not clip: HebiRobotics/hebi_description's
+  effort limits, `drives.toml`)."""
+  full = sim.full_arm
+  cols = [full.index(j) for j in joints]
+  limit = np.asarray(full.torque_limit, float)[cols]
+  if sim.drives is not None and sim.drives.series_elastic is not None:
+    sea = np.asarray(sim.drives.series_elastic)[cols]
+    limit = np.where(sea, np.asarray(sim.drives.peak_torque, float)[cols], limit)
+  return limit
+
+
 def levers(arm, joints, qs) -> np.ndarray:
   """`[J]` each joint's lever to the robot's site (m per rad; 1 for a slide): the largest distance
   of the site from the joint's axis over the configurations `qs` `[N, J_all]` (every joint's
@@ -207,7 +221,7 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Toleran
                            sim.sim.ctrl_dt, tol)
   # after a crash the state is frozen or meaningless: the crash is the figure, the others fail
   ok = ~crashed[:, None]
-  figures = {"peak_torque": res.peak_torque / arm.torque_limit[idx], "saturation": res.saturation,
+  figures = {"peak_torque": res.peak_torque / torque_rating(sim, joints), "saturation": res.saturation,
              "overshoot": np.where(ok, overshoot(q, q_cmd, v_cmd, traj.mask), np.inf)}
   figures |= {k: np.where(ok, ctl[k], np.inf) for k in ("path_error", "grasp_error", "held_error", "held_velocity")}
   goal_reached = np.where(crashed, np.inf, ctl["goal_reached"])
