@@ -106,9 +106,11 @@ def tune(args, parser_of) -> int:
 
   print(f"tune: constrained robust CMA-ES, {args.generations} x {args.popsize} candidates x {args.plants} plants "
         f"({args.plant} plant, {args.motion} motion); tolerances from the gate's {what}", file=sys.stderr)
+  journal = Path(f"{out}.tune.journal.jsonl")  # a killed tune goes on from its last generation
   r = constrained.tune(problem, limits, perturb, generations=args.generations, popsize=args.popsize,
                        plants=args.plants, score_plants=args.score_plants, seed=args.seed, tol=tol,
-                       constrained=not args.unconstrained, progress=lambda s: print(f"tune: {s}", file=sys.stderr))
+                       constrained=not args.unconstrained, progress=lambda s: print(f"tune: {s}", file=sys.stderr),
+                       journal=journal)
   gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
   print(f"tune: recommendation {json.dumps(gains)}: reward {r['reward']:.6g} over {args.score_plants} fresh "
         f"plants (95 % {r['reward_ci95'][0]:.6g} .. {r['reward_ci95'][1]:.6g}), "
@@ -120,6 +122,7 @@ def tune(args, parser_of) -> int:
            written=code == 0, export=" ".join(_export_argv(args, gains)))
   write_json(reports[0], r)
   write_atomic(reports[1], _markdown(r, rep, problem))
+  journal.unlink(missing_ok=True)  # the report holds the search's record now
   print(f"tune: report {reports[1]}")
   return code
 

@@ -32,6 +32,7 @@ a jitted in-scan version is future work (README, "Tune").
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 
 import numpy as np
@@ -130,7 +131,7 @@ def draw(sim, n: int, perturb: S.Perturbations, seed: int, stream: int):
 
 def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbations = S.Perturbations(), *,
          generations: int = 30, popsize: int = 16, plants: int = 4, score_plants: int = 16, seed: int = 0,
-         tol=None, constrained: bool = True, progress=None) -> dict:
+         tol=None, constrained: bool = True, progress=None, journal=None) -> dict:
   """Constrained robust CMA-ES on `problem` (its motions, joints, plant and gain box; module
   docstring). `tol`: the gate's tolerances (`gate.Tolerances`; default: from `limits` over the
   problem's own motions; `pidtune tune` passes the gate's, from its held-out motions);
@@ -146,19 +147,30 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
     return score(sim, joints, gains, traj, params, keys, tol, limits)
 
   low, high = problem.bounds()
+  # what the scores depend on beyond the search's settings: the plant, the motions, the limits
+  tag = {"plant": problem.sim.plant, "task": problem.task.name, "joints": list(joints),
+         "tolerances": tol.record(), "limits": dataclasses.asdict(limits), "perturb": dataclasses.asdict(perturb),
+         "motions": float(np.asarray(traj.q_cmd, np.float64).sum())}
   r = search(score_fn, low, high, generations=generations, popsize=popsize, plants=plants,
-             score_plants=score_plants, seed=seed, constrained=constrained, progress=progress)
+             score_plants=score_plants, seed=seed, constrained=constrained, progress=progress, journal=journal,
+             tag=tag)
   r.update(joints=list(joints), tolerances=tol.record(),
            finalists=[dict(row, gains={j: g for j, g in zip(joints, row["gains"])}) for row in r["finalists"]])
   return r
 
 
 def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, score_plants: int, seed: int = 0,
-           constrained: bool = True, progress=None) -> dict:
+           constrained: bool = True, progress=None, journal=None, tag=None) -> dict:
   """The search of `tune` over the box [`low`, `high`] (`[J, 3]`) with any scorer:
   `score_fn(gains [P, J, 3], stream, n) -> Scored` on the n plants of `stream` (the same stream:
   the same plants and keys for every candidate), generation g's stream g, the finalists'
-  10_000 (module docstring)."""
+  10_000 (module docstring).
+
+  `journal`: a JSON-lines file each generation's candidates and scores are appended to (flushed);
+  a search killed and run again with the same settings (and `tag`: what else the scores depend
+  on) replays the journal's generations through CMA-ES without a rollout (ask is deterministic in
+  its key; each replayed generation's candidates are checked against the journal's) and goes on
+  from there, to the same result as an unbroken run."""
   import jax
   import jax.numpy as jnp
   from evosax.algorithms import CMA_ES
@@ -176,10 +188,33 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
   state = es.init(k, jnp.full(dim, 0.5), params)
   to_gains = lambda x: low + (high - low) * np.clip(np.asarray(x, np.float64), 0.0, 1.0).reshape((-1,) + low.shape)
   history, best, last = [], None, []
+  match = {"journal_of": {"generations": generations, "popsize": popsize, "plants": plants, "seed": seed,
+                          "constrained": constrained, "low": low.tolist(), "high": high.tolist(), "tag": tag}}
+  match = json.loads(json.dumps(match))  # as the journal's rows read back (tuples as lists)
+  done = {}
+  if journal is not None:
+    from pidtune.files import append_jsonl, resume_jsonl
+
+    done = resume_jsonl(journal, match, "generation")
   for gen in range(generations):
     key, k_ask, k_tell = jax.random.split(key, 3)
     x, state = ask(k_ask, state, params)
-    s = score_fn(to_gains(x), gen, plants)
+    row = done.get(gen)
+    if row is not None:  # replayed: the same candidates, the journal's scores
+      if not np.allclose(np.asarray(x, np.float64), row["x"], rtol=0, atol=1e-6):
+        raise ValueError(f"journal {str(journal)!r}: generation {gen}'s candidates differ from this run's; "
+                         f"delete it to start over")
+      s = Scored(gains=np.asarray(row["gains"]), reward=np.asarray(row["reward"]),
+                 rewards=np.asarray(row["rewards"]), violation=np.asarray(row["violation"]),
+                 ratios={k: np.asarray(v) for k, v in row["ratios"].items()}, crashed=np.asarray(row["crashed"], bool))
+    else:
+      done = {}  # a gap: everything after it is recomputed
+      s = score_fn(to_gains(x), gen, plants)
+      if journal is not None:
+        append_jsonl(journal, {**match, "generation": gen, "x": np.asarray(x, np.float64).tolist(),
+                               "gains": s.gains.tolist(), "reward": s.reward.tolist(), "rewards": s.rewards.tolist(),
+                               "violation": s.violation.tolist(), "crashed": s.crashed.tolist(),
+                               "ratios": {k: np.asarray(v).tolist() for k, v in s.ratios.items()}})
     outside = np.sum((np.asarray(x) - np.clip(np.asarray(x), 0, 1)) ** 2, axis=-1)
     fit = fitness(s, constrained)
     state, _ = tell(k_tell, x, jnp.asarray(fit + outside, jnp.float32), state, params)
@@ -192,7 +227,8 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
                     "best_reward": float(s.reward[i]), "best_feasible": bool(s.feasible[i]),
                     "mean_violation": float(np.mean(s.violation)), "wall_s": time.perf_counter() - t0})
     if progress:
-      progress(f"generation {gen + 1}/{generations}: {int(s.feasible.sum())}/{popsize} feasible, best "
+      progress(f"generation {gen + 1}/{generations}{' (from the journal)' if row is not None else ''}: "
+               f"{int(s.feasible.sum())}/{popsize} feasible, best "
                + (f"reward {s.reward[i]:.5g}" if s.feasible[i] else f"violation {s.violation[i]:.3g}"))
   finalists = ([best[0]] if best is not None else []) + last[-FINAL_GENERATIONS:] + [to_gains(state.mean)[0]]
   finalists = np.unique(np.round(np.stack(finalists), 12), axis=0)

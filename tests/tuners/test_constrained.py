@@ -60,6 +60,56 @@ def test_tune_end_to_end_on_the_test_arm(tmp_path, capsys):
   assert gate["tolerances"] == r["tolerances"]  # tuned against exactly what the gate checked
   assert r["rollouts"] == 2 * 4 * 1 + len(r["finalists"]) * 2 and set(r["gains"]) == {"yaw", "pitch", "elbow"}
   assert "pidtune tune" in Path(f"{out}.tune.md").read_text()
+  assert not Path(f"{out}.tune.journal.jsonl").exists()  # the report holds the record now
   capsys.readouterr()
   assert cli.main(argv) == 2  # the outputs exist: refused before any work
   assert "exists" in capsys.readouterr().err
+
+
+_KILLABLE = """
+import sys, time
+import numpy as np
+sys.path.insert(0, {tests!r})
+from test_constrained import _toy
+from pidtune.tuners import constrained as C
+
+def slow(g, stream, n):
+  time.sleep(0.3)
+  return _toy(g, stream, n)
+
+C.search(slow, np.zeros((1, 3)), np.ones((1, 3)), generations=12, popsize=8, plants=2, score_plants=4,
+         journal={journal!r})
+"""
+
+
+def test_a_killed_search_goes_on_from_its_journal_to_the_unbroken_result(tmp_path):
+  """SIGKILL mid-search (a real process), a torn last line added, then the same search again:
+  the journal's generations are replayed without scoring them, and the result is the unbroken
+  run's, bit for bit."""
+  import os
+  import signal
+  import subprocess
+  import sys
+  import time
+  from pathlib import Path
+
+  journal = tmp_path / "j.jsonl"
+  src = _KILLABLE.format(tests=str(Path(__file__).parent), journal=str(journal))
+  proc = subprocess.Popen([sys.executable, "-c", src], env={**os.environ, "JAX_PLATFORMS": "cpu"})
+  deadline = time.time() + 120
+  while time.time() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 4):
+    time.sleep(0.05)
+  proc.send_signal(signal.SIGKILL)
+  proc.wait()
+  kept = len(journal.read_text().splitlines())
+  assert 4 <= kept < 12
+  with journal.open("a") as f:
+    f.write('{"journal_of": {"generations": 12, "popsi')  # a write the kill tore
+  scored = []
+  count = lambda g, stream, n: scored.append(stream) or _toy(g, stream, n)
+  kw = dict(generations=12, popsize=8, plants=2, score_plants=4)
+  resumed = C.search(count, np.zeros((1, 3)), np.ones((1, 3)), journal=journal, **kw)
+  assert scored[0] == kept and 10_000 in scored  # only the generations the journal lacked, then the finalists
+  unbroken = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), **kw)
+  np.testing.assert_array_equal(resumed["gains"], unbroken["gains"])
+  assert [h["best_fitness"] for h in resumed["history"]] == [h["best_fitness"] for h in unbroken["history"]]
