@@ -45,8 +45,11 @@ def test_sharded_equals_unsharded(traced):
   out = json.loads(p.stdout.strip().splitlines()[-1])
   assert out["devices"] == 2
   assert out["big_chunk"] == 2048 and len(out["big_rewards"]) == 1  # returned, every row the same
-  np.testing.assert_array_equal(np.float32(out["reward"]), traced.reward)
-  np.testing.assert_array_equal(np.float32(out["error"]), traced.joint_error)
+  # to 1e-6 relative, not the bit: the two devices' halves are other compiled batch shapes, and on
+  # one machine of this kind (2026-12-17) one of the four rewards came back 1 float32 ulp apart
+  # (2.3e-7); it was equal to the bit on the machine that wrote this test
+  np.testing.assert_allclose(np.float32(out["reward"]), traced.reward, rtol=1e-6)
+  np.testing.assert_allclose(np.float32(out["error"]), traced.joint_error, rtol=1e-6)
 
 
 @pytest.mark.parametrize("loop", [batch_closed_loop, rollout_closed_loop])

@@ -174,10 +174,20 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
   np.testing.assert_allclose(np.concatenate([p["reward"] for p in parts]), ref["reward"], rtol=1e-5)
 
 
-def test_realistic_rows_do_not_depend_on_the_chunking(tmp_path, realistic):
-  """Each row's noise and plants come from its row index: chunks of 2 and of 5 give the same CSV."""
+@pytest.mark.parametrize("plant", ["ideal", "realistic"])
+def test_perturbed_rows_do_not_depend_on_the_chunking(tmp_path, simulator, realistic, plant):
+  """Each row's noise and plants come from its row index: chunks of 2 and of 5 give the same rows.
+
+  On the ideal plant (perturbed masses, friction, payload; no noise) to 1e-5 relative: the two
+  chunk sizes are two compiled batch shapes, whose float32 sums XLA may round apart in the last
+  bits (seen 2026-12-17 on this kind of machine); a row drawing another row's plant moves its
+  reward by percents. On the realistic plant (the fast motion, where the spring's loop chatters)
+  those last bits grow through the chaotic loop (measured: 3 of 5 rows up to 9 % apart on one
+  machine, equal to the bit on another), so there the row mapping rests on the ideal case and only
+  the sweep's completeness is checked: five distinct rows."""
   from pidtune import settings as S
 
+  sim = simulator if plant == "ideal" else realistic
   gains = SW.sobol_design(5, ("J1", "J2"), seed=3)
   apples = np.array([(0.1, 0.55, 0.5)])
   fast = S.TrajectorySettings(motion="fast")
@@ -185,10 +195,11 @@ def test_realistic_rows_do_not_depend_on_the_chunking(tmp_path, realistic):
   rows = []
   for chunk in (2, 5):
     out = tmp_path / f"c{chunk}.csv"
-    SW.run_sweep(on_simulator(realistic, apples, traj=fast), gains, out, chunk=chunk, progress=False,
+    SW.run_sweep(on_simulator(sim, apples, traj=fast), gains, out, chunk=chunk, progress=False,
                  perturb=pert, samples=2, objective="p5", seed=9)
     rows.append(SW.load(out, ("J1", "J2")))
-  np.testing.assert_array_equal(rows[0]["reward"], rows[1]["reward"])
+  if plant == "ideal":
+    np.testing.assert_allclose(rows[0]["reward"], rows[1]["reward"], rtol=1e-5)
   assert len(set(rows[0]["reward"].tolist())) == 5
 
 
