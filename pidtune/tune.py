@@ -92,6 +92,10 @@ def tune(args, parser_of) -> int:
   sim = S.SimSettings(plant=args.plant)
   problem = F.announce(load_problem(robot=args.robot, task=args.task, apples=None if args.apple is None else [args.apple],
                                     sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=0.5)))
+  unknown = {t[0] for t in limits.joint_tolerances} - set(problem.joints)
+  if unknown:
+    raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint "
+                     f"(tuned: {', '.join(problem.joints)})")
   parser_of(_export_argv(args, {j: [0.0, 0.0, 0.0] for j in problem.joints}))  # the export's flags parse, now
   out = Path(args.out)
   reports = [check_new_file(f"{out}.tune.{ext}", args.overwrite, "--overwrite") for ext in ("json", "md")]

@@ -113,3 +113,17 @@ def test_a_killed_search_goes_on_from_its_journal_to_the_unbroken_result(tmp_pat
   unbroken = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), **kw)
   np.testing.assert_array_equal(resumed["gains"], unbroken["gains"])
   assert [h["best_fitness"] for h in resumed["history"]] == [h["best_fitness"] for h in unbroken["history"]]
+
+
+@pytest.mark.parametrize("flags, needle", [(["--generations", "0"], "--generations must be >= 1"),
+                                           (["--joint-tolerance", "J9=1,1,1"], "not a tuned joint"),
+                                           (["--joint-tolerance", "J1=1,1"], "PATH,GOAL,GRASP"),
+                                           (["--site-goal", "-1"], "site_goal"), (["--popsize", "1"], "--popsize")])
+def test_tune_refuses_a_bad_flag_in_one_line_before_any_work(flags, needle, tmp_path, capsys):
+  from pidtune import cli
+
+  out = tmp_path / "g.yaml"
+  assert cli.main(["tune", "--out", str(out), *flags]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 1 and needle in err[0]
+  assert not list(tmp_path.iterdir())
