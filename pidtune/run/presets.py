@@ -42,6 +42,8 @@ class Common:
   """Critic learning rate beta (None: the preset's)."""
   log_every: int | None = None
   """Updates per jitted block; a metrics flush and checkpoint after each (None: the preset's)."""
+  advantage: Literal["raw", "normalized"] = "raw"
+  """a2c: the actor's sample weights, `raw` (the thesis' delta = r - V) or `normalized` over the batch."""
   seed: int = 0
   plant: Literal["ideal", "realistic"] | None = None
   """`realistic`: the robot's drives (encoder, latency, torque lag, speed-torque line, payload);
@@ -144,7 +146,7 @@ def single_config(cli: SingleApple) -> RunConfig:
     p = dict(updates=250, batch=64, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
   p = _override(cli, **p)
   agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed)
+                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
   name = f"single_apple-{cli.joints}"
   return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
                    train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner, **_plant(cli))
@@ -162,7 +164,7 @@ def multi_config(cli: MultiApple) -> RunConfig:
     p["epochs"] = cli.epochs
   updates = p["updates"] if cli.updates is not None else -(-p["epochs"] * cli.n_train // p["batch"])
   agent = AgentSettings(joints=("J1", "J2"), batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed)
+                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
                    test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner, **_plant(cli))
@@ -190,7 +192,7 @@ def task_config(cli: TaskTrain) -> RunConfig:
   joints = tuple(cli.joints) if cli.joints else robot.tuned
   p = _override(cli, updates=100, batch=32, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
   agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed)
+                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
   return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
                    updates=p["updates"], log_every=p["log_every"],
                    robot=None if cli.robot is None else str(Path(cli.robot).resolve()),

@@ -102,8 +102,31 @@ def test_schedule_walks_shuffled_epochs():
     ({"joints": ("J1", "J7")}, "unknown joint 'J7'"),
     ({"lr_actor": float("nan")}, "lr_actor must be finite and > 0"),
     ({"init_gains": ((15.0, 0.0, 1.0), (30.0, 2.0, 1.0))}, r"J2.Ki of set 0 is 2.0; allowed range \[0, 1\]"),
+    ({"advantage": "clipped"}, "advantage must be raw or normalized"),
+    ({"advantage": "normalized", "batch": 1}, "needs batch >= 2"),
 ])
 def test_bad_agent_settings_refused(kw, needle):
   with pytest.raises(ValueError, match=needle):
     AgentSettings(**kw).validate()
 
+
+
+def test_normalized_advantages_against_a_hand_computation():
+  """The actor loss with `normalize`: mean(-log pi(x|s) * (delta - mean) / std) with delta = r - V(s),
+  written out in numpy from the networks' own outputs (1e-5: float32); the critic's loss is the
+  same either way."""
+  from flax import nnx
+
+  actor = A.Actor(6, nnx.Rngs(0), hidden=16, init_sigma=0.5)
+  critic = A.Critic(nnx.Rngs(1), hidden=16)
+  s = jnp.asarray(A.scale_apples(jnp.asarray(np.tile(APPLES, (2, 1)), jnp.float32)))
+  x = jnp.asarray(np.random.default_rng(0).normal(size=(4, 6)), jnp.float32)
+  r = jnp.array([-0.1, -0.12, -3.0, -0.09], jnp.float32)
+  a_raw, c_raw, _ = A.losses(actor, critic, s, x, r)
+  a_n, c_n, delta = A.losses(actor, critic, s, x, r, normalize=True)
+  mu, sigma = (np.asarray(t, np.float64) for t in actor(s))
+  d = np.asarray(r, np.float64) - np.asarray(critic(s), np.float64)
+  lp = norm.logpdf(np.asarray(x, np.float64), mu, sigma).sum(-1)
+  np.testing.assert_allclose(a_n, np.mean(-lp * (d - d.mean()) / d.std()), rtol=1e-5)
+  np.testing.assert_allclose(a_raw, np.mean(-lp * d), rtol=1e-5)
+  assert float(c_n) == float(c_raw)

@@ -94,10 +94,13 @@ def log_prob(x, mu, sigma):
   return jnp.sum(-0.5 * z**2 - jnp.log(sigma) - LOG_SQRT_2PI, axis=-1)
 
 
-def losses(actor: Actor, critic: Critic, s, x, r):
-  """`(actor_loss, critic_loss, delta [B])` for states s `[B, 3]`, samples x `[B, G]`, rewards r `[B]`."""
+def losses(actor: Actor, critic: Critic, s, x, r, normalize: bool = False):
+  """`(actor_loss, critic_loss, delta [B])` for states s `[B, 3]`, samples x `[B, G]`, rewards r `[B]`;
+  `normalize`: the actor weighs each sample by delta standardised over the batch,
+  (delta - mean) / (std + 1e-8), in place of delta (`AgentSettings.advantage`)."""
   mu, sigma = actor(s)
   delta = r - critic(s)
-  actor_loss = jnp.mean(-log_prob(x, mu, sigma) * jax.lax.stop_gradient(delta))
+  adv = (delta - delta.mean()) / (delta.std() + 1e-8) if normalize else delta
+  actor_loss = jnp.mean(-log_prob(x, mu, sigma) * jax.lax.stop_gradient(adv))
   critic_loss = jnp.mean(delta**2)
   return actor_loss, critic_loss, delta

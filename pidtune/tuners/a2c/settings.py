@@ -30,6 +30,10 @@ class AgentSettings:
   init_gains: tuple[tuple[float, float, float], ...] | None = None
   """Initial policy mean gains per tuned joint; None: the middle of every range."""
   seed: int = 0
+  advantage: str = "raw"
+  """The actor's weight of each sample: `raw`, delta = r - V(s) as the thesis' one-step A2C (a
+  crash's -3 then outweighs a batch of ~0.1 errors); `normalized`, delta standardised over the
+  update's batch (zero mean, unit spread; needs a batch of 2 or more). The critic learns r either way."""
 
   def validate(self, robot=None) -> None:
     G.check_joints(self.joints, robot)
@@ -39,6 +43,10 @@ class AgentSettings:
       v = getattr(self, name)
       if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
         raise ValueError(f"{name} must be finite and > 0, got {v}")
+    if self.advantage not in ("raw", "normalized"):
+      raise ValueError(f"advantage must be raw or normalized, got {self.advantage!r}")
+    if self.advantage == "normalized" and self.batch < 2:
+      raise ValueError("advantage normalized standardises over the batch: it needs batch >= 2")
     if not S.is_int(self.hidden) or self.hidden < 1:
       raise ValueError(f"hidden must be >= 1, got {self.hidden}")
     if self.init_gains is not None:

@@ -148,7 +148,7 @@ class Trainer:
       # delta is stop-gradient in the actor loss, so d(sum)/d(actor) is the actor loss's gradient
       # and d(sum)/d(critic) the critic loss's: one pass gives both.
       a, c, _ = A.losses(nnx.merge(self.actor_def, actor_p), nnx.merge(self.critic_def, critic_p),
-                         s, x, reward)
+                         s, x, reward, normalize=self.settings.advantage == "normalized")
       return a + c, (a, c)
 
     (_, (la, lc)), (ga, gc) = jax.value_and_grad(loss, argnums=(0, 1), has_aux=True)(
