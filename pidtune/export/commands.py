@@ -60,7 +60,8 @@ def add_parsers(sub) -> None:
   e.add_argument("--gate-plants", type=int, default=64, help="perturbed plants (default 64; 0: none)")
   e.add_argument("--seed", type=int, default=0, help="seed of the perturbed plants and the sensor noise")
   e.add_argument("--gate-settle", type=float, default=0.5,
-                 help="s the gate's motions hold at home after the return, where the final error is read "
+                 help="s the gate's motions hold at home after the return: the goal must be met within --goal-time "
+                      "and held for the rest (must exceed --goal-time) "
                       "(default 0.5: the thesis' hold at the apple)")
   e.add_argument("--gate-seeds", type=int, default=2,
                  help="gate seeds (default 2: each its own perturbed plants and noise; every check must pass on all)")
@@ -160,8 +161,9 @@ def export(args) -> int:
     raise ValueError(f"--gate-targets must be >= 1, got {args.gate_targets}")
   if args.gate_plants < 0:
     raise ValueError(f"--gate-plants must be >= 0, got {args.gate_plants}")
-  if not (math.isfinite(args.gate_settle) and args.gate_settle >= 0):
-    raise ValueError(f"--gate-settle must be a time >= 0 s, got {args.gate_settle}")
+  if not (math.isfinite(args.gate_settle) and args.gate_settle > args.goal_time):
+    raise ValueError(f"--gate-settle must exceed --goal-time ({args.goal_time:g} s): the goal is read on the "
+                     f"hold's rest, got {args.gate_settle}")
   out = check_new_file(args.out, args.overwrite)
   report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
   ss = source.sim_settings(src)

@@ -111,6 +111,9 @@ def test_the_gate_refuses_j2_kd_at_its_maximum_with_its_report(tmp_path, capsys)
     (["--gains", "J1=5000,0,0"], "allowed range"),
     (["--run", "/nonexistent/run"], "no such directory"),
     (["--sweep-best", "/nonexistent.best.json"], "does not exist"),
+    (["--gains", "J1=1,0,0", "--gate-settle", "0.2"], "--gate-settle must exceed --goal-time"),
+    (["--gains", "J1=1,0,0", "--joint-tolerance", "J2=1,1,1"], "not a tuned joint"),
+    (["--gains", "J1=1,0,0", "--gate-seeds", "0"], "--gate-seeds must be >= 1"),
 ])
 def test_bad_input_is_one_line_before_any_work(flags, match, tmp_path, capsys):
   out = tmp_path / "g.yaml"
