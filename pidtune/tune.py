@@ -12,6 +12,9 @@ from pathlib import Path
 
 from pidtune import settings as S
 
+#: s the tuned and the gated motions hold at home after the return (`pidtune export --gate-settle`'s default)
+SETTLE = 0.5
+
 
 def add_parser(sub) -> None:
   from pidtune import flags as F
@@ -89,9 +92,12 @@ def tune(args, parser_of) -> int:
                            if f.name != "joint_tolerances"},
                         joint_tolerances=commands._joint_tolerances(args.joint_tolerance))
   limits.validate()
+  if not limits.goal_time < SETTLE:
+    raise ValueError(f"--goal-time must be below the gate's {SETTLE:g} s hold at home (its settle window), "
+                     f"got {limits.goal_time:g}")
   sim = S.SimSettings(plant=args.plant)
   problem = F.announce(load_problem(robot=args.robot, task=args.task, apples=None if args.apple is None else [args.apple],
-                                    sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=0.5)))
+                                    sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=SETTLE)))
   unknown = {t[0] for t in limits.joint_tolerances} - set(problem.joints)
   if unknown:
     raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint "

@@ -118,7 +118,8 @@ def test_a_killed_search_goes_on_from_its_journal_to_the_unbroken_result(tmp_pat
 @pytest.mark.parametrize("flags, needle", [(["--generations", "0"], "--generations must be >= 1"),
                                            (["--joint-tolerance", "J9=1,1,1"], "not a tuned joint"),
                                            (["--joint-tolerance", "J1=1,1"], "PATH,GOAL,GRASP"),
-                                           (["--site-goal", "-1"], "site_goal"), (["--popsize", "1"], "--popsize")])
+                                           (["--site-goal", "-1"], "site_goal"), (["--popsize", "1"], "--popsize"),
+                                           (["--goal-time", "0.5"], "below the gate's 0.5 s hold")])
 def test_tune_refuses_a_bad_flag_in_one_line_before_any_work(flags, needle, tmp_path, capsys):
   from pidtune import cli
 
