@@ -126,12 +126,17 @@ def levers(arm, joints, qs) -> np.ndarray:
   return out
 
 
+def motion_end(v_cmd, mask) -> np.ndarray:
+  """`[B]` the first step of each motion's final rest (its last step with a nonzero commanded
+  velocity, plus one; 0 if it never moves): the controller's "last point" of the trajectory;
+  `v_cmd` `[B, T, J]`, `mask` `[B, T]`."""
+  moving = np.any(v_cmd != 0, axis=2) & mask
+  return np.where(moving.any(1), mask.shape[1] - np.argmax(moving[:, ::-1], axis=1), 0)
+
+
 def settle_steps(traj) -> np.ndarray:
   """`[N]` control steps each motion rests at its end (from its last moving step to its mask's end)."""
-  moving = np.any(traj.v_cmd != 0, axis=2) & traj.mask
-  T = traj.mask.shape[1]
-  end = np.where(moving.any(1), T - np.argmax(moving[:, ::-1], axis=1), 0)
-  return traj.mask.sum(axis=1).astype(int) - end
+  return traj.mask.sum(axis=1).astype(int) - motion_end(traj.v_cmd, traj.mask)
 
 
 def configurations(traj, every: int = 25) -> np.ndarray:
@@ -175,9 +180,8 @@ def controller_figures(q, v, q_cmd, v_cmd, mask, grasp, dt: float, tol: Toleranc
     end to the motion's last step (the settle window: the goal held, not met once)."""
   B, T, J = q.shape
   e = np.abs(q_cmd - q)
-  moving = np.any(v_cmd != 0, axis=2) & mask
   n = mask.sum(axis=1).astype(int)
-  end = np.where(moving.any(1), T - np.argmax(moving[:, ::-1], axis=1), 0)  # first step of the final rest
+  end = motion_end(v_cmd, mask)
   k = np.arange(T)[None]
   before = (k < end[:, None])[..., None]
   path = np.max(np.where(before, e, 0.0), axis=1)
@@ -203,7 +207,22 @@ def controller_figures(q, v, q_cmd, v_cmd, mask, grasp, dt: float, tol: Toleranc
           "held_error": held_error, "held_velocity": held_velocity}
 
 
-JOINT_FIGURES = ("peak_torque", "saturation", "overshoot", "path_error", "grasp_error", "held_error", "held_velocity")
+def rollout_figures(sim, res, traj, joints, tol: Tolerances) -> tuple[dict, np.ndarray]:
+  """`({figure: [B, J]}, goal_reached [B])` of a traced rollout with metrics (`res`) of `traj`:
+  the peak torque as a fraction of `torque_rating`, the time at the torque bound, the overshoot
+  (true position) and the controller's figures (`controller_figures`, on the reading), every
+  rollout as it ran (a crashed one's too: the caller decides what a crash means)."""
+  arm = sim.arm
+  idx = [arm.index(j) for j in joints]
+  tr = jax_free(res.traces)
+  q = tr.qpos[..., arm.qpos_adr[idx]]
+  q_cmd, v_cmd = tr.q_cmd[..., idx], tr.v_cmd[..., idx]
+  ctl = controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
+                           sim.sim.ctrl_dt, tol)
+  figures = {"peak_torque": np.asarray(res.peak_torque) / torque_rating(sim, joints),
+             "saturation": np.asarray(res.saturation), "overshoot": overshoot(q, q_cmd, v_cmd, traj.mask)}
+  figures |= {k: ctl[k] for k in ("path_error", "grasp_error", "held_error", "held_velocity")}
+  return figures, ctl["goal_reached"]
 
 
 def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Tolerances) -> dict:
@@ -214,17 +233,11 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Toleran
   g = np.repeat(np.asarray(gains, np.float64)[None], len(traj), axis=0)
   res = sim.rollout(g, traj, joints, traces=True, metrics=True, params=params, key=key)
   reward, crashed = res.reward.astype(np.float64), res.crashed
-  tr = jax_free(res.traces)
-  q = tr.qpos[..., arm.qpos_adr[idx]]
-  q_cmd, v_cmd = tr.q_cmd[..., idx], tr.v_cmd[..., idx]
-  ctl = controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
-                           sim.sim.ctrl_dt, tol)
+  figures, goal_reached = rollout_figures(sim, res, traj, joints, tol)
   # after a crash the state is frozen or meaningless: the crash is the figure, the others fail
   ok = ~crashed[:, None]
-  figures = {"peak_torque": res.peak_torque / torque_rating(sim, joints), "saturation": res.saturation,
-             "overshoot": np.where(ok, overshoot(q, q_cmd, v_cmd, traj.mask), np.inf)}
-  figures |= {k: np.where(ok, ctl[k], np.inf) for k in ("path_error", "grasp_error", "held_error", "held_velocity")}
-  goal_reached = np.where(crashed, np.inf, ctl["goal_reached"])
+  figures |= {k: np.where(ok, figures[k], np.inf) for k in figures if k not in ("peak_torque", "saturation")}
+  goal_reached = np.where(crashed, np.inf, goal_reached)
 
   import mujoco
 

@@ -64,26 +64,19 @@ class Scored:
     return self.violation <= 0
 
 
-def constraint_ratios(res, traj, joints, arm, ctrl_dt: float, tol, limits: S.GateLimits, rating) -> dict:
+def constraint_ratios(sim, res, traj, joints, tol, limits: S.GateLimits) -> dict:
   """`{constraint: [B]}` each rollout's worst figure over its tuned joints as a fraction of its
-  limit (1: at the limit), from a traced rollout with metrics (`res`), the gate's figures."""
-  import jax
-
+  limit (1: at the limit), from a traced rollout with metrics (`res`), the gate's figures
+  (`gate.rollout_figures`)."""
   from pidtune.export import gate
 
-  tr = jax.tree.map(np.asarray, res.traces)
-  idx = [arm.index(j) for j in joints]
-  q_cmd, v_cmd = tr.q_cmd[..., idx], tr.v_cmd[..., idx]
-  ctl = gate.controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
-                                ctrl_dt, tol)
-  q = tr.qpos[..., arm.qpos_adr[idx]]
-  out = {"saturation": np.asarray(res.saturation) / max(limits.max_saturation, 1e-12),
-         "peak_torque": np.asarray(res.peak_torque) / rating / max(limits.max_peak_torque, 1e-12),
-         "overshoot": gate.overshoot(q, q_cmd, v_cmd, traj.mask) / tol.goal,
-         "path_error": ctl["path_error"] / tol.path, "grasp_error": ctl["grasp_error"] / tol.grasp,
-         "held_error": ctl["held_error"] / tol.goal}
+  f, _ = gate.rollout_figures(sim, res, traj, joints, tol)
+  out = {"saturation": f["saturation"] / max(limits.max_saturation, 1e-12),
+         "peak_torque": f["peak_torque"] / max(limits.max_peak_torque, 1e-12),
+         "overshoot": f["overshoot"] / tol.goal, "path_error": f["path_error"] / tol.path,
+         "grasp_error": f["grasp_error"] / tol.grasp, "held_error": f["held_error"] / tol.goal}
   if tol.stopped_velocity > 0:
-    out["held_velocity"] = ctl["held_velocity"] / tol.stopped_velocity
+    out["held_velocity"] = f["held_velocity"] / tol.stopped_velocity
   return {k: np.max(v, axis=-1) for k, v in out.items()}
 
 
@@ -92,16 +85,13 @@ def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> 
   key of `keys` (`[m]`), plant i on motion i mod len(traj): `P * m` rollouts in one call."""
   import jax
 
-  from pidtune.export import gate
-
   P, m = len(gains), len(keys)
   motions = traj.take(np.tile(np.arange(m) % len(traj), P))
   g = np.repeat(np.asarray(gains, np.float64), m, axis=0)
   p = jax.tree.map(lambda a: np.tile(np.asarray(a), (P,) + (1,) * (np.ndim(a) - 1)), params)
   k = jax.random.wrap_key_data(np.tile(np.asarray(jax.random.key_data(keys)), (P, 1)))
   res = sim.rollout(g, motions, joints, traces=True, metrics=True, params=p, key=k)
-  ratios = {n: v.reshape(P, m) for n, v in constraint_ratios(res, motions, joints, sim.arm, sim.sim.ctrl_dt,
-                                                             tol, limits, gate.torque_rating(sim, joints)).items()}
+  ratios = {n: v.reshape(P, m) for n, v in constraint_ratios(sim, res, motions, joints, tol, limits).items()}
   crashed = np.asarray(res.crashed).reshape(P, m)
   rewards = np.asarray(res.reward, np.float64).reshape(P, m)
   worst = {n: v.max(axis=1) for n, v in ratios.items()}
