@@ -89,8 +89,7 @@ def tune(args, parser_of) -> int:
     raise ValueError(f"--popsize must be >= 2, got {args.popsize}")
   perturb = F.perturb(args)
   limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
-                           if f.name != "joint_tolerances"},
-                        joint_tolerances=commands._joint_tolerances(args.joint_tolerance))
+                           if f.name != "joint_tolerances"})
   limits.validate()
   if not limits.goal_time < SETTLE:
     raise ValueError(f"--goal-time must be below the gate's {SETTLE:g} s hold at home (its settle window), "
@@ -98,10 +97,8 @@ def tune(args, parser_of) -> int:
   sim = S.SimSettings(plant=args.plant)
   problem = F.announce(load_problem(robot=args.robot, task=args.task, apples=None if args.apple is None else [args.apple],
                                     sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=SETTLE)))
-  unknown = {t[0] for t in limits.joint_tolerances} - set(problem.joints)
-  if unknown:
-    raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint "
-                     f"(tuned: {', '.join(problem.joints)})")
+  limits = dataclasses.replace(limits, joint_tolerances=commands._joint_tolerances(args.joint_tolerance, problem.joints))
+  limits.validate()
   parser_of(_export_argv(args, {j: [0.0, 0.0, 0.0] for j in problem.joints}))  # the export's flags parse, now
   out = Path(args.out)
   reports = [check_new_file(f"{out}.tune.{ext}", args.overwrite, "--overwrite") for ext in ("json", "md")]

@@ -149,11 +149,8 @@ def export(args) -> int:
   robot = source.load_robot(src)
   joints, gains = source.check(src, robot)
   limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
-                           if f.name != "joint_tolerances"}, joint_tolerances=_joint_tolerances(args.joint_tolerance))
+                           if f.name != "joint_tolerances"}, joint_tolerances=_joint_tolerances(args.joint_tolerance, joints))
   limits.validate()
-  unknown = {t[0] for t in limits.joint_tolerances} - set(joints)
-  if unknown:
-    raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint (tuned: {', '.join(joints)})")
   if args.gate_seeds < 1:
     raise ValueError(f"--gate-seeds must be >= 1, got {args.gate_seeds}")
   perturb = F.perturb(args)
@@ -213,8 +210,9 @@ def export(args) -> int:
   return 0
 
 
-def _joint_tolerances(flags) -> tuple:
-  """`--joint-tolerance JOINT=PATH,GOAL,GRASP` flags as `GateLimits.joint_tolerances`."""
+def _joint_tolerances(flags, joints) -> tuple:
+  """`--joint-tolerance JOINT=PATH,GOAL,GRASP` flags as `GateLimits.joint_tolerances`, each for
+  one of the tuned `joints`."""
   out = []
   for f in flags:
     name, _, vals = f.partition("=")
@@ -227,6 +225,9 @@ def _joint_tolerances(flags) -> tuple:
     if name in (t[0] for t in out):
       raise ValueError(f"--joint-tolerance names {name} twice")
     out.append((name, *v))
+  unknown = {t[0] for t in out} - set(joints)
+  if unknown:
+    raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint (tuned: {', '.join(joints)})")
   return tuple(out)
 
 

@@ -117,11 +117,12 @@ def calibrate(args) -> int:
 
   from pidtune.robots.drives import body_ids
 
+  drives = robot.load_drives()
   try:
-    body_ids(robot.load_drives(), arm.model)
+    body_ids(drives, arm.model)
   except ValueError as err:
     raise InputError(str(err)) from None
-  parameters(arm, robot.load_drives(), logs[0].joints, args.bodies, args.payload)  # its one-line errors, before JAX
+  parameters(arm, drives, logs[0].joints, args.bodies, args.payload)  # its one-line errors, before JAX
   F.start_jax()
   fit = fit_plant(arm, sim, logs[0], gains, max_iter=args.iterations, progress=lambda t: print(f"calibrate: {t}"),
                   bodies=tuple(args.bodies), payload=args.payload)
@@ -159,6 +160,7 @@ def calibrated_drives(robot, arm, fit) -> str:
   fitted = {(p.joint, p.kind): (v, lo, hi, ok) for p, v, lo, hi, ok in
             zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)}
   stamp = datetime.date.today().isoformat()
+  intervals = _intervals(fit)
   lines = [f"# Calibrated by pidtune calibrate on {stamp} from the log {fit.source!r}; the robot's drives file",
            f"# was {str(src)!r}. A fitted number carries its 95 % interval (Gauss-Newton, residuals' autocorrelation",
            "# counted, widened to the values a slice over the box cannot tell from the fit); one the log did not",
@@ -206,7 +208,7 @@ def calibrated_drives(robot, arm, fit) -> str:
         lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
                      + ("" if ok else " NOT EXCITED by the log"))
         lines.append(f"{kind} = {float(f'{fv:.5g}')}")
-    known = {k: [float(f"{lo:.5g}"), float(f"{hi:.5g}")] for (j, k), (lo, hi) in _intervals(fit).items()
+    known = {k: [float(f"{lo:.5g}"), float(f"{hi:.5g}")] for (j, k), (lo, hi) in intervals.items()
              if j == d["name"]}
     merged = d.get("interval", {}) | known
     if known:
@@ -220,7 +222,7 @@ def calibrated_drives(robot, arm, fit) -> str:
     lines += ["", "[[body]]", f"name = {json.dumps(b)}"]
     if (b, "mass_scale") in fitted:
       fv, lo, hi, ok = fitted[(b, "mass_scale")]
-      lo, hi = _intervals(fit)[(b, "mass_scale")]
+      lo, hi = intervals[(b, "mass_scale")]
       lines += [f"# fitted: mass and rotational inertia x the MJCF's, 95 % [{lo:.5g}, {hi:.5g}]"
                 + ("" if ok else " NOT EXCITED by the log (the interval: its whole box)"),
                 f"mass_scale = {float(f'{fv:.5g}')}", f"interval = [{lo:.5g}, {hi:.5g}]"]

@@ -204,6 +204,11 @@ class Replay:
     self.gains = np.asarray(gains, float)  # [J_log, 3]
     self.nominal = self.sim.nominal_params()
     self.cols = [self.sim.arm.index(j) for j in log.joints]
+    import mujoco
+
+    # the fitted bodies' ids, looked up once (`plants` runs every residual batch)
+    self.body_id = {p.joint: mujoco.mj_name2id(self.sim.arm.model, mujoco.mjtObj.mjOBJ_BODY, p.joint)
+                    for p in pars if p.kind == "mass_scale"}
     self.rollouts = 0  # simulated, the padding included
 
   def plants(self, values, delays) -> PlantParams:
@@ -216,9 +221,7 @@ class Replay:
     for p, par in enumerate(self.pars):
       v = values[:, p]
       if par.kind == "mass_scale":
-        import mujoco
-
-        ms[:, mujoco.mj_name2id(self.sim.arm.model, mujoco.mjtObj.mjOBJ_BODY, par.joint)] = v
+        ms[:, self.body_id[par.joint]] = v
         continue
       if par.kind == "payload":
         pl = v
