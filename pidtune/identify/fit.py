@@ -213,37 +213,26 @@ class Replay:
 
   def plants(self, values, delays) -> PlantParams:
     B = values.shape[0]
-    nom, arm = self.nominal, self.arm
+    from pidtune.sim.plant import drive_field
+
+    nom = self.nominal
     tile = lambda a: np.repeat(np.asarray(a, float)[None], B, 0)
-    fr, dm, am = tile(nom.friction_scale), tile(nom.damping_scale), tile(nom.armature_scale)
-    st, bw = tile(nom.stiffness), tile(nom.torque_bandwidth)
-    ms, pl = tile(nom.mass_scale), np.zeros(B)
+    f = {k: tile(getattr(nom, k)) for k in ("friction_scale", "damping_scale", "armature_scale", "stiffness",
+                                            "torque_bandwidth", "mass_scale")}
+    pl = np.zeros(B)
     for p, par in enumerate(self.pars):
       v = values[:, p]
       if par.kind == "mass_scale":
-        ms[:, self.body_id[par.joint]] = v
-        continue
-      if par.kind == "payload":
+        f["mass_scale"][:, self.body_id[par.joint]] = v
+      elif par.kind == "payload":
         pl = v
-        continue
-      i = arm.index(par.joint)
-      if par.kind == "friction":
-        fr[:, i] = v / arm.friction[i]
-      elif par.kind == "damping":
-        dof = int(arm.dof_adr[i])
-        dm[:, dof] = v / arm.model.dof_damping[dof]
-      elif par.kind == "armature":
-        am[:, i] = v / arm.model.dof_armature[int(arm.dof_adr[i])]
-      elif par.kind == "stiffness":
-        st[:, i] = v
       else:
-        bw[:, i] = v
+        field, i, base = drive_field(self.arm, par.joint, par.kind)
+        f[field][:, i] = v / base  # exact for stiffness and bandwidth (base 1)
     sd = np.array([split_delay(d, self.drives) for d in delays], np.int32)
     q_noise = tile(nom.q_noise_std)
     q_noise[:, self.cols] = 0.0  # the logged joints' noise is the log's own (`offsets`)
-    return PlantParams(mass_scale=ms, payload=pl, friction_scale=fr, damping_scale=dm,
-                       q_noise_std=q_noise, sensor_delay=sd[:, 0], actuator_delay=sd[:, 1],
-                       armature_scale=am, stiffness=st, torque_bandwidth=bw)
+    return PlantParams(payload=pl, q_noise_std=q_noise, sensor_delay=sd[:, 0], actuator_delay=sd[:, 1], **f)
 
   def __call__(self, values, delays) -> np.ndarray:
     import jax

@@ -254,6 +254,19 @@ def to_welded(params: PlantParams, full_model, welded_model, cols) -> PlantParam
                         torque_bandwidth=params.torque_bandwidth[:, cols])
 
 
+def drive_field(arm, joint: str, kind: str) -> tuple[str, int, float]:
+  """`(field, index, base)`: where a drive's absolute value of `kind` ("friction", "damping",
+  "armature", "stiffness", "torque_bandwidth") of `joint` lives in `PlantParams`: `field[index]`
+  holds value / base (a scale of the MJCF's friction, damping or armature; stiffness and torque
+  bandwidth are absolute, base 1)."""
+  j = arm.index(joint)
+  dof = int(arm.dof_adr[j])
+  return {"friction": ("friction_scale", j, float(arm.friction[j])),
+          "damping": ("damping_scale", dof, float(arm.model.dof_damping[dof])),
+          "armature": ("armature_scale", j, float(arm.model.dof_armature[dof])),
+          "stiffness": ("stiffness", j, 1.0), "torque_bandwidth": ("torque_bandwidth", j, 1.0)}[kind]
+
+
 #: The fields `sample`'s `intervals` may give (the drives file's `interval` tables, in the
 #: fields' own units: scales of the MJCF's, or N m/rad and Hz).
 INTERVAL_FIELDS = ("mass_scale", "friction_scale", "damping_scale", "armature_scale", "stiffness", "torque_bandwidth")

@@ -397,12 +397,7 @@ class Simulator:
           raise ValueError(f"drives file {str(dr.source)!r}: an interval for body {name!r}, which has no mass_scale")
         i, field, base = ids[name], "mass_scale", 1.0
       else:
-        j = arm.index(name)
-        dof = int(arm.dof_adr[j])
-        i, field, base = {"friction": (j, "friction_scale", arm.friction[j]),
-                          "damping": (dof, "damping_scale", m.dof_damping[dof]),
-                          "armature": (j, "armature_scale", m.dof_armature[dof]),
-                          "stiffness": (j, "stiffness", 1.0), "torque_bandwidth": (j, "torque_bandwidth", 1.0)}[kind]
+        field, i, base = plant.drive_field(arm, name, kind)
         if not base > 0:
           raise ValueError(f"drives file {str(dr.source)!r}: {name}.{kind} has an interval but the MJCF's {kind} is 0")
       out[field][0][i], out[field][1][i] = lo / base, hi / base
