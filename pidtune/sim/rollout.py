@@ -188,11 +188,11 @@ class Simulator:
     n = -(-T // seg)
     pad = n * seg - T
     q_cmd, v_cmd, w, mask, *rest = xs
-    padded = (jnp.concatenate([q_cmd, jnp.repeat(q_cmd[-1:], pad, axis=0)]),
-              jnp.concatenate([v_cmd, jnp.zeros((pad,) + v_cmd.shape[1:], v_cmd.dtype)]),
-              jnp.concatenate([w, jnp.zeros((pad,), w.dtype)]),
-              jnp.concatenate([mask, jnp.zeros((pad,), mask.dtype)]),
-              *(jnp.arange(n * seg) for _ in rest))  # the only other input: the step index
+    zeros = lambda a: jnp.concatenate([a, jnp.zeros((pad,) + a.shape[1:], a.dtype)])
+    # after the command, weights and mask: the step index (counted on), then per-step inputs
+    # (reading offsets, the gate's masks: padded with zeros, which add and check nothing)
+    padded = (jnp.concatenate([q_cmd, jnp.repeat(q_cmd[-1:], pad, axis=0)]), zeros(v_cmd), zeros(w), zeros(mask),
+              *([jnp.arange(n * seg)] if rest else []), *jax.tree.map(zeros, tuple(rest[1:])))
     segments = jax.tree.map(lambda a: a.reshape((n, seg) + a.shape[1:]), padded)
 
     @jax.checkpoint

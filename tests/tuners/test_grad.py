@@ -35,6 +35,23 @@ def test_rollout_gradient_matches_finite_differences(simulator):
     np.testing.assert_allclose(np.asarray(grad[:, joint, gain]), np.asarray(fd), rtol=0.05, atol=1e-7)
 
 
+def test_checkpointed_rollout_on_the_realistic_plant_is_the_plain_scan(realistic):
+  """The plant path's segmented loop pads its per-step inputs (the step index, a reading offset)
+  right: it once padded the absent offset with the step index, so every gradient rollout on the
+  realistic (or a perturbed) plant read its encoder k rad off at step k and crashed. Same program
+  but for the checkpoints: the rewards agree to float32 rounding (1e-6 relative)."""
+  from pidtune.sim.trajectory import plan
+
+  traj = plan(realistic.arm, np.array([APPLE]), FAST, realistic.sim.ctrl_dt)
+  data, idx = realistic.traj_data(traj), jnp.zeros(2, int)
+  g0 = jnp.array([[[300.0, 1.0, 40.0], [175.0, 1.0, 4.5]], [[80.0, 0.2, 2.0], [60.0, 0.9, 1.0]]])
+  plain = jax.jit(realistic.reward_fn(("J1", "J2")))(data, g0, idx, jax.random.key(3))
+  remat = jax.jit(realistic.reward_fn(("J1", "J2"), remat=True))(data, g0, idx, jax.random.key(3))
+  assert not np.any(np.asarray(plain[1]))
+  np.testing.assert_array_equal(np.asarray(remat[1]), np.asarray(plain[1]))
+  np.testing.assert_allclose(np.asarray(remat[0]), np.asarray(plain[0]), rtol=1e-6)
+
+
 @jax.custom_jvp
 def _nan_slope(x, bad):
   return x
