@@ -343,8 +343,9 @@ def main(argv=None) -> int:
   w.add_argument("--randomize", action="store_true",
                  help="score each row on perturbed plants (domain randomisation; the ranges below)")
   w.add_argument("--plant-samples", type=int, default=1, help="with --randomize: plants per row")
-  w.add_argument("--objective", choices=list(S.OBJECTIVES), default="mean",
-                 help="with --plant-samples > 1: a row's score, the mean or the 5th percentile")
+  w.add_argument("--objective", choices=["mean", "p5"], default="mean",
+                 help="with --plant-samples > 1: a row's score, the mean or the 5th percentile (a sweep "
+                      "reports every row; a tuner's constrained objective is `pidtune train --objective constrained`)")
   F.perturb_flags(w)
   r = sub.add_parser("robustness", help="gain sets over N perturbed plants: percentiles, crashes, torque")
   r.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",

@@ -91,18 +91,30 @@ class Perturbations:
       raise ValueError(f"perturbed latency must be an integer >= 0 (control periods), got {self.latency!r}")
 
 
-OBJECTIVES = ("mean", "p5")
+OBJECTIVES = ("mean", "p5", "constrained")
+#: The constrained objective's plants per candidate, at least (common random numbers; issue 21).
+MIN_CONSTRAINED_SAMPLES = 4
+#: s the gated (and the constrained objective's) motions hold at home after the return: the
+#: settle window the goal must be held over, from `GateLimits.goal_time` on (`pidtune export
+#: --gate-settle`'s default; `pidtune tune`'s hold).
+GATE_SETTLE = 0.5
 
 
 def check_scoring(randomize: bool, plant_samples, objective: str) -> None:
   """How a gain set is scored on perturbed plants (training, sweeps): ValueError naming the bad
-  setting. `plant_samples` > 1 scores each gain set on that many plants, so it needs them."""
+  setting. `plant_samples` > 1 scores each gain set on that many plants, so it needs them; the
+  constrained objective (the gate's figures as constraints) needs at least
+  `MIN_CONSTRAINED_SAMPLES` of them."""
   if not isinstance(plant_samples, (int, np.integer)) or isinstance(plant_samples, bool) or plant_samples < 1:
     raise ValueError(f"plant_samples must be an integer >= 1, got {plant_samples!r}")
   if plant_samples > 1 and not randomize:
     raise ValueError("plant_samples > 1 scores each gain set on several perturbed plants: it needs randomize")
   if objective not in OBJECTIVES:
     raise ValueError(f"objective must be {' or '.join(OBJECTIVES)}, got {objective!r}")
+  if objective == "constrained" and (not randomize or plant_samples < MIN_CONSTRAINED_SAMPLES):
+    raise ValueError(f"the constrained objective scores every candidate on the same perturbed plants: it needs "
+                     f"randomize and plant_samples >= {MIN_CONSTRAINED_SAMPLES}, got "
+                     f"{'randomize' if randomize else 'no randomize'} and {plant_samples}")
 
 
 @dataclasses.dataclass(frozen=True)

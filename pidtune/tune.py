@@ -12,8 +12,8 @@ from pathlib import Path
 
 from pidtune import settings as S
 
-#: s the tuned and the gated motions hold at home after the return (`pidtune export --gate-settle`'s default)
-SETTLE = 0.5
+#: s the tuned and the gated motions hold at home after the return
+SETTLE = S.GATE_SETTLE
 
 
 def add_parser(sub) -> None:

@@ -59,7 +59,7 @@ def add_parsers(sub) -> None:
                       "which the tuner never saw)")
   e.add_argument("--gate-plants", type=int, default=64, help="perturbed plants (default 64; 0: none)")
   e.add_argument("--seed", type=int, default=0, help="seed of the perturbed plants and the sensor noise")
-  e.add_argument("--gate-settle", type=float, default=0.5,
+  e.add_argument("--gate-settle", type=float, default=S.GATE_SETTLE,
                  help="s the gate's motions hold at home after the return: the goal must be met within --goal-time "
                       "and held for the rest (must exceed --goal-time) "
                       "(default 0.5: the thesis' hold at the apple)")

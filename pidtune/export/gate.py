@@ -32,6 +32,7 @@ import dataclasses
 import numpy as np
 
 from pidtune import settings as S
+from pidtune.sim.feasibility import motion_end
 
 
 def jax_free(tree):
@@ -124,14 +125,6 @@ def levers(arm, joints, qs) -> np.ndarray:
       n, r = d.xaxis[jid], p - d.xanchor[jid]
       out[a] = max(out[a], float(np.linalg.norm(r - (r @ n) * n)))
   return out
-
-
-def motion_end(v_cmd, mask) -> np.ndarray:
-  """`[B]` the first step of each motion's final rest (its last step with a nonzero commanded
-  velocity, plus one; 0 if it never moves): the controller's "last point" of the trajectory;
-  `v_cmd` `[B, T, J]`, `mask` `[B, T]`."""
-  moving = np.any(v_cmd != 0, axis=2) & mask
-  return np.where(moving.any(1), mask.shape[1] - np.argmax(moving[:, ::-1], axis=1), 0)
 
 
 def settle_steps(traj) -> np.ndarray:

@@ -59,8 +59,10 @@ class Common:
   payload, latency +-1 period, noise)."""
   plant_samples: int = 1
   """With --randomize: plants each gain set is scored on (cost: that many rollouts)."""
-  objective: Literal["mean", "p5"] = "mean"
-  """With --plant-samples > 1: the expected reward or its 5th percentile."""
+  objective: Literal["mean", "p5", "constrained"] = "mean"
+  """With --plant-samples > 1: the expected reward or its 5th percentile; `constrained`: the mean
+  subject to the gate's figures (needs --randomize, --plant-samples >= 4; the motions hold 0.5 s
+  at home for the settle window)."""
   full_model: bool = False
   """Tune on the full model (default: untuned joints the task never moves are welded in place,
   faster; evaluation and results always use the full model)."""
@@ -124,7 +126,8 @@ def _plant(cli: Common, robot=None) -> dict:
     plant = "ideal"
   return dict(per_candidate=cli.per_candidate, relay_rule=cli.relay_rule,
               sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg),
-              traj=dataclasses.replace(S.TrajectorySettings(), motion=cli.motion),
+              traj=dataclasses.replace(S.TrajectorySettings(), motion=cli.motion,
+                                       settle_time=S.GATE_SETTLE if cli.objective == "constrained" else 0.0),
               randomize=cli.randomize, plant_samples=cli.plant_samples, objective=cli.objective,
               freeze=not cli.full_model)
 

@@ -53,11 +53,35 @@ def prepare(cfg, problem=None) -> Training:
   else:
     weld, report = (), ({"skipped": "the realistic plant trains on the full model"} if cfg.freeze else {})
   train_sim = problem.welded_simulator(weld)
+  data = train_sim.traj_data(problem.traj)
+  gate = None
+  if cfg.objective == "constrained":
+    gate = constraints(problem)
+    data |= train_sim.gate_data(problem.traj, joints, gate[1].goal_time)
   reward_fn = train_sim.reward_fn(joints, perturb=cfg.perturb if cfg.randomize else None,
                                   samples=cfg.plant_samples, objective=cfg.objective,
-                                  remat=cfg.tuner == "grad")
+                                  remat=cfg.tuner == "grad", gate=gate)
   # the thesis' apples: the policy sees the apple; a task file: each motion's scaled target
   states = problem.task.features(sim.arm)
   featurize = None if cfg.task is None else (lambda x: x)
   tuner = registry.load(cfg.tuner).create(registry.Setup(cfg, problem, reward_fn, states, featurize))
-  return Training(cfg, problem, train_sim, train_sim.traj_data(problem.traj), reward_fn, tuner, report)
+  return Training(cfg, problem, train_sim, data, reward_fn, tuner, report)
+
+
+def constraints(problem, limits=None):
+  """`(Tolerances, GateLimits)` of the constrained objective on `problem`: the gate's default
+  limits (`pidtune tune` takes them as flags), the site's tolerances mapped per joint by its lever
+  over the training motions (`gate.tolerances`). ValueError where a motion rests at its end no
+  longer than the goal time (no settle window: every candidate would be infeasible)."""
+  import numpy as np
+
+  from pidtune import settings as S
+  from pidtune.export import gate
+
+  limits = limits or S.GateLimits()
+  rest = gate.settle_steps(problem.traj) * problem.traj.dt
+  if np.any(rest <= limits.goal_time):
+    raise ValueError(f"the constrained objective holds the goal from goal_time {limits.goal_time:g} s after the "
+                     f"motion's end; the training motions rest {float(rest.min()):.3g} s there: give them a "
+                     f"settle time above it (the presets use {S.GATE_SETTLE:g} s)")
+  return gate.tolerances(problem.arm, problem.joints, limits, gate.configurations(problem.traj)), limits

@@ -35,7 +35,7 @@ for _line in _out.getvalue().splitlines():
 from pidtune import gains as G, settings as S
 from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.arm import Arm, build_arm
-from pidtune.sim import plant, step
+from pidtune.sim import feasibility, plant, step
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
@@ -92,6 +92,10 @@ class RolloutResult:
   #: realistic plant, the stall torque of the ideal one), per tuned joint.
   peak_torque: jnp.ndarray | None = None
   saturation: jnp.ndarray | None = None
+  #: with the gate's masks (`win`, `feasibility.windows`): the running maxima `[B, J]` of the
+  #: tuned joints' reading error over the path, the grasp and the settle window (`path`, `grasp`,
+  #: `held`), |velocity estimate| over the window (`held_v`) and the overshoot (`over`).
+  figures: dict | None = None
 
 
 class Simulator:
@@ -242,7 +246,7 @@ class Simulator:
     (_, s), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out
 
-  def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, traces: bool,
+  def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, win, traces: bool,
                  noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
                  tuned: tuple[int, ...] = (), hook: Hook | None = None):
     """One rollout on a perturbed or realistic plant (`pidtune.sim.step`, both plants; the ideal
@@ -251,7 +255,9 @@ class Simulator:
     the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1);
     `remat`: a gradient rollout (`_scan`), `tuned`: its straight-through joints (`law.quantize`);
     `hook`: a law override (`Hook`), or None; `offset`: `[T, J]` added to the encoder's input at
-    each step (a log's own noise, replayed: `pidtune.identify.fit`), or None."""
+    each step (a log's own noise, replayed: `pidtune.identify.fit`), or None; `win`: the gate's
+    per-step masks of this motion (`feasibility.windows`: path, grasp, held `[T]`, sign `[T, J]`
+    over the tuned joints), whose running maxima of the errors the carry keeps, or None."""
     arm, sim = self.arm, self.sim
     qadr, dadr = arm.qpos_adr, arm.dof_adr
     dt = sim.ctrl_dt
@@ -273,9 +279,22 @@ class Simulator:
     law_hook = None if hook is None else functools.partial(hook.fn, hook.params, grasp)
     ctrl_of, qfrc_of = self._scatters()
 
+    tix = np.asarray(tuned)
+
+    def figures(fig, q_r, v_r, q_after, qc, win_k):
+      """The gate's running maxima after step k (`feasibility`)."""
+      path_k, grasp_k, held_k, sign_k = win_k
+      e = jnp.abs(qc[tix] - q_r[tix])
+      over = (q_after[tix] - qc[tix]) * sign_k
+      return {"path": jnp.where(path_k, jnp.maximum(fig["path"], e), fig["path"]),
+              "grasp": jnp.where(grasp_k, jnp.maximum(fig["grasp"], e), fig["grasp"]),
+              "held": jnp.where(held_k, jnp.maximum(fig["held"], e), fig["held"]),
+              "held_v": jnp.where(held_k, jnp.maximum(fig["held_v"], jnp.abs(v_r[tix])), fig["held_v"]),
+              "over": jnp.where(sign_k != 0, jnp.maximum(fig["over"], over), fig["over"])}
+
     def control_step(carry, x):
-      d, s = carry
-      qc, vc, wk, mk, k, off_k = x
+      d, s, fig = carry
+      qc, vc, wk, mk, k, off_k, win_k = x
       q, v = d.qpos[qadr], d.qvel[dadr]
       n_k = 0.0
       if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints
@@ -292,17 +311,22 @@ class Simulator:
         d, _ = jax.lax.scan(lambda dd, _: (mjx.step(mk_model, dd), None), d, None, length=self.substeps)
       s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
       out = None
-      if traces:
+      if traces or win_k is not None:
         q_r, v_r = step.reading(jnp, pl, s, q, v, n_k)
+      if win_k is not None:
+        fig = figures(fig, q_r, v_r, d.qpos[qadr], qc, win_k)
+      if traces:
         out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q_r, v_r)
-      return (d, s), out
+      return (d, s, fig), out
 
-    carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines))
-    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), offset)
-    (_, s), out = self._scan(control_step, carry0, xs, remat)
-    return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1)
+    fig0 = None if win is None else {k: jnp.zeros(len(tix)) for k in ("path", "grasp", "held", "held_v", "over")}
+    carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines), fig0)
+    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), offset, win)
+    (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
+    return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1), fig
 
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, offset=None, *,
+  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, offset=None,
+               win=None, *,
                tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False,
                lines: tuple[int, int] = (1, 1), metrics: bool = False, remat: bool = False):
     if remat and traces:
@@ -318,20 +342,20 @@ class Simulator:
     if params is None:
       one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, remat=remat)
       crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask)
-      peak = sat = None
+      peak = sat = fig = None
     else:
       m, d0 = self._perturbed[payload][:2]
       one = functools.partial(self._one_plant, m, d0, traces=traces, noise=noise, payload=payload,
                               lines=lines, metrics=metrics, remat=remat, tuned=tuned)
       # hook and offset: None (an empty pytree) or batched like the rest
-      crashed, err, out, peak, sat = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
-          gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, hook)
+      crashed, err, out, peak, sat, fig = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
+          gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, win, hook)
       peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
     tr = Traces(*out) if traces else None
     return RolloutResult(reward=reward, crashed=crashed, joint_error=joint_error, traces=tr,
-                         peak_torque=peak, saturation=sat)
+                         peak_torque=peak, saturation=sat, figures=fig)
 
   # ---- host side ------------------------------------------------------------------------------
 
@@ -410,7 +434,7 @@ class Simulator:
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
               params: plant.PlantParams | None = None, key=None, metrics: bool = False,
-              hook: Hook | None = None, offset=None) -> RolloutResult:
+              hook: Hook | None = None, offset=None, gate: float | None = None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -428,6 +452,8 @@ class Simulator:
       hook: a law override (`Hook`: its params' fields `[B, ...]`), or None.
       offset: `[B or 1, T, len(joints)]` added to the encoder's input of the tuned joints at each
         control step (the realistic plant only: a log's own noise, replayed), or None.
+      gate: the goal time (s) of the gate's settle window: also return the gate's figures
+        (`RolloutResult.figures`, `pidtune.sim.feasibility`), or None.
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -448,7 +474,7 @@ class Simulator:
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
     keys, noise, payload, lines = None, False, False, (1, 1)
-    if params is None and (self.realistic or metrics or self.sim.payload or hook is not None):
+    if params is None and (self.realistic or metrics or self.sim.payload or hook is not None or gate is not None):
       params = self.nominal_params()
     if params is not None:
       params = params.check(self.full_arm.model, len(self.full_arm.names))
@@ -465,6 +491,9 @@ class Simulator:
       lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
+    if gate is not None:
+      d = self.gate_data(traj, joints, gate)
+      win = tuple(d[k] for k in ("win_path", "win_grasp", "win_held", "win_sign"))
     if offset is not None:
       offset = np.asarray(offset, float)
       if not self.realistic:
@@ -486,11 +515,12 @@ class Simulator:
           put(traj.grasp[t], np.int32),
           jax.tree.map(lambda a: put(a[rows], np.int32 if a.dtype.kind in "iu" else jnp.float32), params),
           put(keys[rows], np.uint32))
-      if hook is not None or offset is not None:
+      if hook is not None or offset is not None or gate is not None:
         kinds = {"b": bool, "i": np.int32, "u": np.int32}
         cast = lambda a: put(np.asarray(a)[rows], kinds.get(np.asarray(a).dtype.kind, np.float32))
         extra = extra + (None if hook is None else Hook(jax.tree.map(cast, hook.params), hook.fn),
-                         None if offset is None else cast(offset))
+                         None if offset is None else cast(offset),
+                         None if gate is None else tuple(cast(a[sel]) for a in win))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
                       put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)
@@ -509,8 +539,16 @@ class Simulator:
             "w": jnp.asarray(w, jnp.float32), "mask": jnp.asarray(traj.mask),
             "grasp": jnp.asarray(traj.grasp, jnp.int32)}
 
+  def gate_data(self, traj: Trajectories, joints, goal_time: float) -> dict:
+    """The gate's per-step masks of `traj`'s motions over the tuned `joints` (numpy, `[N, ...]`,
+    `feasibility.windows`), for `reward_fn`'s constrained objective (merge into `traj_data`'s)."""
+    cols = [self.full_arm.index(j) for j in joints]
+    w = feasibility.windows(traj.q_cmd[..., cols], traj.v_cmd[..., cols], traj.mask, traj.grasp, goal_time, traj.dt)
+    return {"win_path": w["path"], "win_grasp": w["grasp"], "win_held": w["held"], "win_sign": w["sign"],
+            "win_none": w["no_window"]}
+
   def reward_fn(self, joints, perturb: S.Perturbations | None = None, samples: int = 1,
-                objective: str = "mean", remat: bool = False):
+                objective: str = "mean", remat: bool = False, gate=None):
     """A pure `(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B])` for use under
     jit. `key` (a `jax.random.key`) seeds the realistic plant's sensor noise and, with `perturb`,
     the perturbed plant each rollout draws (domain randomisation, `plant.sample`); the ideal
@@ -520,6 +558,13 @@ class Simulator:
     by `objective`: "mean" (the expected reward) or "p5" (its 5th percentile, a robust
     objective); a gain set counts as crashed if any of its plants crashes. The cost is
     `samples` rollouts per gain set.
+
+    `objective` "constrained" (with `perturb` and `gate` = `(Tolerances, GateLimits)`, data with
+    `gate_data`'s masks): the mean reward over `samples` plants subject to the gate's figures as
+    constraints, scored by `feasibility.score` (feasible: the mean reward; infeasible: -(10 +
+    violation)), on common random numbers: every gain set of one call sees the same `samples`
+    plants and noise keys (one candidate's edge over another is not a luckier plant). Costs
+    `samples` rollouts per gain set, each with the torque metrics and the gate's running maxima.
 
     A batch larger than `self.chunk_size` is simulated `chunk_size` rollouts at a time
     (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
@@ -532,7 +577,15 @@ class Simulator:
     No host-side validation happens here: the caller produces gains inside their ranges.
     """
     S.check_scoring(perturb is not None, samples, objective)
+    constrained = objective == "constrained"
+    if constrained != (gate is not None):
+      raise ValueError("the constrained objective needs the gate's (tolerances, limits), and only it takes them")
     tuned = tuple(self.arm.index(j) for j in G.check_joints(joints, self.arm))
+    if constrained:
+      from pidtune.export.gate import torque_rating
+
+      tol, limits = gate
+      rating = jnp.asarray(torque_rating(self, joints), jnp.float32)
     n_dev = len(self.devices)
     chunk = self.chunk_size
     plant_path = self.realistic or perturb is not None or bool(self.sim.payload)
@@ -551,33 +604,58 @@ class Simulator:
         p = self.sample_plants(key, n, perturb)
       return plant.to_welded(p, self.full_arm.model, self.arm.model, self._cols) if self.weld else p
 
-    def batch_of(data, gains, idx, key):
+    def batch_of(data, gains, idx, key, given=None):
+      """Rollouts of `gains` on motions `idx`: plants and noise keys drawn from `key`, or `given`
+      (`(params, key data)`, one row per rollout: the constrained objective's common plants)."""
       batch = (gains, data["q_cmd"][idx], data["v_cmd"][idx], data["w"][idx], data["mask"][idx])
       extra = {}
       if plant_path:
-        k_plant, k_noise = jax.random.split(key)
-        n = gains.shape[0]
-        batch = batch + (data["grasp"][idx], params_of(k_plant, n),
-                         jax.random.key_data(jax.random.split(k_noise, n)))
+        if given is None:
+          k_plant, k_noise = jax.random.split(key)
+          n = gains.shape[0]
+          given = (params_of(k_plant, n), jax.random.key_data(jax.random.split(k_noise, n)))
+        batch = batch + (data["grasp"][idx], *given)
         extra = dict(noise=noise, payload=payload, lines=lines)
+      if constrained:
+        batch = batch + (None, None, tuple(data[k][idx] for k in ("win_path", "win_grasp", "win_held", "win_sign")))
+        extra["metrics"] = True
       if n_dev > 1 and gains.shape[0] % n_dev == 0:
         batch = jax.lax.with_sharding_constraint(batch, self._batch_sharding)
       res = self._rollout(*batch, tuned=tuned, traces=False, remat=remat, **extra)
-      return res.reward, res.crashed
+      if not constrained:
+        return res.reward, res.crashed
+      r = feasibility.ratios(jnp, res.figures, data["win_none"][idx], res.peak_torque / rating, res.saturation,
+                             tol, limits)
+      return res.reward, res.crashed, r
 
-    def chunked(data, gains, idx, key):
+    def chunked(data, gains, idx, key, given=None):
       B = gains.shape[0]
       if B <= chunk:
-        return batch_of(data, gains, idx, key)
+        return batch_of(data, gains, idx, key, given)
       n = -(-B // chunk)
       rows = jnp.minimum(jnp.arange(n * chunk), B - 1)  # pad by repeating the last row
-      g, i = gains[rows].reshape((n, chunk) + gains.shape[1:]), idx[rows].reshape(n, chunk)
+      split = lambda a: a[rows].reshape((n, chunk) + a.shape[1:])
+      g, i = split(gains), split(idx)
       keys = jax.random.split(key, n)
-      reward, crashed = jax.lax.map(lambda gik: batch_of(data, *gik), (g, i, keys))
-      return reward.reshape(-1)[:B], crashed.reshape(-1)[:B]
+      out = jax.lax.map(lambda a: batch_of(data, *a), (g, i, keys, jax.tree.map(split, given)))
+      return jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:])[:B], out)
+
+    def common(data, gains, idx, key):
+      """The constrained objective: every gain set on the same `samples` plants and keys."""
+      B = gains.shape[0]
+      k_plant, k_noise = jax.random.split(key)
+      p = params_of(k_plant, samples)
+      tile = lambda a: jnp.tile(a, (B,) + (1,) * (a.ndim - 1))
+      given = (jax.tree.map(tile, p), tile(jax.random.key_data(jax.random.split(k_noise, samples))))
+      reward, crashed, r = chunked(data, jnp.repeat(gains, samples, axis=0), jnp.repeat(idx, samples), key, given)
+      crashed = crashed.reshape(B, samples).any(-1)
+      worst = {k: v.reshape(B, samples).max(-1) for k, v in r.items()}
+      return feasibility.score(jnp, reward.reshape(B, samples).mean(-1), feasibility.violation(jnp, worst, crashed)), crashed
 
     def fn(data, gains, idx, key=None):
       key = jax.random.key(0) if key is None else key
+      if constrained:
+        return common(data, gains, idx, key)
       if samples == 1:
         return chunked(data, gains, idx, key)
       B = gains.shape[0]

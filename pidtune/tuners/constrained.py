@@ -8,25 +8,26 @@ intervals where it has them, a calibrated one's) and as many noise keys, and sco
 candidate on all of them (common random numbers: one candidate's advantage over another is not a
 luckier plant). A candidate's score is its mean reward over the plants; its violation the sum
 over the gate's figures of max(0, worst figure over the plants / its limit - 1), a crash counting
-as `CRASH_VIOLATION`. CMA-ES (evosax's, its ask and tell jitted, the rollouts outside with their
-traces, which the controller's figures need) minimises
+as `CRASH_VIOLATION` (`pidtune.sim.feasibility`, the rule every tuner's constrained objective
+shares). CMA-ES (evosax's, its ask and tell jitted, the rollouts outside with their traces, which
+the controller's figures need) minimises
 
     fitness = -score                    (feasible: violation 0)
             = INFEASIBLE + violation    (infeasible)
 
-`INFEASIBLE` (10) exceeds any feasible fitness (a non-crashed motion's error integral is bounded
-by the crash error times the motion's length, under 3 on the thesis arm), so every feasible
-candidate ranks before every infeasible one, and among infeasible ones the smaller violation ranks
-first (a ranking of feasible before infeasible, Deb's rule, in one number). CMA-ES uses only the
-ranks, so the scale of the violation does not matter beyond its order.
+`INFEASIBLE` (10) exceeds any feasible fitness, so every feasible candidate ranks before every
+infeasible one, and among infeasible ones the smaller violation ranks first (Deb's rule in one
+number). CMA-ES uses only the ranks, so the scale of the violation does not matter beyond its
+order. The in-scan version, for every tuner, is `pidtune train --objective constrained`
+(`Simulator.reward_fn`): the same figures as running maxima in the rollout's carry.
 
 The recommendation: the finalists (the best feasible candidate of the whole run, of each of the
 last `FINAL_GENERATIONS` generations, and the distribution's mean) are re-scored on `score_plants`
 fresh plants and keys, all finalists on the same ones (paired); the one with the best mean among
 those feasible on all of them wins, else (none feasible) the least violating.
 
-Host-side on purpose: the figures come from per-step traces (`Simulator.rollout(traces=True)`);
-a jitted in-scan version is future work (README, "Tune").
+Host-side: the figures come from per-step traces (`Simulator.rollout(traces=True)`), so a
+finalist's report can name the figure and the plant.
 """
 
 from __future__ import annotations
@@ -38,9 +39,8 @@ import time
 import numpy as np
 
 from pidtune import settings as S
+from pidtune.sim.feasibility import INFEASIBLE, score as deb_score, violation as violation_of
 
-INFEASIBLE = 10.0
-CRASH_VIOLATION = 100.0
 FINAL_GENERATIONS = 3
 #: The initial step in the normalised box (as `--tuner cmaes`).
 STD_INIT = 0.3
@@ -66,18 +66,15 @@ class Scored:
 
 def constraint_ratios(sim, res, traj, joints, tol, limits: S.GateLimits) -> dict:
   """`{constraint: [B]}` each rollout's worst figure over its tuned joints as a fraction of its
-  limit (1: at the limit), from a traced rollout with metrics (`res`), the gate's figures
-  (`gate.rollout_figures`)."""
+  limit (1: at the limit), from a traced rollout with metrics (`res`): the gate's figures
+  (`gate.rollout_figures`) through the rule the in-scan objective uses (`feasibility.ratios`)."""
   from pidtune.export import gate
+  from pidtune.sim import feasibility
 
   f, _ = gate.rollout_figures(sim, res, traj, joints, tol)
-  out = {"saturation": f["saturation"] / max(limits.max_saturation, 1e-12),
-         "peak_torque": f["peak_torque"] / max(limits.max_peak_torque, 1e-12),
-         "overshoot": f["overshoot"] / tol.goal, "path_error": f["path_error"] / tol.path,
-         "grasp_error": f["grasp_error"] / tol.grasp, "held_error": f["held_error"] / tol.goal}
-  if tol.stopped_velocity > 0:
-    out["held_velocity"] = f["held_velocity"] / tol.stopped_velocity
-  return {k: np.max(v, axis=-1) for k, v in out.items()}
+  fig = {"path": f["path_error"], "grasp": f["grasp_error"], "held": f["held_error"], "held_v": f["held_velocity"],
+         "over": f["overshoot"]}
+  return feasibility.ratios(np, fig, np.zeros(len(traj), bool), f["peak_torque"], f["saturation"], tol, limits)
 
 
 def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> Scored:
@@ -95,8 +92,7 @@ def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> 
   crashed = np.asarray(res.crashed).reshape(P, m)
   rewards = np.asarray(res.reward, np.float64).reshape(P, m)
   worst = {n: v.max(axis=1) for n, v in ratios.items()}
-  violation = sum(np.maximum(0.0, np.where(np.isfinite(v), v, 1e6) - 1.0) for v in worst.values())
-  violation = np.where(crashed.any(1), CRASH_VIOLATION + violation, violation)
+  violation = violation_of(np, worst, crashed.any(1))
   return Scored(gains=np.asarray(gains, np.float64), reward=rewards.mean(1), rewards=rewards, violation=violation,
                 ratios=worst, crashed=crashed.any(1))
 
@@ -106,7 +102,7 @@ def fitness(s: Scored, constrained: bool = True) -> np.ndarray:
   (the unconstrained problem at the same budget, plants and keys: the price of the constraints)."""
   if not constrained:
     return np.where(s.crashed, INFEASIBLE, -s.reward)
-  return np.where(s.feasible, -s.reward, INFEASIBLE + s.violation)
+  return -deb_score(np, s.reward, s.violation)
 
 
 def draw(sim, n: int, perturb: S.Perturbations, seed: int, stream: int):
