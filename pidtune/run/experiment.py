@@ -298,6 +298,8 @@ class Run:
         self._save(self.state, wall)
         bar.update(k)
         bar.set_postfix(reward=f"{m.reward_mean[-1]:.4f}", crash=f"{m.crash_rate[-1]:.2f}")
+        if hasattr(self.tuner, "done") and self.tuner.done(self.state):  # early stopping (a2c's patience)
+          break
     bar.close()
     self.wall_s = time.perf_counter() - t0
 
@@ -327,11 +329,14 @@ class Run:
     base = G.baseline(joints, cfg.sim.pid, self.sim.arm)
     best_i = int(np.argmax(np.where(smp["crashed"], -np.inf, smp["reward"])))
     best_g = smp["gains"][best_i]
+    summary = self.tuner.summary(self.state)
+    per_rollout = cfg.plant_samples  # rollouts per scored gain set (1, or its plants)
     result = {"experiment": cfg.experiment, "joints": list(joints), "updates": int(self.state.step),
               "batch": cfg.agent.batch, "tuner": cfg.tuner, "plant": cfg.sim.plant, "motion": cfg.traj.motion,
-              "randomize": cfg.randomize, "train_model_welded": dict(self.train_sim.weld),
-              "rollouts": int(self.state.step) * cfg.agent.batch + (len(joints) if cfg.tuner == "relay" else 0),
-              **self.tuner.summary(self.state),
+              "randomize": cfg.randomize, "objective": cfg.objective, "train_model_welded": dict(self.train_sim.weld),
+              "rollouts": (int(self.state.step) * cfg.agent.batch + summary.get("validation_checks", 0)
+                           * cfg.agent.validation) * per_rollout + (len(joints) if cfg.tuner == "relay" else 0),
+              **summary,
               "crash_rate": float(smp["crashed"].mean()),
               "wall_s": float(self.wall_s)}
     if self.task is not None:  # a task: one gain set for all its motions, scored on each

@@ -42,8 +42,19 @@ class Common:
   """Critic learning rate beta (None: the preset's)."""
   log_every: int | None = None
   """Updates per jitted block; a metrics flush and checkpoint after each (None: the preset's)."""
-  advantage: Literal["raw", "normalized"] = "raw"
-  """a2c: the actor's sample weights, `raw` (the thesis' delta = r - V) or `normalized` over the batch."""
+  advantage: Literal["raw", "normalized"] | None = None
+  """a2c: the actor's sample weights, `raw` (the thesis' delta = r - V) or `normalized` over the
+  batch (None: the preset's, normalized; raw with --preset thesis)."""
+  sigma_floor: float | None = None
+  """a2c: the policy's least spread per gain, pre-sigmoid (None: the preset's, 0.05; 1e-3 with
+  --preset thesis, which only keeps log pi finite)."""
+  no_keep_best: bool = False
+  """a2c: recommend the last policy, not the best by the validation score (the default preset
+  scores the policy's mean after every logging block on 16 rollouts with noise keys training never
+  draws, and keeps the best; --preset thesis never does)."""
+  patience: int | None = None
+  """a2c with the best policy kept: stop after this many checks without a better one (None: the
+  preset's, 0 = never)."""
   seed: int = 0
   plant: Literal["ideal", "realistic"] | None = None
   """`realistic`: the robot's drives (encoder, latency, torque lag, speed-torque line, payload);
@@ -132,6 +143,24 @@ def _plant(cli: Common, robot=None) -> dict:
               freeze=not cli.full_model)
 
 
+#: The default preset's actor-critic, stabilised (issue 21; README "The actor-critic, stabilised"):
+#: normalised advantages, a spread floor, the best policy by a validation score. --preset thesis
+#: keeps Table 5.1's learner: raw advantages, a free spread, the last policy.
+STABLE = dict(advantage="normalized", sigma_floor=0.05, keep_best=True, patience=0)
+THESIS_LEARNER = dict(advantage="raw", sigma_floor=1e-3, keep_best=False, patience=0)
+
+
+def _learner(cli: Common) -> dict:
+  """The AgentSettings fields of the learner flags over the preset's."""
+  out = dict(THESIS_LEARNER if cli.preset == "thesis" else STABLE)
+  for k in ("advantage", "sigma_floor", "patience"):
+    if getattr(cli, k) is not None:
+      out[k] = getattr(cli, k)
+  if cli.no_keep_best:
+    out.update(keep_best=False, patience=0 if cli.patience is None else cli.patience)
+  return out
+
+
 def _override(cli: Common, **preset) -> dict:
   for k in ("updates", "batch", "lr_actor", "lr_critic", "log_every"):
     if getattr(cli, k) is not None:
@@ -149,7 +178,7 @@ def single_config(cli: SingleApple) -> RunConfig:
     p = dict(updates=250, batch=64, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
   p = _override(cli, **p)
   agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
+                        lr_critic=p["lr_critic"], seed=cli.seed, **_learner(cli))
   name = f"single_apple-{cli.joints}"
   return RunConfig(experiment=name, agent=agent, updates=p["updates"], log_every=p["log_every"],
                    train_apples=(tuple(float(v) for v in cli.apple),), tuner=cli.tuner, **_plant(cli))
@@ -167,7 +196,7 @@ def multi_config(cli: MultiApple) -> RunConfig:
     p["epochs"] = cli.epochs
   updates = p["updates"] if cli.updates is not None else -(-p["epochs"] * cli.n_train // p["batch"])
   agent = AgentSettings(joints=("J1", "J2"), batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
+                        lr_critic=p["lr_critic"], seed=cli.seed, **_learner(cli))
   return RunConfig(experiment="multi_apple", agent=agent, updates=updates, log_every=p["log_every"],
                    train_apples=tuple(map(tuple, train.tolist())),
                    test_apples=tuple(map(tuple, test.tolist())), tuner=cli.tuner, **_plant(cli))
@@ -195,7 +224,7 @@ def task_config(cli: TaskTrain) -> RunConfig:
   joints = tuple(cli.joints) if cli.joints else robot.tuned
   p = _override(cli, updates=100, batch=32, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
   agent = AgentSettings(joints=joints, batch=p["batch"], lr_actor=p["lr_actor"],
-                        lr_critic=p["lr_critic"], seed=cli.seed, advantage=cli.advantage)
+                        lr_critic=p["lr_critic"], seed=cli.seed, **_learner(cli))
   return RunConfig(experiment=f"train-{robot.name}-{Path(cli.task).stem}", agent=agent,
                    updates=p["updates"], log_every=p["log_every"],
                    robot=None if cli.robot is None else str(Path(cli.robot).resolve()),

@@ -130,3 +130,50 @@ def test_normalized_advantages_against_a_hand_computation():
   np.testing.assert_allclose(a_n, np.mean(-lp * (d - d.mean()) / d.std()), rtol=1e-5)
   np.testing.assert_allclose(a_raw, np.mean(-lp * d), rtol=1e-5)
   assert float(c_n) == float(c_raw)
+
+
+def test_spread_floor_holds_when_the_network_drives_it_to_zero():
+  """`sigma_floor`: softplus(raw) + floor, so a spread pushed to -inf before the softplus is the floor."""
+  from flax import nnx
+
+  actor = A.Actor(6, nnx.Rngs(0), hidden=8, init_sigma=0.5, sigma_floor=0.05)
+  actor.net.l3.bias[...] = actor.net.l3.bias[...].at[6:].set(-1e4)
+  _, sigma = actor(jnp.zeros((2, 3)))
+  np.testing.assert_allclose(np.asarray(sigma), 0.05, rtol=1e-6)
+  _, sigma0 = A.Actor(6, nnx.Rngs(0), hidden=8, init_sigma=0.5, sigma_floor=0.05)(jnp.zeros((1, 3)))
+  np.testing.assert_allclose(np.asarray(sigma0), 0.5, rtol=1e-5)  # the start spread is init_sigma still
+
+
+def test_keep_best_recommends_the_best_checked_policy_and_stops_on_patience():
+  """A run of two blocks on the toy: one check per block on the policy mean. A policy moved away
+  from the optimum scores worse at the next check and is not recommended; `done` once `patience`
+  checks bring nothing better. The score is the toy's reward at the policy's mean (validation
+  rollouts of the training motions in turn), computed here by hand."""
+  tr = Trainer(AgentSettings(batch=8, lr_actor=3e-3, lr_critic=3e-3, init_sigma=0.5, keep_best=True,
+                             validation=4, patience=2), toy_reward, APPLES)
+  st = tr.init()
+  st, _ = tr.run(st, DATA, schedule(2, 8, 0, 3, 0))
+  g0 = np.asarray(tr.policy_mean(st, APPLES))
+  want = float(np.mean(toy_reward(DATA, jnp.asarray(g0[[0, 1, 0, 1]]), jnp.array([0, 1, 0, 1]))[0]))
+  assert int(st.best.checks) == 1 and float(st.best.score) == pytest.approx(want, rel=1e-5)
+  # push the actor's mean far from the optimum (every gain to its lower bound), then check again
+  bad = jax.tree.map(lambda x: x, st.actor)
+  bad["net"]["l3"]["bias"][...] = bad["net"]["l3"]["bias"][...].at[:6].set(-20.0)
+  st_bad = st.replace(actor=bad)
+  st2, _ = tr.run(st_bad, DATA, schedule(2, 8, 3, 1, 0))
+  assert int(st2.best.checks) == 2 and int(st2.best.since) == 1 and not tr.done(st2)
+  np.testing.assert_allclose(np.asarray(tr.recommend(st2, APPLES)), g0, rtol=1e-6)  # the kept one
+  assert np.all(np.asarray(tr.policy_mean(st2, APPLES)) < g0)  # the live one is the bad one
+  st3, _ = tr.run(st2, DATA, schedule(2, 8, 4, 1, 0))
+  assert int(st3.best.since) == 2 and tr.done(st3) and tr.summary(st3)["stopped_early"]
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"sigma_floor": 0.0}, "sigma_floor must be > 0"),
+    ({"sigma_floor": 2.0}, "below init_sigma"),
+    ({"patience": 3}, "needs keep_best"),
+    ({"keep_best": True, "validation": 0}, "validation must be an integer >= 1"),
+])
+def test_bad_learner_settings_refused(kw, needle):
+  with pytest.raises(ValueError, match=needle):
+    AgentSettings(**kw).validate()

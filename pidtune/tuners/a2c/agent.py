@@ -23,7 +23,7 @@ from flax import nnx
 from pidtune.robots.apple_arm import constants as AA
 
 LOG_SQRT_2PI = 0.5 * jnp.log(2 * jnp.pi)
-SIGMA_MIN = 1e-3  # keeps log pi finite when the spread collapses
+SIGMA_MIN = 1e-3  # the default floor: keeps log pi finite when the spread collapses
 
 
 class MLP(nnx.Module):
@@ -40,20 +40,20 @@ class Actor(nnx.Module):
   """`s [..., F] -> (mu [..., G], sigma [..., G])` in the pre-squash space (F = 3: an apple)."""
 
   def __init__(self, n_gains: int, rngs: nnx.Rngs, hidden: int = 256, init_mean=None,
-               init_sigma: float = 0.5, n_features: int = 3):
-    self.n_gains = n_gains
+               init_sigma: float = 0.5, n_features: int = 3, sigma_floor: float = SIGMA_MIN):
+    self.n_gains, self.sigma_floor = n_gains, sigma_floor
     self.net = MLP(n_features, 2 * n_gains, hidden, rngs)
     # Start every apple at the same policy: zero last-layer weights, bias = the initial mean and
     # the spread's inverse softplus. (Small weights keep the state dependence learnable.)
     self.net.l3.kernel[...] = self.net.l3.kernel[...] * 1e-2
     mean0 = jnp.zeros(n_gains) if init_mean is None else jnp.asarray(init_mean, jnp.float32)
-    sig0 = jnp.full(n_gains, jnp.log(jnp.expm1(init_sigma - SIGMA_MIN)))
+    sig0 = jnp.full(n_gains, jnp.log(jnp.expm1(init_sigma - sigma_floor)))
     self.net.l3.bias[...] = jnp.concatenate([mean0, sig0])
 
   def __call__(self, s):
     out = self.net(s)
     mu, raw = out[..., : self.n_gains], out[..., self.n_gains:]
-    return mu, jax.nn.softplus(raw) + SIGMA_MIN
+    return mu, jax.nn.softplus(raw) + self.sigma_floor
 
 
 class Critic(nnx.Module):

@@ -34,6 +34,17 @@ class AgentSettings:
   """The actor's weight of each sample: `raw`, delta = r - V(s) as the thesis' one-step A2C (a
   crash's -3 then outweighs a batch of ~0.1 errors); `normalized`, delta standardised over the
   update's batch (zero mean, unit spread; needs a batch of 2 or more). The critic learns r either way."""
+  sigma_floor: float = 1e-3
+  """The least spread of the policy per gain, in the pre-sigmoid space (1e-3: only keeps log pi
+  finite, the thesis' free spread; the default preset's 0.05 keeps exploring)."""
+  keep_best: bool = False
+  """After every logging block score the policy's mean on `validation` rollouts of the training
+  motions with noise keys (and plants) training never draws, the same ones at every check, and
+  recommend the best policy so checked, not the last."""
+  validation: int = 16
+  """With keep_best: rollouts per check (the training motions in turn)."""
+  patience: int = 0
+  """With keep_best: stop after this many checks without a better score (0: never)."""
 
   def validate(self, robot=None) -> None:
     G.check_joints(self.joints, robot)
@@ -47,6 +58,16 @@ class AgentSettings:
       raise ValueError(f"advantage must be raw or normalized, got {self.advantage!r}")
     if self.advantage == "normalized" and self.batch < 2:
       raise ValueError("advantage normalized standardises over the batch: it needs batch >= 2")
+    if not isinstance(self.sigma_floor, (int, float)) or not 0 < self.sigma_floor < self.init_sigma:
+      raise ValueError(f"sigma_floor must be > 0 and below init_sigma {self.init_sigma}, got {self.sigma_floor}")
+    if not isinstance(self.keep_best, bool):
+      raise ValueError(f"keep_best must be true or false, got {self.keep_best!r}")
+    for name in ("validation", "patience"):
+      v = getattr(self, name)
+      if not S.is_int(v) or v < (1 if name == "validation" else 0):
+        raise ValueError(f"{name} must be an integer >= {1 if name == 'validation' else 0}, got {v!r}")
+    if self.patience and not self.keep_best:
+      raise ValueError("patience stops on the validation score: it needs keep_best")
     if not S.is_int(self.hidden) or self.hidden < 1:
       raise ValueError(f"hidden must be >= 1, got {self.hidden}")
     if self.init_gains is not None:

@@ -29,6 +29,18 @@ class TrainState:
   key: jax.Array
   step: jnp.ndarray  # updates done
   skipped: jnp.ndarray  # updates skipped for a non-finite loss or gradient
+  best: Any = None  # `Kept` with AgentSettings.keep_best, else None
+
+
+@struct.dataclass
+class Kept:
+  """The best policy by the validation score (`AgentSettings.keep_best`): its actor, its score
+  (mean reward over the validation rollouts), the checks since it was found and the checks done."""
+
+  actor: Any
+  score: jnp.ndarray
+  since: jnp.ndarray
+  checks: jnp.ndarray
 
 
 @struct.dataclass
@@ -96,7 +108,7 @@ class Trainer:
     init_mean = None if s.init_gains is None else A.unsquash(
         jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high)
     actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma,
-                    n_features=self.n_features)
+                    n_features=self.n_features, sigma_floor=s.sigma_floor)
     critic = A.Critic(nnx.Rngs(k_critic), s.hidden, n_features=self.n_features)
     return actor, critic
 
@@ -104,17 +116,28 @@ class Trainer:
     key = jax.random.key(self.settings.seed)
     actor, critic = self._modules(key)
     a, c = nnx.state(actor), nnx.state(critic)
+    best = None
+    if self.settings.keep_best:
+      best = Kept(actor=a, score=jnp.array(-jnp.inf, jnp.float32), since=jnp.array(0), checks=jnp.array(0))
     return TrainState(actor=a, critic=c, actor_opt=self.tx_actor.init(a),
                       critic_opt=self.tx_critic.init(c), key=jax.random.fold_in(key, 1),
-                      step=jnp.array(0), skipped=jnp.array(0))
+                      step=jnp.array(0), skipped=jnp.array(0), best=best)
 
   # ---- the tuner interface of `pidtune.tuners.base` ----------------------------------------
 
   name = "a2c"
 
   def recommend(self, state: TrainState, states):
-    """The policy's mean gains `[N, J, 3]` for N motions' states (apples or task features)."""
+    """The policy's mean gains `[N, J, 3]` for N motions' states (apples or task features): the
+    best policy by the validation score with `keep_best`, else the last."""
+    if state.best is not None:
+      state = state.replace(actor=state.best.actor)
     return self.policy_mean(state, states)
+
+  def done(self, state: TrainState) -> bool:
+    """Early stopping: `patience` checks without a better validation score."""
+    p = self.settings.patience
+    return bool(p and state.best is not None and int(state.best.since) >= p)
 
   def metric_fields(self, joints) -> list[str]:
     return (["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates", "actor_loss",
@@ -127,7 +150,11 @@ class Trainer:
     return row
 
   def summary(self, state: TrainState) -> dict:
-    return {"skipped_updates": int(state.skipped)}
+    out = {"skipped_updates": int(state.skipped)}
+    if state.best is not None:
+      out.update(validation_best=float(state.best.score), validation_checks=int(state.best.checks),
+                 validation_since_best=int(state.best.since), stopped_early=self.done(state))
+    return out
 
   def _policy_mean(self, state: TrainState, apples):
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
@@ -157,10 +184,8 @@ class Trainer:
     uc, critic_opt = self.tx_critic.update(gc, state.critic_opt, state.critic)
     ok = _finite((la, lc, ga, gc))
     skipped = state.skipped + (~ok).astype(jnp.int32)
-    new = TrainState(actor=optax.apply_updates(state.actor, ua),
-                     critic=optax.apply_updates(state.critic, uc),
-                     actor_opt=actor_opt, critic_opt=critic_opt, key=key,
-                     step=state.step + 1, skipped=skipped)
+    new = state.replace(actor=optax.apply_updates(state.actor, ua), critic=optax.apply_updates(state.critic, uc),
+                        actor_opt=actor_opt, critic_opt=critic_opt, key=key, step=state.step + 1, skipped=skipped)
     metrics = UpdateMetrics(
         reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
         skipped=skipped, actor_loss=la, critic_loss=lc,
@@ -168,9 +193,29 @@ class Trainer:
         gains=gains, reward=reward, crashed=crashed, idx=idx)
     return new, metrics
 
+  def _validate(self, state: TrainState, data) -> TrainState:
+    """One check of `keep_best`: the policy's mean on the first `validation` training motions in
+    turn, on noise keys from a stream training never draws (the same at every check: common
+    random numbers between checks); keeps the actor if its mean reward beats the best so far."""
+    n = self.settings.validation
+    idx = jnp.arange(n) % self.states.shape[0]
+    mu, _ = nnx.merge(self.actor_def, state.actor)(self.states[idx])
+    gains = A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
+    reward, _ = self.reward_fn(data, gains, idx, jax.random.key(self.settings.seed + 2_000_003))
+    score = jnp.where(jnp.isfinite(reward), reward, -jnp.inf).mean()
+    b = state.best
+    better = score > b.score
+    keep = lambda new, old: jax.tree.map(lambda x, y: jnp.where(better, x, y), new, old)
+    return state.replace(best=Kept(actor=keep(state.actor, b.actor), score=jnp.where(better, score, b.score),
+                                   since=jnp.where(better, 0, b.since + 1), checks=b.checks + 1))
+
   def _run(self, state: TrainState, data, idx_block):
-    """K updates: idx_block `[K, B]` apple indices. Returns the state and `UpdateMetrics [K, ...]`."""
-    return jax.lax.scan(lambda st, idx: self._update(data, st, idx), state, idx_block)
+    """K updates: idx_block `[K, B]` apple indices, then (keep_best) one validation check. Returns
+    the state and `UpdateMetrics [K, ...]`."""
+    state, m = jax.lax.scan(lambda st, idx: self._update(data, st, idx), state, idx_block)
+    if state.best is not None:
+      state = self._validate(state, data)
+    return state, m
 
 
 def schedule(n_apples: int, batch: int, start: int, count: int, seed: int) -> np.ndarray:
