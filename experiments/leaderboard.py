@@ -34,6 +34,12 @@ def main(argv=None) -> int:
   p.add_argument("--seeds", type=int, default=None, help="seeds on every plant (default: 3)")
   p.add_argument("--max-budget", type=int, default=None, help="leave out the budgets above this")
   p.add_argument("--no-relay", action="store_true")
+  p.add_argument("--constrained", nargs="*", choices=list(ITERATIVE), default=None,
+                 help="tuners also run with the constrained objective (default: cmaes random a2c; none: no such rows)")
+  p.add_argument("--score-keys", type=int, default=None, help="thesis task: noise keys per score (default 16)")
+  p.add_argument("--gate-targets", type=int, default=None, help="the gate's held-out motions (default 100; 0: no gate)")
+  p.add_argument("--gate-plants", type=int, default=None, help="the gate's perturbed plants (default 64)")
+  p.add_argument("--gate-seeds", type=int, default=None, help="the gate's seeds (default 2)")
   args = p.parse_args(argv)
   plan = Plan.quick() if args.quick else Plan()
   if args.plants:
@@ -44,6 +50,14 @@ def main(argv=None) -> int:
     plan = dataclasses.replace(plan, tuners=tuple(args.tuners))
   if args.no_relay:
     plan = dataclasses.replace(plan, relay_rules=())
+  if args.constrained is not None:
+    plan = dataclasses.replace(plan, constrained=tuple(args.constrained))
+  for name, least in (("score_keys", 2), ("gate_targets", 0), ("gate_plants", 0), ("gate_seeds", 1)):
+    v = getattr(args, name)
+    if v is not None:
+      if v < least:
+        cliargs.fail(f"--{name.replace('_', '-')} must be >= {least}, got {v}")
+      plan = dataclasses.replace(plan, **{name: v})
   if args.seeds is not None:
     if args.seeds < 1:
       cliargs.fail("--seeds must be >= 1")

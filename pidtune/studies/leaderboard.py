@@ -38,8 +38,10 @@ from pidtune.tuners import registry
 
 ITERATIVE = registry.ITERATIVE
 RELAY_RULES = ("zn", "tl")
-FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "reward", "best_sample",
-          "crash_rate", "wall_s", "rollouts_per_s")
+FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "reward", "reward_lo", "reward_hi",
+          "best_sample", "best_rescored", "gate", "crash_rate", "wall_s", "rollouts_per_s")
+#: A tuner's label with the constrained objective (`--objective constrained`): "cmaes+c".
+CONSTRAINED = "+c"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,12 +65,27 @@ class Plan:
   oracle_apples: int = 20
   oracle_budget: int = 1024  # per-apple CMA-ES rollouts (population 32)
   log_every: int = 16
+  #: thesis task: the recommendation re-scored on this many noise keys (the same for every tuner)
+  score_keys: int = 16
+  #: tuners also run with the constrained objective (the gate's figures as constraints, 4 common
+  #: plants per candidate; label "TUNER+c"): the fair question for a user is the best set the gate takes
+  constrained: tuple[str, ...] = ("cmaes", "random", "a2c")
+  #: the safety gate on every thesis-task recommendation (`pidtune export`'s defaults); 0 targets: none
+  gate_targets: int = 100
+  gate_plants: int = 64
+  gate_seeds: int = 2
 
   @classmethod
   def quick(cls) -> "Plan":
     return cls(plants=("ideal",), seeds={"ideal": 2}, budgets={"ideal": (16, 32)}, batch=8,
                grad_chains=2, per_candidate=2, n_train=4, n_test=4, oracle_apples=2,
-               oracle_budget=32, log_every=2)
+               oracle_budget=32, log_every=2, score_keys=4, constrained=("cmaes",), gate_targets=2,
+               gate_plants=2, gate_seeds=1)
+
+  @property
+  def labels(self) -> tuple[str, ...]:
+    """Every tuner's label: the tuners, then the constrained ones."""
+    return self.tuners + tuple(t + CONSTRAINED for t in self.constrained)
 
 
 def _read_rows(path: Path) -> list[dict]:
@@ -110,14 +127,23 @@ class Leaderboard:
     self.plan, self.out, self.say = plan, Path(out), progress
     self.out.mkdir(parents=True, exist_ok=True)
     self.csv = self.out / "leaderboard.csv"
-    self.done = {_key(r) for r in _read_rows(self.csv)}
-    self._sims, self._test = {}, {}
+    rows = _read_rows(self.csv)
+    if rows and set(FIELDS) - set(rows[0]):
+      from pidtune.files import InputError
+
+      raise InputError(f"{str(self.csv)!r} was written by an earlier leaderboard (no "
+                       f"{', '.join(sorted(set(FIELDS) - set(rows[0])))} columns): give a new --out-dir")
+    self.done = {_key(r) for r in rows}
+    self._sims, self._test, self._gates = {}, {}, {}
 
   # ---- settings of one run --------------------------------------------------------------------
 
   def config(self, plant: str, task: str, tuner: str, seed: int, updates: int):
+    """The run of a tuner's label (`TUNER` or `TUNER+c`, the constrained objective)."""
     from pidtune.run import presets as P
+    from pidtune import settings as S
 
+    tuner, constrained = tuner.removesuffix(CONSTRAINED), tuner.endswith(CONSTRAINED)
     p = self.plan
     batch = p.batch
     per = p.per_candidate if task == "multi" and tuner != "a2c" else 1
@@ -125,6 +151,9 @@ class Leaderboard:
       batch = p.grad_chains * per
     common = dict(tuner=tuner, plant=plant, batch=batch, updates=updates, log_every=p.log_every,
                   per_candidate=per, seed=0)
+    if constrained:  # the update's rollouts as every tuner's: batch / 4 candidates on 4 common plants each
+      common.update(randomize=True, plant_samples=S.MIN_CONSTRAINED_SAMPLES, objective="constrained",
+                    batch=max(2, batch // S.MIN_CONSTRAINED_SAMPLES), per_candidate=1)
     if task == "thesis":
       cfg = P.single_config(P.SingleApple(**common))
     else:
@@ -136,11 +165,40 @@ class Leaderboard:
   # ---- scoring --------------------------------------------------------------------------------
 
   def _score(self, run, gains_per_motion) -> np.ndarray:
-    """The evaluation rewards of gains `[N, J, 3]` on the task's scoring motions (the thesis
-    apple, or every held-out apple), one rollout each, noise seed 0."""
-    traj = run.train_traj.take([0]) if run.cfg.test_apples == () else self._test_traj(run)
-    res = run.sim.rollout(np.asarray(gains_per_motion, np.float64), traj, run.joints, key=0)
+    """The evaluation rewards of gains `[N, J, 3]` on the task's scoring motions, on the nominal
+    plant, from noise seed 0 (one key per rollout; the same keys for every tuner: paired): the
+    thesis apple on `score_keys` keys (gains `[1, J, 3]`), or every held-out apple on its own key."""
+    g = np.asarray(gains_per_motion, np.float64)
+    if run.cfg.test_apples == ():
+      traj, g = run.train_traj.take(np.zeros(self.plan.score_keys, int)), np.repeat(g[:1], self.plan.score_keys, 0)
+    else:
+      traj = self._test_traj(run)
+    res = run.sim.rollout(g, traj, run.joints, key=0)
     return np.asarray(res.reward, np.float64)
+
+  def _gate(self, run, gains) -> dict:
+    """The safety gate (`pidtune.export.gate.run`, the plan's targets, plants and seeds) on one
+    gain set `[J, 3]` of a thesis-task run: the multi-apple test set's first apples as held-out
+    motions, each held 0.5 s at home (the settle window), as `pidtune export` gates it."""
+    from pidtune import gains as G, settings as S
+    from pidtune.export import gate
+    from pidtune.export.source import HELDOUT_APPLES, HELDOUT_SEED
+    from pidtune.problem import load_problem
+    from pidtune.robots.apple_arm.apples import apple_task
+    from pidtune.run.presets import sample_apples
+
+    k = (run.cfg.sim, run.cfg.traj, run.joints)
+    if k not in self._gates:
+      problem = load_problem(sim=run.cfg.sim, traj=dataclasses.replace(run.cfg.traj, settle_time=S.GATE_SETTLE),
+                             joints=run.joints)
+      apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:self.plan.gate_targets]
+      self._gates[k] = (problem.simulator, problem.with_task(apple_task(problem.arm, apples)).traj)
+    sim, traj = self._gates[k]
+    base = G.baseline(run.joints, run.cfg.sim.pid, sim.arm)
+    rep = gate.run(sim, np.asarray(gains, np.float64), base, run.joints, traj, S.GateLimits(), self.plan.gate_plants,
+                   S.Perturbations(), 0, self.plan.gate_seeds)
+    return {"passed": rep["passed"], "failed": rep["failed"],
+            "margins": {c["figure"]: c["margin"] for c in rep["checks"]}}
 
   def _test_traj(self, run):
     k = (run.cfg.sim.plant, run.cfg.test_apples)
@@ -204,7 +262,7 @@ class Leaderboard:
       shutil.rmtree(d)
     # updates per budget: grad's from its measured cost per rollout
     probe = self.config(plant, task, tuner, seed, 1)
-    B = probe.agent.batch
+    B = probe.agent.batch * probe.plant_samples  # rollouts per update
     if tuner == "grad":
       cost = self._known_cost(plant, task)
       if cost is None:  # measured once, on these settings' set-up (no run directory)
@@ -233,9 +291,24 @@ class Leaderboard:
       best_sample = float(smp["reward"][ok].max()) if ok.any() and task == "thesis" else float("nan")
       rec = self._recommendation(run, task)
       scores = self._score(run, rec)
+      # the actor-critic is ranked by its policy and by its best sample, each re-scored alike; a
+      # black-box tuner's recommendation is its best sample
+      rescored = float("nan")
+      if tuner.startswith("a2c") and ok.any():
+        g_best = smp["gains"][np.flatnonzero(ok)[np.argmax(smp["reward"][ok])]]
+        rescored = float(self._score(run, np.broadcast_to(g_best, rec.shape)).mean())
+      verdict = ""
+      if task == "thesis" and self.plan.gate_targets:
+        g = self._gate(run, rec[0])
+        verdict = "passed" if g["passed"] else "refused"
+        with open(self.out / "gate.jsonl", "a") as f:
+          f.write(json.dumps({"plant": plant, "tuner": tuner, "seed": seed, "budget": b,
+                              "gains": np.asarray(rec[0]).tolist(), **g}) + "\n")
       rollouts = u * B * cost
+      lo, hi = _ci(scores)
       row = dict(plant=plant, task=task, tuner=tuner, seed=seed, budget=b, updates=u,
-                 rollouts=round(rollouts, 1), reward=float(scores.mean()), best_sample=best_sample,
+                 rollouts=round(rollouts, 1), reward=float(scores.mean()), reward_lo=lo, reward_hi=hi,
+                 best_sample=best_sample, best_rescored=rescored, gate=verdict,
                  crash_rate=float(smp["crashed"][upto].mean()), wall_s=round(run.wall_s, 2),
                  rollouts_per_s=round(rollouts / max(run.wall_s, 1e-9), 1))
       if task == "multi" and b == budgets[-1]:
@@ -269,8 +342,13 @@ class Leaderboard:
     n = len(run.joints)
     gains = np.broadcast_to(np.array(rep["gains"]), (1 if task == "thesis" else len(run.cfg.test_apples), n, 3))
     scores = self._score(run, gains)
+    verdict = ""
+    if task == "thesis" and self.plan.gate_targets:
+      verdict = "passed" if self._gate(run, gains[0])["passed"] else "refused"
+    lo, hi = _ci(scores)
     row = dict(plant=plant, task=task, tuner=name, seed=0, budget=0, updates=0, rollouts=rep["rollouts"],
-               reward=float(scores.mean()), best_sample=float("nan"), crash_rate=0.0, wall_s=round(wall, 2),
+               reward=float(scores.mean()), reward_lo=lo, reward_hi=hi, best_sample=float("nan"),
+               best_rescored=float("nan"), gate=verdict, crash_rate=0.0, wall_s=round(wall, 2),
                rollouts_per_s=float("nan"))
     if task == "multi":
       self._heldout(plant, name, 0, scores, gains)
@@ -337,7 +415,7 @@ class Leaderboard:
         if seed >= p.seeds[plant]:
           continue
         for task in p.tasks:
-          for tuner in p.tuners:
+          for tuner in p.labels:
             self.run_cell(plant, task, tuner, seed)
         if seed == 0 and "multi" in p.tasks and p.oracle_apples:
           self.oracle(plant)
@@ -349,6 +427,13 @@ def _q(x, q):
   return float(np.percentile(x, q)) if len(x) else float("nan")
 
 
+def _ci(x) -> tuple[float, float]:
+  """The mean's 95 % interval (1.96 standard errors) over the scoring rollouts."""
+  x = np.asarray(x, np.float64)
+  h = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else float("inf")
+  return float(x.mean() - h), float(x.mean() + h)
+
+
 def summarize(out: Path, plan: Plan, command: str) -> dict:
   """`leaderboard.{json,md,png}` from what `out` holds (any part of the plan that is done)."""
   out = Path(out)
@@ -356,13 +441,14 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
   for r in rows:
     for k in ("budget", "updates", "seed"):
       r[k] = int(r[k])
-    for k in ("rollouts", "reward", "best_sample", "crash_rate", "wall_s", "rollouts_per_s"):
+    for k in ("rollouts", "reward", "reward_lo", "reward_hi", "best_sample", "best_rescored", "crash_rate",
+              "wall_s", "rollouts_per_s"):
       r[k] = float(r[k])
   rows = [r for r in rows if _in_plan(r, plan)]
   table = []
   for plant in plan.plants:
     for task in plan.tasks:
-      names = [t for t in plan.tuners] + [f"relay-{r}" for r in plan.relay_rules]
+      names = list(plan.labels) + [f"relay-{r}" for r in plan.relay_rules]
       for tuner in names:
         budgets = (0,) if tuner.startswith("relay") else plan.budgets[plant]
         for b in budgets:
@@ -370,10 +456,17 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
           if not sel:
             continue
           rew = np.array([r["reward"] for r in sel])
+          gated = [r for r in sel if r["gate"]]
+          passing = [r["reward"] for r in gated if r["gate"] == "passed"]
+          resc = [r["best_rescored"] for r in sel if np.isfinite(r["best_rescored"])]
           table.append(dict(plant=plant, task=task, tuner=tuner, budget=b, seeds=len(sel),
                             rollouts=float(np.median([r["rollouts"] for r in sel])),
                             median=float(np.median(rew)), q25=_q(rew, 25), q75=_q(rew, 75),
                             best=float(rew.max()), worst=float(rew.min()),
+                            ci_halfwidth=float(np.median([(r["reward_hi"] - r["reward_lo"]) / 2 for r in sel])),
+                            passed=len(passing), gated=len(gated),
+                            best_passing=float(max(passing)) if passing else float("nan"),
+                            best_sample_median=float(np.median(resc)) if resc else float("nan"),
                             wall_s=float(np.median([r["wall_s"] for r in sel])),
                             rollouts_per_s=float(np.median([r["rollouts_per_s"] for r in sel]))))
   regret = _regret(out, plan)
@@ -441,21 +534,41 @@ def _pivot(summary: dict) -> list[str]:
                    if b in rows else "" for b in budgets]
           wall = rows[max(rows)]["wall_s"]
         lines.append(f"| {tuner} | " + " | ".join(cells) + f" | {wall:.0f} |")
+      gated = [r for r in sel if r["gated"]]
+      if gated:
+        lines += ["", f"*The gate* ({plant} plant, {task}): seeds whose recommendation the safety gate passed, and "
+                  "the best passing reward x 1000", "",
+                  "| tuner | " + " | ".join(str(b) for b in budgets) + " |", "|---" * (len(budgets) + 1) + "|"]
+        for tuner in dict.fromkeys(r["tuner"] for r in gated):
+          rows = {r["budget"]: r for r in gated if r["tuner"] == tuner}
+          cell = lambda r: f"{r['passed']}/{r['gated']}" + (f", {1000 * r['best_passing']:.2f}" if r["passed"] else "")
+          if tuner.startswith("relay"):
+            cells = [cell(rows[0])] + [""] * (len(budgets) - 1)
+          else:
+            cells = [cell(rows[b]) if b in rows else "" for b in budgets]
+          lines.append(f"| {tuner} | " + " | ".join(cells) + " |")
   return lines
 
 
 def _markdown(summary: dict) -> str:
   lines = [f"# Leaderboard\n\n`{summary['command']}`\n",
-           "Reward of each tuner's recommendation (higher is better; 0 is perfect tracking): the median "
-           "over seeds and its interquartile range, at each budget in rollouts (grad: rollout-equivalents). "
-           "thesis: at the thesis apple; multi: the mean over the held-out apples.",
+           "Reward of each tuner's recommendation (higher is better; 0 is perfect tracking) on the nominal "
+           "plant: the median over seeds and its interquartile range, at each budget in rollouts (grad: "
+           "rollout-equivalents; TUNER+c: the constrained objective, 4 common plants per candidate, every "
+           "rollout counted). thesis: the mean over `score_keys` noise keys at the thesis apple (the same keys "
+           "for every tuner); multi: the mean over the held-out apples, each on its own key. ci: the median over "
+           "seeds of the 95 % half-width of a recommendation's mean. a2c best sample: its best training sample "
+           "re-scored alike (its policy is the row's reward).",
            *_pivot(summary), "", "Every row:", "",
-           "| plant | task | tuner | budget | seeds | median reward | IQR | wall s | rollouts/s |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "| plant | task | tuner | budget | seeds | median reward | IQR | ci +- | a2c best sample | gate passed | "
+           "wall s | rollouts/s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
   for r in summary["table"]:
     b = f"{r['rollouts']:.0f}" if r["tuner"].startswith("relay") else str(r["budget"])
+    g = f"{r['passed']}/{r['gated']}" if r["gated"] else ""
+    bs = f"{r['best_sample_median']:.6f}" if np.isfinite(r["best_sample_median"]) else ""
     lines.append(f"| {r['plant']} | {r['task']} | {r['tuner']} | {b} | {r['seeds']} | {r['median']:.6f} | "
-                 f"{r['q25']:.6f} .. {r['q75']:.6f} | {r['wall_s']:.0f} | {r['rollouts_per_s']:.0f} |")
+                 f"{r['q25']:.6f} .. {r['q75']:.6f} | {r['ci_halfwidth']:.6f} | {bs} | {g} | {r['wall_s']:.0f} | "
+                 f"{r['rollouts_per_s']:.0f} |")
   if summary["regret"]:
     lines += ["", "Held-out regret at the final budget against the best gain set known per apple "
               "(median over apples, then the median and IQR over seeds; worst: the worst apple of any seed).", "",
@@ -475,7 +588,7 @@ def _figure(path: Path, rows: list[dict], plan: Plan) -> None:
   fig = Figure(figsize=(5.2 * len(plan.tasks), 3.8 * len(plan.plants)))
   axes = fig.subplots(len(plan.plants), len(plan.tasks), squeeze=False)
   for ax, (plant, task) in zip(axes.ravel(), [(p, t) for p in plan.plants for t in plan.tasks]):
-    for tuner in plan.tuners:
+    for tuner in plan.labels:
       sel = [r for r in rows if (r["plant"], r["task"], r["tuner"]) == (plant, task, tuner)]
       if not sel:
         continue

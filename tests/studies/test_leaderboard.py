@@ -41,22 +41,32 @@ def board(tmp_path_factory):
 
 def test_quick_leaderboard_writes_every_row_table_and_figure(board):
   rows = _rows(board)
-  # 2 tasks x 2 tuners x 2 seeds x 2 budgets, and 2 relay rules x 2 tasks
-  assert len(rows) == 2 * 2 * 2 * 2 + 4
+  # 2 tasks x 3 labels (a2c, cmaes, cmaes+c: the quick plan's constrained one) x 2 seeds x 2
+  # budgets, and 2 relay rules x 2 tasks
+  assert len(rows) == 2 * 3 * 2 * 2 + 4
+  with open(board / "leaderboard.csv", newline="") as f:
+    full = list(csv.DictReader(f))
+  for r in full:  # every score has its interval; every thesis recommendation went through the gate
+    assert float(r["reward_lo"]) <= float(r["reward"]) <= float(r["reward_hi"])
+    assert (r["gate"] in ("passed", "refused")) == (r["task"] == "thesis")
+    assert np.isfinite(float(r["best_rescored"])) == (r["tuner"] == "a2c")
+  gates = [json.loads(x) for x in (board / "gate.jsonl").read_text().splitlines()]
+  assert len(gates) == 3 * 2 * 2 and all("margins" in g for g in gates)
   summary = json.loads((board / "leaderboard.json").read_text())
-  assert {r["tuner"] for r in summary["table"]} == {"a2c", "cmaes", "relay-zn", "relay-tl"}
+  assert {r["tuner"] for r in summary["table"]} == {"a2c", "cmaes", "cmaes+c", "relay-zn", "relay-tl"}
   assert all(r["seeds"] == 2 for r in summary["table"] if not r["tuner"].startswith("relay"))
   assert all(r["q25"] <= r["median"] <= r["q75"] for r in summary["table"])
-  assert {r["tuner"] for r in summary["regret"]} == {"a2c", "cmaes", "relay-zn", "relay-tl"}
+  assert {r["tuner"] for r in summary["regret"]} == {"a2c", "cmaes", "cmaes+c", "relay-zn", "relay-tl"}
   assert all(r["median"] >= 0 for r in summary["regret"])  # against the best set known per apple
   md = (board / "leaderboard.md").read_text()
-  assert "| ideal | multi | cmaes | 32 | 2 |" in md and "Held-out regret" in md
+  assert "| ideal | multi | cmaes | 32 | 2 |" in md and "Held-out regret" in md and "*The gate*" in md
   assert (board / "leaderboard.png").stat().st_size > 10_000
 
 
 def test_scores_match_an_independent_evaluation_of_the_recommendation(board):
   """The final-budget row of a thesis run: its recommendation (the best sample) re-simulated
-  with `pidtune evaluate`'s code path (one rollout) gives the row's reward."""
+  with `pidtune evaluate`'s code path (one rollout) gives the row's reward (the mean over the
+  score's keys: the ideal plant has no noise, so every key gives that rollout's reward)."""
   from pidtune.run.experiment import Run
 
   run = Run.resume(board / "runs" / "ideal-thesis-cmaes-s1")
