@@ -24,7 +24,7 @@ class Common:
   """`default`: the batched settings measured best here; `thesis`: Table 5.1 with B = 1."""
   tuner: Literal[registry.NAMES] = "a2c"
   """`a2c`: the thesis' actor-critic (batched); `random`: uniform random search; `sobol`: a
-  scrambled Sobol design over the gain box; `cmaes`: CMA-ES (population = batch); `grad`: Adam on
+  scrambled Sobol design over the gain box; `cmaes`: CMA-ES (population = batch); `ccmaes`: contextual CMA-ES (an affine map from each motion's features to its gains, its parameters searched); `grad`: Adam on
   the reward's gradient through the MJX rollout (batch chains; a gradient costs several
   rollouts); `relay`: a relay experiment per joint and a tuning rule (one update scores it). The
   same budget: updates x batch rollouts."""

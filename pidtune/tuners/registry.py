@@ -24,6 +24,8 @@ TUNERS: dict[str, Entry] = {
     "random": Entry("pidtune.tuners.random_search", "RandomSearch", True, "uniform random search in the gain box"),
     "sobol": Entry("pidtune.tuners.sobol", "SobolSearch", True, "a scrambled Sobol design over the gain box"),
     "cmaes": Entry("pidtune.tuners.cmaes", "CMAES", True, "CMA-ES (evosax; population = batch)"),
+    "ccmaes": Entry("pidtune.tuners.contextual", "ContextualCMAES", True,
+                    "contextual CMA-ES: an affine map from each motion's features to its gains"),
     "grad": Entry("pidtune.tuners.grad", "GradAscent", True, "Adam on the reward's gradient through the MJX rollout"),
     "relay": Entry("pidtune.tuners.relay", "RelayTuner", False, "a relay experiment per joint and a tuning rule"),
 }

@@ -1,5 +1,6 @@
 """Every black-box tuner behind the run directory: a run killed after 4 of 8 updates and resumed
-ends with the uninterrupted run's state and metrics, bit for bit, and recommends its best sample."""
+ends with the uninterrupted run's state and metrics, bit for bit, and recommends its best sample.
+The stabilised actor-critic too (its kept best policy and validation counters in the checkpoint)."""
 
 import csv
 
@@ -15,16 +16,21 @@ def _leaves(state):
           for x in jax.tree.leaves(state)]
 
 
-@pytest.mark.parametrize("tuner", ["random", "sobol", "cmaes", "grad", "relay"])
-def test_tuner_run_directory_resumes_bit_for_bit(tmp_path, tuner):
+KEEP_BEST = {"keep_best": True, "validation": 4, "advantage": "normalized"}
+
+
+@pytest.mark.parametrize("tuner, agent", [("random", {}), ("sobol", {}), ("cmaes", {}), ("ccmaes", {}), ("grad", {}),
+                                          ("relay", {}), ("a2c", KEEP_BEST)])
+def test_tuner_run_directory_resumes_bit_for_bit(tmp_path, tuner, agent):
   from pidtune.run.experiment import Run
 
-  ref = Run(config(updates=8, tuner=tuner), tmp_path / "ref")
+  ref = Run(config(updates=8, tuner=tuner, **agent), tmp_path / "ref")
   ref.train(progress=False)
   result = ref.finish()
-  assert result["tuner"] == tuner and result["rollouts"] == 64 + (1 if tuner == "relay" else 0)
+  checks = 2 * 4 if agent else 0  # a check per logging block of 4 updates, 4 rollouts each
+  assert result["tuner"] == tuner and result["rollouts"] == 64 + (1 if tuner == "relay" else 0) + checks
   d = tmp_path / "cut"
-  Run(config(updates=8, tuner=tuner), d).train(progress=False, until=4)
+  Run(config(updates=8, tuner=tuner, **agent), d).train(progress=False, until=4)
   resumed = Run.resume(d)
   resumed.train(progress=False)
   for a, b in zip(_leaves(resumed.state), _leaves(ref.state)):
@@ -32,6 +38,9 @@ def test_tuner_run_directory_resumes_bit_for_bit(tmp_path, tuner):
   with open(d / "metrics.csv") as f, open(ref.dir / "metrics.csv") as g:
     rows = [[{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(h)] for h in (f, g)]
   assert rows[0] == rows[1] and len(rows[0]) == 8
+  if tuner == "a2c":
+    assert result["validation_checks"] == 2 and resumed.finish()["validation_best"] == result["validation_best"]
+    return
   # its recommendation is the best sample of the run (one apple: rewards comparable)
   np.testing.assert_allclose(np.array(result["policy"]["gains"]["J1"]),
                              np.array(result["best_sample"]["gains"]["J1"]), rtol=1e-6)
