@@ -42,25 +42,13 @@ def peak_rss_mb() -> float:
   return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def time_call(fn, repeats: int = 1) -> float:
-  """Best wall time of `repeats` calls after one warm-up call."""
-  fn()
-  best = np.inf
-  for _ in range(repeats):
-    t0 = time.perf_counter()
-    fn()
-    best = min(best, time.perf_counter() - t0)
-  return best
-
-
 #: A benchmark stage is timed over repeated calls until it has run at least this long (s): a ratio
-#: of timer-sized walls is not a figure.
+#: of timer-sized walls is not a figure (issue 23: the quick mode's ratios from 5-50 ms walls
+#: contradicted the full run's).
 MIN_STAGE_S = 0.5
 
 
-def time_for(fn, min_s: float = MIN_STAGE_S) -> tuple[float, int]:
-  """`(seconds per call, calls)`: `fn` after one warm-up call, repeated until `min_s` have passed."""
-  fn()
+def _round(fn, min_s: float) -> tuple[float, int]:
   n, t0 = 0, time.perf_counter()
   while True:
     fn()
@@ -68,6 +56,19 @@ def time_for(fn, min_s: float = MIN_STAGE_S) -> tuple[float, int]:
     wall = time.perf_counter() - t0
     if wall >= min_s:
       return wall / n, n
+
+
+def time_for(fn, min_s: float = MIN_STAGE_S) -> tuple[float, int]:
+  """`(seconds per call, calls)`: `fn` after one warm-up call, repeated until `min_s` have passed."""
+  fn()
+  return _round(fn, min_s)
+
+
+def time_call(fn, repeats: int = 1) -> float:
+  """Seconds per call of `fn` after one warm-up call: the best of `repeats` rounds, each of
+  repeated calls lasting at least `MIN_STAGE_S`, so every stage, quick or full, runs long enough."""
+  fn()
+  return min(_round(fn, MIN_STAGE_S)[0] for _ in range(repeats))
 
 
 def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 1) -> list[dict]:
@@ -158,14 +159,7 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
            "noise": lambda: sim.rollout(g, traj, params=noise)}
   real = Simulator(dataclasses.replace(sim.sim, plant="realistic"), arm=sim.full_arm)
   calls["realistic"] = lambda: real.rollout(g, traj)
-  for fn in calls.values():
-    fn()  # compile
-  best = {k: np.inf for k in calls}
-  for _ in range(repeats):
-    for k, fn in calls.items():
-      t0 = time.perf_counter()
-      fn()
-      best[k] = min(best[k], time.perf_counter() - t0)
+  best = {k: time_call(fn, repeats) for k, fn in calls.items()}  # each compiled by its warm-up call
   steps = B * traj.q_cmd.shape[1] * sim.substeps
   return {k: {"B": B, "devices": len(sim.devices), "wall_s": w, "env_steps_per_s": steps / w,
               "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}
@@ -205,20 +199,16 @@ def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int,
   g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
   q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
   v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
-  t0 = time.perf_counter()
-  loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads)
-  wall = time.perf_counter() - t0
-  return {"threads": threads, "B": nbatch, "wall_s": wall,
+  wall, calls = _round(lambda: loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads), MIN_STAGE_S)  # nothing to compile
+  return {"threads": threads, "B": nbatch, "wall_s": wall, "calls": calls,
           "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall, "peak_rss_mb": peak_rss_mb()}
 
 
 def python_loop(sim: Simulator, traj: Trajectories) -> dict:
   gains_all = sim.default_gains.copy()
   gains_all[[sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
-  t0 = time.perf_counter()
-  closed_loop(sim.arm, sim.sim, gains_all, traj.q_cmd[0], traj.v_cmd[0])
-  wall = time.perf_counter() - t0
-  return {"B": 1, "wall_s": wall, "env_steps_per_s": traj.q_cmd.shape[1] * sim.substeps / wall,
+  wall, calls = _round(lambda: closed_loop(sim.arm, sim.sim, gains_all, traj.q_cmd[0], traj.v_cmd[0]), MIN_STAGE_S)
+  return {"B": 1, "wall_s": wall, "calls": calls, "env_steps_per_s": traj.q_cmd.shape[1] * sim.substeps / wall,
           "peak_rss_mb": peak_rss_mb()}
 
 
@@ -255,12 +245,7 @@ def training_rate(batch: int, updates: int, frozen: bool = False) -> dict:
   trainer, data = _trainer(sim, batch)
   state = trainer.init()
   idx = schedule(1, batch, 0, updates, 0)
-  state, m = trainer.run(state, data, idx)  # compile
-  jax.block_until_ready(m.reward_mean)
-  t0 = time.perf_counter()
-  state, m = trainer.run(state, data, idx)
-  jax.block_until_ready(m.reward_mean)
-  wall = time.perf_counter() - t0
+  wall = time_call(lambda: jax.block_until_ready(trainer.run(state, data, idx)[1].reward_mean))  # the first compiles
   return {"B": batch, "devices": len(sim.devices), "updates": updates, "wall_s": wall,
           "updates_per_s": updates / wall, "rollouts_per_s": updates * batch / wall,
           "peak_rss_mb": peak_rss_mb(), "welded": [n for n, _ in sim.weld], "xla": xla.record()}

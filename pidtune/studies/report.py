@@ -118,8 +118,9 @@ def main(argv=None, prog: str | None = None) -> int:
     (args.out / "scripts.md").write_text(md)
     return 0
   steps = args.steps or (100 if args.quick else 500)
-  # quick (CI): one batch size per stage, every stage still run; its walls are timer-sized, so
-  # its ratios show the harness works, not a speed (the README quotes only the full run's)
+  # quick (CI): one small batch size per stage, every stage still run and, like the full run,
+  # timed over repeated calls for at least bench.MIN_STAGE_S: its ratios are measured, at small
+  # sizes (the README quotes only the full run's)
   per_device = [16] if args.quick else [64, 256, 1024, 4096]
   mid = per_device[-2] if len(per_device) > 1 else per_device[0]  # the default flags' and plant stages' size
   n_cpu = os.cpu_count() or 1
