@@ -223,8 +223,10 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
     if payload:
       sid = lookup(model, mujoco.mjtObj.mjOBJ_SITE, robot.site)
       parent = spec.body(model.body(model.site_bodyid[sid]).name)
+      # its centre of mass at its own origin, the site (ipos given: MjSpec otherwise gave the body
+      # ipos = pos, putting the apple's centre a second site offset beyond the site, fixed 2026-12-17)
       parent.add_body(name=PAYLOAD_BODY, pos=model.site_pos[sid].copy(), quat=model.site_quat[sid].copy(),
-                      mass=0.0, inertia=[0.0, 0.0, 0.0], explicitinertial=True)
+                      mass=0.0, ipos=[0.0, 0.0, 0.0], inertia=[0.0, 0.0, 0.0], explicitinertial=True)
     if welded:
       jw = [model.joint(n).id for n in welded]
       keep_q = np.setdiff1d(np.arange(model.nq), model.jnt_qposadr[jw])

@@ -153,13 +153,17 @@ class Layout:
   #: joint's rotor sits behind a series-elastic drive's spring (then its dof keeps no armature)
   joint_dofs: np.ndarray | None = None
   behind_spring: np.ndarray | None = None
+  #: the payload carried without a body of its own (`perturbed_model(composite=True)`): the id of
+  #: the robot site's body and the site's position in that body's frame; None: none, or a body
+  carrier: tuple[int, np.ndarray] | None = None
 
 
-def layout(nominal_model, perturbed_model, joint_dofs=None, behind_spring=None) -> Layout:
+def layout(nominal_model, perturbed_model, joint_dofs=None, behind_spring=None, carrier=None) -> Layout:
   names = [perturbed_model.body(i).name for i in range(perturbed_model.nbody)]
   ids = np.array([names.index(nominal_model.body(i).name) for i in range(nominal_model.nbody)])
   return Layout(body_ids=ids, payload=names.index(PAYLOAD_BODY) if PAYLOAD_BODY in names else None,
-                subtree=subtree_matrix(perturbed_model), joint_dofs=joint_dofs, behind_spring=behind_spring)
+                subtree=subtree_matrix(perturbed_model), joint_dofs=joint_dofs, behind_spring=behind_spring,
+                carrier=carrier)
 
 
 def has_payload(params: PlantParams) -> bool:
@@ -167,12 +171,20 @@ def has_payload(params: PlantParams) -> bool:
   return bool(np.any(np.asarray(params.payload) > 0))
 
 
-def perturbed_model(arm, payload: bool, robot=None, behind_spring=None):
+def perturbed_model(arm, payload: bool, robot=None, behind_spring=None, composite: bool = False):
   """`(MjModel, Layout)` that perturbed rollouts of `arm` run on: the nominal model, or with
   `payload` a copy with the payload body at the robot's site (welded as `arm` is: then `robot`
   must be the full robot description the weld was made from). `behind_spring [J]`: the arm's
-  joints whose rotor sits behind a spring (the realistic plant's series-elastic drives). Shared by
-  the MJX rollout and the C reference, so both perturb the same model."""
+  joints whose rotor sits behind a spring (the realistic plant's series-elastic drives).
+  `composite`: with a payload, the nominal model all the same, the payload carried as the site's
+  body's composite inertia from the grasp on (`composite_fields`; the MJX rollout: an extra body,
+  even a massless one, cost a third of its speed); the C reference keeps the body (the oracle)."""
+  if payload and composite:
+    import mujoco
+
+    sid = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_SITE, arm.robot.site)
+    carrier = (int(arm.model.site_bodyid[sid]), arm.model.site_pos[sid].copy())
+    return arm.model, layout(arm.model, arm.model, np.asarray(arm.dof_adr), behind_spring, carrier)
   if payload:
     from pidtune.robots.arm import build_arm
 
@@ -184,6 +196,50 @@ def perturbed_model(arm, payload: bool, robot=None, behind_spring=None):
 
 def _payload_inertia(xp, mass):
   return xp.stack([mass, mass, mass], axis=-1) * (0.4 * PAYLOAD_RADIUS**2)
+
+
+def _quat_to_mat(xp, q):
+  w, x, y, z = q[0], q[1], q[2], q[3]
+  return xp.stack([xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)]),
+                   xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
+                   xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])])
+
+
+def _mat_to_quat(xp, R):
+  """A unit quaternion (w, x, y, z) of the rotation matrix R, branch-free (the four candidates of
+  Shepperd's method, the one with the largest pivot kept), so it traces under jit."""
+  t = xp.stack([1 + R[0, 0] + R[1, 1] + R[2, 2], 1 + R[0, 0] - R[1, 1] - R[2, 2],
+                1 - R[0, 0] + R[1, 1] - R[2, 2], 1 - R[0, 0] - R[1, 1] + R[2, 2]])
+  cands = xp.stack([
+      xp.stack([t[0], R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]),
+      xp.stack([R[2, 1] - R[1, 2], t[1], R[0, 1] + R[1, 0], R[0, 2] + R[2, 0]]),
+      xp.stack([R[0, 2] - R[2, 0], R[0, 1] + R[1, 0], t[2], R[1, 2] + R[2, 1]]),
+      xp.stack([R[1, 0] - R[0, 1], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1], t[3]])])
+  i = xp.argmax(t)
+  q = cands[i] / (2 * xp.sqrt(xp.maximum(t[i], 1e-30)))
+  return q * xp.where(q[0] < 0, -1.0, 1.0)
+
+
+def composite_fields(xp, fields: dict, payload, lay: Layout) -> dict:
+  """`body_mass`, `body_inertia`, `body_ipos`, `body_iquat`, `body_subtreemass` with `payload` kg
+  (a sphere of `PAYLOAD_RADIUS`, as the payload body) held at the robot's site, folded into the
+  site's body (`lay.carrier`): one rigid body of the summed mass, its centre of mass the
+  mass-weighted mean, its inertia about that centre both parts' by the parallel-axis theorem, in
+  its principal axes (an eigendecomposition). `fields`: the model's (perturbed) fields, unbatched."""
+  b, p = lay.carrier
+  m_b, c_b = fields["body_mass"][b], fields["body_ipos"][b]
+  p = xp.asarray(p, c_b.dtype)
+  M = m_b + payload
+  c = (m_b * c_b + payload * p) / M
+  shift = lambda m, d: m * (xp.dot(d, d) * xp.eye(3) - xp.outer(d, d))
+  R = _quat_to_mat(xp, fields["body_iquat"][b])
+  I = (R * fields["body_inertia"][b]) @ R.T + shift(m_b, c_b - c) + xp.eye(3) * (0.4 * PAYLOAD_RADIUS**2) * payload       + shift(payload, p - c)
+  w, Q = xp.linalg.eigh(0.5 * (I + I.T))
+  Q = Q * xp.where(xp.linalg.det(Q) < 0, xp.array([1.0, 1.0, -1.0]), 1.0)  # a rotation, not a reflection
+  mass = _set(xp, fields["body_mass"], b, M)
+  return {"body_mass": mass, "body_inertia": _set(xp, fields["body_inertia"], b, w),
+          "body_ipos": _set(xp, fields["body_ipos"], b, c), "body_iquat": _set(xp, fields["body_iquat"], b, _mat_to_quat(xp, Q)),
+          "body_subtreemass": xp.asarray(lay.subtree) @ mass}
 
 
 def subtree_matrix(model) -> np.ndarray:

@@ -125,6 +125,10 @@ class Simulator:
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     self.default_gains = sim.pid.gain_array(self.arm)
     self.realistic = sim.plant == "realistic"
+    #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
+    #: of its own (`plant.composite_fields`): an extra body, even massless, cost a third of the
+    #: rollout's speed (measured, B = 1024). False: the payload body, as the C reference keeps it.
+    self.composite_payload = True
     # The realistic plant's drives (`pidtune.robots.drives`), over the full arm's joints.
     self.drives = self.full_arm.robot.load_drives() if self.realistic else None
     #: `[J]` the (welded) arm's joints with a series-elastic drive (realistic plant), or None
@@ -164,7 +168,8 @@ class Simulator:
     """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once."""
     if payload in self._perturbed:
       return
-    pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot, behind_spring=self.behind_spring)
+    pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot, behind_spring=self.behind_spring,
+                                    composite=self.composite_payload)
     m, d0 = (self.mjx_model, self.mjx_data0) if pm is self.arm.model else self._on_device(pm)[:2]
     self._perturbed[payload] = (m, d0, lay)
 
@@ -265,7 +270,11 @@ class Simulator:
     lay = self._perturbed[payload][2]
     m_load = plant.apply_mjx(m, params, lay)
     fields = ("body_mass", "body_inertia", "body_subtreemass")
-    if payload:
+    if payload and lay.carrier is not None:  # the payload as the site's body's composite inertia
+      fields = fields + ("body_ipos", "body_iquat")
+      free = {f: getattr(m_load, f) for f in fields}  # no payload body: m_load is the free model
+      load = plant.composite_fields(jnp, free, params.payload, lay)
+    elif payload:
       m_free = plant.apply_mjx(m, params.replace(payload=jnp.zeros_like(params.payload)), lay)
       free, load = ({f: getattr(x, f) for f in fields} for x in (m_free, m_load))
     if noise:
