@@ -144,13 +144,17 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
   """Today's rollout (nominal model folded in as a constant) against the same rollout with
   `PlantParams` as vmapped arguments: nominal values (the same physics), a 0.2 kg payload (the
   model with the payload body), 1e-4 encoder noise, and the realistic plant (its drives' sensing,
-  latency, lag, speed-torque line, 0.2 kg payload: `SimSettings(plant="realistic")`, nominal);
-  timed in alternation, best of `repeats`."""
+  latency, lag, speed-torque line, 0.2 kg payload: `SimSettings(plant="realistic")`, nominal),
+  and the payload as an extra body (`payload_body`: the model before the composite); timed in
+  alternation, best of `repeats` rounds of at least `MIN_STAGE_S` each."""
   import dataclasses
 
   from pidtune.sim.plant import PlantParams
 
   g = np.repeat(G.baseline()[None], B, axis=0)
+  # the payload picked up a quarter into the horizon (a short horizon ends before the motion's own
+  # grasp), so the payload stages carry it for most of the rollout
+  traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))
   params = PlantParams.nominal(sim.arm.model, len(sim.default_gains))
   payload = dataclasses.replace(params, payload=np.array(0.2))
   noise = dataclasses.replace(params, q_noise_std=np.full(len(sim.default_gains), 1e-4))
@@ -159,7 +163,15 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
            "noise": lambda: sim.rollout(g, traj, params=noise)}
   real = Simulator(dataclasses.replace(sim.sim, plant="realistic"), arm=sim.full_arm)
   calls["realistic"] = lambda: real.rollout(g, traj)
-  best = {k: time_call(fn, repeats) for k, fn in calls.items()}  # each compiled by its warm-up call
+  body = Simulator(sim.sim, arm=sim.full_arm)  # the payload as an extra body, as before the composite
+  body.composite_payload = False
+  calls["payload_body"] = lambda: body.rollout(g, traj, params=payload)
+  for fn in calls.values():
+    fn()  # compile
+  best = {k: np.inf for k in calls}
+  for _ in range(repeats):  # in alternation: a load that comes and goes falls on every stage alike
+    for k, fn in calls.items():
+      best[k] = min(best[k], _round(fn, MIN_STAGE_S)[0])
   steps = B * traj.q_cmd.shape[1] * sim.substeps
   return {k: {"B": B, "devices": len(sim.devices), "wall_s": w, "env_steps_per_s": steps / w,
               "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}

@@ -85,6 +85,10 @@ def main(argv=None, prog: str | None = None) -> int:
   p.add_argument("--steps", type=int, default=None, help="control steps per rollout (horizon)")
   p.add_argument("--no-scripts", action="store_true",
                  help="skip timing single_apple.py / multi_apple.py before and after (~40 min here)")
+  p.add_argument("--only-plant", action="store_true",
+                 help="only the plant stages (nominal, params, payload as a composite and as a body, noise, realistic) "
+                      "at one batch (--batch): prints their env-steps/s and ratios, writes plant.json to --out")
+  p.add_argument("--batch", type=int, default=1024, help="with --only-plant: rollouts per call (default 1024)")
   p.add_argument("--only-scripts", action="store_true",
                  help="only time the scripts: writes scripts.json / scripts.md to --out")
   p.add_argument("--robot", default=None, metavar="ROBOT.toml",
@@ -109,6 +113,22 @@ def main(argv=None, prog: str | None = None) -> int:
   from pidtune.studies import bench  # JAX from here on
 
   enable_compilation_cache()
+  if args.only_plant:
+    args.out.mkdir(parents=True, exist_ok=True)
+    sim = Simulator(S.SimSettings(plant="ideal"))
+    steps = args.steps or 500
+    traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
+    plant = bench.mjx_plant_params(sim, traj, args.batch, repeats=3)
+    rates = {k: v["env_steps_per_s"] for k, v in plant.items()}
+    ratios = {"plant_payload_composite_vs_body": rates["payload"] / rates["payload_body"],
+              **{f"plant_{k}_vs_constant_model": rates[k] / rates["constant"] for k in rates if k != "constant"}}
+    for k, v in rates.items():
+      print(f"{k:14s} {v:10.0f} env-steps/s")
+    for k, v in ratios.items():
+      print(f"{k:40s} {v:.2f}x")
+    (args.out / "plant.json").write_text(json.dumps({"environment": bench.environment(), "steps": steps,
+                                                      "stages": plant, "ratios": ratios}, indent=2))
+    return 0
   if args.only_scripts:
     args.out.mkdir(parents=True, exist_ok=True)
     scripts = bench.script_times(args.quick)
@@ -171,6 +191,7 @@ def main(argv=None, prog: str | None = None) -> int:
   for k in ("params", "payload", "noise", "realistic"):
     name = "plant_params" if k == "params" else f"plant_{k}"
     ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
+  ratios["plant_payload_composite_vs_body"] = plant["payload"]["env_steps_per_s"] / plant["payload_body"]["env_steps_per_s"]
   from pidtune import xla
 
   report = {"environment": bench.environment(), "horizon_steps": steps, "xla_tuned_flags": list(xla.TUNED_CPU_FLAGS),
