@@ -87,3 +87,43 @@ def choose_welds(full: Arm, sim: S.SimSettings, traj: Trajectories, joints,
   if not weld:
     report["chosen"] = 0.0
   return tuple(weld), report
+
+
+#: A model change on the realistic plant is judged by distributions (issue 23): paired over at
+#: least this many perturbed plants and noise keys per gain set ...
+DIST_SAMPLES = 64
+#: ... its mean reward may shift by less than the shift's 95 % interval and by at most this much
+#: relative to the full model's mean, for every gain set.
+DIST_MAX_RELATIVE = 1e-3
+
+
+def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int = DIST_SAMPLES,
+                          perturb: S.Perturbations = S.Perturbations(), seed: int = 0) -> dict:
+  """Whether the welded simulator `welded` may stand in for `full` (both `Simulator`s of one plant)
+  on the realistic plant, where the encoder's rounding turns any change of the model into another
+  draw of a chattering loop, so two single rollouts differ by the spread between noise keys: each
+  gain set of `gains` `[P, J, 3]` on the same `n` perturbed plants and noise keys on both models
+  (plant i on motion i mod len(traj)), the paired differences' mean, its 95 % interval and its
+  size relative to the full model's mean reward. Accepted where, for every gain set, the shift is
+  inside its interval and at most `DIST_MAX_RELATIVE` relative. JSON-ready."""
+  import jax
+
+  key = jax.random.fold_in(jax.random.key(seed), 777)
+  k_plant, k_noise = jax.random.split(key)
+  params = jax.tree.map(np.asarray, full.sample_plants(k_plant, n, perturb))
+  keys = jax.random.split(k_noise, n)
+  motions = traj.take(np.arange(n) % len(traj))
+  rows = []
+  for i, g in enumerate(np.asarray(gains, np.float64)):
+    gg = np.repeat(g[None], n, axis=0)
+    r_full = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
+    r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
+    d = r_weld - r_full
+    half = 1.96 * d.std(ddof=1) / np.sqrt(n)
+    rel = abs(d.mean()) / max(abs(r_full.mean()), 1e-12)
+    rows.append({"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()),
+                 "shift": float(d.mean()), "ci95": float(half), "relative": float(rel),
+                 "spread_between_plants": float(r_full.std(ddof=1)),
+                 "accepted": bool(abs(d.mean()) <= half and rel <= DIST_MAX_RELATIVE)})
+  return {"weld": [list(w) for w in welded.weld], "samples": n, "max_relative": DIST_MAX_RELATIVE,
+          "rows": rows, "accepted": all(r["accepted"] for r in rows)}
