@@ -371,8 +371,14 @@ class Run:
       result["baseline"] = {"gains": G.as_dict(base, joints), "reward": float(b_r.mean())}
       result["policy"] = {"gains": G.as_dict(pol.mean(0), joints), "reward": float(p_r.mean()),
                           "note": "gains: mean over the test set of the per-apple policy gains"}
-      result["best_sample"] = {"gains": G.as_dict(best_g, joints),
-                               "reward": float(np.mean([self._eval(traj, i, best_g) for i in range(len(test))]))}
+      s_r = np.array([self._eval(traj, i, best_g) for i in range(len(test))])
+      result["best_sample"] = {"gains": G.as_dict(best_g, joints), "reward": float(s_r.mean())}
+      # issue 22: a per-motion policy pays only if it beats one fixed set; the run's own best sample
+      # is such a set (found at no extra budget; the leaderboard adds the best fixed set of a
+      # fixed-gain tuner at the same budget and the per-apple oracle)
+      for i, r in enumerate(rows):
+        r["best_sample_reward"] = float(s_r[i])
+      result["test_beats_best_sample"] = int((p_r > s_r).sum())
       plots.reward_over_apples(self.dir / "reward_over_apples_test.png", test, b_r, p_r, "test set")
       train = np.array(cfg.train_apples)  # Fig. 6.10: the same on the training apples
       pol_train = np.asarray(self.tuner.recommend(self.state, train))

@@ -75,5 +75,6 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
                                     "skipped_updates") if k in result}
   if "test_improved" in result:
     summary["test_improved"] = f"{result['test_improved']} / {result['test_total']}"
+    summary["test_beats_best_sample"] = f"{result['test_beats_best_sample']} / {result['test_total']}"
   print(json.dumps(summary, indent=2))
   return 0
