@@ -160,7 +160,7 @@ def test_a_realistic_randomised_run_trains_and_records_its_plant(tmp_path):
   assert saved["sim"]["plant"] == "realistic" and saved["randomize"] and saved["plant_samples"] == 2
   assert saved["environment"]["weld_probe"] == {"skipped": "the realistic plant trains on the full model"}
   assert run.train_sim is run.sim and result["plant"] == "realistic" and result["randomize"]
-  assert result["rollouts"] == 4 * 8
+  assert result["rollouts"] == 4 * 8 * 2  # each gain set on its two plants
   g = np.array([[result["policy"]["gains"]["J1"]]])
   assert result["policy"]["reward"] == float(run.sim.rollout(g, run.train_traj, ("J1",)).reward[0])
   resumed = Run.resume(run.dir)  # the same settings come back (sim.plant and perturbations included)

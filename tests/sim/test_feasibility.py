@@ -54,7 +54,8 @@ def test_in_scan_figures_are_the_gates_figures_from_traces(constrained_run):
   for mine, theirs in (("path", "path_error"), ("grasp", "grasp_error"), ("held", "held_error"),
                        ("held_v", "held_velocity"), ("over", "overshoot")):
     np.testing.assert_allclose(res.figures[mine], host[theirs], rtol=1e-6, atol=1e-9, err_msg=mine)
-  assert np.all(host["overshoot"] > 0) and np.any(host["path_error"] > tol.path)  # the cases are not empty
+  for k in ("overshoot", "path_error", "grasp_error", "held_error"):  # the masks are not empty
+    assert np.all(host[k] > 0), k
 
 
 def test_constrained_score_is_tunes_host_score_on_the_same_common_plants():

@@ -112,7 +112,9 @@ def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run
     np.testing.assert_allclose(mjx_run.joint_error[b], ref["joint_error"][tuned], rtol=1e-2, err_msg=f"plant {b}")
     # The peak of a series-elastic joint's spring torque moves with those count flips: measured 3.7 %
     # (J1, with noise) and 5 % (J2, without); 0.2 % with the encoders' rounding off (1e9 counts).
-    np.testing.assert_allclose(mjx_run.peak_torque[b], ref["peak_torque"][tuned], rtol=7e-2, atol=1e-2)
+    # Since the MJX rollout carries the payload as the site body's composite and C as a body of its
+    # own (2026-12-17: the same rigid body by another float32 path, so other count flips): 9.9 % (J2).
+    np.testing.assert_allclose(mjx_run.peak_torque[b], ref["peak_torque"][tuned], rtol=0.12, atol=1e-2)
     np.testing.assert_allclose(mjx_run.saturation[b], ref["saturation"][tuned], atol=1e-2)
 
 

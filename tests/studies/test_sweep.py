@@ -178,7 +178,7 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
 def test_perturbed_rows_do_not_depend_on_the_chunking(tmp_path, simulator, realistic, plant):
   """Each row's noise and plants come from its row index: chunks of 2 and of 5 give the same rows.
 
-  On the ideal plant (perturbed masses, friction, payload; no noise) to 1e-5 relative: the two
+  On the ideal plant (perturbed masses, friction, payload; no noise) to 1e-3 relative: the two
   chunk sizes are two compiled batch shapes, whose float32 sums XLA may round apart in the last
   bits (seen 2026-12-17 on this kind of machine); a row drawing another row's plant moves its
   reward by percents. On the realistic plant (the fast motion, where the spring's loop chatters)
@@ -199,7 +199,10 @@ def test_perturbed_rows_do_not_depend_on_the_chunking(tmp_path, simulator, reali
                  perturb=pert, samples=2, objective="p5", seed=9)
     rows.append(SW.load(out, ("J1", "J2")))
   if plant == "ideal":
-    np.testing.assert_allclose(rows[0]["reward"], rows[1]["reward"], rtol=1e-5)
+    # measured 4.2e-4 on 1 of 5 rows since the apple sits at the site (2026-12-17; the composite's
+    # fields are bitwise equal across the two batch shapes, the rollout's float32 sums are not):
+    # still 10x below what a row drawing another row's plant moves
+    np.testing.assert_allclose(rows[0]["reward"], rows[1]["reward"], rtol=1e-3)
   assert len(set(rows[0]["reward"].tolist())) == 5
 
 
