@@ -23,7 +23,7 @@ from pidtune import gains as G
 from pidtune import settings as S
 from pidtune.robots.arm import Arm, build_arm
 from pidtune.sim.reference import batch_closed_loop
-from pidtune.sim.reward import trapezoid_weights
+from pidtune.sim.reward import ci95, trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
 #: The largest relative reward change a weld may cause on any probe (a tenth of the 1e-4 target).
@@ -119,7 +119,8 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int
     r_full = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
     r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
     d = r_weld - r_full
-    half = 1.96 * d.std(ddof=1) / np.sqrt(n)
+    lo, hi = ci95(d)
+    half = (hi - lo) / 2
     rel = abs(d.mean()) / max(abs(r_full.mean()), 1e-12)
     rows.append({"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()),
                  "shift": float(d.mean()), "ci95": float(half), "relative": float(rel),

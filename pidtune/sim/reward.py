@@ -28,3 +28,12 @@ def spline_integral(t: np.ndarray, abs_error: np.ndarray) -> float:
   `s=0` makes the spline interpolate; scipy's default smoothing is ~1 % off at 100 Hz.
   """
   return float(UnivariateSpline(t, abs_error, k=3, s=0).integral(t[0], t[-1]))
+
+
+def ci95(x) -> tuple[float, float]:
+  """`(low, high)`: the 95 % interval of the mean of rewards `x` (normal approximation, 1.96
+  standard errors; an infinite interval for one value). The leaderboard's, `pidtune tune`'s and
+  the weld study's."""
+  x = np.asarray(x, np.float64)
+  h = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else np.inf
+  return float(x.mean() - h), float(x.mean() + h)

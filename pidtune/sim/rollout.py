@@ -502,7 +502,7 @@ class Simulator:
     tuned = tuple(self.arm.index(j) for j in joints)
     if gate is not None:
       d = self.gate_data(traj, joints, gate)
-      win = tuple(d[k] for k in ("win_path", "win_grasp", "win_held", "win_sign"))
+      win = tuple(d[k][sel] for k in ("win_path", "win_grasp", "win_held", "win_sign"))  # per rollout, once
     if offset is not None:
       offset = np.asarray(offset, float)
       if not self.realistic:
@@ -529,7 +529,7 @@ class Simulator:
         cast = lambda a: put(np.asarray(a)[rows], kinds.get(np.asarray(a).dtype.kind, np.float32))
         extra = extra + (None if hook is None else Hook(jax.tree.map(cast, hook.params), hook.fn),
                          None if offset is None else cast(offset),
-                         None if gate is None else tuple(cast(a[sel]) for a in win))
+                         None if gate is None else tuple(cast(a) for a in win))
       res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
                       put(w[t]), put(traj.mask[t], bool), *extra,
                       tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import write_atomic, write_json
+from pidtune.sim.reward import ci95
 from pidtune.tuners import registry
 
 ITERATIVE = registry.ITERATIVE
@@ -305,7 +306,7 @@ class Leaderboard:
           f.write(json.dumps({"plant": plant, "tuner": tuner, "seed": seed, "budget": b,
                               "gains": np.asarray(rec[0]).tolist(), **g}) + "\n")
       rollouts = u * B * cost
-      lo, hi = _ci(scores)
+      lo, hi = ci95(scores)
       row = dict(plant=plant, task=task, tuner=tuner, seed=seed, budget=b, updates=u,
                  rollouts=round(rollouts, 1), reward=float(scores.mean()), reward_lo=lo, reward_hi=hi,
                  best_sample=best_sample, best_rescored=rescored, gate=verdict,
@@ -345,7 +346,7 @@ class Leaderboard:
     verdict = ""
     if task == "thesis" and self.plan.gate_targets:
       verdict = "passed" if self._gate(run, gains[0])["passed"] else "refused"
-    lo, hi = _ci(scores)
+    lo, hi = ci95(scores)
     row = dict(plant=plant, task=task, tuner=name, seed=0, budget=0, updates=0, rollouts=rep["rollouts"],
                reward=float(scores.mean()), reward_lo=lo, reward_hi=hi, best_sample=float("nan"),
                best_rescored=float("nan"), gate=verdict, crash_rate=0.0, wall_s=round(wall, 2),
@@ -425,13 +426,6 @@ class Leaderboard:
 
 def _q(x, q):
   return float(np.percentile(x, q)) if len(x) else float("nan")
-
-
-def _ci(x) -> tuple[float, float]:
-  """The mean's 95 % interval (1.96 standard errors) over the scoring rollouts."""
-  x = np.asarray(x, np.float64)
-  h = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else float("inf")
-  return float(x.mean() - h), float(x.mean() + h)
 
 
 def summarize(out: Path, plan: Plan, command: str) -> dict:

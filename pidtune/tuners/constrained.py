@@ -40,6 +40,7 @@ import numpy as np
 
 from pidtune import settings as S
 from pidtune.sim.feasibility import INFEASIBLE, score as deb_score, violation as violation_of
+from pidtune.sim.reward import ci95
 
 FINAL_GENERATIONS = 3
 #: The initial step in the normalised box (as `--tuner cmaes`).
@@ -225,19 +226,12 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
     pick = int(np.argmax(np.where(f.feasible, f.reward, -np.inf)))
   else:
     pick = int(np.argmin(f.violation))
-  rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": _ci(f.rewards[a]),
+  rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": list(ci95(f.rewards[a])),
            "feasible": bool(f.feasible[a]), "violation": float(f.violation[a]),
            "ratios": {n: float(v[a]) for n, v in f.ratios.items()}} for a in range(len(f.gains))]
   return {"gains": f.gains[pick], "feasible": bool(f.feasible[pick]), "finalists": rows, "pick": pick,
-          "reward": float(f.reward[pick]), "reward_ci95": _ci(f.rewards[pick]), "history": history,
+          "reward": float(f.reward[pick]), "reward_ci95": list(ci95(f.rewards[pick])), "history": history,
           "rollouts": generations * popsize * plants + len(finalists) * score_plants,
           "wall_s": time.perf_counter() - t0,
           "settings": {"generations": generations, "popsize": popsize, "plants": plants,
                        "score_plants": score_plants, "seed": seed, "constrained": constrained}}
-
-
-def _ci(x) -> list[float]:
-  """The mean's 95 % interval over plants (normal approximation, 1.96 standard errors)."""
-  x = np.asarray(x, np.float64)
-  h = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else np.inf
-  return [float(x.mean() - h), float(x.mean() + h)]

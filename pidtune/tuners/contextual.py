@@ -25,8 +25,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from pidtune.tuners.base import AskTell, BestSoFar, BlackBoxMetrics
-
-STD_INIT = 0.3
+from pidtune.tuners.cmaes import STD_INIT
 
 
 @struct.dataclass
