@@ -40,6 +40,11 @@ def main(argv=None) -> int:
   p.add_argument("--gate-targets", type=int, default=None, help="the gate's held-out motions (default 100; 0: no gate)")
   p.add_argument("--gate-plants", type=int, default=None, help="the gate's perturbed plants (default 64)")
   p.add_argument("--gate-seeds", type=int, default=None, help="the gate's seeds (default 2)")
+  p.add_argument("--heldout-keys", type=int, default=None,
+                 help="multi task: noise keys per held-out apple, the same for every tuner (default 1)")
+  p.add_argument("--oracle-apples", type=int, default=None,
+                 help="multi task: held-out apples the per-apple CMA-ES oracle tunes (default 20; 0: no oracle)")
+  p.add_argument("--oracle-budget", type=int, default=None, help="the oracle's rollouts per apple (default 1024)")
   args = p.parse_args(argv)
   plan = Plan.quick() if args.quick else Plan()
   if args.plants:
@@ -52,7 +57,8 @@ def main(argv=None) -> int:
     plan = dataclasses.replace(plan, relay_rules=())
   if args.constrained is not None:
     plan = dataclasses.replace(plan, constrained=tuple(args.constrained))
-  for name, least in (("score_keys", 2), ("gate_targets", 0), ("gate_plants", 0), ("gate_seeds", 1)):
+  for name, least in (("score_keys", 2), ("gate_targets", 0), ("gate_plants", 0), ("gate_seeds", 1),
+                      ("heldout_keys", 1), ("oracle_apples", 0), ("oracle_budget", 1)):
     v = getattr(args, name)
     if v is not None:
       if v < least:
@@ -62,6 +68,8 @@ def main(argv=None) -> int:
     if args.seeds < 1:
       cliargs.fail("--seeds must be >= 1")
     plan = dataclasses.replace(plan, seeds={k: args.seeds for k in plan.seeds})
+  if plan.oracle_apples > plan.n_test:
+    cliargs.fail(f"--oracle-apples {plan.oracle_apples} is more than the {plan.n_test} held-out apples")
   budgets = {k: tuple(b for b in v if args.max_budget is None or b <= args.max_budget) for k, v in plan.budgets.items()}
   if any(not budgets.get(k) for k in plan.plants):
     cliargs.fail(f"--max-budget {args.max_budget} leaves no budget (smallest: {min(min(v) for v in plan.budgets.values())})")

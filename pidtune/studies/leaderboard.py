@@ -65,6 +65,9 @@ class Plan:
   n_test: int = 100
   oracle_apples: int = 20
   oracle_budget: int = 1024  # per-apple CMA-ES rollouts (population 32)
+  #: multi task: noise keys per held-out apple (the same keys for every tuner); > 1 records each
+  #: key's reward, so the verdict can set a per-apple difference against the noise's spread
+  heldout_keys: int = 1
   log_every: int = 16
   #: thesis task: the recommendation re-scored on this many noise keys (the same for every tuner)
   score_keys: int = 16
@@ -168,14 +171,24 @@ class Leaderboard:
   def _score(self, run, gains_per_motion) -> np.ndarray:
     """The evaluation rewards of gains `[N, J, 3]` on the task's scoring motions, on the nominal
     plant, from noise seed 0 (one key per rollout; the same keys for every tuner: paired): the
-    thesis apple on `score_keys` keys (gains `[1, J, 3]`), or every held-out apple on its own key."""
+    thesis apple on `score_keys` keys (gains `[1, J, 3]`), or every held-out apple on its own
+    `heldout_keys` keys (`[N]`: the mean over them; `_score_keys` gives each, `[N, K]`)."""
     g = np.asarray(gains_per_motion, np.float64)
     if run.cfg.test_apples == ():
       traj, g = run.train_traj.take(np.zeros(self.plan.score_keys, int)), np.repeat(g[:1], self.plan.score_keys, 0)
-    else:
-      traj = self._test_traj(run)
+      return np.asarray(run.sim.rollout(g, traj, run.joints, key=0).reward, np.float64)
+    return self._score_keys(run, g).mean(1)
+
+  def _score_keys(self, run, gains_per_motion) -> np.ndarray:
+    """`[N, K]`: every held-out apple on `heldout_keys` K keys, rollout n * K + k (one call, so
+    the keys depend only on N and K: the same for every tuner)."""
+    g = np.asarray(gains_per_motion, np.float64)
+    traj, K = self._test_traj(run), self.plan.heldout_keys
+    n = len(traj)
+    if K > 1:
+      traj, g = traj.take(np.repeat(np.arange(n), K)), np.repeat(g, K, 0)
     res = run.sim.rollout(g, traj, run.joints, key=0)
-    return np.asarray(res.reward, np.float64)
+    return np.asarray(res.reward, np.float64).reshape(n, K)
 
   def _gate(self, run, gains) -> dict:
     """The safety gate (`pidtune.export.gate.run`, the plan's targets, plants and seeds) on one
@@ -291,7 +304,8 @@ class Leaderboard:
       ok = upto & ~smp["crashed"]
       best_sample = float(smp["reward"][ok].max()) if ok.any() and task == "thesis" else float("nan")
       rec = self._recommendation(run, task)
-      scores = self._score(run, rec)
+      keyed = self._score_keys(run, rec) if task == "multi" else None
+      scores = keyed.mean(1) if task == "multi" else self._score(run, rec)
       # the actor-critic is ranked by its policy and by its best sample, each re-scored alike; a
       # black-box tuner's recommendation is its best sample
       rescored = float("nan")
@@ -313,16 +327,18 @@ class Leaderboard:
                  crash_rate=float(smp["crashed"][upto].mean()), wall_s=round(run.wall_s, 2),
                  rollouts_per_s=round(rollouts / max(run.wall_s, 1e-9), 1))
       if task == "multi" and b == budgets[-1]:
-        self._heldout(plant, tuner, seed, scores, rec)
+        self._heldout(plant, tuner, seed, scores, rec, keyed)
       _append(self.csv, row)
       self.done.add(_key(row))
       self.say(f"{plant:9s} {task:6s} {tuner:6s} seed {seed} budget {b:6d}: reward {row['reward']:.6f} "
                f"({row['wall_s']:.0f} s)")
 
-  def _heldout(self, plant, tuner, seed, scores, gains) -> None:
+  def _heldout(self, plant, tuner, seed, scores, gains, keyed=None) -> None:
+    rec = {"plant": plant, "tuner": tuner, "seed": seed, "reward": scores.tolist(), "gains": np.asarray(gains).tolist()}
+    if keyed is not None and keyed.shape[1] > 1:
+      rec["reward_keys"] = keyed.tolist()
     with open(self.out / "heldout.jsonl", "a") as f:
-      f.write(json.dumps({"plant": plant, "tuner": tuner, "seed": seed, "reward": scores.tolist(),
-                          "gains": np.asarray(gains).tolist()}) + "\n")
+      f.write(json.dumps(rec) + "\n")
 
   # ---- relay: deterministic, one experiment per rule ------------------------------------------
 
@@ -342,7 +358,8 @@ class Leaderboard:
     rep = run.tuner.report
     n = len(run.joints)
     gains = np.broadcast_to(np.array(rep["gains"]), (1 if task == "thesis" else len(run.cfg.test_apples), n, 3))
-    scores = self._score(run, gains)
+    keyed = self._score_keys(run, gains) if task == "multi" else None
+    scores = keyed.mean(1) if task == "multi" else self._score(run, gains)
     verdict = ""
     if task == "thesis" and self.plan.gate_targets:
       verdict = "passed" if self._gate(run, gains[0])["passed"] else "refused"
@@ -352,7 +369,7 @@ class Leaderboard:
                best_rescored=float("nan"), gate=verdict, crash_rate=0.0, wall_s=round(wall, 2),
                rollouts_per_s=float("nan"))
     if task == "multi":
-      self._heldout(plant, name, 0, scores, gains)
+      self._heldout(plant, name, 0, scores, gains, keyed)
     write_json(self.out / f"relay-{plant}-{task}-{rule}.json", rep)
     _append(self.csv, row)
     self.done.add(_key(row))
@@ -361,15 +378,17 @@ class Leaderboard:
   # ---- the per-apple oracle -------------------------------------------------------------------
 
   def oracle(self, plant: str) -> dict:
-    """Per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`)."""
+    """Per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`): one
+    CMA-ES per apple (population min(32, batch), `oracle_budget` rollouts), as `--tuner cmaes` on
+    that apple alone, run side by side in chunks of apples (`oracle_cmaes`); each chunk is saved
+    as it finishes, so a killed oracle resumes at its next chunk."""
     from pidtune.run.training import prepare
-    from pidtune.tuners.cmaes import CMAES
 
     path = self.out / "oracle.json"
     allo = json.loads(path.read_text()) if path.is_file() else {}
     have = allo.get(plant, {})
     n = self.plan.oracle_apples
-    if len(have) >= n:
+    if len(have) >= n and all("reward" in v for v in have.values()):
       return have
     cfg = self.config(plant, "multi", "cmaes", 0, 1)
     cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
@@ -382,23 +401,27 @@ class Leaderboard:
     from pidtune import gains as G
 
     low, high = G.bounds(run.joints)
-    es = CMAES(run.joints, pop, run.train_sim.reward_fn(run.joints), low, high, seed=0)
-    for i in range(n):
-      if str(i) in have:
-        continue
-      idx = np.full((gens, pop), i)
-      state, _ = es.run(es.init(), run.data, idx)
-      have[str(i)] = {"gains": np.asarray(state.best.gains).tolist(), "sampled": float(state.best.reward)}
+    chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
+    search = oracle_cmaes(run.train_sim.reward_fn(run.joints), low, high, pop, gens)
+    todo = [i for i in range(n) if str(i) not in have]
+    for c0 in range(0, len(todo), chunk):
+      ids = todo[c0:c0 + chunk]
+      pad = ids + [ids[-1]] * (chunk - len(ids))  # one compiled shape: the last chunk padded
+      gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
+      for k, i in enumerate(ids):
+        have[str(i)] = {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])}
       allo[plant] = have
       write_json(path, allo)
-      self.say(f"oracle {plant} apple {i}: {float(state.best.reward):.6f}")
-    # re-scored as every method is: the 100 held-out apples in one batch, noise seed 0
+      self.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
+    # re-scored as every method is: the held-out apples in one batch, on the held-out keys
     g = np.broadcast_to(G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm), (len(cfg.test_apples), len(run.joints), 3)).copy()
     for i in range(n):
       g[i] = have[str(i)]["gains"]
-    scores = self._score(run, g)
+    keyed = self._score_keys(run, g)
     for i in range(n):
-      have[str(i)]["reward"] = float(scores[i])
+      have[str(i)]["reward"] = float(keyed[i].mean())
+      if keyed.shape[1] > 1:
+        have[str(i)]["reward_keys"] = keyed[i].tolist()
     allo[plant] = have
     write_json(path, allo)
     return have
@@ -420,6 +443,62 @@ class Leaderboard:
             self.run_cell(plant, task, tuner, seed)
         if seed == 0 and "multi" in p.tasks and p.oracle_apples:
           self.oracle(plant)
+
+
+#: The oracle's rollouts per jitted call (apples x population): the MJX batch at which the CPU's
+#: throughput levels off (bench.md: B 1024).
+ORACLE_ROLLOUTS_PER_CALL = 1024
+
+
+def oracle_cmaes(reward_fn, low, high, pop: int, gens: int):
+  """One CMA-ES per motion, side by side: `search(data, motions [A], seeds [A]) -> (gains
+  [A, J, 3], reward [A])`, the best non-crashed sample of each motion's own CMA-ES (evosax's, the
+  settings of `--tuner cmaes`: the box's middle, step 0.3, the distance outside the box added to
+  the fitness), `gens` generations of `pop` samples each, all A x pop rollouts of a generation in
+  one call of `reward_fn`. Each motion's CMA-ES and plant keys come from its seed alone."""
+  import jax
+  import jax.numpy as jnp
+  from evosax.algorithms import CMA_ES
+
+  from pidtune.tuners.cmaes import STD_INIT
+
+  low, high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)
+  dim = int(low.size)
+  es = CMA_ES(population_size=pop, solution=jnp.zeros(dim))
+  params = es.default_params.replace(std_init=STD_INIT)
+
+  @jax.jit
+  def search(data, motions, seeds):
+    keys = jax.vmap(lambda s: jax.random.key(s))(seeds)
+    keys, k0 = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
+    state = jax.vmap(lambda k: es.init(k, jnp.full(dim, 0.5), params))(k0)
+    A = motions.shape[0]
+    idx = jnp.repeat(motions, pop)
+
+    def generation(carry, t):
+      state, keys, best_g, best_r = carry
+      split = jax.vmap(lambda k: tuple(jax.random.split(k, 4)))(keys)
+      keys, k_ask, k_tell, k_plant = split
+      x, state = jax.vmap(lambda k, s: es.ask(k, s, params))(k_ask, state)  # [A, pop, D]
+      g = low + (high - low) * jnp.clip(x, 0.0, 1.0).reshape((A * pop,) + low.shape)
+      # the plant key: one per generation (as AskTell folds the step), here from the first motion's
+      reward, crashed = reward_fn(data, g, idx, k_plant[0])
+      reward, crashed = reward.reshape(A, pop), crashed.reshape(A, pop)
+      outside = jnp.sum((x - jnp.clip(x, 0.0, 1.0)) ** 2, axis=-1)
+      state, _ = jax.vmap(lambda k, xs, f, s: es.tell(k, xs, f, s, params))(k_tell, x, -reward + outside, state)
+      ok = jnp.where(crashed, -jnp.inf, reward)
+      i = jnp.argmax(ok, axis=1)
+      r_i = jnp.take_along_axis(ok, i[:, None], 1)[:, 0]
+      g_i = g.reshape((A, pop) + low.shape)[jnp.arange(A), i]
+      better = r_i > best_r
+      best_g = jnp.where(better[:, None, None], g_i, best_g)
+      return (state, keys, best_g, jnp.where(better, r_i, best_r)), None
+
+    best0 = (jnp.broadcast_to((low + high) / 2, (A,) + low.shape), jnp.full(A, -jnp.inf, jnp.float32))
+    (_, _, best_g, best_r), _ = jax.lax.scan(generation, (state, keys, *best0), jnp.arange(gens))
+    return best_g, best_r
+
+  return search
 
 
 # ---- the summary ------------------------------------------------------------------------------
@@ -464,7 +543,9 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
                             wall_s=float(np.median([r["wall_s"] for r in sel])),
                             rollouts_per_s=float(np.median([r["rollouts_per_s"] for r in sel]))))
   regret = _regret(out, plan)
-  summary = {"command": command, "plan": dataclasses.asdict(plan), "table": table, "regret": regret}
+  verdict = _verdict(out, plan)
+  summary = {"command": command, "plan": dataclasses.asdict(plan), "table": table, "regret": regret,
+             "verdict": verdict}
   costs = _grad_costs(out)
   if costs:
     summary["grad_cost"] = costs
@@ -472,6 +553,8 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
   write_atomic(out / "leaderboard.md", _markdown(summary))
   if table:
     _figure(out / "leaderboard.png", rows, plan)
+  if verdict:
+    _regret_figure(out / "regret_workspace.png", out, plan, verdict)
   return summary
 
 
@@ -501,6 +584,105 @@ def _regret(out: Path, plan: Plan) -> list[dict]:
                         median=float(np.median(med)), q25=_q(med, 25), q75=_q(med, 75),
                         worst_apple=float(np.max(per_seed))))
   return table
+
+
+def _heldout_and_best(out: Path, plan: Plan):
+  """The held-out records of the plan and, per plant, the oracle's per-apple rewards (`[n]`,
+  the oracle's apples) and records, or {} where the oracle is not done."""
+  path = out / "heldout.jsonl"
+  if not path.is_file() or not (out / "oracle.json").is_file():
+    return [], {}
+  recs = [r for r in (json.loads(x) for x in path.read_text().splitlines() if x.strip()) if _in_plan(r, plan)]
+  oracle = json.loads((out / "oracle.json").read_text())
+  done = {k: v for k, v in oracle.items() if k in plan.plants and v and all("reward" in a for a in v.values())}
+  return recs, done
+
+
+def _is_fixed(rec: dict) -> bool:
+  """One gain set for every held-out apple (a fixed-gain tuner's recommendation)."""
+  g = np.asarray(rec["gains"])
+  return bool(np.all(g == g[:1]))
+
+
+def _verdict(out: Path, plan: Plan) -> list[dict]:
+  """Issue 22's held-out verdict, per plant, seed and conditioned tuner (one whose gains differ
+  between apples): against the best fixed gain set of the same seed and final budget (the
+  fixed-gain tuner with the best held-out mean; relay, at a few rollouts, is not a same-budget
+  set) and against the best set known per apple (the oracle, or any method that did better there)
+  on the oracle's apples, on the same noise keys: wins, median and worst regret, and the share of
+  the oracle's median gain over the fixed set that the tuner recovers. With several keys per apple,
+  a win "beyond noise" is a per-apple difference over twice its standard error across the keys."""
+  recs, oracle = _heldout_and_best(out, plan)
+  table = []
+  for plant, orc in oracle.items():
+    n = len(orc)
+    mine = [r for r in recs if r["plant"] == plant]
+    if not mine:
+      continue
+    best = np.array([orc[str(i)]["reward"] for i in range(n)])
+    best = np.maximum(best, np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    for seed in sorted({int(r["seed"]) for r in mine}):
+      here = [r for r in mine if int(r["seed"]) == seed and not r["tuner"].startswith("relay")]
+      fixed = [r for r in here if _is_fixed(r)]
+      if not fixed:
+        continue
+      ref = max(fixed, key=lambda r: np.mean(r["reward"][:n]))
+      f = np.array(ref["reward"][:n])
+      gain_oracle = best - f
+      for r in (r for r in here if not _is_fixed(r)):
+        c = np.array(r["reward"][:n])
+        d = c - f
+        row = dict(plant=plant, seed=seed, tuner=r["tuner"], fixed=ref["tuner"], apples=n,
+                   wins=int((d > 0).sum()), mean=float(c.mean()), fixed_mean=float(f.mean()),
+                   median_regret=float(np.median((best - c) / np.abs(best))),
+                   worst_regret=float(np.max((best - c) / np.abs(best))),
+                   fixed_median_regret=float(np.median(gain_oracle / np.abs(best))),
+                   oracle_median_gain=float(np.median(gain_oracle)), median_gain=float(np.median(d)),
+                   share=float(np.median(d) / np.median(gain_oracle)) if np.median(gain_oracle) > 0 else float("nan"))
+        if "reward_keys" in r and "reward_keys" in ref:
+          dk = np.array(r["reward_keys"])[:n] - np.array(ref["reward_keys"])[:n]  # paired per key
+          se = dk.std(1, ddof=1) / np.sqrt(dk.shape[1])
+          row.update(keys=int(dk.shape[1]), wins_beyond_noise=int((dk.mean(1) > 2 * se).sum()),
+                     losses_beyond_noise=int((dk.mean(1) < -2 * se).sum()),
+                     key_spread=float(np.median(np.array(ref["reward_keys"])[:n].std(1, ddof=1))))
+        table.append(row)
+  return table
+
+
+def _regret_figure(path: Path, out: Path, plan: Plan, verdict: list[dict]) -> None:
+  """Regret over the workspace: the oracle's apples (x, y; z in the title) coloured by each
+  tuner's regret against the best set known per apple, seed 0's conditioned tuners and their fixed set."""
+  from matplotlib.figure import Figure
+  from pidtune.run import presets as P
+
+  recs, oracle = _heldout_and_best(out, plan)
+  apples = P.sample_apples(plan.n_test, 1000)  # the multi task's held-out apples (seed 0's, as `config`)
+  panels = []
+  for plant in oracle:
+    n = len(oracle[plant])
+    mine = [r for r in recs if r["plant"] == plant]
+    best = np.maximum(np.array([oracle[plant][str(i)]["reward"] for i in range(n)]),
+                      np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    rows = [v for v in verdict if v["plant"] == plant and v["seed"] == min(x["seed"] for x in verdict)]
+    if not rows:
+      continue
+    names = [rows[0]["fixed"]] + [v["tuner"] for v in rows]
+    for name in names:
+      r = next(x for x in mine if x["tuner"] == name and int(x["seed"]) == rows[0]["seed"])
+      panels.append((plant, name, (best - np.array(r["reward"][:n])) / np.abs(best), n))
+  if not panels:
+    return
+  fig = Figure(figsize=(4.6 * len(panels), 2.8), layout="constrained")
+  axes = fig.subplots(1, len(panels), squeeze=False)[0]
+  top = max(float(np.percentile(p[2], 95)) for p in panels) or 1.0
+  for ax, (plant, name, reg, n) in zip(axes, panels):
+    sc = ax.scatter(apples[:n, 0], apples[:n, 1], c=np.clip(reg, 0, top), cmap="viridis", vmin=0, vmax=top, s=30)
+    ax.set_title(f"{plant}: {name}, median regret {100 * np.median(reg):.1f} %", fontsize=9)
+    ax.set_xlabel("apple x (m)")
+    ax.set_ylabel("apple y (m)")
+    ax.set_aspect("equal")
+  fig.colorbar(sc, ax=list(axes), label="regret (of the best known)")
+  fig.savefig(path, dpi=110)
 
 
 def _pivot(summary: dict) -> list[str]:
@@ -570,6 +752,20 @@ def _markdown(summary: dict) -> str:
     for r in summary["regret"]:
       lines.append(f"| {r['plant']} | {r['tuner']} | {r['seeds']} | {r['apples']} | {100 * r['median']:.1f} % | "
                    f"{100 * r['q25']:.1f} .. {100 * r['q75']:.1f} % | {100 * r['worst_apple']:.1f} % |")
+  if summary.get("verdict"):
+    lines += ["", "Held-out verdict (issue 22): each conditioned tuner against the best fixed gain set of its seed at "
+              "the same budget, on the oracle's apples and the same noise keys. wins: apples where it scores higher "
+              "(beyond noise: by more than twice the standard error over the keys, where recorded); share: its "
+              "median gain over the fixed set / the oracle's median gain over it. Figure: regret_workspace.png.", "",
+              "| plant | seed | tuner | fixed set | apples | wins | beyond noise (wins / losses) | mean | fixed mean | "
+              "median regret | worst regret | fixed's median regret | share of the oracle's gain | key spread |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for v in summary["verdict"]:
+      noise = f"{v['wins_beyond_noise']} / {v['losses_beyond_noise']} ({v['keys']} keys)" if "keys" in v else ""
+      spread = f"{v['key_spread']:.2e}" if "key_spread" in v else ""
+      lines.append(f"| {v['plant']} | {v['seed']} | {v['tuner']} | {v['fixed']} | {v['apples']} | {v['wins']} | {noise} | "
+                   f"{v['mean']:.6f} | {v['fixed_mean']:.6f} | {100 * v['median_regret']:.1f} % | "
+                   f"{100 * v['worst_regret']:.1f} % | {100 * v['fixed_median_regret']:.1f} % | {v['share']:.2f} | {spread} |")
   if "grad_cost" in summary:
     lines += ["", "grad's cost per gradient evaluation, in forward rollouts of the same batch: "
               + ", ".join(f"{k} {v['cost']:.2f} (B = {v['batch']})" for k, v in summary["grad_cost"].items())]

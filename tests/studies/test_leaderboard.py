@@ -26,9 +26,10 @@ def _run(out, *extra, wait=True):
   return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=1500)
 
 
-def _rows(out, task=None):
+def _rows(out, task=None, tuner=None):
   with open(out / "leaderboard.csv", newline="") as f:
-    return sorted(tuple(r[k] for k in STABLE) for r in csv.DictReader(f) if task in (None, r["task"]))
+    return sorted(tuple(r[k] for k in STABLE) for r in csv.DictReader(f)
+                  if task in (None, r["task"]) and tuner in (None, r["tuner"]))
 
 
 @pytest.fixture(scope="module")
@@ -80,22 +81,27 @@ def test_scores_match_an_independent_evaluation_of_the_recommendation(board):
   assert np.ptp(np.array(a2c[0]["gains"])[:, 0, 0]) > 0
 
 
+#: the killed board: one task and one tuner (a shorter run; its rows do not depend on the others')
+CUT = ("--tasks", "thesis", "--tuners", "cmaes", "--constrained", "--no-relay")
+
+
 def test_sigkilled_leaderboard_resumes_to_the_same_rows(board, tmp_path):
-  """The thesis task alone (a shorter run): killed, re-run, the rows of the uninterrupted board."""
+  """The thesis task's cmaes alone: killed after its first row, re-run, the rows of the uninterrupted board."""
   out = tmp_path / "cut"
-  p = _run(out, "--tasks", "thesis", wait=False)
+  p = _run(out, *CUT, wait=False)
   deadline = time.time() + 1200
-  while time.time() < deadline:  # kill it once a few rows are in
-    if (out / "leaderboard.csv").is_file() and len((out / "leaderboard.csv").read_text().splitlines()) >= 5:
+  while time.time() < deadline:  # kill it once a row is in
+    if (out / "leaderboard.csv").is_file() and len((out / "leaderboard.csv").read_text().splitlines()) >= 2:
       break
-    time.sleep(0.5)
+    time.sleep(0.2)
   os.kill(p.pid, signal.SIGKILL)
   p.wait()
   n_before = len((out / "leaderboard.csv").read_text().splitlines())
-  assert n_before < 1 + len(_rows(board, "thesis"))  # it was stopped before the end
-  res = _run(out, "--tasks", "thesis")
+  want = _rows(board, "thesis", "cmaes")
+  assert len(want) == 4 and n_before < 1 + len(want)  # 2 seeds x 2 budgets; it was stopped before the end
+  res = _run(out, *CUT)
   assert res.returncode == 0, res.stdout + res.stderr
-  assert _rows(out) == _rows(board, "thesis")
+  assert _rows(out) == want
 
 
 def test_a_folder_of_another_leaderboard_is_refused(board):
