@@ -50,6 +50,12 @@ def add_parsers(sub) -> None:
   e.add_argument("--controller-name", default=ros2_control.DEFAULT_CONTROLLER,
                  help="with --format ros2: the controller's name in the file")
   e.add_argument("--report", help="the gate's report (JSON; default OUT.gate.json), written pass or fail")
+  e.add_argument("--schedule", action="store_true",
+                 help="with --run of a conditioned tuner (a2c, ccmaes): also write OUT.schedule.yaml, a gain table "
+                      "(one row per grid point or task target, the nearest row for a goal), each row through the gate; "
+                      "OUT holds the startup row (--format ros2)")
+  e.add_argument("--schedule-grid", default="5,3", metavar="NX,NY",
+                 help="with --schedule on the thesis arm: the rows' grid over the apple workspace (default 5,3)")
   e.add_argument("--force", action="store_true",
                  help="write the file even if the gate fails (its header then says so)")
   e.add_argument("--overwrite", action="store_true", help="replace an existing file and report")
@@ -163,6 +169,17 @@ def export(args) -> int:
                      f"hold's rest, got {args.gate_settle}")
   out = check_new_file(args.out, args.overwrite)
   report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
+  if args.schedule:
+    from pidtune.export import schedule
+
+    if src.kind != "run":
+      raise ValueError("--schedule needs --run DIR: a run whose tuner gives each target its own gains")
+    if args.format != "ros2":
+      raise ValueError("--schedule writes joint_trajectory_controller parameters per row: use --format ros2")
+    if src.task_file is None and not src.test_apples:
+      raise ValueError(f"--schedule: run {src.path!r} has one motion (a single apple): there is nothing to schedule")
+    grid = schedule.parse_grid(args.schedule_grid)
+    sched_out = check_new_file(f"{args.out}{schedule.SUFFIX}", args.overwrite)
   ss = source.sim_settings(src)
   base = G.baseline(joints, ss.pid, robot=robot)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -174,17 +191,21 @@ def export(args) -> int:
     meta["robot_file"] = str(Path(src.robot_file).resolve()) if src.robot_file else None
     meta["task_file"] = str(Path(src.task_file).resolve())
 
-  def text(arm) -> str:
-    gf = gainset.from_arm(arm, dict(zip(joints, gains)), meta, ss.pid)
+  def text(arm, which=None) -> str:
+    gf = gainset.from_arm(arm, which or dict(zip(joints, gains)), meta, ss.pid)
     return dumps(gf, args.format, args.ros_distro, args.controller_name)
 
   if args.gate_task is not None and src.task_file is None:
     raise ValueError("--gate-task is for the gains of a task (a task run, or --gains with --task)")
   problem = _problem(src, joints, settle_time=args.gate_settle)
   text(problem.arm)  # the format's own checks, before the gate's work
-  heldout = source.heldout(src, problem, args.gate_targets, args.seed, args.gate_task)  # host: IK, Ruckig
+  htask, what = source.heldout_task(src, problem, args.gate_targets, args.seed, args.gate_task)  # host: IK
+  heldout = (problem.with_task(htask).traj, what)  # host: Ruckig
 
   F.start_jax()
+  if args.schedule:
+    return _export_schedule(args, src, problem, joints, base, limits, perturb, htask, what, meta, text,
+                            out, report, sched_out, grid)
   sim = problem.simulator
   traj, what = heldout
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
@@ -207,6 +228,71 @@ def export(args) -> int:
   write_atomic(out, text(sim.arm))
   verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
   print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
+  return 0
+
+
+def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, what, meta, text,
+                     out, report, sched_out, grid) -> int:
+  """`pidtune export --schedule`: the run's gains at each row's point, each row gated on the
+  held-out motions the rule gives it and on its own point's motion; the schedule file, the
+  parameters file (the startup row: the row nearest the rows' centre) and one report of every row."""
+  from pidtune import cliargs, gains as G
+  from pidtune.export import gate, schedule
+  from pidtune.files import write_atomic, write_json
+  from pidtune.run.config import load_settings
+  from pidtune.run.experiment import Run
+
+  cfg = load_settings(src.path)
+  run = Run.resume(src.path)
+  rtask, space = schedule.row_task(problem, cfg.train_apples, grid)
+  arm, sim = problem.arm, problem.simulator
+  pts = np.asarray(rtask.features(arm), np.float64)
+  rec = np.asarray(run.tuner.recommend(run.state, pts), np.float64)[:, [run.joints.index(j) for j in joints]]
+  if np.all(rec == rec[:1]):
+    raise ValueError(f"--schedule: run {src.path!r}'s tuner ({cfg.tuner}) gives every target the same gains: "
+                     f"export them without --schedule")
+  for r in rec:
+    G.check_gains(r, joints, arm.robot)
+  sched = schedule.Schedule(space=space, points=pts, joints=tuple(joints), gains=rec)
+  assign = sched.row_of(htask.features(arm))
+  both = problem.with_task(schedule.concat(htask, rtask)).traj  # one plan: every row's motions share a length
+  n_held = len(htask)
+  mjcf = dict(zip(arm.names, arm.joint_names))
+  rows, reps = [], []
+  for i in range(len(pts)):
+    ids = np.concatenate([np.flatnonzero(assign == i), [n_held + i]])
+    print(f"export: row {i} at {np.round(pts[i], 3).tolist()}: gate on its {len(ids) - 1} held-out motions and its own "
+          f"({args.gate_plants} perturbed plants)", file=sys.stderr)
+    rep = gate.run(sim, rec[i], base, joints, both.take(ids), limits, args.gate_plants, perturb, args.seed,
+                   args.gate_seeds)
+    reps.append(_finite({"row": i, **rep}))
+    rows.append({"params": schedule.params(rec[i], joints, mjcf, rep["tolerances"], args.ros_distro),
+                 "gate": {"passed": bool(rep["passed"]), "heldout_motions": int(len(ids) - 1),
+                          "failed": list(rep["failed"])}})
+  centre = int(sched.row_of(pts.mean(0, keepdims=True))[0])
+  sched = dataclasses.replace(sched, startup_row=centre, rows_meta=tuple(rows))
+  failed = [i for i, r in enumerate(rows) if not r["gate"]["passed"]]
+  write_json(report, {"schedule": str(sched_out), "heldout": what, "source": src.record(), "rows": reps,
+                      "forced": bool(args.force and failed)})
+  if failed and not args.force:
+    cliargs.error(f"export refused: the safety gate failed on schedule row(s) {', '.join(map(str, failed))}: "
+                  f"row {failed[0]}: {rows[failed[0]]['gate']['failed'][0]}")
+    print(f"report   {report}\nnothing written to {out} or {sched_out} (--force writes them anyway, and says so)",
+          file=sys.stderr)
+    return EXIT_REFUSED
+  start = reps[centre]
+  meta.update(task={"name": src.task, "heldout": what}, gate=_finite(gate.summary(start)), forced=bool(failed),
+              report=str(report), constraints=start["tolerances"],
+              schedule={"file": str(sched_out), "rows": len(pts), "startup_row": centre})
+  from pathlib import Path
+
+  gf_text = text(sim.arm, {j: g for j, g in zip(joints, rec[centre])})
+  write_atomic(sched_out, schedule.dump(sched, {"controller": args.controller_name, "ros_distro": args.ros_distro,
+                                                "file": Path(out).name, "source": src.record(),
+                                                "heldout": what}).encode())
+  write_atomic(out, gf_text)
+  verdict = "PASSED on every row" if not failed else f"FAILED on rows {failed}, written because of --force"
+  print(f"gate     {verdict}\nreport   {report}\nwritten  {out} (row {centre}) and {sched_out} ({len(pts)} rows)")
   return 0
 
 

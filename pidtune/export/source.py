@@ -134,21 +134,26 @@ NEARBY_SPREAD = 0.05
 
 def heldout(src: Source, problem, n: int, seed: int = 0, task_file=None):
   """`(Trajectories, what)`: the gate's held-out motions, at most n of them, and a line saying
-  which: a held-out task file; for a task's gains, targets drawn near the task's (which the tuner
-  never saw); a multi-apple run's test apples; else the thesis arm's multi-apple test set. The
-  motions are planned with the problem's motion settings (its hold at home after the return)."""
+  which (`heldout_task`), planned with the problem's motion settings (its hold at home after the return)."""
+  task, what = heldout_task(src, problem, n, seed, task_file)
+  return problem.with_task(task).traj, what
+
+
+def heldout_task(src: Source, problem, n: int, seed: int = 0, task_file=None):
+  """`(Task, what)`: the gate's held-out targets, at most n of them: a held-out task file; for a
+  task's gains, targets drawn near the task's (which the tuner never saw); a multi-apple run's test
+  apples; else the thesis arm's multi-apple test set."""
   from pidtune.problem import load_task
 
   if task_file is not None:
     task = load_task(task_file, problem.arm)
     task = task.take(np.arange(min(n, len(task))))
-    return problem.with_task(task).traj, f"the {len(task)} targets of held-out task file {task_file}"
+    return task, f"the {len(task)} targets of held-out task file {task_file}"
   if src.task_file is not None:
     task = problem.task.nearby(problem.arm, n, seed, NEARBY_SPREAD)  # n >= 1: checked by the caller
-    return (problem.with_task(task).traj,
-            f"{len(task)} targets drawn near the {len(problem.task)} of task {problem.task.name!r} "
-            f"({src.task_file}; each moved joint shifted by up to {NEARBY_SPREAD:.0%} of its range, seed {seed}), "
-            f"none of them a training target")
+    return (task, f"{len(task)} targets drawn near the {len(problem.task)} of task {problem.task.name!r} "
+                  f"({src.task_file}; each moved joint shifted by up to {NEARBY_SPREAD:.0%} of its range, seed {seed}), "
+                  f"none of them a training target")
   from pidtune.robots.apple_arm.apples import apple_task
 
   if src.test_apples:
@@ -158,4 +163,4 @@ def heldout(src: Source, problem, n: int, seed: int = 0, task_file=None):
 
     apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:n]
     what = f"the multi-apple test set's first {len(apples)} apples (seed {HELDOUT_SEED})"
-  return problem.with_task(apple_task(problem.arm, apples)).traj, what
+  return apple_task(problem.arm, apples), what
