@@ -81,7 +81,8 @@ def without_wall(result):
 
 # ---- training: SIGKILL after a checkpoint, then --resume ----------------------------------------
 
-TRAIN = ["--updates", "12", "--log-every", "2", "--no-progress"]  # default preset: B = 64, both joints
+# default preset (B = 64, both joints, the realistic plant), on the fast motion: half the rollout's steps
+TRAIN = ["--updates", "12", "--log-every", "2", "--no-progress", "--motion", "fast"]
 
 
 def test_killed_training_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path):
