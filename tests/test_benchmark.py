@@ -28,8 +28,13 @@ def test_benchmark_quick(tmp_path):
   assert ratios["mjx_vs_mujoco_rollout"] == pytest.approx(rate(full) / rate(report["mujoco_rollout"][-1]))
   assert ratios["tuned_vs_default_flags"] == pytest.approx(rate(full) / rate(best(report["mjx"]["default"])))
   assert ratios["frozen_vs_full_model"] == pytest.approx(rate(best(report["mjx"]["frozen"])) / rate(full))
+  # the realistic plant against its own C reference and open-loop ceiling (issue 23)
+  real = best(report["mjx"]["realistic"])
+  assert ratios["realistic_mjx_vs_c_closed_loop"] == pytest.approx(rate(real) / rate(report["c_closed_loop_realistic"]))
+  assert ratios["realistic_mjx_vs_mujoco_rollout"] == pytest.approx(rate(real) / rate(report["mujoco_rollout_realistic"]))
+  assert ratios["realistic_vs_ideal_mjx"] == pytest.approx(rate(real) / rate(full))
   # every stage timed over repeated calls for at least 0.5 s, in quick mode too (issue 23)
-  for stage in (report["c_closed_loop"], report["mujoco_batch"], report["python_loop"]):
+  for stage in (report["c_closed_loop"], report["mujoco_batch"], report["python_loop"], report["c_closed_loop_realistic"]):
     assert stage["calls"] * stage["wall_s"] >= 0.5, stage
   assert {"rollout cold", "rollout warm", "train_update cold", "train_update warm"} <= set(report["compile"])
   assert report["training"]["after"]["updates_per_s"] > 0 and (tmp_path / "bench.md").is_file()

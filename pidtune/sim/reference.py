@@ -36,40 +36,16 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash); with
   `metrics`, `peak_torque` and `saturation` `[J_all]` as `RolloutResult`'s.
   """
-  realistic = sim.plant == "realistic"
-  dr = arm.robot.load_drives() if realistic else None
-  if params is None and realistic:
-    params = PlantParams.nominal_realistic(arm.model, dr, arm)
-  if params is None and sim.payload:
-    params = PlantParams.nominal(arm.model, len(arm.names))
-  if params is not None and sim.payload is not None:
-    params = params.replace(payload=np.array(float(sim.payload)))
-  if params is not None:  # checked (every field, defaults filled), one rollout's
-    checked = params.check(arm.model, len(arm.names))
-    params = PlantParams(**{f: getattr(checked, f)[0] for f in PLANT_FIELDS})
-  if params is None:
-    m = m_free = arm.model
-  else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
-    spring = dr.series_elastic if realistic and dr.series_elastic.any() else None
-    pm, lay = perturbed_model(arm, has_payload(params), behind_spring=spring)
-    m = apply_mujoco(pm, params, lay)
-    m_free = apply_mujoco(pm, params.replace(payload=np.zeros(())), lay)
+  m, m_free, pl, lines = plant_setup(arm, sim, params)
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
   J = len(arm.qpos_adr)
-  fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
   dt = sim.ctrl_dt
   T = q_cmd.shape[0]
   w = np.full(T, dt) if w is None else w
   mask = np.ones(T, bool) if mask is None else mask
   grasp = T if grasp is None else grasp
-  drive = {}
-  if realistic:
-    drive = dict(step.drive_fields(np, arm, dr, dt, np.arange(J), params), sensor_delay=int(params.sensor_delay),
-                 actuator_delay=int(params.actuator_delay))
-  pl = step.constants(np, arm, sim, fric, **drive)
-  lines = (pl.sensor_delay + 1, pl.actuator_delay + 1)
   s = step.init(np, pl, d.qpos[arm.qpos_adr].copy(), lines)
   qs, qpos = np.empty((T, J)), np.empty((T, m.nq))
   for k in range(T):
@@ -89,6 +65,38 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   if metrics:
     out.update(peak_torque=peak, saturation=nsat / max(int(mask.sum()), 1))
   return out
+
+
+def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None):
+  """`(model with the payload, model without, Plant, delay-line lengths)` of one plant in C: the
+  ideal model as it is, or `params` (default: the realistic plant's nominal one) applied to a copy
+  of the model as `pidtune.plant` does for MJX, with the realistic plant's drive fields."""
+  realistic = sim.plant == "realistic"
+  dr = arm.robot.load_drives() if realistic else None
+  if params is None and realistic:
+    params = PlantParams.nominal_realistic(arm.model, dr, arm)
+  if params is None and sim.payload:
+    params = PlantParams.nominal(arm.model, len(arm.names))
+  if params is not None and sim.payload is not None:
+    params = params.replace(payload=np.array(float(sim.payload)))
+  if params is not None:  # checked (every field, defaults filled), one rollout's
+    checked = params.check(arm.model, len(arm.names))
+    params = PlantParams(**{f: getattr(checked, f)[0] for f in PLANT_FIELDS})
+  if params is None:
+    m = m_free = arm.model
+  else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
+    spring = dr.series_elastic if realistic and dr.series_elastic.any() else None
+    pm, lay = perturbed_model(arm, has_payload(params), behind_spring=spring)
+    m = apply_mujoco(pm, params, lay)
+    m_free = apply_mujoco(pm, params.replace(payload=np.zeros(())), lay)
+  J = len(arm.qpos_adr)
+  fric = arm.friction if params is None else arm.friction * np.asarray(params.friction_scale)
+  drive = {}
+  if realistic:
+    drive = dict(step.drive_fields(np, arm, dr, sim.ctrl_dt, np.arange(J), params), sensor_delay=int(params.sensor_delay),
+                 actuator_delay=int(params.actuator_delay))
+  pl = step.constants(np, arm, sim, fric, **drive)
+  return m, m_free, pl, (pl.sensor_delay + 1, pl.actuator_delay + 1)
 
 
 def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
@@ -126,10 +134,12 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
 
 
 def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
-                        v_cmd: np.ndarray, nthread: int = 0) -> np.ndarray:
+                        v_cmd: np.ndarray, nthread: int = 0, grasp: int | None = None) -> np.ndarray:
   """The same closed loop for B arms with `mujoco.rollout`: one `Rollout.rollout(nstep=substeps)`
   call per control step on a thread pool kept for the whole motion, the PID in numpy between the
   calls. The fastest closed loop a CPU user has in C MuJoCo's Python bindings (README, "Speed").
+  On `sim.plant` (`plant_setup`: the realistic plant's nominal drives and payload from step
+  `grasp` on, no encoder noise), every arm the same plant.
 
   gains_all `[B, J_all, 3]`, q_cmd / v_cmd `[B, T, J_all]`. Returns q `[B, T, J_all]` read before
   each control step, as `batch_closed_loop`.
@@ -137,7 +147,8 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
   from mujoco import rollout as mj_rollout
 
   B, T, J = q_cmd.shape
-  m = arm.model
+  m, m_free, pl, lines = plant_setup(arm, sim)
+  grasp = T if grasp is None else grasp
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
@@ -149,23 +160,22 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
   qvel = 1 + m.nq + arm.dof_adr
   spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
   control = np.zeros((B, 1, m.nu + m.nv))
-  pl = step.constants(np, arm, sim)
-  s = step.init(np, pl, np.zeros((B, J)))
+  s = step.init(np, pl, np.repeat(d.qpos[arm.qpos_adr][None], B, 0), lines)
   qs = np.empty((T, B, J))
   q_cmd, v_cmd = np.ascontiguousarray(q_cmd.transpose(1, 0, 2)), np.ascontiguousarray(v_cmd.transpose(1, 0, 2))
   out = np.empty((B, sim.substeps, state.shape[1]))
   chunk = max(1, B // max(1, nthread))  # one chunk a thread: the pool's per-call cost once
   with mj_rollout.Rollout(nthread=nthread or None) as pool:
     datas = [mujoco.MjData(m) for _ in range(max(1, nthread))]
-    models = [m] * B  # skip_checks takes the per-rollout model list as given
+    models, free = [m] * B, [m_free] * B  # skip_checks takes the per-rollout model list as given
     for k in range(T):
       q, v = state[:, qpos], state[:, qvel]
-      u, f, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k])
+      u, f, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], 0.0, k)
       control[:, 0, arm.act_id] = u
       control[:, 0, m.nu + arm.dof_adr] = f
       qs[k] = q
-      pool.rollout(models, datas, state, control, control_spec=spec, nstep=sim.substeps, state=out,
-                   skip_checks=True, chunk_size=chunk)
+      pool.rollout(models if k >= grasp else free, datas, state, control, control_spec=spec, nstep=sim.substeps,
+                   state=out, skip_checks=True, chunk_size=chunk)
       state = out[:, -1].copy()
   return qs.transpose(1, 0, 2)
 

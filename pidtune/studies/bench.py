@@ -177,6 +177,44 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
               "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}
 
 
+def step_levers(traj: Trajectories, B: int, repeats: int = 3) -> dict:
+  """Issue 23's levers on the step, side by side at one batch B (one jitted call: `chunk_size`
+  B, except the chunk stage), the baseline gains, timed in alternation (best of `repeats`
+  rounds of at least `MIN_STAGE_S`): the ideal nominal model; the realistic plant as it runs; the
+  realistic plant with the control loop's `lax.scan` unrolled 2x and 4x; in chunks of B / 2; and
+  without its series-elastic drives (the drives' first-order lag at the same bandwidth, the
+  armature back on the link: the spring joints' cost)."""
+  import dataclasses
+
+  g = np.repeat(G.baseline()[None], B, axis=0)
+  traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))
+  base = S.SimSettings(chunk_size=B)
+  sims = {"ideal": Simulator(dataclasses.replace(base, plant="ideal")),
+          "realistic": Simulator(base),
+          "realistic_unroll2": Simulator(dataclasses.replace(base, unroll=2)),
+          "realistic_unroll4": Simulator(dataclasses.replace(base, unroll=4)),
+          "realistic_chunk_half": Simulator(dataclasses.replace(base, chunk_size=max(1, B // 2)))}
+  lag = Simulator(base)
+  lag.drives = dataclasses.replace(lag.drives, series_elastic=np.zeros_like(lag.drives.series_elastic))
+  lag.behind_spring = None
+  sims["realistic_no_spring"] = lag
+  calls = {k: (lambda sim=sim: sim.rollout(g, traj)) for k, sim in sims.items()}
+  rewards = {k: np.asarray(fn().reward) for k, fn in calls.items()}  # compile; the rewards as a check
+  best = {k: np.inf for k in calls}
+  for _ in range(repeats):
+    for k, fn in calls.items():
+      best[k] = min(best[k], _round(fn, MIN_STAGE_S)[0])
+  steps = B * traj.q_cmd.shape[1]
+  rows = {k: {"B": B, "devices": len(sims[k].devices), "wall_s": w, "env_steps_per_s": steps / w,
+              "max_reward_change": float(np.max(np.abs(rewards[k] - rewards["realistic"]) / np.abs(rewards["realistic"])))
+              if k.startswith("realistic") else None} for k, w in best.items()}
+  r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"]
+  ratios = {"realistic_vs_ideal": r("realistic", "ideal"), "unroll2_vs_1": r("realistic_unroll2", "realistic"),
+            "unroll4_vs_1": r("realistic_unroll4", "realistic"), "chunk_half_vs_whole": r("realistic_chunk_half", "realistic"),
+            "no_spring_vs_spring": r("realistic_no_spring", "realistic")}
+  return {"stages": rows, "ratios": ratios, "steps": int(traj.q_cmd.shape[1]), "peak_rss_mb": peak_rss_mb()}
+
+
 def open_loop_controls(sim: Simulator, traj: Trajectories):
   """ctrl and qfrc_applied `[T, nu + nv]` of the baseline closed loop, and the initial state."""
   res = sim.rollout(G.baseline(), traj, traces=True)
@@ -191,8 +229,9 @@ def open_loop_controls(sim: Simulator, traj: Trajectories):
   return controls, state
 
 
-def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, repeats=1) -> dict:
-  m = sim.arm.model
+def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, repeats=1, model=None) -> dict:
+  """The open-loop C ceiling: `mujoco.rollout` of the controls on `model` (default the simulator's)."""
+  m = sim.arm.model if model is None else model
   datas = [mujoco.MjData(m) for _ in range(threads)]
   spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
   init = np.tile(state, (nbatch, 1))
@@ -203,7 +242,8 @@ def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, r
           "peak_rss_mb": peak_rss_mb()}
 
 
-def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int, loop=rollout_closed_loop) -> dict:
+def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int, loop=rollout_closed_loop,
+                  grasp: int | None = None) -> dict:
   """A C closed loop at the baseline gains: `loop` is `rollout_closed_loop` (one
   `Rollout.rollout(nstep=substeps)` call per control step on a persistent thread pool) or
   `batch_closed_loop` (`mujoco.batch`); the PID in numpy between C steps on `threads` threads."""
@@ -211,7 +251,8 @@ def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int,
   g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
   q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
   v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
-  wall, calls = _round(lambda: loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads), MIN_STAGE_S)  # nothing to compile
+  kw = {} if grasp is None else {"grasp": grasp}  # rollout_closed_loop: the realistic plant's payload from then on
+  wall, calls = _round(lambda: loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads, **kw), MIN_STAGE_S)  # nothing to compile
   return {"threads": threads, "B": nbatch, "wall_s": wall, "calls": calls,
           "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall, "peak_rss_mb": peak_rss_mb()}
 
@@ -227,6 +268,8 @@ def python_loop(sim: Simulator, traj: Trajectories) -> dict:
 def thesis_simulator(model: str = "full") -> Simulator:
   """The simulator of the thesis apple's motion: the `full` model, `all` (every joint the motion
   never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`)."""
+  if model == "realistic":  # the realistic plant, nominal (its drives, springs, payload from the grasp on)
+    return Simulator(S.SimSettings(plant="realistic"))
   sim = Simulator(S.SimSettings(plant="ideal"))
   if model == "full":
     return sim
@@ -364,9 +407,12 @@ def _main(argv):
     print(json.dumps(compile_probe(argv[1], int(argv[2]), int(argv[3]))))
   elif argv[0] == "train":
     print(json.dumps(training_rate(int(argv[1]), int(argv[2]), argv[3:] == ["1"])))
-  elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES WELDS (0: none, 1: every constant joint, auto: a run's)
-    sim = thesis_simulator({"0": "full", "1": "all", "auto": "run"}[argv[3]])
+  elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES WELDS (0: none, 1: every constant joint, auto: a run's,
+    # real: none, on the realistic plant, the payload from a quarter into the horizon as the C reference's)
+    sim = thesis_simulator({"0": "full", "1": "all", "auto": "run", "real": "realistic"}[argv[3]])
     traj = plan(sim.full_arm, AA.THESIS_APPLE).head(int(argv[1]))
+    if argv[3] == "real":
+      traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))
     n = len(sim.devices)
     print(json.dumps(mjx_closed_loop(sim, traj, [int(b) * n for b in argv[2].split(",")])))
 

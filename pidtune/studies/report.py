@@ -89,6 +89,9 @@ def main(argv=None, prog: str | None = None) -> int:
                  help="only the plant stages (nominal, params, payload as a composite and as a body, noise, realistic) "
                       "at one batch (--batch): prints their env-steps/s and ratios, writes plant.json to --out")
   p.add_argument("--batch", type=int, default=1024, help="with --only-plant: rollouts per call (default 1024)")
+  p.add_argument("--only-levers", action="store_true",
+                 help="only issue 23's step levers (scan unroll 2 / 4, chunks of B / 2, the realistic plant without its "
+                      "springs, the ideal plant) at one batch (--batch), in alternation: writes levers.json / levers.md")
   p.add_argument("--only-scripts", action="store_true",
                  help="only time the scripts: writes scripts.json / scripts.md to --out")
   p.add_argument("--robot", default=None, metavar="ROBOT.toml",
@@ -129,6 +132,23 @@ def main(argv=None, prog: str | None = None) -> int:
     (args.out / "plant.json").write_text(json.dumps({"environment": bench.environment(), "steps": steps,
                                                       "stages": plant, "ratios": ratios}, indent=2))
     return 0
+  if args.only_levers:
+    args.out.mkdir(parents=True, exist_ok=True)
+    steps = args.steps or 500
+    traj = plan(Simulator(S.SimSettings(plant="ideal")).arm, AA.THESIS_APPLE).head(steps)
+    lev = bench.step_levers(traj, args.batch, repeats=3)
+    md = (f"Step levers (issue 23): B = {args.batch}, {steps} control steps, thesis apple, baseline gains, one device, "
+          f"in alternation, best of 3 rounds >= {bench.MIN_STAGE_S} s\n\n" + table(
+              [{"k": k, **v} for k, v in lev["stages"].items()],
+              [("stage", lambda r: r["k"]), ("env-steps/s", lambda r: f"{r['env_steps_per_s']:,.0f}"),
+               ("s per call", lambda r: f"{r['wall_s']:.3f}"),
+               ("max reward change vs realistic", lambda r: "" if r["max_reward_change"] is None else f"{r['max_reward_change']:.1e}")])
+          + "\n" + table([{"k": k, "v": v} for k, v in lev["ratios"].items()],
+                         [("ratio", lambda r: r["k"]), ("value", lambda r: f"{r['v']:.2f}x")]))
+    print(md)
+    (args.out / "levers.json").write_text(json.dumps({"environment": bench.environment(), **lev}, indent=2))
+    (args.out / "levers.md").write_text(md)
+    return 0
   if args.only_scripts:
     args.out.mkdir(parents=True, exist_ok=True)
     scripts = bench.script_times(args.quick)
@@ -158,12 +178,22 @@ def main(argv=None, prog: str | None = None) -> int:
   mjx = {"tuned": [r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0)],
          "frozen": bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
          "auto": bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
-         "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False)}
+         "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False),
+         "realistic": bench.in_subprocess(n_cpu, "mjx", steps, pd, "real")}
   print("MJX stages done", flush=True)
   plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3)
   controls, state = bench.open_loop_controls(sim, traj)
   roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in devices]
   c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu, loop) for loop in (rollout_closed_loop, batch_closed_loop)]
+  # the realistic plant's C reference and open-loop ceiling: its model (springs' armature off the
+  # links, the payload) with its drives in numpy between the C steps, the payload from a quarter in
+  real = Simulator(S.SimSettings(plant="realistic"))
+  quarter = steps // 4
+  c_real = bench.c_closed_loop(real, traj, big, n_cpu, rollout_closed_loop, grasp=quarter)
+  from pidtune.sim.reference import plant_setup
+
+  m_real = plant_setup(real.arm, real.sim)[0]
+  roll_real = bench.mujoco_rollout(real, controls, state, big, n_cpu, model=m_real)
   py = bench.python_loop(sim, traj)
   freeze = bench.freeze_error(sim, 8 if args.quick else 100)
   train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")
@@ -173,6 +203,7 @@ def main(argv=None, prog: str | None = None) -> int:
 
   best = lambda rows: max(rows, key=lambda r: r["env_steps_per_s"])
   full, frozen, default, auto = best(mjx["tuned"]), best(mjx["frozen"]), best(mjx["default"]), best(mjx["auto"])
+  mjx_real = best(mjx["realistic"])
   c_best = best(c_loops)
   rate = lambda r: r["env_steps_per_s"]
   ratios = {
@@ -187,6 +218,9 @@ def main(argv=None, prog: str | None = None) -> int:
       "rollout_closed_loop_vs_mujoco_batch": rate(c_loops[0]) / rate(c_loops[1]),
       "mjx_vs_python_loop": rate(full) / rate(py),
       "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
+      "realistic_vs_ideal_mjx": rate(mjx_real) / rate(full),
+      "realistic_mjx_vs_mujoco_rollout": rate(mjx_real) / rate(roll_real),
+      "realistic_mjx_vs_c_closed_loop": rate(mjx_real) / rate(c_real),
   }
   for k in ("params", "payload", "noise", "realistic"):
     name = "plant_params" if k == "params" else f"plant_{k}"
@@ -196,21 +230,23 @@ def main(argv=None, prog: str | None = None) -> int:
 
   report = {"environment": bench.environment(), "horizon_steps": steps, "xla_tuned_flags": list(xla.TUNED_CPU_FLAGS),
             "mjx": mjx, "mjx_plant_params": plant, "mujoco_rollout": roll, "c_closed_loop": c_loops[0],
+            "c_closed_loop_realistic": c_real, "mujoco_rollout_realistic": roll_real,
             "mujoco_batch": c_loops[1], "python_loop": py, "freeze_error": freeze, "training": train,
             "compile": comp, "scripts": scripts, "ratios": ratios,
             "best_mjx": {k: {"B": r["B"], "devices": r["devices"]} for k, r in
-                         (("tuned", full), ("frozen", frozen), ("auto", auto), ("default", default))}}
+                         (("tuned", full), ("frozen", frozen), ("auto", auto), ("default", default), ("realistic", mjx_real))}}
 
   fmt = lambda x: f"{x:,.0f}"
   label = {"tuned": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
-           "auto": "tuned flags, the welds a run chooses", "default": "XLA default flags"}
+           "auto": "tuned flags, the welds a run chooses", "default": "XLA default flags",
+           "realistic": "tuned flags, the realistic plant (nominal; payload from a quarter in)"}
   def mjx_what(k, r):
     calls = f" in {r['calls']} calls" if r["calls"] > 1 else ""
     welded = f" (welded: {', '.join(r['welded'])})" if r["welded"] else ""
     return f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}{calls}{welded}"
 
   rows = ([{"what": mjx_what(k, r), **r}
-           for k in ("default", "tuned", "frozen", "auto") for r in mjx[k]]
+           for k in ("default", "tuned", "frozen", "auto", "realistic") for r in mjx[k]]
           + [{"what": f"MJX, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),
                              ("params", "PlantParams as arguments (nominal), alternating"),
@@ -221,7 +257,11 @@ def main(argv=None, prog: str | None = None) -> int:
              for r in roll]
           + [{"what": f"C closed loop, Rollout per control step, B={c_loops[0]['B']}, {c_loops[0]['threads']} threads",
               **c_loops[0]},
-             {"what": f"C closed loop, mujoco.batch, B={c_loops[1]['B']}, {c_loops[1]['threads']} threads", **c_loops[1]}]
+             {"what": f"C closed loop, mujoco.batch, B={c_loops[1]['B']}, {c_loops[1]['threads']} threads", **c_loops[1]},
+             {"what": f"C closed loop, realistic plant (drives in numpy, no noise), Rollout per control step, "
+                      f"B={c_real['B']}, {c_real['threads']} threads", **c_real},
+             {"what": f"mujoco.rollout open loop, realistic plant's model, B={roll_real['B']}, "
+                      f"{roll_real['threads']} threads", **roll_real}]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])
   md = ("Every MJX stage runs in its own process; tuned flags = "
         f"`{' '.join(xla.TUNED_CPU_FLAGS)}`. MJX stages are the best of one warm call each.\n\n")

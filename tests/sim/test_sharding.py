@@ -64,3 +64,22 @@ def test_c_closed_loops_match_the_mj_step_loop(simulator, thesis_traj, loop):
   for i in range(3):
     ref = closed_loop(simulator.arm, simulator.sim, g[i], q_cmd[i], v_cmd[i])
     np.testing.assert_array_equal(qs[i], ref["q"])
+
+
+def test_the_realistic_c_closed_loop_matches_the_mj_step_loop(arm, thesis_traj):
+  """The benchmark's realistic C reference (`rollout_closed_loop` on the realistic plant: the
+  series-elastic drives, delays, encoder, the payload from the grasp on; no noise) against the
+  plain mj_step loop of the same plant, per arm, bit for bit."""
+  from pidtune import settings as S
+
+  sim = S.SimSettings(plant="realistic")
+  T, grasp = 300, 120
+  g = np.repeat(np.asarray(sim.pid.gain_array(arm))[None], 3, axis=0)
+  g[:, [arm.index("J1"), arm.index("J2")]] = GAINS[:3]
+  q_cmd = np.repeat(thesis_traj.q_cmd[:, :T], 3, axis=0)
+  v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 3, axis=0)
+  qs = rollout_closed_loop(arm, sim, g, q_cmd, v_cmd, nthread=2, grasp=grasp)
+  for i in range(3):
+    ref = closed_loop(arm, sim, g[i], q_cmd[i], v_cmd[i], grasp=grasp)
+    np.testing.assert_array_equal(qs[i], ref["q"])
+  assert not np.array_equal(qs[0], qs[1])  # the gains matter
