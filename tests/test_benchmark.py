@@ -32,7 +32,6 @@ def test_benchmark_quick(tmp_path):
   real = best(report["mjx"]["realistic"])
   assert ratios["realistic_mjx_vs_c_closed_loop"] == pytest.approx(rate(real) / rate(report["c_closed_loop_realistic"]))
   assert ratios["realistic_mjx_vs_mujoco_rollout"] == pytest.approx(rate(real) / rate(report["mujoco_rollout_realistic"]))
-  assert ratios["realistic_vs_ideal_mjx"] == pytest.approx(rate(real) / rate(full))
   # every stage timed over repeated calls for at least 0.5 s, in quick mode too (issue 23)
   for stage in (report["c_closed_loop"], report["mujoco_batch"], report["python_loop"], report["c_closed_loop_realistic"]):
     assert stage["calls"] * stage["wall_s"] >= 0.5, stage

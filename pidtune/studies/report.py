@@ -164,7 +164,8 @@ def main(argv=None, prog: str | None = None) -> int:
   per_device = [16] if args.quick else [64, 256, 1024, 4096]
   mid = per_device[-2] if len(per_device) > 1 else per_device[0]  # the default flags' and plant stages' size
   n_cpu = os.cpu_count() or 1
-  devices = sorted({1, n_cpu})
+  # quick: every core only (the one-device rows are the same program at another batch shape)
+  devices = [n_cpu] if args.quick else sorted({1, n_cpu})
   big = per_device[-1] * n_cpu  # the C stages' batch: the largest MJX batch
   train_batch, train_updates = (8, 2) if args.quick else (64, 10)
   args.out.mkdir(parents=True, exist_ok=True)
@@ -218,7 +219,6 @@ def main(argv=None, prog: str | None = None) -> int:
       "rollout_closed_loop_vs_mujoco_batch": rate(c_loops[0]) / rate(c_loops[1]),
       "mjx_vs_python_loop": rate(full) / rate(py),
       "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
-      "realistic_vs_ideal_mjx": rate(mjx_real) / rate(full),
       "realistic_mjx_vs_mujoco_rollout": rate(mjx_real) / rate(roll_real),
       "realistic_mjx_vs_c_closed_loop": rate(mjx_real) / rate(c_real),
   }
