@@ -156,7 +156,7 @@ class Run:
     fresh = self.tuner.init()
     target = jax.tree.map(ocp.utils.to_shape_dtype_struct, _ckpt_state(fresh))
     try:
-      raw = self.ckpt.restore(path, target)
+      raw = self.ckpt.restore(path.resolve(), target)  # orbax takes absolute paths only
     except Exception as err:  # orbax raises many types for a corrupt or mismatched tree
       first = str(err).strip().splitlines()[0][:160] if str(err).strip() else ""
       raise InputError(f"checkpoint {str(path)!r} is corrupt or does not match these settings "

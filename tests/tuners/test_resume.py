@@ -44,3 +44,18 @@ def test_tuner_run_directory_resumes_bit_for_bit(tmp_path, tuner, agent):
   # its recommendation is the best sample of the run (one apple: rewards comparable)
   np.testing.assert_allclose(np.array(result["policy"]["gains"]["J1"]),
                              np.array(result["best_sample"]["gains"]["J1"]), rtol=1e-6)
+
+
+def test_a_run_resumes_from_a_relative_path(tmp_path, monkeypatch):
+  """`--resume runs/x` as a user types it: orbax restores absolute paths only (a relative run
+  directory was refused as "no intact checkpoint" until 2026-12-17)."""
+  from pathlib import Path
+
+  from pidtune.run.experiment import Run
+
+  monkeypatch.chdir(tmp_path)
+  Run(config(updates=8, tuner="random"), Path("rel")).train(progress=False, until=4)
+  resumed = Run.resume(Path("rel"))
+  assert int(resumed.state.step) == 4
+  resumed.train(progress=False)
+  assert int(resumed.state.step) == 8
