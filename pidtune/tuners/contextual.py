@@ -12,10 +12,19 @@ at the gains its map gives each (the mean reward; crashed if any crashes). Where
 learns the same kind of map from a policy gradient, this searches it as a black box with the
 tracking reward as fitness, so a crash's -3 only ranks a candidate last (CMA-ES uses ranks).
 
-Start: b at the box's middle, W = 0 (every motion the same gains), a step of 0.3 as `cmaes`; a
-sample whose b or whose u before the clip leaves [0, 1] is penalised by the squared distance
-(averaged over its motions), so the distribution stays inside. With W held at 0 this is `cmaes`
-on the same box. The recommendation: the best candidate map seen (by its training mean).
+Two phases in one jitted program. **Phase 1** (the first `fixed_updates`, default half the run's
+updates): CMA-ES over b alone (W = 0: `--tuner cmaes` on the same box, from its middle with a step
+of 0.3), so the map starts from the best fixed set the budget can find. **Phase 2**: CMA-ES over
+the whole map (b, W), started at phase 1's mean with W = 0 and phase 1's final step. Searched from
+the first update instead, the 18 slope coordinates are nearly inert while b is still far off, and
+CMA-ES in 24 dimensions learns its covariance about 16x slower than in 6: on the realistic plant's
+multi-apple task that search sat at -0.218 held-out after 4,096 rollouts where `cmaes` reached
+-0.024, and -0.172 after 16,384 where `cmaes` reached -0.015 (measured, 2026-12-17, the first
+verdict run; slopes started smaller, at a quarter, did no better: -0.161 at 4,096).
+
+A sample whose b or whose u before the clip leaves [0, 1] is penalised by the squared distance
+(averaged over its motions), so the distribution stays inside. The recommendation: the best
+candidate map seen (by its training mean), phase 1's best fixed set included.
 """
 
 from __future__ import annotations
@@ -27,6 +36,11 @@ from flax import struct
 from pidtune.tuners.base import AskTell, BestSoFar, BlackBoxMetrics
 from pidtune.tuners.cmaes import STD_INIT
 
+#: Phase 2's first step at least this (in the unit box and per scaled coordinate of a slope):
+#: phase 1 ends converged on the best fixed set (its step 1e-3 and less on a smooth objective), a
+#: step from which the slopes never grew (the toy's map not recovered in 150 updates, measured).
+MAP_STD_MIN = 0.1
+
 
 @struct.dataclass
 class ContextState:
@@ -34,8 +48,9 @@ class ContextState:
   best_theta: jnp.ndarray  # [D] the best map seen
   key: jax.Array
   step: jnp.ndarray
-  es: object
-  x: jnp.ndarray  # [P, D] the last generation
+  es: object  # phase 2's CMA-ES over the map [D]
+  x: jnp.ndarray  # [P, D] the last generation (phase 1: b with W = 0)
+  es_fixed: object = None  # phase 1's CMA-ES over b [G]
   plant_key: jax.Array | None = None
 
 
@@ -43,9 +58,10 @@ class ContextualCMAES(AskTell):
   name = "ccmaes"
 
   def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, per_candidate: int = 1,
-               states=None, featurize=None):
+               states=None, featurize=None, fixed_updates: int = 0):
     """`states` `[N, S]`: the training motions' states (apples, or a task's features);
-    `featurize`: states -> features in [-1, 1] (default: apples scaled over the thesis workspace)."""
+    `featurize`: states -> features in [-1, 1] (default: apples scaled over the thesis workspace);
+    `fixed_updates`: phase 1's updates (0: the map from the first update)."""
     super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)
     from evosax.algorithms import CMA_ES
 
@@ -59,12 +75,16 @@ class ContextualCMAES(AskTell):
     self.dim = self.G * (1 + self.F)
     self.es = CMA_ES(population_size=self.batch, solution=jnp.zeros(self.dim))
     self.params = self.es.default_params.replace(std_init=STD_INIT)
+    self.es_fixed = CMA_ES(population_size=self.batch, solution=jnp.zeros(self.G))
+    # its own parameters: evosax derives CMA-ES's learning rates from the dimension
+    self.params_fixed = self.es_fixed.default_params.replace(std_init=STD_INIT)
+    self.fixed_updates = int(fixed_updates)
     self.mean_feature = self.features.mean(0)
 
   @classmethod
   def create(cls, setup):
     return cls(*setup.box_args(), per_candidate=setup.cfg.per_candidate, states=setup.states,
-               featurize=setup.featurize)
+               featurize=setup.featurize, fixed_updates=setup.cfg.updates // 2)
 
   def theta0(self) -> jnp.ndarray:
     return jnp.concatenate([jnp.full(self.G, 0.5), jnp.zeros(self.G * self.F)])
@@ -81,12 +101,13 @@ class ContextualCMAES(AskTell):
     return (self.low.reshape(-1) + (self.high - self.low).reshape(-1) * u).reshape(u.shape[:-1] + self.low.shape)
 
   def init_tuner(self, key) -> ContextState:
-    key, k = jax.random.split(key)
+    key, k, k1 = jax.random.split(key, 3)
     es = self.es.init(k, self.theta0(), self.params)
     t0 = self.theta0()
     return ContextState(best=BestSoFar(gains=self.gains(t0, self.mean_feature),
                                        reward=jnp.array(-jnp.inf, jnp.float32)),
-                        best_theta=t0, key=key, step=jnp.array(0), es=es, x=jnp.zeros((self.batch, self.dim)))
+                        best_theta=t0, key=key, step=jnp.array(0), es=es, x=jnp.zeros((self.batch, self.dim)),
+                        es_fixed=self.es_fixed.init(k1, t0[: self.G], self.params_fixed))
 
   def recommend(self, state: ContextState, states):
     """The best map's gains `[N, J, 3]` for N motions' states (featurised as the training motions')."""
@@ -95,8 +116,23 @@ class ContextualCMAES(AskTell):
   def _update(self, data, state: ContextState, idx):
     m = self.per_candidate
     plant_key = jax.random.fold_in(state.plant_key, state.step)
-    key, k_ask, k_tell = jax.random.split(state.key, 3)
-    x, es = self.es.ask(k_ask, state.es, self.params)  # [P, D]
+    key, k_ask, k_tell, k_init = jax.random.split(state.key, 4)
+    fixed = state.step < self.fixed_updates
+
+    def ask_fixed(_):
+      xb, esf = self.es_fixed.ask(k_ask, state.es_fixed, self.params_fixed)  # [P, G]
+      return jnp.concatenate([xb, jnp.zeros((xb.shape[0], self.dim - self.G))], -1), esf, state.es
+
+    def ask_map(_):
+      # phase 2 starts at phase 1's mean with W = 0 and phase 1's step (a run with no phase 1: its own start)
+      start = self.es.init(k_init, jnp.concatenate([state.es_fixed.mean, jnp.zeros(self.dim - self.G)]),
+                           self.params.replace(std_init=jnp.maximum(state.es_fixed.std, MAP_STD_MIN)))
+      es0 = jax.tree.map(lambda a, b: jnp.where(state.step == self.fixed_updates, a, b), start, state.es) \
+          if self.fixed_updates else state.es
+      xm, es = self.es.ask(k_ask, es0, self.params)
+      return xm, state.es_fixed, es
+
+    x, es_fixed, es = jax.lax.cond(fixed, ask_fixed, ask_map, None)  # x [P, D]
     th = jnp.repeat(x, m, axis=0)  # [B, D]: candidate p on motions p*m .. p*m+m-1
     f = self.features[idx]
     g = self.gains(th, f)
@@ -105,13 +141,16 @@ class ContextualCMAES(AskTell):
     u = self.unit(th, f)
     outside = (jnp.sum((u - jnp.clip(u, 0, 1)) ** 2, -1).reshape(-1, m).mean(-1)
                + jnp.sum((x[:, : self.G] - jnp.clip(x[:, : self.G], 0, 1)) ** 2, -1))
-    es, _ = self.es.tell(k_tell, x, -r_c + outside, es, self.params)
+    fit = -r_c + outside
+    es_fixed, es = jax.lax.cond(
+        fixed, lambda _: (self.es_fixed.tell(k_tell, x[:, : self.G], fit, es_fixed, self.params_fixed)[0], es),
+        lambda _: (es_fixed, self.es.tell(k_tell, x, fit, es, self.params)[0]), None)
     ok = jnp.where(c_c, -jnp.inf, r_c)
     i = jnp.argmax(ok)
     better = ok[i] > state.best.reward
     theta = jnp.where(better, x[i], state.best_theta)
     best = BestSoFar(gains=self.gains(theta, self.mean_feature), reward=jnp.where(better, ok[i], state.best.reward))
-    state = state.replace(best=best, best_theta=theta, key=key, es=es, x=x, step=state.step + 1)
+    state = state.replace(best=best, best_theta=theta, key=key, es=es, es_fixed=es_fixed, x=x, step=state.step + 1)
     return state, BlackBoxMetrics(reward_mean=r_c.mean(), reward_max=r_c.max(), crash_rate=c_c.mean(),
                                   best_reward=best.reward, best_gains=best.gains, gains=g, reward=reward,
                                   crashed=crashed, idx=idx)

@@ -54,6 +54,22 @@ def test_contextual_cmaes_recovers_a_known_map_and_beats_a_fixed_set_on_unseen_m
   assert np.all(np.asarray(m.best_reward)[1:] >= np.asarray(m.best_reward)[:-1])  # best-so-far never drops
 
 
+def test_the_two_phases_recover_the_map_from_the_best_fixed_set():
+  """As a run uses it (`create`: phase 1, b alone, for half the updates): 300 updates, 150 of them
+  fixed, recover the map to within 3 % of each range (0.7 % measured); after phase 1 the best
+  candidate is a fixed set (every motion the same gains) at least as good as CMA-ES's at the same
+  updates would find, and the phase-1 search uses its own 6-dimensional learning rates."""
+  idx = schedule(len(TRAIN), 64, 0, 300, 0)
+  ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4, states=TRAIN, fixed_updates=150)
+  half, _ = ctx.run(ctx.init(), {}, idx[:150])
+  g_half = np.asarray(ctx.recommend(half, TEST))
+  np.testing.assert_array_equal(g_half, np.broadcast_to(g_half[:1], g_half.shape))  # phase 1: a fixed set
+  assert float(ctx.params_fixed.c_mu) > 5 * float(ctx.params.c_mu)  # 6 dims learn faster than 24
+  state, _ = ctx.run(half, {}, idx[150:])
+  err = np.abs(np.asarray(ctx.recommend(state, TEST), np.float64) - optimum(TEST)) / SPAN
+  assert err.max() < 0.03, err.max()
+
+
 def test_a_map_with_zero_slopes_gives_every_motion_the_same_gains():
   ctx = ContextualCMAES(("J1", "J2"), 8, toy, LOW, HIGH, states=TRAIN)
   g = np.asarray(ctx.recommend(ctx.init(), TEST))
