@@ -598,15 +598,24 @@ def _heldout_and_best(out: Path, plan: Plan):
   return recs, done
 
 
+#: The tuners whose recommendation may differ per motion (a label's base name).
+CONDITIONED = ("a2c", "ccmaes")
+
+
 def _is_fixed(rec: dict) -> bool:
-  """One gain set for every held-out apple (a fixed-gain tuner's recommendation)."""
+  """A fixed-gain tuner's record (its one set on every held-out apple)."""
+  return rec["tuner"].removesuffix(CONSTRAINED) not in CONDITIONED
+
+
+def _one_set(rec: dict) -> bool:
+  """The record's gains are the same on every held-out apple."""
   g = np.asarray(rec["gains"])
   return bool(np.all(g == g[:1]))
 
 
 def _verdict(out: Path, plan: Plan) -> list[dict]:
-  """Issue 22's held-out verdict, per plant, seed and conditioned tuner (one whose gains differ
-  between apples): against the best fixed gain set of the same seed and final budget (the
+  """Issue 22's held-out verdict, per plant, seed and conditioned tuner (`CONDITIONED`; `one_set`
+  says where its answer came out the same on every apple): against the best fixed gain set of the same seed and final budget (the
   fixed-gain tuner with the best held-out mean; relay, at a few rollouts, is not a same-budget
   set) and against the best set known per apple (the oracle, or any method that did better there)
   on the oracle's apples, on the same noise keys: wins, median and worst regret, and the share of
@@ -632,7 +641,7 @@ def _verdict(out: Path, plan: Plan) -> list[dict]:
       for r in (r for r in here if not _is_fixed(r)):
         c = np.array(r["reward"][:n])
         d = c - f
-        row = dict(plant=plant, seed=seed, tuner=r["tuner"], fixed=ref["tuner"], apples=n,
+        row = dict(plant=plant, seed=seed, tuner=r["tuner"], fixed=ref["tuner"], apples=n, one_set=_one_set(r),
                    wins=int((d > 0).sum()), mean=float(c.mean()), fixed_mean=float(f.mean()),
                    median_regret=float(np.median((best - c) / np.abs(best))),
                    worst_regret=float(np.max((best - c) / np.abs(best))),
@@ -756,14 +765,16 @@ def _markdown(summary: dict) -> str:
     lines += ["", "Held-out verdict (issue 22): each conditioned tuner against the best fixed gain set of its seed at "
               "the same budget, on the oracle's apples and the same noise keys. wins: apples where it scores higher "
               "(beyond noise: by more than twice the standard error over the keys, where recorded); share: its "
-              "median gain over the fixed set / the oracle's median gain over it. Figure: regret_workspace.png.", "",
+              "median gain over the fixed set / the oracle's median gain over it; (one set): its answer was the same "
+              "gains on every apple. Figure: regret_workspace.png.", "",
               "| plant | seed | tuner | fixed set | apples | wins | beyond noise (wins / losses) | mean | fixed mean | "
               "median regret | worst regret | fixed's median regret | share of the oracle's gain | key spread |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in summary["verdict"]:
       noise = f"{v['wins_beyond_noise']} / {v['losses_beyond_noise']} ({v['keys']} keys)" if "keys" in v else ""
       spread = f"{v['key_spread']:.2e}" if "key_spread" in v else ""
-      lines.append(f"| {v['plant']} | {v['seed']} | {v['tuner']} | {v['fixed']} | {v['apples']} | {v['wins']} | {noise} | "
+      name = v["tuner"] + (" (one set)" if v.get("one_set") else "")
+      lines.append(f"| {v['plant']} | {v['seed']} | {name} | {v['fixed']} | {v['apples']} | {v['wins']} | {noise} | "
                    f"{v['mean']:.6f} | {v['fixed_mean']:.6f} | {100 * v['median_regret']:.1f} % | "
                    f"{100 * v['worst_regret']:.1f} % | {100 * v['fixed_median_regret']:.1f} % | {v['share']:.2f} | {spread} |")
   if "grad_cost" in summary:
