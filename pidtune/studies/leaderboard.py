@@ -617,10 +617,11 @@ def _verdict(out: Path, plan: Plan) -> list[dict]:
   """Issue 22's held-out verdict, per plant, seed and conditioned tuner (`CONDITIONED`; `one_set`
   says where its answer came out the same on every apple): against the best fixed gain set of the same seed and final budget (the
   fixed-gain tuner with the best held-out mean; relay, at a few rollouts, is not a same-budget
-  set) and against the best set known per apple (the oracle, or any method that did better there)
-  on the oracle's apples, on the same noise keys: wins, median and worst regret, and the share of
-  the oracle's median gain over the fixed set that the tuner recovers. With several keys per apple,
-  a win "beyond noise" is a per-apple difference over twice its standard error across the keys."""
+  set), on every held-out apple and the same noise keys: wins (with several keys per apple, "beyond
+  noise": a per-apple difference over twice its standard error across the keys); and against the
+  best set known per apple (the oracle, or any method that did better there) on the oracle's
+  apples: median and worst regret, and the share of the oracle's median gain over the fixed set
+  that the tuner recovers."""
   recs, oracle = _heldout_and_best(out, plan)
   table = []
   for plant, orc in oracle.items():
@@ -635,25 +636,28 @@ def _verdict(out: Path, plan: Plan) -> list[dict]:
       fixed = [r for r in here if _is_fixed(r)]
       if not fixed:
         continue
-      ref = max(fixed, key=lambda r: np.mean(r["reward"][:n]))
-      f = np.array(ref["reward"][:n])
+      ref = max(fixed, key=lambda r: np.mean(r["reward"]))
+      f_all = np.array(ref["reward"])
+      f = f_all[:n]
       gain_oracle = best - f
       for r in (r for r in here if not _is_fixed(r)):
-        c = np.array(r["reward"][:n])
+        c_all = np.array(r["reward"])
+        c = c_all[:n]
         d = c - f
-        row = dict(plant=plant, seed=seed, tuner=r["tuner"], fixed=ref["tuner"], apples=n, one_set=_one_set(r),
-                   wins=int((d > 0).sum()), mean=float(c.mean()), fixed_mean=float(f.mean()),
+        row = dict(plant=plant, seed=seed, tuner=r["tuner"], fixed=ref["tuner"], apples=len(c_all), oracle_apples=n,
+                   one_set=_one_set(r), wins=int((c_all > f_all).sum()), mean=float(c_all.mean()),
+                   fixed_mean=float(f_all.mean()),
                    median_regret=float(np.median((best - c) / np.abs(best))),
                    worst_regret=float(np.max((best - c) / np.abs(best))),
                    fixed_median_regret=float(np.median(gain_oracle / np.abs(best))),
                    oracle_median_gain=float(np.median(gain_oracle)), median_gain=float(np.median(d)),
                    share=float(np.median(d) / np.median(gain_oracle)) if np.median(gain_oracle) > 0 else float("nan"))
         if "reward_keys" in r and "reward_keys" in ref:
-          dk = np.array(r["reward_keys"])[:n] - np.array(ref["reward_keys"])[:n]  # paired per key
+          dk = np.array(r["reward_keys"]) - np.array(ref["reward_keys"])  # paired per key, every apple
           se = dk.std(1, ddof=1) / np.sqrt(dk.shape[1])
           row.update(keys=int(dk.shape[1]), wins_beyond_noise=int((dk.mean(1) > 2 * se).sum()),
                      losses_beyond_noise=int((dk.mean(1) < -2 * se).sum()),
-                     key_spread=float(np.median(np.array(ref["reward_keys"])[:n].std(1, ddof=1))))
+                     key_spread=float(np.median(np.array(ref["reward_keys"]).std(1, ddof=1))))
         table.append(row)
   return table
 
@@ -763,19 +767,21 @@ def _markdown(summary: dict) -> str:
                    f"{100 * r['q25']:.1f} .. {100 * r['q75']:.1f} % | {100 * r['worst_apple']:.1f} % |")
   if summary.get("verdict"):
     lines += ["", "Held-out verdict (issue 22): each conditioned tuner against the best fixed gain set of its seed at "
-              "the same budget, on the oracle's apples and the same noise keys. wins: apples where it scores higher "
+              "the same budget, on every held-out apple and the same noise keys (regret and share on the oracle's "
+              "apples). wins: apples where it scores higher "
               "(beyond noise: by more than twice the standard error over the keys, where recorded); share: its "
               "median gain over the fixed set / the oracle's median gain over it; (one set): its answer was the same "
               "gains on every apple. Figure: regret_workspace.png.", "",
               "| plant | seed | tuner | fixed set | apples | wins | beyond noise (wins / losses) | mean | fixed mean | "
-              "median regret | worst regret | fixed's median regret | share of the oracle's gain | key spread |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "oracle's apples | median regret | worst regret | fixed's median regret | share of the oracle's gain | "
+              "key spread |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in summary["verdict"]:
       noise = f"{v['wins_beyond_noise']} / {v['losses_beyond_noise']} ({v['keys']} keys)" if "keys" in v else ""
       spread = f"{v['key_spread']:.2e}" if "key_spread" in v else ""
       name = v["tuner"] + (" (one set)" if v.get("one_set") else "")
       lines.append(f"| {v['plant']} | {v['seed']} | {name} | {v['fixed']} | {v['apples']} | {v['wins']} | {noise} | "
-                   f"{v['mean']:.6f} | {v['fixed_mean']:.6f} | {100 * v['median_regret']:.1f} % | "
+                   f"{v['mean']:.6f} | {v['fixed_mean']:.6f} | {v.get('oracle_apples', v['apples'])} | "
+                   f"{100 * v['median_regret']:.1f} % | "
                    f"{100 * v['worst_regret']:.1f} % | {100 * v['fixed_median_regret']:.1f} % | {v['share']:.2f} | {spread} |")
   if "grad_cost" in summary:
     lines += ["", "grad's cost per gradient evaluation, in forward rollouts of the same batch: "
