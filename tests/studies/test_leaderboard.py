@@ -110,3 +110,31 @@ def test_a_folder_of_another_leaderboard_is_refused(board):
   assert res.returncode == 2 and res.stderr.count("\n") == 1
   assert "holds a leaderboard of other settings" in res.stderr
   assert (board / "leaderboard.csv").read_bytes() == before
+
+
+def test_the_oracle_finds_each_motions_own_optimum_side_by_side():
+  """`oracle_cmaes` on a toy with a known optimum per motion (a point in the gain box): each motion's
+  CMA-ES, run beside the others in one call, ends within 2 % of each range of its own motion's
+  optimum (0.2 % measured at 40 generations of 16), and a motion's answer does not depend on which
+  motions share its call (its own seed; the plant key of the first motion only reaches the toy's
+  unused noise)."""
+  import jax.numpy as jnp
+
+  from pidtune import gains as G
+  from pidtune.studies.leaderboard import oracle_cmaes
+
+  low, high = (np.asarray(b, np.float64) for b in G.bounds(("J1", "J2")))
+  span = high - low
+  opt = low + span * np.random.default_rng(1).uniform(0.2, 0.8, (5, 2, 3))
+  opt_j = jnp.asarray(opt, jnp.float32)
+
+  def toy(data, gains, idx, key):
+    r = -jnp.sum(((gains - opt_j[idx]) / jnp.asarray(span, jnp.float32)) ** 2, axis=(-1, -2))
+    return r, jnp.zeros(r.shape, bool)
+
+  search = oracle_cmaes(toy, low, high, pop=16, gens=40)
+  g, r = search({}, np.arange(5), np.arange(5))
+  err = np.abs(np.asarray(g, np.float64) - opt) / span
+  assert err.max() < 0.02, err.max()
+  g2, _ = search({}, np.array([3, 0, 1, 2, 4]), np.array([3, 0, 1, 2, 4]))
+  np.testing.assert_array_equal(np.asarray(g2)[0], np.asarray(g)[3])
