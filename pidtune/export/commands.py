@@ -200,14 +200,19 @@ def export(args) -> int:
   problem = _problem(src, joints, settle_time=args.gate_settle)
   text(problem.arm)  # the format's own checks, before the gate's work
   htask, what = source.heldout_task(src, problem, args.gate_targets, args.seed, args.gate_task)  # host: IK
-  heldout = (problem.with_task(htask).traj, what)  # host: Ruckig
+  if args.schedule:  # the rows' own motions planned with the held-out ones: one length for every row's gate
+    from pidtune.run.config import load_settings
+
+    rtask, space = schedule.row_task(problem, load_settings(src.path).train_apples, grid)
+    traj = problem.with_task(schedule.concat(htask, rtask)).traj  # host: Ruckig
+  else:
+    traj = problem.with_task(htask).traj  # host: Ruckig
 
   F.start_jax()
   if args.schedule:
-    return _export_schedule(args, src, problem, joints, base, limits, perturb, htask, what, meta, text,
-                            out, report, sched_out, grid)
+    return _export_schedule(args, src, problem, joints, base, limits, perturb, htask, rtask, space, traj, what,
+                            meta, text, out, report, sched_out)
   sim = problem.simulator
-  traj, what = heldout
   print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
         file=sys.stderr)
   rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed, args.gate_seeds)
@@ -231,31 +236,28 @@ def export(args) -> int:
   return 0
 
 
-def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, what, meta, text,
-                     out, report, sched_out, grid) -> int:
-  """`pidtune export --schedule`: the run's gains at each row's point, each row gated on the
-  held-out motions the rule gives it and on its own point's motion; the schedule file, the
-  parameters file (the startup row: the row nearest the rows' centre) and one report of every row."""
+def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, rtask, space, both, what, meta,
+                     text, out, report, sched_out) -> int:
+  """`pidtune export --schedule`: the run's gains at each row's point (`rtask`), each row gated on
+  the held-out motions (`htask`) the rule gives it and on its own point's motion (`both`: the two
+  planned together, held-out first); the schedule file, the parameters file (the startup row: the
+  row nearest the rows' centre) and one report of every row."""
   from pidtune import cliargs, gains as G
   from pidtune.export import gate, schedule
   from pidtune.files import write_atomic, write_json
-  from pidtune.run.config import load_settings
   from pidtune.run.experiment import Run
 
-  cfg = load_settings(src.path)
   run = Run.resume(src.path)
-  rtask, space = schedule.row_task(problem, cfg.train_apples, grid)
   arm, sim = problem.arm, problem.simulator
   pts = np.asarray(rtask.features(arm), np.float64)
   rec = np.asarray(run.tuner.recommend(run.state, pts), np.float64)[:, [run.joints.index(j) for j in joints]]
   if np.all(rec == rec[:1]):
-    raise ValueError(f"--schedule: run {src.path!r}'s tuner ({cfg.tuner}) gives every target the same gains: "
+    raise ValueError(f"--schedule: run {src.path!r}'s tuner ({run.cfg.tuner}) gives every target the same gains: "
                      f"export them without --schedule")
   for r in rec:
     G.check_gains(r, joints, arm.robot)
   sched = schedule.Schedule(space=space, points=pts, joints=tuple(joints), gains=rec)
   assign = sched.row_of(htask.features(arm))
-  both = problem.with_task(schedule.concat(htask, rtask)).traj  # one plan: every row's motions share a length
   n_held = len(htask)
   mjcf = dict(zip(arm.names, arm.joint_names))
   rows, reps = [], []

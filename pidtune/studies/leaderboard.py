@@ -179,6 +179,13 @@ class Leaderboard:
       return np.asarray(run.sim.rollout(g, traj, run.joints, key=0).reward, np.float64)
     return self._score_keys(run, g).mean(1)
 
+  def _scores(self, run, task: str, gains_per_motion):
+    """`(scores, keyed)`: `_score`'s, and on the multi task each key's `[N, K]` (else None)."""
+    if task != "multi":
+      return self._score(run, gains_per_motion), None
+    keyed = self._score_keys(run, gains_per_motion)
+    return keyed.mean(1), keyed
+
   def _score_keys(self, run, gains_per_motion) -> np.ndarray:
     """`[N, K]`: every held-out apple on `heldout_keys` K keys, rollout n * K + k (one call, so
     the keys depend only on N and K: the same for every tuner)."""
@@ -304,8 +311,7 @@ class Leaderboard:
       ok = upto & ~smp["crashed"]
       best_sample = float(smp["reward"][ok].max()) if ok.any() and task == "thesis" else float("nan")
       rec = self._recommendation(run, task)
-      keyed = self._score_keys(run, rec) if task == "multi" else None
-      scores = keyed.mean(1) if task == "multi" else self._score(run, rec)
+      scores, keyed = self._scores(run, task, rec)
       # the actor-critic is ranked by its policy and by its best sample, each re-scored alike; a
       # black-box tuner's recommendation is its best sample
       rescored = float("nan")
@@ -358,8 +364,7 @@ class Leaderboard:
     rep = run.tuner.report
     n = len(run.joints)
     gains = np.broadcast_to(np.array(rep["gains"]), (1 if task == "thesis" else len(run.cfg.test_apples), n, 3))
-    keyed = self._score_keys(run, gains) if task == "multi" else None
-    scores = keyed.mean(1) if task == "multi" else self._score(run, gains)
+    scores, keyed = self._scores(run, task, gains)
     verdict = ""
     if task == "thesis" and self.plan.gate_targets:
       verdict = "passed" if self._gate(run, gains[0])["passed"] else "refused"
@@ -561,22 +566,16 @@ def summarize(out: Path, plan: Plan, command: str) -> dict:
 def _regret(out: Path, plan: Plan) -> list[dict]:
   """Held-out regret against the best gain set known per apple: the per-apple CMA-ES optimum, or
   any method's own set where it scored higher on that apple (so regret >= 0)."""
-  path = out / "heldout.jsonl"
-  if not path.is_file() or not (out / "oracle.json").is_file():
-    return []
-  recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
-  recs = [r for r in recs if _in_plan(r, plan)]
-  oracle = json.loads((out / "oracle.json").read_text())
+  recs, oracle = _heldout_and_best(out, plan)
   table = []
   for plant in plan.plants:
-    if plant not in oracle or any("reward" not in v for v in oracle[plant].values()):
+    if plant not in oracle:
       continue  # not done (yet)
     n = len(oracle[plant])
     mine = [r for r in recs if r["plant"] == plant]
     if not mine:
       continue
-    best = np.array([oracle[plant][str(i)]["reward"] for i in range(n)])
-    best = np.maximum(best, np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    best = _best_known(oracle[plant], mine)
     for tuner in sorted({r["tuner"] for r in mine}, key=lambda t: (t.startswith("relay"), t)):
       per_seed = [(best - np.array(r["reward"][:n])) / np.abs(best) for r in mine if r["tuner"] == tuner]
       med = [float(np.median(x)) for x in per_seed]
@@ -596,6 +595,14 @@ def _heldout_and_best(out: Path, plan: Plan):
   oracle = json.loads((out / "oracle.json").read_text())
   done = {k: v for k, v in oracle.items() if k in plan.plants and v and all("reward" in a for a in v.values())}
   return recs, done
+
+
+def _best_known(orc: dict, recs: list[dict]) -> np.ndarray:
+  """`[n]` the best reward known on each of the oracle's n apples: the oracle's, or any record's
+  where it scored higher (so every regret against it is >= 0)."""
+  n = len(orc)
+  best = np.array([orc[str(i)]["reward"] for i in range(n)])
+  return np.maximum(best, np.max([np.array(r["reward"][:n]) for r in recs], axis=0))
 
 
 #: The tuners whose recommendation may differ per motion (a label's base name).
@@ -629,8 +636,7 @@ def _verdict(out: Path, plan: Plan) -> list[dict]:
     mine = [r for r in recs if r["plant"] == plant]
     if not mine:
       continue
-    best = np.array([orc[str(i)]["reward"] for i in range(n)])
-    best = np.maximum(best, np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    best = _best_known(orc, mine)
     for seed in sorted({int(r["seed"]) for r in mine}):
       here = [r for r in mine if int(r["seed"]) == seed and not r["tuner"].startswith("relay")]
       fixed = [r for r in here if _is_fixed(r)]
@@ -674,8 +680,7 @@ def _regret_figure(path: Path, out: Path, plan: Plan, verdict: list[dict]) -> No
   for plant in oracle:
     n = len(oracle[plant])
     mine = [r for r in recs if r["plant"] == plant]
-    best = np.maximum(np.array([oracle[plant][str(i)]["reward"] for i in range(n)]),
-                      np.max([np.array(r["reward"][:n]) for r in mine], axis=0))
+    best = _best_known(oracle[plant], mine)
     rows = [v for v in verdict if v["plant"] == plant and v["seed"] == min(x["seed"] for x in verdict)]
     if not rows:
       continue
