@@ -15,9 +15,10 @@ tracking reward as fitness, so a crash's -3 only ranks a candidate last (CMA-ES 
 Two phases in one jitted program. **Phase 1** (the first `fixed_updates`, default half the run's
 updates): CMA-ES over b alone (W = 0: `--tuner cmaes` on the same box, from its middle with a step
 of 0.3), so the map starts from the best fixed set the budget can find. **Phase 2**: CMA-ES over
-the whole map (b, W), started at phase 1's mean with W = 0 and phase 1's final step. Searched from
-the first update instead, the 18 slope coordinates are nearly inert while b is still far off, and
-CMA-ES in 24 dimensions learns its covariance about 16x slower than in 6: on the realistic plant's
+the whole map (b, W), started at phase 1's mean with W = 0 and phase 1's final step (at least
+`MAP_STD_MIN`). Searched from the first update instead, the 18 slope coordinates are nearly inert
+while b is still far off, and evosax's CMA-ES in 24 dimensions learns its covariance about 10x
+slower than in 6 (c_mu 0.009 against 0.089): on the realistic plant's
 multi-apple task that search sat at -0.218 held-out after 4,096 rollouts where `cmaes` reached
 -0.024, and -0.172 after 16,384 where `cmaes` reached -0.015 (measured, 2026-12-17, the first
 verdict run; slopes started smaller, at a quarter, did no better: -0.161 at 4,096).
