@@ -33,38 +33,55 @@ def check_joints(joints, robot=None) -> tuple[str, ...]:
   return joints
 
 
-def bounds(joints, robot=None) -> tuple[np.ndarray, np.ndarray]:
-  """`(low [J, 3], high [J, 3])` the gain ranges of `joints` (Kp, Ki, Kd each)."""
+def bounds(joints, robot=None, columns=()) -> tuple[np.ndarray, np.ndarray]:
+  """`(low [J, G], high [J, G])` the gain ranges of `joints`: Kp, Ki, Kd and the controller's term
+  `columns` (`pidtune.settings.term_columns`; G = 3 + their number)."""
   robot = _robot(robot)
   js = [robot.joint(j) for j in check_joints(joints, robot)]
-  return np.array([j.gain_low for j in js]), np.array([j.gain_high for j in js])
+  low = [list(j.gain_low) + [j.term_bounds(c)[0] for c in columns] for j in js]
+  high = [list(j.gain_high) + [j.term_bounds(c)[1] for c in columns] for j in js]
+  return np.array(low, np.float64).reshape(len(js), -1), np.array(high, np.float64).reshape(len(js), -1)
 
 
-def check_gains(gains, joints, robot=None) -> np.ndarray:
-  """Returns `gains` as `[B, J, 3]` float64 or raises ValueError naming the bad value and range."""
+def check_gains(gains, joints, robot=None, columns=()) -> np.ndarray:
+  """Returns `gains` as `[B, J, G]` float64 (Kp, Ki, Kd, then the term `columns`) or raises
+  ValueError naming the bad value and range."""
   robot = _robot(robot)
   joints = check_joints(joints, robot)
+  names = S.GAIN_NAMES + tuple(columns)
   g = np.asarray(gains, dtype=np.float64)
   if g.ndim == 2:
     g = g[None]
-  if g.ndim != 3 or g.shape[1:] != (len(joints), 3) or g.shape[0] == 0:
-    raise ValueError(f"gains must have shape [B, {len(joints)}, 3] (B >= 1; joints "
-                     f"{', '.join(joints)}; Kp, Ki, Kd), got {np.shape(gains)}")
-  low, high = bounds(joints, robot)
+  if g.ndim != 3 or g.shape[1:] != (len(joints), len(names)) or g.shape[0] == 0:
+    raise ValueError(f"gains must have shape [B, {len(joints)}, {len(names)}] (B >= 1; joints "
+                     f"{', '.join(joints)}; {', '.join(names)}), got {np.shape(gains)}")
+  low, high = bounds(joints, robot, columns)
   bad = ~np.isfinite(g) | (g < low) | (g > high)
   if bad.any():
     b, j, k = np.argwhere(bad)[0]
-    raise ValueError(f"gain {joints[j]}.{S.GAIN_NAMES[k]} of set {b} is {float(g[b, j, k])!r}; allowed "
+    raise ValueError(f"gain {joints[j]}.{names[k]} of set {b} is {float(g[b, j, k])!r}; allowed "
                      f"range [{low[j, k]:g}, {high[j, k]:g}]")
   return g
 
 
-def baseline(joints=("J1", "J2"), pid: S.PIDDefaults | None = None, robot=None) -> np.ndarray:
-  """`[J, 3]` the robot's default gains (for the thesis arm, the thesis baseline for J1/J2),
-  with `pid`'s overrides."""
+def baseline(joints=("J1", "J2"), pid: S.PIDDefaults | None = None, robot=None, columns=()) -> np.ndarray:
+  """`[J, G]` the robot's default gains (for the thesis arm, the thesis baseline for J1/J2),
+  with `pid`'s overrides, and each term column's baseline (`robot.TERM_BASELINE`: no
+  feed-forward, the lightest filter)."""
   robot = _robot(robot)
   over = dict(pid.gains) if pid is not None else {}
-  return np.array([over.get(j, robot.joint(j).gains) for j in check_joints(joints, robot)], dtype=np.float64)
+  return np.array([list(over.get(j, robot.joint(j).gains)) + [robot.joint(j).term_baseline(c) for c in columns]
+                   for j in check_joints(joints, robot)], dtype=np.float64).reshape(len(joints), -1)
+
+
+def check_controller(joints, antiwindup: str, terms, robot=None) -> None:
+  """ValueError when a tuned joint's robot file does not allow the chosen anti-windup strategy."""
+  robot = _robot(robot)
+  for j in check_joints(joints, robot):
+    spec = robot.joint(j)
+    if antiwindup not in spec.antiwindup:
+      raise ValueError(f"joint {j} may use the anti-windup strategies {', '.join(spec.antiwindup)} (its robot "
+                       f"file's terms.antiwindup), not {antiwindup!r}")
 
 
 def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, float, float]]:

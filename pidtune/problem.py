@@ -3,7 +3,7 @@ once — the arm compiled once, the drives file read once, the motions planned o
 and the one objective every tuner, sweep, report, gate and command scores gains with.
 
     problem = load_problem(robot="arm.toml", task="points.toml", sim=S.SimSettings(plant="ideal"))
-    problem.rollout(gains)              # [B, J, 3] -> RolloutResult (reward, crashed, figures)
+    problem.rollout(gains)              # [B, J, G] -> RolloutResult (reward, crashed, figures)
     data, fn = problem.objective()      # a pure (data, gains, idx, key) -> (reward, crashed) for jit
 
 Host side only until `simulator` is first read (that imports JAX and builds the MJX model), so
@@ -45,6 +45,7 @@ class Problem:
 
     self.robot, self.arm, self.task = robot, arm, task
     self.joints = G.check_joints(joints, robot)
+    G.check_controller(self.joints, sim.antiwindup, sim.terms, robot)
     self.sim, self.traj_settings = sim, traj_settings
     self.robot_file, self.task_file = robot_file, task_file
     self.traj = plan_task(arm, task, traj_settings, sim.ctrl_dt)
@@ -96,19 +97,31 @@ class Problem:
     p = Problem.__new__(Problem)
     p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
     p.joints = G.check_joints(joints, self.robot)
+    G.check_controller(p.joints, self.sim.antiwindup, self.sim.terms, self.robot)
     return p
 
   # ---- gains ----------------------------------------------------------------------------------
 
+  @property
+  def gain_names(self) -> tuple[str, ...]:
+    """The columns of a tuned joint's gain row: Kp, Ki, Kd and the controller's terms
+    (`SimSettings.antiwindup`, `SimSettings.terms`)."""
+    return self.sim.gain_names
+
+  @property
+  def columns(self) -> tuple[str, ...]:
+    """The term columns after Kd (`pidtune.settings.term_columns`)."""
+    return self.sim.gain_names[3:]
+
   def baseline(self, joints=None) -> np.ndarray:
-    """`[J, 3]` the robot's default gains of the tuned joints (with `sim.pid`'s overrides)."""
-    return G.baseline(self.joints if joints is None else joints, self.sim.pid, self.robot)
+    """`[J, G]` the robot's default gains of the tuned joints (with `sim.pid`'s overrides)."""
+    return G.baseline(self.joints if joints is None else joints, self.sim.pid, self.robot, self.columns)
 
   def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-    return G.bounds(self.joints, self.robot)
+    return G.bounds(self.joints, self.robot, self.columns)
 
   def check_gains(self, gains) -> np.ndarray:
-    return G.check_gains(gains, self.joints, self.robot)
+    return G.check_gains(gains, self.joints, self.robot, self.columns)
 
   def gains_with(self, given: dict) -> np.ndarray:
     """`[J, 3]`: the baseline of the tuned joints with the `given` joints' gains, checked."""

@@ -17,6 +17,29 @@ def is_int(v) -> bool:
   return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
 
 GAIN_NAMES = ("Kp", "Ki", "Kd")
+#: The anti-windup strategies of control_toolbox's `Pid` (`pidtune.sim.law.pid`): "legacy" the
+#: clamped integral of ros_control and Jazzy's JTC default (pidtune's law before these terms);
+#: the other three as Kilted / Rolling compute them.
+ANTIWINDUP = ("legacy", "none", "back_calculation", "conditional_integration")
+#: The controller terms beyond the PID that `SimSettings.terms` may switch on for the tuned joints:
+#: the JTC's velocity feed-forward, pidtune's first-order filter on the derivative's velocity, and
+#: gravity compensation at the commanded pose (`pidtune.sim.law`).
+TERMS = ("ff_velocity_scale", "derivative_cutoff", "gravity")
+#: The gain columns after Kp, Ki, Kd, in this order, each present when its term is on (the
+#: tracking time constant with `antiwindup = "back_calculation"`); gravity has no column.
+TERM_COLUMNS = ("ff_velocity_scale", "tracking_time_constant", "derivative_cutoff")
+
+
+def term_columns(antiwindup: str = "legacy", terms=()) -> tuple[str, ...]:
+  """The extra gain columns of a controller (see `TERM_COLUMNS`)."""
+  on = set(terms) | ({"tracking_time_constant"} if antiwindup == "back_calculation" else set())
+  return tuple(c for c in TERM_COLUMNS if c in on)
+
+
+def gain_names(antiwindup: str = "legacy", terms=()) -> tuple[str, ...]:
+  """The columns of a tuned joint's gain row: Kp, Ki, Kd and the controller's extra terms."""
+  return GAIN_NAMES + term_columns(antiwindup, terms)
+
 
 @dataclasses.dataclass(frozen=True)
 class PIDDefaults:
@@ -135,9 +158,23 @@ class SimSettings:
   #: kg at the grasp site from the grasp on, the nominal plant's apple; None: the drives file's
   #: (0.2 kg for the thesis arm) on the realistic plant, none on the ideal one.
   payload: float | None = None
+  #: The tuned joints' controller beyond Kp, Ki, Kd (`pidtune.sim.law.pid`): the integral's
+  #: anti-windup strategy (`ANTIWINDUP`) and the extra terms switched on (`TERMS`); each tuned
+  #: term is one more gain column (`gain_names`). The joints held by their defaults keep "legacy".
+  antiwindup: str = "legacy"
+  terms: tuple[str, ...] = ()
+
+  @property
+  def gain_names(self) -> tuple[str, ...]:
+    return gain_names(self.antiwindup, self.terms)
 
   def validate(self) -> None:
     """Raises ValueError naming the first bad setting (before any model is built)."""
+    if self.antiwindup not in ANTIWINDUP:
+      raise ValueError(f"antiwindup must be one of {', '.join(ANTIWINDUP)}, got {self.antiwindup!r}")
+    bad = [t for t in self.terms if t not in TERMS]
+    if bad or len(set(self.terms)) != len(self.terms):
+      raise ValueError(f"controller terms must be distinct names of {', '.join(TERMS)}, got {', '.join(self.terms)}")
     for name in ("sim_dt", "ctrl_dt", "friction_velocity", "crash_error"):
       v = getattr(self, name)
       if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):

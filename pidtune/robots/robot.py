@@ -24,6 +24,12 @@
     max_velocity = 0.8           # Ruckig limits of the planned motions
     max_acceleration = 1.5
     max_jerk = 6.0
+    [joint.terms]                # optional: the controller terms this joint may use (defaults:
+    ff_velocity_scale = [0, 100] #   TERM_DEFAULTS), as the ranges a tuner searches
+    tracking_time_constant = [0.01, 10]
+    derivative_cutoff = [1, 250]
+    antiwindup = ["legacy", "none", "back_calculation", "conditional_integration"]
+    gravity = true
 
 Every controlled joint is driven by pidtune's own torque PID through the actuator that acts on it
 (looked up by the joint's name). The torque limit, in this order: the description's
@@ -42,10 +48,31 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, read_toml
-from pidtune.settings import GAIN_NAMES
+from pidtune.settings import ANTIWINDUP, GAIN_NAMES, TERM_COLUMNS
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
-                 "max_velocity", "max_acceleration", "max_jerk"}
+                 "max_velocity", "max_acceleration", "max_jerk", "terms"}
+_TERM_FIELDS = set(TERM_COLUMNS) | {"antiwindup", "gravity"}
+
+#: A joint's controller-term ranges when its robot file gives none (`[joint.terms]`), each with its
+#: reason. `None`: derived from the joint's own gain range.
+#:
+#: * `ff_velocity_scale` [0, Kd's upper bound] (Nm s/rad or N s/m on the effort interface): the
+#:   same units as Kd, acting on the same reference velocity (u = k_ff v* + Kd (v* - v) + ...); a
+#:   feed-forward above the largest damping gain would out-push the loop meant to correct it.
+#: * `tracking_time_constant` [0.01, 10] s: back-calculation moves the integral by dt / T_t of the
+#:   clipped excess each period, so T_t = 0.01 s is 5 periods of a 2 ms loop (dt / T_t = 0.2, well
+#:   inside the discrete update's non-oscillating dt / T_t < 1); 10 s is a whole motion, beyond
+#:   which the correction does nothing within one.
+#: * `derivative_cutoff` [1, 250] Hz: 250 Hz is the Nyquist frequency of a 2 ms loop, above which
+#:   the first-order filter passes everything; 1 Hz is below the motions' own content (Ruckig
+#:   profiles of ~1 s ramps), where the derivative would see a lagging velocity.
+#: * `antiwindup`: every strategy of `pidtune.settings.ANTIWINDUP`; `gravity`: true.
+TERM_DEFAULTS = {"ff_velocity_scale": None, "tracking_time_constant": (0.01, 10.0), "derivative_cutoff": (1.0, 250.0)}
+#: The value of a term's column in a joint's default gains (the robot's baseline, the gate's
+#: fallback): no feed-forward, T_t = 1 s, the derivative filter at its range's top (lightest).
+TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
+                 "derivative_cutoff": lambda lo, hi: hi}
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts"}
 
 
@@ -64,6 +91,18 @@ class JointSpec:
   max_acceleration: float
   max_jerk: float
   torque_limit: float | None = None
+  #: the controller terms' ranges `{column: (low, high)}` (`TERM_COLUMNS`), the anti-windup
+  #: strategies it may use and whether it takes gravity compensation (`[joint.terms]`)
+  term_range: tuple[tuple[str, tuple[float, float]], ...] = ()
+  antiwindup: tuple[str, ...] = ANTIWINDUP
+  gravity: bool = True
+
+  def term_bounds(self, column: str) -> tuple[float, float]:
+    """`(low, high)` of a term column of this joint's gain row."""
+    return dict(self.term_range)[column]
+
+  def term_baseline(self, column: str) -> float:
+    return TERM_BASELINE[column](*self.term_bounds(column))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +164,30 @@ def _floats(path, where, v, n=None):
   return a
 
 
+def _terms(path, where, raw, gain_high) -> dict:
+  """A joint's `[joint.terms]` (with `[defaults.terms]`) as `JointSpec` fields, checked."""
+  if not isinstance(raw, dict):
+    raise _err(path, f"{where}: terms must be a table ([joint.terms]), got {raw!r}")
+  if set(raw) - _TERM_FIELDS:
+    raise _err(path, f"{where}.terms: unknown field(s) {', '.join(sorted(set(raw) - _TERM_FIELDS))}; allowed: "
+                     f"{', '.join(sorted(_TERM_FIELDS))}")
+  rng = []
+  for c in TERM_COLUMNS:
+    d = TERM_DEFAULTS[c] or (0.0, float(gain_high[GAIN_NAMES.index("Kd")]))
+    lo, hi = _floats(path, f"{where}.terms.{c}", raw.get(c, list(d)), 2)
+    if not 0 <= lo <= hi or (c != "ff_velocity_scale" and lo <= 0):
+      raise _err(path, f"{where}.terms.{c} range [{lo:g}, {hi:g}] must satisfy {'0 <= low' if c == 'ff_velocity_scale' else '0 < low'} "
+                       f"<= high")
+    rng.append((c, (float(lo), float(hi))))
+  aw = raw.get("antiwindup", list(ANTIWINDUP))
+  if not (isinstance(aw, list) and aw and all(a in ANTIWINDUP for a in aw)):
+    raise _err(path, f"{where}.terms.antiwindup must be a list of {', '.join(ANTIWINDUP)}, got {aw!r}")
+  grav = raw.get("gravity", True)
+  if not isinstance(grav, bool):
+    raise _err(path, f"{where}.terms.gravity must be true or false, got {grav!r}")
+  return dict(term_range=tuple(rng), antiwindup=tuple(aw), gravity=grav)
+
+
 def load_robot(path: str | Path) -> Robot:
   """Reads and checks a robot description (TOML); raises ValueError / FileNotFoundError naming the
   file and the field. The MJCF is checked when the model is built (`Robot.load`)."""
@@ -172,9 +235,10 @@ def load_robot(path: str | Path) -> Robot:
         raise _err(path, f"{where}: torque_limit must be > 0, got {tl:g}")
     if not isinstance(j.get("tuned", True), bool):
       raise _err(path, f"{where}: tuned must be true or false")
+    terms = _terms(path, where, {**defaults.get("terms", {}), **j.get("terms", {})}, high)
     joints.append(JointSpec(name=str(name), mjcf=j["mjcf"], tuned=j.get("tuned", True),
                             gains=tuple(gains.tolist()), gain_low=tuple(low.tolist()),
-                            gain_high=tuple(high.tolist()), torque_limit=tl, **lim))
+                            gain_high=tuple(high.tolist()), torque_limit=tl, **terms, **lim))
   if not joints:
     raise _err(path, "no [[joint]] entries: give the joints pidtune controls")
   names = [j.name for j in joints]

@@ -13,6 +13,14 @@ step k, with period dt, commanded position/velocity (q*_k, v*_k) and measured (q
 accumulated error; the derivative acts on the velocity error (commanded minus measured velocity),
 not on a differenced position, so it needs no filter. `u_k` is held over the control step.
 
+The controller's other terms (`SimSettings.antiwindup`, `SimSettings.terms`; `pid` below, each as
+control_toolbox / the JTC compute it): the anti-windup strategies none, back_calculation (with its
+tracking time constant T_t) and conditional_integration, which form u_k from I_{k-1}; the JTC's
+velocity feed-forward k_ff v*_k added past the clamp; a first-order filter on the derivative's
+measured velocity (cutoff f_d; pidtune's, not the JTC's); gravity compensation g(q*_k), the
+model's inverse dynamics at the commanded pose and zero velocity (`mj_rne`), added past the clamp
+as the JTC adds a trajectory point's effort. The drive's own limit then clips the sum.
+
 Friction: the joints' Coulomb friction (MJCF `frictionloss`, applied here because the constraint
 solver is off) as the smooth force f_k = -F_c * tanh(v_k / v_s), held over the step.
 
@@ -56,15 +64,72 @@ home position, every delayed command 0.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
 
-def pid(xp, gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt):
-  """One PID step. gains `[..., J, 3]` (Kp, Ki, Kd); i_clamp, u_max `[J]`; the rest `[..., J]`.
 
-  Returns `(u [..., J], I_k [..., J])`."""
+class Terms(NamedTuple):
+  """The controller's configuration beyond the legacy PID, static (compile-time): the anti-windup
+  strategy and the extra terms of the joints in `tuned` (numpy bool `[J]`; the others keep the
+  legacy law), each term's gain column (None: off), and `gravity` (numpy bool `[J]`: the joints
+  given the gravity feed-forward `u_ff`), or None."""
+
+  antiwindup: str = "legacy"
+  tuned: Any = None
+  ff: int | None = None  # column of ff_velocity_scale
+  tt: int | None = None  # column of tracking_time_constant (back_calculation)
+  fc: int | None = None  # column of derivative_cutoff (Hz)
+  gravity: Any = None
+
+
+def pid(xp, gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt, terms: Terms | None = None, u_ff=None):
+  """One PID step. gains `[..., J, G]` (Kp, Ki, Kd, then `terms`' columns); i_clamp, u_max `[J]`;
+  the rest `[..., J]`; `u_ff` `[..., J]` a feed-forward torque added after the clamp (gravity).
+
+  Returns `(u [..., J], I_k [..., J])`: the command and the integral term after this step.
+
+  "legacy" (ros_control, control_toolbox <= 4.x `LEGACY` with its clamp, Jazzy's JTC default):
+  integrate, clamp the term, then u = clip(Kp e + I_k + Kd (v* - v)). The other strategies as
+  control_toolbox's `Pid::compute_command` (Kilted / Rolling, read at e274281): the command from
+  the *previous* term, u_unsat = Kp e + I_{k-1} + Kd (v* - v), u = clip(u_unsat, +-u_max), then
+
+      none                     I_k = I_{k-1} + Ki e dt
+      back_calculation         I_k = I_{k-1} + dt (Ki e + (u - u_unsat) / T_t)   (only if Ki != 0)
+      conditional_integration  I_k = I_{k-1} + Ki e dt unless u != u_unsat and e u_unsat > 0
+
+  and I_k clipped to +-i_clamp. The JTC then adds ff_velocity_scale v* (outside the `Pid`, so past
+  its clamp) and, on the effort interface, the trajectory point's effort (`u_ff`). control_toolbox
+  skips the integration where |e| <= error_deadband (default the double epsilon, 2.2e-16): an
+  increment below Ki 2.2e-16 dt, under float32's resolution of any integral term, so not modelled."""
   e = q_cmd - q
-  i_term = xp.clip(i_prev + gains[..., 1] * e * dt, -i_clamp, i_clamp)
-  u = xp.clip(gains[..., 0] * e + i_term + gains[..., 2] * (v_cmd - v), -u_max, u_max)
+  i_legacy = xp.clip(i_prev + gains[..., 1] * e * dt, -i_clamp, i_clamp)
+  if terms is None or terms.antiwindup == "legacy":
+    u, i_term = xp.clip(gains[..., 0] * e + i_legacy + gains[..., 2] * (v_cmd - v), -u_max, u_max), i_legacy
+  else:
+    u_unsat = gains[..., 0] * e + i_prev + gains[..., 2] * (v_cmd - v)
+    u_new = xp.clip(u_unsat, -u_max, u_max)
+    ki = gains[..., 1]
+    if terms.antiwindup == "back_calculation":
+      inc = xp.where(ki != 0, dt * (ki * e + (u_new - u_unsat) / gains[..., terms.tt]), 0.0)
+    elif terms.antiwindup == "conditional_integration":
+      inc = xp.where((u_new != u_unsat) & (e * u_unsat > 0), 0.0, ki * e * dt)
+    else:
+      inc = ki * e * dt
+    i_new = xp.clip(i_prev + inc, -i_clamp, i_clamp)
+    u_legacy = xp.clip(gains[..., 0] * e + i_legacy + gains[..., 2] * (v_cmd - v), -u_max, u_max)
+    u, i_term = xp.where(terms.tuned, u_new, u_legacy), xp.where(terms.tuned, i_new, i_legacy)
+  if terms is not None and terms.ff is not None:
+    u = u + xp.where(terms.tuned, gains[..., terms.ff], 0.0) * v_cmd
+  if u_ff is not None:
+    u = u + u_ff
   return u, i_term
+
+
+def derivative_filter(xp, v_prev, v, gains, terms: Terms, dt):
+  """The derivative's velocity `[..., J]` through the first-order filter of cutoff
+  gains[..., terms.fc] (Hz), y += a (v - y) with a = 1 - exp(-2 pi f dt) (`lowpass`), on the tuned
+  joints; the others' velocity passes unfiltered."""
+  a = lowpass(xp, gains[..., terms.fc], dt)
+  return xp.where(terms.tuned, v_prev + a * (v - v_prev), v)
 
 
 def friction(xp, coulomb, v, v_s):

@@ -21,8 +21,8 @@ PLANT_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams))
 def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
                 v_cmd: np.ndarray, params: PlantParams | None = None, q_noise: np.ndarray | None = None,
                 w: np.ndarray | None = None, mask: np.ndarray | None = None, grasp: int | None = None,
-                metrics: bool = False) -> dict[str, np.ndarray]:
-  """One rollout with `mujoco.mj_step`: gains_all `[J_all, 3]`, q_cmd/v_cmd `[T, J_all]`, on
+                metrics: bool = False, tuned=()) -> dict[str, np.ndarray]:
+  """One rollout with `mujoco.mj_step`: gains_all `[J_all, G]`, q_cmd/v_cmd `[T, J_all]`, on
   `sim.plant` (the realistic plant's drives from `arm.robot.load_drives()`; `pidtune.sim.law`).
 
   `params`: one rollout's `PlantParams` (unbatched), applied to a copy of the model as
@@ -30,14 +30,17 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   nominal one); `q_noise [T, J_all]`: the encoder noise added to the measured position at each
   step (draw it as the MJX rollout does to compare them); `grasp`: the step the payload is picked
   up at (default: never); `w`, `mask` `[T]`: trapezoid weights and the motion mask for the error
-  integral (default: every step, w = dt).
+  integral (default: every step, w = dt); `tuned`: the indices of the joints the controller's
+  terms (`sim.antiwindup`, `sim.terms`) apply to, the gravity feed-forward from `mj_forward` at
+  each command on the nominal model (`arm.model`, zero velocity).
 
   Returns the true q `[T, J_all]` before each control step, qpos `[T, nq]` after it,
   `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash); with
   `metrics`, `peak_torque` and `saturation` `[J_all]` as `RolloutResult`'s.
   """
-  m, m_free, pl, lines = plant_setup(arm, sim, params)
+  m, m_free, pl, lines = plant_setup(arm, sim, params, tuned)
   d = mujoco.MjData(m)
+  d_g = mujoco.MjData(arm.model) if pl.terms is not None and pl.terms.gravity is not None else None
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
   J = len(arm.qpos_adr)
@@ -51,7 +54,13 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   for k in range(T):
     q, v = d.qpos[arm.qpos_adr].copy(), d.qvel[arm.dof_adr].copy()
     n_k = 0.0 if q_noise is None else q_noise[k]
-    tau, f, sat, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], n_k, k)
+    u_ff = None
+    if d_g is not None:  # gravity at the command: qfrc_bias at zero velocity
+      mujoco.mj_resetDataKeyframe(arm.model, d_g, arm.model.key(arm.robot.home).id)
+      d_g.qpos[arm.qpos_adr], d_g.qvel[:] = q_cmd[k], 0.0
+      mujoco.mj_forward(arm.model, d_g)
+      u_ff = d_g.qfrc_bias[arm.dof_adr].copy()
+    tau, f, sat, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], n_k, k, u_ff=u_ff)
     d.ctrl[arm.act_id] = tau
     d.qfrc_applied[:] = 0.0
     d.qfrc_applied[arm.dof_adr] = f
@@ -67,7 +76,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   return out
 
 
-def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None):
+def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None, tuned=()):
   """`(model with the payload, model without, Plant, delay-line lengths)` of one plant in C: the
   ideal model as it is, or `params` (default: the realistic plant's nominal one) applied to a copy
   of the model as `pidtune.plant` does for MJX, with the realistic plant's drive fields."""
@@ -95,7 +104,8 @@ def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None)
   if realistic:
     drive = dict(step.drive_fields(np, arm, dr, sim.ctrl_dt, np.arange(J), params), sensor_delay=int(params.sensor_delay),
                  actuator_delay=int(params.actuator_delay))
-  pl = step.constants(np, arm, sim, fric, **drive)
+  grav = np.array([arm.robot.joint(n).gravity for n in arm.names])
+  pl = step.constants(np, arm, sim, fric, terms=step.controller_terms(sim, J, tuned, grav), **drive)
   return m, m_free, pl, (pl.sensor_delay + 1, pl.actuator_delay + 1)
 
 

@@ -123,7 +123,15 @@ class Simulator:
     self.devices = jax.local_devices()  # see the sharding note below
     self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.model)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
-    self.default_gains = sim.pid.gain_array(self.arm)
+    #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
+    #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
+    cols = sim.gain_names[3:]
+    self.default_gains = np.concatenate(
+        [sim.pid.gain_array(self.arm),
+         np.array([[self.arm.robot.joint(n).term_baseline(c) for c in cols] for n in self.arm.names]).reshape(
+             len(self.arm.names), len(cols))], axis=1)
+    #: `[J]` the joints whose robot file allows gravity compensation (`law.Terms.gravity`)
+    self._gravity_ok = np.array([self.arm.robot.joint(n).gravity for n in self.arm.names])
     self.realistic = sim.plant == "realistic"
     #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
     #: of its own (`plant.composite_fields`): an extra body, even massless, cost a third of the
@@ -211,19 +219,37 @@ class Simulator:
     carry, _ = jax.lax.scan(segment, carry0, segments)
     return carry, None
 
-  def _plant(self, params=None, **drive) -> step.Plant:
+  def _plant(self, params=None, tuned=(), **drive) -> step.Plant:
     """The control step's constants of this simulator's arm (`step.constants`), as device arrays;
-    `params` (`PlantParams`): the rollout's friction scale and delays."""
+    `params` (`PlantParams`): the rollout's friction scale and delays; `tuned`: the tuned joints'
+    indices, which the controller's terms apply to (`step.controller_terms`)."""
+    terms = step.controller_terms(self.sim, len(self.arm.names), tuned, self._gravity_ok)
     if params is None:
-      return step.constants(jnp, self.arm, self.sim, **drive)
+      return step.constants(jnp, self.arm, self.sim, terms=terms, **drive)
     return step.constants(jnp, self.arm, self.sim, jnp.asarray(self.arm.friction) * params.friction_scale,
-                          sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay, **drive)
+                          sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay, terms=terms, **drive)
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False):
+  def _gravity(self):
+    """`g(q* [J]) -> [J]`: the gravity torque at a commanded pose (the other joints at home), zero
+    velocity, on this simulator's nominal model (no payload, no perturbation: the controller's
+    model of its arm) — MJX's recursive Newton-Euler (`mjx.rne`), as `mj_rne` gives it in C."""
+    m, d0 = self.mjx_model, self.mjx_data0
+    qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
+
+    def g(qc):
+      d = d0.replace(qpos=d0.qpos.at[qadr].set(qc), qvel=jnp.zeros_like(d0.qvel))
+      d = mjx.com_pos(m, mjx.kinematics(m, d))
+      d = d.replace(cvel=jnp.zeros_like(d.cvel), cdof_dot=jnp.zeros_like(d.cdof_dot))
+      return mjx.rne(m, d).qfrc_bias[dadr]
+
+    return g
+
+  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False, tuned=()):
     """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest
     path, and the one the thesis reproduction's pinned rewards come from."""
     qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
-    pl = self._plant()
+    pl = self._plant(tuned=tuned)
+    grav = self._gravity() if pl.terms is not None and pl.terms.gravity is not None else None
 
     def substep(d, _):
       return mjx.step(m, d), None
@@ -234,7 +260,7 @@ class Simulator:
       d, s = carry
       qc, vc, wk, mk = x[:4]
       q, v = d.qpos[qadr], d.qvel[dadr]
-      tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc)
+      tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, u_ff=None if grav is None else grav(qc))
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
       if self.substeps == 1:
@@ -282,9 +308,10 @@ class Simulator:
     if self.realistic:
       # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
       through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
-      pl = self._plant(params, through=through, **step.drive_fields(jnp, arm, self.drives, dt, cols, params))
+      pl = self._plant(params, tuned, through=through, **step.drive_fields(jnp, arm, self.drives, dt, cols, params))
     else:
-      pl = self._plant(params)
+      pl = self._plant(params, tuned)
+    grav = self._gravity() if pl.terms is not None and pl.terms.gravity is not None else None
     law_hook = None if hook is None else functools.partial(hook.fn, hook.params, grasp)
     ctrl_of, qfrc_of = self._scatters()
 
@@ -310,7 +337,8 @@ class Simulator:
         n_k = params.q_noise_std * jax.random.normal(jax.random.fold_in(key, k), (J_full,))[cols]
       if off_k is not None:
         n_k = n_k + off_k
-      tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook)
+      tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook,
+                                    None if grav is None else grav(qc))
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
       d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
@@ -349,7 +377,7 @@ class Simulator:
     # than passing the model as a traced argument. Gains, commands and the perturbed plant
     # fields (`PlantParams`, when given) stay arguments.
     if params is None:
-      one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, remat=remat)
+      one = functools.partial(self._one, self.mjx_model, self.mjx_data0, traces=traces, remat=remat, tuned=tuned)
       crashed, err, out = jax.vmap(one)(gains_all, q_cmd, v_cmd, w, mask)
       peak = sat = fig = None
     else:
@@ -472,7 +500,7 @@ class Simulator:
         batch-size mismatch.
     """
     joints = G.check_joints(joints, self.arm)
-    g = G.check_gains(gains, joints, self.arm)
+    g = G.check_gains(gains, joints, self.arm, self.sim.gain_names[3:])
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:
       raise ValueError(f"trajectory sampled at {traj.dt} s, the simulator's ctrl_dt is {self.sim.ctrl_dt}")
     B = g.shape[0]

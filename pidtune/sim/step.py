@@ -54,10 +54,31 @@ class Plant(NamedTuple):
   zeta: Any = None  # its damping ratio
   u_peak: Any = None  # the motor's peak torque (its speed-torque line)
   inner: int = 1  # the drive's integration steps per control step
+  terms: Any = None  # the controller's terms beyond the legacy PID (`law.Terms`), or None
 
   @property
   def realistic(self) -> bool:
     return self.lsb is not None
+
+
+def controller_terms(sim, n_joints: int, tuned, gravity=None) -> "law.Terms | None":
+  """The `law.Terms` of `SimSettings` `sim` for the tuned joint indices `tuned` of `n_joints`
+  (static), or None for the legacy PID alone; `gravity`: bool `[n_joints]`, the joints whose
+  robot file allows the gravity feed-forward (default all)."""
+  import numpy as np
+
+  from pidtune import settings as S
+
+  if sim.antiwindup == "legacy" and not sim.terms:
+    return None
+  mask = np.zeros(n_joints, bool)
+  mask[np.asarray(tuned, int)] = True
+  cols = {c: 3 + i for i, c in enumerate(S.term_columns(sim.antiwindup, sim.terms))}
+  grav = None
+  if "gravity" in sim.terms:
+    grav = mask & (np.ones(n_joints, bool) if gravity is None else np.asarray(gravity, bool))
+  return law.Terms(antiwindup=sim.antiwindup, tuned=mask, ff=cols.get("ff_velocity_scale"),
+                   tt=cols.get("tracking_time_constant"), fc=cols.get("derivative_cutoff"), gravity=grav)
 
 
 def constants(xp, arm, sim, friction=None, **drive) -> Plant:
@@ -119,6 +140,7 @@ class State(NamedTuple):
   hook: Any
   theta_m: Any = None  # a series-elastic drive's motor position and velocity (output side)
   omega_m: Any = None
+  v_d: Any = None  # the derivative filter's velocity (`law.derivative_filter`), when it is on
 
 
 def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> State:
@@ -133,18 +155,20 @@ def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> S
                crashed=xp.zeros(q0.shape[:-1], bool), err=z, peak=z, nsat=xp.zeros(q0.shape, xp.int32),
                hook=xp.ones(q0.shape) if hook0 is None else hook0,
                theta_m=None if plant.spring is None else q0[..., plant.spring],
-               omega_m=None if plant.spring is None else z[..., plant.spring])
+               omega_m=None if plant.spring is None else z[..., plant.spring],
+               v_d=z if plant.terms is not None and plant.terms.fc is not None else None)
 
 
 def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k=None,
-            hook: Callable | None = None):
+            hook: Callable | None = None, u_ff=None):
   """`(tau, f, saturated, state)`: the drive's torque (ctrl) and the friction force `[..., J]` to
   hold over the physics substeps, whether the torque bound limits it, and the new state. A
   series-elastic joint's torque is its spring's, applied with the friction (its ctrl 0: the spring
   is a passive element, not bounded by the actuator's ctrlrange); `state.tau` is every joint's
   torque on its link. `noise`:
   this step's encoder noise (None: none added on the ideal plant; 0.0 is added as given);
-  `hook(k, e_meas, u, hook_state) -> (u, hook_state)`: a law override inside the loop."""
+  `hook(k, e_meas, u, hook_state) -> (u, hook_state)`: a law override inside the loop; `u_ff`:
+  the gravity feed-forward `[..., J]` at this step's command (`plant.terms.gravity`), or None."""
   if plant.realistic:
     q_s, v_s = law.sense(xp, q, noise, s.q_s, s.v_s, plant.lsb, plant.a_v, plant.dt, plant.through)
     hq, hv = law.push(xp, s.hq, q_s), law.push(xp, s.hv, v_s)
@@ -152,7 +176,14 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     s = s._replace(q_s=q_s, v_s=v_s, hq=hq, hv=hv)
   else:
     q_meas, v_meas = (q if noise is None else q + noise), v
-  u, i_term = law.pid(xp, gains, plant.i_clamp, plant.u_max, s.i_term, q_meas, v_meas, q_cmd, v_cmd, plant.dt)
+  tm = plant.terms
+  if tm is not None and tm.fc is not None:
+    v_meas = law.derivative_filter(xp, s.v_d, v_meas, gains, tm, plant.dt)
+    s = s._replace(v_d=v_meas)
+  if u_ff is not None:
+    u_ff = xp.where(tm.gravity, u_ff, 0.0)
+  u, i_term = law.pid(xp, gains, plant.i_clamp, plant.u_max, s.i_term, q_meas, v_meas, q_cmd, v_cmd, plant.dt,
+                      tm, u_ff)
   s = s._replace(i_term=i_term)
   if hook is not None:
     u, h = hook(k, q_cmd - q_meas, u, s.hook)
@@ -163,7 +194,8 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     tau, sat = law.drive(xp, s.tau, u_d, plant.a_t, v, plant.u_max, plant.w0)
     s = s._replace(hu=hu, tau=tau)
   else:
-    tau, sat = u, xp.abs(u) >= plant.u_max
+    tau = u if tm is None else xp.clip(u, -plant.u_max, plant.u_max)  # the terms past the PID's clamp
+    sat = xp.abs(tau) >= plant.u_max
   f = law.friction(xp, plant.friction, v, plant.friction_velocity)
   if plant.spring is not None:
     sp = plant.spring
