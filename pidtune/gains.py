@@ -56,7 +56,10 @@ def check_gains(gains, joints, robot=None, columns=()) -> np.ndarray:
     raise ValueError(f"gains must have shape [B, {len(joints)}, {len(names)}] (B >= 1; joints "
                      f"{', '.join(joints)}; {', '.join(names)}), got {np.shape(gains)}")
   low, high = bounds(joints, robot, columns)
-  bad = ~np.isfinite(g) | (g < low) | (g > high)
+  # a tuner's float32 answer at a bound rounds to the bound's float32 (0.01 -> 0.0099999998)
+  lo_ok = np.minimum(low, low.astype(np.float32).astype(np.float64))
+  hi_ok = np.maximum(high, high.astype(np.float32).astype(np.float64))
+  bad = ~np.isfinite(g) | (g < lo_ok) | (g > hi_ok)
   if bad.any():
     b, j, k = np.argwhere(bad)[0]
     raise ValueError(f"gain {joints[j]}.{names[k]} of set {b} is {float(g[b, j, k])!r}; allowed "

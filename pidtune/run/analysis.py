@@ -7,14 +7,15 @@ from pathlib import Path
 import numpy as np
 
 
-def regression(gains: np.ndarray, reward: np.ndarray, crashed: np.ndarray, joints) -> list[dict]:
-  """Ordinary least squares `reward ~ 1 + gains` over all samples `[N, J, 3]`.
+def regression(gains: np.ndarray, reward: np.ndarray, crashed: np.ndarray, joints,
+               gain_names=("Kp", "Ki", "Kd")) -> list[dict]:
+  """Ordinary least squares `reward ~ 1 + gains` over all samples `[N, J, G]` (columns `gain_names`).
 
   Returns one row per gain: `{"gain": "J1 Kp", "excluded": coef, "included": coef}` (the
   coefficient with crashes excluded and included; positive = higher reward = less error).
   """
   X = gains.reshape(len(gains), -1)
-  names = [f"{j} {k}" for j in joints for k in ("Kp", "Ki", "Kd")]
+  names = [f"{j} {k}" for j in joints for k in gain_names]
   out = {n: {"gain": n} for n in names}
   for label, keep in (("excluded", ~crashed), ("included", np.ones_like(crashed))):
     if keep.sum() <= X.shape[1] + 1:

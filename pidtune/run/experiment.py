@@ -326,7 +326,7 @@ class Run:
     writes result.json and the figures."""
     cfg, joints = self.cfg, self.joints
     smp = self.samples()
-    base = G.baseline(joints, cfg.sim.pid, self.sim.arm)
+    base = G.baseline(joints, cfg.sim.pid, self.sim.arm, cfg.sim.gain_names[3:])
     best_i = int(np.argmax(np.where(smp["crashed"], -np.inf, smp["reward"])))
     best_g = smp["gains"][best_i]
     summary = self.tuner.summary(self.state)
@@ -394,10 +394,11 @@ class Run:
     joints, d = self.joints, self.dir
     plots.reward_over_steps(d / "reward_over_steps.png", smp["step"], smp["reward"], smp["crashed"],
                             baseline_reward, f"{self.cfg.experiment}: reward over updates")
-    low, high = G.bounds(joints, self.sim.arm)
+    low, high = G.bounds(joints, self.sim.arm, self.cfg.sim.gain_names[3:])
     for a, j in enumerate(joints):
       plots.gains_over_steps(d / f"gains_over_steps_{j}.png", smp["step"], smp["gains"][:, a],
                              smp["crashed"], j, low[a], high[a])
       plots.gains_vs_reward(d / f"gains_vs_reward_{j}.png", smp["gains"][:, a], smp["reward"],
                             smp["crashed"], j)
-    analysis.write_tables(analysis.regression(smp["gains"], smp["reward"], smp["crashed"], joints), d)
+    analysis.write_tables(analysis.regression(smp["gains"], smp["reward"], smp["crashed"], joints,
+                                              self.cfg.sim.gain_names), d)

@@ -65,6 +65,13 @@ class Common:
   realistic plant; none on the ideal one)."""
   motion: Literal["slow", "fast"] = "slow"
   """`slow`: the robot file's trajectory limits; `fast`: the drives file's, near the datasheet speeds."""
+  antiwindup: Literal["legacy", "none", "back_calculation", "conditional_integration"] = "legacy"
+  """The tuned joints' integral anti-windup as control_toolbox's Pid computes it (`legacy`: clamp the
+  term; back_calculation adds its tracking time constant to the tuned gains)."""
+  terms: tuple[str, ...] = ()
+  """Controller terms tuned beside Kp, Ki, Kd: ff_velocity_scale (the JTC's velocity feed-forward),
+  derivative_cutoff (a first-order filter on the derivative's velocity, Hz), gravity (the model's
+  gravity torque at the commanded pose, fed forward; no gain)."""
   randomize: bool = False
   """Domain randomisation: train on perturbed plants (masses within 20 percent, friction x0.5-2,
   payload, latency +-1 period, noise)."""
@@ -136,7 +143,8 @@ def _plant(cli: Common, robot=None) -> dict:
          f"add one for the realistic plant (README, 'The plant')")
     plant = "ideal"
   return dict(per_candidate=cli.per_candidate, relay_rule=cli.relay_rule,
-              sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg),
+              sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg, antiwindup=cli.antiwindup,
+                                      terms=tuple(cli.terms)),
               traj=dataclasses.replace(S.TrajectorySettings(), motion=cli.motion,
                                        settle_time=S.GATE_SETTLE if cli.objective == "constrained" else 0.0),
               randomize=cli.randomize, plant_samples=cli.plant_samples, objective=cli.objective,

@@ -65,6 +65,7 @@ def prepare(cfg, problem=None) -> Training:
   states = problem.task.features(sim.arm)
   featurize = None if cfg.task is None else (lambda x: x)
   tuner = registry.load(cfg.tuner).create(registry.Setup(cfg, problem, reward_fn, states, featurize))
+  tuner.gain_names = problem.gain_names  # the gain row's columns: metrics.csv's names
   return Training(cfg, problem, train_sim, data, reward_fn, tuner, report)
 
 

@@ -66,6 +66,8 @@ class AskTell:
   so runs that differ only in the seed share one compiled program."""
 
   name = "black-box"
+  #: the columns of a gain row (Kp, Ki, Kd and the controller's terms; set from the Problem)
+  gain_names = S.GAIN_NAMES
 
   def __init__(self, joints, batch: int, reward_fn: RewardFn, low, high, seed: int = 0,
                per_candidate: int = 1):
@@ -93,12 +95,12 @@ class AskTell:
 
   def metric_fields(self, joints) -> list[str]:
     return (["step", "reward_mean", "reward_max", "crash_rate", "best_reward", "wall_s"]
-            + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES])
+            + [f"{j}.{k}" for j in joints for k in self.gain_names])
 
   def metric_row(self, m, i: int) -> dict:
     row = {"best_reward": m.best_reward[i]}
     row.update({f"{j}.{g}": m.best_gains[i, a, b] for a, j in enumerate(self.joints)
-                for b, g in enumerate(S.GAIN_NAMES)})
+                for b, g in enumerate(self.gain_names)})
     return row
 
   def summary(self, state) -> dict:

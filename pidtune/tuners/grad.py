@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -59,7 +60,7 @@ class GradAscent(AskTell):
                lr: float = LR):
     """`reward_fn` must be differentiable in the gains (`Simulator.reward_fn(remat=True)`);
     `batch / per_candidate` chains, each scored (and differentiated) on `per_candidate` motions."""
-    self.dim = 3 * len(tuple(joints))
+    self.dim = int(np.size(low))
     self.tx = optax.adam(lr)
     super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)
 

@@ -107,7 +107,7 @@ def experiment(sim, traj_settings, target_traj_fn, joints, rule: str = "tl") -> 
   joints = G.check_joints(joints, sim.arm)
   traj = target_traj_fn(dataclasses.replace(traj_settings, grasp_time=HOLD_S)).take([0])
   dt = sim.sim.ctrl_dt
-  base = G.baseline(joints, sim.sim.pid, sim.arm)
+  base = G.baseline(joints, sim.sim.pid, sim.arm, sim.sim.gain_names[3:])
   J_all, n = len(sim.arm.names), len(joints)
   cols = [sim.arm.index(j) for j in joints]
   lsb = sim.drives.lsb()[sim._cols] if sim.realistic else None
@@ -162,12 +162,16 @@ class RelayTuner(AskTell):
     first = dataclasses.replace(problem.task.take([0]), holds=None)
     report = experiment(problem.simulator, cfg.traj, lambda ts: plan_task(problem.arm, first, ts, cfg.sim.ctrl_dt),
                         problem.joints, cfg.relay_rule)
-    return cls(*setup.box_args(), report=report)
+    return cls(*setup.box_args(), report=report, terms=problem.baseline()[:, 3:])
 
-  def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, report: dict | None = None):
+  def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, report: dict | None = None,
+               terms=None):
+    """`terms` `[J, G - 3]`: the controller terms' columns beside the rule's Kp, Ki, Kd (the
+    robot's baselines: a relay rule gives no feed-forward or filter)."""
     super().__init__(joints, batch, reward_fn, low, high, seed)
     self.report = report
-    self.gains = jnp.asarray(report["gains"], jnp.float32)
+    g = np.asarray(report["gains"], np.float64)
+    self.gains = jnp.asarray(g if terms is None else np.concatenate([g, terms], axis=1), jnp.float32)
 
   def init_tuner(self, key) -> RelayState:
     return RelayState(best=BestSoFar(gains=self.gains, reward=jnp.array(-jnp.inf, jnp.float32)),

@@ -78,10 +78,13 @@ class Trainer:
     """The run's actor-critic (`pidtune.tuners.registry.Setup`): its agent settings, the motions'
     states, the problem's robot (its gain ranges)."""
     return cls(setup.cfg.agent, setup.reward_fn, setup.states, robot=setup.problem.robot,
-               featurize=setup.featurize)
+               featurize=setup.featurize, box=setup.problem.bounds())
+
+  #: the columns of a gain row (Kp, Ki, Kd and the controller's terms; set from the Problem)
+  gain_names = S.GAIN_NAMES
 
   def __init__(self, settings: AgentSettings, reward_fn: RewardFn, apples: np.ndarray, robot=None,
-               featurize=None):
+               featurize=None, box=None):
     """`apples [N, F]`: the training set's states (apples, or any task's features); `featurize`:
     states -> the networks' input in [-1, 1] (default: apples scaled over the thesis workspace);
     `robot`: whose gain ranges bound the policy (a `Robot` or `Arm`; default the thesis arm)."""
@@ -89,8 +92,10 @@ class Trainer:
     self.settings = settings
     self.reward_fn = reward_fn
     self.n_joints = len(settings.joints)
-    self.n_gains = 3 * self.n_joints
-    self.low, self.high = A.gain_bounds(*G.bounds(settings.joints, robot))
+    box = G.bounds(settings.joints, robot) if box is None else box  # (low, high) [J, G]
+    self.n_cols = box[0].shape[-1]  # Kp, Ki, Kd and the controller's term columns
+    self.n_gains = self.n_cols * self.n_joints
+    self.low, self.high = A.gain_bounds(*box)
     self.featurize = A.scale_apples if featurize is None else featurize
     self.states = jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32)  # [N, F]
     self.n_features = self.states.shape[-1]
@@ -141,12 +146,12 @@ class Trainer:
 
   def metric_fields(self, joints) -> list[str]:
     return (["step", "reward_mean", "reward_max", "crash_rate", "skipped_updates", "actor_loss",
-             "critic_loss", "wall_s"] + [f"{j}.{k}" for j in joints for k in S.GAIN_NAMES])
+             "critic_loss", "wall_s"] + [f"{j}.{k}" for j in joints for k in self.gain_names])
 
   def metric_row(self, m, i: int) -> dict:
     row = {"skipped_updates": m.skipped[i], "actor_loss": m.actor_loss[i], "critic_loss": m.critic_loss[i]}
     row.update({f"{j}.{g}": m.policy_gains[i, a, b] for a, j in enumerate(self.settings.joints)
-                for b, g in enumerate(S.GAIN_NAMES)})
+                for b, g in enumerate(self.gain_names)})
     return row
 
   def summary(self, state: TrainState) -> dict:
@@ -160,14 +165,14 @@ class Trainer:
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
     mu, _ = nnx.merge(self.actor_def, state.actor)(
         jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32))
-    return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
+    return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
 
   def _update(self, data, state: TrainState, idx):
     key, k_eps = jax.random.split(state.key)
     s = self.states[idx]
     mu, sigma = nnx.merge(self.actor_def, state.actor)(s)
     x = jax.lax.stop_gradient(mu + sigma * jax.random.normal(k_eps, mu.shape))
-    gains = A.squash(x, self.low, self.high).reshape(-1, self.n_joints, 3)
+    gains = A.squash(x, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
     # the plant's key (sensor noise, a randomised plant) from the sample's, leaving that stream as it was
     reward, crashed = self.reward_fn(data, gains, idx, jax.random.fold_in(k_eps, 1))
 
@@ -189,7 +194,7 @@ class Trainer:
     metrics = UpdateMetrics(
         reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
         skipped=skipped, actor_loss=la, critic_loss=lc,
-        policy_gains=A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3).mean(0),
+        policy_gains=A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols).mean(0),
         gains=gains, reward=reward, crashed=crashed, idx=idx)
     return new, metrics
 
@@ -200,7 +205,7 @@ class Trainer:
     n = self.settings.validation
     idx = jnp.arange(n) % self.states.shape[0]
     mu, _ = nnx.merge(self.actor_def, state.actor)(self.states[idx])
-    gains = A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, 3)
+    gains = A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
     reward, _ = self.reward_fn(data, gains, idx, jax.random.key(self.settings.seed + 2_000_003))
     score = jnp.where(jnp.isfinite(reward), reward, -jnp.inf).mean()
     b = state.best
