@@ -27,7 +27,9 @@ def _evaluate(args) -> int:
       if args.task is None and args.apple is None:
         args.task = gf.meta.get("task_file")
   robot = F.robot_of(args)
-  sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg)
+  law = gf.law if args.gains_file else ("legacy", ())  # the controller a gain file was verified with
+  sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg,
+                               antiwindup=law[0], terms=law[1])
   sim_settings.validate()
   given = F.gains_by_joint(args.gains, robot)
   problem = F.problem(args, sim=sim_settings, traj=S.TrajectorySettings(motion=args.motion))
@@ -71,8 +73,9 @@ def _evaluate(args) -> int:
     print(f"crashed  {out['crashed']}")
     w = max(4, *(len(j) for j in problem.joints))
     for j in problem.joints:
-      kp, ki, kd = out["gains"][j]
-      print(f"{j:<{w}} Kp={kp:<8g} Ki={ki:<6g} Kd={kd:<6g} integral |e| dt = {out['joint_error'][j]:.6f} rad s")
+      kp, ki, kd, *more = out["gains"][j]
+      terms = "".join(f" {c}={x:g}" for c, x in zip(problem.columns, more))
+      print(f"{j:<{w}} Kp={kp:<8g} Ki={ki:<6g} Kd={kd:<6g}{terms} integral |e| dt = {out['joint_error'][j]:.6f} rad s")
     if args.trace:
       print(f"trace    {args.trace}" + ("" if len(evs) == 1 else " (the first motion)"))
   return 0

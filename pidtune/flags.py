@@ -146,7 +146,12 @@ def gains_from_file(gf, path, problem) -> dict:
       raise InputError(f"gain file {str(path)!r}: {j.name} is not marked tuned but its gains "
                        f"{j.kp:g}/{j.ki:g}/{j.kd:g} differ from the robot's defaults "
                        f"{'/'.join(f'{x:g}' for x in spec.gains)}")
-  return {j.name: (j.kp, j.ki, j.kd) for j in gf.joints if j.tuned}
+  law = (problem.sim.antiwindup, tuple(problem.sim.terms))
+  if gf.law != law:
+    raise InputError(f"gain file {str(path)!r} was verified with anti-windup {gf.law[0]} and terms "
+                     f"{', '.join(gf.law[1]) or 'none'}; this problem simulates {law[0]} and "
+                     f"{', '.join(law[1]) or 'none'}")
+  return {j.name: tuple(j.row(problem.columns)) for j in gf.joints if j.tuned}
 
 
 def start_jax() -> None:

@@ -181,7 +181,8 @@ def export(args) -> int:
     grid = schedule.parse_grid(args.schedule_grid)
     sched_out = check_new_file(f"{args.out}{schedule.SUFFIX}", args.overwrite)
   ss = source.sim_settings(src)
-  base = G.baseline(joints, ss.pid, robot=robot)
+  # the fallback: the robot's default gains in the same controller (its term columns at their baselines)
+  base = G.baseline(joints, ss.pid, robot, ss.gain_names[3:])
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
           "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
@@ -192,7 +193,7 @@ def export(args) -> int:
     meta["task_file"] = str(Path(src.task_file).resolve())
 
   def text(arm, which=None) -> str:
-    gf = gainset.from_arm(arm, which or dict(zip(joints, gains)), meta, ss.pid)
+    gf = gainset.from_arm(arm, which or dict(zip(joints, gains)), meta, ss.pid, ss.antiwindup, ss.terms)
     return dumps(gf, args.format, args.ros_distro, args.controller_name)
 
   if args.gate_task is not None and src.task_file is None:
@@ -254,6 +255,10 @@ def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, r
   if np.all(rec == rec[:1]):
     raise ValueError(f"--schedule: run {src.path!r}'s tuner ({run.cfg.tuner}) gives every target the same gains: "
                      f"export them without --schedule")
+  if problem.sim.antiwindup != "legacy" or problem.sim.terms:
+    raise ValueError(f"--schedule writes Kp, Ki, Kd per row; run {src.path!r} tunes the controller's terms too "
+                     f"({problem.sim.antiwindup}; {', '.join(problem.sim.terms) or 'no terms'}): export its gains "
+                     f"without --schedule")
   for r in rec:
     G.check_gains(r, joints, arm.robot)
   sched = schedule.Schedule(space=space, points=pts, joints=tuple(joints), gains=rec)

@@ -32,6 +32,33 @@ class JointGains:
   kd: float
   i_clamp: float
   torque_limit: float
+  # The controller's terms beyond Kp, Ki, Kd (`pidtune.sim.law.pid`; off: the legacy PID alone):
+  ff_velocity_scale: float = 0.0  # the JTC's velocity feed-forward (Nm s/rad on the effort interface)
+  antiwindup: str = "legacy"  # control_toolbox's antiwindup_strategy
+  tracking_time_constant: float | None = None  # s, back_calculation's (None: not used)
+  derivative_cutoff: float | None = None  # Hz, pidtune's derivative filter (None: none)
+  gravity: bool = False  # the model's gravity torque at the commanded pose fed forward
+
+  def terms_on(self) -> list[str]:
+    """The terms this joint uses beyond the legacy PID, by name (what a format must hold)."""
+    on = []
+    if self.ff_velocity_scale != 0.0:
+      on.append("ff_velocity_scale")
+    if self.antiwindup != "legacy":
+      on.append(f"antiwindup_strategy {self.antiwindup}")
+    if self.derivative_cutoff is not None:
+      on.append("derivative_cutoff")
+    if self.gravity:
+      on.append("gravity")
+    return on
+
+  def row(self, columns=()) -> list[float]:
+    """Kp, Ki, Kd and the term `columns` (`pidtune.settings.term_columns`): the gain row."""
+    return [self.kp, self.ki, self.kd] + [float(getattr(self, c)) for c in columns]
+
+
+#: The terms a `JointGains` carries, as (field, gain-row column or None) for the metadata
+TERM_FIELDS = ("ff_velocity_scale", "antiwindup", "tracking_time_constant", "derivative_cutoff", "gravity")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,34 +71,74 @@ class GainFile:
   def tuned_names(self) -> tuple[str, ...]:
     return tuple(j.name for j in self.joints if j.tuned)
 
-  def gains(self, names=None) -> np.ndarray:
-    """`[J, 3]` (Kp, Ki, Kd) of `names` (default: the tuned joints), in that order."""
+  @property
+  def law(self) -> tuple[str, tuple[str, ...]]:
+    """`(antiwindup, terms)`: the controller the tuned joints were verified with (the
+    metadata's `law`; `SimSettings.antiwindup` / `.terms`), ("legacy", ()) when it has none."""
+    law = self.meta.get("law") or {}
+    return str(law.get("antiwindup", "legacy")), tuple(law.get("terms", ()))
+
+  def gains(self, names=None, columns=None) -> np.ndarray:
+    """`[J, G]` (Kp, Ki, Kd and the term `columns`; default the file's own law's) of `names`
+    (default: the tuned joints), in that order."""
+    from pidtune import settings as S
+
     by = {j.name: j for j in self.joints}
     names = self.tuned_names if names is None else names
     missing = [n for n in names if n not in by]
     if missing:
       raise InputError(f"the gain file has no joint {missing[0]!r} (it has {', '.join(by)})")
-    return np.array([[by[n].kp, by[n].ki, by[n].kd] for n in names], dtype=np.float64)
+    columns = S.term_columns(*self.law) if columns is None else columns
+    return np.array([by[n].row(columns) for n in names], dtype=np.float64).reshape(len(names), 3 + len(columns))
 
 
-def from_arm(arm, gains: dict, meta: dict, pid=None) -> GainFile:
-  """A `GainFile` of all `arm`'s controlled joints: the joints in `gains` (`{name: [Kp, Ki, Kd]}`)
-  marked tuned, the others at the default gains the simulation used (the robot's, with `pid`'s
-  overrides, a `PIDDefaults`); the integral clamps likewise."""
+def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy", terms=()) -> GainFile:
+  """A `GainFile` of all `arm`'s controlled joints: the joints in `gains` (`{name: [Kp, Ki, Kd,
+  term columns...]}`, the columns of `pidtune.settings.term_columns(antiwindup, terms)`) marked
+  tuned with that controller, the others at the default gains the simulation used (the robot's,
+  with `pid`'s overrides, a `PIDDefaults`; the legacy PID); the integral clamps likewise."""
   from pidtune import settings as S
 
   pid = S.PIDDefaults() if pid is None else pid
   defaults, clamps = pid.gain_array(arm), pid.clamp_array(arm)
+  cols = S.term_columns(antiwindup, terms)
   joints = []
   for a, n in enumerate(arm.names):
     g = gains.get(n, defaults[a])
+    extra = {}
+    if n in gains:
+      if len(g) != 3 + len(cols):
+        raise ValueError(f"joint {n}: {len(g)} gains for the columns Kp, Ki, Kd{''.join(', ' + c for c in cols)}")
+      extra = {c: float(v) for c, v in zip(cols, g[3:])}
+      extra.update(antiwindup=antiwindup, gravity="gravity" in terms and arm.robot.joint(n).gravity)
     joints.append(JointGains(name=n, mjcf=arm.joint_names[a], tuned=n in gains, kp=float(g[0]),
                              ki=float(g[1]), kd=float(g[2]), i_clamp=float(clamps[a]),
-                             torque_limit=float(arm.torque_limit[a])))
+                             torque_limit=float(arm.torque_limit[a]), **extra))
   meta = {"version": META_VERSION, **meta, "robot": arm.robot.name,
           "joint_names": {j.name: j.mjcf for j in joints}, "tuned": [j.name for j in joints if j.tuned],
           "torque_limits": {j.name: j.torque_limit for j in joints}}
+  if antiwindup != "legacy" or terms:
+    meta["law"] = {"antiwindup": antiwindup, "terms": list(terms),
+                   "joints": {j.name: {f: getattr(j, f) for f in TERM_FIELDS} for j in joints if j.tuned}}
   return GainFile(robot=arm.robot.name, joints=tuple(joints), meta=meta)
+
+
+def with_law(j: JointGains, meta: dict) -> JointGains:
+  """A joint read back from a format that cannot hold every term, completed from the metadata's
+  `law` block (what it verified)."""
+  rec = (meta.get("law") or {}).get("joints", {}).get(j.name)
+  if not rec:
+    return j
+  return dataclasses.replace(j, **{f: rec[f] for f in TERM_FIELDS if f in rec})
+
+
+def refuse_terms(gf: GainFile, fmt: str, holds=()) -> None:
+  """InputError naming the first tuned joint's term the format `fmt` cannot hold (`holds`: what it can)."""
+  for j in gf.joints:
+    bad = [t for t in j.terms_on() if t.split()[0] not in holds and t not in holds]
+    if bad:
+      raise InputError(f"the {fmt} format cannot hold {bad[0]} (joint {j.name}); export these gains as "
+                       f"--format ros2, json or yaml, or tune without that term")
 
 
 def meta_line(meta: dict) -> str:
@@ -120,6 +187,10 @@ def summary_lines(gf: GainFile) -> list[str]:
   if fb:
     lines.append("fallback (revert to these, the robot's baseline gains): "
                  + "; ".join(f"{gf.meta['joint_names'].get(n, n)} Kp={g[0]:g} Ki={g[1]:g} Kd={g[2]:g}" for n, g in fb.items()))
+  law = m.get("law")
+  if law:
+    lines.append(f"controller: anti-windup {law.get('antiwindup')}; terms {', '.join(law.get('terms') or ['none'])} "
+                 f"(per joint: the pidtune-meta line's law)")
   dt = m.get("ctrl_dt")
   if dt:
     lines.append(f"pidtune simulated a {1 / dt:g} Hz PID loop (ctrl_dt {dt:g} s): run the controller at that rate")

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, summary_lines
+from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, refuse_terms, summary_lines
 from pidtune.files import InputError
 
 CONTROL_STRATEGY = 3
@@ -30,6 +30,9 @@ def _row(values) -> str:
 def dump(gf: GainFile) -> str:
   """The XML text of the tuned joints (the HEBI modules), in the file's joint order."""
   mods = [j for j in gf.joints if j.tuned]
+  # HEBI's position `feed_forward` scales the target, not its velocity, and its integral, filters
+  # and effort path are its own: only the legacy PID maps onto this section
+  refuse_terms(gf, "HEBI gains XML")
   if not mods:
     raise InputError("a HEBI gains file needs at least one tuned joint (the HEBI modules)")
   meta = {**gf.meta, "format": "hebi", "modules": [j.mjcf for j in mods]}

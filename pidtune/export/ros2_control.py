@@ -5,7 +5,7 @@ The JTC's effort law per joint (ros2_controllers, control_toolbox's `Pid`), erro
 
     u = k_ff v* + k_p e + i_term + k_d (v* - v),   i_term += k_i e dt,   clamps in effort units
 
-pidtune's (`pidtune.sim.law.pid`) is the same law with k_ff = 0: the same sign (commanded minus
+pidtune's (`pidtune.sim.law.pid`) is the same law: the same sign (commanded minus
 measured), the derivative on the velocity error (what the JTC hands its `Pid` as `error_dot`),
 the integral accumulated as the *term* (Nm) and bounded by `i_clamp`, the output clipped at the
 joint's torque limit. The mapping written here:
@@ -13,12 +13,14 @@ joint's torque limit. The mapping written here:
     p, i, d            = Kp, Ki, Kd                       (Nm/rad, Nm/(rad s), Nm s/rad)
     i_clamp_max / _min = +i_clamp / -i_clamp              (Nm, bounds on the integral term)
     u_clamp_max / _min = +torque limit / -torque limit    (Nm)
-    ff_velocity_scale  = 0                                (pidtune has no velocity feed-forward)
-    antiwindup_strategy = none                            (the clamps above, nothing else)
+    ff_velocity_scale  = the tuned k_ff (0 without the term)
+    antiwindup_strategy = the tuned law's: legacy (pidtune's default, Jazzy's `Pid` exactly: integrate,
+                          clamp, then the command), none, back_calculation (+ tracking_time_constant),
+                          conditional_integration (each as `pidtune.sim.law.pid` computes it)
 
-Where they differ (README, "Export"): the newest control_toolbox `Pid` computes u with the
-integral term of the previous period and then integrates, pidtune integrates first (a one-period
-lag of Ki e dt, below 1e-6 Nm per period for these gains); Humble's JTC (`--ros-distro humble`)
+The derivative filter and the gravity feed-forward have no JTC key: the header says how the robot
+gets them (`robot_side_notes`), the metadata records them, and reading the file back restores them.
+Where they differ (README, "Export"): Humble's JTC (`--ros-distro humble`)
 has one symmetric `i_clamp` and no output clamp (the hardware's effort limit clips instead), and
 its `Pid` lets the accumulated term wind up past the clamp while it clamps only its contribution.
 The gains assume pidtune's PID period (ctrl_dt): the controller_manager's update_rate must match.
@@ -26,6 +28,7 @@ The gains assume pidtune's PID period (ctrl_dt): the controller_manager's update
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from pathlib import Path
 
@@ -47,10 +50,38 @@ def definition(distro: str) -> dict:
 
 def _gains_entry(j: JointGains, distro: str) -> dict:
   if distro == "humble":
-    return {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp": j.i_clamp, "ff_velocity_scale": 0.0}
-  return {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp_max": j.i_clamp, "i_clamp_min": -j.i_clamp,
-          "u_clamp_max": j.torque_limit, "u_clamp_min": -j.torque_limit, "ff_velocity_scale": 0.0,
-          "antiwindup_strategy": "none"}
+    if j.antiwindup != "legacy":
+      raise InputError(f"joint {j.name}: Humble's joint_trajectory_controller has no antiwindup_strategy (its Pid "
+                       f"clamps the integral's contribution only), so it cannot run {j.antiwindup}; use "
+                       f"--ros-distro jazzy or tune with --antiwindup legacy")
+    return {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp": j.i_clamp, "ff_velocity_scale": j.ff_velocity_scale}
+  e = {"p": j.kp, "i": j.ki, "d": j.kd, "i_clamp_max": j.i_clamp, "i_clamp_min": -j.i_clamp,
+       "u_clamp_max": j.torque_limit, "u_clamp_min": -j.torque_limit, "ff_velocity_scale": j.ff_velocity_scale,
+       "antiwindup_strategy": j.antiwindup}
+  if j.antiwindup == "back_calculation":
+    e["tracking_time_constant"] = float(j.tracking_time_constant)
+  return e
+
+
+def robot_side_notes(gf: GainFile, distro: str) -> list[str]:
+  """How the robot gets the terms the JTC has no parameter for (the file's header says them):
+  the derivative filter and the gravity feed-forward, per joint that uses them."""
+  out = []
+  filt = [f"{j.mjcf} {j.derivative_cutoff:g} Hz" for j in gf.joints if j.derivative_cutoff is not None]
+  if filt:
+    out.append("DERIVATIVE FILTER (" + ", ".join(filt) + "): the JTC has no such parameter. These gains were verified "
+               "with a first-order low-pass of that cutoff on the velocity the derivative reads; apply it where the "
+               "velocity state is produced (the hardware interface) or in a chained controller before the JTC, or "
+               "the gains run without it (not what was verified).")
+  grav = [j.mjcf for j in gf.joints if j.gravity]
+  if grav:
+    how = ("the Jazzy JTC adds each trajectory point's effort to the command on the effort interface: fill "
+           "JointTrajectoryPoint.effort with the model's gravity torque at the point's positions (MuJoCo mj_rne at zero "
+           "velocity and acceleration, or KDL's ChainIdSolver_RNE)" if distro == "jazzy" else
+           "Humble's JTC ignores the trajectory's effort: a custom or chained controller must add the model's gravity "
+           "torque at the commanded positions")
+    out.append(f"GRAVITY FEED-FORWARD ({', '.join(grav)}): {how}; these gains were verified with it.")
+  return out
 
 
 _TYPES = {"double": float, "string": str, "bool": bool, "string_array": list}
@@ -107,6 +138,7 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   meta = {**gf.meta, "format": "ros2_control", "ros_distro": distro, "controller": controller}
   head = [f"# {s}" for s in summary_lines(GainFile(gf.robot, gf.joints, meta))]
   head.insert(1, f"# joint_trajectory_controller parameters, ROS 2 {distro} keys (effort interface)")
+  head[2:2] = [f"# {n}" for n in robot_side_notes(gf, distro)]
   manager = {"update_rate": int(round(1 / gf.meta["ctrl_dt"])) if gf.meta.get("ctrl_dt") else 500,
              controller: {"type": definition(distro)["controller_type"]}}
   body = yaml.safe_dump({"controller_manager": {"ros__parameters": manager}, controller: {"ros__parameters": params}},
@@ -152,7 +184,17 @@ def load(text: str, path) -> GainFile:
       raise InputError(f"gain file {str(path)!r}: joint {mjcf!r} has no p, i, d gains")
     name = names.get(mjcf, mjcf)
     clamp = e.get("i_clamp", e.get("i_clamp_max", 0.0))
-    joints.append(JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=float(e["p"]), ki=float(e["i"]),
-                             kd=float(e["d"]), i_clamp=float(clamp),
-                             torque_limit=float(e.get("u_clamp_max", meta.get("torque_limits", {}).get(name, float("inf"))))))
+    aw = e.get("antiwindup_strategy", "legacy")
+    if aw == "none" and "law" not in meta and meta.get("format") == "ros2_control":
+      aw = "legacy"  # pidtune before the controller's terms wrote `none` for its (legacy) law
+    tt = e.get("tracking_time_constant") if aw == "back_calculation" else None
+    j = JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=float(e["p"]), ki=float(e["i"]),
+                   kd=float(e["d"]), i_clamp=float(clamp),
+                   torque_limit=float(e.get("u_clamp_max", meta.get("torque_limits", {}).get(name, float("inf")))),
+                   ff_velocity_scale=float(e.get("ff_velocity_scale", 0.0)), antiwindup=aw,
+                   tracking_time_constant=None if tt is None else float(tt))
+    # the terms the JTC has no key for (derivative filter, gravity): from what the metadata verified
+    rec = (meta.get("law") or {}).get("joints", {}).get(name, {})
+    joints.append(dataclasses.replace(j, derivative_cutoff=rec.get("derivative_cutoff"),
+                                      gravity=bool(rec.get("gravity", False))))
   return GainFile(robot=meta.get("robot", "?"), joints=tuple(joints), meta=meta)

@@ -92,12 +92,16 @@ def from_file(path) -> Source:
   """An exported gain file (any format), its plant, motion and robot from its metadata."""
   from pidtune.export import read
 
+  from pidtune import settings as S
+
   gf = read(path)
+  antiwindup, terms = gf.law  # the controller its gains were verified with
   return Source(kind="file", path=str(path), which=gf.meta.get("format"),
                 gains={n: list(g) for n, g in zip(gf.tuned_names, gf.gains())},
                 plant=gf.meta.get("plant", "realistic"), motion=gf.meta.get("motion", "slow"),
                 robot_file=gf.meta.get("robot_file"), task_file=gf.meta.get("task_file"),
-                task=gf.meta.get("task", {}).get("name", ""))
+                task=gf.meta.get("task", {}).get("name", ""),
+                sim=S.SimSettings(antiwindup=antiwindup, terms=terms))
 
 
 def load_robot(src: Source):
@@ -108,9 +112,11 @@ def load_robot(src: Source):
 
 
 def check(src: Source, robot) -> tuple[tuple[str, ...], np.ndarray]:
-  """`(joints, gains [J, 3])` of the source, validated against the robot's ranges."""
+  """`(joints, gains [J, G])` of the source (Kp, Ki, Kd and its controller's term columns),
+  validated against the robot's ranges."""
   joints = G.check_joints(tuple(src.gains), robot)
-  return joints, G.check_gains(np.array([src.gains[j] for j in joints]), joints, robot)[0]
+  cols = sim_settings(src).gain_names[3:]
+  return joints, G.check_gains(np.array([src.gains[j] for j in joints]), joints, robot, cols)[0]
 
 
 def traj_settings(src: Source, **changes):
