@@ -23,7 +23,7 @@ from pathlib import Path
 
 def main(argv=None) -> int:
   from pidtune import cliargs, xla
-  from pidtune.studies.leaderboard import ITERATIVE, Plan
+  from pidtune.studies.leaderboard import CONTROLLERS, ITERATIVE, Plan
 
   p = cliargs.Parser(prog="leaderboard.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--quick", action="store_true", help="a tiny plan (ideal plant, 2 seeds, budgets 16 and 32)")
@@ -45,6 +45,10 @@ def main(argv=None) -> int:
   p.add_argument("--oracle-apples", type=int, default=None,
                  help="multi task: held-out apples the per-apple CMA-ES oracle tunes (default 20; 0: no oracle)")
   p.add_argument("--oracle-budget", type=int, default=None, help="the oracle's rollouts per apple (default 1024)")
+  p.add_argument("--controllers", nargs="+", choices=list(CONTROLLERS), default=None,
+                 help="every tuner once per controller (default pid: the legacy PID): ff velocity feed-forward, "
+                      "bc back-calculation, ci conditional integration, none, df derivative filter, grav gravity "
+                      "feed-forward, all (bc + ff + df + grav); labels TUNER@NAME")
   args = p.parse_args(argv)
   plan = Plan.quick() if args.quick else Plan()
   if args.plants:
@@ -53,6 +57,8 @@ def main(argv=None) -> int:
     plan = dataclasses.replace(plan, tasks=tuple(args.tasks))
   if args.tuners:
     plan = dataclasses.replace(plan, tuners=tuple(args.tuners))
+  if args.controllers:
+    plan = dataclasses.replace(plan, controllers=tuple(dict.fromkeys(args.controllers)))
   if args.no_relay:
     plan = dataclasses.replace(plan, relay_rules=())
   if args.constrained is not None:
@@ -88,6 +94,7 @@ def main(argv=None) -> int:
       have = json.loads(plan_file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError):
       cliargs.fail(f"{str(plan_file)!r} is not JSON: move the folder aside or give another --out-dir")
+    have.setdefault("controllers", ["pid"])  # a plan from before the controllers axis
     if have != want:
       cliargs.fail(f"{str(out)!r} holds a leaderboard of other settings ({str(plan_file)!r}); give another --out-dir")
   elif out.is_dir() and any(out.iterdir()):

@@ -43,6 +43,19 @@ FIELDS = ("plant", "task", "tuner", "seed", "budget", "updates", "rollouts", "re
           "best_sample", "best_rescored", "gate", "crash_rate", "wall_s", "rollouts_per_s")
 #: A tuner's label with the constrained objective (`--objective constrained`): "cmaes+c".
 CONSTRAINED = "+c"
+#: A tuner label's controller (`TUNER@NAME`; none: the legacy PID, "pid"): the anti-windup
+#: strategy and terms (`SimSettings.antiwindup`, `.terms`) it tunes with (issue 24's "which terms pay").
+CONTROLLERS = {"pid": ("legacy", ()), "ff": ("legacy", ("ff_velocity_scale",)), "none": ("none", ()),
+               "bc": ("back_calculation", ()), "ci": ("conditional_integration", ()),
+               "df": ("legacy", ("derivative_cutoff",)), "grav": ("legacy", ("gravity",)),
+               "all": ("back_calculation", ("ff_velocity_scale", "derivative_cutoff", "gravity"))}
+AT = "@"
+
+
+def split_label(label: str) -> tuple[str, bool, str]:
+  """`(tuner, constrained, controller)` of a label `TUNER[+c][@CONTROLLER]`."""
+  base, _, ctrl = label.partition(AT)
+  return base.removesuffix(CONSTRAINED), base.endswith(CONSTRAINED), ctrl or "pid"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +91,8 @@ class Plan:
   gate_targets: int = 100
   gate_plants: int = 64
   gate_seeds: int = 2
+  #: the controllers every tuner label runs with (`CONTROLLERS`); "pid" keeps the plain label
+  controllers: tuple[str, ...] = ("pid",)
 
   @classmethod
   def quick(cls) -> "Plan":
@@ -88,8 +103,10 @@ class Plan:
 
   @property
   def labels(self) -> tuple[str, ...]:
-    """Every tuner's label: the tuners, then the constrained ones."""
-    return self.tuners + tuple(t + CONSTRAINED for t in self.constrained)
+    """Every tuner's label: the tuners, then the constrained ones, each per controller
+    (`TUNER@CONTROLLER`; the legacy PID's label is the tuner's alone)."""
+    base = self.tuners + tuple(t + CONSTRAINED for t in self.constrained)
+    return tuple(b if c == "pid" else f"{b}{AT}{c}" for c in self.controllers for b in base)
 
 
 def _read_rows(path: Path) -> list[dict]:
@@ -147,14 +164,16 @@ class Leaderboard:
     from pidtune.run import presets as P
     from pidtune import settings as S
 
-    tuner, constrained = tuner.removesuffix(CONSTRAINED), tuner.endswith(CONSTRAINED)
+    label = tuner
+    tuner, constrained, ctrl = split_label(label)
+    antiwindup, terms = CONTROLLERS[ctrl]
     p = self.plan
     batch = p.batch
     per = p.per_candidate if task == "multi" and tuner != "a2c" else 1
     if tuner == "grad":
       batch = p.grad_chains * per
     common = dict(tuner=tuner, plant=plant, batch=batch, updates=updates, log_every=p.log_every,
-                  per_candidate=per, seed=0)
+                  per_candidate=per, seed=0, antiwindup=antiwindup, terms=terms)
     if constrained:  # the update's rollouts as every tuner's: batch / 4 candidates on 4 common plants each
       common.update(randomize=True, plant_samples=S.MIN_CONSTRAINED_SAMPLES, objective="constrained",
                     batch=max(2, batch // S.MIN_CONSTRAINED_SAMPLES), per_candidate=1)
@@ -163,7 +182,7 @@ class Leaderboard:
     else:
       cfg = P.multi_config(P.MultiApple(n_train=p.n_train, n_test=p.n_test, **common))
     # the task's apples come from seed 0 for every run; the seed is the tuner's
-    return dataclasses.replace(cfg, experiment=f"leaderboard-{plant}-{task}-{tuner}",
+    return dataclasses.replace(cfg, experiment=f"leaderboard-{plant}-{task}-{tuner}" + ("" if ctrl == "pid" else f"{AT}{ctrl}"),
                                agent=dataclasses.replace(cfg.agent, seed=seed))
 
   # ---- scoring --------------------------------------------------------------------------------
@@ -284,7 +303,7 @@ class Leaderboard:
     # updates per budget: grad's from its measured cost per rollout
     probe = self.config(plant, task, tuner, seed, 1)
     B = probe.agent.batch * probe.plant_samples  # rollouts per update
-    if tuner == "grad":
+    if split_label(tuner)[0] == "grad":
       cost = self._known_cost(plant, task)
       if cost is None:  # measured once, on these settings' set-up (no run directory)
         from pidtune.run.training import prepare
@@ -612,7 +631,7 @@ CONDITIONED = ("a2c", "ccmaes")
 
 def _is_fixed(rec: dict) -> bool:
   """A fixed-gain tuner's record (its one set on every held-out apple)."""
-  return rec["tuner"].removesuffix(CONSTRAINED) not in CONDITIONED
+  return split_label(rec["tuner"])[0] not in CONDITIONED
 
 
 def _one_set(rec: dict) -> bool:
