@@ -109,6 +109,8 @@ def check_params(params: dict, distro: str) -> None:
       raise InputError(f"{k!r} is not a {distro} joint_trajectory_controller parameter")
     _check_value(k, v, d["top"][k], d.get("choices", {}).get(k), distro)
   for joint, entry in params.get("gains", {}).items():
+    if not isinstance(entry, dict):
+      raise InputError(f"gains.{joint} must be a map of the joint's parameters (p, i, d, ...), got {entry!r}")
     for k, v in entry.items():
       if k not in d["gains"]:
         raise InputError(f"gains.{joint}.{k} is not a {distro} joint_trajectory_controller parameter "
@@ -174,7 +176,10 @@ def load(text: str, path) -> GainFile:
   humble = set(definition("humble")["gains"])  # a file without metadata: Humble's if its keys allow
   distro = meta.get("ros_distro") or ("humble" if all(set(e) <= humble for e in params["gains"].values()
                                                       if isinstance(e, dict)) else "jazzy")
-  check_params(params, distro)
+  try:
+    check_params(params, distro)
+  except InputError as err:
+    raise InputError(f"gain file {str(path)!r}: {err}") from None
   names = {m: n for n, m in meta.get("joint_names", {}).items()}
   tuned = set(meta.get("tuned", []))
   joints = []

@@ -2,6 +2,8 @@
 damaged files (truncated, garbled, wrong kind) give one line naming the file."""
 
 import json
+
+import numpy as np
 from pathlib import Path
 
 import pytest
@@ -97,3 +99,81 @@ def test_evaluate_refuses_a_file_whose_torque_limit_was_edited(gain_file, tmp_pa
   path.write_text(dumps(gain_file, "ros2").replace("u_clamp_max: 16.0", "u_clamp_max: 20.0"))
   assert cli.main(["evaluate", "--gains-file", str(path)]) == 2
   assert "J1 torque limit 20 differs from the robot's 16" in capsys.readouterr().err
+
+
+# ---- the controller's terms (issue 24) ----------------------------------------------------------
+
+LAW = ("back_calculation", ("ff_velocity_scale", "derivative_cutoff", "gravity"))
+#: J1, J2: Kp, Ki, Kd, ff_velocity_scale, tracking_time_constant, derivative_cutoff (float32 values,
+#: as a tuner gives them)
+TUNED_TERMS = {"J1": [501.7005920410156, 0.21272821724414825, 38.769779205322266, 0.30000001192092896,
+                      0.009999999776482582, 78.9610824584961],
+               "J2": [243.88636779785156, 0.8031120300292969, 3.472008228302002, 1.25, 6.066574573516846,
+                      133.16873168945312]}
+
+
+@pytest.fixture(scope="module")
+def terms_file():
+  return gainset.from_arm(apple_arm.robot().load(), TUNED_TERMS, META, antiwindup=LAW[0], terms=LAW[1])
+
+
+@pytest.mark.parametrize("fmt", ["ros2", "json", "yaml"])
+def test_every_term_round_trips_bit_for_bit(terms_file, fmt, tmp_path):
+  """Every tuned term written under the format's keys (ros2: the JTC's ff_velocity_scale,
+  antiwindup_strategy, tracking_time_constant, checked against its definition; the filter and
+  gravity, which it has no key for, in the header's notes and the metadata) and read back exactly."""
+  path = tmp_path / f"g{SUFFIX[fmt]}"
+  text = dumps(terms_file, fmt, "jazzy")
+  path.write_text(text)
+  back = read(path)
+  assert back.joints == terms_file.joints and back.law == LAW
+  assert back.gains().tolist() == [TUNED_TERMS["J1"], TUNED_TERMS["J2"]]  # bit for bit
+  if fmt == "ros2":
+    import yaml
+
+    shoulder = yaml.safe_load(text)["joint_trajectory_controller"]["ros__parameters"]["gains"]["shoulder"]
+    assert (shoulder["ff_velocity_scale"], shoulder["antiwindup_strategy"], shoulder["tracking_time_constant"]) == (
+        TUNED_TERMS["J1"][3], "back_calculation", TUNED_TERMS["J1"][4])
+    rail = yaml.safe_load(text)["joint_trajectory_controller"]["ros__parameters"]["gains"]["rail"]
+    assert rail["antiwindup_strategy"] == "legacy" and rail["ff_velocity_scale"] == 0.0  # a held joint: the legacy PID
+    assert "# DERIVATIVE FILTER (shoulder 78.9611 Hz, elbow 133.169 Hz)" in text
+    assert "# GRAVITY FEED-FORWARD (shoulder, elbow): the Jazzy JTC adds each trajectory point's effort" in text
+
+
+@pytest.mark.parametrize("fmt, distro, needle", [
+    ("hebi", "jazzy", "HEBI gains XML format cannot hold ff_velocity_scale \\(joint J1\\)"),
+    ("ros2", "humble", "Humble's joint_trajectory_controller has no antiwindup_strategy"),
+])
+def test_a_format_that_cannot_hold_a_term_refuses_it_by_name(terms_file, fmt, distro, needle):
+  with pytest.raises(InputError, match=needle):
+    dumps(terms_file, fmt, distro)
+
+
+def test_humble_holds_the_velocity_feed_forward(tmp_path):
+  gf = gainset.from_arm(apple_arm.robot().load(), {j: g[:4] for j, g in TUNED_TERMS.items()}, META,
+                        terms=("ff_velocity_scale",))
+  (tmp_path / "g.yaml").write_text(dumps(gf, "ros2", "humble"))
+  back = read(tmp_path / "g.yaml")
+  assert back.gains().tolist() == [TUNED_TERMS["J1"][:4], TUNED_TERMS["J2"][:4]]
+
+
+def test_a_read_back_file_scores_the_same_reward_bit_for_bit(tmp_path, capsys):
+  """The round trip through the user's command: `pidtune evaluate --gains-file` simulates the
+  file's own controller (its law block) and gets the reward of the gains it was written from,
+  exactly (the ideal plant: a deterministic rollout). The ros2 file (the one format that spreads
+  the terms over the controller's keys and the metadata); json and yaml read back the same rows
+  bit for bit (above), so the same reward."""
+  gf = gainset.from_arm(apple_arm.robot().load(), TUNED_TERMS, {**META, "plant": "ideal"}, antiwindup=LAW[0],
+                        terms=LAW[1])
+  rewards = []
+  for fmt in ("ros2",):
+    path = tmp_path / f"g{SUFFIX[fmt]}"
+    path.write_text(dumps(gf, fmt, "jazzy"))
+    assert cli.main(["evaluate", "--gains-file", str(path), "--plant", "ideal", "--json"]) == 0
+    rewards.append(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["reward"])
+  from pidtune.problem import load_problem
+  from pidtune import settings as S
+
+  p = load_problem(sim=S.SimSettings(plant="ideal", antiwindup=LAW[0], terms=LAW[1]))
+  want = float(p.rollout(np.array([TUNED_TERMS["J1"], TUNED_TERMS["J2"]])[None]).reward[0])
+  assert rewards == [want]

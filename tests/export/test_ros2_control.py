@@ -78,7 +78,7 @@ def test_every_written_key_is_declared_by_the_controller(arm, distro):
   else:
     assert (shoulder["i_clamp_max"], shoulder["i_clamp_min"]) == (arm.i_clamp[a1], -arm.i_clamp[a1])
     assert (shoulder["u_clamp_max"], shoulder["u_clamp_min"]) == (arm.torque_limit[a1], -arm.torque_limit[a1])
-    assert shoulder["antiwindup_strategy"] == "none" and shoulder["ff_velocity_scale"] == 0.0
+    assert shoulder["antiwindup_strategy"] == "legacy" and shoulder["ff_velocity_scale"] == 0.0
   rail = params["gains"]["rail"]  # an untuned joint: the robot's defaults, as simulated
   assert [rail["p"], rail["i"], rail["d"]] == list(arm.default_gains[arm.index("rail")])
 

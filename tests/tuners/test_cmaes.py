@@ -33,3 +33,27 @@ def test_cmaes_finds_the_toy_optimum_within_its_budget(target, tol):
   assert np.all(np.abs(g - target) / (HIGH - LOW) < tol), (g, target)
   best = np.maximum.accumulate(np.where(np.asarray(m.crashed), -np.inf, np.asarray(m.reward)).max(-1))
   np.testing.assert_array_equal(np.asarray(m.best_reward), best)
+
+
+def test_the_controllers_terms_are_more_dimensions_of_the_same_box():
+  """With back-calculation, velocity feed-forward and the derivative filter each joint's row has 6
+  columns (`pidtune.settings.gain_names`): CMA-ES, random and Sobol search the [2, 6] box unchanged,
+  answer inside it, and CMA-ES finds a toy optimum set in the new columns (within 1e-3 of each range)."""
+  from pidtune.tuners.random_search import RandomSearch
+  from pidtune.tuners.sobol import SobolSearch
+
+  cols = ("ff_velocity_scale", "tracking_time_constant", "derivative_cutoff")
+  low, high = G.bounds(("J1", "J2"), columns=cols)
+  assert low.shape == (2, 6)
+  target = np.array([[700.0, 0.3, 20.0, 12.0, 0.5, 40.0], [250.0, 0.8, 60.0, 3.0, 7.0, 150.0]])
+  toy = lambda data, gains, idx, key=None: (-jnp.sum(((gains - target) / (high - low)) ** 2, axis=(-1, -2)),
+                                            jnp.zeros(gains.shape[0], bool))
+  tuner = CMAES(("J1", "J2"), 16, toy, low, high, seed=0)
+  state, _ = tuner.run(tuner.init(), {}, schedule(1, 16, 0, 96, 0))
+  g = np.asarray(tuner.recommend(state, np.zeros((1, 3))))[0]
+  assert np.all(np.abs(g - target) / (high - low) < 1e-3), (g, target)
+  for cls in (RandomSearch, SobolSearch):
+    t = cls(("J1", "J2"), 16, toy, low, high, seed=0)
+    st, m = t.run(t.init(), {}, schedule(1, 16, 0, 2, 0))
+    s = np.asarray(m.gains)
+    assert s.shape[-2:] == (2, 6) and np.all(s >= low.astype(np.float32)) and np.all(s <= high.astype(np.float32))
