@@ -27,7 +27,9 @@ def _evaluate(args) -> int:
       if args.task is None and args.apple is None:
         args.task = gf.meta.get("task_file")
   robot = F.robot_of(args)
-  law = gf.law if args.gains_file else ("legacy", ())  # the controller a gain file was verified with
+  law = F.law_of(args, gf.law if args.gains_file else None)  # a gain file's own controller, or the flags'
+  if args.gains_file and args.gains and law != ("legacy", ()):
+    raise ValueError("--gains with a --gains-file of the controller's terms: give the file's gains alone")
   sim_settings = S.SimSettings(sim_dt=args.sim_dt, ctrl_dt=args.ctrl_dt, plant=args.plant, payload=args.payload_kg,
                                antiwindup=law[0], terms=law[1])
   sim_settings.validate()
@@ -315,6 +317,7 @@ def main(argv=None) -> int:
   e.add_argument("--joints", nargs="+", default=None, metavar="JOINT",
                  help="joints whose tracking error the reward sums (default: J1 J2 on the thesis arm, "
                       "every tunable joint of a --robot); any joint named in --gains is added")
+  F.controller_flags(e)
   e.add_argument("--json", action="store_true", help="print one JSON object")
   e.add_argument("--trace", metavar="FILE.npz", help="save a trace replayable in C MuJoCo")
   e.add_argument("--overwrite", action="store_true", help="allow --trace to replace a file")

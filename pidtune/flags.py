@@ -45,6 +45,29 @@ def plant_flags(p) -> None:
                  help="slow (default): the robot file's limits; fast: near the datasheet speeds")
 
 
+def controller_flags(p) -> None:
+  """`--antiwindup` / `--terms`: the controller `--gains` are for (each term column one more number
+  after Kd, in `pidtune.settings.gain_names` order)."""
+  p.add_argument("--antiwindup", choices=list(S.ANTIWINDUP), default=None,
+                 help="the tuned joints' anti-windup strategy (default legacy; a gain file's or run's own)")
+  p.add_argument("--terms", nargs="+", choices=list(S.TERMS), default=None,
+                 help="controller terms the --gains carry after Kd, in the order ff_velocity_scale, "
+                      "tracking_time_constant (back_calculation), derivative_cutoff; gravity takes no number")
+
+
+def law_of(args, source_law=None) -> tuple[str, tuple[str, ...]]:
+  """`(antiwindup, terms)` of the controller flags, or a source's own (a gain file's, a run's) when
+  they are not given; ValueError when both are given and differ."""
+  given = (getattr(args, "antiwindup", None), getattr(args, "terms", None))
+  flags = (given[0] or "legacy", tuple(given[1] or ()))
+  if source_law is None:
+    return flags
+  if given != (None, None) and flags != tuple(source_law):
+    raise ValueError(f"--antiwindup / --terms ({flags[0]}; {', '.join(flags[1]) or 'none'}) differ from the controller "
+                     f"the gains were verified with ({source_law[0]}; {', '.join(source_law[1]) or 'none'})")
+  return tuple(source_law)
+
+
 def perturb_flags(p) -> None:
   d = S.Perturbations()
   p.add_argument("--mass", type=float, default=d.mass, help=f"link masses x U[1-m, 1+m] (default {d.mass})")

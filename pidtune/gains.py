@@ -87,12 +87,13 @@ def check_controller(joints, antiwindup: str, terms, robot=None) -> None:
                        f"file's terms.antiwindup), not {antiwindup!r}")
 
 
-def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, float, float]]:
-  """`"J1=15,0,1"` -> `("J1", (15.0, 0.0, 1.0))`."""
+def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, ...]]:
+  """`"J1=15,0,1"` -> `("J1", (15.0, 0.0, 1.0))`; the controller's term columns follow Kd
+  (`J1=15,0,1,0.5` with `--terms ff_velocity_scale`; their number is checked with the problem's)."""
   name, sep, rest = spec.partition("=")
   parts = rest.split(",")
-  if not sep or len(parts) != 3:
-    raise ValueError(f"gains {spec!r} must read JOINT=KP,KI,KD, e.g. J1=15,0,1")
+  if not sep or len(parts) < 3:
+    raise ValueError(f"gains {spec!r} must read JOINT=KP,KI,KD (then any --terms' numbers), e.g. J1=15,0,1")
   try:
     values = tuple(float(p) for p in parts)
   except ValueError:

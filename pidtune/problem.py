@@ -128,6 +128,9 @@ class Problem:
     gains = self.baseline()
     for k, j in enumerate(self.joints):
       if j in given:
+        if len(given[j]) != len(self.gain_names):
+          raise ValueError(f"gains of {j}: {len(given[j])} numbers for the columns {', '.join(self.gain_names)} "
+                           f"(--antiwindup / --terms name the columns after Kd)")
         gains[k] = given[j]
     return self.check_gains(gains[None])[0]
 

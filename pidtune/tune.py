@@ -23,6 +23,7 @@ def add_parser(sub) -> None:
   t = sub.add_parser("tune", help="constrained robust tuning to a gated gain file (robot + task -> OUT)")
   F.problem_flags(t)
   F.plant_flags(t)
+  F.controller_flags(t)
   t.add_argument("--out", required=True, help="the gain file to write (checked before any work)")
   t.add_argument("--format", default="ros2", choices=list(FORMATS), help="the file's format (default ros2)")
   t.add_argument("--ros-distro", default="jazzy", choices=list(ros2_control.DISTROS))
@@ -55,6 +56,13 @@ def _export_argv(args, gains: dict) -> list[str]:
           "--gate-targets", str(args.gate_targets), "--gate-plants", str(args.gate_plants),
           "--gate-seeds", str(args.gate_seeds), "--seed", str(args.seed), "--plant", args.plant,
           "--motion", args.motion]
+  from pidtune import flags as F
+
+  aw, terms = F.law_of(args)
+  if aw != "legacy":
+    argv += ["--antiwindup", aw]
+  if terms:
+    argv += ["--terms", *terms]
   argv += [x for j, g in gains.items() for x in ("--gains", f"{j}=" + ",".join(repr(float(v)) for v in g))]
   for k in ("robot", "task"):
     if getattr(args, k):
@@ -94,12 +102,13 @@ def tune(args, parser_of) -> int:
   if not limits.goal_time < SETTLE:
     raise ValueError(f"--goal-time must be below the gate's {SETTLE:g} s hold at home (its settle window), "
                      f"got {limits.goal_time:g}")
-  sim = S.SimSettings(plant=args.plant)
+  aw, terms = F.law_of(args)
+  sim = S.SimSettings(plant=args.plant, antiwindup=aw, terms=terms)
   problem = F.announce(load_problem(robot=args.robot, task=args.task, apples=None if args.apple is None else [args.apple],
                                     sim=sim, traj=S.TrajectorySettings(motion=args.motion, settle_time=SETTLE)))
   limits = dataclasses.replace(limits, joint_tolerances=commands._joint_tolerances(args.joint_tolerance, problem.joints))
   limits.validate()
-  parser_of(_export_argv(args, {j: [0.0, 0.0, 0.0] for j in problem.joints}))  # the export's flags parse, now
+  parser_of(_export_argv(args, {j: [0.0] * len(problem.gain_names) for j in problem.joints}))  # the export's flags parse, now
   out = Path(args.out)
   reports = [check_new_file(f"{out}.tune.{ext}", args.overwrite, "--overwrite") for ext in ("json", "md")]
   check_new_file(args.out, args.overwrite)

@@ -31,6 +31,9 @@ def _source_flags(p, gains_file: bool) -> None:
     g.add_argument("--gains-file", metavar="FILE", help="an exported file (any format pidtune export writes)")
   p.add_argument("--plant", choices=list(S.PLANTS), default=None,
                  help="simulate this plant (default: the source's: the run's, the sweep's; realistic for --gains)")
+  from pidtune import flags as F
+
+  F.controller_flags(p)
   p.add_argument("--motion", choices=list(S.MOTIONS), default=None,
                  help="motion preset (default: the source's; slow for --gains)")
 
@@ -115,8 +118,13 @@ def _resolve(args, gains_file: bool = False):
     if args.robot is not None and args.task is None:
       raise ValueError(f"--gains for robot {robot.name!r} need the task they are for: --task FILE")
     src = source.from_cli(F.gains_by_joint(args.gains, robot), "realistic", "slow", args.robot, args.task)
+    aw, terms = F.law_of(args)
+    src = dataclasses.replace(src, sim=S.SimSettings(antiwindup=aw, terms=terms))
   else:
     src = source.from_file(args.gains_file)
+  if not args.gains:  # a run's, a sweep's or a file's own controller; the flags may only repeat it
+    ss = src.sim or S.SimSettings()
+    F.law_of(args, (ss.antiwindup, tuple(ss.terms)))
   if not args.gains and (args.robot is not None or args.task is not None):
     raise ValueError("--robot and --task go with --gains; a run, a sweep and a gain file name their own")
   return dataclasses.replace(src, plant=args.plant or src.plant, motion=args.motion or src.motion)

@@ -263,3 +263,52 @@ def test_a_problem_refuses_a_strategy_its_robot_forbids(tmp_path):
   with pytest.raises(InputError, match="not 'back_calculation'"):
     load_problem(robot=tmp_path / "r.toml", task=tmp_path / "points.toml",
                  sim=S.SimSettings(plant="ideal", antiwindup="back_calculation"))
+
+
+def test_command_line_gains_carry_the_terms_and_a_short_row_is_one_line(capsys):
+  """`--gains J=Kp,Ki,Kd,...` with `--terms`: a row without its term columns is refused in one line
+  before any work; `--antiwindup` / `--terms` that contradict a source's own controller too."""
+  import argparse
+
+  from pidtune import cli, flags as F
+
+  assert cli.main(["evaluate", "--plant", "ideal", "--terms", "ff_velocity_scale", "--gains", "J1=300,0.5,5"]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 1 and "gains of J1: 3 numbers for the columns Kp, Ki, Kd, ff_velocity_scale" in err[0]
+  ns = argparse.Namespace(antiwindup="none", terms=None)
+  assert F.law_of(ns) == ("none", ())
+  assert F.law_of(argparse.Namespace(antiwindup=None, terms=None), ("back_calculation", ("gravity",))) == (
+      "back_calculation", ("gravity",))
+  with pytest.raises(ValueError, match="differ from the controller the gains were verified with"):
+    F.law_of(ns, ("legacy", ()))
+
+
+def test_the_realistic_plant_with_the_terms_matches_c(monkeypatch):
+  """The thesis arm's realistic plant (latency, velocity filter, series-elastic J1 / J2, payload
+  from the grasp) with back-calculation, the velocity feed-forward and the derivative filter: MJX
+  against the C loop over the first 1,500 steps (3 s: the reach and the grasp), with the encoder's
+  noise off and its rounding made negligible (1e-9 rad counts, in both engines): with them a reading
+  at a count's edge rounds to the other count in float32 and the loops run counts apart (measured
+  here: 1.7e-3 rad with these terms, 9.4e-4 with the legacy law alone at the same gains). Without:
+  measured 3.9e-4 rad on J1 / J2 (2.4e-4 for the legacy law: the float32 spring and payload
+  paths); tolerance 1e-3 rad."""
+  from pidtune.problem import load_problem
+  from pidtune.robots import drives as D
+  from pidtune.sim.reference import closed_loop
+
+  monkeypatch.setattr(D.Drives, "lsb", lambda self: np.full(len(self.noise_counts), 1e-9))
+
+  sim_s = S.SimSettings(plant="realistic", antiwindup="back_calculation",
+                        terms=("ff_velocity_scale", "derivative_cutoff"))
+  p = load_problem(sim=sim_s)
+  sim = p.simulator
+  traj = p.traj.head(1500)
+  g = np.array([[300.0, 0.5, 4.0, 0.8, 0.2, 60.0], [180.0, 0.7, 2.8, 0.5, 0.5, 120.0]])
+  params = dataclasses.replace(sim.nominal_params(), q_noise_std=np.zeros_like(sim.nominal_params().q_noise_std))
+  res = sim.rollout(g[None], traj, p.joints, params=params, traces=True)
+  tuned = [sim.arm.index(j) for j in p.joints]
+  ga = sim.default_gains.copy()
+  ga[tuned] = g
+  ref = closed_loop(sim.arm, sim_s, ga, traj.q_cmd[0], traj.v_cmd[0], params=params, grasp=int(traj.grasp[0]),
+                    tuned=tuned)
+  np.testing.assert_allclose(res.traces.q[0][:, tuned], ref["q"][:, tuned], atol=1e-3)
