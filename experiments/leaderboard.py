@@ -3,6 +3,7 @@
     python experiments/leaderboard.py                   # the leaderboard (about 2 h on 2 cores)
     python experiments/leaderboard.py --quick --out-dir /tmp/lb     # a minute-scale check (CI)
     python experiments/leaderboard.py --plants realistic --seeds 3 --max-budget 4096
+    python experiments/leaderboard.py --tuners cmaes --controllers pid ff bc ci df all   # which terms pay
 
 Runs a2c, random, sobol, cmaes and grad for several seeds (realistic plant: budgets 256, 1024,
 4096, 16384 rollouts; ideal plant: up to 4096; 3 seeds each -- to fit 2 hours the ideal plant was
