@@ -7,7 +7,8 @@ calls these two functions around its own physics step, so no engine composes the
     state = account(xp, plant, state, q, q_cmd, inside, w, tau, sat, metrics)
 
 `control`: sense (the realistic plant's encoder, velocity estimate and sensor delay; the ideal
-plant's exact state plus optional noise) -> PID -> an optional `hook` (a tuner's law override, e.g.
+plant's exact state plus optional noise) -> PID (with the controller's terms, `law.Terms`: the
+anti-windup strategy, the feed-forwards, the derivative filter) -> an optional `hook` (a tuner's law override, e.g.
 the relay experiment) -> drive (the realistic plant's actuator delay, torque lag and speed-torque
 line; the ideal plant's clamp) -> friction. `account`: the crash test, the error integral and the
 per-joint figures, on the true state read before the physics step.

@@ -36,3 +36,23 @@ for t, name in NAMES.items():
       wins = f"{int((d > 0).sum())}/{len(d)}"
   out.append(f"| {name} | {cell('256')} | {cell('1024')} | {c4} | {gate} | {hc} | {pc} | {wins} |")
 print("\n".join(out))
+
+# ---- the thesis apple over three tuner seeds (studies/terms-seeds) ------------------------------
+seeds_dir = here.parent / "terms-seeds"
+if (seeds_dir / "leaderboard.csv").exists():
+  srows = [r for r in csv.DictReader(open(seeds_dir / "leaderboard.csv")) if r["budget"] == "4096"]
+  sg = {(g["tuner"], g["seed"]): g["passed"] for g in map(json.loads, open(seeds_dir / "gate.jsonl")) if g["budget"] == 4096}
+  by = {}
+  for r in srows:
+    by.setdefault(r["tuner"], {})[int(r["seed"])] = float(r["reward"])
+  print("\n| controller | seed 0 | seed 1 | seed 2 | mean | seeds above PID alone's best seed | gate passed |")
+  print("|---|---|---|---|---|---|---|")
+  pid = by.get("cmaes", {})
+  for t, name in NAMES.items():
+    if t not in by:
+      continue
+    v = by[t]
+    better = "" if t == "cmaes" or not pid else f"{sum(x > max(pid.values()) for x in v.values())}/{len(v)}"
+    passed = sum(bool(sg.get((t, s))) for s in v)
+    print(f"| {name} | " + " | ".join(f"{v[s]:.5f}" if s in v else "" for s in range(3))
+          + f" | {np.mean(list(v.values())):.5f} | {better} | {passed}/{len(v)} |")
