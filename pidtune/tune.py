@@ -147,7 +147,9 @@ def _markdown(r: dict, rep: dict, problem) -> str:
   lo, hi = r["reward_ci95"]
   s = r["settings"]
   lines = [f"# pidtune tune: {problem.robot.name}, {problem.task.name}", "",
-           f"Gains (Kp, Ki, Kd): {g}.", "",
+           f"Gains ({', '.join(problem.gain_names)}): {g}"
+           + ("." if problem.sim.antiwindup == "legacy" and not problem.sim.terms else
+              f"; controller: anti-windup {problem.sim.antiwindup}, terms {', '.join(problem.sim.terms) or 'none'}."), "",
            f"Search: CMA-ES, {s['generations']} generations x {s['popsize']} candidates x {s['plants']} plants "
            f"({'constrained' if s['constrained'] else 'UNCONSTRAINED'}), {r['rollouts']} rollouts, {r['wall_s']:.0f} s.",
            f"Reward over {s['score_plants']} fresh plants: {r['reward']:.5g} (95 % {lo:.5g} .. {hi:.5g}); "
