@@ -169,7 +169,16 @@ def _robustness(args) -> int:
     args.robot, args.task = src.robot_file, src.task_file
   if not args.joints and runs:  # the joints the (first) run tuned
     args.joints = list(runs[0][2])
-  problem = F.problem(args)
+  law = ("legacy", ())  # the runs' controller (their gain rows' columns): one for all of them
+  if runs:
+    from pidtune.run.config import load_settings
+
+    laws = {(c.sim.antiwindup, tuple(c.sim.terms)) for c in (load_settings(r[0]) for r in runs)}
+    if len(laws) > 1:
+      raise ValueError("the runs were tuned with different controllers (--antiwindup / --terms): compare runs of one")
+    law = laws.pop()
+  F.robot_of(args)  # resolves --plant
+  problem = F.problem(args, sim=S.SimSettings(plant=args.plant, antiwindup=law[0], terms=law[1]))
   robot, joints = problem.robot, problem.joints
   sets = {}
   if args.baseline or not (args.gains or args.run):
