@@ -56,3 +56,19 @@ if (seeds_dir / "leaderboard.csv").exists():
     passed = sum(bool(sg.get((t, s))) for s in v)
     print(f"| {name} | " + " | ".join(f"{v[s]:.5f}" if s in v else "" for s in range(3))
           + f" | {np.mean(list(v.values())):.5f} | {better} | {passed}/{len(v)} |")
+
+# ---- the held-out apples at 16,384 rollouts (studies/terms-16k; PID alone: studies/verdict-realistic) -----
+k16 = here.parent / "terms-16k" / "heldout.jsonl"
+v16 = here.parent / "verdict-realistic" / "heldout.jsonl"
+if k16.exists() and v16.exists():
+  pid16 = next(h for h in map(json.loads, open(v16)) if h["tuner"] == "cmaes")
+  b16 = np.asarray(pid16["reward_keys"]).mean(1)
+  print("\n| controller, 16,384 rollouts | held-out apples (100 x 4 keys) | paired vs PID alone (95 % CI) | apples better |")
+  print("|---|---|---|---|")
+  print(f"| PID alone (studies/verdict-realistic) | {b16.mean():.5f} |  |  |")
+  for h in map(json.loads, open(k16)):
+    per = np.asarray(h["reward_keys"]).mean(1)
+    d = per - b16
+    se = d.std(ddof=1) / math.sqrt(len(d))
+    print(f"| {NAMES[h['tuner']]} | {per.mean():.5f} | {d.mean():+.5f} [{d.mean() - 1.984 * se:+.5f}, "
+          f"{d.mean() + 1.984 * se:+.5f}] | {int((d > 0).sum())}/{len(d)} |")
