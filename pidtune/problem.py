@@ -111,7 +111,7 @@ class Problem:
   @property
   def columns(self) -> tuple[str, ...]:
     """The term columns after Kd (`pidtune.settings.term_columns`)."""
-    return self.sim.gain_names[3:]
+    return self.sim.term_columns
 
   def baseline(self, joints=None) -> np.ndarray:
     """`[J, G]` the robot's default gains of the tuned joints (with `sim.pid`'s overrides)."""

@@ -168,6 +168,11 @@ class SimSettings:
   def gain_names(self) -> tuple[str, ...]:
     return gain_names(self.antiwindup, self.terms)
 
+  @property
+  def term_columns(self) -> tuple[str, ...]:
+    """The gain columns after Kd (`term_columns`)."""
+    return term_columns(self.antiwindup, self.terms)
+
   def validate(self) -> None:
     """Raises ValueError naming the first bad setting (before any model is built)."""
     if self.antiwindup not in ANTIWINDUP:

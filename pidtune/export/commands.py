@@ -190,7 +190,7 @@ def export(args) -> int:
     sched_out = check_new_file(f"{args.out}{schedule.SUFFIX}", args.overwrite)
   ss = source.sim_settings(src)
   # the fallback: the robot's default gains in the same controller (its term columns at their baselines)
-  base = G.baseline(joints, ss.pid, robot, ss.gain_names[3:])
+  base = G.baseline(joints, ss.pid, robot, ss.term_columns)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
           "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}

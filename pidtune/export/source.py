@@ -115,7 +115,7 @@ def check(src: Source, robot) -> tuple[tuple[str, ...], np.ndarray]:
   """`(joints, gains [J, G])` of the source (Kp, Ki, Kd and its controller's term columns),
   validated against the robot's ranges."""
   joints = G.check_joints(tuple(src.gains), robot)
-  cols = sim_settings(src).gain_names[3:]
+  cols = sim_settings(src).term_columns
   return joints, G.check_gains(np.array([src.gains[j] for j in joints]), joints, robot, cols)[0]
 
 

@@ -326,7 +326,7 @@ class Run:
     writes result.json and the figures."""
     cfg, joints = self.cfg, self.joints
     smp = self.samples()
-    base = G.baseline(joints, cfg.sim.pid, self.sim.arm, cfg.sim.gain_names[3:])
+    base = G.baseline(joints, cfg.sim.pid, self.sim.arm, cfg.sim.term_columns)
     best_i = int(np.argmax(np.where(smp["crashed"], -np.inf, smp["reward"])))
     best_g = smp["gains"][best_i]
     summary = self.tuner.summary(self.state)
@@ -394,7 +394,7 @@ class Run:
     joints, d = self.joints, self.dir
     plots.reward_over_steps(d / "reward_over_steps.png", smp["step"], smp["reward"], smp["crashed"],
                             baseline_reward, f"{self.cfg.experiment}: reward over updates")
-    low, high = G.bounds(joints, self.sim.arm, self.cfg.sim.gain_names[3:])
+    low, high = G.bounds(joints, self.sim.arm, self.cfg.sim.term_columns)
     for a, j in enumerate(joints):
       plots.gains_over_steps(d / f"gains_over_steps_{j}.png", smp["step"], smp["gains"][:, a],
                              smp["crashed"], j, low[a], high[a])

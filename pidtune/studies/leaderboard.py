@@ -234,7 +234,7 @@ class Leaderboard:
       apples = sample_apples(HELDOUT_APPLES, HELDOUT_SEED)[:self.plan.gate_targets]
       self._gates[k] = (problem.simulator, problem.with_task(apple_task(problem.arm, apples)).traj)
     sim, traj = self._gates[k]
-    base = G.baseline(run.joints, run.cfg.sim.pid, sim.arm, run.cfg.sim.gain_names[3:])
+    base = G.baseline(run.joints, run.cfg.sim.pid, sim.arm, run.cfg.sim.term_columns)
     rep = gate.run(sim, np.asarray(gains, np.float64), base, run.joints, traj, S.GateLimits(), self.plan.gate_plants,
                    S.Perturbations(), 0, self.plan.gate_seeds)
     return {"passed": rep["passed"], "failed": rep["failed"],
@@ -424,7 +424,7 @@ class Leaderboard:
     gens = max(1, self.plan.oracle_budget // pop)
     from pidtune import gains as G
 
-    low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.gain_names[3:])
+    low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
     chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
     search = oracle_cmaes(run.train_sim.reward_fn(run.joints), low, high, pop, gens)
     todo = [i for i in range(n) if str(i) not in have]
@@ -438,7 +438,7 @@ class Leaderboard:
       write_json(path, allo)
       self.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
     # re-scored as every method is: the held-out apples in one batch, on the held-out keys
-    base = G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm, run.cfg.sim.gain_names[3:])
+    base = G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm, run.cfg.sim.term_columns)
     g = np.broadcast_to(base, (len(cfg.test_apples),) + base.shape).copy()
     for i in range(n):
       g[i] = have[str(i)]["gains"]

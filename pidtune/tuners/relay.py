@@ -107,7 +107,7 @@ def experiment(sim, traj_settings, target_traj_fn, joints, rule: str = "tl") -> 
   joints = G.check_joints(joints, sim.arm)
   traj = target_traj_fn(dataclasses.replace(traj_settings, grasp_time=HOLD_S)).take([0])
   dt = sim.sim.ctrl_dt
-  base = G.baseline(joints, sim.sim.pid, sim.arm, sim.sim.gain_names[3:])
+  base = G.baseline(joints, sim.sim.pid, sim.arm, sim.sim.term_columns)
   J_all, n = len(sim.arm.names), len(joints)
   cols = [sim.arm.index(j) for j in joints]
   lsb = sim.drives.lsb()[sim._cols] if sim.realistic else None
