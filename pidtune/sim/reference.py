@@ -40,7 +40,10 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   """
   m, m_free, pl, lines = plant_setup(arm, sim, params, tuned)
   d = mujoco.MjData(m)
-  d_g = mujoco.MjData(arm.model) if pl.terms is not None and pl.terms.gravity is not None else None
+  d_g = None
+  if pl.terms is not None and pl.terms.gravity is not None:  # the controller's model: nominal, at home
+    d_g = mujoco.MjData(arm.model)
+    mujoco.mj_resetDataKeyframe(arm.model, d_g, arm.model.key(arm.robot.home).id)
   mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
   mujoco.mj_forward(m, d)
   J = len(arm.qpos_adr)
@@ -56,7 +59,6 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
     n_k = 0.0 if q_noise is None else q_noise[k]
     u_ff = None
     if d_g is not None:  # gravity at the command: qfrc_bias at zero velocity
-      mujoco.mj_resetDataKeyframe(arm.model, d_g, arm.model.key(arm.robot.home).id)
       d_g.qpos[arm.qpos_adr], d_g.qvel[:] = q_cmd[k], 0.0
       mujoco.mj_forward(arm.model, d_g)
       u_ff = d_g.qfrc_bias[arm.dof_adr].copy()
@@ -104,8 +106,7 @@ def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None,
   if realistic:
     drive = dict(step.drive_fields(np, arm, dr, sim.ctrl_dt, np.arange(J), params), sensor_delay=int(params.sensor_delay),
                  actuator_delay=int(params.actuator_delay))
-  grav = np.array([arm.robot.joint(n).gravity for n in arm.names])
-  pl = step.constants(np, arm, sim, fric, terms=step.controller_terms(sim, J, tuned, grav), **drive)
+  pl = step.constants(np, arm, sim, fric, terms=step.controller_terms(sim, arm, tuned), **drive)
   return m, m_free, pl, (pl.sensor_delay + 1, pl.actuator_delay + 1)
 
 

@@ -125,13 +125,11 @@ class Simulator:
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
     #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
-    cols = sim.gain_names[3:]
+    cols = sim.term_columns
     self.default_gains = np.concatenate(
         [sim.pid.gain_array(self.arm),
          np.array([[self.arm.robot.joint(n).term_baseline(c) for c in cols] for n in self.arm.names]).reshape(
              len(self.arm.names), len(cols))], axis=1)
-    #: `[J]` the joints whose robot file allows gravity compensation (`law.Terms.gravity`)
-    self._gravity_ok = np.array([self.arm.robot.joint(n).gravity for n in self.arm.names])
     self.realistic = sim.plant == "realistic"
     #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
     #: of its own (`plant.composite_fields`): an extra body, even massless, cost a third of the
@@ -223,7 +221,7 @@ class Simulator:
     """The control step's constants of this simulator's arm (`step.constants`), as device arrays;
     `params` (`PlantParams`): the rollout's friction scale and delays; `tuned`: the tuned joints'
     indices, which the controller's terms apply to (`step.controller_terms`)."""
-    terms = step.controller_terms(self.sim, len(self.arm.names), tuned, self._gravity_ok)
+    terms = step.controller_terms(self.sim, self.arm, tuned)
     if params is None:
       return step.constants(jnp, self.arm, self.sim, terms=terms, **drive)
     return step.constants(jnp, self.arm, self.sim, jnp.asarray(self.arm.friction) * params.friction_scale,
@@ -500,7 +498,7 @@ class Simulator:
         batch-size mismatch.
     """
     joints = G.check_joints(joints, self.arm)
-    g = G.check_gains(gains, joints, self.arm, self.sim.gain_names[3:])
+    g = G.check_gains(gains, joints, self.arm, self.sim.term_columns)
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:
       raise ValueError(f"trajectory sampled at {traj.dt} s, the simulator's ctrl_dt is {self.sim.ctrl_dt}")
     B = g.shape[0]

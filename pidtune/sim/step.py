@@ -62,22 +62,20 @@ class Plant(NamedTuple):
     return self.lsb is not None
 
 
-def controller_terms(sim, n_joints: int, tuned, gravity=None) -> "law.Terms | None":
-  """The `law.Terms` of `SimSettings` `sim` for the tuned joint indices `tuned` of `n_joints`
-  (static), or None for the legacy PID alone; `gravity`: bool `[n_joints]`, the joints whose
-  robot file allows the gravity feed-forward (default all)."""
+def controller_terms(sim, arm, tuned) -> "law.Terms | None":
+  """The `law.Terms` of `SimSettings` `sim` on `arm`'s controlled joints for the tuned joint
+  indices `tuned` (static), or None for the legacy PID alone; the gravity feed-forward on the
+  tuned joints whose robot file allows it (`JointSpec.gravity`)."""
   import numpy as np
-
-  from pidtune import settings as S
 
   if sim.antiwindup == "legacy" and not sim.terms:
     return None
-  mask = np.zeros(n_joints, bool)
+  mask = np.zeros(len(arm.names), bool)
   mask[np.asarray(tuned, int)] = True
-  cols = {c: 3 + i for i, c in enumerate(S.term_columns(sim.antiwindup, sim.terms))}
+  cols = {c: 3 + i for i, c in enumerate(sim.term_columns)}
   grav = None
   if "gravity" in sim.terms:
-    grav = mask & (np.ones(n_joints, bool) if gravity is None else np.asarray(gravity, bool))
+    grav = mask & np.array([arm.robot.joint(n).gravity for n in arm.names])
   return law.Terms(antiwindup=sim.antiwindup, tuned=mask, ff=cols.get("ff_velocity_scale"),
                    tt=cols.get("tracking_time_constant"), fc=cols.get("derivative_cutoff"), gravity=grav)
 
