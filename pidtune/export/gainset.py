@@ -57,7 +57,7 @@ class JointGains:
     return [self.kp, self.ki, self.kd] + [float(getattr(self, c)) for c in columns]
 
 
-#: The terms a `JointGains` carries, as (field, gain-row column or None) for the metadata
+#: The fields of a `JointGains` beyond the legacy PID (the metadata's `law` block records them per joint)
 TERM_FIELDS = ("ff_velocity_scale", "antiwindup", "tracking_time_constant", "derivative_cutoff", "gravity")
 
 
@@ -123,19 +123,19 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
   return GainFile(robot=arm.robot.name, joints=tuple(joints), meta=meta)
 
 
-def with_law(j: JointGains, meta: dict) -> JointGains:
-  """A joint read back from a format that cannot hold every term, completed from the metadata's
-  `law` block (what it verified)."""
+def with_law(j: JointGains, meta: dict, fields=TERM_FIELDS) -> JointGains:
+  """A joint read back from a format that cannot hold every term, its `fields` (those the format
+  has no key for) completed from the metadata's `law` block (what it verified)."""
   rec = (meta.get("law") or {}).get("joints", {}).get(j.name)
   if not rec:
     return j
-  return dataclasses.replace(j, **{f: rec[f] for f in TERM_FIELDS if f in rec})
+  return dataclasses.replace(j, **{f: rec[f] for f in fields if f in rec})
 
 
-def refuse_terms(gf: GainFile, fmt: str, holds=()) -> None:
-  """InputError naming the first tuned joint's term the format `fmt` cannot hold (`holds`: what it can)."""
+def refuse_terms(gf: GainFile, fmt: str) -> None:
+  """InputError naming the first joint's term beyond the legacy PID, which the format `fmt` cannot hold."""
   for j in gf.joints:
-    bad = [t for t in j.terms_on() if t.split()[0] not in holds and t not in holds]
+    bad = j.terms_on()
     if bad:
       raise InputError(f"the {fmt} format cannot hold {bad[0]} (joint {j.name}); export these gains as "
                        f"--format ros2, json or yaml, or tune without that term")

@@ -28,13 +28,12 @@ The gains assume pidtune's PID period (ctrl_dt): the controller_manager's update
 
 from __future__ import annotations
 
-import dataclasses
 import tomllib
 from pathlib import Path
 
 import yaml
 
-from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, summary_lines
+from pidtune.export.gainset import GainFile, JointGains, meta_line, parse_meta, summary_lines, with_law
 from pidtune.files import InputError
 
 DISTROS = ("jazzy", "humble")
@@ -199,7 +198,5 @@ def load(text: str, path) -> GainFile:
                    ff_velocity_scale=float(e.get("ff_velocity_scale", 0.0)), antiwindup=aw,
                    tracking_time_constant=None if tt is None else float(tt))
     # the terms the JTC has no key for (derivative filter, gravity): from what the metadata verified
-    rec = (meta.get("law") or {}).get("joints", {}).get(name, {})
-    joints.append(dataclasses.replace(j, derivative_cutoff=rec.get("derivative_cutoff"),
-                                      gravity=bool(rec.get("gravity", False))))
+    joints.append(with_law(j, meta, ("derivative_cutoff", "gravity")))
   return GainFile(robot=meta.get("robot", "?"), joints=tuple(joints), meta=meta)
