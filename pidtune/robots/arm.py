@@ -26,6 +26,21 @@ class Arm:
   home_qpos: np.ndarray  # [nq] the home keyframe
   welded: tuple[tuple[str, float], ...] = ()  # joints fixed in place (`build_arm(weld=...)`), by name
   notes: tuple[str, ...] = ()  # what the user should know of how the model was read (entry points print them)
+  #: `model` compiled without its geoms, lights and cameras, the same dynamics (`_without_visuals`),
+  #: or None where it has none of them or the copy would differ; MJX steps it while contacts are off
+  dynamics: mujoco.MjModel | None = None
+
+  def stepped(self) -> mujoco.MjModel:
+    """The model the MJX rollout steps: `dynamics` while `model`'s contacts are off (the geoms'
+    poses are then read by nothing a step computes, and cost MJX's kinematics 1.11x per step,
+    measured on the thesis arm, B = 1024), with `model`'s current options (the contact probe turns
+    contacts off in `model` after it is built); else `model` itself."""
+    off = mujoco.mjtDisableBit.mjDSBL_CONTACT
+    if self.dynamics is None or not self.model.opt.disableflags & off:
+      return self.model
+    for name in _OPTIONS:
+      setattr(self.dynamics.opt, name, getattr(self.model.opt, name))
+    return self.dynamics
 
   @property
   def names(self) -> tuple[str, ...]:
@@ -124,6 +139,54 @@ def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, pa
 #: Name of the body `build_arm(..., payload=True)` adds at the robot's site.
 PAYLOAD_BODY = "payload"
 
+#: The `MjOption` fields `Arm.stepped` copies onto the dynamics copy (what pidtune or a user's
+#: edit of the compiled model may change after it is built); the others are the MJCF's on both.
+_OPTIONS = ("timestep", "disableflags", "enableflags", "integrator", "gravity", "iterations", "tolerance")
+
+#: The compiled arrays a step reads, compared between a model and its copy without visuals: any
+#: difference and the copy is not used (`_without_visuals`).
+_DYNAMICS = ("body_parentid", "body_rootid", "body_weldid", "body_jntnum", "body_jntadr", "body_dofnum",
+             "body_dofadr", "body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass", "body_subtreemass",
+             "body_inertia", "body_gravcomp", "jnt_type", "jnt_qposadr", "jnt_dofadr", "jnt_bodyid", "jnt_pos",
+             "jnt_axis", "jnt_stiffness", "jnt_range", "jnt_limited", "dof_bodyid", "dof_jntid", "dof_parentid",
+             "dof_armature", "dof_damping", "dof_frictionloss", "actuator_trntype", "actuator_dyntype",
+             "actuator_gaintype", "actuator_biastype", "actuator_trnid", "actuator_gear", "actuator_ctrlrange",
+             "actuator_ctrllimited", "actuator_forcerange", "actuator_forcelimited", "actuator_gainprm",
+             "actuator_biasprm", "actuator_dynprm", "qpos0", "qpos_spring", "key_qpos", "key_qvel", "key_ctrl",
+             "site_bodyid", "site_pos", "site_quat")
+
+
+def _without_visuals(path, edit, model: mujoco.MjModel) -> mujoco.MjModel | None:
+  """`model` compiled again from `path` with pidtune's `edit`, without geoms, lights and cameras,
+  each body's inertia given explicitly as `model` computed it (from its geoms, where the MJCF
+  says so), so its dynamics are `model`'s while contacts are off; the sites stay (a task's IK and
+  the payload read them). None where there is nothing to strip, where the MJCF needs its geoms
+  (a tendon wrapping one, a sensor on one: the copy does not compile), or where any of the
+  arrays a step reads (`_DYNAMICS`) differs from `model`'s."""
+  if model.ngeom == 0 and model.nlight == 0 and model.ncam == 0:
+    return None
+  spec = mujoco.MjSpec.from_file(str(path))
+  edit(spec)
+  for b in spec.bodies[1:]:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name) if b.name else -1
+    if i < 0:
+      return None
+    b.explicitinertial = True
+    b.mass, b.ipos, b.iquat = float(model.body_mass[i]), model.body_ipos[i].copy(), model.body_iquat[i].copy()
+    b.inertia = model.body_inertia[i].copy()
+  for kind in (spec.geoms, spec.lights, spec.cameras):
+    for x in list(kind):
+      spec.delete(x)
+  try:
+    dyn = spec.compile()
+  except ValueError:
+    return None
+  same = (dyn.nq, dyn.nv, dyn.nu, dyn.nbody, dyn.nsite, dyn.nkey) == (model.nq, model.nv, model.nu, model.nbody,
+                                                                      model.nsite, model.nkey)
+  if not same or any(not np.array_equal(getattr(dyn, f), getattr(model, f)) for f in _DYNAMICS):
+    return None
+  return dyn
+
 
 def _actuators_of(m: mujoco.MjModel, jid: int) -> list[int]:
   """Ids of the actuators that act on joint `jid` directly."""
@@ -208,45 +271,56 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
   convert = [i for i, a in enumerate(acts) if not (_is_motor(model, a) and model.actuator_gear[a, 0] == 1.0
                                                     and model.actuator_ctrllimited[a]
                                                     and np.allclose(np.abs(model.actuator_ctrlrange[a]), limits[i]))]
-  if payload and robot.site is None:
-    raise ValueError(f"robot {robot.name!r} has no site for a payload (site = ... in its robot file)")
+  source, src_acts, src_limits = model, list(acts), list(limits)
   welded = {robot.joint(n).mjcf: float(q) for n, q in weld}
-  if convert or payload or welded:  # position / velocity / geared actuators -> plain motors, in our copy only
-    spec = mujoco.MjSpec.from_file(str(path))
-    for i in convert:
-      act = spec.actuator(model.actuator(acts[i]).name) if model.actuator(acts[i]).name else spec.actuators[acts[i]]
+
+  def edit(spec: mujoco.MjSpec) -> None:
+    """pidtune's changes to its copy of the MJCF (`spec`, read from `path`)."""
+    for i in convert:  # position / velocity / geared actuators -> plain motors
+      a = src_acts[i]
+      act = spec.actuator(source.actuator(a).name) if source.actuator(a).name else spec.actuators[a]
       act.set_to_motor()
       act.gear = [1.0, 0, 0, 0, 0, 0]
-      act.ctrlrange = [-limits[i], limits[i]]
+      act.ctrlrange = [-src_limits[i], src_limits[i]]
       act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
       act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
     if payload:
-      sid = lookup(model, mujoco.mjtObj.mjOBJ_SITE, robot.site)
-      parent = spec.body(model.body(model.site_bodyid[sid]).name)
+      sid = lookup(source, mujoco.mjtObj.mjOBJ_SITE, robot.site)
+      parent = spec.body(source.body(source.site_bodyid[sid]).name)
       # its centre of mass at its own origin, the site (ipos given: MjSpec otherwise gave the body
       # ipos = pos, putting the apple's centre a second site offset beyond the site, fixed 2026-12-17)
-      parent.add_body(name=PAYLOAD_BODY, pos=model.site_pos[sid].copy(), quat=model.site_quat[sid].copy(),
+      parent.add_body(name=PAYLOAD_BODY, pos=source.site_pos[sid].copy(), quat=source.site_quat[sid].copy(),
                       mass=0.0, ipos=[0.0, 0.0, 0.0], inertia=[0.0, 0.0, 0.0], explicitinertial=True)
     if welded:
-      jw = [model.joint(n).id for n in welded]
-      keep_q = np.setdiff1d(np.arange(model.nq), model.jnt_qposadr[jw])
-      keep_v = np.setdiff1d(np.arange(model.nv), model.jnt_dofadr[jw])
-      keep_u = np.setdiff1d(np.arange(model.nu), [a for j in jw for a in _actuators_of(model, j)])
+      jw = [source.joint(n).id for n in welded]
+      keep_q = np.setdiff1d(np.arange(source.nq), source.jnt_qposadr[jw])
+      keep_v = np.setdiff1d(np.arange(source.nv), source.jnt_dofadr[jw])
+      keep_u = np.setdiff1d(np.arange(source.nu), [a for j in jw for a in _actuators_of(source, j)])
       for key in spec.keys:  # the keyframes lose the welded joints' entries
-        k = model.key(key.name).id if key.name else spec.keys.index(key)
-        key.qpos, key.qvel = model.key_qpos[k][keep_q], model.key_qvel[k][keep_v]
+        k = source.key(key.name).id if key.name else spec.keys.index(key)
+        key.qpos, key.qvel = source.key_qpos[k][keep_q], source.key_qvel[k][keep_v]
         if len(key.ctrl):
-          key.ctrl = model.key_ctrl[k][keep_u]
+          key.ctrl = source.key_ctrl[k][keep_u]
       for mjcf, q in welded.items():
-        _weld(spec, model, mjcf, q)
-      robot = dataclasses.replace(robot, joints=tuple(j for j in robot.joints if j.mjcf not in welded))
-      limits = [lim for lim, j in zip(limits, jids) if model.joint(j).name not in welded]
+        _weld(spec, source, mjcf, q)
+
+  if payload and robot.site is None:
+    raise ValueError(f"robot {robot.name!r} has no site for a payload (site = ... in its robot file)")
+  if convert or payload or welded:
+    spec = mujoco.MjSpec.from_file(str(path))
+    edit(spec)
     model = spec.compile()
+    if welded:
+      robot = dataclasses.replace(robot, joints=tuple(j for j in robot.joints if j.mjcf not in welded))
+      limits = [lim for lim, j in zip(limits, jids) if source.joint(j).name not in welded]
     # ids of the compiled copy (welding removes joints and actuators)
     jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
     acts = [_actuators_of(model, jid)[0] for jid in jids]
+  dynamics = _without_visuals(path, edit, model)
   if sim_dt is not None:
     model.opt.timestep = sim_dt
+    if dynamics is not None:
+      dynamics.opt.timestep = sim_dt
   for jid, j in zip(jids, robot.joints):
     if int(model.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
       raise ValueError(f"joint {j.mjcf!r} is not a hinge or slide; pidtune controls 1-DoF joints")
@@ -260,4 +334,4 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
       qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),
       torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
       friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy(),
-      welded=tuple((n, float(q)) for n, q in weld), notes=tuple(notes))
+      welded=tuple((n, float(q)) for n, q in weld), notes=tuple(notes), dynamics=dynamics)

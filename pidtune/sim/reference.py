@@ -93,8 +93,8 @@ def plant_setup(arm: Arm, sim: S.SimSettings, params: PlantParams | None = None,
   if params is not None:  # checked (every field, defaults filled), one rollout's
     checked = params.check(arm.model, len(arm.names))
     params = PlantParams(**{f: getattr(checked, f)[0] for f in PLANT_FIELDS})
-  if params is None:
-    m = m_free = arm.model
+  if params is None:  # the model MJX steps (`Arm.stepped`: the same dynamics, without visuals)
+    m = m_free = arm.stepped()
   else:  # perturbed as pidtune.sim.plant does for MJX (the payload body only with a payload)
     spring = dr.series_elastic if realistic and dr.series_elastic.any() else None
     pm, lay = perturbed_model(arm, has_payload(params), behind_spring=spring)
@@ -123,7 +123,7 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   import mujoco.batch
 
   B, T, _ = q_cmd.shape
-  m = arm.model
+  m = arm.stepped()
   batch = mujoco.batch.Batch(m, nsim=B, nthread=nthread)
   batch.reset(keyframe=m.key(arm.robot.home).id)
   qpos, qvel = batch.bind("qpos"), batch.bind("qvel")

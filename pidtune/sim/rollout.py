@@ -121,7 +121,8 @@ class Simulator:
     if abs(self.arm.model.opt.timestep - sim.sim_dt) > 1e-12:
       raise ValueError(f"arm timestep {self.arm.model.opt.timestep} != sim_dt {sim.sim_dt}")
     self.devices = jax.local_devices()  # see the sharding note below
-    self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.model)
+    # MJX steps the model without its visuals while contacts are off (`Arm.stepped`): the same dynamics
+    self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.stepped())
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
     #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
     #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
@@ -301,8 +302,12 @@ class Simulator:
     elif payload:
       m_free = plant.apply_mjx(m, params.replace(payload=jnp.zeros_like(params.payload)), lay)
       free, load = ({f: getattr(x, f) for f in fields} for x in (m_free, m_load))
-    if noise:
+    n_seq = None
+    if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints, for every
+      # step at once: the same draws as one per step inside the loop, ~5 % of a rollout cheaper (README)
       key = jax.random.wrap_key_data(key)
+      draws = jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(key, k), (J_full,)))(jnp.arange(q_cmd.shape[0]))
+      n_seq = params.q_noise_std * draws[:, cols]
     if self.realistic:
       # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
       through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
@@ -328,11 +333,9 @@ class Simulator:
 
     def control_step(carry, x):
       d, s, fig = carry
-      qc, vc, wk, mk, k, off_k, win_k = x
+      qc, vc, wk, mk, k, noise_k, off_k, win_k = x
       q, v = d.qpos[qadr], d.qvel[dadr]
-      n_k = 0.0
-      if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints
-        n_k = params.q_noise_std * jax.random.normal(jax.random.fold_in(key, k), (J_full,))[cols]
+      n_k = 0.0 if noise_k is None else noise_k
       if off_k is not None:
         n_k = n_k + off_k
       tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook,
@@ -356,7 +359,7 @@ class Simulator:
 
     fig0 = None if win is None else {k: jnp.zeros(len(tix)) for k in ("path", "grasp", "held", "held_v", "over")}
     carry0 = (d0, step.init(jnp, pl, d0.qpos[qadr], lines), fig0)
-    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), offset, win)
+    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), n_seq, offset, win)
     (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1), fig
 

@@ -220,7 +220,7 @@ def open_loop_controls(sim: Simulator, traj: Trajectories):
   res = sim.rollout(G.baseline(), traj, traces=True)
   controls = np.concatenate([res.traces.ctrl[0], res.traces.qfrc_applied[0]], axis=-1)
   controls = np.repeat(controls, sim.substeps, axis=0).astype(np.float64)
-  m = sim.arm.model
+  m = sim.arm.stepped()
   d = mujoco.MjData(m)
   d.qpos[:], d.qvel[:] = sim.qpos0, sim.qvel0
   spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -230,8 +230,9 @@ def open_loop_controls(sim: Simulator, traj: Trajectories):
 
 
 def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, repeats=1, model=None) -> dict:
-  """The open-loop C ceiling: `mujoco.rollout` of the controls on `model` (default the simulator's)."""
-  m = sim.arm.model if model is None else model
+  """The open-loop C ceiling: `mujoco.rollout` of the controls on `model` (default the one the
+  simulator's MJX steps, `Arm.stepped`: C and MJX run the same model)."""
+  m = sim.arm.stepped() if model is None else model
   datas = [mujoco.MjData(m) for _ in range(threads)]
   spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
   init = np.tile(state, (nbatch, 1))
