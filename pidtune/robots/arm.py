@@ -34,13 +34,14 @@ class Arm:
     """The model the MJX rollout steps: `dynamics` while `model`'s contacts are off (the geoms'
     poses are then read by nothing a step computes, and cost MJX's kinematics 1.11x per step,
     measured on the thesis arm, B = 1024), with `model`'s current options (the contact probe turns
-    contacts off in `model` after it is built); else `model` itself."""
+    contacts off in `model` after it is built), as a copy; else `model` itself."""
     off = mujoco.mjtDisableBit.mjDSBL_CONTACT
     if self.dynamics is None or not self.model.opt.disableflags & off:
       return self.model
+    dyn = self.dynamics.__copy__()  # a copy: arms made by `dataclasses.replace` share `dynamics`
     for name in _OPTIONS:
-      setattr(self.dynamics.opt, name, getattr(self.model.opt, name))
-    return self.dynamics
+      setattr(dyn.opt, name, getattr(self.model.opt, name))
+    return dyn
 
   @property
   def names(self) -> tuple[str, ...]:

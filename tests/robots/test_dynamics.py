@@ -30,7 +30,7 @@ def test_the_copy_steps_as_the_full_model(name):
   full, dyn = arm.model, arm.dynamics
   assert dyn is not None and full.ngeom > 0
   assert (dyn.ngeom, dyn.nlight, dyn.ncam) == (0, 0, 0)
-  assert arm.stepped() is dyn  # contacts are off in both MJCFs
+  assert arm.stepped().ngeom == 0  # contacts are off in both MJCFs
   rng = np.random.default_rng(0)
   d, e = mujoco.MjData(full), mujoco.MjData(dyn)
   for m, x in ((full, d), (dyn, e)):
@@ -62,8 +62,9 @@ def test_contacts_on_steps_the_full_model():
   assert arm.stepped() is arm.model
   arm.model.opt.disableflags |= off  # what the contact probe does after the arm is built
   arm.model.opt.timestep = 0.001
-  assert arm.stepped() is arm.dynamics
-  assert arm.dynamics.opt.disableflags == arm.model.opt.disableflags and arm.dynamics.opt.timestep == 0.001
+  dyn = arm.stepped()
+  assert dyn.ngeom == 0 and dyn.opt.disableflags == arm.model.opt.disableflags and dyn.opt.timestep == 0.001
+  assert arm.dynamics.opt.timestep == 0.002  # the arm's own copy unchanged
 
 
 XML = """<mujoco>
