@@ -21,24 +21,32 @@ def test_benchmark_quick(tmp_path):
   assert p.returncode == 0, p.stderr[-3000:]
   report = json.loads((tmp_path / "bench.json").read_text())
   assert {"mjx_vs_mujoco_rollout", "mjx_frozen_vs_mujoco_rollout", "mjx_vs_c_closed_loop",
-          "tuned_vs_default_flags", "plant_params_vs_constant_model"} <= set(report["ratios"])
-  # each ratio is the quotient of the stages it names, as measured in this report
+          "tuned_vs_default_flags", "plant_params_vs_constant_model", "realistic_vs_ideal"} <= set(report["ratios"])
+  # each ratio is the quotient of the stages it names, as measured in this report: MJX against C
+  # from the engines stage only (one process, in alternation)
   rate, best = (lambda r: r["env_steps_per_s"]), (lambda rows: max(rows, key=lambda r: r["env_steps_per_s"]))
-  full, ratios = best(report["mjx"]["tuned"]), report["ratios"]
-  assert ratios["mjx_vs_mujoco_rollout"] == pytest.approx(rate(full) / rate(report["mujoco_rollout"][-1]))
+  eng, ratios = report["engines"]["stages"], report["ratios"]
+  assert ratios["mjx_vs_mujoco_rollout"] == pytest.approx(rate(eng["mjx"]) / rate(eng["mujoco_rollout"]))
+  c_best = max(rate(eng["c_closed_loop"]), rate(eng["mujoco_batch"]))
+  assert ratios["mjx_vs_c_closed_loop"] == pytest.approx(rate(eng["mjx"]) / c_best)
+  assert ratios["frozen_vs_full_model"] == pytest.approx(rate(eng["mjx_frozen"]) / rate(eng["mjx"]))
+  assert ratios["realistic_vs_ideal"] == pytest.approx(rate(eng["mjx_realistic"]) / rate(eng["mjx"]))
+  assert ratios["realistic_mjx_vs_c_closed_loop"] == pytest.approx(rate(eng["mjx_realistic"])
+                                                                   / rate(eng["c_closed_loop_realistic"]))
+  assert ratios["realistic_mjx_vs_mujoco_rollout"] == pytest.approx(rate(eng["mjx_realistic"])
+                                                                    / rate(eng["mujoco_rollout_realistic"]))
+  full = best(report["mjx"]["tuned"])
   assert ratios["tuned_vs_default_flags"] == pytest.approx(rate(full) / rate(best(report["mjx"]["default"])))
-  assert ratios["frozen_vs_full_model"] == pytest.approx(rate(best(report["mjx"]["frozen"])) / rate(full))
-  # the realistic plant against its own C reference and open-loop ceiling (issue 23)
-  real = best(report["mjx"]["realistic"])
-  assert ratios["realistic_mjx_vs_c_closed_loop"] == pytest.approx(rate(real) / rate(report["c_closed_loop_realistic"]))
-  assert ratios["realistic_mjx_vs_mujoco_rollout"] == pytest.approx(rate(real) / rate(report["mujoco_rollout_realistic"]))
+  assert "frozen" not in report["mjx"]  # quick: the welded and realistic models run in the engines stage only
   # every stage timed over repeated calls for at least 0.5 s, in quick mode too (issue 23)
-  for stage in (report["c_closed_loop"], report["mujoco_batch"], report["python_loop"], report["c_closed_loop_realistic"]):
+  for stage in [report["python_loop"], *eng.values()]:
     assert stage["calls"] * stage["wall_s"] >= 0.5, stage
+  assert eng["mjx_frozen"]["welded"] == ["rail", "gripper_roll", "finger_left", "finger_right"]
+  assert eng["mjx"]["welded"] == [] and len({r["B"] for r in eng.values()}) == 1
   assert {"rollout cold", "rollout warm", "train_update cold", "train_update warm"} <= set(report["compile"])
   assert report["training"]["after"]["updates_per_s"] > 0 and (tmp_path / "bench.md").is_file()
   flags = {k: {r["xla"]["XLA_FLAGS"] for r in rows} for k, rows in report["mjx"].items()}
-  assert all("--xla_cpu_use_fusion_emitters=false" in f for f in flags["tuned"] | flags["frozen"])
+  assert all("--xla_cpu_use_fusion_emitters=false" in f for f in flags["tuned"])
+  assert "--xla_cpu_use_fusion_emitters=false" in report["engines"]["xla"]["XLA_FLAGS"]
   assert not any("fusion_emitters" in f for f in flags["default"])
-  assert report["mjx"]["frozen"][0]["welded"] == ["rail", "gripper_roll", "finger_left", "finger_right"]
   assert report["freeze_error"]["thesis_apple"]["max"] < 2e-4

@@ -215,6 +215,77 @@ def step_levers(traj: Trajectories, B: int, repeats: int = 3) -> dict:
   return {"stages": rows, "ratios": ratios, "steps": int(traj.q_cmd.shape[1]), "peak_rss_mb": peak_rss_mb()}
 
 
+def engines(steps: int, B: int, repeats: int = 3) -> dict:
+  """MJX against C MuJoCo in one process, in alternation (run it with every core as a device and
+  pidtune's tuned flags: `in_subprocess`): each engine's stage once a round, best of `repeats`
+  rounds of at least `MIN_STAGE_S`, so a load that comes and goes, or a machine that runs slower
+  late in the run, falls on every stage alike. The ratios MJX vs C are formed from these rows only
+  (the per-batch MJX rows of the report run in their own processes, at other times than the C
+  stages: a drift between them would enter their quotient). At batch B, the thesis apple's first
+  `steps` control steps, the baseline gains: MJX on the full model, every constant joint welded,
+  the welds a run chooses, and the realistic plant (payload from a quarter in); `mujoco.rollout`
+  open loop of the ideal closed loop's controls (the C ceiling), the C closed loops (one
+  `Rollout` call per control step; `mujoco.batch`), the realistic plant's C closed loop and its
+  model's open-loop ceiling, each on every core."""
+  from pidtune.sim.reference import batch_closed_loop, plant_setup
+
+  n_cpu = os.cpu_count() or 1
+  sims = {k: thesis_simulator(m) for k, m in (("mjx", "full"), ("mjx_frozen", "all"), ("mjx_auto_welds", "run"),
+                                              ("mjx_realistic", "realistic"))}
+  sim, real = sims["mjx"], sims["mjx_realistic"]
+  for k in sims:
+    sims[k] = Simulator(dataclasses.replace(sims[k].sim, chunk_size=max(B, sims[k].sim.chunk_size)),
+                        arm=sims[k].full_arm, weld=sims[k].weld)
+  traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
+  traj_real = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, steps // 4).astype(np.int32))
+  g = np.repeat(G.baseline()[None], B, axis=0)
+  calls = {k: (lambda s=s, t=(traj_real if k == "mjx_realistic" else traj): s.rollout(g, t)) for k, s in sims.items()}
+  controls, state = open_loop_controls(sim, traj)
+  calls["mujoco_rollout"] = _open_loop(sim.arm.stepped(), controls, state, B, n_cpu)
+  calls["mujoco_rollout_realistic"] = _open_loop(plant_setup(real.arm, real.sim)[0], controls, state, B, n_cpu)
+  gains_all = np.repeat(sim.default_gains[None], B, axis=0)
+  gains_all[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
+  q_cmd, v_cmd = np.repeat(traj.q_cmd[:1], B, axis=0), np.repeat(traj.v_cmd[:1], B, axis=0)
+  calls["c_closed_loop"] = lambda: rollout_closed_loop(sim.arm, sim.sim, gains_all, q_cmd, v_cmd, nthread=n_cpu)
+  calls["mujoco_batch"] = lambda: batch_closed_loop(sim.arm, sim.sim, gains_all, q_cmd, v_cmd, nthread=n_cpu)
+  calls["c_closed_loop_realistic"] = lambda: rollout_closed_loop(real.arm, real.sim, gains_all, q_cmd, v_cmd,
+                                                                 nthread=n_cpu, grasp=steps // 4)
+  for fn in calls.values():
+    fn()  # compile (MJX), warm the pools (C)
+  best, n_calls = {k: np.inf for k in calls}, {}
+  for _ in range(repeats):
+    for k, fn in calls.items():
+      wall, n = _round(fn, MIN_STAGE_S)
+      if wall < best[k]:
+        best[k], n_calls[k] = wall, n
+  env_steps = B * steps * sim.substeps
+  rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if k.startswith("mjx") else None,
+              "threads": None if k.startswith("mjx") else n_cpu, "wall_s": w, "calls": n_calls[k],
+              "env_steps_per_s": env_steps / w, "welded": [n for n, _ in sims[k].weld] if k in sims else []}
+          for k, w in best.items()}
+  r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"]
+  c_best = max(("c_closed_loop", "mujoco_batch"), key=lambda k: rows[k]["env_steps_per_s"])
+  ratios = {"mjx_vs_mujoco_rollout": r("mjx", "mujoco_rollout"),
+            "mjx_frozen_vs_mujoco_rollout": r("mjx_frozen", "mujoco_rollout"),
+            "mjx_auto_welds_vs_mujoco_rollout": r("mjx_auto_welds", "mujoco_rollout"),
+            "mjx_vs_c_closed_loop": r("mjx", c_best), "mjx_frozen_vs_c_closed_loop": r("mjx_frozen", c_best),
+            "rollout_closed_loop_vs_mujoco_batch": r("c_closed_loop", "mujoco_batch"),
+            "realistic_mjx_vs_mujoco_rollout": r("mjx_realistic", "mujoco_rollout_realistic"),
+            "realistic_mjx_vs_c_closed_loop": r("mjx_realistic", "c_closed_loop_realistic"),
+            "realistic_vs_ideal": r("mjx_realistic", "mjx")}
+  return {"stages": rows, "ratios": ratios, "steps": steps, "repeats": repeats, "peak_rss_mb": peak_rss_mb(),
+          "xla": xla.record()}
+
+
+def _open_loop(m, controls, state, nbatch: int, threads: int):
+  """A call of `mujoco.rollout` of `controls` on `m` for `nbatch` copies on `threads` threads."""
+  datas = [mujoco.MjData(m) for _ in range(threads)]
+  spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+  init = np.tile(state, (nbatch, 1))
+  ctrl = np.broadcast_to(controls, (nbatch,) + controls.shape)
+  return lambda: mj_rollout.rollout(m, datas, init, ctrl, control_spec=spec)
+
+
 def open_loop_controls(sim: Simulator, traj: Trajectories):
   """ctrl and qfrc_applied `[T, nu + nv]` of the baseline closed loop, and the initial state."""
   res = sim.rollout(G.baseline(), traj, traces=True)
@@ -227,35 +298,6 @@ def open_loop_controls(sim: Simulator, traj: Trajectories):
   state = np.empty(mujoco.mj_stateSize(m, spec))
   mujoco.mj_getState(m, d, state, spec)
   return controls, state
-
-
-def mujoco_rollout(sim: Simulator, controls, state, nbatch: int, threads: int, repeats=1, model=None) -> dict:
-  """The open-loop C ceiling: `mujoco.rollout` of the controls on `model` (default the one the
-  simulator's MJX steps, `Arm.stepped`: C and MJX run the same model)."""
-  m = sim.arm.stepped() if model is None else model
-  datas = [mujoco.MjData(m) for _ in range(threads)]
-  spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
-  init = np.tile(state, (nbatch, 1))
-  ctrl = np.broadcast_to(controls, (nbatch,) + controls.shape)
-  wall = time_call(lambda: mj_rollout.rollout(m, datas, init, ctrl, control_spec=spec), repeats)
-  steps = nbatch * controls.shape[0]
-  return {"threads": threads, "B": nbatch, "wall_s": wall, "env_steps_per_s": steps / wall,
-          "peak_rss_mb": peak_rss_mb()}
-
-
-def c_closed_loop(sim: Simulator, traj: Trajectories, nbatch: int, threads: int, loop=rollout_closed_loop,
-                  grasp: int | None = None) -> dict:
-  """A C closed loop at the baseline gains: `loop` is `rollout_closed_loop` (one
-  `Rollout.rollout(nstep=substeps)` call per control step on a persistent thread pool) or
-  `batch_closed_loop` (`mujoco.batch`); the PID in numpy between C steps on `threads` threads."""
-  g = np.repeat(sim.default_gains[None], nbatch, axis=0)
-  g[:, [sim.arm.index("J1"), sim.arm.index("J2")]] = G.baseline()
-  q_cmd = np.repeat(traj.q_cmd[:1], nbatch, axis=0)
-  v_cmd = np.repeat(traj.v_cmd[:1], nbatch, axis=0)
-  kw = {} if grasp is None else {"grasp": grasp}  # rollout_closed_loop: the realistic plant's payload from then on
-  wall, calls = _round(lambda: loop(sim.arm, sim.sim, g, q_cmd, v_cmd, nthread=threads, **kw), MIN_STAGE_S)  # nothing to compile
-  return {"threads": threads, "B": nbatch, "wall_s": wall, "calls": calls,
-          "env_steps_per_s": nbatch * traj.q_cmd.shape[1] * sim.substeps / wall, "peak_rss_mb": peak_rss_mb()}
 
 
 def python_loop(sim: Simulator, traj: Trajectories) -> dict:
@@ -416,6 +458,8 @@ def _main(argv):
       traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))
     n = len(sim.devices)
     print(json.dumps(mjx_closed_loop(sim, traj, [int(b) * n for b in argv[2].split(",")])))
+  elif argv[0] == "engines":  # STEPS B REPEATS
+    print(json.dumps(engines(int(argv[1]), int(argv[2]), int(argv[3]))))
 
 
 if __name__ == "__main__":

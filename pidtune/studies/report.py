@@ -109,8 +109,12 @@ def main(argv=None, prog: str | None = None) -> int:
   if not args.out.parent.is_dir():
     cliargs.fail(f"--out {str(args.out)!r}: directory {str(args.out.parent)!r} does not exist")
 
+  from pidtune import xla
+
+  # this process: one device with pidtune's tuned flags, as the scripts run (the plant and lever
+  # stages); each per-batch and engines stage sets its own in its subprocess
+  xla.configure(devices=1)
   from pidtune.cache import enable_compilation_cache
-  from pidtune.sim.reference import batch_closed_loop, rollout_closed_loop
   from pidtune.sim.rollout import Simulator
   from pidtune.sim.trajectory import plan
   from pidtune.studies import bench  # JAX from here on
@@ -166,7 +170,6 @@ def main(argv=None, prog: str | None = None) -> int:
   n_cpu = os.cpu_count() or 1
   # quick: every core only (the one-device rows are the same program at another batch shape)
   devices = [n_cpu] if args.quick else sorted({1, n_cpu})
-  big = per_device[-1] * n_cpu  # the C stages' batch: the largest MJX batch
   train_batch, train_updates = (8, 2) if args.quick else (64, 10)
   args.out.mkdir(parents=True, exist_ok=True)
 
@@ -176,25 +179,19 @@ def main(argv=None, prog: str | None = None) -> int:
         f"thesis apple {AA.THESIS_APPLE}, baseline gains; {n_cpu} cores; every MJX stage in its own "
         f"process with the XLA flags it names", flush=True)
   pd = ",".join(map(str, per_device))
+  # the per-batch MJX tables, each in its own process (quick: the full model's and the default
+  # flags' only; the welded and realistic models run in the engines stage below all the same)
   mjx = {"tuned": [r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0)],
-         "frozen": bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
-         "auto": bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
-         "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False),
-         "realistic": bench.in_subprocess(n_cpu, "mjx", steps, pd, "real")}
-  print("MJX stages done", flush=True)
+         "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False)}
+  if not args.quick:
+    mjx.update(frozen=bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
+               auto=bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
+               realistic=bench.in_subprocess(n_cpu, "mjx", steps, pd, "real"))
+  # MJX against C in alternation in one process, every core: the ratios between engines
+  eng = bench.in_subprocess(n_cpu, "engines", steps, per_device[-2 if len(per_device) > 1 else -1] * n_cpu,
+                            2 if args.quick else 3)
+  print("MJX and engine stages done", flush=True)
   plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3)
-  controls, state = bench.open_loop_controls(sim, traj)
-  roll = [bench.mujoco_rollout(sim, controls, state, big, t) for t in devices]
-  c_loops = [bench.c_closed_loop(sim, traj, big, n_cpu, loop) for loop in (rollout_closed_loop, batch_closed_loop)]
-  # the realistic plant's C reference and open-loop ceiling: its model (springs' armature off the
-  # links, the payload) with its drives in numpy between the C steps, the payload from a quarter in
-  real = Simulator(S.SimSettings(plant="realistic"))
-  quarter = steps // 4
-  c_real = bench.c_closed_loop(real, traj, big, n_cpu, rollout_closed_loop, grasp=quarter)
-  from pidtune.sim.reference import plant_setup
-
-  m_real = plant_setup(real.arm, real.sim)[0]
-  roll_real = bench.mujoco_rollout(real, controls, state, big, n_cpu, model=m_real)
   py = bench.python_loop(sim, traj)
   freeze = bench.freeze_error(sim, 8 if args.quick else 100)
   train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")
@@ -203,38 +200,26 @@ def main(argv=None, prog: str | None = None) -> int:
   scripts = {} if args.no_scripts else bench.script_times(args.quick)
 
   best = lambda rows: max(rows, key=lambda r: r["env_steps_per_s"])
-  full, frozen, default, auto = best(mjx["tuned"]), best(mjx["frozen"]), best(mjx["default"]), best(mjx["auto"])
-  mjx_real = best(mjx["realistic"])
-  c_best = best(c_loops)
+  full, default = best(mjx["tuned"]), best(mjx["default"])
   rate = lambda r: r["env_steps_per_s"]
+  es = eng["stages"]
   ratios = {
-      "mjx_vs_mujoco_rollout": rate(full) / rate(roll[-1]),
-      "mjx_frozen_vs_mujoco_rollout": rate(frozen) / rate(roll[-1]),
-      "mjx_vs_c_closed_loop": rate(full) / rate(c_best),
-      "mjx_frozen_vs_c_closed_loop": rate(frozen) / rate(c_best),
+      **eng["ratios"],  # MJX vs C, welded vs full, realistic vs ideal: in alternation, one process
+      "frozen_vs_full_model": rate(es["mjx_frozen"]) / rate(es["mjx"]),
+      "auto_welds_vs_full_model": rate(es["mjx_auto_welds"]) / rate(es["mjx"]),
       "tuned_vs_default_flags": rate(full) / rate(default),
-      "frozen_vs_full_model": rate(frozen) / rate(full),
-      "auto_welds_vs_full_model": rate(auto) / rate(full),
-      "mjx_auto_welds_vs_mujoco_rollout": rate(auto) / rate(roll[-1]),
-      "rollout_closed_loop_vs_mujoco_batch": rate(c_loops[0]) / rate(c_loops[1]),
       "mjx_vs_python_loop": rate(full) / rate(py),
       "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
-      "realistic_mjx_vs_mujoco_rollout": rate(mjx_real) / rate(roll_real),
-      "realistic_mjx_vs_c_closed_loop": rate(mjx_real) / rate(c_real),
   }
   for k in ("params", "payload", "noise", "realistic"):
     name = "plant_params" if k == "params" else f"plant_{k}"
     ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
   ratios["plant_payload_composite_vs_body"] = plant["payload"]["env_steps_per_s"] / plant["payload_body"]["env_steps_per_s"]
-  from pidtune import xla
 
   report = {"environment": bench.environment(), "horizon_steps": steps, "xla_tuned_flags": list(xla.TUNED_CPU_FLAGS),
-            "mjx": mjx, "mjx_plant_params": plant, "mujoco_rollout": roll, "c_closed_loop": c_loops[0],
-            "c_closed_loop_realistic": c_real, "mujoco_rollout_realistic": roll_real,
-            "mujoco_batch": c_loops[1], "python_loop": py, "freeze_error": freeze, "training": train,
-            "compile": comp, "scripts": scripts, "ratios": ratios,
-            "best_mjx": {k: {"B": r["B"], "devices": r["devices"]} for k, r in
-                         (("tuned", full), ("frozen", frozen), ("auto", auto), ("default", default), ("realistic", mjx_real))}}
+            "mjx": mjx, "engines": eng, "mjx_plant_params": plant, "python_loop": py, "freeze_error": freeze,
+            "training": train, "compile": comp, "scripts": scripts, "ratios": ratios,
+            "best_mjx": {k: {"B": best(r)["B"], "devices": best(r)["devices"]} for k, r in mjx.items()}}
 
   fmt = lambda x: f"{x:,.0f}"
   label = {"tuned": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
@@ -245,23 +230,26 @@ def main(argv=None, prog: str | None = None) -> int:
     welded = f" (welded: {', '.join(r['welded'])})" if r["welded"] else ""
     return f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}{calls}{welded}"
 
+  engine_label = {"mjx": "MJX, full model", "mjx_frozen": "MJX, every constant joint welded",
+                  "mjx_auto_welds": "MJX, the welds a run chooses", "mjx_realistic": "MJX, the realistic plant",
+                  "mujoco_rollout": "mujoco.rollout open loop (the C ceiling)",
+                  "mujoco_rollout_realistic": "mujoco.rollout open loop, the realistic plant's model",
+                  "c_closed_loop": "C closed loop, Rollout per control step", "mujoco_batch": "C closed loop, mujoco.batch",
+                  "c_closed_loop_realistic": "C closed loop, realistic plant (drives in numpy, no noise), Rollout per step"}
+
+  def engine_what(k, r):
+    on = f"{r['devices']} dev" if r["devices"] else f"{r['threads']} threads"
+    return f"engines in alternation: {engine_label[k]}, B {r['B']}, {on}"
+
   rows = ([{"what": mjx_what(k, r), **r}
-           for k in ("default", "tuned", "frozen", "auto", "realistic") for r in mjx[k]]
+           for k in ("default", "tuned", "frozen", "auto", "realistic") if k in mjx for r in mjx[k]]
+          + [{"what": engine_what(k, r), "peak_rss_mb": eng["peak_rss_mb"], **r} for k, r in es.items()]
           + [{"what": f"MJX, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),
                              ("params", "PlantParams as arguments (nominal), alternating"),
                              ("payload", "PlantParams with a 0.2 kg payload, alternating"),
                              ("noise", "PlantParams with 1e-4 encoder noise, alternating"),
                              ("realistic", "the realistic plant (drives, 0.2 kg payload), alternating"))]
-          + [{"what": f"mujoco.rollout open loop (the C ceiling), B={r['B']}, {r['threads']} thread(s)", **r}
-             for r in roll]
-          + [{"what": f"C closed loop, Rollout per control step, B={c_loops[0]['B']}, {c_loops[0]['threads']} threads",
-              **c_loops[0]},
-             {"what": f"C closed loop, mujoco.batch, B={c_loops[1]['B']}, {c_loops[1]['threads']} threads", **c_loops[1]},
-             {"what": f"C closed loop, realistic plant (drives in numpy, no noise), Rollout per control step, "
-                      f"B={c_real['B']}, {c_real['threads']} threads", **c_real},
-             {"what": f"mujoco.rollout open loop, realistic plant's model, B={roll_real['B']}, "
-                      f"{roll_real['threads']} threads", **roll_real}]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])
   md = ("Every MJX stage runs in its own process; tuned flags = "
         f"`{' '.join(xla.TUNED_CPU_FLAGS)}`. MJX stages are the best of one warm call each.\n\n")
