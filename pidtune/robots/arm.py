@@ -39,8 +39,7 @@ class Arm:
     if self.dynamics is None or not self.model.opt.disableflags & off:
       return self.model
     dyn = self.dynamics.__copy__()  # a copy: arms made by `dataclasses.replace` share `dynamics`
-    for name in _OPTIONS:
-      setattr(dyn.opt, name, getattr(self.model.opt, name))
+    copy_options(self.model, dyn)
     return dyn
 
   @property
@@ -155,6 +154,13 @@ _DYNAMICS = ("body_parentid", "body_rootid", "body_weldid", "body_jntnum", "body
              "actuator_ctrllimited", "actuator_forcerange", "actuator_forcelimited", "actuator_gainprm",
              "actuator_biasprm", "actuator_dynprm", "qpos0", "qpos_spring", "key_qpos", "key_qvel", "key_ctrl",
              "site_bodyid", "site_pos", "site_quat")
+
+
+def copy_options(src: mujoco.MjModel, dst: mujoco.MjModel) -> None:
+  """`dst`'s `MjOption` fields that pidtune or a user may change after a build (`_OPTIONS`: the
+  contact probe's flags, the timestep) set to `src`'s."""
+  for name in _OPTIONS:
+    setattr(dst.opt, name, getattr(src.opt, name))
 
 
 def _without_visuals(path, edit, model: mujoco.MjModel) -> mujoco.MjModel | None:

@@ -186,9 +186,10 @@ def perturbed_model(arm, payload: bool, robot=None, behind_spring=None, composit
     carrier = (int(arm.model.site_bodyid[sid]), arm.model.site_pos[sid].copy())
     return arm.model, layout(arm.model, arm.model, np.asarray(arm.dof_adr), behind_spring, carrier)
   if payload:
-    from pidtune.robots.arm import build_arm
+    from pidtune.robots.arm import build_arm, copy_options
 
     pm = build_arm(robot or arm.robot, arm.model.opt.timestep, payload=True, weld=arm.welded).model
+    copy_options(arm.model, pm)  # the MJCF's options, not the contact probe's: the arm's as they are now
   else:
     pm = arm.model
   return pm, layout(arm.model, pm, np.asarray(arm.dof_adr), behind_spring)

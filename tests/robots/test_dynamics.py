@@ -67,6 +67,17 @@ def test_contacts_on_steps_the_full_model():
   assert arm.dynamics.opt.timestep == 0.002  # the arm's own copy unchanged
 
 
+def test_the_payload_models_options_are_the_arms():
+  """The C reference's model with the payload body is compiled again from the MJCF; the options
+  pidtune changed in the arm's model since (the contact probe's) carry over."""
+  from pidtune.sim.plant import perturbed_model
+
+  arm = build_arm(apple_arm.robot(), 0.002)
+  arm.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
+  pm, _ = perturbed_model(arm, payload=True)
+  assert pm.nbody == arm.model.nbody + 1 and pm.opt.disableflags == arm.model.opt.disableflags
+
+
 XML = """<mujoco>
   <option><flag contact="disable"/></option>
   <worldbody>
