@@ -168,9 +168,12 @@ def _without_visuals(path, edit, model: mujoco.MjModel) -> mujoco.MjModel | None
   each body's inertia given explicitly as `model` computed it (from its geoms, where the MJCF
   says so), so its dynamics are `model`'s while contacts are off; the sites stay (a task's IK and
   the payload read them). None where there is nothing to strip, where the MJCF needs its geoms
-  (a tendon wrapping one, a sensor on one: the copy does not compile), or where any of the
+  (a tendon wrapping one, a sensor on one: the copy does not compile; a fluid, whose forces may
+  come from the geoms' shapes), or where any of the
   arrays a step reads (`_DYNAMICS`) differs from `model`'s."""
   if model.ngeom == 0 and model.nlight == 0 and model.ncam == 0:
+    return None
+  if model.opt.density > 0 or model.opt.viscosity > 0:  # fluid forces may be the geoms' (fluidshape)
     return None
   spec = mujoco.MjSpec.from_file(str(path))
   edit(spec)

@@ -79,7 +79,7 @@ def test_the_payload_models_options_are_the_arms():
 
 
 XML = """<mujoco>
-  <option><flag contact="disable"/></option>
+  <option {option}><flag contact="disable"/></option>
   <worldbody>
     <light pos="0 0 2"/>
     <body name="link">
@@ -93,14 +93,15 @@ XML = """<mujoco>
 </mujoco>"""
 
 
-@pytest.mark.parametrize("body, sensor, kept", [
-    ("", "", True),
-    ("", '<sensor><framepos objtype="geom" objname="g"/></sensor>', False),  # a sensor reads a geom
-    ('<body pos="0.3 0 0"><joint axis="0 1 0"/><geom size="0.02"/></body>', "", False),  # an unnamed body
+@pytest.mark.parametrize("body, sensor, option, kept", [
+    ("", "", "", True),
+    ("", '<sensor><framepos objtype="geom" objname="g"/></sensor>', "", False),  # a sensor reads a geom
+    ('<body pos="0.3 0 0"><joint axis="0 1 0"/><geom size="0.02"/></body>', "", "", False),  # an unnamed body
+    ("", "", 'density="1.2"', False),  # a fluid: its forces may come from the geoms' shapes
 ])
-def test_a_model_that_needs_its_geoms_keeps_them(tmp_path, body, sensor, kept):
+def test_a_model_that_needs_its_geoms_keeps_them(tmp_path, body, sensor, option, kept):
   path = tmp_path / "m.xml"
-  path.write_text(XML.format(body=body, sensor=sensor))
+  path.write_text(XML.format(body=body, sensor=sensor, option=option))
   model = mujoco.MjModel.from_xml_path(str(path))
   dyn = _without_visuals(path, lambda spec: None, model)
   assert (dyn is not None) == kept
