@@ -327,10 +327,8 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
     jids = [lookup(model, mujoco.mjtObj.mjOBJ_JOINT, j.mjcf) for j in robot.joints]
     acts = [_actuators_of(model, jid)[0] for jid in jids]
   dynamics = _without_visuals(path, edit, model)
-  if sim_dt is not None:
+  if sim_dt is not None:  # (`Arm.stepped` gives the dynamics copy the model's options, this among them)
     model.opt.timestep = sim_dt
-    if dynamics is not None:
-      dynamics.opt.timestep = sim_dt
   for jid, j in zip(jids, robot.joints):
     if int(model.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
       raise ValueError(f"joint {j.mjcf!r} is not a hinge or slide; pidtune controls 1-DoF joints")

@@ -304,7 +304,8 @@ class Simulator:
       free, load = ({f: getattr(x, f) for f in fields} for x in (m_free, m_load))
     n_seq = None
     if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints, for every
-      # step at once: the same draws as one per step inside the loop, ~5 % of a rollout cheaper (README)
+      # step at once before the loop: the same draws as one per step inside it, in fewer small operations
+      # per step (`[T, J]` more memory per rollout; its speed-up is inside this machine's noise, README)
       key = jax.random.wrap_key_data(key)
       draws = jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(key, k), (J_full,)))(jnp.arange(q_cmd.shape[0]))
       n_seq = params.q_noise_std * draws[:, cols]

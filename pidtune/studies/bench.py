@@ -230,12 +230,10 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
   from pidtune.sim.reference import batch_closed_loop, plant_setup
 
   n_cpu = os.cpu_count() or 1
-  sims = {k: thesis_simulator(m) for k, m in (("mjx", "full"), ("mjx_frozen", "all"), ("mjx_auto_welds", "run"),
-                                              ("mjx_realistic", "realistic"))}
+  chunk = max(B, S.SimSettings().chunk_size)  # one jitted call per rollout batch
+  sims = {k: thesis_simulator(m, chunk) for k, m in (("mjx", "full"), ("mjx_frozen", "all"),
+                                                     ("mjx_auto_welds", "run"), ("mjx_realistic", "realistic"))}
   sim, real = sims["mjx"], sims["mjx_realistic"]
-  for k in sims:
-    sims[k] = Simulator(dataclasses.replace(sims[k].sim, chunk_size=max(B, sims[k].sim.chunk_size)),
-                        arm=sims[k].full_arm, weld=sims[k].weld)
   traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
   traj_real = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, steps // 4).astype(np.int32))
   g = np.repeat(G.baseline()[None], B, axis=0)
@@ -308,12 +306,14 @@ def python_loop(sim: Simulator, traj: Trajectories) -> dict:
           "peak_rss_mb": peak_rss_mb()}
 
 
-def thesis_simulator(model: str = "full") -> Simulator:
+def thesis_simulator(model: str = "full", chunk_size: int | None = None) -> Simulator:
   """The simulator of the thesis apple's motion: the `full` model, `all` (every joint the motion
-  never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`)."""
+  never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`);
+  `chunk_size`: rollouts per jitted call (default `SimSettings`')."""
+  chunk = {} if chunk_size is None else {"chunk_size": chunk_size}
   if model == "realistic":  # the realistic plant, nominal (its drives, springs, payload from the grasp on)
-    return Simulator(S.SimSettings(plant="realistic"))
-  sim = Simulator(S.SimSettings(plant="ideal"))
+    return Simulator(S.SimSettings(plant="realistic", **chunk))
+  sim = Simulator(S.SimSettings(plant="ideal", **chunk))
   if model == "full":
     return sim
   traj = plan(sim.arm, AA.THESIS_APPLE)
