@@ -15,6 +15,24 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+# The XLA flags every pidtune entry point sets (`pidtune.xla`), one host device per test worker
+# (two workers share the two cores): the tests run the configuration users run, and the tuned
+# flags compile the rollout about 30 % faster than XLA's defaults (measured: `python -m
+# pidtune.studies.bench compile rollout 50 16`, empty cache, 6.6 s against 9.3 s). XLA reads
+# XLA_FLAGS when JAX's backend starts: it is started here, then the variable is put back as the
+# runner was given it, so the processes the tests start (the CLI, the scripts) set their own.
+from pidtune import xla  # noqa: E402
+
+_USER_XLA_FLAGS = os.environ.get("XLA_FLAGS")
+xla.configure(devices=1)
+import jax  # noqa: E402
+
+jax.devices()
+if _USER_XLA_FLAGS is None:
+  del os.environ["XLA_FLAGS"]
+else:
+  os.environ["XLA_FLAGS"] = _USER_XLA_FLAGS
+
 from pidtune import settings as S  # noqa: E402
 from pidtune.cache import enable_compilation_cache  # noqa: E402
 from pidtune.robots.apple_arm import constants as AA  # noqa: E402

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from helpers import GAINS
 
+from pidtune import xla
 from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
 
 SCRIPT = """
@@ -37,7 +38,7 @@ print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),
 
 
 def test_sharded_equals_unsharded(traced):
-  env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+  env = dict(os.environ, XLA_FLAGS=xla.flags_for("", 2))  # the tuned flags, as this process (conftest)
   root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
   p = subprocess.run([sys.executable, "-c", SCRIPT], cwd=root, env=env, capture_output=True,
                      text=True, timeout=600)

@@ -35,12 +35,14 @@ def toy(data, gains, idx, key=None):
 
 
 def test_contextual_cmaes_recovers_a_known_map_and_beats_a_fixed_set_on_unseen_motions():
-  """9,600 rollouts each (150 updates of 64: 16 candidates x 4 motions; a 24-dimensional search:
-  at 48 updates the worst gain was still 26 % off, at 150 1.6 %, at 300 0.04 %, measured). The
+  """12,800 rollouts each (200 updates of 64: 16 candidates x 4 motions; a 24-dimensional search).
+  The worst gain's error, measured under XLA's default flags / pidtune's tuned flags (as the
+  tests run): at 48 updates 26 % off; at 150 1.7 % / 3.7 %, where the float32 rounding of the two
+  compiles alone moves it across the 3 % line; at 200 0.21 % / 0.35 %; at 300 0.02 % / 0.08 %. The
   recovered map's gains on 30 unseen apples within 3 % of each range of the optimum;
   the best fixed set (CMA-ES at the same budget) cannot follow the map: its regret is the spread
   of the optimum over the apples, more than 5x the contextual tuner's."""
-  idx = schedule(len(TRAIN), 64, 0, 150, 0)
+  idx = schedule(len(TRAIN), 64, 0, 200, 0)
   ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4, states=TRAIN)
   state, m = ctx.run(ctx.init(), {}, idx)
   g = np.asarray(ctx.recommend(state, TEST), np.float64)
