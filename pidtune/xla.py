@@ -7,7 +7,10 @@ prints default and tuned side by side):
 * `--xla_cpu_use_fusion_emitters=false`: XLA's CPU backend then compiles the fused loops of the
   MJX step with its older emitters, which run the small per-body arithmetic of this arm about 1.6x
   to 2x faster (B = 1024, 500 control steps); rewards agree with the default to float32 rounding
-  and crashes are flagged the same (tests/sim/test_xla_flags.py).
+  and crashes are flagged the same (tests/sim/test_xla_flags.py). It also compiles faster: the
+  thesis rollout (50 steps, B 16) cold in 6.6 s against 9.3 s, one actor-critic update in 10.4 s
+  against 12.6 s (`python -m pidtune.studies.bench compile rollout|train_update 50 16`, an empty
+  cache each). The tests run under it too (tests/conftest.py).
 * not `--xla_cpu_enable_fast_math=true`: it gave no gain above the noise here (1.6 vs 1.7 s for the
   batch above, +5 %), and fast math lets the compiler assume no NaN or Inf, so it cannot guarantee
   the non-finite crash test of `pidtune.sim.law.crash`.
