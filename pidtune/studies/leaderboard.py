@@ -155,7 +155,7 @@ class Leaderboard:
       raise InputError(f"{str(self.csv)!r} was written by an earlier leaderboard (no "
                        f"{', '.join(sorted(set(FIELDS) - set(rows[0])))} columns): give a new --out-dir")
     self.done = {_key(r) for r in rows}
-    self._sims, self._test, self._gates = {}, {}, {}
+    self._test, self._gates = {}, {}
 
   # ---- settings of one run --------------------------------------------------------------------
 
