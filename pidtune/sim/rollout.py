@@ -102,9 +102,9 @@ def _per_rollout(tree, batched):
   """`tree` as it is, each leaf marked as varying with `batched` (a value of this rollout; the
   select of a value with itself, which XLA folds away). Under `vmap`, `lax.scan` finds which
   carries are batched by batching its body again each time one more turns out to be (a fixpoint):
-  the control loop's took three passes over the MJX step, and with its initial carry batched
-  throughout it takes one (a zero-size leaf of MJX's Data stays unbatched under the select: the
-  caller also broadcasts the home state to the batch before the vmap). Measured (thesis arm,
+  the control loop's took three passes over the MJX step. With its initial carry batched
+  throughout — the home state broadcast to the batch before the vmap (`Simulator._rollout`), the
+  law's state (and the gate's maxima) marked with this — it takes one. Measured (thesis arm,
   100 control steps, B 8, one device, a second simulator of the same settings, two alternating
   runs each): the trace of a rollout 2.1 -> 1.3 s (realistic) and 1.9 -> 1.2 s (ideal); its
   rewards equal to the bit and its speed inside the noise (ideal, B 256, 500 steps, 10
@@ -285,7 +285,7 @@ class Simulator:
       out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q, v) if traces else None
       return (d, s), out
 
-    carry0 = _per_rollout((d0, step.init(jnp, pl, d0.qpos[qadr])), mask[0])
+    carry0 = (d0, _per_rollout(step.init(jnp, pl, d0.qpos[qadr]), mask[0]))
     xs = (q_cmd, v_cmd, w, mask)
     (_, s), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out
@@ -373,7 +373,7 @@ class Simulator:
       return (d, s, fig), out
 
     fig0 = None if win is None else {k: jnp.zeros(len(tix)) for k in ("path", "grasp", "held", "held_v", "over")}
-    carry0 = _per_rollout((d0, step.init(jnp, pl, d0.qpos[qadr], lines), fig0), mask[0])
+    carry0 = (d0, *_per_rollout((step.init(jnp, pl, d0.qpos[qadr], lines), fig0), mask[0]))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), n_seq, offset, win)
     (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1), fig
@@ -392,8 +392,8 @@ class Simulator:
     # the model-dependent arithmetic (tree indices, inertias, masks); measured 1.55x faster here
     # than passing the model as a traced argument. Gains, commands and the perturbed plant
     # fields (`PlantParams`, when given) stay arguments.
-    # the home state broadcast to the batch before the vmap, and marked per rollout inside it
-    # (`_per_rollout`): the control loop's scan is then batched in one pass
+    # the home state broadcast to the batch before the vmap (still a constant): with the law's
+    # state marked per rollout inside it (`_per_rollout`), the control loop's scan is batched in one pass
     B = gains.shape[0]
     home = lambda d0: jax.tree.map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), d0)
     if params is None:
