@@ -71,6 +71,17 @@ def time_call(fn, repeats: int = 1) -> float:
   return min(_round(fn, MIN_STAGE_S)[0] for _ in range(repeats))
 
 
+def in_alternation(calls: dict, repeats: int) -> dict:
+  """`{name: (seconds per call, calls)}`: each of `calls` (warm: their first call made) timed once
+  a round for at least `MIN_STAGE_S`, best of `repeats` rounds, so a load that comes and goes
+  falls on every stage alike."""
+  best = {k: (np.inf, 0) for k in calls}
+  for _ in range(repeats):
+    for k, fn in calls.items():
+      best[k] = min(best[k], _round(fn, MIN_STAGE_S), key=lambda t: t[0])
+  return best
+
+
 def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 1) -> list[dict]:
   """The MJX rollout at each total batch B (one jitted call each: `chunk_size` is raised to B)."""
   rows = []
@@ -168,10 +179,7 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
   calls["payload_body"] = lambda: body.rollout(g, traj, params=payload)
   for fn in calls.values():
     fn()  # compile
-  best = {k: np.inf for k in calls}
-  for _ in range(repeats):  # in alternation: a load that comes and goes falls on every stage alike
-    for k, fn in calls.items():
-      best[k] = min(best[k], _round(fn, MIN_STAGE_S)[0])
+  best = {k: w for k, (w, _) in in_alternation(calls, repeats).items()}
   steps = B * traj.q_cmd.shape[1] * sim.substeps
   return {k: {"B": B, "devices": len(sim.devices), "wall_s": w, "env_steps_per_s": steps / w,
               "peak_rss_mb": peak_rss_mb()} for k, w in best.items()}
@@ -200,10 +208,7 @@ def step_levers(traj: Trajectories, B: int, repeats: int = 3) -> dict:
   sims["realistic_no_spring"] = lag
   calls = {k: (lambda sim=sim: sim.rollout(g, traj)) for k, sim in sims.items()}
   rewards = {k: np.asarray(fn().reward) for k, fn in calls.items()}  # compile; the rewards as a check
-  best = {k: np.inf for k in calls}
-  for _ in range(repeats):
-    for k, fn in calls.items():
-      best[k] = min(best[k], _round(fn, MIN_STAGE_S)[0])
+  best = {k: w for k, (w, _) in in_alternation(calls, repeats).items()}
   steps = B * traj.q_cmd.shape[1]
   rows = {k: {"B": B, "devices": len(sims[k].devices), "wall_s": w, "env_steps_per_s": steps / w,
               "max_reward_change": float(np.max(np.abs(rewards[k] - rewards["realistic"]) / np.abs(rewards["realistic"])))
@@ -250,17 +255,11 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
                                                                  nthread=n_cpu, grasp=steps // 4)
   for fn in calls.values():
     fn()  # compile (MJX), warm the pools (C)
-  best, n_calls = {k: np.inf for k in calls}, {}
-  for _ in range(repeats):
-    for k, fn in calls.items():
-      wall, n = _round(fn, MIN_STAGE_S)
-      if wall < best[k]:
-        best[k], n_calls[k] = wall, n
   env_steps = B * steps * sim.substeps
   rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if k.startswith("mjx") else None,
-              "threads": None if k.startswith("mjx") else n_cpu, "wall_s": w, "calls": n_calls[k],
-              "env_steps_per_s": env_steps / w, "welded": [n for n, _ in sims[k].weld] if k in sims else []}
-          for k, w in best.items()}
+              "threads": None if k.startswith("mjx") else n_cpu, "wall_s": w, "calls": n,
+              "env_steps_per_s": env_steps / w, "welded": [j for j, _ in sims[k].weld] if k in sims else []}
+          for k, (w, n) in in_alternation(calls, repeats).items()}
   r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"]
   c_best = max(("c_closed_loop", "mujoco_batch"), key=lambda k: rows[k]["env_steps_per_s"])
   ratios = {"mjx_vs_mujoco_rollout": r("mjx", "mujoco_rollout"),
