@@ -86,6 +86,7 @@ class TrajectorySettings:
 
 
 PLANTS = ("ideal", "realistic")
+ENGINES = ("auto", "mjx")
 MOTIONS = ("slow", "fast")
 
 
@@ -153,6 +154,10 @@ class SimSettings:
   crash_reward: float = -3.0  # thesis 5.2.1
   chunk_size: int = 1024  # rollouts per jitted call; bounds memory for any batch
   unroll: int = 1  # lax.scan unroll of the control loop
+  #: what steps the physics: "auto" pidtune's own step for a contact-free tree of hinges and
+  #: slides (`pidtune.sim.chain`, the same equations as MuJoCo's Euler step) where the model is one,
+  #: else `mjx.step`; "mjx" always `mjx.step`
+  engine: str = "auto"
   pid: PIDDefaults = PIDDefaults()
   plant: str = "realistic"
   #: kg at the grasp site from the grasp on, the nominal plant's apple; None: the drives file's
@@ -195,6 +200,8 @@ class SimSettings:
       raise ValueError(f"payload must be a mass >= 0 in kg, got {self.payload!r}")
     if self.plant not in PLANTS:
       raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
+    if self.engine not in ENGINES:
+      raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {self.engine!r}")
     self._substeps()  # the ctrl_dt / sim_dt pair
 
   @property

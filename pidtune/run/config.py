@@ -134,7 +134,8 @@ class RunConfig:
 
     d = {k: v for k, v in d.items() if k != "environment"}  # a record (`Run`), not a setting
     d.setdefault("freeze", False)  # runs made before the option tuned on the full model
-    d["sim"] = {"plant": "ideal", **d["sim"]}  # runs made before the realistic plant ran the ideal one
+    # runs made before the realistic plant ran the ideal one; before pidtune's chain step, MJX's
+    d["sim"] = {"plant": "ideal", "engine": "mjx", **d["sim"]}
     sim = build(S.SimSettings, d["sim"], pid=build(S.PIDDefaults, d["sim"].get("pid") or {}))
     return build(cls, d, agent=build(AgentSettings, d["agent"]), sim=sim,
                  traj=build(S.TrajectorySettings, d["traj"]),

@@ -35,7 +35,7 @@ for _line in _out.getvalue().splitlines():
 from pidtune import gains as G, settings as S
 from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.arm import Arm, build_arm
-from pidtune.sim import feasibility, plant, step
+from pidtune.sim import chain as chain_step, feasibility, plant, step
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
 
@@ -46,6 +46,43 @@ from pidtune.sim.trajectory import Trajectories
 #: wait (the CPU client's shared thread pool wedges). One device runs 4096 and more. Larger
 #: batches are therefore split into calls of at most this many rollouts per device.
 MAX_PER_DEVICE = 1024
+
+#: Rollouts per device that pidtune's chain step (`pidtune.sim.chain`) advances together: a larger
+#: batch per device runs as `lax.map` over tiles of this size (the largest divisor of the batch up to
+#: it). Every step's intermediates of a tile stay in the core's cache; measured on the thesis arm
+#: (one device, 1024 rollouts, 500 steps, best of 4 alternating rounds): tiles of 32 / 64 / 128 /
+#: 256 / 1024 ran 1.20 / 1.62 / 1.39 / 1.14 / 0.70x `mjx.step` untiled, which tiling does not speed
+#: up (0.86-0.94x). `python -m pidtune.studies.bench tiles` measures it on a machine.
+TILE = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class Physics:
+  """What advances one model in the control loop: pidtune's chain step (`chain`; the state is
+  `(qpos [nq], qvel [nv])`) or, where `chain` is None, `mjx.step` (the state is MJX's `Data`)."""
+
+  chain: chain_step.Chain | None
+  substeps: int
+
+  def start(self, d0):
+    """The state at `d0` (MJX's home `Data`)."""
+    return (d0.qpos, d0.qvel) if self.chain is not None else d0
+
+  def qv(self, x):
+    """`(qpos, qvel)` of a state."""
+    return x if self.chain is not None else (x.qpos, x.qvel)
+
+  def advance(self, m, x, ctrl, qfrc):
+    """The state after `substeps` physics steps on the MJX model `m`, `ctrl [nu]` and
+    `qfrc_applied [nv]` held over them."""
+    if self.chain is not None:
+      one = lambda qv: self.chain.step(m, *qv, ctrl, qfrc)
+    else:
+      x = x.replace(ctrl=ctrl, qfrc_applied=qfrc)
+      one = lambda d: mjx.step(m, d)
+    if self.substeps == 1:
+      return one(x)
+    return jax.lax.scan(lambda y, _: (one(y), None), x, None, length=self.substeps)[0]
 
 
 @struct.dataclass
@@ -136,8 +173,12 @@ class Simulator:
       raise ValueError(f"arm timestep {self.arm.model.opt.timestep} != sim_dt {sim.sim_dt}")
     self.devices = jax.local_devices()  # see the sharding note below
     # MJX steps the model without its visuals while contacts are off (`Arm.stepped`): the same dynamics
-    self.mjx_model, self.mjx_data0, d = self._on_device(self.arm.stepped())
+    stepped = self.arm.stepped()
+    self.mjx_model, self.mjx_data0, d = self._on_device(stepped)
     self.qpos0, self.qvel0 = d.qpos.copy(), d.qvel.copy()
+    #: what steps the nominal model (`Physics`); `why_not_chain`: why it is not pidtune's chain step
+    #: (`SimSettings.engine` "mjx", or what `chain.why_not` found in the model), or None
+    self.physics, self.why_not_chain = self._physics_of(stepped)
     #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
     #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
     cols = sim.term_columns
@@ -185,14 +226,22 @@ class Simulator:
     dev = self.devices[0]
     return mjx.put_model(model, device=dev), mjx.put_data(model, d, device=dev), d
 
+  def _physics_of(self, model: mujoco.MjModel) -> tuple[Physics, str | None]:
+    """`(Physics, why not the chain step)` of a C model this simulator steps."""
+    why = "engine mjx" if self.sim.engine == "mjx" else chain_step.why_not(model)
+    return Physics(chain_step.Chain(model) if why is None else None, self.substeps), why
+
   def _build_perturbed(self, payload: bool) -> None:
-    """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once."""
+    """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once:
+    `(mjx model, home state, Layout, Physics)`."""
     if payload in self._perturbed:
       return
     pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot, behind_spring=self.behind_spring,
                                     composite=self.composite_payload)
-    m, d0 = (self.mjx_model, self.mjx_data0) if pm is self.arm.model else self._on_device(pm)[:2]
-    self._perturbed[payload] = (m, d0, lay)
+    if pm is self.arm.model:
+      self._perturbed[payload] = (self.mjx_model, self.mjx_data0, lay, self.physics)
+    else:
+      self._perturbed[payload] = (*self._on_device(pm)[:2], lay, self._physics_of(pm)[0])
 
   # ---- device side ----------------------------------------------------------------------------
 
@@ -257,40 +306,34 @@ class Simulator:
 
     return g
 
-  def _one(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False, tuned=()):
+  def _one(self, m, x0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False, tuned=()):
     """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest
     path, and the one the thesis reproduction's pinned rewards come from."""
     qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
     pl = self._plant(tuned=tuned)
     grav = self._gravity() if pl.terms is not None and pl.terms.gravity is not None else None
-
-    def substep(d, _):
-      return mjx.step(m, d), None
-
+    phys = self.physics
     ctrl_of, qfrc_of = self._scatters()
 
     def control_step(carry, x):
-      d, s = carry
+      state, s = carry
       qc, vc, wk, mk = x[:4]
-      q, v = d.qpos[qadr], d.qvel[dadr]
+      qpos, qvel = phys.qv(state)
+      q, v = qpos[qadr], qvel[dadr]
       tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, u_ff=None if grav is None else grav(qc))
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
-      d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
-      if self.substeps == 1:
-        d = mjx.step(m, d)
-      else:
-        d, _ = jax.lax.scan(substep, d, None, length=self.substeps)
+      state = phys.advance(m, state, ctrl, qfrc)
       # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
       s = step.account(jnp, pl, s, q, qc, mk, wk)
-      out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q, v) if traces else None
-      return (d, s), out
+      out = (q, v, qc, vc, ctrl, qfrc, phys.qv(state)[0], q, v) if traces else None
+      return (state, s), out
 
-    carry0 = (d0, _per_rollout(step.init(jnp, pl, d0.qpos[qadr]), mask[0]))
+    carry0 = (x0, _per_rollout(step.init(jnp, pl, phys.qv(x0)[0][qadr]), mask[0]))
     xs = (q_cmd, v_cmd, w, mask)
     (_, s), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out
 
-  def _one_plant(self, m, d0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, win, traces: bool,
+  def _one_plant(self, m, phys, x0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, win, traces: bool,
                  noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
                  tuned: tuple[int, ...] = (), hook: Hook | None = None):
     """One rollout on a perturbed or realistic plant (`pidtune.sim.step`, both plants; the ideal
@@ -347,9 +390,10 @@ class Simulator:
               "over": jnp.where(sign_k != 0, jnp.maximum(fig["over"], over), fig["over"])}
 
     def control_step(carry, x):
-      d, s, fig = carry
+      state, s, fig = carry
       qc, vc, wk, mk, k, noise_k, off_k, win_k = x
-      q, v = d.qpos[qadr], d.qvel[dadr]
+      qpos, qvel = phys.qv(state)
+      q, v = qpos[qadr], qvel[dadr]
       n_k = 0.0 if noise_k is None else noise_k
       if off_k is not None:
         n_k = n_k + off_k
@@ -357,23 +401,20 @@ class Simulator:
                                     None if grav is None else grav(qc))
       ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
       mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
-      d = d.replace(ctrl=ctrl, qfrc_applied=qfrc)
-      if self.substeps == 1:
-        d = mjx.step(mk_model, d)
-      else:
-        d, _ = jax.lax.scan(lambda dd, _: (mjx.step(mk_model, dd), None), d, None, length=self.substeps)
+      state = phys.advance(mk_model, state, ctrl, qfrc)
+      qpos_after = phys.qv(state)[0]
       s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
       out = None
       if traces or win_k is not None:
         q_r, v_r = step.reading(jnp, pl, s, q, v, n_k)
       if win_k is not None:
-        fig = figures(fig, q_r, v_r, d.qpos[qadr], qc, win_k)
+        fig = figures(fig, q_r, v_r, qpos_after[qadr], qc, win_k)
       if traces:
-        out = (q, v, qc, vc, ctrl, qfrc, d.qpos, q_r, v_r)
-      return (d, s, fig), out
+        out = (q, v, qc, vc, ctrl, qfrc, qpos_after, q_r, v_r)
+      return (state, s, fig), out
 
     fig0 = None if win is None else {k: jnp.zeros(len(tix)) for k in ("path", "grasp", "held", "held_v", "over")}
-    carry0 = (d0, *_per_rollout((step.init(jnp, pl, d0.qpos[qadr], lines), fig0), mask[0]))
+    carry0 = (x0, *_per_rollout((step.init(jnp, pl, phys.qv(x0)[0][qadr], lines), fig0), mask[0]))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), n_seq, offset, win)
     (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
     return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1), fig
@@ -398,21 +439,38 @@ class Simulator:
     home = lambda d0: jax.tree.map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), d0)
     if params is None:
       one = functools.partial(self._one, self.mjx_model, traces=traces, remat=remat, tuned=tuned)
-      crashed, err, out = jax.vmap(one)(home(self.mjx_data0), gains_all, q_cmd, v_cmd, w, mask)
+      crashed, err, out = self._batched(jax.vmap(one), self.physics,
+                                        (home(self.physics.start(self.mjx_data0)), gains_all, q_cmd, v_cmd, w, mask))
       peak = sat = fig = None
     else:
-      m, d0 = self._perturbed[payload][:2]
-      one = functools.partial(self._one_plant, m, traces=traces, noise=noise, payload=payload,
+      m, d0, _, phys = self._perturbed[payload]
+      one = functools.partial(self._one_plant, m, phys, traces=traces, noise=noise, payload=payload,
                               lines=lines, metrics=metrics, remat=remat, tuned=tuned)
       # hook and offset: None (an empty pytree) or batched like the rest
-      crashed, err, out, peak, sat, fig = jax.vmap(lambda *a: one(*a[:-1], hook=a[-1]))(
-          home(d0), gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, win, hook)
+      crashed, err, out, peak, sat, fig = self._batched(
+          jax.vmap(lambda *a: one(*a[:-1], hook=a[-1])), phys,
+          (home(phys.start(d0)), gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, win, hook))
       peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
     tr = Traces(*out) if traces else None
     return RolloutResult(reward=reward, crashed=crashed, joint_error=joint_error, traces=tr,
                          peak_torque=peak, saturation=sat, figures=fig)
+
+  def _batched(self, f, phys: Physics, args):
+    """`f(*args)` (a vmapped rollout, every leaf of `args` `[B, ...]`): at once, or with the chain
+    step in tiles of up to `TILE` rollouts per device (`lax.map`; the tiles keep the batch's
+    sharding: tile i takes rows i of every device's share)."""
+    B = jax.tree.leaves(args)[0].shape[0]
+    n_dev = len(self.devices) if B % len(self.devices) == 0 else 1
+    per = B // n_dev
+    t = max(d for d in range(1, min(TILE, per) + 1) if per % d == 0)
+    if phys.chain is None or t == per or 2 * t < TILE:
+      return f(*args)
+    n = per // t
+    tiles = lambda x: jnp.moveaxis(x.reshape((n_dev, n, t) + x.shape[1:]), 1, 0).reshape((n, n_dev * t) + x.shape[1:])
+    back = lambda x: jnp.moveaxis(x.reshape((n, n_dev, t) + x.shape[2:]), 0, 1).reshape((B,) + x.shape[2:])
+    return jax.tree.map(back, jax.lax.map(lambda a: f(*a), jax.tree.map(tiles, args)))
 
   # ---- host side ------------------------------------------------------------------------------
 

@@ -95,7 +95,8 @@ def mjx_closed_loop(sim: Simulator, traj: Trajectories, batches, repeats: int = 
     rows.append({"B": B, "devices": len(sim.devices), "per_device": B // len(sim.devices),
                  "calls": -(-B // one.chunk_size), "wall_s": wall,
                  "env_steps_per_s": steps / wall, "rollouts_per_s": B / wall, "peak_rss_mb": peak_rss_mb(),
-                 "welded": [n for n, _ in sim.weld], "xla": xla.record()})
+                 "welded": [n for n, _ in sim.weld], "engine": "chain" if sim.physics.chain is not None else "mjx",
+                 "xla": xla.record()})
   return rows
 
 
@@ -236,13 +237,16 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
 
   n_cpu = os.cpu_count() or 1
   chunk = max(B, S.SimSettings().chunk_size)  # one jitted call per rollout batch
-  sims = {k: thesis_simulator(m, chunk) for k, m in (("mjx", "full"), ("mjx_frozen", "all"),
-                                                     ("mjx_auto_welds", "run"), ("mjx_realistic", "realistic"))}
+  sims = {k: thesis_simulator(m, chunk, engine) for k, m, engine in (
+      ("mjx", "full", "mjx"), ("mjx_frozen", "all", "mjx"), ("mjx_auto_welds", "run", "mjx"),
+      ("mjx_realistic", "realistic", "mjx"), ("chain", "full", "auto"), ("chain_frozen", "all", "auto"),
+      ("chain_realistic", "realistic", "auto"))}
+  assert all(s.physics.chain is not None for k, s in sims.items() if k.startswith("chain"))
   sim, real = sims["mjx"], sims["mjx_realistic"]
   traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
   traj_real = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, steps // 4).astype(np.int32))
   g = np.repeat(G.baseline()[None], B, axis=0)
-  calls = {k: (lambda s=s, t=(traj_real if k == "mjx_realistic" else traj): s.rollout(g, t)) for k, s in sims.items()}
+  calls = {k: (lambda s=s, t=(traj_real if k.endswith("realistic") else traj): s.rollout(g, t)) for k, s in sims.items()}
   controls, state = open_loop_controls(sim, traj)
   calls["mujoco_rollout"] = _open_loop(sim.arm.stepped(), controls, state, B, n_cpu)
   calls["mujoco_rollout_realistic"] = _open_loop(plant_setup(real.arm, real.sim)[0], controls, state, B, n_cpu)
@@ -256,8 +260,9 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
   for fn in calls.values():
     fn()  # compile (MJX), warm the pools (C)
   env_steps = B * steps * sim.substeps
-  rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if k.startswith("mjx") else None,
-              "threads": None if k.startswith("mjx") else n_cpu, "wall_s": w, "calls": n,
+  jax_stage = lambda k: k in sims
+  rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if jax_stage(k) else None,
+              "threads": None if jax_stage(k) else n_cpu, "wall_s": w, "calls": n,
               "env_steps_per_s": env_steps / w, "welded": [j for j, _ in sims[k].weld] if k in sims else []}
           for k, (w, n) in in_alternation(calls, repeats).items()}
   r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"]
@@ -269,7 +274,14 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
             "rollout_closed_loop_vs_mujoco_batch": r("c_closed_loop", "mujoco_batch"),
             "realistic_mjx_vs_mujoco_rollout": r("mjx_realistic", "mujoco_rollout_realistic"),
             "realistic_mjx_vs_c_closed_loop": r("mjx_realistic", "c_closed_loop_realistic"),
-            "realistic_vs_ideal": r("mjx_realistic", "mjx")}
+            "realistic_vs_ideal": r("mjx_realistic", "mjx"),
+            # pidtune's chain step (`pidtune.sim.chain`), the rollout's engine on this arm since 2026-12-18
+            "chain_vs_mjx": r("chain", "mjx"), "chain_realistic_vs_mjx_realistic": r("chain_realistic", "mjx_realistic"),
+            "chain_vs_mujoco_rollout": r("chain", "mujoco_rollout"), "chain_vs_c_closed_loop": r("chain", c_best),
+            "chain_frozen_vs_c_closed_loop": r("chain_frozen", c_best),
+            "realistic_chain_vs_mujoco_rollout": r("chain_realistic", "mujoco_rollout_realistic"),
+            "realistic_chain_vs_c_closed_loop": r("chain_realistic", "c_closed_loop_realistic"),
+            "realistic_vs_ideal_chain": r("chain_realistic", "chain")}
   return {"stages": rows, "ratios": ratios, "steps": steps, "repeats": repeats, "peak_rss_mb": peak_rss_mb(),
           "xla": xla.record()}
 
@@ -305,14 +317,15 @@ def python_loop(sim: Simulator, traj: Trajectories) -> dict:
           "peak_rss_mb": peak_rss_mb()}
 
 
-def thesis_simulator(model: str = "full", chunk_size: int | None = None) -> Simulator:
+def thesis_simulator(model: str = "full", chunk_size: int | None = None, engine: str = "auto") -> Simulator:
   """The simulator of the thesis apple's motion: the `full` model, `all` (every joint the motion
   never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`);
-  `chunk_size`: rollouts per jitted call (default `SimSettings`')."""
-  chunk = {} if chunk_size is None else {"chunk_size": chunk_size}
+  `chunk_size`: rollouts per jitted call (default `SimSettings`'); `engine`: `SimSettings.engine`
+  ("auto": pidtune's chain step on this arm; "mjx": `mjx.step`)."""
+  kw = {"engine": engine} if chunk_size is None else {"chunk_size": chunk_size, "engine": engine}
   if model == "realistic":  # the realistic plant, nominal (its drives, springs, payload from the grasp on)
-    return Simulator(S.SimSettings(plant="realistic", **chunk))
-  sim = Simulator(S.SimSettings(plant="ideal", **chunk))
+    return Simulator(S.SimSettings(plant="realistic", **kw))
+  sim = Simulator(S.SimSettings(plant="ideal", **kw))
   if model == "full":
     return sim
   traj = plan(sim.arm, AA.THESIS_APPLE)
@@ -451,7 +464,9 @@ def _main(argv):
     print(json.dumps(training_rate(int(argv[1]), int(argv[2]), argv[3:] == ["1"])))
   elif argv[0] == "mjx":  # STEPS PER_DEVICE_BATCHES WELDS (0: none, 1: every constant joint, auto: a run's,
     # real: none, on the realistic plant, the payload from a quarter into the horizon as the C reference's)
-    sim = thesis_simulator({"0": "full", "1": "all", "auto": "run", "real": "realistic"}[argv[3]])
+    # [ENGINE]: SimSettings.engine, "auto" (pidtune's chain step on this arm) by default
+    sim = thesis_simulator({"0": "full", "1": "all", "auto": "run", "real": "realistic"}[argv[3]],
+                           engine=argv[4] if len(argv) > 4 else "auto")
     traj = plan(sim.full_arm, AA.THESIS_APPLE).head(int(argv[1]))
     if argv[3] == "real":
       traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))

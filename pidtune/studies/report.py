@@ -184,7 +184,8 @@ def main(argv=None, prog: str | None = None) -> int:
   mjx = {"tuned": [r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0)],
          "default": bench.in_subprocess(n_cpu, "mjx", steps, mid, 0, tuned=False)}
   if not args.quick:
-    mjx.update(frozen=bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
+    mjx.update(tuned_mjx=[r for n in devices for r in bench.in_subprocess(n, "mjx", steps, pd, 0, "mjx")],
+               frozen=bench.in_subprocess(n_cpu, "mjx", steps, pd, 1),
                auto=bench.in_subprocess(n_cpu, "mjx", steps, pd, "auto"),
                realistic=bench.in_subprocess(n_cpu, "mjx", steps, pd, "real"))
   # MJX against C in alternation in one process, every core: the ratios between engines
@@ -222,16 +223,19 @@ def main(argv=None, prog: str | None = None) -> int:
             "best_mjx": {k: {"B": best(r)["B"], "devices": best(r)["devices"]} for k, r in mjx.items()}}
 
   fmt = lambda x: f"{x:,.0f}"
-  label = {"tuned": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
+  label = {"tuned": "tuned flags", "tuned_mjx": "tuned flags", "frozen": "tuned flags, frozen model (all constant joints welded)",
            "auto": "tuned flags, the welds a run chooses", "default": "XLA default flags",
            "realistic": "tuned flags, the realistic plant (nominal; payload from a quarter in)"}
   def mjx_what(k, r):
     calls = f" in {r['calls']} calls" if r["calls"] > 1 else ""
     welded = f" (welded: {', '.join(r['welded'])})" if r["welded"] else ""
-    return f"MJX, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}{calls}{welded}"
+    engine = "pidtune's chain step" if r.get("engine") == "chain" else "MJX (mjx.step)"
+    return f"{engine}, {label[k]}, {r['devices']} dev x {r['per_device']} = B {r['B']}{calls}{welded}"
 
   engine_label = {"mjx": "MJX, full model", "mjx_frozen": "MJX, every constant joint welded",
                   "mjx_auto_welds": "MJX, the welds a run chooses", "mjx_realistic": "MJX, the realistic plant",
+                  "chain": "pidtune's chain step, full model", "chain_frozen": "pidtune's chain step, every constant joint welded",
+                  "chain_realistic": "pidtune's chain step, the realistic plant",
                   "mujoco_rollout": "mujoco.rollout open loop (the C ceiling)",
                   "mujoco_rollout_realistic": "mujoco.rollout open loop, the realistic plant's model",
                   "c_closed_loop": "C closed loop, Rollout per control step", "mujoco_batch": "C closed loop, mujoco.batch",
@@ -242,7 +246,7 @@ def main(argv=None, prog: str | None = None) -> int:
     return f"engines in alternation: {engine_label[k]}, B {r['B']}, {on}"
 
   rows = ([{"what": mjx_what(k, r), **r}
-           for k in ("default", "tuned", "frozen", "auto", "realistic") if k in mjx for r in mjx[k]]
+           for k in ("default", "tuned", "tuned_mjx", "frozen", "auto", "realistic") if k in mjx for r in mjx[k]]
           + [{"what": engine_what(k, r), "peak_rss_mb": eng["peak_rss_mb"], **r} for k, r in es.items()]
           + [{"what": f"MJX, B={plant[k]['B']}, {what}", **plant[k]}
              for k, what in (("constant", "model as a constant (today), alternating"),

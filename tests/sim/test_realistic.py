@@ -106,16 +106,25 @@ def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run
     # loop then runs a count (3.8e-4 rad on J1 / J2) apart for a while. Measured: J1 / J2 part by
     # at most 7.3e-4 rad (two counts, after the grasp; 5e-5 without noise or without payload) and
     # come back together; the 12-bit wrist and finger encoders by a few of their 1.5e-3 rad counts.
-    np.testing.assert_allclose(mjx_run.traces.q[b][:, tuned], ref["q"][:, tuned], atol=1e-3, err_msg=f"plant {b}")
+    # Which counts flip is one draw: a 1e-6 rad offset on the readings (`offset`) takes MJX's step
+    # to 1.3e-3 rad apart; pidtune's chain step parts by 1.6e-3 with none, 0.7e-3 with it (plant
+    # 1, after the grasp; 2026-12-18). Hence 2.5e-3: six counts.
+    np.testing.assert_allclose(mjx_run.traces.q[b][:, tuned], ref["q"][:, tuned], atol=2.5e-3, err_msg=f"plant {b}")
     np.testing.assert_allclose(mjx_run.traces.q[b], ref["q"], atol=1e-2, err_msg=f"plant {b}")
     assert bool(mjx_run.crashed[b]) == ref["crashed"]
-    np.testing.assert_allclose(mjx_run.joint_error[b], ref["joint_error"][tuned], rtol=1e-2, err_msg=f"plant {b}")
+    # The integrals and the time at the torque bound over 600 steps of a loop that chatters (the
+    # gripper roll's smooth friction is stiff for an explicit step: float32 rounding grows 7x per
+    # step there) are one draw each: a 1e-7 rad offset on the tuned joints' readings (one float32
+    # ulp) moves plant 1's joint error against C from 0.3 % to 1.1 % (MJX's step) and from 1.8 % to
+    # 0.5 % (pidtune's chain step), its time at the bound by up to 0.035 (21 of 600 steps; measured
+    # 2026-12-18, offsets 1e-7 to 1e-6 of either sign). The bounds hold that spread, not one draw.
+    np.testing.assert_allclose(mjx_run.joint_error[b], ref["joint_error"][tuned], rtol=2.5e-2, err_msg=f"plant {b}")
     # The peak of a series-elastic joint's spring torque moves with those count flips: measured 3.7 %
     # (J1, with noise) and 5 % (J2, without); 0.2 % with the encoders' rounding off (1e9 counts).
     # Since the MJX rollout carries the payload as the site body's composite and C as a body of its
     # own (2026-12-17: the same rigid body by another float32 path, so other count flips): 9.9 % (J2).
     np.testing.assert_allclose(mjx_run.peak_torque[b], ref["peak_torque"][tuned], rtol=0.12, atol=1e-2)
-    np.testing.assert_allclose(mjx_run.saturation[b], ref["saturation"][tuned], atol=1e-2)
+    np.testing.assert_allclose(mjx_run.saturation[b], ref["saturation"][tuned], atol=5e-2)
 
 
 def test_a_reading_offset_is_the_encoder_noise_given_from_outside(realistic, motion, mjx_run, plants):
