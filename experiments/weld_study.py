@@ -1,9 +1,13 @@
-"""Welds on the realistic plant, judged by distributions (issue 23; README "No welds on the
-realistic plant"): the C probe's candidate welds of the thesis apple's motion (and the multi-apple
-task's), each gain set on the same 64 perturbed plants and noise keys on the full and the welded
-model, the mean shift with its 95 % interval. Writes studies/welds/welds.{json,md}.
+"""Model changes on the realistic plant, judged by distributions (issue 23; README "No welds on
+the realistic plant", "pidtune's chain step"): each gain set on the same 64 perturbed plants and
+noise keys on the model as it was and as changed, the mean shift with its 95 % interval.
 
-    python experiments/weld_study.py [--samples 64] [--out-dir studies/welds]
+  --change weld    (default) the C probe's candidate welds of the thesis apple's motion, against
+                   the full model; writes studies/welds/welds.{json,md}
+  --change engine  pidtune's chain step (`pidtune.sim.chain`) against `mjx.step`, the full
+                   model; writes studies/engine/engine.{json,md}
+
+    python experiments/weld_study.py [--change weld|engine] [--samples 64] [--out-dir DIR]
 """
 
 import argparse
@@ -13,11 +17,13 @@ from pathlib import Path
 
 def main(argv=None) -> int:
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p.add_argument("--change", choices=("weld", "engine"), default="weld")
   p.add_argument("--samples", type=int, default=64)
-  p.add_argument("--out-dir", type=Path, default=Path("studies/welds"))
+  p.add_argument("--out-dir", type=Path, default=None, help="default: studies/welds or studies/engine")
   args = p.parse_args(argv)
   if args.samples < 2:
     p.error("--samples must be >= 2")
+  out_dir = args.out_dir or Path("studies/welds" if args.change == "weld" else "studies/engine")
   from pidtune import xla
 
   xla.configure()
@@ -31,33 +37,50 @@ def main(argv=None) -> int:
   from pidtune.problem import load_problem
   from pidtune.sim import freeze
 
-  problem = load_problem(sim=S.SimSettings(plant="realistic"))
-  weld, probe = problem.welds()
-  if not weld:
-    print("no candidate welds")
-    return 1
+  problem = load_problem(sim=S.SimSettings(plant="realistic", engine="mjx" if args.change == "engine" else "auto"))
   low, high = G.bounds(problem.joints)
   at = lambda kp, ki, kd: low + (high - low) * np.array([kp, ki, kd])
   gains = np.concatenate([freeze.probe_gains(problem.arm, problem.joints),
                           [at(1.0, 1.0, 0.9), np.array([[300.0, 1.0, 40.0], [175.0, 1.0, 4.5]])]])
   labels = ["baseline", "box middle", "Kp, Ki top, Kd 25 %", "Kp, Ki top, Kd 45 %",
             "Kp, Ki top, Kd 90 % (J2 chatters)", "J1 (300, 1, 40), J2 (175, 1, 4.5) (chatters on the spring)"]
-  rep = freeze.judge_by_distribution(problem.simulator, problem.welded_simulator(weld), problem.traj, problem.joints,
-                                     gains, labels, n=args.samples)
-  rep["probe"] = probe
-  args.out_dir.mkdir(parents=True, exist_ok=True)
-  write_json(args.out_dir / "welds.json", rep)
-  lines = [f"# Welds on the realistic plant, judged by distributions", "",
-           f"`python experiments/weld_study.py --samples {args.samples}`: weld {rep['weld']} (the C probe's, ideal "
-           f"plant), thesis apple, each gain set on the same {args.samples} perturbed plants and noise keys on both "
-           f"models. Accepted where |shift| <= its 95 % interval and <= {freeze.DIST_MAX_RELATIVE:g} relative.", "",
-           "| gain set | full model mean | shift | 95 % +- | relative | spread between plants | accepted |",
+  if args.change == "weld":
+    weld, probe = problem.welds()
+    if not weld:
+      print("no candidate welds")
+      return 1
+    base, changed = problem.simulator, problem.welded_simulator(weld)
+    what = f"weld {[list(w) for w in weld]} (the C probe's, ideal plant)"
+    models, use = "the full and the welded model", "for training on the realistic plant"
+  else:
+    from pidtune.sim.rollout import Simulator
+
+    base = problem.simulator
+    changed = Simulator(S.SimSettings(plant="realistic"), arm=base.full_arm)
+    if changed.physics.chain is None:
+      print(f"pidtune's chain step cannot step this model: {changed.why_not_chain}")
+      return 1
+    what, models, use = "pidtune's chain step against mjx.step", "both engines", "as the rollout's engine"
+  rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, n=args.samples)
+  if args.change == "weld":
+    rep["probe"] = probe
+  else:
+    rep["engines"] = ["mjx", "chain"]
+  out_dir.mkdir(parents=True, exist_ok=True)
+  name = "welds" if args.change == "weld" else "engine"
+  write_json(out_dir / f"{name}.json", rep)
+  title = "Welds" if args.change == "weld" else "pidtune's chain step"
+  lines = [f"# {title} on the realistic plant, judged by distributions", "",
+           f"`python experiments/weld_study.py --change {args.change} --samples {args.samples}`: {what}, thesis "
+           f"apple, each gain set on the same {args.samples} perturbed plants and noise keys on {models}. Accepted "
+           f"where |shift| <= its 95 % interval and <= {freeze.DIST_MAX_RELATIVE:g} relative.", "",
+           "| gain set | before mean | shift | 95 % +- | relative | spread between plants | accepted |",
            "|---|---|---|---|---|---|---|"]
   for r in rep["rows"]:
     lines.append(f"| {r['gains']} | {r['full_mean']:.6f} | {r['shift']:+.2e} | {r['ci95']:.2e} | {r['relative']:.2e} | "
                  f"{r['spread_between_plants']:.2e} | {'yes' if r['accepted'] else 'no'} |")
-  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** for training on the realistic plant."]
-  write_atomic(args.out_dir / "welds.md", "\n".join(lines) + "\n")
+  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {use}."]
+  write_atomic(out_dir / f"{name}.md", "\n".join(lines) + "\n")
   print("\n".join(lines))
   return 0
 

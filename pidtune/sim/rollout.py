@@ -1,7 +1,9 @@
-"""The batched closed-loop rollout: B MJX copies of the arm, each with its own PID gains.
+"""The batched closed-loop rollout: B copies of the arm, each with its own PID gains.
 
-Host side (once): the MJX model, the home state, index arrays. Device side (jitted): `vmap` over
-the batch, `lax.scan` over control steps, an inner `lax.scan` over physics substeps.
+Host side (once): the MJX model, the home state, index arrays, the physics (`Physics`: pidtune's
+chain step, `pidtune.sim.chain`, where the model is a contact-free tree of hinges and slides, else
+`mjx.step`). Device side (jitted): `vmap` over the batch (in tiles of `TILE` per device with the
+chain step), `lax.scan` over control steps, an inner `lax.scan` over physics substeps.
 
 Time convention: at control step k (t_k = k * ctrl_dt) the PID reads q_k, v_k, computes the
 torque u_k and the friction force f_k = -frictionloss * tanh(v_k / v_s), holds both over

@@ -30,10 +30,12 @@ res = sim.rollout(GAINS, traj, ("J1", "J2"))
 # 2048 rollouts per device in one call never return on 2 host devices (MAX_PER_DEVICE): split
 from pidtune import settings as S
 big = Simulator(S.SimSettings(chunk_size=4096, plant="ideal"))
-r_big = big.rollout(np.repeat(GAINS[:1], 4096, axis=0), traj.head(20)).reward
+# (and each device's 1024 in tiles of pidtune.sim.rollout.TILE: every row back in its place)
+r_big = big.rollout(np.tile(GAINS, (1024, 1, 1)), traj.head(20)).reward
+r_small = sim.rollout(GAINS, traj.head(20)).reward
 print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),
                   "error": res.joint_error.tolist(), "big_chunk": big.chunk_size,
-                  "big_rewards": sorted(set(r_big.tolist()))}))
+                  "big_off": float(np.max(np.abs(r_big.reshape(1024, 4) / r_small - 1)))}))
 """
 
 
@@ -45,7 +47,7 @@ def test_sharded_equals_unsharded(traced):
   assert p.returncode == 0, p.stderr[-3000:]
   out = json.loads(p.stdout.strip().splitlines()[-1])
   assert out["devices"] == 2
-  assert out["big_chunk"] == 2048 and len(out["big_rewards"]) == 1  # returned, every row the same
+  assert out["big_chunk"] == 2048 and out["big_off"] < 1e-6  # returned, every row its gain set's reward
   # to 1e-6 relative, not the bit: the two devices' halves are other compiled batch shapes, and on
   # one machine of this kind (2026-12-17) one of the four rewards came back 1 float32 ulp apart
   # (2.3e-7); it was equal to the bit on the machine that wrote this test
