@@ -64,8 +64,10 @@ def main(argv=None) -> int:
   rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, n=args.samples)
   if args.change == "weld":
     rep["probe"] = probe
-  else:
+  else:  # the control: mjx.step against itself with one float32 ulp (1e-7 rad) on the tuned joints' readings
     rep["engines"] = ["mjx", "chain"]
+    rep["control"] = freeze.judge_by_distribution(base, base, problem.traj, problem.joints, gains, labels,
+                                                  n=args.samples, offset=1e-7)
   out_dir.mkdir(parents=True, exist_ok=True)
   name = "welds" if args.change == "weld" else "engine"
   write_json(out_dir / f"{name}.json", rep)
@@ -76,10 +78,15 @@ def main(argv=None) -> int:
            f"where |shift| <= its 95 % interval and <= {freeze.DIST_MAX_RELATIVE:g} relative.", "",
            "| gain set | before mean | shift | 95 % +- | relative | spread between plants | accepted |",
            "|---|---|---|---|---|---|---|"]
-  for r in rep["rows"]:
-    lines.append(f"| {r['gains']} | {r['full_mean']:.6f} | {r['shift']:+.2e} | {r['ci95']:.2e} | {r['relative']:.2e} | "
-                 f"{r['spread_between_plants']:.2e} | {'yes' if r['accepted'] else 'no'} |")
+  row = lambda r: (f"| {r['gains']} | {r['full_mean']:.6f} | {r['shift']:+.2e} | {r['ci95']:.2e} | {r['relative']:.2e} | "
+                   f"{r['spread_between_plants']:.2e} | {'yes' if r['accepted'] else 'no'} |")
+  lines += [row(r) for r in rep["rows"]]
   lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {use}."]
+  if "control" in rep:
+    lines += ["", "The control: `mjx.step` against itself with a 1e-7 rad offset (one float32 ulp) on the tuned joints' "
+              "readings at every step, the same plants and keys: what the rule says of rounding alone.", "",
+              lines[4], lines[5], *[row(r) for r in rep["control"]["rows"]], "",
+              f"The rule {'accepts' if rep['control']['accepted'] else 'refuses'} one ulp of rounding."]
   write_atomic(out_dir / f"{name}.md", "\n".join(lines) + "\n")
   print("\n".join(lines))
   return 0

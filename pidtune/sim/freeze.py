@@ -98,14 +98,16 @@ DIST_MAX_RELATIVE = 1e-3
 
 
 def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int = DIST_SAMPLES,
-                          perturb: S.Perturbations = S.Perturbations(), seed: int = 0) -> dict:
+                          perturb: S.Perturbations = S.Perturbations(), seed: int = 0, offset: float = 0.0) -> dict:
   """Whether the welded simulator `welded` may stand in for `full` (both `Simulator`s of one plant)
   on the realistic plant, where the encoder's rounding turns any change of the model into another
   draw of a chattering loop, so two single rollouts differ by the spread between noise keys: each
   gain set of `gains` `[P, J, 3]` on the same `n` perturbed plants and noise keys on both models
   (plant i on motion i mod len(traj)), the paired differences' mean, its 95 % interval and its
   size relative to the full model's mean reward. Accepted where, for every gain set, the shift is
-  inside its interval and at most `DIST_MAX_RELATIVE` relative. JSON-ready."""
+  inside its interval and at most `DIST_MAX_RELATIVE` relative. `offset` (rad): added to the tuned
+  joints' readings at every step of `welded`'s rollouts; with `full` given twice and one float32
+  ulp (1e-7), the control: what the rule says of a change that is only rounding. JSON-ready."""
   import jax
 
   key = jax.random.fold_in(jax.random.key(seed), 777)
@@ -117,7 +119,8 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int
   for i, g in enumerate(np.asarray(gains, np.float64)):
     gg = np.repeat(g[None], n, axis=0)
     r_full = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
-    r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
+    off = np.full((1, motions.q_cmd.shape[1], len(joints)), offset) if offset else None
+    r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys, offset=off).reward, np.float64)
     d = r_weld - r_full
     lo, hi = ci95(d)
     half = (hi - lo) / 2
