@@ -43,7 +43,14 @@ def test_benchmark_quick(tmp_path):
     assert stage["calls"] * stage["wall_s"] >= 0.5, stage
   assert eng["mjx_frozen"]["welded"] == ["rail", "gripper_roll", "finger_left", "finger_right"]
   assert eng["mjx"]["welded"] == [] and len({r["B"] for r in eng.values()}) == 1
-  assert {"rollout cold", "rollout warm", "train_update cold", "train_update warm"} <= set(report["compile"])
+  assert set(report["compile"]) == {"rollout cold", "rollout warm"}  # quick: the training update's in the full run
+  # pidtune's chain step beside mjx.step (quick: without the two stages only the full run's figures need)
+  assert ratios["chain_vs_mjx"] == pytest.approx(rate(eng["chain"]) / rate(eng["mjx"]))
+  assert ratios["chain_vs_c_closed_loop"] == pytest.approx(rate(eng["chain"]) / c_best)
+  assert ratios["realistic_chain_vs_c_closed_loop"] == pytest.approx(rate(eng["chain_realistic"])
+                                                                     / rate(eng["c_closed_loop_realistic"]))
+  assert not {"mjx_auto_welds", "chain_frozen"} & set(eng) and "auto_welds_vs_full_model" not in ratios
+  assert {r["engine"] for r in report["mjx"]["tuned"]} == {"chain"}
   assert report["training"]["after"]["updates_per_s"] > 0 and (tmp_path / "bench.md").is_file()
   flags = {k: {r["xla"]["XLA_FLAGS"] for r in rows} for k, rows in report["mjx"].items()}
   assert all("--xla_cpu_use_fusion_emitters=false" in f for f in flags["tuned"])

@@ -52,9 +52,11 @@ MAX_PER_DEVICE = 1024
 #: Rollouts per device that pidtune's chain step (`pidtune.sim.chain`) advances together: a larger
 #: batch per device runs as `lax.map` over tiles of this size (the largest divisor of the batch up to
 #: it). Every step's intermediates of a tile stay in the core's cache; measured on the thesis arm
-#: (one device, 1024 rollouts, 500 steps, best of 4 alternating rounds): tiles of 32 / 64 / 128 /
-#: 256 / 1024 ran 1.20 / 1.62 / 1.39 / 1.14 / 0.70x `mjx.step` untiled, which tiling does not speed
-#: up (0.86-0.94x). `python -m pidtune.studies.bench tiles` measures it on a machine.
+#: (one device, 1024 rollouts in one call, 500 steps, the whole rollout, best of 3 alternating
+#: rounds): tiles of 16 / 32 / 64 / 128 / 256 / 1024 ran 0.97 / 1.20 / 1.28 / 1.31 / 1.31 / 0.72x
+#: `mjx.step` untiled (the bare step: 64 the best, 1.62x), which tiling does not speed up
+#: (0.86-0.94x). `XLA_FLAGS="--xla_force_host_platform_device_count=1
+#: --xla_cpu_use_fusion_emitters=false" python -m pidtune.studies.bench tiles 500 1024` measures it.
 TILE = 64
 
 

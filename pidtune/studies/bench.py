@@ -221,7 +221,35 @@ def step_levers(traj: Trajectories, B: int, repeats: int = 3) -> dict:
   return {"stages": rows, "ratios": ratios, "steps": int(traj.q_cmd.shape[1]), "peak_rss_mb": peak_rss_mb()}
 
 
-def engines(steps: int, B: int, repeats: int = 3) -> dict:
+def tile_sizes(steps: int, B: int, tiles=(16, 32, 64, 128, 256, 1024), repeats: int = 3) -> dict:
+  """The chain step's rollout of B rollouts in one call (`chunk_size` B) in tiles of each size of
+  `tiles` per device (`pidtune.sim.rollout.TILE`, set while each simulator traces), against
+  `mjx.step`'s untiled, in alternation: best of `repeats` rounds of at least `MIN_STAGE_S`; the
+  ideal plant, the thesis apple's first `steps` control steps, the baseline gains."""
+  from pidtune.sim import rollout as R
+
+  traj = plan(thesis_simulator().arm, AA.THESIS_APPLE).head(steps)
+  g = np.repeat(G.baseline()[None], B, axis=0)
+  calls, kept = {}, R.TILE
+  try:
+    for t in tiles:
+      R.TILE = t  # read when the rollout is traced: on this simulator's first call, below
+      sim = Simulator(S.SimSettings(plant="ideal", chunk_size=B))
+      sim.rollout(g, traj)
+      calls[f"tile_{t}"] = lambda sim=sim: sim.rollout(g, traj)
+  finally:
+    R.TILE = kept
+  mjx = Simulator(S.SimSettings(plant="ideal", chunk_size=B, engine="mjx"))
+  calls["mjx"] = lambda: mjx.rollout(g, traj)
+  calls["mjx"]()
+  env_steps = B * steps
+  rows = {k: {"B": B, "devices": len(mjx.devices), "wall_s": w, "calls": n, "env_steps_per_s": env_steps / w}
+          for k, (w, n) in in_alternation(calls, repeats).items()}
+  return {"stages": rows, "vs_mjx": {k: r["env_steps_per_s"] / rows["mjx"]["env_steps_per_s"] for k, r in rows.items()},
+          "steps": steps, "xla": xla.record()}
+
+
+def engines(steps: int, B: int, repeats: int = 3, full: bool = True) -> dict:
   """MJX against C MuJoCo in one process, in alternation (run it with every core as a device and
   pidtune's tuned flags: `in_subprocess`): each engine's stage once a round, best of `repeats`
   rounds of at least `MIN_STAGE_S`, so a load that comes and goes, or a machine that runs slower
@@ -232,7 +260,9 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
   the welds a run chooses, and the realistic plant (payload from a quarter in); `mujoco.rollout`
   open loop of the ideal closed loop's controls (the C ceiling), the C closed loops (one
   `Rollout` call per control step; `mujoco.batch`), the realistic plant's C closed loop and its
-  model's open-loop ceiling, each on every core."""
+  model's open-loop ceiling, each on every core; the same models on pidtune's chain step (full,
+  every constant joint welded, realistic). `full` False (the quick mode): without the two stages
+  only the full run's figures need (MJX on the welds a run chooses, the chain step welded)."""
   from pidtune.sim.reference import batch_closed_loop, plant_setup
 
   n_cpu = os.cpu_count() or 1
@@ -240,7 +270,7 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
   sims = {k: thesis_simulator(m, chunk, engine) for k, m, engine in (
       ("mjx", "full", "mjx"), ("mjx_frozen", "all", "mjx"), ("mjx_auto_welds", "run", "mjx"),
       ("mjx_realistic", "realistic", "mjx"), ("chain", "full", "auto"), ("chain_frozen", "all", "auto"),
-      ("chain_realistic", "realistic", "auto"))}
+      ("chain_realistic", "realistic", "auto")) if full or k not in ("mjx_auto_welds", "chain_frozen")}
   assert all(s.physics.chain is not None for k, s in sims.items() if k.startswith("chain"))
   sim, real = sims["mjx"], sims["mjx_realistic"]
   traj = plan(sim.arm, AA.THESIS_APPLE).head(steps)
@@ -265,7 +295,7 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
               "threads": None if jax_stage(k) else n_cpu, "wall_s": w, "calls": n,
               "env_steps_per_s": env_steps / w, "welded": [j for j, _ in sims[k].weld] if k in sims else []}
           for k, (w, n) in in_alternation(calls, repeats).items()}
-  r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"]
+  r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"] if a in rows else None
   c_best = max(("c_closed_loop", "mujoco_batch"), key=lambda k: rows[k]["env_steps_per_s"])
   ratios = {"mjx_vs_mujoco_rollout": r("mjx", "mujoco_rollout"),
             "mjx_frozen_vs_mujoco_rollout": r("mjx_frozen", "mujoco_rollout"),
@@ -282,6 +312,7 @@ def engines(steps: int, B: int, repeats: int = 3) -> dict:
             "realistic_chain_vs_mujoco_rollout": r("chain_realistic", "mujoco_rollout_realistic"),
             "realistic_chain_vs_c_closed_loop": r("chain_realistic", "c_closed_loop_realistic"),
             "realistic_vs_ideal_chain": r("chain_realistic", "chain")}
+  ratios = {k: v for k, v in ratios.items() if v is not None}  # of the stages run
   return {"stages": rows, "ratios": ratios, "steps": steps, "repeats": repeats, "peak_rss_mb": peak_rss_mb(),
           "xla": xla.record()}
 
@@ -379,12 +410,13 @@ def compile_probe(what: str, steps: int, batch: int) -> dict:
   return {"first_call_s": time.perf_counter() - t0, "peak_rss_mb": peak_rss_mb()}
 
 
-def compile_times(steps: int, batch: int, train_batch: int) -> dict:
-  """Cold (empty persistent cache) and warm (same cache, new process) first-call times."""
+def compile_times(steps: int, batch: int, train_batch: int, train: bool = True) -> dict:
+  """Cold (empty persistent cache) and warm (same cache, new process) first-call times of the
+  rollout and (`train`) of one training update."""
   out = {}
   with tempfile.TemporaryDirectory() as cache:
     env = dict(os.environ, PIDTUNE_JAX_CACHE=cache, XLA_FLAGS=xla.flags_for("", None))
-    for what, b in (("rollout", batch), ("train_update", train_batch)):
+    for what, b in (("rollout", batch), ("train_update", train_batch))[:2 if train else 1]:
       for kind in ("cold", "warm"):
         cmd = [sys.executable, "-m", "pidtune.studies.bench", "compile", what, str(steps), str(b)]
         t0 = time.perf_counter()
@@ -472,8 +504,10 @@ def _main(argv):
       traj = dataclasses.replace(traj, grasp=np.minimum(traj.grasp, traj.q_cmd.shape[1] // 4).astype(np.int32))
     n = len(sim.devices)
     print(json.dumps(mjx_closed_loop(sim, traj, [int(b) * n for b in argv[2].split(",")])))
-  elif argv[0] == "engines":  # STEPS B REPEATS
-    print(json.dumps(engines(int(argv[1]), int(argv[2]), int(argv[3]))))
+  elif argv[0] == "engines":  # STEPS B REPEATS [quick]
+    print(json.dumps(engines(int(argv[1]), int(argv[2]), int(argv[3]), full=argv[4:] != ["quick"])))
+  elif argv[0] == "tiles":  # STEPS B: the chain step's tile sizes (run it with one device: `in_subprocess(1, ...)`)
+    print(json.dumps(tile_sizes(int(argv[1]), int(argv[2]))))
 
 
 if __name__ == "__main__":

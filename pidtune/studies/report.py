@@ -190,14 +190,15 @@ def main(argv=None, prog: str | None = None) -> int:
                realistic=bench.in_subprocess(n_cpu, "mjx", steps, pd, "real"))
   # MJX against C in alternation in one process, every core: the ratios between engines
   eng = bench.in_subprocess(n_cpu, "engines", steps, per_device[-2 if len(per_device) > 1 else -1] * n_cpu,
-                            2 if args.quick else 3)
+                            *((2, "quick") if args.quick else (3,)))
   print("MJX and engine stages done", flush=True)
   plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3)
   py = bench.python_loop(sim, traj)
   freeze = bench.freeze_error(sim, 8 if args.quick else 100)
   train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")
            for k in ("before", "after")}
-  comp = bench.compile_times(steps, 64 if not args.quick else 16, train_batch)
+  # quick (CI): the rollout's cold and warm start only; the training update's is the full run's
+  comp = bench.compile_times(steps, 64 if not args.quick else 16, train_batch, train=not args.quick)
   scripts = {} if args.no_scripts else bench.script_times(args.quick)
 
   best = lambda rows: max(rows, key=lambda r: r["env_steps_per_s"])
@@ -207,7 +208,7 @@ def main(argv=None, prog: str | None = None) -> int:
   ratios = {
       **eng["ratios"],  # MJX vs C, welded vs full, realistic vs ideal: in alternation, one process
       "frozen_vs_full_model": rate(es["mjx_frozen"]) / rate(es["mjx"]),
-      "auto_welds_vs_full_model": rate(es["mjx_auto_welds"]) / rate(es["mjx"]),
+      **({"auto_welds_vs_full_model": rate(es["mjx_auto_welds"]) / rate(es["mjx"])} if "mjx_auto_welds" in es else {}),
       "tuned_vs_default_flags": rate(full) / rate(default),
       "mjx_vs_python_loop": rate(full) / rate(py),
       "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
