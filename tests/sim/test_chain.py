@@ -46,7 +46,7 @@ BRANCHES = """
         <inertial pos="0 0 0.02" quat="0.7 0.7 0 0" mass="1" diaginertia="0.004 0.005 0.006"/>
         <body name="wrist" pos="0.2 0 0" euler="0.3 -0.2 0.5">
           <joint name="pitch" type="hinge" axis="0 1 0" pos="0 0 -0.02" damping="0.1"/>
-          <joint name="roll" type="hinge" axis="1 0 0" damping="0.05" armature="1e-3"/>
+          <joint name="roll" type="hinge" axis="1 0 0" damping="0.05" armature="1e-3" actuatorfrclimited="true" actuatorfrcrange="-0.3 0.3"/>
           <inertial pos="0.05 0 0" mass="0.3" diaginertia="1e-3 2e-3 2e-3"/>
           <body name="left" pos="0.1 0.02 0">
             <joint name="left" type="slide" axis="0 1 0" damping="0.01" armature="1e-4"/>
@@ -108,6 +108,7 @@ def test_one_step_is_c_mujocos(name):
   if name == "branches":  # the model reaches what it was made for
     assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_EULERDAMP == 0 and (m.jnt_stiffness > 0).any()
     assert (m.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE).any() and (m.body_jntnum > 1).any()
+    assert m.jnt_actfrclimited.any()
   step = chain.Chain(m)
   mx = mjx.put_model(m)
   q, v, u, f = _states(m, 32, np.random.default_rng(0))
