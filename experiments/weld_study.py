@@ -14,6 +14,13 @@ import argparse
 import sys
 from pathlib import Path
 
+#: per --change: the engine the model as it was steps, the files' folder and name, the report's title
+#: and what an acceptance is for
+CHANGES = {"weld": {"engine": "auto", "out_dir": "studies/welds", "name": "welds", "title": "Welds",
+                    "use": "for training on the realistic plant"},
+           "engine": {"engine": "mjx", "out_dir": "studies/engine", "name": "engine", "title": "pidtune's chain step",
+                      "use": "as the rollout's engine"}}
+
 
 def main(argv=None) -> int:
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -23,7 +30,8 @@ def main(argv=None) -> int:
   args = p.parse_args(argv)
   if args.samples < 2:
     p.error("--samples must be >= 2")
-  out_dir = args.out_dir or Path("studies/welds" if args.change == "weld" else "studies/engine")
+  change = CHANGES[args.change]
+  out_dir = args.out_dir or Path(change["out_dir"])
   from pidtune import xla
 
   xla.configure()
@@ -37,7 +45,7 @@ def main(argv=None) -> int:
   from pidtune.problem import load_problem
   from pidtune.sim import freeze
 
-  problem = load_problem(sim=S.SimSettings(plant="realistic", engine="mjx" if args.change == "engine" else "auto"))
+  problem = load_problem(sim=S.SimSettings(plant="realistic", engine=change["engine"]))
   low, high = G.bounds(problem.joints)
   at = lambda kp, ki, kd: low + (high - low) * np.array([kp, ki, kd])
   gains = np.concatenate([freeze.probe_gains(problem.arm, problem.joints),
@@ -50,8 +58,7 @@ def main(argv=None) -> int:
       print("no candidate welds")
       return 1
     base, changed = problem.simulator, problem.welded_simulator(weld)
-    what = f"weld {[list(w) for w in weld]} (the C probe's, ideal plant)"
-    models, use = "the full and the welded model", "for training on the realistic plant"
+    what, models = f"weld {[list(w) for w in weld]} (the C probe's, ideal plant)", "the full and the welded model"
   else:
     from pidtune.sim.rollout import Simulator
 
@@ -60,7 +67,7 @@ def main(argv=None) -> int:
     if changed.physics.chain is None:
       print(f"pidtune's chain step cannot step this model: {changed.why_not_chain}")
       return 1
-    what, models, use = "pidtune's chain step against mjx.step", "both engines", "as the rollout's engine"
+    what, models = "pidtune's chain step against mjx.step", "both engines"
   rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, n=args.samples)
   if args.change == "weld":
     rep["probe"] = probe
@@ -69,10 +76,9 @@ def main(argv=None) -> int:
     rep["control"] = freeze.judge_by_distribution(base, base, problem.traj, problem.joints, gains, labels,
                                                   n=args.samples, offset=1e-7)
   out_dir.mkdir(parents=True, exist_ok=True)
-  name = "welds" if args.change == "weld" else "engine"
+  name = change["name"]
   write_json(out_dir / f"{name}.json", rep)
-  title = "Welds" if args.change == "weld" else "pidtune's chain step"
-  lines = [f"# {title} on the realistic plant, judged by distributions", "",
+  lines = [f"# {change['title']} on the realistic plant, judged by distributions", "",
            f"`python experiments/weld_study.py --change {args.change} --samples {args.samples}`: {what}, thesis "
            f"apple, each gain set on the same {args.samples} perturbed plants and noise keys on {models}. Accepted "
            f"where |shift| <= its 95 % interval and <= {freeze.DIST_MAX_RELATIVE:g} relative.", "",
@@ -81,7 +87,7 @@ def main(argv=None) -> int:
   row = lambda r: (f"| {r['gains']} | {r['full_mean']:.6f} | {r['shift']:+.2e} | {r['ci95']:.2e} | {r['relative']:.2e} | "
                    f"{r['spread_between_plants']:.2e} | {'yes' if r['accepted'] else 'no'} |")
   lines += [row(r) for r in rep["rows"]]
-  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {use}."]
+  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {change['use']}."]
   if "control" in rep:
     lines += ["", "The control: `mjx.step` against itself with a 1e-7 rad offset (one float32 ulp) on the tuned joints' "
               "readings at every step, the same plants and keys: what the rule says of rounding alone.", "",

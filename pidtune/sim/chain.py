@@ -113,7 +113,6 @@ class Chain:
     self.jnt_axis = model.jnt_axis.copy()  # the turn's axis is a constant of the tree (the frame's, not the world's)
     self.qpos0 = model.qpos0.copy()
     self.dof_parent = model.dof_parentid.astype(int).tolist()
-    self.dof_body = model.dof_bodyid.astype(int).tolist()
     self.dof_hinge = [self.jnt_type[j] == _HINGE for j in model.dof_jntid.astype(int).tolist()]
     # the dofs on the path from the root to each dof, itself first: the mass matrix's sparsity
     self.path = []
@@ -129,6 +128,7 @@ class Chain:
       self.body_path[b] = self.body_path[self.parent[b]] + [self.jnt_dof[j] for j in self.jnts[b]]
     self.act_dof = [int(model.jnt_dofadr[model.actuator_trnid[a, 0]]) for a in range(model.nu)]
     self.act_affine = [int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE) for a in range(model.nu)]
+    self.act_qadr = [int(model.jnt_qposadr[model.actuator_trnid[a, 0]]) for a in range(model.nu)]  # affine bias's length
     self.act_ctrl_lim = model.actuator_ctrllimited.astype(bool).tolist()
     self.act_force_lim = model.actuator_forcelimited.astype(bool).tolist()
     self.jnt_actfrc_lim = [bool(x) for x in getattr(model, "jnt_actfrclimited", np.zeros(model.njnt))]
@@ -239,7 +239,7 @@ class Chain:
       gear, dof = m.actuator_gear[a, 0], self.act_dof[a]
       force = m.actuator_gainprm[a, 0] * u
       if self.act_affine[a]:
-        length, vel = gear * qpos[self._qadr_of_dof(dof)], gear * qvel[dof]
+        length, vel = gear * qpos[self.act_qadr[a]], gear * qvel[dof]
         force = force + m.actuator_biasprm[a, 0] + m.actuator_biasprm[a, 1] * length + m.actuator_biasprm[a, 2] * vel
       if self.act_force_lim[a]:
         force = jnp.clip(force, m.actuator_forcerange[a, 0], m.actuator_forcerange[a, 1])
@@ -248,9 +248,6 @@ class Chain:
       if self.jnt_actfrc_lim[j]:
         out[dof] = jnp.clip(out[dof], m.jnt_actfrcrange[j, 0], m.jnt_actfrcrange[j, 1])
     return [qfrc[i] + out[i] for i in range(self.nv)]
-
-  def _qadr_of_dof(self, dof: int) -> int:
-    return self.jnt_qadr[self.jnt_dof.index(dof)]
 
   def _solve(self, M, b):
     """`M x = b` for the tree-sparse symmetric M (lower triangle `M[i][j]`, j on i's path), by

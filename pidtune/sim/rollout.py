@@ -465,11 +465,13 @@ class Simulator:
     """`f(*args)` (a vmapped rollout, every leaf of `args` `[B, ...]`): at once, or with the chain
     step in tiles of up to `TILE` rollouts per device (`lax.map`; the tiles keep the batch's
     sharding: tile i takes rows i of every device's share)."""
+    if phys.chain is None:
+      return f(*args)
     B = jax.tree.leaves(args)[0].shape[0]
     n_dev = len(self.devices) if B % len(self.devices) == 0 else 1
     per = B // n_dev
     t = max(d for d in range(1, min(TILE, per) + 1) if per % d == 0)
-    if phys.chain is None or t == per or 2 * t < TILE:
+    if t == per or 2 * t < TILE:
       return f(*args)
     n = per // t
     tiles = lambda x: jnp.moveaxis(x.reshape((n_dev, n, t) + x.shape[1:]), 1, 0).reshape((n, n_dev * t) + x.shape[1:])

@@ -290,9 +290,8 @@ def engines(steps: int, B: int, repeats: int = 3, full: bool = True) -> dict:
   for fn in calls.values():
     fn()  # compile (MJX), warm the pools (C)
   env_steps = B * steps * sim.substeps
-  jax_stage = lambda k: k in sims
-  rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if jax_stage(k) else None,
-              "threads": None if jax_stage(k) else n_cpu, "wall_s": w, "calls": n,
+  rows = {k: {"B": B, "devices": len(sims["mjx"].devices) if k in sims else None,
+              "threads": None if k in sims else n_cpu, "wall_s": w, "calls": n,
               "env_steps_per_s": env_steps / w, "welded": [j for j, _ in sims[k].weld] if k in sims else []}
           for k, (w, n) in in_alternation(calls, repeats).items()}
   r = lambda a, b: rows[a]["env_steps_per_s"] / rows[b]["env_steps_per_s"] if a in rows else None
@@ -353,7 +352,7 @@ def thesis_simulator(model: str = "full", chunk_size: int | None = None, engine:
   never moves welded), or `run` (the welds a training run chooses, `pidtune.sim.freeze`);
   `chunk_size`: rollouts per jitted call (default `SimSettings`'); `engine`: `SimSettings.engine`
   ("auto": pidtune's chain step on this arm; "mjx": `mjx.step`)."""
-  kw = {"engine": engine} if chunk_size is None else {"chunk_size": chunk_size, "engine": engine}
+  kw = {"engine": engine, **({} if chunk_size is None else {"chunk_size": chunk_size})}
   if model == "realistic":  # the realistic plant, nominal (its drives, springs, payload from the grasp on)
     return Simulator(S.SimSettings(plant="realistic", **kw))
   sim = Simulator(S.SimSettings(plant="ideal", **kw))
