@@ -346,6 +346,9 @@ def _print_checks(rep: dict) -> None:
     print(f"{c['figure']:<34} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} "
           f"{f(c['limit']):>10}  {'ok  ' if c['passed'] else 'FAIL'}"
           + (f"  {' / '.join(f(v) for v in c['values'])}" if n > 1 else ""))
+  for c in rep.get("reported", []):  # beside the checks, not gated
+    f = lambda v: f"{100 * v:.2f} %"
+    print(f"{c['figure']:<34} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} {'-':>10}  reported")
 
 
 def render(args) -> int:

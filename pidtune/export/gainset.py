@@ -124,12 +124,20 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
 
 
 def drive_meta(robot) -> dict:
-  """`{"on_drive": {joint: its [drive.hebi] table}}` for the robot's joints whose loop runs on their
-  drive on the realistic plant (`pidtune.robots.drives`; empty when none does): the metadata that
-  says which loop the gains were simulated as, and what the HEBI file writes for the other loops."""
+  """`{"on_drive": {joint: its [drive.hebi] table}, "on_velocity": {joint: its [drive.velocity]
+  table}}` for the robot's joints whose loop runs on their drive, or whose host PID commands a
+  velocity, on the realistic plant (`pidtune.robots.drives`; each key only where some joint has it):
+  the metadata that says which loop the gains were simulated as, and what the HEBI file writes for
+  the other loops."""
   drives = robot.load_drives()
   on = {n: h for n, h in zip(robot.names, drives.hebi) if h is not None} if drives.hebi else {}
-  return {"on_drive": on} if on else {}
+  vel = {n: t for n, t in zip(robot.names, drives.velocity) if t is not None} if drives.velocity else {}
+  return ({"on_drive": on} if on else {}) | ({"on_velocity": vel} if vel else {})
+
+
+def on_velocity(gf: "GainFile") -> dict:
+  """`{joint name: [drive.velocity] table}` of the file's joints whose host PID commands velocity."""
+  return dict(gf.meta.get("on_velocity") or {})
 
 
 def on_drive(gf: "GainFile") -> dict:

@@ -213,7 +213,9 @@ def rollout_figures(sim, res, traj, joints, tol: Tolerances) -> tuple[dict, np.n
   ctl = controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
                            sim.sim.ctrl_dt, tol)
   figures = {"peak_torque": np.asarray(res.peak_torque) / torque_rating(sim, joints),
-             "saturation": np.asarray(res.saturation), "overshoot": overshoot(q, q_cmd, v_cmd, traj.mask)}
+             "saturation": np.asarray(res.saturation), "overshoot": overshoot(q, q_cmd, v_cmd, traj.mask),
+             "drive_saturation": (np.zeros_like(np.asarray(res.saturation)) if res.drive_saturation is None
+                                  else np.asarray(res.drive_saturation))}
   figures |= {k: ctl[k] for k in ("path_error", "grasp_error", "held_error", "held_velocity")}
   return figures, ctl["goal_reached"]
 
@@ -229,7 +231,8 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Toleran
   figures, goal_reached = rollout_figures(sim, res, traj, joints, tol)
   # after a crash the state is frozen or meaningless: the crash is the figure, the others fail
   ok = ~crashed[:, None]
-  figures |= {k: np.where(ok, figures[k], np.inf) for k in figures if k not in ("peak_torque", "saturation")}
+  figures |= {k: np.where(ok, figures[k], np.inf) for k in figures
+              if k not in ("peak_torque", "saturation", "drive_saturation")}
   goal_reached = np.where(crashed, np.inf, goal_reached)
 
   import mujoco
@@ -344,11 +347,17 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
              margin=float(c["limit"] - c["value"]), baseline=float(max(r["baseline"] for r in rows)))
     checks.append(c)
   failed = [describe(c) for c in checks if not c["passed"]]
+  # the drive's own output at its limit (its motor's line): beside the tuned loop's, not gated
+  reported = [{"figure": f"{j} drive at its motor's line", "unit": "of the motion",
+               "value": max(t["joints"][j]["drive_saturation"] for t, _, _ in per_seed),
+               "nominal": max(t["joints"][j]["nominal"]["drive_saturation"] for t, _, _ in per_seed),
+               "baseline": max(b["joints"][j]["drive_saturation"] for _, b, _ in per_seed)}
+              for j in joints] if sim.sim.plant == "realistic" else []
   t, b, _ = per_seed[0]
   return {"passed": not failed, "failed": failed, "limits": dataclasses.asdict(limits), "targets": n,
           "plants": plants, "perturbations": dataclasses.asdict(perturb) if plants else None, "seed": seed,
           "seeds": list(range(seed, seed + seeds)), "tolerances": tol.record(),
-          "plant": sim.sim.plant, "apples": np.asarray(traj.apples).tolist(), "checks": checks,
+          "plant": sim.sim.plant, "apples": np.asarray(traj.apples).tolist(), "checks": checks, "reported": reported,
           "tuned": t, "baseline": b}
 
 

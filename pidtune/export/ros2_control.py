@@ -33,8 +33,8 @@ from pathlib import Path
 
 import yaml
 
-from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta, summary_lines,
-                                    with_law)
+from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, on_velocity, parse_meta,
+                                    summary_lines, with_law)
 from pidtune.files import InputError
 
 DISTROS = ("jazzy", "humble")
@@ -45,6 +45,10 @@ DEFAULT_CONTROLLER = "joint_trajectory_controller"
 #: that sends them.
 DRIVE_COMMANDS = ("position", "velocity")
 DRIVE_SUFFIX = "_drive"
+#: The name suffix of the JTC whose PID commands velocity (`command_interfaces: [velocity]`: the JTC
+#: then maps the position and velocity error to a velocity command through its PID; a drives file's
+#: `[drive.velocity]`); its `u_clamp` is the velocity command's bound, in rad/s or m/s.
+VELOCITY_SUFFIX = "_velocity"
 
 
 def definition(distro: str) -> dict:
@@ -137,15 +141,23 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   """The parameters file's text: a comment header (summary and the metadata line), the
   controller_manager's block (update_rate: pidtune's PID rate; the controller's type), then
   `controller: ros__parameters: {joints, command_interfaces, state_interfaces, gains}`."""
-  drives = on_drive(gf)
-  host = [j for j in gf.joints if j.name not in drives]
-  params = {"joints": [j.mjcf for j in host], "command_interfaces": ["effort"],
-            "state_interfaces": ["position", "velocity"],
-            "gains": {j.mjcf: _gains_entry(j, distro) for j in host}}
-  if gf.meta.get("constraints"):
-    params["constraints"] = constraints(gf.meta["constraints"], {j.name: j.mjcf for j in host}, strict=False)
-  check_params(params, distro)
-  blocks = {controller: params}
+  import dataclasses
+
+  drives, vel = on_drive(gf), on_velocity(gf)
+  blocks = {}
+  for suffix, interface, group in (
+      ("", "effort", [j for j in gf.joints if j.name not in drives and j.name not in vel]),
+      (VELOCITY_SUFFIX, "velocity",
+       [dataclasses.replace(j, torque_limit=float(vel[j.name]["limit"])) for j in gf.joints if j.name in vel])):
+    if not group or (suffix and not vel):
+      continue
+    params = {"joints": [j.mjcf for j in group], "command_interfaces": [interface],
+              "state_interfaces": ["position", "velocity"],
+              "gains": {j.mjcf: _gains_entry(j, distro) for j in group}}
+    if gf.meta.get("constraints"):
+      params["constraints"] = constraints(gf.meta["constraints"], {j.name: j.mjcf for j in group}, strict=False)
+    check_params(params, distro)
+    blocks[f"{controller}{suffix}"] = params
   on = [j for j in gf.joints if j.name in drives]
   if on:  # their loop runs on the module (hebi_hardware: position and velocity commands; no JTC gains)
     dparams = {"joints": [j.mjcf for j in on], "command_interfaces": list(DRIVE_COMMANDS),
@@ -158,7 +170,12 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   if on:  # the module's gains live in the HEBI file; the metadata keeps them, so the file reads back whole
     meta["drive_gains"] = drive_gains(on)
   head = [f"# {s}" for s in summary_lines(GainFile(gf.robot, gf.joints, meta))]
-  head.insert(1, f"# joint_trajectory_controller parameters, ROS 2 {distro} keys (effort interface)")
+  head.insert(1, f"# joint_trajectory_controller parameters, ROS 2 {distro} keys ("
+                 + ", ".join(f"{p['command_interfaces'][0]} interface" for n, p in blocks.items() if "gains" in p) + ")")
+  if vel:
+    head.insert(2, f"# {', '.join(j.mjcf for j in gf.joints if j.name in vel)}: controller {controller}{VELOCITY_SUFFIX}'s "
+                   f"PID commands velocity (rad/s per rad); u_clamp is the velocity command's bound; the drive's own "
+                   f"velocity loop (simulated as the drives file's [drive.velocity]) turns it into torque")
   head[2:2] = [f"# {n}" for n in robot_side_notes(gf, distro)]
   if on:
     head.insert(2, f"# {', '.join(j.mjcf for j in on)}: the module runs the loop (HEBI gains file, pidtune export "
@@ -199,10 +216,26 @@ def load(text: str, path) -> GainFile:
                        f"command_interfaces must be {list(DRIVE_COMMANDS)} (hebi_hardware's), got "
                        f"{p.get('command_interfaces')!r}")
   blocks = [(k, p) for k, p in blocks if isinstance(p.get("gains"), dict)]
-  if len(blocks) != 1:
-    raise InputError(f"gain file {str(path)!r}: expected one controller with ros__parameters.gains, "
-                     f"found {len(blocks)}")
-  _, params = blocks[0]
+  vel_names = set(meta.get("on_velocity") or {})
+  for k, p in blocks:  # each controller's interface is the one its joints' gains were simulated on
+    named = {n for n, m in meta.get("joint_names", {}).items() if m in p.get("joints", [])}
+    interface = list(p.get("command_interfaces", []))
+    if named & vel_names and interface != ["velocity"]:
+      raise InputError(f"gain file {str(path)!r}: controller {k} commands {', '.join(interface) or 'nothing'} for "
+                       f"{', '.join(sorted(named & vel_names))}, whose gains were simulated on the velocity interface "
+                       f"(rad/s per rad): a mismatch pidtune does not convert")
+    if interface == ["velocity"] and meta.get("joint_names") and named - vel_names:
+      raise InputError(f"gain file {str(path)!r}: controller {k} commands velocity for "
+                       f"{', '.join(sorted(named - vel_names))}, whose gains were simulated on the effort interface "
+                       f"(Nm per rad): a mismatch pidtune does not convert")
+  n_vel = sum(list(p.get("command_interfaces", [])) == ["velocity"] for _, p in blocks)
+  if not blocks or n_vel > 1 or len(blocks) - n_vel > 1:
+    raise InputError(f"gain file {str(path)!r}: expected one controller with ros__parameters.gains (and at most "
+                     f"one more on the velocity interface), found {len(blocks)}")
+  params = {}
+  for _, p in blocks:  # the joints of every controller with gains, one map
+    params = {**p, **params, "joints": params.get("joints", []) + list(p.get("joints", list(p["gains"]))),
+              "gains": {**params.get("gains", {}), **p["gains"]}}
   humble = set(definition("humble")["gains"])  # a file without metadata: Humble's if its keys allow
   distro = meta.get("ros_distro") or ("humble" if all(set(e) <= humble for e in params["gains"].values()
                                                       if isinstance(e, dict)) else "jazzy")
@@ -234,7 +267,8 @@ def load(text: str, path) -> GainFile:
     tt = e.get("tracking_time_constant") if aw == "back_calculation" else None
     j = JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=float(e["p"]), ki=float(e["i"]),
                    kd=float(e["d"]), i_clamp=float(clamp),
-                   torque_limit=float(e.get("u_clamp_max", meta.get("torque_limits", {}).get(name, float("inf")))),
+                   torque_limit=float(meta.get("torque_limits", {}).get(name, float("inf")) if name in vel_names
+                                      else e.get("u_clamp_max", meta.get("torque_limits", {}).get(name, float("inf")))),
                    ff_velocity_scale=float(e.get("ff_velocity_scale", 0.0)), antiwindup=aw,
                    tracking_time_constant=None if tt is None else float(tt))
     # the terms the JTC has no key for (derivative filter, gravity): from what the metadata verified

@@ -40,6 +40,14 @@ BODY_FIELDS = ("name", "mass_scale")
 #: `torque_constant` (Nm/A), `efficiency`; and sub-tables `position`, `velocity`, `effort` with any
 #: of HEBI_LOOP_DEFAULTS' fields (absent: kp, ki, kd, feed_forward 0; outputs unbounded;
 #: output_lowpass 1; d_on_error 1). The position table's kp, ki, kd are the robot file's gains.
+#: Optional per stiff drive: a `[drive.velocity]` table, the drive's velocity loop behind a host PID on
+#: a `velocity` command interface (ros2_control's JTC with `command_interfaces: [velocity]`: the PID's
+#: output is the velocity command, the robot's gains for the joint are in (rad/s)/rad). The drive runs
+#: a PI on its own velocity estimate (no bus) once per control period, its output the torque command of
+#: the drive's lag and speed-torque line (`pidtune.sim.step.control`). Fields (all required): `kp` (Nm
+#: s/rad or N s/m), `ki` (Nm/rad or N/m: the integral of the velocity error), `limit` (rad/s or m/s, the
+#: velocity command's bound: the hardware's joint limit, URDF `<limit velocity>`; the PID clamps there).
+VELOCITY_FIELDS = ("kp", "ki", "limit")
 HEBI_FIELDS = ("model", "strategy", "rate", "gear_ratio", "voltage", "speed_constant", "terminal_resistance",
                "torque_constant", "efficiency")
 #: HEBI's control strategies (the gains XML's `control_strategy`; HebiRobotics/HEBI-ROS-DEPRECATED
@@ -93,11 +101,24 @@ class Drives:
   intervals: dict = dataclasses.field(default_factory=dict)
   #: per joint, the `[drive.hebi]` table as a dict (loops as `{loop: {field: float}}`), or None
   hebi: tuple = ()
+  #: per joint, the `[drive.velocity]` table as a dict (`VELOCITY_FIELDS`), or None
+  velocity: tuple = ()
 
   @property
   def on_drive(self) -> np.ndarray:
     """`[J_all]` bool: the joint's loop runs on its drive (a `[drive.hebi]` table), not the host."""
     return np.array([h is not None for h in self.hebi]) if self.hebi else np.zeros(len(self.counts_per_unit), bool)
+
+  @property
+  def on_velocity(self) -> np.ndarray:
+    """`[J_all]` bool: the host PID commands the joint's velocity (a `[drive.velocity]` table)."""
+    return (np.array([t is not None for t in self.velocity]) if self.velocity
+            else np.zeros(len(self.counts_per_unit), bool))
+
+  def kind(self, i: int) -> str:
+    """Where joint `i`'s loop runs and what it commands: "drive" (its module's cascade), "velocity"
+    (the host PID on a velocity interface) or "effort" (the host PID on the effort interface)."""
+    return "drive" if self.on_drive[i] else "velocity" if self.on_velocity[i] else "effort"
 
   def lsb(self) -> np.ndarray:
     """`[J_all]` the quantisation step (rad or m)."""
@@ -144,13 +165,13 @@ def load_drives(path: str | Path, joint_names) -> Drives:
   pr = tuple(float(_number(path, "plant.payload_range", v, strict=False)) for v in pr)
   if pr[0] > pr[1]:
     raise _err(path, f"plant.payload_range must have low <= high, got {list(pr)}")
-  by_name, bounds, intervals, hebi_of = {}, {}, {}, {}
+  by_name, bounds, intervals, hebi_of, vel_of = {}, {}, {}, {}, {}
   for i, d in enumerate(raw.get("drive", [])):
     name = d.get("name")
     where = f"drive {i + 1} ({name or '?'})"
     if not isinstance(name, str):
       raise _err(path, f"{where}: 'name' (the robot's joint name) is required")
-    known = {"name", "calibrate", "interval", "hebi", *DRIVE_FIELDS, *SPRING_FIELDS, *OVERRIDE_FIELDS}
+    known = {"name", "calibrate", "interval", "hebi", "velocity", *DRIVE_FIELDS, *SPRING_FIELDS, *OVERRIDE_FIELDS}
     if set(d) - known:
       raise _err(path, f"{where}: unknown field(s) {', '.join(sorted(set(d) - known))}")
     missing = [f for f in DRIVE_FIELDS if f not in d]
@@ -173,6 +194,14 @@ def load_drives(path: str | Path, joint_names) -> Drives:
         raise _err(path, f"{where}: a [drive.hebi] table needs a series-elastic drive ({', '.join(SPRING_FIELDS)}): "
                          f"HEBI's modules measure effort at their spring")
       hebi_of[name] = _hebi(path, f"{where}.hebi", d["hebi"])
+    if "velocity" in d:
+      if spring:
+        raise _err(path, f"{where}: a [drive.velocity] table is for a stiff drive (its velocity loop drives the "
+                         f"torque lag); a series-elastic drive runs [drive.hebi] or the host's torque loop")
+      t = d["velocity"]
+      if not isinstance(t, dict) or set(t) != set(VELOCITY_FIELDS):
+        raise _err(path, f"{where}.velocity must be a table of exactly {', '.join(VELOCITY_FIELDS)}, got {t!r}")
+      vel_of[name] = {f: float(_number(path, f"{where}.velocity.{f}", t[f], strict=f != "ki")) for f in VELOCITY_FIELDS}
     if spring and by_name[name]["spring_stiffness_full"] < by_name[name]["spring_stiffness"]:
       raise _err(path, f"{where}: spring_stiffness_full must be >= spring_stiffness (a hardening spring)")
   unknown = set(by_name) - set(joint_names)
@@ -196,7 +225,7 @@ def load_drives(path: str | Path, joint_names) -> Drives:
       intervals[(b["name"], "mass_scale")] = _boxes(path, where, {"interval": b["interval"]}, ("interval",), False)["interval"]
   return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea,
                 body_mass_scale=tuple(bodies), calibrate_bounds=bounds, intervals=intervals,
-                hebi=tuple(hebi_of.get(n) for n in joint_names))
+                hebi=tuple(hebi_of.get(n) for n in joint_names), velocity=tuple(vel_of.get(n) for n in joint_names))
 
 
 def _hebi(path, where, t) -> dict:

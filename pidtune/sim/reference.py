@@ -74,7 +74,9 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   crashed, err, peak, nsat = bool(s.crashed), s.err, s.peak, s.nsat
   out = {"q": qs, "qpos": qpos, "crashed": crashed, "joint_error": err}
   if metrics:
-    out.update(peak_torque=peak, saturation=nsat / max(int(mask.sum()), 1))
+    n = max(int(mask.sum()), 1)
+    out.update(peak_torque=peak, saturation=nsat / n,
+               drive_saturation=np.zeros(J) if s.ndrive is None else s.ndrive / n)
   return out
 
 

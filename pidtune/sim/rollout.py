@@ -133,6 +133,10 @@ class RolloutResult:
   #: realistic plant, the stall torque of the ideal one), per tuned joint.
   peak_torque: jnp.ndarray | None = None
   saturation: jnp.ndarray | None = None
+  #: with `metrics` on the realistic plant: the fraction of the motion's steps `[B, J]` the drive's own
+  #: output sat at its limit (its motor's speed-torque line; a HEBI module's PWM at +-1), reported
+  #: beside `saturation` (the tuned loop's own output at its clamp), not gated; 0 on the ideal plant.
+  drive_saturation: jnp.ndarray | None = None
   #: with the gate's masks (`win`, `feasibility.windows`): the running maxima `[B, J]` of the
   #: tuned joints' reading error over the path, the grasp and the settle window (`path`, `grasp`,
   #: `held`), |velocity estimate| over the window (`held_v`) and the overshoot (`over`).
@@ -421,7 +425,9 @@ class Simulator:
     carry0 = (x0, *_per_rollout((step.init(jnp, pl, phys.qv(x0)[0][qadr], lines), fig0), mask[0]))
     xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), n_seq, offset, win)
     (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
-    return s.crashed, s.err, out, s.peak, s.nsat / jnp.maximum(mask.sum(), 1), fig
+    n = jnp.maximum(mask.sum(), 1)
+    dsat = jnp.zeros(s.nsat.shape) if s.ndrive is None else s.ndrive / n
+    return s.crashed, s.err, out, s.peak, s.nsat / n, fig, dsat
 
   def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, offset=None,
                win=None, *,
@@ -445,21 +451,21 @@ class Simulator:
       one = functools.partial(self._one, self.mjx_model, traces=traces, remat=remat, tuned=tuned)
       crashed, err, out = self._batched(jax.vmap(one), self.physics,
                                         (home(self.physics.start(self.mjx_data0)), gains_all, q_cmd, v_cmd, w, mask))
-      peak = sat = fig = None
+      peak = sat = fig = dsat = None
     else:
       m, d0, _, phys = self._perturbed[payload]
       one = functools.partial(self._one_plant, m, phys, traces=traces, noise=noise, payload=payload,
                               lines=lines, metrics=metrics, remat=remat, tuned=tuned)
       # hook and offset: None (an empty pytree) or batched like the rest
-      crashed, err, out, peak, sat, fig = self._batched(
+      crashed, err, out, peak, sat, fig, dsat = self._batched(
           jax.vmap(lambda *a: one(*a[:-1], hook=a[-1])), phys,
           (home(phys.start(d0)), gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, win, hook))
-      peak, sat = (peak[:, idx], sat[:, idx]) if metrics else (None, None)
+      peak, sat, dsat = (peak[:, idx], sat[:, idx], dsat[:, idx]) if metrics else (None, None, None)
     joint_error = err[:, idx]
     reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
     tr = Traces(*out) if traces else None
     return RolloutResult(reward=reward, crashed=crashed, joint_error=joint_error, traces=tr,
-                         peak_torque=peak, saturation=sat, figures=fig)
+                         peak_torque=peak, saturation=sat, figures=fig, drive_saturation=dsat)
 
   def _batched(self, f, phys: Physics, args):
     """`f(*args)` (a vmapped rollout, every leaf of `args` `[B, ...]`): at once, or with the chain

@@ -63,6 +63,13 @@ class Plant(NamedTuple):
   # Such a joint's gains (Kp, Ki, Kd) are the module's position gains; the host PID does not act on it.
   on_drive: Any = None
   hebi: Any = None
+  # Host PIDs on a velocity command interface (a drives file's `[drive.velocity]`): `on_velocity` the
+  # static numpy indices `[Jv]` (None: none), the drive's velocity PI `kv`, `kvi` and the command's
+  # bound `v_lim` `[Jv]`. Such a joint's PID output is a velocity (rad/s), clamped at `v_lim`.
+  on_velocity: Any = None
+  kv: Any = None
+  kvi: Any = None
+  v_lim: Any = None
   terms: Any = None  # the controller's terms beyond the legacy PID (`law.Terms`), or None
 
   @property
@@ -118,6 +125,10 @@ def drive_fields(xp, arm, drives, dt: float, cols, params) -> dict:
   on = drives.on_drive[cols]
   sp = np.flatnonzero(drives.series_elastic[cols] & ~on)
   hb = np.flatnonzero(on)
+  vl = np.flatnonzero(drives.on_velocity[cols])
+  if vl.size:
+    col = lambda f: xp.asarray(np.array([drives.velocity[cols[i]][f] for i in vl]))
+    out.update(on_velocity=vl, kv=col("kp"), kvi=col("ki"), v_lim=col("limit"))
   if hb.size:
     out.update(on_drive=hb, hebi=hebi_drive(xp, arm, drives, dt, cols, hb, params))
   if sp.size:
@@ -191,6 +202,9 @@ class State(NamedTuple):
   v_d: Any = None  # the derivative filter's velocity (`law.derivative_filter`), when it is on
   drive: Any = None  # the on-drive joints' `hebi.DriveState`
   hc: Any = None  # their set-points' delay line `[L, 2, Jh]` (position, velocity) through the bus
+  vi: Any = None  # the velocity-interface drives' PI integral `[..., Jv]` (Nm)
+  dsat: Any = None  # this step's flag `[..., J]`: the drive's own output at its limit (its motor's line)
+  ndrive: Any = None  # steps so (`account`): reported beside the tuned loop's saturation, not gated
 
 
 def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> State:
@@ -210,7 +224,10 @@ def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> S
                drive=None if plant.on_drive is None else hebi.init(xp, q0[..., plant.on_drive]),
                hc=None if plant.on_drive is None else xp.broadcast_to(
                    xp.stack([q0[..., plant.on_drive], z[..., plant.on_drive]], axis=-2),
-                   (la,) + q0.shape[:-1] + (2, len(plant.on_drive))))
+                   (la,) + q0.shape[:-1] + (2, len(plant.on_drive))),
+               vi=None if plant.on_velocity is None else z[..., plant.on_velocity],
+               dsat=xp.zeros(q0.shape, bool) if plant.realistic else None,
+               ndrive=xp.zeros(q0.shape, xp.int32) if plant.realistic else None)
 
 
 def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k=None,
@@ -236,7 +253,9 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     s = s._replace(v_d=v_meas)
   if u_ff is not None:
     u_ff = xp.where(tm.gravity, u_ff, 0.0)
-  u, i_term = law.pid(xp, gains, plant.i_clamp, plant.u_max, s.i_term, q_meas, v_meas, q_cmd, v_cmd, plant.dt,
+  vl = plant.on_velocity
+  u_pid = plant.u_max if vl is None else _put(xp, plant.u_max, vl, plant.v_lim)  # a velocity command's bound
+  u, i_term = law.pid(xp, gains, plant.i_clamp, u_pid, s.i_term, q_meas, v_meas, q_cmd, v_cmd, plant.dt,
                       tm, u_ff)
   s = s._replace(i_term=i_term)
   if hook is not None:
@@ -245,7 +264,16 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
   if plant.realistic:
     hu = law.push(xp, s.hu, u)
     u_d = law.delayed(hu, plant.actuator_delay)
-    tau, sat = law.drive(xp, s.tau, u_d, plant.a_t, v, plant.u_max, plant.w0)
+    tau_cmd = u_d
+    if vl is not None:  # the drive's velocity PI on its own estimate (no bus): its torque command
+      tau_cmd, vi = velocity_loop(xp, u_d[..., vl], s.v_s[..., vl], s.vi, plant.kv, plant.kvi, plant.u_max[..., vl],
+                                  plant.dt)
+      tau_cmd = _put(xp, u_d, vl, tau_cmd)
+      s = s._replace(vi=vi)
+    tau, sat = law.drive(xp, s.tau, tau_cmd, plant.a_t, v, plant.u_max, plant.w0)
+    dsat = sat
+    if vl is not None:  # the tuned loop's own output at its limit: the PID's velocity clamp
+      sat = _put(xp, sat, vl, xp.abs(u[..., vl]) >= plant.v_lim)
     s = s._replace(hu=hu, tau=tau)
   else:
     tau = u if tm is None else xp.clip(u, -plant.u_max, plant.u_max)  # the terms past the PID's clamp
@@ -257,7 +285,8 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
                                               plant.k0, plant.c, plant.b_s, plant.J_m, plant.w_c, plant.zeta,
                                               plant.u_peak, plant.w0[..., sp], plant.dt, plant.inner)
     s = s._replace(tau=_put(xp, tau, sp, tau_s), theta_m=th, omega_m=om)
-    f, tau, sat = _put(xp, f, sp, f[..., sp] + tau_s), _put(xp, tau, sp, 0.0), _put(xp, sat, sp, sat_s)
+    f, tau, dsat = _put(xp, f, sp, f[..., sp] + tau_s), _put(xp, tau, sp, 0.0), _put(xp, dsat, sp, sat_s)
+    sat = _put(xp, sat, sp, xp.abs(u[..., sp]) >= plant.u_max[..., sp])  # the host PID's own clamp
   if plant.on_drive is not None:
     hb, d = plant.on_drive, plant.hebi
     hc = law.push(xp, s.hc, xp.stack([q_cmd[..., hb], v_cmd[..., hb]], axis=-2))
@@ -270,7 +299,19 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
                                          lambda x, lsb: law.quantize(xp, x, lsb, through))
     s = s._replace(hc=hc, drive=ds, tau=_put(xp, s.tau, hb, tau_h))
     f, tau, sat = _put(xp, f, hb, f[..., hb] + tau_h), _put(xp, tau, hb, 0.0), _put(xp, sat, hb, sat_h)
+    dsat = _put(xp, dsat, hb, sat_h)  # the module's PWM at +-1 is its motor on its speed-torque line
+  if plant.realistic:
+    s = s._replace(dsat=dsat)
   return tau, f, sat, s
+
+
+def velocity_loop(xp, v_cmd, v_est, i_prev, kp, ki, t_max, dt):
+  """`(torque command, integral)` `[..., Jv]` of a drive's velocity PI: the integral of ki times the
+  velocity error, clamped at the torque limit `t_max` (the drive's anti-windup), plus kp times the
+  error, at the control period `dt`."""
+  ev = v_cmd - v_est
+  i_new = xp.clip(i_prev + ki * ev * dt, -t_max, t_max)
+  return kp * ev + i_new, i_new
 
 
 def _put(xp, a, idx, v):
@@ -301,4 +342,6 @@ def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, tau=None, sat=None,
     live = (inside & ~crashed)[..., None]
     on_link = s.tau if plant.realistic else tau  # a spring's torque is not in ctrl (`control`)
     s = s._replace(peak=xp.where(live, xp.maximum(s.peak, xp.abs(on_link)), s.peak), nsat=s.nsat + (sat & live))
+    if plant.realistic:
+      s = s._replace(ndrive=s.ndrive + (s.dsat & live))
   return s
