@@ -50,15 +50,23 @@ def controller_flags(p) -> None:
   after Kd, in `pidtune.settings.gain_names` order)."""
   p.add_argument("--antiwindup", choices=list(S.ANTIWINDUP), default=None,
                  help="the tuned joints' anti-windup strategy (default legacy; a gain file's or run's own)")
-  p.add_argument("--terms", nargs="+", choices=list(S.TERMS), default=None,
+  p.add_argument("--terms", nargs="+", choices=[t for t in S.TERMS if t not in S.LOOP_COLUMNS], default=None,
                  help="controller terms the --gains carry after Kd, in the order ff_velocity_scale, "
                       "tracking_time_constant (back_calculation), derivative_cutoff; gravity takes no number")
+  p.add_argument("--loops", nargs="+", choices=list(S.LOOPS), default=None,
+                 help="the loops of a [drive.hebi] module to tune (default position: the gain row's Kp, Ki, Kd); "
+                      "velocity adds the module's velocity kp, effort its effort kp and kd (columns after the "
+                      "terms', in that order; the others stay at the drives file's values)")
 
 
 def law_of(args, source_law=None) -> tuple[str, tuple[str, ...]]:
   """`(antiwindup, terms)` of the controller flags, or a source's own (a gain file's, a run's) when
   they are not given; ValueError when both are given and differ."""
-  given = (getattr(args, "antiwindup", None), getattr(args, "terms", None))
+  terms = getattr(args, "terms", None)
+  loops = getattr(args, "loops", None)
+  if loops is not None:
+    terms = tuple(terms or ()) + S.loop_terms(loops)
+  given = (getattr(args, "antiwindup", None), terms)
   flags = (given[0] or "legacy", tuple(given[1] or ()))
   if source_law is None:
     return flags

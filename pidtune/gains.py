@@ -73,13 +73,23 @@ def baseline(joints=("J1", "J2"), pid: S.PIDDefaults | None = None, robot=None, 
   feed-forward, the lightest filter)."""
   robot = _robot(robot)
   over = dict(pid.gains) if pid is not None else {}
-  return np.array([list(over.get(j, robot.joint(j).gains)) + [robot.joint(j).term_baseline(c) for c in columns]
-                   for j in check_joints(joints, robot)], dtype=np.float64).reshape(len(joints), -1)
+  joints = check_joints(joints, robot)
+  terms = robot.term_baselines(joints, columns)
+  return np.array([list(over.get(j, robot.joint(j).gains)) + t for j, t in zip(joints, terms)],
+                  dtype=np.float64).reshape(len(joints), -1)
 
 
 def check_controller(joints, antiwindup: str, terms, robot=None) -> None:
   """ValueError when a tuned joint's robot file does not allow the chosen anti-windup strategy."""
   robot = _robot(robot)
+  loops = [t for t in terms if t in S.LOOP_COLUMNS]
+  if loops:  # a drive's own inner loops: only where the joint's loop runs on its drive
+    hebi = robot.load_drives().hebi if robot.drives is not None else ()
+    off = [j for j in check_joints(joints, robot) if not (hebi and hebi[robot.names.index(j)] is not None)]
+    if off:
+      raise ValueError(f"--loops {' '.join(t.split('_')[0] for t in loops)} tunes a drive's own loops: "
+                       f"{', '.join(off)} {'has' if len(off) == 1 else 'have'} no [drive.hebi] table in the robot's "
+                       f"drives file (the host PID has only the position loop)")
   for j in check_joints(joints, robot):
     spec = robot.joint(j)
     if antiwindup not in spec.antiwindup:

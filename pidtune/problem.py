@@ -46,6 +46,9 @@ class Problem:
     self.robot, self.arm, self.task = robot, arm, task
     self.joints = G.check_joints(joints, robot)
     G.check_controller(self.joints, sim.antiwindup, sim.terms, robot)
+    if sim.plant != "realistic" and any(t in S.LOOP_COLUMNS for t in sim.terms):
+      raise ValueError("--loops velocity / effort tunes a module's own loops, which run on the realistic plant only "
+                       "(the ideal plant is the thesis' Gazebo: the host PID on every joint)")
     self.sim, self.traj_settings = sim, traj_settings
     self.robot_file, self.task_file = robot_file, task_file
     self.traj = plan_task(arm, task, traj_settings, sim.ctrl_dt)

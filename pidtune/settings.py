@@ -24,15 +24,34 @@ ANTIWINDUP = ("legacy", "none", "back_calculation", "conditional_integration")
 #: The controller terms beyond the PID that `SimSettings.terms` may switch on for the tuned joints:
 #: the JTC's velocity feed-forward, pidtune's first-order filter on the derivative's velocity, and
 #: gravity compensation at the commanded pose (`pidtune.sim.law`).
-TERMS = ("ff_velocity_scale", "derivative_cutoff", "gravity")
+#: `velocity_loop` / `effort_loop` tune a drive's own inner loops beside its position gains (a
+#: `[drive.hebi]` joint's velocity and effort PIDs; `--loops position velocity effort`): the columns
+#: `LOOP_COLUMNS` names, on joints whose loop runs on their drive only.
+TERMS = ("ff_velocity_scale", "derivative_cutoff", "gravity", "velocity_loop", "effort_loop")
+#: A HEBI module's loops (`pidtune.robots.drives.HEBI_LOOPS`): position (the gain row's Kp, Ki, Kd),
+#: and the inner ones a tuner may add, each the gains HEBI's own kit files set (hebi-python-examples
+#: kits/arms/config/gains, commit 27449543: in all 21 files velocity ki, kd and effort ki are 0, so
+#: they stay at the drives file's value): velocity kp; effort kp and kd.
+LOOPS = ("position", "velocity", "effort")
+LOOP_COLUMNS = {"velocity_loop": ("velocity_kp",), "effort_loop": ("effort_kp", "effort_kd")}
 #: The gain columns after Kp, Ki, Kd, in this order, each present when its term is on (the
 #: tracking time constant with `antiwindup = "back_calculation"`); gravity has no column.
-TERM_COLUMNS = ("ff_velocity_scale", "tracking_time_constant", "derivative_cutoff")
+TERM_COLUMNS = ("ff_velocity_scale", "tracking_time_constant", "derivative_cutoff", "velocity_kp", "effort_kp",
+                "effort_kd")
+
+
+def loop_terms(loops) -> tuple[str, ...]:
+  """The terms of `--loops` (position is the gain row itself): ("velocity_loop", ...)."""
+  bad = [lp for lp in loops if lp not in LOOPS]
+  if bad:
+    raise ValueError(f"--loops must name loops of {', '.join(LOOPS)}, got {', '.join(bad)}")
+  return tuple(f"{lp}_loop" for lp in LOOPS[1:] if lp in loops)
 
 
 def term_columns(antiwindup: str = "legacy", terms=()) -> tuple[str, ...]:
   """The extra gain columns of a controller (see `TERM_COLUMNS`)."""
   on = set(terms) | ({"tracking_time_constant"} if antiwindup == "back_calculation" else set())
+  on |= {c for t in terms for c in LOOP_COLUMNS.get(t, ())}
   return tuple(c for c in TERM_COLUMNS if c in on)
 
 

@@ -67,8 +67,11 @@ def _export_argv(args, gains: dict) -> list[str]:
   aw, terms = F.law_of(args)
   if aw != "legacy":
     argv += ["--antiwindup", aw]
-  if terms:
-    argv += ["--terms", *terms]
+  host_terms = [t for t in terms if t not in S.LOOP_COLUMNS]
+  if host_terms:
+    argv += ["--terms", *host_terms]
+  if len(host_terms) < len(terms):  # a module's inner loops: export's own flag
+    argv += ["--loops", *(t.split("_")[0] for t in terms if t in S.LOOP_COLUMNS)]
   argv += [x for j, g in gains.items() for x in ("--gains", f"{j}=" + ",".join(repr(float(v)) for v in g))]
   for k in ("robot", "task"):
     if getattr(args, k):

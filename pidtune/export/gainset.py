@@ -38,6 +38,10 @@ class JointGains:
   tracking_time_constant: float | None = None  # s, back_calculation's (None: not used)
   derivative_cutoff: float | None = None  # Hz, pidtune's derivative filter (None: none)
   gravity: bool = False  # the model's gravity torque at the commanded pose fed forward
+  # A HEBI module's inner loops, where tuned (`--loops`; None: the drives file's values run)
+  velocity_kp: float | None = None  # PWM per rad/s
+  effort_kp: float | None = None  # PWM per Nm
+  effort_kd: float | None = None  # PWM per Nm per tick
 
   def terms_on(self) -> list[str]:
     """The terms this joint uses beyond the legacy PID, by name (what a format must hold)."""
@@ -58,7 +62,10 @@ class JointGains:
 
 
 #: The fields of a `JointGains` beyond the legacy PID (the metadata's `law` block records them per joint)
-TERM_FIELDS = ("ff_velocity_scale", "antiwindup", "tracking_time_constant", "derivative_cutoff", "gravity")
+TERM_FIELDS = ("ff_velocity_scale", "antiwindup", "tracking_time_constant", "derivative_cutoff", "gravity",
+               "velocity_kp", "effort_kp", "effort_kd")
+#: Those of a drive's own inner loops (`JointGains.velocity_kp` ...), as `(loop, field)` of the HEBI file
+LOOP_FIELDS = {"velocity_kp": ("velocity", "kp"), "effort_kp": ("effort", "kp"), "effort_kd": ("effort", "kd")}
 
 
 @dataclasses.dataclass(frozen=True)

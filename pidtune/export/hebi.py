@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta, refuse_terms,
-                                    summary_lines)
+from pidtune.export.gainset import (LOOP_FIELDS, GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta,
+                                    refuse_terms, summary_lines)
 from pidtune.files import InputError
 from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS as SECTIONS
 
@@ -51,9 +51,7 @@ def dump(gf: GainFile) -> str:
   for sec in SECTIONS:
     el = ET.SubElement(root, sec)
     for f in FIELDS:
-      vals = [drives[j.name]["loops"][sec][f] for j in mods]
-      if sec == "position" and f in ("kp", "ki", "kd"):
-        vals = [getattr(j, f) for j in mods]
+      vals = [_value(j, drives, sec, f) for j in mods]
       if f == "d_on_error":
         ET.SubElement(el, f).text = " ".join(str(int(bool(v))) for v in vals)
       else:
@@ -64,6 +62,17 @@ def dump(gf: GainFile) -> str:
            "loops output PWM. Simulated as HEBI's plugin computes the cascade (pidtune.sim.hebi). -->")
   return ('<?xml version="1.0" encoding="UTF-8"?>\n' + head + f"\n<!-- modules, in order: {' '.join(meta['modules'])} -->"
           + f"\n<!-- {meta_line(meta)} -->\n" + ET.tostring(root, encoding="unicode") + "\n")
+
+
+def _value(j: JointGains, drives: dict, sec: str, f: str) -> float:
+  """What the module runs for `sec`/`f`: the tuned position gains, a tuned inner loop's gain
+  (`--loops`), else the drives file's value."""
+  if sec == "position" and f in ("kp", "ki", "kd"):
+    return getattr(j, f)
+  for col, (loop, field) in LOOP_FIELDS.items():
+    if (loop, field) == (sec, f) and getattr(j, col) is not None:
+      return getattr(j, col)
+  return drives[j.name]["loops"][sec][f]
 
 
 def load(text: str, path) -> GainFile:
@@ -96,14 +105,29 @@ def load(text: str, path) -> GainFile:
   names = {m: k for k, m in meta.get("joint_names", {}).items()}
   limits, rec = meta.get("torque_limits", {}), meta.get("drive_gains") or {}
   clamps = [float(rec[names.get(m, m)][3]) if names.get(m, m) in rec else clamp[i] for i, m in enumerate(mods)]
+  tuned_loops = [c for c in LOOP_FIELDS if f"{LOOP_FIELDS[c][0]}_loop" in ((meta.get("law") or {}).get("terms") or ())]
+  loops = {c: _section_row(root, *LOOP_FIELDS[c], n, path) for c in tuned_loops}
   joints = tuple(JointGains(name=names.get(m, m), mjcf=m, tuned=True, kp=kp[i], ki=ki[i], kd=kd[i],
-                            i_clamp=clamps[i], torque_limit=float(limits.get(names.get(m, m), hi[i])))
+                            i_clamp=clamps[i], torque_limit=float(limits.get(names.get(m, m), hi[i])),
+                            **{c: loops[c][i] for c in tuned_loops})
                  for i, m in enumerate(mods))
-  _check_verified(root, meta, [names.get(m, m) for m in mods], path)
+  _check_verified(root, meta, [names.get(m, m) for m in mods], path, tuned_loops)
   return GainFile(robot=meta.get("robot", "?"), joints=joints, meta=meta)
 
 
-def _check_verified(root, meta: dict, names, path) -> None:
+def _section_row(root, sec: str, f: str, n: int, path) -> list[float]:
+  """The `n` values of `sec`/`f` (a tuned inner loop's gains)."""
+  el = root.find(f"{sec}/{f}")
+  try:
+    vals = [float(x) for x in (el.text or "").split()] if el is not None else []
+  except ValueError:
+    raise InputError(f"gain file {str(path)!r}: {sec}/{f} holds a non-number ({el.text.strip()!r})") from None
+  if len(vals) != n:
+    raise InputError(f"gain file {str(path)!r}: {sec}/{f} lists {len(vals)} modules, the position rows {n}")
+  return vals
+
+
+def _check_verified(root, meta: dict, names, path, tuned_loops=()) -> None:
   """The strategy and the untuned loops in the file are those pidtune simulated (the metadata's
   `on_drive`): a file edited after export no longer carries what was verified. Files without
   that metadata (older pidtune, or HEBI's own) are read as they are."""
@@ -116,7 +140,7 @@ def _check_verified(root, meta: dict, names, path) -> None:
                      f"were verified with ({' '.join(str(drives[n]['strategy']) for n in names)})")
   for sec in SECTIONS:
     for f in FIELDS:
-      if sec == "position" and f in ("kp", "ki", "kd"):
+      if (sec == "position" and f in ("kp", "ki", "kd")) or any(LOOP_FIELDS[c] == (sec, f) for c in tuned_loops):
         continue
       el = root.find(f"{sec}/{f}")
       got = [float(x) for x in (el.text or "").split()] if el is not None else None

@@ -21,7 +21,7 @@ from pidtune.files import InputError
 
 _FIELDS = ("mjcf", "tuned", "kp", "ki", "kd", "i_clamp", "torque_limit")
 _TERMS = {"ff_velocity_scale": float, "antiwindup": str, "tracking_time_constant": float,
-          "derivative_cutoff": float, "gravity": bool}
+          "derivative_cutoff": float, "gravity": bool, "velocity_kp": float, "effort_kp": float, "effort_kd": float}
 
 
 def _doc(gf: GainFile, fmt: str) -> dict:

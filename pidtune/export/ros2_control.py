@@ -251,8 +251,8 @@ def load(text: str, path) -> GainFile:
     name = names.get(mjcf, mjcf)
     if name in drive_gains and mjcf not in params["gains"]:
       kp, ki, kd, clamp, limit = (float(x) for x in drive_gains[name])
-      joints.append(JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=kp, ki=ki, kd=kd, i_clamp=clamp,
-                               torque_limit=limit))
+      joints.append(with_law(JointGains(name=name, mjcf=mjcf, tuned=name in tuned, kp=kp, ki=ki, kd=kd,
+                                        i_clamp=clamp, torque_limit=limit), meta))
       continue
     if mjcf not in params.get("joints", list(params["gains"])):
       continue

@@ -68,11 +68,20 @@ _TERM_FIELDS = set(TERM_COLUMNS) | {"antiwindup", "gravity"}
 #:   the first-order filter passes everything; 1 Hz is below the motions' own content (Ruckig
 #:   profiles of ~1 s ramps), where the derivative would see a lagging velocity.
 #: * `antiwindup`: every strategy of `pidtune.settings.ANTIWINDUP`; `gravity`: true.
-TERM_DEFAULTS = {"ff_velocity_scale": None, "tracking_time_constant": (0.01, 10.0), "derivative_cutoff": (1.0, 250.0)}
+#: * `velocity_kp` [0, 0.3] PWM/(rad/s), `effort_kp` [0, 0.3] PWM/Nm, `effort_kd` [0, 0.001] PWM/(Nm/tick)
+#:   (a `[drive.hebi]` module's inner loops, `--loops`): from zero to the largest value HEBI's own 21
+#:   kit gains files set (hebi-python-examples kits/arms/config/gains, commit 27449543: velocity kp
+#:   0.03-0.3, effort kp 0.1-0.3, effort kd 1e-4-1e-3). Their baseline is the drives file's value.
+TERM_DEFAULTS = {"ff_velocity_scale": None, "tracking_time_constant": (0.01, 10.0), "derivative_cutoff": (1.0, 250.0),
+                 "velocity_kp": (0.0, 0.3), "effort_kp": (0.0, 0.3), "effort_kd": (0.0, 0.001)}
+#: The term columns whose range may start at 0 (a gain; the others are a time constant and a cutoff).
+_FROM_ZERO = ("ff_velocity_scale", "velocity_kp", "effort_kp", "effort_kd")
 #: The value of a term's column in a joint's default gains (the robot's baseline, the gate's
 #: fallback): no feed-forward, T_t = 1 s, the derivative filter at its range's top (lightest).
 TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
                  "derivative_cutoff": lambda lo, hi: hi}
+#: The columns of a drive's own loops (their baseline: the drives file's value, `Robot.term_baselines`).
+LOOP_TERM_COLUMNS = ("velocity_kp", "effort_kp", "effort_kd")
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts"}
 
 
@@ -135,6 +144,26 @@ class Robot:
   def tuned(self) -> tuple[str, ...]:
     return tuple(j.name for j in self.joints if j.tuned)
 
+  def term_baselines(self, names, columns) -> list[list[float]]:
+    """`[J][C]` each joint's baseline of each term column: `TERM_BASELINE`'s, and for a drive's own
+    loop (`LOOP_TERM_COLUMNS`) the value its drives file's `[drive.hebi]` table runs (0 on a joint
+    without one: the law ignores it there)."""
+    hebi = ()
+    if any(c in LOOP_TERM_COLUMNS for c in columns) and self.drives is not None:
+      hebi = self.load_drives().hebi
+    out = []
+    for n in names:
+      row = []
+      for c in columns:
+        if c in LOOP_TERM_COLUMNS:
+          h = hebi[self.names.index(n)] if hebi else None
+          loop, field = c.split("_")
+          row.append(float(h["loops"][loop][field]) if h else 0.0)
+        else:
+          row.append(self.joint(n).term_baseline(c))
+      out.append(row)
+    return out
+
   def joint(self, name: str) -> JointSpec:
     for j in self.joints:
       if j.name == name:
@@ -175,8 +204,8 @@ def _terms(path, where, raw, gain_high) -> dict:
   for c in TERM_COLUMNS:
     d = TERM_DEFAULTS[c] or (0.0, float(gain_high[GAIN_NAMES.index("Kd")]))
     lo, hi = _floats(path, f"{where}.terms.{c}", raw.get(c, list(d)), 2)
-    if not 0 <= lo <= hi or (c != "ff_velocity_scale" and lo <= 0):
-      raise _err(path, f"{where}.terms.{c} range [{lo:g}, {hi:g}] must satisfy {'0 <= low' if c == 'ff_velocity_scale' else '0 < low'} "
+    if not 0 <= lo <= hi or (c not in _FROM_ZERO and lo <= 0):
+      raise _err(path, f"{where}.terms.{c} range [{lo:g}, {hi:g}] must satisfy {'0 <= low' if c in _FROM_ZERO else '0 < low'} "
                        f"<= high")
     rng.append((c, (float(lo), float(hi))))
   aw = raw.get("antiwindup", list(ANTIWINDUP))

@@ -79,6 +79,9 @@ class Terms(NamedTuple):
   tt: int | None = None  # column of tracking_time_constant (back_calculation)
   fc: int | None = None  # column of derivative_cutoff (Hz)
   gravity: Any = None
+  #: `{(loop index, field): column}` of a drive's own inner-loop gains (`velocity_loop`,
+  #: `effort_loop`; `pidtune.sim.hebi`), as a tuple of pairs (static), or ()
+  loops: tuple = ()
 
 
 def pid(xp, gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt, terms: Terms | None = None, u_ff=None):

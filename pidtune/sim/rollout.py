@@ -192,8 +192,8 @@ class Simulator:
     cols = sim.term_columns
     self.default_gains = np.concatenate(
         [sim.pid.gain_array(self.arm),
-         np.array([[self.arm.robot.joint(n).term_baseline(c) for c in cols] for n in self.arm.names]).reshape(
-             len(self.arm.names), len(cols))], axis=1)
+         np.array(self.arm.robot.term_baselines(self.arm.names, cols)).reshape(len(self.arm.names), len(cols))],
+        axis=1)
     self.realistic = sim.plant == "realistic"
     #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
     #: of its own (`plant.composite_fields`): an extra body, even massless, cost a third of the

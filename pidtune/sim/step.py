@@ -91,8 +91,12 @@ def controller_terms(sim, arm, tuned) -> "law.Terms | None":
   grav = None
   if "gravity" in sim.terms:
     grav = mask & np.array([arm.robot.joint(n).gravity for n in arm.names])
+  from pidtune.robots.drives import HEBI_LOOPS
+
+  loops = tuple(((HEBI_LOOPS.index(c.split("_")[0]), c.split("_")[1]), cols[c]) for c in sim.term_columns
+                if c.startswith(("velocity_", "effort_")))
   return law.Terms(antiwindup=sim.antiwindup, tuned=mask, ff=cols.get("ff_velocity_scale"),
-                   tt=cols.get("tracking_time_constant"), fc=cols.get("derivative_cutoff"), gravity=grav)
+                   tt=cols.get("tracking_time_constant"), fc=cols.get("derivative_cutoff"), gravity=grav, loops=loops)
 
 
 def constants(xp, arm, sim, friction=None, **drive) -> Plant:
@@ -291,10 +295,12 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     hb, d = plant.on_drive, plant.hebi
     hc = law.push(xp, s.hc, xp.stack([q_cmd[..., hb], v_cmd[..., hb]], axis=-2))
     sp_d = law.delayed(hc, plant.actuator_delay)
-    gp = d.loops[0]._replace(kp=gains[..., hb, 0], ki=gains[..., hb, 1], kd=gains[..., hb, 2])
+    loops = [d.loops[0]._replace(kp=gains[..., hb, 0], ki=gains[..., hb, 1], kd=gains[..., hb, 2]), *d.loops[1:]]
+    for (lp, field), col in (() if tm is None else tm.loops):  # a tuned inner loop's gain (held: the file's)
+      loops[lp] = loops[lp]._replace(**{field: xp.where(tm.tuned[hb], gains[..., hb, col], getattr(loops[lp], field))})
     through = None if plant.through is None else plant.through[hb]
     n_h = noise[..., hb] if getattr(noise, "ndim", 0) else noise  # the realistic plant's: an array or a float
-    tau_h, sat_h, ds = hebi.control_step(xp, d, s.drive, (gp,) + tuple(d.loops[1:]), sp_d[..., 0, :], sp_d[..., 1, :],
+    tau_h, sat_h, ds = hebi.control_step(xp, d, s.drive, tuple(loops), sp_d[..., 0, :], sp_d[..., 1, :],
                                          0.0, q[..., hb], v[..., hb], n_h, plant.dt,
                                          lambda x, lsb: law.quantize(xp, x, lsb, through))
     s = s._replace(hc=hc, drive=ds, tau=_put(xp, s.tau, hb, tau_h))

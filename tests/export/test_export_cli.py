@@ -229,3 +229,46 @@ def test_module_gains_read_back_and_evaluate_bit_for_bit(fmt, suffix, tmp_path, 
   direct = json.loads(capsys.readouterr().out)
   assert cli.main(["evaluate", "--json", "--gains-file", str(out)]) == 0
   assert json.loads(capsys.readouterr().out) == direct
+
+
+def test_the_modules_inner_loops_tune_export_and_read_back(tmp_path, capsys):
+  """`--loops velocity effort`: the module's velocity kp and effort kp, kd as columns after Kd.
+  At the drives file's own values the reward is that of the position gains alone, bit for bit; a
+  changed inner loop changes it; the HEBI file writes the tuned inner gains (hebi-py reads them as
+  written) and reads back to the same reward; on the ideal plant, or with a host joint, refused in
+  one line before any work."""
+  pos = ["--gains=J1=15,0,1", "--gains=J2=30,0,1"]
+  same = ["--loops", "velocity", "effort", "--gains=J1=15,0,1,0.03,0.1,0.0001", "--gains=J2=30,0,1,0.03,0.1,0.0001"]
+  moved = ["--loops", "velocity", "effort", "--gains=J1=15,0,1,0.06,0.2,0.0002", "--gains=J2=30,0,1,0.03,0.1,0.0001"]
+  rewards = []
+  for flags in (pos, same, moved):
+    assert cli.main(["evaluate", "--json", "--plant", "realistic", *flags]) == 0
+    rewards.append(json.loads(capsys.readouterr().out)["reward"])
+  assert rewards[0] == rewards[1] and rewards[2] != rewards[0]
+  out = tmp_path / "g.xml"
+  assert cli.main(["export", "--plant", "realistic", *moved, "--format", "hebi", "--out", str(out), *GATE,
+                   "--force"]) == 0
+  capsys.readouterr()
+  hebi_py = pytest.importorskip("hebi", reason="hebi-py (.ci/run installs it: pip install --no-deps hebi-py)")
+  cmd = hebi_py.GroupCommand(2)
+  cmd.read_gains(str(out))
+  capsys.readouterr()  # hebi-py's import prints a line about pynput
+  import numpy as np
+
+  np.testing.assert_array_equal(cmd.velocity_kp, np.float32([0.06, 0.03]))
+  np.testing.assert_array_equal(cmd.effort_kp, np.float32([0.2, 0.1]))
+  np.testing.assert_array_equal(cmd.effort_kd, np.float32([0.0002, 0.0001]))
+  assert cli.main(["evaluate", "--json", "--gains-file", str(out)]) == 0
+  assert json.loads(capsys.readouterr().out)["reward"] == rewards[2]
+  # an edited untuned loop is still refused; the tuned ones are the file's to hold
+  bad = out.read_text().replace("<kp>0.06 0.03</kp>\n    <ki>0.0 0.0</ki>", "<kp>0.06 0.03</kp>\n    <ki>0.5 0.0</ki>")
+  assert bad != out.read_text()  # the velocity loop's ki: not tuned
+  (tmp_path / "bad.xml").write_text(bad)
+  with pytest.raises(Exception, match="differs from what the gains were verified with"):
+    read(tmp_path / "bad.xml")
+  for flags, says in ((["--plant", "ideal", "--loops", "velocity", "--gains=J1=15,0,1,0.03"], "realistic plant only"),
+                      (["--plant", "realistic", "--loops", "velocity", "--joints", "J1", "wrist", "--gains=J1=15,0,1,0.03"],
+                       "wrist has no [drive.hebi]")):
+    assert cli.main(["evaluate", *flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err

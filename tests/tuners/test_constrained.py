@@ -128,3 +128,22 @@ def test_tune_refuses_a_bad_flag_in_one_line_before_any_work(flags, needle, tmp_
   err = capsys.readouterr().err.strip().splitlines()
   assert len(err) == 1 and needle in err[0]
   assert not list(tmp_path.iterdir())
+
+
+def test_tune_hands_its_loops_and_terms_to_export_as_export_parses_them(tmp_path, monkeypatch):
+  """`pidtune tune --loops velocity effort --terms ff_velocity_scale` gates its gains through the
+  export command it builds: that command parses back to the same controller (a module's inner loops
+  travel as `--loops`, not as terms export would refuse)."""
+  from pidtune import cli, flags as F, tune
+
+  seen = {}
+
+  def capture(args, parse):
+    argv = tune._export_argv(args, {"J1": [15.0, 0.0, 1.0, 0.0, 0.03, 0.1, 0.0001]})
+    seen.update(tuned=F.law_of(args), exported=F.law_of(parse(argv)))
+    return 0
+
+  monkeypatch.setattr(tune, "tune", capture)
+  assert cli.main(["tune", "--out", str(tmp_path / "g.xml"), "--plant", "realistic", "--loops", "velocity", "effort",
+                   "--terms", "ff_velocity_scale"]) == 0
+  assert seen["exported"] == seen["tuned"] == ("legacy", ("ff_velocity_scale", "velocity_loop", "effort_loop"))
