@@ -29,10 +29,13 @@ def add_parser(sub) -> None:
   t.add_argument("--ros-distro", default="jazzy", choices=list(ros2_control.DISTROS))
   t.add_argument("--generations", type=int, default=30, help="CMA-ES generations (default 30)")
   t.add_argument("--popsize", type=int, default=16, help="candidates per generation (default 16)")
-  t.add_argument("--plants", type=int, default=4,
-                 help="perturbed plants (and noise keys) every candidate of a generation is scored on (default 4)")
-  t.add_argument("--score-plants", type=int, default=16,
-                 help="fresh plants the finalists are re-scored on, paired (default 16)")
+  from pidtune.tuners.constrained import PLANTS
+
+  t.add_argument("--plants", type=int, default=PLANTS,
+                 help=f"perturbed plants (and noise keys) every candidate of a generation is scored on (default {PLANTS}: "
+                      f"the worst over them predicts the gate's worst over its 64; pidtune.tuners.constrained.PLANTS)")
+  t.add_argument("--score-plants", type=int, default=None,
+                 help="fresh plants the finalists are re-scored on, paired (default: --gate-plants, the gate's number)")
   t.add_argument("--unconstrained", action="store_true",
                  help="the same search on the mean reward alone (the price of the constraints)")
   t.add_argument("--start", choices=("baseline", "centre"), default="baseline",
@@ -99,6 +102,8 @@ def tune(args, parser_of) -> int:
   robot = F.robot_of(args)
   if args.apple is not None and args.robot is not None:
     raise ValueError("--apple is for the thesis arm; give another robot a --task FILE")
+  if args.score_plants is None:  # the finalists checked on as many fresh plants as the gate draws
+    args.score_plants = max(args.gate_plants, 1)
   for n in ("generations", "plants", "score_plants", "gate_targets", "gate_seeds"):
     if getattr(args, n) < 1:
       raise ValueError(f"--{n.replace('_', '-')} must be >= 1, got {getattr(args, n)}")

@@ -43,6 +43,13 @@ from pidtune.sim.feasibility import INFEASIBLE, score as deb_score, violation as
 from pidtune.sim.reward import ci95
 
 FINAL_GENERATIONS = 3
+#: Plants per generation: the search's constraint is the worst figure over them, and the gate's the
+#: worst over 64 per seed, so too few let the search settle where the gate's draw fails. Measured on
+#: the thesis arm's realistic plant (README, "Tune"): 4 plants passed the gate on one seed of two
+#: (seed 0's 4 finalists all infeasible on 64 fresh plants), 8 on one of two, 16 on each of seeds 0-3.
+PLANTS = 16
+#: Fresh plants the finalists are re-scored on: the gate's number (`pidtune tune --gate-plants`).
+SCORE_PLANTS = 64
 #: The initial step in the normalised box (as `--tuner cmaes`).
 STD_INIT = 0.3
 #: `scale="log"`: the decades of each gain the normalised coordinate spans below the box's top; a
@@ -144,8 +151,8 @@ def draw(sim, n: int, perturb: S.Perturbations, seed: int, stream: int):
 
 
 def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbations = S.Perturbations(), *,
-         generations: int = 30, popsize: int = 16, plants: int = 4, score_plants: int = 16, seed: int = 0,
-         tol=None, constrained: bool = True, progress=None, journal=None, start: str = "baseline",
+         generations: int = 30, popsize: int = 16, plants: int = PLANTS, score_plants: int = SCORE_PLANTS,
+         seed: int = 0, tol=None, constrained: bool = True, progress=None, journal=None, start: str = "baseline",
          scale: str = "log") -> dict:
   """Constrained robust CMA-ES on `problem` (its motions, joints, plant and gain box; module
   docstring). `start`: where the search distribution starts, "baseline" (the robot's default

@@ -209,10 +209,10 @@ def test_a_task_run_on_another_robot_is_gated_on_its_targets_and_exported(tmp_pa
     assert json.loads(capsys.readouterr().out)["frames"] > 2
 
 
-#: `pidtune tune --format hebi --seed 1`'s recommendation on the thesis arm (README, "Tune"): the
-#: modules' position gains
-MODULE = {"J1": [62.013764852696, 0.000294764319, 0.056349942033],
-          "J2": [107.15445293372, 0.000250460795, 0.515990936999]}
+#: `pidtune tune --format hebi`'s recommendation on the thesis arm (its defaults, seed 0; README,
+#: "Tune"): the modules' position gains
+MODULE = {"J1": [43.347098194469, 0.078257562311, 0.034255542648],
+          "J2": [96.281832989231, 0.000948512964, 0.312606653033]}
 
 
 @pytest.mark.parametrize("fmt, suffix", [("hebi", ".xml"), ("ros2", ".yaml")])
