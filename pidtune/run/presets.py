@@ -55,6 +55,9 @@ class Common:
   patience: int | None = None
   """a2c with the best policy kept: stop after this many checks without a better one (None: the
   preset's, 0 = never)."""
+  scale: Literal["linear", "log"] | None = None
+  """a2c: how the policy's sample maps onto the gain box, `linear` (the thesis' sigmoid times the
+  range) or `log` (a step is a factor of the gain) (None: the preset's)."""
   seed: int = 0
   plant: Literal["ideal", "realistic"] | None = None
   """`realistic`: the robot's drives (encoder, latency, torque lag, speed-torque line, payload);
@@ -161,7 +164,7 @@ THESIS_LEARNER = dict(advantage="raw", sigma_floor=1e-3, keep_best=False, patien
 def _learner(cli: Common) -> dict:
   """The AgentSettings fields of the learner flags over the preset's."""
   out = dict(THESIS_LEARNER if cli.preset == "thesis" else STABLE)
-  for k in ("advantage", "sigma_floor", "patience"):
+  for k in ("advantage", "sigma_floor", "patience", "scale"):
     if getattr(cli, k) is not None:
       out[k] = getattr(cli, k)
   if cli.no_keep_best:

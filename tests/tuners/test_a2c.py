@@ -26,6 +26,20 @@ def test_unsquash_inverts_squash():
   np.testing.assert_allclose(A.squash(A.unsquash(g, LOW, HIGH), LOW, HIGH), g, rtol=1e-4)
 
 
+def test_the_log_scale_maps_a_step_to_a_factor_and_inverts():
+  """`scale="log"`: the box's top at sigmoid 1, 10^-4 of the span at sigmoid 0, and equal steps of
+  sigmoid(x) equal factors of the gain (written from the definition g = low + span 10^(-4 (1 - p)));
+  `unsquash` inverts it (rtol 1e-4: float32 through log10 and the logit)."""
+  p = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0])
+  x = jnp.log(jnp.clip(p, 1e-7, 1 - 1e-7)) - jnp.log1p(-jnp.clip(p, 1e-7, 1 - 1e-7))
+  g = np.asarray(A.squash(x[:, None], LOW[0], HIGH[0], "log"))[:, 0]  # Kp over [0, 1000]
+  np.testing.assert_allclose(g, 1000.0 * 10.0 ** (-4 * (1 - np.asarray(p))), rtol=1e-4)
+  np.testing.assert_allclose(g[2] / g[1], g[3] / g[2], rtol=1e-4)
+  gains = jnp.array([800.0, 0.3, 5.0, 15.0, 0.01, 99.0])
+  back = A.squash(A.unsquash(gains, LOW, HIGH, "log"), LOW, HIGH, "log")
+  np.testing.assert_allclose(back, gains, rtol=1e-4)
+
+
 def test_log_prob_matches_scipy():
   rng = np.random.default_rng(0)
   x, mu = rng.normal(size=(5, 6)), rng.normal(size=(5, 6))

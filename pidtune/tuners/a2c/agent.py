@@ -3,7 +3,8 @@
 Actor: MLP 3 -> 256 -> 256 -> 2G (a mean and a spread per tuned gain, G = 3 per tuned joint).
 Critic: MLP 3 -> 256 -> 256 -> 1. Input: the apple scaled to [-1, 1] over the workspace.
 
-Policy: x ~ N(mu, sigma) per gain, gain = low + (high - low) * sigmoid(x). The action the
+Policy: x ~ N(mu, sigma) per gain, gain = low + (high - low) * sigmoid(x) (or, `scale="log"`, a
+log-scale map of sigmoid(x) over the box: `squash`). The action the
 log-probability refers to is x, the sample actually drawn: log pi(x | s) = sum log N(x; mu, sigma).
 (The sigmoid's Jacobian depends on x alone, not on the parameters, so it would add nothing to
 the policy gradient.)
@@ -77,14 +78,28 @@ def gain_bounds(low, high):
   return (jnp.asarray(low, jnp.float32).reshape(-1), jnp.asarray(high, jnp.float32).reshape(-1))
 
 
-def squash(x, low, high):
-  """Pre-squash sample `[..., G]` -> gains in [low, high]."""
-  return low + (high - low) * jax.nn.sigmoid(x)
+#: `scale="log"`: the decades of each gain the sigmoid's (0, 1) spans below the box's top (the
+#: constrained search's `LOG_DECADES`, `pidtune.tuners.constrained.box_map`).
+LOG_DECADES = 4.0
 
 
-def unsquash(gains, low, high):
+def squash(x, low, high, scale: str = "linear"):
+  """Pre-squash sample `[..., G]` -> gains in [low, high]: "linear" (the thesis' sigmoid times the
+  box), low + (high - low) sigmoid(x); "log", low + (high - low) 10^(-D (1 - sigmoid(x))): a step
+  of the policy is a factor of the gain (PID gains are scale parameters: the module's stable gains
+  span decades inside the thesis box), its bottom 10^-D of the span above `low`."""
+  p = jax.nn.sigmoid(x)
+  if scale == "log":
+    p = 10.0 ** (-LOG_DECADES * (1.0 - p))
+  return low + (high - low) * p
+
+
+def unsquash(gains, low, high, scale: str = "linear"):
   """Gains -> pre-squash value (the inverse of `squash`), for choosing an initial policy."""
-  p = jnp.clip((jnp.asarray(gains) - low) / (high - low), 1e-4, 1 - 1e-4)
+  r = (jnp.asarray(gains) - low) / (high - low)
+  if scale == "log":
+    r = 1.0 + jnp.log10(jnp.maximum(r, 10.0 ** -LOG_DECADES)) / LOG_DECADES
+  p = jnp.clip(r, 1e-4, 1 - 1e-4)
   return jnp.log(p) - jnp.log1p(-p)
 
 

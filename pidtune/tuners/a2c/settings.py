@@ -45,6 +45,9 @@ class AgentSettings:
   """With keep_best: rollouts per check (the training motions in turn)."""
   patience: int = 0
   """With keep_best: stop after this many checks without a better score (0: never)."""
+  scale: str = "linear"
+  """How the policy's squashed sample maps onto the gain box: `linear` (the thesis' sigmoid times
+  the range) or `log` (a step is a factor of the gain, 4 decades below the box's top; `agent.squash`)."""
 
   def validate(self, robot=None) -> None:
     G.check_joints(self.joints, robot)
@@ -66,6 +69,8 @@ class AgentSettings:
       v = getattr(self, name)
       if not S.is_int(v) or v < (1 if name == "validation" else 0):
         raise ValueError(f"{name} must be an integer >= {1 if name == 'validation' else 0}, got {v!r}")
+    if self.scale not in ("linear", "log"):
+      raise ValueError(f"scale must be linear or log, got {self.scale!r}")
     if self.patience and not self.keep_best:
       raise ValueError("patience stops on the validation score: it needs keep_best")
     if not S.is_int(self.hidden) or self.hidden < 1:

@@ -111,7 +111,7 @@ class Trainer:
     k_actor, k_critic = jax.random.split(key)
     s = self.settings
     init_mean = None if s.init_gains is None else A.unsquash(
-        jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high)
+        jnp.asarray(s.init_gains, jnp.float32).reshape(-1), self.low, self.high, s.scale)
     actor = A.Actor(self.n_gains, nnx.Rngs(k_actor), s.hidden, init_mean, s.init_sigma,
                     n_features=self.n_features, sigma_floor=s.sigma_floor)
     critic = A.Critic(nnx.Rngs(k_critic), s.hidden, n_features=self.n_features)
@@ -165,14 +165,14 @@ class Trainer:
     """Gains `[N, J, 3]` at the policy's mean for apples `[N, 3]`."""
     mu, _ = nnx.merge(self.actor_def, state.actor)(
         jnp.asarray(self.featurize(jnp.asarray(apples, jnp.float32)), jnp.float32))
-    return A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
+    return A.squash(mu, self.low, self.high, self.settings.scale).reshape(-1, self.n_joints, self.n_cols)
 
   def _update(self, data, state: TrainState, idx):
     key, k_eps = jax.random.split(state.key)
     s = self.states[idx]
     mu, sigma = nnx.merge(self.actor_def, state.actor)(s)
     x = jax.lax.stop_gradient(mu + sigma * jax.random.normal(k_eps, mu.shape))
-    gains = A.squash(x, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
+    gains = A.squash(x, self.low, self.high, self.settings.scale).reshape(-1, self.n_joints, self.n_cols)
     # the plant's key (sensor noise, a randomised plant) from the sample's, leaving that stream as it was
     reward, crashed = self.reward_fn(data, gains, idx, jax.random.fold_in(k_eps, 1))
 
@@ -194,7 +194,7 @@ class Trainer:
     metrics = UpdateMetrics(
         reward_mean=reward.mean(), reward_max=reward.max(), crash_rate=crashed.mean(),
         skipped=skipped, actor_loss=la, critic_loss=lc,
-        policy_gains=A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols).mean(0),
+        policy_gains=A.squash(mu, self.low, self.high, self.settings.scale).reshape(-1, self.n_joints, self.n_cols).mean(0),
         gains=gains, reward=reward, crashed=crashed, idx=idx)
     return new, metrics
 
@@ -205,7 +205,7 @@ class Trainer:
     n = self.settings.validation
     idx = jnp.arange(n) % self.states.shape[0]
     mu, _ = nnx.merge(self.actor_def, state.actor)(self.states[idx])
-    gains = A.squash(mu, self.low, self.high).reshape(-1, self.n_joints, self.n_cols)
+    gains = A.squash(mu, self.low, self.high, self.settings.scale).reshape(-1, self.n_joints, self.n_cols)
     reward, _ = self.reward_fn(data, gains, idx, jax.random.key(self.settings.seed + 2_000_003))
     score = jnp.where(jnp.isfinite(reward), reward, -jnp.inf).mean()
     b = state.best
