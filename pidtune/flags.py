@@ -25,7 +25,7 @@ def apple(text: str):
 def problem_flags(p, apples: str = "one") -> None:
   """`--robot`, `--task` and (`apples` "one" or "many": one --apple or repeatable) `--apple`."""
   p.add_argument("--robot", metavar="ROBOT.toml", default=None,
-                 help="a robot description (README, 'Bring your own robot'); default: the thesis arm")
+                 help="a robot description (docs/robots.md); default: the thesis arm")
   p.add_argument("--task", metavar="TASK.toml", default=None,
                  help="a task file (targets by joint name or site points); needed with --robot")
   if apples == "one":
@@ -121,7 +121,7 @@ def robot_of(args):
       from pidtune.cliargs import note
 
       note(f"robot {robot.name!r} has no drives file: the ideal plant (perfect sensor, torque source); "
-           f"add one for the realistic plant (README, 'The plant')")
+           f"add one for the realistic plant (docs/plant.md)")
   return robot
 
 

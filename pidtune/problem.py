@@ -276,7 +276,7 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
   rob = _robot(robot)
   if robot is not None and task is None and apples is None:
     raise InputError(f"robot {rob.name!r} ({robot}) needs a task: --task FILE (targets by joint name or "
-                     f"site points; README, 'Bring your own robot')")
+                     f"site points; docs/robots.md)")
   if robot is not None and apples is not None:
     raise InputError("--apple is for the thesis arm (its closed-form IK); give another robot a --task FILE")
   if sim.plant == "realistic" or traj.motion == "fast":

@@ -92,7 +92,7 @@ def calibrate(args) -> int:
   robot = F.robot_of(args)
   if robot.drives is None:
     raise InputError(f"robot {robot.name!r} has no drives file: calibrate identifies the realistic plant, which "
-                     f"a drives file describes (README, 'Bring your own robot')")
+                     f"a drives file describes (docs/robots.md)")
   out = _out_dir(args.out)
   sim = S.SimSettings(plant="realistic")
   arm = build_arm(robot, sim.sim_dt)

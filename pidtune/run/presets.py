@@ -143,7 +143,7 @@ def _plant(cli: Common, robot=None) -> dict:
     from pidtune.cliargs import note
 
     note(f"robot {robot.name!r} has no drives file: the ideal plant (perfect sensor, torque source); "
-         f"add one for the realistic plant (README, 'The plant')")
+         f"add one for the realistic plant (docs/plant.md)")
     plant = "ideal"
   return dict(per_candidate=cli.per_candidate, relay_rule=cli.relay_rule,
               sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg, antiwindup=cli.antiwindup,
@@ -230,7 +230,7 @@ def task_config(cli: TaskTrain) -> RunConfig:
   from pidtune.robots.robot import load_robot
 
   if cli.task is None:
-    raise ValueError("--task FILE is required (a task file; see the README, 'Bring your own robot')")
+    raise ValueError("--task FILE is required (a task file; see the docs/robots.md)")
   robot = apple_arm.robot() if cli.robot is None else load_robot(cli.robot)
   joints = tuple(cli.joints) if cli.joints else robot.tuned
   p = _override(cli, updates=100, batch=32, lr_actor=1e-3, lr_critic=1e-3, log_every=10)
