@@ -25,6 +25,10 @@ def test_single_apple_script(tmp_path):
   assert p.returncode == 0, p.stderr[-3000:]
   result = json.loads((d / "result.json").read_text())
   assert list(result["policy"]["gains"]) == ["J2"] and result["updates"] == 4
+  # it ends with a few lines a person reads: the result against the baseline, the next command
+  tail = p.stdout.strip().splitlines()[-5:]
+  assert tail[0].startswith("result   policy") and "against the baseline's" in tail[0], tail
+  assert tail[-1].startswith(f"next     pidtune export --run {d} "), tail
   # resuming a finished run adds nothing and keeps every row
   rows = (d / "metrics.csv").read_text()
   p = run_script("single_apple.py", "--resume", str(d), "--no-progress")

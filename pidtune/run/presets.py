@@ -93,6 +93,9 @@ class Common:
   """Continue the run in this directory from its last checkpoint (its own settings are used)."""
   no_progress: bool = False
   """Hide the progress bar."""
+  json: bool = False
+  """End with the run's summary as JSON (the whole result is the run directory's result.json
+  either way) instead of a few lines: the result against the baseline, the files, the next command."""
 
 
 @dataclasses.dataclass(frozen=True)

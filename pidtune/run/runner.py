@@ -76,5 +76,33 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
   if "test_improved" in result:
     summary["test_improved"] = f"{result['test_improved']} / {result['test_total']}"
     summary["test_beats_best_sample"] = f"{result['test_beats_best_sample']} / {result['test_total']}"
-  print(json.dumps(summary, indent=2))
+  if cli.json:
+    print(json.dumps(summary, indent=2))
+  else:
+    print("\n".join(ending(result, run.dir)))
   return 0
+
+
+def ending(result: dict, run_dir) -> list[str]:
+  """The few lines a run ends with: the recommendation against the baseline on the training
+  motions, the crash rate and wall time, where the files are, and the next command (the gate)."""
+  def gains(g):
+    return "; ".join(f"{j} " + ", ".join(f"{x:.4g}" for x in v) for j, v in g.items())
+
+  out = []
+  pol, base = result.get("policy"), result.get("baseline")
+  if pol:
+    out.append(f"result   policy {pol['reward']:.5g} ({gains(pol['gains'])})"
+               + (f" against the baseline's {base['reward']:.5g}" if base else "") + " on the training motions")
+  best = result.get("best_sample")
+  if best:
+    out.append(f"         best sample {best['reward']:.5g} ({gains(best['gains'])})")
+  if "test_improved" in result:
+    out.append(f"held-out the policy beats the baseline on {result['test_improved']} of {result['test_total']} test "
+               f"motions, the best sample on {result['test_beats_best_sample']}")
+  if "crash_rate" in result:
+    out.append(f"run      {100 * result['crash_rate']:.2f} % of training rollouts crashed; {result.get('wall_s', 0):.0f} s")
+  out.append(f"files    {run_dir}/result.json (everything; --json prints the summary), metrics.csv, figures")
+  out.append(f"next     pidtune export --run {run_dir} --format ros2 --out gains.yaml   "
+             f"(the safety gate: nothing is written if it refuses)")
+  return out
