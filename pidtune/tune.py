@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -76,6 +77,7 @@ def _export_argv(args, gains: dict) -> list[str]:
   if len(host_terms) < len(terms):  # a module's inner loops: export's own flag
     argv += ["--loops", *(t.split("_")[0] for t in terms if t in S.LOOP_COLUMNS)]
   argv += [x for j, g in gains.items() for x in ("--gains", f"{j}=" + ",".join(repr(float(v)) for v in g))]
+  argv += ["--origin", f"pidtune tune (seed {args.seed}; the search's report {args.out}.tune.md)"]
   for k in ("robot", "task"):
     if getattr(args, k):
       argv += [f"--{k}", str(getattr(args, k))]
@@ -152,7 +154,7 @@ def tune(args, parser_of) -> int:
   rep = json.loads(Path(f"{args.out}.gate.json").read_text())
   r.update(gains=gains, gate={"passed": rep["passed"], "failed": rep["failed"], "report": f"{args.out}.gate.json",
                               "seeds": rep["seeds"]},
-           written=code == 0, export=" ".join(_export_argv(args, gains)))
+           written=code == 0, export=shlex.join(_export_argv(args, gains)))
   write_json(reports[0], r)
   write_atomic(reports[1], _markdown(r, rep, problem))
   journal.unlink(missing_ok=True)  # the report holds the search's record now

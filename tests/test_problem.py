@@ -70,11 +70,15 @@ def test_a_torque_limit_from_a_class_default_is_named(tmp_path):
   range, and pidtune says where its torque limit came from."""
   def edit(s):
     s = s.replace("<default>", '<default>\n    <position ctrlrange="-6.28 6.28"/>')
+    s = s.replace('<position name="pitch" joint="pitch" kp="60" forcerange="-12 12"/>', '<motor name="pitch" joint="pitch"/>')
     return s.replace('<position name="yaw" joint="yaw" kp="40"/>', '<motor name="yaw" joint="yaw"/>')
   robot = _variant(tmp_path, edit)
   p = load_problem(robot=robot, task=REACH, sim=IDEAL)
-  assert p.arm.torque_limit[0] == pytest.approx(6.28)
-  assert any("joint 'yaw': torque limit 6.28 comes from a <default> class's ctrlrange" in n for n in p.notes)
+  assert p.arm.torque_limit[0] == pytest.approx(6.28) and p.arm.torque_limit[1] == pytest.approx(6.28)
+  default = [n for n in p.notes if "<default>" in n]
+  assert len(default) == 1, p.notes  # one line for every such joint
+  assert default[0].startswith("torque limits from a <default> class") and "joint 'yaw' 6.28 (ctrlrange" in default[0]
+  assert "joint 'pitch' 6.28 (ctrlrange" in default[0]
   ref = load_problem(robot=ROBOT, task=REACH, sim=IDEAL)
   assert not any("<default>" in n for n in ref.notes)  # the file's own forcerange / actuatorfrcrange
 

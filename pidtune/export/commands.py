@@ -53,6 +53,9 @@ def add_parsers(sub) -> None:
   e.add_argument("--controller-name", default=ros2_control.DEFAULT_CONTROLLER,
                  help="with --format ros2: the controller's name in the file")
   e.add_argument("--report", help="the gate's report (JSON; default OUT.gate.json), written pass or fail")
+  import argparse
+
+  e.add_argument("--origin", default=None, help=argparse.SUPPRESS)  # the command that chose the gains (tune's)
   e.add_argument("--schedule", action="store_true",
                  help="with --run of a conditioned tuner (a2c, ccmaes): also write OUT.schedule.yaml, a gain table "
                       "(one row per grid point or task target, the nearest row for a goal), each row through the gate; "
@@ -194,6 +197,8 @@ def export(args) -> int:
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
           "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
+  if getattr(args, "origin", None):
+    meta["origin"] = args.origin
   if src.plant == "realistic" and robot.drives is not None:  # joints whose loop runs on their drive
     meta.update(gainset.drive_meta(robot))
   if src.task_file is not None:  # what `pidtune evaluate / render --gains-file` rebuild the problem from

@@ -211,7 +211,9 @@ def summary_lines(gf: GainFile) -> list[str]:
   src = m.get("source", {})
   lines = [f"pidtune export of PID gains: robot {gf.robot}, plant {m.get('plant')}, motion {m.get('motion')}, "
            f"task {m.get('task', {}).get('name', '?')}",
-           f"from {src.get('kind', '?')} {src.get('path', '')} {src.get('which', '')}".rstrip(),
+           (f"from {m['origin']}" if m.get("origin") else
+            "from the gains given on the command line (--gains)" if src.get("kind") == "gains" else
+            f"from {src.get('kind', '?')} {src.get('path', '')} {src.get('which', '')}".rstrip()),
            f"written {m.get('written', '?')} by pidtune {m.get('pidtune', '?')}"]
   if gate:
     verdict = "PASSED" if gate.get("passed") else "FAILED"

@@ -113,16 +113,14 @@ def _torque_limit(m: mujoco.MjModel, spec_limit, a: int, jid: int, name: str, pa
                   own: list[set[str]] | None = None, notes: list | None = None) -> float:
   """The rule of `pidtune.robots.robot`: description, motor ctrlrange x gear, forcerange,
   the joint's actuatorfrcrange. A limit that comes from a `<default>` class, not from the
-  actuator's own element, is named in `notes`."""
+  actuator's own element, is put in `notes` as `(joint, limit, attribute, actuator)`."""
   if spec_limit is not None:
     return float(spec_limit)
   gear = abs(m.actuator_gear[a, 0])
 
   def inherited(attr, value):
     if notes is not None and own is not None and len(own) == m.nu and attr not in own[a]:
-      notes.append(f"joint {name!r}: torque limit {value:g} comes from a <default> class's {attr} of its "
-                   f"actuator {m.actuator(a).name or a!r}, not from the actuator itself; give the robot file a "
-                   f"torque_limit for it if that is not the drive's limit")
+      notes.append((name, value, attr, m.actuator(a).name or a))
     return value
 
   if _is_motor(m, a) and m.actuator_ctrllimited[a]:
@@ -278,6 +276,10 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
   own = _own_attributes(path)
   limits = [_torque_limit(model, j.torque_limit, a, jid, j.mjcf, path, own, notes)
             for j, a, jid in zip(robot.joints, acts, jids)]
+  if notes:  # one line for every joint whose limit a <default> class gave
+    notes[:] = [("torque limits from a <default> class, not from the actuators themselves: "
+                 + ", ".join(f"joint {n!r} {v:g} ({attr} of actuator {act!r})" for n, v, attr, act in notes)
+                 + "; give the robot file a torque_limit for any that is not the drive's limit")]
   convert = [i for i, a in enumerate(acts) if not (_is_motor(model, a) and model.actuator_gear[a, 0] == 1.0
                                                     and model.actuator_ctrllimited[a]
                                                     and np.allclose(np.abs(model.actuator_ctrlrange[a]), limits[i]))]

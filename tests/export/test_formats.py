@@ -237,3 +237,14 @@ def test_an_edited_untuned_loop_is_refused(gain_file, tmp_path):
   assert path.read_text() != text
   with pytest.raises(InputError, match="velocity/kp"):
     read(path)
+
+
+def test_the_header_names_where_the_gains_came_from():
+  """A file's second header line: `pidtune tune`'s origin when tune wrote it, the command line for
+  `--gains` (not "from gains None --gains"), a run's directory otherwise."""
+  arm = apple_arm.robot().load()
+  line = lambda meta: gainset.summary_lines(gainset.from_arm(arm, TUNED, {**META, **meta}))[1]
+  assert line({"source": {"kind": "gains", "path": None, "which": "--gains"}}) == \
+      "from the gains given on the command line (--gains)"
+  assert line({"origin": "pidtune tune (seed 3; the search's report g.xml.tune.md)"}).startswith("from pidtune tune (seed 3")
+  assert line({"source": {"kind": "run", "path": "runs/x", "which": "policy"}}) == "from run runs/x policy"

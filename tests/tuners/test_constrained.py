@@ -60,6 +60,12 @@ def test_tune_end_to_end_on_the_test_arm(tmp_path, capsys):
   assert gate["tolerances"] == r["tolerances"]  # tuned against exactly what the gate checked
   assert r["rollouts"] == 2 * 4 * 1 + len(r["finalists"]) * 2 and set(r["gains"]) == {"yaw", "pitch", "elbow"}
   assert "pidtune tune" in Path(f"{out}.tune.md").read_text()
+  import shlex
+
+  exp = shlex.split(r["export"])  # the reproducing command, quoted for a shell
+  assert exp[0] == "export" and exp[exp.index("--origin") + 1].startswith("pidtune tune (seed 0")
+  if out.exists():  # the file says where its gains came from
+    assert "from pidtune tune (seed 0" in out.read_text()
   assert not Path(f"{out}.tune.journal.jsonl").exists()  # the report holds the record now
   capsys.readouterr()
   assert cli.main(argv) == 2  # the outputs exist: refused before any work
