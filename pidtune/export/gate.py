@@ -357,7 +357,8 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
   return {"passed": not failed, "failed": failed, "limits": dataclasses.asdict(limits), "targets": n,
           "plants": plants, "perturbations": dataclasses.asdict(perturb) if plants else None, "seed": seed,
           "seeds": list(range(seed, seed + seeds)), "tolerances": tol.record(),
-          "plant": sim.sim.plant, "apples": np.asarray(traj.apples).tolist(), "checks": checks, "reported": reported,
+          "plant": sim.sim.plant, "checks": checks, "reported": reported,
+          **({"apples": np.asarray(traj.apples).tolist()} if np.all(np.isfinite(traj.apples)) else {}),
           "tuned": t, "baseline": b}
 
 

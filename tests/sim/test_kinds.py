@@ -118,6 +118,8 @@ def test_velocity_kind_exports_two_controllers_and_reads_back_bit_for_bit(tmp_pa
   assert cli.main(["export", *flags, "--format", "ros2", "--out", str(out), *GATE, "--force"]) == 0
   printed = capsys.readouterr().out
   assert "drive at its motor's line" in printed and "reported" in printed
+  rep = json.loads(Path(f"{out}.gate.json").read_text())
+  assert "apples" not in rep and len(rep["reported"]) == 3  # joint targets: no apple to name
   import yaml
 
   doc = yaml.safe_load(out.read_text())
