@@ -316,7 +316,7 @@ def main(argv=None) -> int:
   from pidtune import tune as tune_cmd
 
   tune_cmd.add_parser(sub)
-  e = sub.add_parser("evaluate", help="reward of given PID gains for the motion to one apple, or a task's motions")
+  e = sub.add_parser("evaluate", help="reward of given PID gains for a task's motions (the thesis arm: the motion to one apple)")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
                  help="gains of one joint (repeat per joint; the robot's joint names); the others at the "
@@ -333,8 +333,8 @@ def main(argv=None) -> int:
   e.add_argument("--sim-dt", type=float, default=S.SimSettings.sim_dt, help="physics step, s")
   e.add_argument("--ctrl-dt", type=float, default=S.SimSettings.ctrl_dt, help="PID period, s")
   e.add_argument("--payload-kg", type=float, default=None,
-                 help="the apple's mass, kg, from the grasp on (default: the drives file's 0.2 on the "
-                      "realistic plant, none on the ideal one)")
+                 help="the payload's mass, kg, carried from the grasp on (the thesis arm: the apple; default: the "
+                      "drives file's payload on the realistic plant, none on the ideal one)")
   F.plant_flags(e)
   w = sub.add_parser("sweep", help="evaluate a grid / Sobol design / CSV of gains; stream to CSV")
   F.problem_flags(w, apples="many")

@@ -103,7 +103,8 @@ def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, ...]]:
   name, sep, rest = spec.partition("=")
   parts = rest.split(",")
   if not sep or len(parts) < 3:
-    raise ValueError(f"gains {spec!r} must read JOINT=KP,KI,KD (then any --terms' numbers), e.g. J1=15,0,1")
+    raise ValueError(f"gains {spec!r} must read JOINT=KP,KI,KD with the robot's joint name (then any --terms' or "
+                     f"--loops' numbers), e.g. J1=15,0,1 on the thesis arm")
   try:
     values = tuple(float(p) for p in parts)
   except ValueError:

@@ -74,7 +74,7 @@ def add_parsers(sub) -> None:
   e.add_argument("--gate-settle", type=float, default=S.GATE_SETTLE,
                  help="s the gate's motions hold at home after the return: the goal must be met within --goal-time "
                       "and held for the rest (must exceed --goal-time) "
-                      "(default 0.5: the thesis' hold at the apple)")
+                      "(default 0.5 s: the thesis' hold at its target, the apple)")
   e.add_argument("--gate-seeds", type=int, default=2,
                  help="gate seeds (default 2: each its own perturbed plants and noise; every check must pass on all)")
   lim = S.GateLimits()
