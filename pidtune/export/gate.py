@@ -4,7 +4,7 @@ the very same motions, plants and noise, on one or more gate seeds (each its own
 and noise keys; a check passes only if it passes on every seed).
 
 Rollouts: each of the N held-out motions on the nominal plant, then P perturbed plants
-(`pidtune.studies.robustness.draw_plants`: masses, friction, payload, latency, a noise key each;
+(`pidtune.sim.plant.draw_plants`: masses, friction, payload, latency, a noise key each;
 a calibrated drives file's intervals), plant i on motion i mod N. Figures per gain set, over all
 N + P rollouts:
 
@@ -32,192 +32,9 @@ import dataclasses
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.sim.feasibility import motion_end
-
-
-def jax_free(tree):
-  """A result's arrays as numpy (the figures index them on the host)."""
-  import jax
-
-  return jax.tree.map(np.asarray, tree)
-
-
-def overshoot(q, q_cmd, v_cmd, mask) -> np.ndarray:
-  """`[B, J]` the overshoot of each rollout's joints (see the module docstring); `q`, `q_cmd`,
-  `v_cmd` `[B, T, J]`, `mask` `[B, T]`."""
-  B, T, J = q.shape
-  out = np.zeros((B, J))
-  for b in range(B):
-    n = int(mask[b].sum())
-    for a in range(J):
-      rest = v_cmd[b, :n, a] == 0
-      edges = np.flatnonzero(np.diff(np.concatenate([[0], rest.astype(np.int8), [0]])))
-      starts, ends = edges[::2], edges[1::2]  # rest stretches [s, e)
-      prev_end = 0
-      for s, e in zip(starts, ends):
-        if s > 0:
-          d = q_cmd[b, s, a] - q_cmd[b, prev_end, a]
-          if d != 0:
-            out[b, a] = max(out[b, a], float(np.max((q[b, s:e, a] - q_cmd[b, s:e, a]) * np.sign(d))))
-        prev_end = e - 1
-  return out
-
-
-@dataclasses.dataclass(frozen=True)
-class Tolerances:
-  """The controller's constraints for the tuned `joints` (rad or m, per joint): `path` (the
-  joint_trajectory_controller's `trajectory`), `goal`, pidtune's `grasp`; its one
-  `stopped_velocity` (rad/s or m/s) and `goal_time` (s); `lever` (m per joint unit: 1 for a
-  slide) and `how` (per joint: "site" or "given") say where each came from."""
-
-  joints: tuple
-  path: np.ndarray
-  goal: np.ndarray
-  grasp: np.ndarray
-  stopped_velocity: float
-  goal_time: float
-  lever: np.ndarray
-  how: tuple
-
-  def record(self) -> dict:
-    return {"goal_time": self.goal_time, "stopped_velocity_tolerance": self.stopped_velocity,
-            "joints": {j: {"trajectory": float(p), "goal": float(g), "grasp": float(r), "lever_m": float(lv), "from": h}
-                       for j, p, g, r, lv, h in zip(self.joints, self.path, self.goal, self.grasp, self.lever, self.how)}}
-
-
-def torque_rating(sim, joints) -> np.ndarray:
-  """`[J]` the torque the peak-torque figure is a fraction of: the joint's torque limit (what
-  the PID's output is clipped to), or on the realistic plant a series-elastic drive's peak torque
-  (its link feels the spring, which the command does not clip: HebiRobotics/hebi_description's
-  effort limits, `drives.toml`)."""
-  full = sim.full_arm
-  cols = [full.index(j) for j in joints]
-  limit = np.asarray(full.torque_limit, float)[cols]
-  if sim.drives is not None and sim.drives.series_elastic is not None:
-    sea = np.asarray(sim.drives.series_elastic)[cols]
-    limit = np.where(sea, np.asarray(sim.drives.peak_torque, float)[cols], limit)
-  return limit
-
-
-def levers(arm, joints, qs) -> np.ndarray:
-  """`[J]` each joint's lever to the robot's site (m per rad; 1 for a slide): the largest distance
-  of the site from the joint's axis over the configurations `qs` `[N, J_all]` (every joint's
-  position in the arm's order), so a joint's tolerance in rad keeps the site within the length at
-  its farthest reach."""
-  import mujoco
-
-  m = arm.model
-  d = mujoco.MjData(m)
-  if arm.robot.site is None:
-    raise ValueError(f"robot {arm.robot.name!r} has no site: give joint tolerances (JOINT=PATH,GOAL,GRASP)")
-  site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, arm.robot.site)
-  out = np.zeros(len(joints))
-  for q in np.atleast_2d(qs):
-    d.qpos[:] = arm.home_qpos
-    d.qpos[arm.qpos_adr] = q
-    mujoco.mj_kinematics(m, d)
-    p = d.site_xpos[site]
-    for a, j in enumerate(joints):
-      jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, arm.joint_names[arm.index(j)])
-      if m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
-        out[a] = 1.0
-        continue
-      n, r = d.xaxis[jid], p - d.xanchor[jid]
-      out[a] = max(out[a], float(np.linalg.norm(r - (r @ n) * n)))
-  return out
-
-
-def settle_steps(traj) -> np.ndarray:
-  """`[N]` control steps each motion rests at its end (from its last moving step to its mask's end)."""
-  return traj.mask.sum(axis=1).astype(int) - motion_end(traj.v_cmd, traj.mask)
-
-
-def configurations(traj, every: int = 25) -> np.ndarray:
-  """`[N, J_all]` the commanded configurations of `traj`'s motions, every `every`-th step (50 ms
-  at the 2 ms period) and each target: where `levers` looks for a joint's farthest reach."""
-  rows = [traj.q_cmd[b, :int(traj.mask[b].sum()):every] for b in range(len(traj))]
-  return np.concatenate(rows + [traj.targets])
-
-
-def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
-  """The gate's tolerances for `joints`: `limits`' site lengths over each joint's lever (`levers`
-  over the configurations `qs`), or a joint's own (`limits.joint_tolerances`)."""
-  given = {t[0]: t[1:] for t in limits.joint_tolerances}
-  unknown = set(given) - set(joints)
-  if unknown:
-    raise ValueError(f"joint tolerance for {', '.join(sorted(unknown))}, which the gate does not tune "
-                     f"(tuned: {', '.join(joints)})")
-  lv = levers(arm, joints, qs) if len(given) < len(joints) or limits.site_stopped_velocity else np.ones(len(joints))
-  if np.any(lv <= 0):
-    j = joints[int(np.argmin(lv))]
-    raise ValueError(f"joint {j} does not move the site: give its tolerance (JOINT=PATH,GOAL,GRASP)")
-  site = np.array([limits.site_path, limits.site_goal, limits.site_grasp])
-  rows = np.array([given[j] if j in given else site / lv[a] for a, j in enumerate(joints)], float)
-  return Tolerances(joints=tuple(joints), path=rows[:, 0], goal=rows[:, 1], grasp=rows[:, 2],
-                    stopped_velocity=float(limits.site_stopped_velocity / lv.max()), goal_time=float(limits.goal_time),
-                    lever=lv, how=tuple("given" if j in given else "site" for j in joints))
-
-
-def controller_figures(q, v, q_cmd, v_cmd, mask, grasp, dt: float, tol: Tolerances) -> dict:
-  """The joint_trajectory_controller's checks on each rollout, from the state it sees (`q`, `v`
-  `[B, T, J]`: the reading and the velocity estimate), the command `q_cmd`, `v_cmd` and `mask`
-  `[B, T]`, `grasp` `[B]` (the first step at the target) and the control period `dt`:
-
-  * `path_error` `[B, J]`: max |q* - q| while before the last point (every step before the
-    motion's end: the last step whose commanded velocity is nonzero, plus one);
-  * `grasp_error` `[B, J]`: max |q* - q| over the hold at the target (from the grasp, while the
-    command rests there);
-  * `goal_reached` `[B]`: s after the end until every joint is within its goal tolerance and
-    `stopped_velocity` at once (the controller's success), inf if never;
-  * `held_error`, `held_velocity` `[B, J]`: max |q* - q| and max |v| from `goal_time` after the
-    end to the motion's last step (the settle window: the goal held, not met once)."""
-  B, T, J = q.shape
-  e = np.abs(q_cmd - q)
-  n = mask.sum(axis=1).astype(int)
-  end = motion_end(v_cmd, mask)
-  k = np.arange(T)[None]
-  before = (k < end[:, None])[..., None]
-  path = np.max(np.where(before, e, 0.0), axis=1)
-  grasp_error = np.zeros((B, J))
-  for b in range(B):
-    g = int(grasp[b])
-    if g < n[b]:
-      rest = np.all(v_cmd[b, g:n[b]] == 0, axis=1) & np.all(q_cmd[b, g:n[b]] == q_cmd[b, g], axis=1)
-      stop = g + (int(np.argmin(rest)) if not rest.all() else rest.size)
-      grasp_error[b] = e[b, g:max(stop, g + 1)].max(axis=0)
-  # a tolerance of 0 is not checked (the controller's `tol > 0 && |err| > tol`)
-  stopped = (np.abs(v) <= tol.stopped_velocity) | (tol.stopped_velocity <= 0)
-  inside = np.all(((e <= tol.goal) | (tol.goal <= 0)) & stopped, axis=2)
-  after = (k >= end[:, None]) & (k < n[:, None])
-  hit = inside & after
-  goal_reached = np.where(hit.any(1), (np.argmax(hit, axis=1) - end) * dt, np.inf)
-  window = ((k >= end[:, None] + int(round(tol.goal_time / dt))) & (k < n[:, None]))[..., None]
-  held_error = np.max(np.where(window, e, 0.0), axis=1)
-  held_velocity = np.max(np.where(window, np.abs(v), 0.0), axis=1)
-  no_window = ~window[..., 0].any(1)
-  held_error[no_window], held_velocity[no_window] = np.inf, np.inf  # a motion too short to settle fails
-  return {"path_error": path, "grasp_error": grasp_error, "goal_reached": goal_reached,
-          "held_error": held_error, "held_velocity": held_velocity}
-
-
-def rollout_figures(sim, res, traj, joints, tol: Tolerances) -> tuple[dict, np.ndarray]:
-  """`({figure: [B, J]}, goal_reached [B])` of a traced rollout with metrics (`res`) of `traj`:
-  the peak torque as a fraction of `torque_rating`, the time at the torque bound, the overshoot
-  (true position) and the controller's figures (`controller_figures`, on the reading), every
-  rollout as it ran (a crashed one's too: the caller decides what a crash means)."""
-  arm = sim.arm
-  idx = [arm.index(j) for j in joints]
-  tr = jax_free(res.traces)
-  q = tr.qpos[..., arm.qpos_adr[idx]]
-  q_cmd, v_cmd = tr.q_cmd[..., idx], tr.v_cmd[..., idx]
-  ctl = controller_figures(tr.q_read[..., idx], tr.v_read[..., idx], q_cmd, v_cmd, traj.mask, traj.grasp,
-                           sim.sim.ctrl_dt, tol)
-  figures = {"peak_torque": np.asarray(res.peak_torque) / torque_rating(sim, joints),
-             "saturation": np.asarray(res.saturation), "overshoot": overshoot(q, q_cmd, v_cmd, traj.mask),
-             "drive_saturation": (np.zeros_like(np.asarray(res.saturation)) if res.drive_saturation is None
-                                  else np.asarray(res.drive_saturation))}
-  figures |= {k: ctl[k] for k in ("path_error", "grasp_error", "held_error", "held_velocity")}
-  return figures, ctl["goal_reached"]
+from pidtune.sim.feasibility import (Tolerances, configurations, controller_figures, jax_free, levers,  # noqa: F401
+                                     motion_end, overshoot, rollout_figures, settle_steps, tolerances,
+                                     torque_rating)
 
 
 def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Tolerances) -> dict:
@@ -315,7 +132,7 @@ def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(
   passes on every seed; its value is the worst seed's, with every seed's value and the margin."""
   import jax
 
-  from pidtune.studies.robustness import draw_plants
+  from pidtune.sim.plant import draw_plants
 
   limits.validate()
   if not (isinstance(seeds, int) and seeds >= 1):

@@ -39,7 +39,7 @@ class Source:
 
 def from_run(run_dir, which: str = "policy") -> Source:
   from pidtune.run.config import load_settings
-  from pidtune.studies.robustness import gains_from_run
+  from pidtune.run.config import gains_from_run
 
   try:
     cfg = load_settings(run_dir)

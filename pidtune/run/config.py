@@ -180,3 +180,22 @@ def check_new_run_dir(run_dir: str | Path) -> Path:
 
 def default_run_dir(experiment: str) -> Path:
   return Path("runs") / f"{experiment}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
+#: What `gains_from_run` reads from a run directory's result.json.
+RUN_GAINS = ("policy", "best_sample")
+
+
+def gains_from_run(run_dir: str | Path, which: str = "policy") -> tuple[str, dict]:
+  """`(label, {joint: [Kp, Ki, Kd]})` of a finished run's `result.json` entry `which`
+  (`policy`: the policy's gains, for a multi-apple run their mean over the test apples;
+  `best_sample`: the best sampled gain set). Raises `InputError` naming the file."""
+  if which not in RUN_GAINS:
+    raise InputError(f"--which must be one of {', '.join(RUN_GAINS)}, got {which!r}")
+  path = Path(run_dir) / "result.json"
+  res = read_json(path, "run result")
+  try:
+    gains = {j: [float(v) for v in g] for j, g in res[which]["gains"].items()}
+  except (KeyError, TypeError, AttributeError, ValueError):
+    raise InputError(f"run result {str(path)!r} has no {which} gains (is the run finished?)") from None
+  return f"{Path(run_dir).name}:{which}", gains

@@ -72,17 +72,17 @@ def prepare(cfg, problem=None) -> Training:
 def constraints(problem, limits=None):
   """`(Tolerances, GateLimits)` of the constrained objective on `problem`: the gate's default
   limits (`pidtune tune` takes them as flags), the site's tolerances mapped per joint by its lever
-  over the training motions (`gate.tolerances`). ValueError where a motion rests at its end no
+  over the training motions (`feasibility.tolerances`, the gate's). ValueError where a motion rests at its end no
   longer than the goal time (no settle window: every candidate would be infeasible)."""
   import numpy as np
 
   from pidtune import settings as S
-  from pidtune.export import gate
+  from pidtune.sim import feasibility  # the gate's rule (pidtune.export.gate writes its report)
 
   limits = limits or S.GateLimits()
-  rest = gate.settle_steps(problem.traj) * problem.traj.dt
+  rest = feasibility.settle_steps(problem.traj) * problem.traj.dt
   if np.any(rest <= limits.goal_time):
     raise ValueError(f"the constrained objective holds the goal from goal_time {limits.goal_time:g} s after the "
                      f"motion's end; the training motions rest {float(rest.min()):.3g} s there: give them a "
                      f"settle time above it (the presets use {S.GATE_SETTLE:g} s)")
-  return gate.tolerances(problem.arm, problem.joints, limits, gate.configurations(problem.traj)), limits
+  return feasibility.tolerances(problem.arm, problem.joints, limits, feasibility.configurations(problem.traj)), limits

@@ -372,3 +372,11 @@ def carried(fields_free: dict, fields_load: dict, on):
   import jax.numpy as jnp
 
   return {k: jnp.where(on, fields_load[k], fields_free[k]) for k in fields_free}
+
+
+def draw_plants(sim, n: int, perturb, seed: int):
+  """`(PlantParams [n, ...], noise key)`: n plants around the simulator's nominal one."""
+  import jax
+
+  k_plant, k_noise = jax.random.split(jax.random.key(seed))
+  return jax.tree.map(np.asarray, sim.sample_plants(k_plant, n, perturb)), k_noise

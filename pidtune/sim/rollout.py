@@ -709,7 +709,7 @@ class Simulator:
       raise ValueError("the constrained objective needs the gate's (tolerances, limits), and only it takes them")
     tuned = tuple(self.arm.index(j) for j in G.check_joints(joints, self.arm))
     if constrained:
-      from pidtune.export.gate import torque_rating
+      from pidtune.sim.feasibility import torque_rating
 
       tol, limits = gate
       rating = jnp.asarray(torque_rating(self, joints), jnp.float32)

@@ -16,34 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import gains as G, settings as S
-from pidtune.files import InputError, read_json
-
-#: What `gains_from_run` reads from a run directory's result.json.
-RUN_GAINS = ("policy", "best_sample")
-
-
-def gains_from_run(run_dir: str | Path, which: str = "policy") -> tuple[str, dict]:
-  """`(label, {joint: [Kp, Ki, Kd]})` of a finished run's `result.json` entry `which`
-  (`policy`: the policy's gains, for a multi-apple run their mean over the test apples;
-  `best_sample`: the best sampled gain set). Raises `InputError` naming the file."""
-  if which not in RUN_GAINS:
-    raise InputError(f"--which must be one of {', '.join(RUN_GAINS)}, got {which!r}")
-  path = Path(run_dir) / "result.json"
-  res = read_json(path, "run result")
-  try:
-    gains = {j: [float(v) for v in g] for j, g in res[which]["gains"].items()}
-  except (KeyError, TypeError, AttributeError, ValueError):
-    raise InputError(f"run result {str(path)!r} has no {which} gains (is the run finished?)") from None
-  return f"{Path(run_dir).name}:{which}", gains
-
-
-def draw_plants(sim, n: int, perturb: S.Perturbations, seed: int):
-  """`(PlantParams [n, ...], noise key)`: n plants around the simulator's nominal one."""
-  import jax
-
-  k_plant, k_noise = jax.random.split(jax.random.key(seed))
-  return jax.tree.map(np.asarray, sim.sample_plants(k_plant, n, perturb)), k_noise
-
+from pidtune.run.config import RUN_GAINS, gains_from_run  # noqa: F401  (the run's gains: pidtune.run)
+from pidtune.sim.plant import draw_plants  # noqa: F401  (perturbed plants: pidtune.sim)
 
 def over_keys(sim, gains, traj, joints, n_keys: int, seed: int, params=None) -> np.ndarray:
   """`[n, n_keys]` the rewards of gain sets `gains` `[n, J, 3]` on `traj`, each over the same

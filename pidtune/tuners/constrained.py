@@ -102,11 +102,10 @@ class Scored:
 def constraint_ratios(sim, res, traj, joints, tol, limits: S.GateLimits) -> dict:
   """`{constraint: [B]}` each rollout's worst figure over its tuned joints as a fraction of its
   limit (1: at the limit), from a traced rollout with metrics (`res`): the gate's figures
-  (`gate.rollout_figures`) through the rule the in-scan objective uses (`feasibility.ratios`)."""
-  from pidtune.export import gate
+  (`feasibility.rollout_figures`) through the rule the in-scan objective uses (`feasibility.ratios`)."""
   from pidtune.sim import feasibility
 
-  f, _ = gate.rollout_figures(sim, res, traj, joints, tol)
+  f, _ = feasibility.rollout_figures(sim, res, traj, joints, tol)
   fig = {"path": f["path_error"], "grasp": f["grasp_error"], "held": f["held_error"], "held_v": f["held_velocity"],
          "over": f["overshoot"]}
   return feasibility.ratios(np, fig, np.zeros(len(traj), bool), f["peak_torque"], f["saturation"], tol, limits)
@@ -163,10 +162,10 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   problem's own motions; `pidtune tune` passes the gate's, from its held-out motions);
   `constrained` False: the same search on the score alone. Returns the recommendation, its
   re-scored figures, the finalists and the record of every generation (JSON-ready)."""
-  from pidtune.export import gate
+  from pidtune.sim import feasibility
 
   sim, joints, traj = problem.simulator, problem.joints, problem.traj
-  tol = tol or gate.tolerances(sim.arm, joints, limits, gate.configurations(traj))
+  tol = tol or feasibility.tolerances(sim.arm, joints, limits, feasibility.configurations(traj))
 
   def score_fn(gains, stream: int, n: int) -> Scored:
     params, keys = draw(sim, n, perturb, seed, stream)
