@@ -17,7 +17,6 @@ import numpy as np
 
 from pidtune import gains as G, settings as S
 from pidtune.run.config import RUN_GAINS, gains_from_run  # noqa: F401  (the run's gains: pidtune.run)
-from pidtune.sim.plant import draw_plants  # noqa: F401  (perturbed plants: pidtune.sim)
 
 def over_keys(sim, gains, traj, joints, n_keys: int, seed: int, params=None) -> np.ndarray:
   """`[n, n_keys]` the rewards of gain sets `gains` `[n, J, 3]` on `traj`, each over the same
@@ -34,6 +33,8 @@ def report(sim, gain_sets: dict[str, np.ndarray], traj, joints, n: int = 256,
            perturb: S.Perturbations = S.Perturbations(), seed: int = 0) -> dict:
   """The report (a JSON-ready dict) of `gain_sets` `{label: [J, 3]}` over n plants."""
   joints = G.check_joints(joints, sim.arm)
+  from pidtune.sim.plant import draw_plants  # JAX: imported where the work starts
+
   params, key = draw_plants(sim, n, perturb, seed)
   motion = traj.take(np.arange(n) % len(traj))
   out = {"plant": sim.sim.plant, "plants": n, "seed": seed, "perturbations": dataclasses.asdict(perturb),

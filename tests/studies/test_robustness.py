@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pidtune import cli, settings as S
+from pidtune.sim.plant import draw_plants
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.studies import robustness as R
@@ -27,13 +28,13 @@ def rep(realistic, motion):
 
 
 def test_plants_are_drawn_inside_the_ranges(realistic):
-  p, _ = R.draw_plants(realistic, 64, S.Perturbations(), seed=0)
+  p, _ = draw_plants(realistic, 64, S.Perturbations(), seed=0)
   assert np.all((p.mass_scale >= 0.8) & (p.mass_scale <= 1.2))
   assert np.all((p.friction_scale >= 0.5) & (p.friction_scale <= 2.0))
   assert np.all((p.payload >= 0.1) & (p.payload <= 0.3))
   assert set(np.unique(p.sensor_delay).tolist()) == {0, 1, 2}  # nominal 1 +- 1
   assert np.all(p.actuator_delay == 1)
-  again, _ = R.draw_plants(realistic, 64, S.Perturbations(), seed=0)
+  again, _ = draw_plants(realistic, 64, S.Perturbations(), seed=0)
   np.testing.assert_array_equal(again.mass_scale, p.mass_scale)
 
 
@@ -48,7 +49,7 @@ def test_report_figures_are_the_plants_rewards(rep):
 
 def test_report_plant_matches_c_mujoco(realistic, motion, rep):
   """Plant 2 of the report, rebuilt and run in C MuJoCo with the same noise: the same reward."""
-  params, key = R.draw_plants(realistic, 6, S.Perturbations(), seed=4)
+  params, key = draw_plants(realistic, 6, S.Perturbations(), seed=4)
   one = jax.tree.map(lambda a: a[2], params)
   keys = jax.random.split(key, 6)
   T, J = motion.q_cmd.shape[1], 7
