@@ -84,8 +84,8 @@ def check_controller(joints, antiwindup: str, terms, robot=None) -> None:
   robot = _robot(robot)
   loops = [t for t in terms if t in S.LOOP_COLUMNS]
   if loops:  # a drive's own inner loops: only where the joint's loop runs on its drive
-    hebi = robot.load_drives().hebi if robot.drives is not None else ()
-    off = [j for j in check_joints(joints, robot) if not (hebi and hebi[robot.names.index(j)] is not None)]
+    on = robot.load_drives().on_drive if robot.drives is not None else None
+    off = [j for j in check_joints(joints, robot) if on is None or not on[robot.names.index(j)]]
     if off:
       raise ValueError(f"--loops {' '.join(t.split('_')[0] for t in loops)} tunes a drive's own loops: "
                        f"{', '.join(off)} {'has' if len(off) == 1 else 'have'} no [drive.hebi] table in the robot's "

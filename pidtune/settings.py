@@ -33,7 +33,10 @@ TERMS = ("ff_velocity_scale", "derivative_cutoff", "gravity", "velocity_loop", "
 #: kits/arms/config/gains, commit 27449543: in all 21 files velocity ki, kd and effort ki are 0, so
 #: they stay at the drives file's value): velocity kp; effort kp and kd.
 LOOPS = ("position", "velocity", "effort")
-LOOP_COLUMNS = {"velocity_loop": ("velocity_kp",), "effort_loop": ("effort_kp", "effort_kd")}
+#: Each inner-loop gain column as the `(loop, field)` of the module's gains it sets (the HEBI file's
+#: section and field): the one map every layer reads.
+LOOP_FIELDS = {"velocity_kp": ("velocity", "kp"), "effort_kp": ("effort", "kp"), "effort_kd": ("effort", "kd")}
+LOOP_COLUMNS = {f"{lp}_loop": tuple(c for c, (loop, _) in LOOP_FIELDS.items() if loop == lp) for lp in LOOPS[1:]}
 #: The gain columns after Kp, Ki, Kd, in this order, each present when its term is on (the
 #: tracking time constant with `antiwindup = "back_calculation"`); gravity has no column.
 TERM_COLUMNS = ("ff_velocity_scale", "tracking_time_constant", "derivative_cutoff", "velocity_kp", "effort_kp",

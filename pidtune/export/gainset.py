@@ -64,8 +64,7 @@ class JointGains:
 #: The fields of a `JointGains` beyond the legacy PID (the metadata's `law` block records them per joint)
 TERM_FIELDS = ("ff_velocity_scale", "antiwindup", "tracking_time_constant", "derivative_cutoff", "gravity",
                "velocity_kp", "effort_kp", "effort_kd")
-#: Those of a drive's own inner loops (`JointGains.velocity_kp` ...), as `(loop, field)` of the HEBI file
-LOOP_FIELDS = {"velocity_kp": ("velocity", "kp"), "effort_kp": ("effort", "kp"), "effort_kd": ("effort", "kd")}
+
 
 
 @dataclasses.dataclass(frozen=True)

@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from pidtune.export.gainset import (LOOP_FIELDS, GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta,
-                                    refuse_terms, summary_lines)
+from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta, refuse_terms,
+                                    summary_lines)
 from pidtune.files import InputError
 from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS as SECTIONS
+from pidtune.settings import LOOP_COLUMNS, LOOP_FIELDS
 
 FIELDS = tuple(HEBI_LOOP_DEFAULTS)  # each section's fields, as the simulation computes them
 
@@ -105,7 +106,7 @@ def load(text: str, path) -> GainFile:
   names = {m: k for k, m in meta.get("joint_names", {}).items()}
   limits, rec = meta.get("torque_limits", {}), meta.get("drive_gains") or {}
   clamps = [float(rec[names.get(m, m)][3]) if names.get(m, m) in rec else clamp[i] for i, m in enumerate(mods)]
-  tuned_loops = [c for c in LOOP_FIELDS if f"{LOOP_FIELDS[c][0]}_loop" in ((meta.get("law") or {}).get("terms") or ())]
+  tuned_loops = [c for t in ((meta.get("law") or {}).get("terms") or ()) for c in LOOP_COLUMNS.get(t, ())]
   loops = {c: _section_row(root, *LOOP_FIELDS[c], n, path) for c in tuned_loops}
   joints = tuple(JointGains(name=names.get(m, m), mjcf=m, tuned=True, kp=kp[i], ki=ki[i], kd=kd[i],
                             i_clamp=clamps[i], torque_limit=float(limits.get(names.get(m, m), hi[i])),

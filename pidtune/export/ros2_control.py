@@ -149,7 +149,7 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
       ("", "effort", [j for j in gf.joints if j.name not in drives and j.name not in vel]),
       (VELOCITY_SUFFIX, "velocity",
        [dataclasses.replace(j, torque_limit=float(vel[j.name]["limit"])) for j in gf.joints if j.name in vel])):
-    if not group or (suffix and not vel):
+    if not group:
       continue
     params = {"joints": [j.mjcf for j in group], "command_interfaces": [interface],
               "state_interfaces": ["position", "velocity"],

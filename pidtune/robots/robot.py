@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, read_toml
-from pidtune.settings import ANTIWINDUP, GAIN_NAMES, TERM_COLUMNS
+from pidtune.settings import ANTIWINDUP, GAIN_NAMES, LOOP_FIELDS, TERM_COLUMNS
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
                  "max_velocity", "max_acceleration", "max_jerk", "terms"}
@@ -80,8 +80,6 @@ _FROM_ZERO = ("ff_velocity_scale", "velocity_kp", "effort_kp", "effort_kd")
 #: fallback): no feed-forward, T_t = 1 s, the derivative filter at its range's top (lightest).
 TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
                  "derivative_cutoff": lambda lo, hi: hi}
-#: The columns of a drive's own loops (their baseline: the drives file's value, `Robot.term_baselines`).
-LOOP_TERM_COLUMNS = ("velocity_kp", "effort_kp", "effort_kd")
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts"}
 
 
@@ -146,18 +144,18 @@ class Robot:
 
   def term_baselines(self, names, columns) -> list[list[float]]:
     """`[J][C]` each joint's baseline of each term column: `TERM_BASELINE`'s, and for a drive's own
-    loop (`LOOP_TERM_COLUMNS`) the value its drives file's `[drive.hebi]` table runs (0 on a joint
+    loop (`pidtune.settings.LOOP_FIELDS`) the value its drives file's `[drive.hebi]` table runs (0 on a joint
     without one: the law ignores it there)."""
     hebi = ()
-    if any(c in LOOP_TERM_COLUMNS for c in columns) and self.drives is not None:
+    if any(c in LOOP_FIELDS for c in columns) and self.drives is not None:
       hebi = self.load_drives().hebi
     out = []
     for n in names:
       row = []
       for c in columns:
-        if c in LOOP_TERM_COLUMNS:
+        if c in LOOP_FIELDS:
           h = hebi[self.names.index(n)] if hebi else None
-          loop, field = c.split("_")
+          loop, field = LOOP_FIELDS[c]
           row.append(float(h["loops"][loop][field]) if h else 0.0)
         else:
           row.append(self.joint(n).term_baseline(c))

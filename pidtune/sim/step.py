@@ -93,8 +93,10 @@ def controller_terms(sim, arm, tuned) -> "law.Terms | None":
     grav = mask & np.array([arm.robot.joint(n).gravity for n in arm.names])
   from pidtune.robots.drives import HEBI_LOOPS
 
-  loops = tuple(((HEBI_LOOPS.index(c.split("_")[0]), c.split("_")[1]), cols[c]) for c in sim.term_columns
-                if c.startswith(("velocity_", "effort_")))
+  from pidtune.settings import LOOP_FIELDS
+
+  loops = tuple(((HEBI_LOOPS.index(LOOP_FIELDS[c][0]), LOOP_FIELDS[c][1]), cols[c]) for c in sim.term_columns
+                if c in LOOP_FIELDS)
   return law.Terms(antiwindup=sim.antiwindup, tuned=mask, ff=cols.get("ff_velocity_scale"),
                    tt=cols.get("tracking_time_constant"), fc=cols.get("derivative_cutoff"), gravity=grav, loops=loops)
 
