@@ -41,29 +41,19 @@ def _evaluate(args) -> int:
         raise ValueError(f"--gains names {j}, which --gains-file {args.gains_file!r} sets too; give it once")
       given[j] = g
   problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
-  gains = problem.gains_with(given)
+  problem.gains_with(given)  # checked here, before JAX
   if args.trace:
     check_new_file(args.trace, args.overwrite)
 
   F.start_jax()
-  from pidtune.sim.evaluate import Evaluation, save_trace
+  from pidtune.evaluation import evaluate
+  from pidtune.sim.evaluate import save_trace
 
-  # One rollout per motion (B = 1, as every reward pidtune reports is measured).
-  evs = [Evaluation(joints=problem.joints, gains=gains[None], traj=problem.traj.take([i]),
-                    result=problem.rollout(gains[None], motions=[i], traces=bool(args.trace)))
-         for i in range(len(problem))]
-  sim = problem.simulator
+  res = evaluate(problem, given, traces=bool(args.trace))
+  evs = res.evaluations
   if args.trace:
-    save_trace(args.trace, sim, evs[0])
-  out = evs[0].summary()
-  if len(evs) > 1 or problem.task.kind != "apples":
-    per = [e.summary() for e in evs]
-    out = {"robot": problem.robot.name, "task": problem.task.name,
-           "reward": float(np.mean([e["reward"] for e in per])), "crashed": any(e["crashed"] for e in per),
-           "joint_error": {j: float(np.mean([e["joint_error"][j] for e in per])) for j in problem.joints},
-           "gains": per[0]["gains"],
-           "per_target": [{"target": problem.task.targets[i].tolist(), "point": e["apple"], "reward": e["reward"],
-                           "crashed": e["crashed"], "joint_error": e["joint_error"]} for i, e in enumerate(per)]}
+    save_trace(args.trace, problem.simulator, evs[0])
+  out = res.summary(problem)
   if args.json:
     print(json.dumps(out))
   else:
@@ -313,9 +303,9 @@ def main(argv=None) -> int:
   from pidtune.identify import commands as identify
 
   identify.add_parsers(sub)
-  from pidtune import tune as tune_cmd
+  from pidtune import tuning
 
-  tune_cmd.add_parser(sub)
+  tuning.add_parser(sub)
   e = sub.add_parser("evaluate", help="reward of given PID gains for a task's motions (the thesis arm: the motion to one apple)")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
@@ -387,7 +377,7 @@ def main(argv=None) -> int:
     if args.command in ("excite", "calibrate"):
       return getattr(identify, args.command)(args)
     if args.command == "tune":
-      return tune_cmd.tune(args, p.parse_args)
+      return tuning.command(args)
     if args.command == "robustness":
       return _robustness(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)

@@ -314,3 +314,52 @@ class GateLimits:
       raise ValueError("gate limit goal_time must be > 0 s (the controller's 0 would wait forever)")
     if self.max_crash_rate > 1 or self.max_saturation > 1:
       raise ValueError("gate limits max_crash_rate and max_saturation are fractions in [0, 1]")
+
+
+@dataclasses.dataclass(frozen=True)
+class GateSettings:
+  """How the safety gate runs (`pidtune export`, `pidtune tune`): `targets` held-out motions (a
+  `task` file's, else drawn near the tuned ones), each on the nominal plant and `plants` perturbed
+  plants (`perturb`'s ranges), for each of `seeds` seeds from `seed` (every check must pass on all),
+  each motion holding `settle` s at home after its return; `limits` the checks' limits."""
+
+  targets: int = 100
+  plants: int = 64
+  seeds: int = 2
+  seed: int = 0
+  settle: float = GATE_SETTLE
+  task: str | None = None
+  limits: GateLimits = dataclasses.field(default_factory=GateLimits)
+  perturb: Perturbations = dataclasses.field(default_factory=Perturbations)
+
+  def validate(self) -> None:
+    self.limits.validate()
+    self.perturb.validate()
+    for n, lo in (("targets", 1), ("plants", 0), ("seeds", 1)):
+      v = getattr(self, n)
+      if not is_int(v):
+        raise ValueError(f"--gate-{n} must be an integer, got {v!r}")
+      if v < lo:
+        raise ValueError(f"--gate-{n} must be >= {lo}, got {v}")
+    if not (np.isfinite(self.settle) and self.settle > self.limits.goal_time):
+      raise ValueError(f"--gate-settle must exceed --goal-time: the goal ({self.limits.goal_time:g} s) is read on the "
+                       f"rest of the hold, so it must be met below the gate's {self.settle:g} s hold at home")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExportSettings:
+  """What `pidtune export` writes: `out` in `format` (ros2: `ros_distro`'s keys, the controller
+  named `controller`), the gate's report at `report` (default OUT.gate.json); `force` writes a
+  refused set anyway (its header says so); `origin` names the command that chose the gains;
+  `schedule` (a conditioned tuner's run) a gain table over `schedule_grid` besides."""
+
+  format: str
+  out: str
+  ros_distro: str = "jazzy"
+  controller: str = "joint_trajectory_controller"
+  report: str | None = None
+  force: bool = False
+  overwrite: bool = False
+  origin: str | None = None
+  schedule: bool = False
+  schedule_grid: str = "5,3"

@@ -19,7 +19,8 @@ LAYERS = (
     {"flags"},
     {"run"},
     {"export"},
-    {"identify", "tune", "studies"},
+    {"identify", "tuning", "evaluation", "studies"},
+    {"api"},
     {"cli"},
 )
 
@@ -60,6 +61,8 @@ def test_no_import_runs_back_up_the_layers():
     here = _layer(list(rel))
     for line, parts in _imports(path):
       there = _layer(parts)
+      if rel == ("__init__",) and parts == ["api"]:  # the package forwards the library's functions (PEP 562)
+        continue
       if there > here:
         back.append(f"pidtune/{'/'.join(rel)}.py:{line} imports pidtune.{'.'.join(parts)} (layer {there} > {here})")
   assert not back, "imports back up the layers:\n" + "\n".join(back)

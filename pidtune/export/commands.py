@@ -157,48 +157,121 @@ def _finite(x):
   return x
 
 
-def export(args) -> int:
-  from pidtune import __version__, cliargs, flags as F, gains as G
-  from pidtune.export import dumps, gainset, gate, source
-  from pidtune.files import check_new_file, write_atomic, write_json
+def gate_settings(args) -> S.GateSettings:
+  """The gate's settings of `pidtune export`'s or `pidtune tune`'s flags (checked)."""
+  from pidtune import flags as F
 
+  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
+                           if f.name != "joint_tolerances"}, joint_tolerances=_joint_tolerances(args.joint_tolerance))
+  g = S.GateSettings(targets=args.gate_targets, plants=args.gate_plants, seeds=args.gate_seeds, seed=args.seed,
+                     settle=getattr(args, "gate_settle", S.GATE_SETTLE), task=getattr(args, "gate_task", None),
+                     limits=limits, perturb=F.perturb(args))
+  g.validate()
+  return g
+
+
+def export(args) -> int:
+  """`pidtune export`: the flags' source and settings, then `write`; the gate's table printed."""
   src = _resolve(args)
+  st = S.ExportSettings(format=args.format, out=args.out, ros_distro=args.ros_distro,
+                        controller=args.controller_name, report=args.report, force=args.force,
+                        overwrite=args.overwrite, origin=args.origin, schedule=args.schedule,
+                        schedule_grid=args.schedule_grid)
+  res = write(src, st, gate_settings(args), log=lambda s: print(s, file=sys.stderr))
+  return report_result(res)
+
+
+@dataclasses.dataclass(frozen=True)
+class ExportResult:
+  """What `write` did: `passed` the gate's verdict (every schedule row's, with `schedule`),
+  `written` whether `out` was written (passed, or `force`), `report` the gate's report file and
+  `gate` its content (a dict, as written)."""
+
+  passed: bool
+  written: bool
+  out: str
+  report: str
+  gate: dict
+  schedule: str | None = None
+
+
+def report_result(res: ExportResult) -> int:
+  """The gate's verdict and files for a person; the exit code (0 written, `EXIT_REFUSED` not)."""
+  from pidtune import cliargs
+
+  rows = res.gate.get("rows")
+  if rows is None:
+    _print_checks(res.gate)
+  if not res.written:
+    if rows is None:
+      cliargs.error(f"export refused: the safety gate failed: {res.gate['failed'][0]}")
+      for line in res.gate["failed"][1:]:
+        print(f"pidtune: also failed: {line}", file=sys.stderr)
+      print(f"report   {res.report}\nnothing written to {res.out} (--force writes it anyway, and says so in it)",
+            file=sys.stderr)
+    else:
+      failed = [r["row"] for r in rows if not r["passed"]]
+      cliargs.error(f"export refused: the safety gate failed on schedule row(s) {', '.join(map(str, failed))}: "
+                    f"row {failed[0]}: {rows[failed[0]]['failed'][0]}")
+      print(f"report   {res.report}\nnothing written to {res.out} or {res.schedule} (--force writes them anyway, "
+            f"and says so)", file=sys.stderr)
+    return EXIT_REFUSED
+  if rows is None:
+    verdict = "PASSED" if res.passed else "FAILED, written because of --force"
+    print(f"gate     {verdict}\nreport   {res.report}\nwritten  {res.out} ({res.gate['format']})")
+  else:
+    failed = [r["row"] for r in rows if not r["passed"]]
+    verdict = "PASSED on every row" if not failed else f"FAILED on rows {failed}, written because of --force"
+    print(f"gate     {verdict}\nreport   {res.report}\nwritten  {res.out} (row {res.gate['startup_row']}) and "
+          f"{res.schedule} ({len(rows)} rows)")
+  return 0
+
+
+@dataclasses.dataclass(frozen=True)
+class _Job:
+  """One export's checked inputs, shared by the single set's and the schedule's gates."""
+
+  src: object
+  st: S.ExportSettings
+  gs: S.GateSettings
+  problem: object
+  joints: tuple
+  base: np.ndarray
+  meta: dict
+  out: object
+  report: object
+
+
+def write(src, settings: S.ExportSettings, gate_settings: S.GateSettings = S.GateSettings(), log=None) -> ExportResult:
+  """Gate the gains of `src` (`pidtune.export.source`: a run, a sweep's best, given gains, a file)
+  on the held-out motions and perturbed plants of `gate_settings`, then write them as `settings`
+  says, with the gate's record in the file; the gate's report is written pass or fail. Every input
+  and output is checked before any simulation (a `ValueError` / `FileExistsError` names it).
+  `log(line)`: progress lines (default silent)."""
+  from pidtune import __version__, gains as G
+  from pidtune import flags as F
+  from pidtune.export import gainset, gate, source
+  from pidtune.files import write_atomic, write_json
+
+  log = log or (lambda line: None)
+  st, gs = settings, gate_settings
+  gs.validate()
   robot = source.load_robot(src)
   joints, gains = source.check(src, robot)
-  limits = S.GateLimits(**{f.name: getattr(args, f.name) for f in dataclasses.fields(S.GateLimits)
-                           if f.name != "joint_tolerances"}, joint_tolerances=_joint_tolerances(args.joint_tolerance, joints))
-  limits.validate()
-  if args.gate_seeds < 1:
-    raise ValueError(f"--gate-seeds must be >= 1, got {args.gate_seeds}")
-  perturb = F.perturb(args)
-  if args.gate_targets < 1:
-    raise ValueError(f"--gate-targets must be >= 1, got {args.gate_targets}")
-  if args.gate_plants < 0:
-    raise ValueError(f"--gate-plants must be >= 0, got {args.gate_plants}")
-  if not (math.isfinite(args.gate_settle) and args.gate_settle > args.goal_time):
-    raise ValueError(f"--gate-settle must exceed --goal-time ({args.goal_time:g} s): the goal is read on the "
-                     f"hold's rest, got {args.gate_settle}")
-  out = check_new_file(args.out, args.overwrite)
-  report = check_new_file(args.report or f"{args.out}.gate.json", args.overwrite, "--overwrite")
-  if args.schedule:
+  check_joint_tolerances(gs.limits.joint_tolerances, joints)
+  out, report, sched_out = check_export(src, st)
+  if st.schedule:
     from pidtune.export import schedule
 
-    if src.kind != "run":
-      raise ValueError("--schedule needs --run DIR: a run whose tuner gives each target its own gains")
-    if args.format != "ros2":
-      raise ValueError("--schedule writes joint_trajectory_controller parameters per row: use --format ros2")
-    if src.task_file is None and not src.test_apples:
-      raise ValueError(f"--schedule: run {src.path!r} has one motion (a single apple): there is nothing to schedule")
-    grid = schedule.parse_grid(args.schedule_grid)
-    sched_out = check_new_file(f"{args.out}{schedule.SUFFIX}", args.overwrite)
+    grid = schedule.parse_grid(st.schedule_grid)
   ss = source.sim_settings(src)
   # the fallback: the robot's default gains in the same controller (its term columns at their baselines)
   base = G.baseline(joints, ss.pid, robot, ss.term_columns)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
           "robot_file": src.robot_file, "plant": src.plant, "motion": src.motion, "ctrl_dt": ss.ctrl_dt,
           "source": src.record(), "fallback": G.as_dict(base, joints)}
-  if getattr(args, "origin", None):
-    meta["origin"] = args.origin
+  if st.origin:
+    meta["origin"] = st.origin
   if src.plant == "realistic" and robot.drives is not None:  # joints whose loop runs on their drive
     meta.update(gainset.drive_meta(robot))
   if src.task_file is not None:  # what `pidtune evaluate / render --gains-file` rebuild the problem from
@@ -206,17 +279,13 @@ def export(args) -> int:
 
     meta["robot_file"] = str(Path(src.robot_file).resolve()) if src.robot_file else None
     meta["task_file"] = str(Path(src.task_file).resolve())
-
-  def text(arm, which=None) -> str:
-    gf = gainset.from_arm(arm, which or dict(zip(joints, gains)), meta, ss.pid, ss.antiwindup, ss.terms)
-    return dumps(gf, args.format, args.ros_distro, args.controller_name)
-
-  if args.gate_task is not None and src.task_file is None:
+  if gs.task is not None and src.task_file is None:
     raise ValueError("--gate-task is for the gains of a task (a task run, or --gains with --task)")
-  problem = _problem(src, joints, settle_time=args.gate_settle)
-  text(problem.arm)  # the format's own checks, before the gate's work
-  htask, what = source.heldout_task(src, problem, args.gate_targets, args.seed, args.gate_task)  # host: IK
-  if args.schedule:  # the rows' own motions planned with the held-out ones: one length for every row's gate
+  problem = _problem(src, joints, settle_time=gs.settle)
+  job = _Job(src, st, gs, problem, joints, base, meta, out, report)
+  _text(job, problem.arm)  # the format's own checks, before the gate's work
+  htask, what = source.heldout_task(src, problem, gs.targets, gs.seed, gs.task)  # host: IK
+  if st.schedule:  # the rows' own motions planned with the held-out ones: one length for every row's gate
     from pidtune.run.config import load_settings
 
     rtask, space = schedule.row_task(problem, load_settings(src.path).train_apples, grid)
@@ -225,44 +294,113 @@ def export(args) -> int:
     traj = problem.with_task(htask).traj  # host: Ruckig
 
   F.start_jax()
-  if args.schedule:
-    return _export_schedule(args, src, problem, joints, base, limits, perturb, htask, rtask, space, traj, what,
-                            meta, text, out, report, sched_out)
+  if st.schedule:
+    return _export_schedule(job, htask, rtask, space, traj, what, sched_out, log)
   sim = problem.simulator
-  print(f"export: gate on {what} and {args.gate_plants} perturbed plants ({src.plant} plant, {src.motion} motion)",
-        file=sys.stderr)
-  rep = gate.run(sim, gains, base, joints, traj, limits, args.gate_plants, perturb, args.seed, args.gate_seeds)
-  rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=args.gate_settle, format=args.format,
-             out=str(out), forced=bool(args.force and not rep["passed"]))
-  write_json(report, _finite(rep))
-  _print_checks(rep)
-  if not rep["passed"] and not args.force:
-    cliargs.error(f"export refused: the safety gate failed: {rep['failed'][0]}")
-    for line in rep["failed"][1:]:
-      print(f"pidtune: also failed: {line}", file=sys.stderr)
-    print(f"report   {report}\nnothing written to {out} (--force writes it anyway, and says so in it)",
-          file=sys.stderr)
-    return EXIT_REFUSED
-  meta.update(task={"name": src.task, "heldout": what},
-              gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report),
-              constraints=rep["tolerances"])
-  write_atomic(out, text(sim.arm))
-  verdict = "PASSED" if rep["passed"] else "FAILED, written because of --force"
-  print(f"gate     {verdict}\nreport   {report}\nwritten  {out} ({args.format})")
-  return 0
+  log(f"export: gate on {what} and {gs.plants} perturbed plants ({src.plant} plant, {src.motion} motion)")
+  rep = gate.run(sim, gains, base, joints, traj, gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds)
+  rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=gs.settle, format=st.format,
+             out=str(out), forced=bool(st.force and not rep["passed"]))
+  rep = _finite(rep)
+  write_json(report, rep)
+  written = bool(rep["passed"] or st.force)
+  if written:
+    meta.update(task={"name": src.task, "heldout": what},
+                gate=_finite(gate.summary(rep)), forced=rep["forced"], report=str(report),
+                constraints=rep["tolerances"])
+    write_atomic(out, _text(job, sim.arm, dict(zip(joints, gains))))
+  return ExportResult(passed=bool(rep["passed"]), written=written, out=str(out), report=str(report), gate=rep)
 
 
-def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, rtask, space, both, what, meta,
-                     text, out, report, sched_out) -> int:
+def check_export(src, st: S.ExportSettings, problem=None):
+  """`(out, report, schedule file or None)` of `st`, each a new file (or `st.overwrite`), the
+  format and the schedule's conditions checked; with `problem`, the file of the source's gains
+  in that format built (its own checks: a format the joints' controller does not take)."""
+  from pidtune.export import FORMATS
+  from pidtune.files import check_new_file
+
+  if st.format not in FORMATS:
+    raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {st.format!r}")
+  out = check_new_file(st.out, st.overwrite)
+  report = check_new_file(st.report or f"{st.out}.gate.json", st.overwrite, "--overwrite")
+  sched_out = None
+  if st.schedule:
+    from pidtune.export import schedule
+
+    if src.kind != "run":
+      raise ValueError("--schedule needs --run DIR: a run whose tuner gives each target its own gains")
+    if st.format != "ros2":
+      raise ValueError("--schedule writes joint_trajectory_controller parameters per row: use --format ros2")
+    if src.task_file is None and not src.test_apples:
+      raise ValueError(f"--schedule: run {src.path!r} has one motion (a single apple): there is nothing to schedule")
+    schedule.parse_grid(st.schedule_grid)
+    sched_out = check_new_file(f"{st.out}{schedule.SUFFIX}", st.overwrite)
+  if problem is not None:
+    _text(_Job(src, st, None, problem, problem.joints, None, {}, out, report), problem.arm)
+  return out, report, sched_out
+
+
+def export_command(src, st: S.ExportSettings, gs: S.GateSettings) -> str:
+  """The `pidtune export` command line (shell-quoted, without the program's name) that gates and
+  writes `src`'s given gains as `st` and `gs` say: what a report prints for a person to rerun."""
+  import shlex
+
+  ss = src.sim or S.SimSettings()
+  argv = ["export", "--format", st.format, "--out", st.out, "--ros-distro", st.ros_distro,
+          "--gate-targets", str(gs.targets), "--gate-plants", str(gs.plants), "--gate-seeds", str(gs.seeds),
+          "--seed", str(gs.seed), "--plant", src.plant, "--motion", src.motion]
+  if st.controller != S.ExportSettings.controller:
+    argv += ["--controller-name", st.controller]
+  if ss.antiwindup != "legacy":
+    argv += ["--antiwindup", ss.antiwindup]
+  host = [t for t in ss.terms if t not in S.LOOP_COLUMNS]
+  if host:
+    argv += ["--terms", *host]
+  if len(host) < len(ss.terms):  # a module's inner loops: export's own flag
+    argv += ["--loops", *(t.split("_")[0] for t in ss.terms if t in S.LOOP_COLUMNS)]
+  argv += [x for j, g in src.gains.items() for x in ("--gains", f"{j}=" + ",".join(repr(float(v)) for v in g))]
+  if st.origin:
+    argv += ["--origin", st.origin]
+  for k, v in (("robot", src.robot_file), ("task", src.task_file), ("gate-task", gs.task)):
+    if v:
+      argv += [f"--{k}", str(v)]
+  if gs.settle != S.GATE_SETTLE:
+    argv += ["--gate-settle", repr(float(gs.settle))]
+  for f in dataclasses.fields(S.GateLimits):
+    if f.name != "joint_tolerances":
+      argv += ["--" + f.name.replace("_", "-"), repr(float(getattr(gs.limits, f.name)))]
+  for j, *t in gs.limits.joint_tolerances:
+    argv += ["--joint-tolerance", f"{j}=" + ",".join(repr(float(x)) for x in t)]
+  p = gs.perturb
+  argv += ["--mass", repr(p.mass), "--friction", *map(repr, p.friction), "--latency", str(p.latency)]
+  if p.payload is not None:
+    argv += ["--payload", *map(repr, p.payload)]
+  if st.overwrite:
+    argv.append("--overwrite")
+  return shlex.join(argv)
+
+
+def _text(job: _Job, arm, which=None) -> str:
+  """The file's text of `which` ({joint: gains}; default the source's) in the job's format."""
+  from pidtune.export import dumps, gainset, source
+
+  ss = source.sim_settings(job.src)
+  gf = gainset.from_arm(arm, which or {j: job.src.gains[j] for j in job.joints}, job.meta, ss.pid, ss.antiwindup,
+                        ss.terms)
+  return dumps(gf, job.st.format, job.st.ros_distro, job.st.controller)
+
+
+def _export_schedule(job: _Job, htask, rtask, space, both, what, sched_out, log) -> ExportResult:
   """`pidtune export --schedule`: the run's gains at each row's point (`rtask`), each row gated on
   the held-out motions (`htask`) the rule gives it and on its own point's motion (`both`: the two
   planned together, held-out first); the schedule file, the parameters file (the startup row: the
   row nearest the rows' centre) and one report of every row."""
-  from pidtune import cliargs, gains as G
+  from pidtune import gains as G
   from pidtune.export import gate, schedule
   from pidtune.files import write_atomic, write_json
   from pidtune.run.experiment import Run
 
+  src, st, gs, problem, joints = job.src, job.st, job.gs, job.problem, job.joints
   run = Run.resume(src.path)
   arm, sim = problem.arm, problem.simulator
   pts = np.asarray(rtask.features(arm), np.float64)
@@ -283,44 +421,38 @@ def _export_schedule(args, src, problem, joints, base, limits, perturb, htask, r
   rows, reps = [], []
   for i in range(len(pts)):
     ids = np.concatenate([np.flatnonzero(assign == i), [n_held + i]])
-    print(f"export: row {i} at {np.round(pts[i], 3).tolist()}: gate on its {len(ids) - 1} held-out motions and its own "
-          f"({args.gate_plants} perturbed plants)", file=sys.stderr)
-    rep = gate.run(sim, rec[i], base, joints, both.take(ids), limits, args.gate_plants, perturb, args.seed,
-                   args.gate_seeds)
+    log(f"export: row {i} at {np.round(pts[i], 3).tolist()}: gate on its {len(ids) - 1} held-out motions and its "
+        f"own ({gs.plants} perturbed plants)")
+    rep = gate.run(sim, rec[i], job.base, joints, both.take(ids), gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds)
     reps.append(_finite({"row": i, **rep}))
-    rows.append({"params": schedule.params(rec[i], joints, mjcf, rep["tolerances"], args.ros_distro),
+    rows.append({"params": schedule.params(rec[i], joints, mjcf, rep["tolerances"], st.ros_distro),
                  "gate": {"passed": bool(rep["passed"]), "heldout_motions": int(len(ids) - 1),
                           "failed": list(rep["failed"])}})
   centre = int(sched.row_of(pts.mean(0, keepdims=True))[0])
   sched = dataclasses.replace(sched, startup_row=centre, rows_meta=tuple(rows))
   failed = [i for i, r in enumerate(rows) if not r["gate"]["passed"]]
-  write_json(report, {"schedule": str(sched_out), "heldout": what, "source": src.record(), "rows": reps,
-                      "forced": bool(args.force and failed)})
-  if failed and not args.force:
-    cliargs.error(f"export refused: the safety gate failed on schedule row(s) {', '.join(map(str, failed))}: "
-                  f"row {failed[0]}: {rows[failed[0]]['gate']['failed'][0]}")
-    print(f"report   {report}\nnothing written to {out} or {sched_out} (--force writes them anyway, and says so)",
-          file=sys.stderr)
-    return EXIT_REFUSED
-  start = reps[centre]
-  meta.update(task={"name": src.task, "heldout": what}, gate=_finite(gate.summary(start)), forced=bool(failed),
-              report=str(report), constraints=start["tolerances"],
-              schedule={"file": str(sched_out), "rows": len(pts), "startup_row": centre})
-  from pathlib import Path
+  rep = {"schedule": str(sched_out), "heldout": what, "source": src.record(), "rows": reps,
+         "forced": bool(st.force and failed), "startup_row": centre}
+  write_json(job.report, rep)
+  written = not failed or st.force
+  if written:
+    start = reps[centre]
+    job.meta.update(task={"name": src.task, "heldout": what}, gate=_finite(gate.summary(start)), forced=bool(failed),
+                    report=str(job.report), constraints=start["tolerances"],
+                    schedule={"file": str(sched_out), "rows": len(pts), "startup_row": centre})
+    from pathlib import Path
 
-  gf_text = text(sim.arm, {j: g for j, g in zip(joints, rec[centre])})
-  write_atomic(sched_out, schedule.dump(sched, {"controller": args.controller_name, "ros_distro": args.ros_distro,
-                                                "file": Path(out).name, "source": src.record(),
-                                                "heldout": what}).encode())
-  write_atomic(out, gf_text)
-  verdict = "PASSED on every row" if not failed else f"FAILED on rows {failed}, written because of --force"
-  print(f"gate     {verdict}\nreport   {report}\nwritten  {out} (row {centre}) and {sched_out} ({len(pts)} rows)")
-  return 0
+    gf_text = _text(job, sim.arm, {j: g for j, g in zip(joints, rec[centre])})
+    write_atomic(sched_out, schedule.dump(sched, {"controller": st.controller, "ros_distro": st.ros_distro,
+                                                  "file": Path(job.out).name, "source": src.record(),
+                                                  "heldout": what}).encode())
+    write_atomic(job.out, gf_text)
+  return ExportResult(passed=not failed, written=bool(written), out=str(job.out), report=str(job.report), gate=rep,
+                      schedule=str(sched_out))
 
 
-def _joint_tolerances(flags, joints) -> tuple:
-  """`--joint-tolerance JOINT=PATH,GOAL,GRASP` flags as `GateLimits.joint_tolerances`, each for
-  one of the tuned `joints`."""
+def _joint_tolerances(flags) -> tuple:
+  """`--joint-tolerance JOINT=PATH,GOAL,GRASP` flags as `GateLimits.joint_tolerances`."""
   out = []
   for f in flags:
     name, _, vals = f.partition("=")
@@ -333,10 +465,14 @@ def _joint_tolerances(flags, joints) -> tuple:
     if name in (t[0] for t in out):
       raise ValueError(f"--joint-tolerance names {name} twice")
     out.append((name, *v))
-  unknown = {t[0] for t in out} - set(joints)
+  return tuple(out)
+
+
+def check_joint_tolerances(tols, joints) -> None:
+  """Each joint tolerance is for one of the tuned `joints`."""
+  unknown = {t[0] for t in tols} - set(joints)
   if unknown:
     raise ValueError(f"--joint-tolerance for {', '.join(sorted(unknown))}, not a tuned joint (tuned: {', '.join(joints)})")
-  return tuple(out)
 
 
 def _print_checks(rep: dict) -> None:
@@ -347,13 +483,18 @@ def _print_checks(rep: dict) -> None:
         + ("  per gate seed" if n > 1 else ""))
   for c in rep["checks"]:
     pct = c["unit"] in ("", "of the motion")
-    f = (lambda v: f"{100 * v:.2f} %") if pct else (lambda v: f"{v:.4g}")
+    f = _fmt(pct)
     print(f"{c['figure']:<34} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} "
           f"{f(c['limit']):>10}  {'ok  ' if c['passed'] else 'FAIL'}"
           + (f"  {' / '.join(f(v) for v in c['values'])}" if n > 1 else ""))
   for c in rep.get("reported", []):  # beside the checks, not gated
-    f = lambda v: f"{100 * v:.2f} %"
+    f = _fmt(True)
     print(f"{c['figure']:<34} {f(c['value']):>10} {f(c['nominal']):>10} {f(c['baseline']):>10} {'-':>10}  reported")
+
+
+def _fmt(pct: bool):
+  """A figure as the table prints it (a fraction as %); None (not measurable, as the JSON holds it) as nan."""
+  return lambda v: "nan" if v is None else (f"{100 * v:.2f} %" if pct else f"{v:.4g}")
 
 
 def render(args) -> int:

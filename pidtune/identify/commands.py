@@ -3,6 +3,7 @@ path checked before any work; outputs written atomically."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import json
 from pathlib import Path
@@ -85,34 +86,71 @@ def excite(args) -> int:
   return 0
 
 
-def calibrate(args) -> int:
-  from pidtune import flags as F
-  from pidtune.robots.arm import build_arm
+@dataclasses.dataclass(frozen=True)
+class CalibrateSettings:
+  """What `calibrate` fits: the `robot` (a robot TOML with a drives file; None the thesis arm) from
+  `log` (CSV or a ROS 2 bag) logged under `gains` ({joint: (Kp, Ki, Kd)}; the others, and those of
+  `gains_file`, an exported file, at the robot's defaults), checked on `held_out` (a second log, not
+  fitted); `iterations` Levenberg-Marquardt iterations at most; `bodies` MJCF bodies whose mass
+  scale is fitted too; `payload` the carried load fitted too; the files written into `out` (a new or
+  empty directory)."""
 
-  robot = F.robot_of(args)
+  log: str
+  out: str
+  robot: str | None = None
+  held_out: str | None = None
+  gains: dict = dataclasses.field(default_factory=dict)
+  gains_file: str | None = None
+  iterations: int = 12
+  bodies: tuple = ()
+  payload: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class CalibrationResult:
+  """What `calibrate` wrote into `out`: `drives` (the calibrated drives file), `robot` (a robot file
+  naming it: `--robot` of the next command), `report` (calibration.json's content), `fit` the
+  identification (`pidtune.identify.fit`'s result: parameters, RMS, intervals, warnings)."""
+
+  out: Path
+  drives: Path
+  robot: Path
+  report: dict
+  fit: object
+
+
+def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
+  """Identify the realistic plant of `st.robot` from `st.log` (`pidtune calibrate`); every input
+  checked (`InputError`) before any simulation. `log(line)`: progress lines (default silent)."""
+  from pidtune.robots import apple_arm
+  from pidtune.robots.arm import build_arm
+  from pidtune.robots.robot import load_robot
+
+  say = log or (lambda line: None)
+  robot = apple_arm.robot() if st.robot is None else load_robot(st.robot)
   if robot.drives is None:
     raise InputError(f"robot {robot.name!r} has no drives file: calibrate identifies the realistic plant, which "
                      f"a drives file describes (docs/robots.md)")
-  out = _out_dir(args.out)
+  out = _out_dir(st.out)
   sim = S.SimSettings(plant="realistic")
   arm = build_arm(robot, sim.sim_dt)
   from pidtune.identify.logs import read_log, resample
 
-  logs = [resample(read_log(p, arm, sim.ctrl_dt), sim.ctrl_dt) for p in [args.log] + ([args.held_out] if args.held_out else [])]
+  logs = [resample(read_log(p, arm, sim.ctrl_dt), sim.ctrl_dt) for p in [st.log] + ([st.held_out] if st.held_out else [])]
   if len(logs) > 1 and logs[1].joints != logs[0].joints:
-    raise InputError(f"--held-out {args.held_out!r} logs {', '.join(logs[1].joints)}, --log {args.log!r} "
+    raise InputError(f"--held-out {st.held_out!r} logs {', '.join(logs[1].joints)}, --log {st.log!r} "
                      f"{', '.join(logs[0].joints)}: give logs of the same joints")
-  given = F.gains_by_joint(args.gains, robot)
-  if args.gains_file:
+  given = dict(st.gains)
+  if st.gains_file:
     from pidtune.export import read
 
-    for j, g in read(args.gains_file).gains.items():
+    for j, g in read(st.gains_file).gains.items():
       given.setdefault(j, g)
   gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in logs[0].joints], float)
-  if args.iterations < 1:
-    raise InputError(f"--iterations must be >= 1, got {args.iterations}")
-  if len(set(args.bodies)) < len(args.bodies):
-    raise InputError(f"--bodies names a body twice: {' '.join(args.bodies)}")
+  if not S.is_int(st.iterations) or st.iterations < 1:
+    raise InputError(f"--iterations must be >= 1, got {st.iterations}")
+  if len(set(st.bodies)) < len(st.bodies):
+    raise InputError(f"--bodies names a body twice: {' '.join(st.bodies)}")
   from pidtune.identify.fit import calibrate as fit_plant, parameters, score
 
   from pidtune.robots.drives import body_ids
@@ -122,30 +160,47 @@ def calibrate(args) -> int:
     body_ids(drives, arm.model)
   except ValueError as err:
     raise InputError(str(err)) from None
-  parameters(arm, drives, logs[0].joints, args.bodies, args.payload)  # its one-line errors, before JAX
+  parameters(arm, drives, logs[0].joints, st.bodies, st.payload)  # its one-line errors, before JAX
+  from pidtune import flags as F
+
   F.start_jax()
-  fit = fit_plant(arm, sim, logs[0], gains, max_iter=args.iterations, progress=lambda t: print(f"calibrate: {t}"),
-                  bodies=tuple(args.bodies), payload=args.payload)
+  fit = fit_plant(arm, sim, logs[0], gains, max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"),
+                  bodies=tuple(st.bodies), payload=st.payload)
   held = None
-  if args.held_out:
+  if st.held_out:
     h = logs[1]
     hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
     rms_nominal, rms_fit = score(arm, sim, h, hg, fit)
-    held = {"log": str(args.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
+    held = {"log": str(st.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
   out.mkdir(parents=True, exist_ok=True)
-  drives_text = calibrated_drives(robot, arm, fit)
-  write_atomic(out / "drives.toml", drives_text)
+  write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))
   write_atomic(out / "robot.toml", _robot_file(robot, out))
   report = _report(robot, fit, logs[0], held)
   write_json(out / "calibration.json", report)
   write_atomic(out / "calibration.md", _markdown(report))
   _figure(out / "calibration.png", logs[0], fit)
+  return CalibrationResult(out=out, drives=out / "drives.toml", robot=out / "robot.toml", report=report, fit=fit)
+
+
+def calibrate(args) -> int:
+  """`pidtune calibrate`'s flags to `calibrate_plant`; the ending lines."""
+  from pidtune import flags as F
+
+  robot = F.robot_of(args)
+  st = CalibrateSettings(log=args.log, out=args.out, robot=args.robot, held_out=args.held_out,
+                         gains=F.gains_by_joint(args.gains, robot), gains_file=args.gains_file,
+                         iterations=args.iterations, bodies=tuple(args.bodies), payload=args.payload)
+  res = calibrate_plant(st, log=print)
+  fit = res.fit
   for w in fit.warnings():
     print(f"pidtune: warning: {w}")
+  joints = list(res.report["rms_nominal"])
   print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
         + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
-                    zip(logs[0].joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
-  print(f"-> {out}/drives.toml, robot.toml (use it: --robot {out}/robot.toml), calibration.md")
+                    zip(joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
+  print(f"report   {res.out}/calibration.md\nwritten  {res.drives}, {res.robot}")
+  print(f"next     pidtune tune --robot {res.robot} --task TASK.toml --out gains.yaml  (or evaluate / export --gains "
+        f"with --robot {res.robot})")
   return 0
 
 

@@ -137,19 +137,31 @@ def test_tune_refuses_a_bad_flag_in_one_line_before_any_work(flags, needle, tmp_
 
 
 def test_tune_hands_its_loops_and_terms_to_export_as_export_parses_them(tmp_path, monkeypatch):
-  """`pidtune tune --loops velocity effort --terms ff_velocity_scale` gates its gains through the
-  export command it builds: that command parses back to the same controller (a module's inner loops
-  travel as `--loops`, not as terms export would refuse)."""
-  from pidtune import cli, flags as F, tune
+  """`pidtune tune --loops velocity effort --terms ff_velocity_scale` gates its gains with that
+  controller, and the export command its report prints parses back to the same controller (a
+  module's inner loops travel as `--loops`, not as terms export would refuse)."""
+  import dataclasses
+  import shlex
+
+  from pidtune import cli, tuning
+  from pidtune.export import commands, source
 
   seen = {}
 
-  def capture(args, parse):
-    argv = tune._export_argv(args, {"J1": [15.0, 0.0, 1.0, 0.0, 0.03, 0.1, 0.0001]})
-    seen.update(tuned=F.law_of(args), exported=F.law_of(parse(argv)))
-    return 0
+  def capture_tune(st, ex, gs, log=None):
+    seen["tuned"] = (st.sim.antiwindup, tuple(st.sim.terms))
+    src = dataclasses.replace(source.from_cli({"J1": [15.0, 0.0, 1.0, 0.0, 0.03, 0.1, 0.0001]}, st.sim.plant,
+                                              st.motion), sim=st.sim)
+    seen["argv"] = shlex.split(commands.export_command(src, ex, gs))
+    raise ValueError("captured")
 
-  monkeypatch.setattr(tune, "tune", capture)
+  def capture_write(src, st, gs, log=None):
+    seen["exported"] = (src.sim.antiwindup, tuple(src.sim.terms))
+    raise ValueError("captured")
+
+  monkeypatch.setattr(tuning, "tune", capture_tune)
+  monkeypatch.setattr(commands, "write", capture_write)
   assert cli.main(["tune", "--out", str(tmp_path / "g.xml"), "--plant", "realistic", "--loops", "velocity", "effort",
-                   "--terms", "ff_velocity_scale"]) == 0
+                   "--terms", "ff_velocity_scale"]) == 2
+  assert cli.main(seen["argv"]) == 2
   assert seen["exported"] == seen["tuned"] == ("legacy", ("ff_velocity_scale", "velocity_loop", "effort_loop"))

@@ -1,0 +1,39 @@
+"""The library under the CLI (`pidtune.api`): docs/api.md's example runs as written, and its
+results are the commands' (the same figures the files hold, the CLI's reward)."""
+
+import json
+import os
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_docs_example_runs_and_agrees_with_its_files(tmp_path, monkeypatch, capsys):
+  block = re.search(r"```python\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), re.S).group(1)
+  monkeypatch.chdir(ROOT)  # the example's paths are the repository's
+  ns = {"OUT": str(tmp_path / "gains.yaml")}
+  exec(compile(block, "docs/api.md", "exec"), ns)
+  res, base = ns["res"], ns["base"]
+  gate = json.loads(Path(f"{ns['OUT']}.gate.json").read_text())
+  assert res.passed == gate["passed"] and res.written == os.path.exists(ns["OUT"]) == (gate["passed"])
+  assert json.loads(Path(f"{ns['OUT']}.tune.json").read_text())["gains"] == res.gains == res.report["gains"]
+  assert set(res.gains) == {"yaw", "pitch", "elbow"}
+
+  # the CLI's evaluate prints the library's reward (the same function under it)
+  from pidtune import cli
+
+  capsys.readouterr()
+  assert cli.main(["evaluate", "--robot", "tests/robots/three_link/three_link.toml", "--task",
+                   "tests/robots/three_link/points.toml", "--plant", "ideal", "--json"]) == 0
+  assert json.loads(capsys.readouterr().out)["reward"] == base.reward
+
+
+def test_import_pidtune_is_light_and_forwards_the_library():
+  """`import pidtune` imports no JAX (a CLI error answers fast); `pidtune.tune` is the library's."""
+  import subprocess
+  import sys
+
+  code = ("import sys, pidtune; assert 'jax' not in sys.modules; from pidtune import api; "
+          "assert pidtune.tune is api.tune and pidtune.calibrate is api.calibrate; print('ok')")
+  assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "ok\n"
