@@ -151,9 +151,9 @@ class Problem:
   def objective(self, perturb: S.Perturbations | None = None, samples: int = 1, objective: str = "mean",
                 remat: bool = False, traj=None):
     """`(data, fn)`: the device arrays of the motions and the pure `fn(data, gains [B, J, 3],
-    idx [B], key) -> (reward [B], crashed [B])` of `Simulator.reward_fn` (jit-able)."""
+    idx [B], key) -> (reward [B], crashed [B])` of `reward_fn` (jit-able)."""
     sim = self.simulator
-    fn = sim.reward_fn(self.joints, perturb=perturb, samples=samples, objective=objective, remat=remat)
+    fn = reward_fn(sim, self.joints, perturb=perturb, samples=samples, objective=objective, remat=remat)
     return sim.traj_data(self.traj if traj is None else traj), fn
 
 
@@ -333,3 +333,129 @@ def on_simulator(sim, apples=None, task=None, joints=THESIS_JOINTS,
               robot_file=None if arm.robot.source == _robot(None).source else str(arm.robot.source))
   p.__dict__["simulator"] = sim  # the cached property, filled
   return p
+
+
+def reward_fn(sim, joints, perturb: S.Perturbations | None = None, samples: int = 1, objective: str = "mean",
+              remat: bool = False, gate=None):
+  """The objective: a pure `(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B])`
+  of the `Simulator` `sim` for use under jit (`data`: `sim.traj_data(traj)`). `key` (a `jax.random.key`) seeds the realistic plant's sensor noise and, with `perturb`,
+  the perturbed plant each rollout draws (domain randomisation, `plant.sample`); the ideal
+  plant's nominal rollout ignores it.
+
+  `samples` > 1 scores each gain set on that many plants (each drawn afresh) and reduces them
+  by `objective`: "mean" (the expected reward) or "p5" (its 5th percentile, a robust
+  objective); a gain set counts as crashed if any of its plants crashes. The cost is
+  `samples` rollouts per gain set.
+
+  `objective` "constrained" (with `perturb` and `gate` = `(Tolerances, GateLimits)`, data with
+  `gate_data`'s masks): the mean reward over `samples` plants subject to the gate's figures as
+  constraints, scored by `feasibility.score` (feasible: the mean reward; infeasible: -(10 +
+  violation)), on common random numbers: every gain set of one call sees the same `samples`
+  plants and noise keys (one candidate's edge over another is not a luckier plant). Costs
+  `samples` rollouts per gain set, each with the torque metrics and the gate's running maxima.
+
+  A batch larger than `sim.chunk_size` is simulated `chunk_size` rollouts at a time
+  (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
+  the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
+  `remat`: a function to differentiate (`jax.grad` with respect to the gains, `--tuner grad`):
+  the control loop runs under `jax.checkpoint` in segments (`device._scan`), so the backward pass's
+  memory grows as sqrt(T), not T. A crashed rollout's reward (the constant crash reward) has a
+  zero gradient.
+
+  No host-side validation happens here: the caller produces gains inside their ranges.
+  """
+  import jax
+  import jax.numpy as jnp
+
+  from pidtune.sim import device, feasibility, plant
+  from pidtune.sim.device import Inputs, Static
+
+  S.check_scoring(perturb is not None, samples, objective)
+  constrained = objective == "constrained"
+  if constrained != (gate is not None):
+    raise ValueError("the constrained objective needs the gate's (tolerances, limits), and only it takes them")
+  tuned = tuple(sim.arm.index(j) for j in G.check_joints(joints, sim.arm))
+  if constrained:
+    from pidtune.sim.feasibility import torque_rating
+
+    tol, limits = gate
+    rating = jnp.asarray(torque_rating(sim, joints), jnp.float32)
+  n_dev = len(sim.devices)
+  chunk = sim.chunk_size
+  plant_path = sim.realistic or perturb is not None or bool(sim.sim.payload)
+  if plant_path:
+    nominal = sim.nominal_params()
+    payload = float(nominal.payload) > 0 if perturb is None else sim.payload_range(perturb)[1] > 0
+    noise = bool(np.any(nominal.q_noise_std > 0))
+    lines = (int(nominal.sensor_delay) + 1 + (perturb.latency if perturb is not None and sim.realistic else 0),
+             int(nominal.actuator_delay) + 1)
+    sim.build_perturbed(payload)
+
+  def params_of(key, n):
+    if perturb is None:
+      p = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + np.shape(a)), nominal)
+    else:
+      p = sim.sample_plants(key, n, perturb)
+    return plant.to_welded(p, sim.full_arm.model, sim.arm.model, sim.cols) if sim.weld else p
+
+  def batch_of(data, gains, idx, key, given=None):
+    """Rollouts of `gains` on motions `idx`: plants and noise keys drawn from `key`, or `given`
+    (`(params, key data)`, one row per rollout: the constrained objective's common plants)."""
+    batch = (gains, data["q_cmd"][idx], data["v_cmd"][idx], data["w"][idx], data["mask"][idx])
+    extra = {}
+    if plant_path:
+      if given is None:
+        k_plant, k_noise = jax.random.split(key)
+        n = gains.shape[0]
+        given = (params_of(k_plant, n), jax.random.key_data(jax.random.split(k_noise, n)))
+      batch = batch + (data["grasp"][idx], *given)
+      extra = dict(noise=noise, payload=payload, lines=lines)
+    if constrained:
+      batch = batch + (None, None, tuple(data[k][idx] for k in ("win_path", "win_grasp", "win_held", "win_sign")))
+      extra["metrics"] = True
+    if n_dev > 1 and gains.shape[0] % n_dev == 0:
+      batch = jax.lax.with_sharding_constraint(batch, sim.batch_sharding)
+    res = device.rollout(sim, Inputs(*batch), Static(tuned, remat=remat, **extra))
+    if not constrained:
+      return res.reward, res.crashed
+    r = feasibility.ratios(jnp, res.figures, data["win_none"][idx], res.peak_torque / rating, res.saturation,
+                           tol, limits)
+    return res.reward, res.crashed, r
+
+  def chunked(data, gains, idx, key, given=None):
+    B = gains.shape[0]
+    if B <= chunk:
+      return batch_of(data, gains, idx, key, given)
+    n = -(-B // chunk)
+    rows = jnp.minimum(jnp.arange(n * chunk), B - 1)  # pad by repeating the last row
+    split = lambda a: a[rows].reshape((n, chunk) + a.shape[1:])
+    g, i = split(gains), split(idx)
+    keys = jax.random.split(key, n)
+    out = jax.lax.map(lambda a: batch_of(data, *a), (g, i, keys, jax.tree.map(split, given)))
+    return jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:])[:B], out)
+
+  def common(data, gains, idx, key):
+    """The constrained objective: every gain set on the same `samples` plants and keys."""
+    B = gains.shape[0]
+    k_plant, k_noise = jax.random.split(key)
+    p = params_of(k_plant, samples)
+    tile = lambda a: jnp.tile(a, (B,) + (1,) * (a.ndim - 1))
+    given = (jax.tree.map(tile, p), tile(jax.random.key_data(jax.random.split(k_noise, samples))))
+    reward, crashed, r = chunked(data, jnp.repeat(gains, samples, axis=0), jnp.repeat(idx, samples), key, given)
+    crashed = crashed.reshape(B, samples).any(-1)
+    worst = {k: v.reshape(B, samples).max(-1) for k, v in r.items()}
+    return feasibility.score(jnp, reward.reshape(B, samples).mean(-1), feasibility.violation(jnp, worst, crashed)), crashed
+
+  def fn(data, gains, idx, key=None):
+    key = jax.random.key(0) if key is None else key
+    if constrained:
+      return common(data, gains, idx, key)
+    if samples == 1:
+      return chunked(data, gains, idx, key)
+    B = gains.shape[0]
+    reward, crashed = chunked(data, jnp.repeat(gains, samples, axis=0), jnp.repeat(idx, samples), key)
+    reward, crashed = reward.reshape(B, samples), crashed.reshape(B, samples)
+    score = reward.mean(-1) if objective == "mean" else jnp.quantile(reward, 0.05, axis=-1)
+    return score, crashed.any(-1)
+
+  return fn

@@ -66,7 +66,7 @@ class RunConfig:
   objective: str = "mean"
   """With `randomize` and `plant_samples` > 1: `mean` (expected reward) or `p5` (its 5th percentile);
   `constrained` (plant_samples >= 4): the mean subject to the gate's figures, every candidate of an
-  update on the same plants (`Simulator.reward_fn`, `pidtune.sim.feasibility`)."""
+  update on the same plants (`pidtune.problem.reward_fn`, `pidtune.sim.feasibility`)."""
 
   def load_robot(self):
     from pidtune.robots import apple_arm

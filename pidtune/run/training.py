@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pidtune.problem import from_config
+from pidtune.problem import from_config, reward_fn as objective_of
 from pidtune.sim.rollout import Simulator
 from pidtune.tuners import registry
 
@@ -58,7 +58,7 @@ def prepare(cfg, problem=None) -> Training:
   if cfg.objective == "constrained":
     gate = constraints(problem)
     data |= train_sim.gate_data(problem.traj, joints, gate[1].goal_time)
-  reward_fn = train_sim.reward_fn(joints, perturb=cfg.perturb if cfg.randomize else None,
+  reward_fn = objective_of(train_sim, joints, perturb=cfg.perturb if cfg.randomize else None,
                                   samples=cfg.plant_samples, objective=cfg.objective,
                                   remat=cfg.tuner == "grad", gate=gate)
   # the thesis' apples: the policy sees the apple; a task file: each motion's scaled target

@@ -4,7 +4,7 @@
 figures on every candidate of every update, under jit, without keeping traces (B x T x J per
 field): `windows` turns each motion's commands into per-step masks once, on the host (they depend
 only on the motion, not on the rollout), and the rollout keeps running maxima of the masked
-errors in its scan carry (`Simulator.rollout(gate=...)`, `reward_fn(objective="constrained")`).
+errors in its scan carry (`Simulator.rollout(gate=...)`, `pidtune.problem.reward_fn(objective="constrained")`).
 
 The masks, in the gate's terms (`gate.controller_figures`, `gate.overshoot`; tested against them):
 

@@ -11,35 +11,27 @@ torque u_k and the friction force f_k = -frictionloss * tanh(v_k / v_s), holds b
 the motion with the trapezoid rule (`pidtune.reward.trapezoid_weights`).
 """
 
+
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
-import io
-import sys
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
-
-# mujoco-mjx prints "Failed to import warp" to *stdout* when the optional Warp backend is absent;
-# that would corrupt `pidtune evaluate --json`. Swallow exactly those lines, pass anything else on.
-with contextlib.redirect_stdout(io.StringIO()) as _out:
-  from mujoco import mjx
-for _line in _out.getvalue().splitlines():
-  if not _line.startswith(("Failed to import warp", "Failed to import mujoco_warp")):
-    print(_line, file=sys.stderr)
 
 from pidtune import gains as G, settings as S
 from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.arm import Arm, build_arm
-from pidtune.sim import chain as chain_step, feasibility, plant, step
+from pidtune.sim import chain as chain_step, device, feasibility, plant
+from pidtune.sim.device import TILE, Hook, Inputs, Physics, RolloutResult, Static, Traces, mjx
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import Trajectories
+
+__all__ = ["MAX_PER_DEVICE", "TILE", "Hook", "Physics", "RolloutResult", "Simulator", "Traces"]
 
 
 #: Largest per-device batch of one jitted call when the batch is sharded over several XLA *host*
@@ -48,113 +40,6 @@ from pidtune.sim.trajectory import Trajectories
 #: wait (the CPU client's shared thread pool wedges). One device runs 4096 and more. Larger
 #: batches are therefore split into calls of at most this many rollouts per device.
 MAX_PER_DEVICE = 1024
-
-#: Rollouts per device that pidtune's chain step (`pidtune.sim.chain`) advances together: a larger
-#: batch per device runs as `lax.map` over tiles of this size (the largest divisor of the batch up to
-#: it). Every step's intermediates of a tile stay in the core's cache; measured on the thesis arm
-#: (one device, 1024 rollouts in one call, 500 steps, the whole rollout, best of 3 alternating
-#: rounds): tiles of 16 / 32 / 64 / 128 / 256 / 1024 ran 0.97 / 1.20 / 1.28 / 1.31 / 1.31 / 0.72x
-#: `mjx.step` untiled (the bare step: 64 the best, 1.62x), which tiling does not speed up
-#: (0.86-0.94x). `XLA_FLAGS="--xla_force_host_platform_device_count=1
-#: --xla_cpu_use_fusion_emitters=false" python -m pidtune.studies.bench tiles 500 1024` measures it.
-TILE = 64
-
-
-@dataclasses.dataclass(frozen=True)
-class Physics:
-  """What advances one model in the control loop: pidtune's chain step (`chain`; the state is
-  `(qpos [nq], qvel [nv])`) or, where `chain` is None, `mjx.step` (the state is MJX's `Data`)."""
-
-  chain: chain_step.Chain | None
-  substeps: int
-
-  def start(self, d0):
-    """The state at `d0` (MJX's home `Data`)."""
-    return (d0.qpos, d0.qvel) if self.chain is not None else d0
-
-  def qv(self, x):
-    """`(qpos, qvel)` of a state."""
-    return x if self.chain is not None else (x.qpos, x.qvel)
-
-  def advance(self, m, x, ctrl, qfrc):
-    """The state after `substeps` physics steps on the MJX model `m`, `ctrl [nu]` and
-    `qfrc_applied [nv]` held over them."""
-    if self.chain is not None:
-      one = lambda qv: self.chain.step(m, *qv, ctrl, qfrc)
-    else:
-      x = x.replace(ctrl=ctrl, qfrc_applied=qfrc)
-      one = lambda d: mjx.step(m, d)
-    if self.substeps == 1:
-      return one(x)
-    return jax.lax.scan(lambda y, _: (one(y), None), x, None, length=self.substeps)[0]
-
-
-@struct.dataclass
-class Traces:
-  """Per-step records, `[B, T, ...]`: the true state at each control step, the command, the
-  applied ctrl/qfrc_applied (held over the step), qpos after the step, and the reading the PID
-  used (the realistic plant's delayed encoder and velocity estimate; the ideal plant's state plus
-  its noise): what a host would log."""
-
-  q: jnp.ndarray  # [B, T, J]
-  v: jnp.ndarray  # [B, T, J]
-  q_cmd: jnp.ndarray  # [B, T, J]
-  v_cmd: jnp.ndarray  # [B, T, J]
-  ctrl: jnp.ndarray  # [B, T, nu]
-  qfrc_applied: jnp.ndarray  # [B, T, nv]
-  qpos: jnp.ndarray  # [B, T, nq]
-  q_read: jnp.ndarray  # [B, T, J]
-  v_read: jnp.ndarray  # [B, T, J]
-
-
-@struct.dataclass
-class Hook:
-  """A law override inside a rollout (a tuner's experiment, e.g. the relay's): after the PID, at
-  control step k, `fn(params, grasp, k, e_meas [J], u [J], state [J]) -> (u, state)` with this
-  rollout's `params` (a pytree, fields `[B, ...]` as given to `Simulator.rollout`) and the
-  motion's grasp step; its state starts at ones `[J]`. `fn` is static (part of the compiled
-  program): the simulator knows no tuner, only this hook."""
-
-  params: object
-  fn: object = struct.field(pytree_node=False)
-
-
-@struct.dataclass
-class RolloutResult:
-  """reward `[B]` (crashed -> crash_reward), crashed `[B]` bool, joint_error `[B, J]` the integral
-  of |e| dt per tuned joint (rad s; frozen at the crash step for a crashed rollout), traces."""
-
-  reward: jnp.ndarray
-  crashed: jnp.ndarray
-  joint_error: jnp.ndarray
-  traces: Traces | None = None
-  #: with `metrics=True`: the largest |applied torque| `[B, J]` over the motion (Nm or N), and the
-  #: fraction of the motion's steps at the torque bound `[B, J]` (the speed-torque line of the
-  #: realistic plant, the stall torque of the ideal one), per tuned joint.
-  peak_torque: jnp.ndarray | None = None
-  saturation: jnp.ndarray | None = None
-  #: with `metrics` on the realistic plant: the fraction of the motion's steps `[B, J]` the drive's own
-  #: output sat at its limit (its motor's speed-torque line; a HEBI module's PWM at +-1), reported
-  #: beside `saturation` (the tuned loop's own output at its clamp), not gated; 0 on the ideal plant.
-  drive_saturation: jnp.ndarray | None = None
-  #: with the gate's masks (`win`, `feasibility.windows`): the running maxima `[B, J]` of the
-  #: tuned joints' reading error over the path, the grasp and the settle window (`path`, `grasp`,
-  #: `held`), |velocity estimate| over the window (`held_v`) and the overshoot (`over`).
-  figures: dict | None = None
-
-
-def _per_rollout(tree, batched):
-  """`tree` as it is, each leaf marked as varying with `batched` (a value of this rollout; the
-  select of a value with itself, which XLA folds away). Under `vmap`, `lax.scan` finds which
-  carries are batched by batching its body again each time one more turns out to be (a fixpoint):
-  the control loop's took three passes over the MJX step. With its initial carry batched
-  throughout — the home state broadcast to the batch before the vmap (`Simulator._rollout`), the
-  law's state (and the gate's maxima) marked with this — it takes one. Measured (thesis arm,
-  100 control steps, B 8, one device, a second simulator of the same settings, two alternating
-  runs each): the trace of a rollout 2.1 -> 1.3 s (realistic) and 1.9 -> 1.2 s (ideal); its
-  rewards equal to the bit and its speed inside the noise (ideal, B 256, 500 steps, 10
-  alternating pairs: 229 k vs 229 k env-steps/s)."""
-  return jax.tree.map(lambda x: jnp.where(batched, x, x), tree)
 
 
 class Simulator:
@@ -176,7 +61,7 @@ class Simulator:
     weld = tuple((str(n), float(q)) for n, q in weld)
     self.arm = build_arm(self.full_arm.robot, sim.sim_dt, weld=weld) if weld else self.full_arm
     # columns of the full arm's [.., J_all] arrays that the (welded) arm controls
-    self._cols = np.array([self.full_arm.index(n) for n in self.arm.names])
+    self.cols = np.array([self.full_arm.index(n) for n in self.arm.names])
     if abs(self.arm.model.opt.timestep - sim.sim_dt) > 1e-12:
       raise ValueError(f"arm timestep {self.arm.model.opt.timestep} != sim_dt {sim.sim_dt}")
     self.devices = jax.local_devices()  # see the sharding note below
@@ -202,22 +87,22 @@ class Simulator:
     # The realistic plant's drives (`pidtune.robots.drives`), over the full arm's joints.
     self.drives = self.full_arm.robot.load_drives() if self.realistic else None
     #: `[J]` the (welded) arm's joints with a series-elastic drive (realistic plant), or None
-    self.behind_spring = (np.asarray(self.drives.series_elastic[self._cols])
+    self.behind_spring = (np.asarray(self.drives.series_elastic[self.cols])
                           if self.realistic and self.drives.series_elastic.any() else None)
     # Perturbed rollouts: by whether the batch carries a payload, (MJX model, home state, Layout),
     # built on first use. Without a payload the nominal structure is kept: the payload body
     # alone costs a third of the throughput (measured, B = 1024), so only a payload pays it.
-    self._perturbed: dict[bool, tuple] = {}
+    self.perturbed: dict[bool, tuple] = {}
     # Rollouts per jitted call: SimSettings.chunk_size, but at most MAX_PER_DEVICE per device when
     # the batch is sharded over several host devices (see MAX_PER_DEVICE).
     n_dev = len(self.devices)
     host = self.devices[0].platform == "cpu"
     self.chunk_size = min(sim.chunk_size, MAX_PER_DEVICE * n_dev) if host and n_dev > 1 else sim.chunk_size
-    self._jit = jax.jit(self._rollout, static_argnames=("tuned", "traces", "noise", "payload", "lines", "metrics", "remat"))
+    self._jit = jax.jit(functools.partial(device.rollout, self), static_argnames=("st",))
     # The batch axis is sharded over this process's devices (a 1-D mesh); one device: no-op.
     # In a multi-process run each process simulates its own share on its local devices.
     mesh = Mesh(np.array(self.devices), ("batch",))
-    self._batch_sharding = NamedSharding(mesh, P("batch"))
+    self.batch_sharding = NamedSharding(mesh, P("batch"))
     #: an array (or a tuner's state) replicated over the same devices
     self.replicated = NamedSharding(mesh, P())
 
@@ -239,250 +124,17 @@ class Simulator:
     why = "engine mjx" if self.sim.engine == "mjx" else chain_step.why_not(model)
     return Physics(chain_step.Chain(model) if why is None else None, self.substeps), why
 
-  def _build_perturbed(self, payload: bool) -> None:
+  def build_perturbed(self, payload: bool) -> None:
     """The model perturbed rollouts run on (`plant.perturbed_model`), on the device, once:
     `(mjx model, home state, Layout, Physics)`."""
-    if payload in self._perturbed:
+    if payload in self.perturbed:
       return
     pm, lay = plant.perturbed_model(self.arm, payload, robot=self.full_arm.robot, behind_spring=self.behind_spring,
                                     composite=self.composite_payload)
     if pm is self.arm.model:
-      self._perturbed[payload] = (self.mjx_model, self.mjx_data0, lay, self.physics)
+      self.perturbed[payload] = (self.mjx_model, self.mjx_data0, lay, self.physics)
     else:
-      self._perturbed[payload] = (*self._on_device(pm)[:2], lay, self._physics_of(pm)[0])
-
-  # ---- device side ----------------------------------------------------------------------------
-
-  def _scatters(self):
-    """`(ctrl_of, qfrc_of)`: the controlled joints' torques `[J]` into `ctrl [nu]` and forces into
-    `qfrc_applied [nv]`; the scatter is skipped when the joints already are in model order."""
-    arm = self.arm
-    nu, nv = arm.model.nu, arm.model.nv
-    aid, dadr = arm.act_id, arm.dof_adr
-    ctrl_of = (lambda u: u) if np.array_equal(aid, np.arange(nu)) else (lambda u: jnp.zeros(nu).at[aid].set(u))
-    qfrc_of = (lambda f: f) if np.array_equal(dadr, np.arange(nv)) else (lambda f: jnp.zeros(nv).at[dadr].set(f))
-    return ctrl_of, qfrc_of
-
-  def _scan(self, control_step, carry0, xs, remat: bool):
-    """The control loop over `xs = (q_cmd, v_cmd, w, mask, ...)`: one `lax.scan`, or with `remat`
-    (a gradient through the rollout) a scan of ~sqrt(T) segments, each under `jax.checkpoint`, so
-    the backward pass keeps ~2 sqrt(T) carries instead of T steps' intermediates. The padding up to
-    whole segments holds the last command outside the motion (mask False, weight 0: nothing added)."""
-    if not remat:
-      return jax.lax.scan(control_step, carry0, xs, unroll=self.sim.unroll)
-    T = xs[0].shape[0]
-    seg = max(1, int(round(T ** 0.5)))
-    n = -(-T // seg)
-    pad = n * seg - T
-    q_cmd, v_cmd, w, mask, *rest = xs
-    zeros = lambda a: jnp.concatenate([a, jnp.zeros((pad,) + a.shape[1:], a.dtype)])
-    # after the command, weights and mask: the step index (counted on), then per-step inputs
-    # (reading offsets, the gate's masks: padded with zeros, which add and check nothing)
-    padded = (jnp.concatenate([q_cmd, jnp.repeat(q_cmd[-1:], pad, axis=0)]), zeros(v_cmd), zeros(w), zeros(mask),
-              *([jnp.arange(n * seg)] if rest else []), *jax.tree.map(zeros, tuple(rest[1:])))
-    segments = jax.tree.map(lambda a: a.reshape((n, seg) + a.shape[1:]), padded)
-
-    @jax.checkpoint
-    def segment(carry, x):
-      return jax.lax.scan(control_step, carry, x)
-
-    carry, _ = jax.lax.scan(segment, carry0, segments)
-    return carry, None
-
-  def _plant(self, params=None, tuned=(), **drive) -> step.Plant:
-    """The control step's constants of this simulator's arm (`step.constants`), as device arrays;
-    `params` (`PlantParams`): the rollout's friction scale and delays; `tuned`: the tuned joints'
-    indices, which the controller's terms apply to (`step.controller_terms`)."""
-    terms = step.controller_terms(self.sim, self.arm, tuned)
-    if params is None:
-      return step.constants(jnp, self.arm, self.sim, terms=terms, **drive)
-    return step.constants(jnp, self.arm, self.sim, jnp.asarray(self.arm.friction) * params.friction_scale,
-                          sensor_delay=params.sensor_delay, actuator_delay=params.actuator_delay, terms=terms, **drive)
-
-  def _gravity(self):
-    """`g(q* [J]) -> [J]`: the gravity torque at a commanded pose (the other joints at home), zero
-    velocity, on this simulator's nominal model (no payload, no perturbation: the controller's
-    model of its arm) — MJX's recursive Newton-Euler (`mjx.rne`), as `mj_rne` gives it in C."""
-    m, d0 = self.mjx_model, self.mjx_data0
-    qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
-
-    def g(qc):
-      d = d0.replace(qpos=d0.qpos.at[qadr].set(qc), qvel=jnp.zeros_like(d0.qvel))
-      d = mjx.com_pos(m, mjx.kinematics(m, d))
-      d = d.replace(cvel=jnp.zeros_like(d.cvel), cdof_dot=jnp.zeros_like(d.cdof_dot))
-      return mjx.rne(m, d).qfrc_bias[dadr]
-
-    return g
-
-  def _one(self, m, x0, gains_all, q_cmd, v_cmd, w, mask, traces: bool, remat: bool = False, tuned=()):
-    """One rollout of the ideal plant's nominal model (a compile-time constant): the fastest
-    path, and the one the thesis reproduction's pinned rewards come from."""
-    qadr, dadr = self.arm.qpos_adr, self.arm.dof_adr
-    pl = self._plant(tuned=tuned)
-    grav = self._gravity() if pl.terms is not None and pl.terms.gravity is not None else None
-    phys = self.physics
-    ctrl_of, qfrc_of = self._scatters()
-
-    def control_step(carry, x):
-      state, s = carry
-      qc, vc, wk, mk = x[:4]
-      qpos, qvel = phys.qv(state)
-      q, v = qpos[qadr], qvel[dadr]
-      tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, u_ff=None if grav is None else grav(qc))
-      ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
-      state = phys.advance(m, state, ctrl, qfrc)
-      # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
-      s = step.account(jnp, pl, s, q, qc, mk, wk)
-      out = (q, v, qc, vc, ctrl, qfrc, phys.qv(state)[0], q, v) if traces else None
-      return (state, s), out
-
-    carry0 = (x0, _per_rollout(step.init(jnp, pl, phys.qv(x0)[0][qadr]), mask[0]))
-    xs = (q_cmd, v_cmd, w, mask)
-    (_, s), out = self._scan(control_step, carry0, xs, remat)
-    return s.crashed, s.err, out
-
-  def _one_plant(self, m, phys, x0, gains_all, q_cmd, v_cmd, w, mask, grasp, params, key, offset, win, traces: bool,
-                 noise: bool, payload: bool, lines: tuple[int, int], metrics: bool, remat: bool = False,
-                 tuned: tuple[int, ...] = (), hook: Hook | None = None):
-    """One rollout on a perturbed or realistic plant (`pidtune.sim.step`, both plants; the ideal
-    plant's nominal rollout is `_one`). `params`: this rollout's `PlantParams` over this
-    simulator's (possibly welded) model; `grasp`: the step the payload is picked up at; `lines`:
-    the static lengths of the sensor and actuator delay lines (the batch's largest delay + 1);
-    `remat`: a gradient rollout (`_scan`), `tuned`: its straight-through joints (`law.quantize`);
-    `hook`: a law override (`Hook`), or None; `offset`: `[T, J]` added to the encoder's input at
-    each step (a log's own noise, replayed: `pidtune.identify.fit`), or None; `win`: the gate's
-    per-step masks of this motion (`feasibility.windows`: path, grasp, held `[T]`, sign `[T, J]`
-    over the tuned joints), whose running maxima of the errors the carry keeps, or None."""
-    arm, sim = self.arm, self.sim
-    qadr, dadr = arm.qpos_adr, arm.dof_adr
-    dt = sim.ctrl_dt
-    cols, J_full = self._cols, len(self.full_arm.names)
-    lay = self._perturbed[payload][2]
-    m_load = plant.apply_mjx(m, params, lay)
-    fields = ("body_mass", "body_inertia", "body_subtreemass")
-    if payload and lay.carrier is not None:  # the payload as the site's body's composite inertia
-      fields = fields + ("body_ipos", "body_iquat")
-      free = {f: getattr(m_load, f) for f in fields}  # no payload body: m_load is the free model
-      load = plant.composite_fields(jnp, free, params.payload, lay)
-    elif payload:
-      m_free = plant.apply_mjx(m, params.replace(payload=jnp.zeros_like(params.payload)), lay)
-      free, load = ({f: getattr(x, f) for f in fields} for x in (m_free, m_load))
-    n_seq = None
-    if noise:  # an encoder's white noise, drawn from (key, step) over the full arm's joints, for every
-      # step at once before the loop: the same draws as one per step inside it, in fewer small operations
-      # per step (`[T, J]` more memory per rollout; its speed-up is inside this machine's noise, README)
-      key = jax.random.wrap_key_data(key)
-      draws = jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(key, k), (J_full,)))(jnp.arange(q_cmd.shape[0]))
-      n_seq = params.q_noise_std * draws[:, cols]
-    if self.realistic:
-      # a gradient's straight-through rounding on the tuned joints (`law.quantize`)
-      through = None if not remat else jnp.zeros(len(cols), bool).at[np.asarray(tuned)].set(True)
-      pl = self._plant(params, tuned, through=through, **step.drive_fields(jnp, arm, self.drives, dt, cols, params))
-    else:
-      pl = self._plant(params, tuned)
-    grav = self._gravity() if pl.terms is not None and pl.terms.gravity is not None else None
-    law_hook = None if hook is None else functools.partial(hook.fn, hook.params, grasp)
-    ctrl_of, qfrc_of = self._scatters()
-
-    tix = np.asarray(tuned)
-
-    def figures(fig, q_r, v_r, q_after, qc, win_k):
-      """The gate's running maxima after step k (`feasibility`)."""
-      path_k, grasp_k, held_k, sign_k = win_k
-      e = jnp.abs(qc[tix] - q_r[tix])
-      over = (q_after[tix] - qc[tix]) * sign_k
-      return {"path": jnp.where(path_k, jnp.maximum(fig["path"], e), fig["path"]),
-              "grasp": jnp.where(grasp_k, jnp.maximum(fig["grasp"], e), fig["grasp"]),
-              "held": jnp.where(held_k, jnp.maximum(fig["held"], e), fig["held"]),
-              "held_v": jnp.where(held_k, jnp.maximum(fig["held_v"], jnp.abs(v_r[tix])), fig["held_v"]),
-              "over": jnp.where(sign_k != 0, jnp.maximum(fig["over"], over), fig["over"])}
-
-    def control_step(carry, x):
-      state, s, fig = carry
-      qc, vc, wk, mk, k, noise_k, off_k, win_k = x
-      qpos, qvel = phys.qv(state)
-      q, v = qpos[qadr], qvel[dadr]
-      n_k = 0.0 if noise_k is None else noise_k
-      if off_k is not None:
-        n_k = n_k + off_k
-      tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook,
-                                    None if grav is None else grav(qc))
-      ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
-      mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
-      state = phys.advance(mk_model, state, ctrl, qfrc)
-      qpos_after = phys.qv(state)[0]
-      s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
-      out = None
-      if traces or win_k is not None:
-        q_r, v_r = step.reading(jnp, pl, s, q, v, n_k)
-      if win_k is not None:
-        fig = figures(fig, q_r, v_r, qpos_after[qadr], qc, win_k)
-      if traces:
-        out = (q, v, qc, vc, ctrl, qfrc, qpos_after, q_r, v_r)
-      return (state, s, fig), out
-
-    fig0 = None if win is None else {k: jnp.zeros(len(tix)) for k in ("path", "grasp", "held", "held_v", "over")}
-    carry0 = (x0, *_per_rollout((step.init(jnp, pl, phys.qv(x0)[0][qadr], lines), fig0), mask[0]))
-    xs = (q_cmd, v_cmd, w, mask, jnp.arange(q_cmd.shape[0]), n_seq, offset, win)
-    (_, s, fig), out = self._scan(control_step, carry0, xs, remat)
-    n = jnp.maximum(mask.sum(), 1)
-    dsat = jnp.zeros(s.nsat.shape) if s.ndrive is None else s.ndrive / n
-    return s.crashed, s.err, out, s.peak, s.nsat / n, fig, dsat
-
-  def _rollout(self, gains, q_cmd, v_cmd, w, mask, grasp=None, params=None, keys=None, hook=None, offset=None,
-               win=None, *,
-               tuned: tuple[int, ...], traces: bool, noise: bool = False, payload: bool = False,
-               lines: tuple[int, int] = (1, 1), metrics: bool = False, remat: bool = False):
-    if remat and traces:
-      raise ValueError("traces are not kept in a rematerialised (gradient) rollout")
-    idx = np.asarray(tuned)
-    gains_all = jnp.broadcast_to(jnp.asarray(self.default_gains, jnp.float32),
-                                 (gains.shape[0],) + self.default_gains.shape)
-    gains_all = gains_all.at[:, idx].set(gains)
-    # The MJX model and home state enter as compile-time constants, not arguments: XLA then folds
-    # the model-dependent arithmetic (tree indices, inertias, masks); measured 1.55x faster here
-    # than passing the model as a traced argument. Gains, commands and the perturbed plant
-    # fields (`PlantParams`, when given) stay arguments.
-    # the home state broadcast to the batch before the vmap (still a constant): with the law's
-    # state marked per rollout inside it (`_per_rollout`), the control loop's scan is batched in one pass
-    B = gains.shape[0]
-    home = lambda d0: jax.tree.map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), d0)
-    if params is None:
-      one = functools.partial(self._one, self.mjx_model, traces=traces, remat=remat, tuned=tuned)
-      crashed, err, out = self._batched(jax.vmap(one), self.physics,
-                                        (home(self.physics.start(self.mjx_data0)), gains_all, q_cmd, v_cmd, w, mask))
-      peak = sat = fig = dsat = None
-    else:
-      m, d0, _, phys = self._perturbed[payload]
-      one = functools.partial(self._one_plant, m, phys, traces=traces, noise=noise, payload=payload,
-                              lines=lines, metrics=metrics, remat=remat, tuned=tuned)
-      # hook and offset: None (an empty pytree) or batched like the rest
-      crashed, err, out, peak, sat, fig, dsat = self._batched(
-          jax.vmap(lambda *a: one(*a[:-1], hook=a[-1])), phys,
-          (home(phys.start(d0)), gains_all, q_cmd, v_cmd, w, mask, grasp, params, keys, offset, win, hook))
-      peak, sat, dsat = (peak[:, idx], sat[:, idx], dsat[:, idx]) if metrics else (None, None, None)
-    joint_error = err[:, idx]
-    reward = jnp.where(crashed, self.sim.crash_reward, -joint_error.sum(-1))
-    tr = Traces(*out) if traces else None
-    return RolloutResult(reward=reward, crashed=crashed, joint_error=joint_error, traces=tr,
-                         peak_torque=peak, saturation=sat, figures=fig, drive_saturation=dsat)
-
-  def _batched(self, f, phys: Physics, args):
-    """`f(*args)` (a vmapped rollout, every leaf of `args` `[B, ...]`): at once, or with the chain
-    step in tiles of up to `TILE` rollouts per device (`lax.map`; the tiles keep the batch's
-    sharding: tile i takes rows i of every device's share)."""
-    if phys.chain is None:
-      return f(*args)
-    B = jax.tree.leaves(args)[0].shape[0]
-    n_dev = len(self.devices) if B % len(self.devices) == 0 else 1
-    per = B // n_dev
-    t = max(d for d in range(1, min(TILE, per) + 1) if per % d == 0)
-    if t == per or 2 * t < TILE:
-      return f(*args)
-    n = per // t
-    tiles = lambda x: jnp.moveaxis(x.reshape((n_dev, n, t) + x.shape[1:]), 1, 0).reshape((n, n_dev * t) + x.shape[1:])
-    back = lambda x: jnp.moveaxis(x.reshape((n, n_dev, t) + x.shape[2:]), 0, 1).reshape((B,) + x.shape[2:])
-    return jax.tree.map(back, jax.lax.map(lambda a: f(*a), jax.tree.map(tiles, args)))
+      self.perturbed[payload] = (*self._on_device(pm)[:2], lay, self._physics_of(pm)[0])
 
   # ---- host side ------------------------------------------------------------------------------
 
@@ -610,10 +262,10 @@ class Simulator:
         raise ValueError(f"plant parameters for {n} rollouts, gains for {B}: give 1 or {B}")
       params = jax.tree.map(lambda a: np.broadcast_to(a, (B,) + a.shape[1:]), params)
       if self.weld:
-        params = plant.to_welded(params, self.full_arm.model, self.arm.model, self._cols)
+        params = plant.to_welded(params, self.full_arm.model, self.arm.model, self.cols)
       keys = self._keys(key, B)
       payload = plant.has_payload(params)
-      self._build_perturbed(payload)
+      self.build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
       lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
     w = trapezoid_weights(traj.mask, traj.dt)
@@ -633,11 +285,11 @@ class Simulator:
     n_dev = len(self.devices)
     chunk = min(B, self.chunk_size)
     chunk = -(-chunk // n_dev) * n_dev  # a multiple of the device count
-    put = lambda x, dtype=jnp.float32: jax.device_put(np.asarray(x, dtype), self._batch_sharding)
+    put = lambda x, dtype=jnp.float32: jax.device_put(np.asarray(x, dtype), self.batch_sharding)
     parts = []
     for start in range(0, B, chunk):
       rows = np.arange(start, start + chunk).clip(max=B - 1)  # pad the last chunk by repetition
-      t, c = sel[rows], self._cols
+      t, c = sel[rows], self.cols
       extra = () if params is None else (
           put(traj.grasp[t], np.int32),
           jax.tree.map(lambda a: put(a[rows], np.int32 if a.dtype.kind in "iu" else jnp.float32), params),
@@ -648,9 +300,9 @@ class Simulator:
         extra = extra + (None if hook is None else Hook(jax.tree.map(cast, hook.params), hook.fn),
                          None if offset is None else cast(offset),
                          None if gate is None else tuple(cast(a) for a in win))
-      res = self._jit(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]),
-                      put(w[t]), put(traj.mask[t], bool), *extra,
-                      tuned=tuned, traces=traces, noise=noise, payload=payload, lines=lines, metrics=metrics)
+      inp = Inputs(put(g[rows]), put(traj.q_cmd[t][..., c]), put(traj.v_cmd[t][..., c]), put(w[t]),
+                   put(traj.mask[t], bool), *extra)
+      res = self._jit(inp, st=Static(tuned, traces, noise, payload, lines, metrics))
       n = min(chunk, B - start)
       parts.append(jax.tree.map(lambda x: np.asarray(x)[:n], res))
     return jax.tree.map(lambda *xs: np.concatenate(xs), *parts)
@@ -661,7 +313,7 @@ class Simulator:
     """The device arrays `reward_fn` gathers from: commands, trapezoid weights, masks and grasp
     steps `[N, ...]`."""
     w = trapezoid_weights(traj.mask, traj.dt)
-    c = self._cols
+    c = self.cols
     return {"q_cmd": jnp.asarray(traj.q_cmd[..., c], jnp.float32), "v_cmd": jnp.asarray(traj.v_cmd[..., c], jnp.float32),
             "w": jnp.asarray(w, jnp.float32), "mask": jnp.asarray(traj.mask),
             "grasp": jnp.asarray(traj.grasp, jnp.int32)}
@@ -673,122 +325,3 @@ class Simulator:
     w = feasibility.windows(traj.q_cmd[..., cols], traj.v_cmd[..., cols], traj.mask, traj.grasp, goal_time, traj.dt)
     return {"win_path": w["path"], "win_grasp": w["grasp"], "win_held": w["held"], "win_sign": w["sign"],
             "win_none": w["no_window"]}
-
-  def reward_fn(self, joints, perturb: S.Perturbations | None = None, samples: int = 1,
-                objective: str = "mean", remat: bool = False, gate=None):
-    """A pure `(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B])` for use under
-    jit. `key` (a `jax.random.key`) seeds the realistic plant's sensor noise and, with `perturb`,
-    the perturbed plant each rollout draws (domain randomisation, `plant.sample`); the ideal
-    plant's nominal rollout ignores it.
-
-    `samples` > 1 scores each gain set on that many plants (each drawn afresh) and reduces them
-    by `objective`: "mean" (the expected reward) or "p5" (its 5th percentile, a robust
-    objective); a gain set counts as crashed if any of its plants crashes. The cost is
-    `samples` rollouts per gain set.
-
-    `objective` "constrained" (with `perturb` and `gate` = `(Tolerances, GateLimits)`, data with
-    `gate_data`'s masks): the mean reward over `samples` plants subject to the gate's figures as
-    constraints, scored by `feasibility.score` (feasible: the mean reward; infeasible: -(10 +
-    violation)), on common random numbers: every gain set of one call sees the same `samples`
-    plants and noise keys (one candidate's edge over another is not a luckier plant). Costs
-    `samples` rollouts per gain set, each with the torque metrics and the gate's running maxima.
-
-    A batch larger than `self.chunk_size` is simulated `chunk_size` rollouts at a time
-    (`lax.map` over chunks, the last padded by repetition), so the update's memory is bounded by
-    the chunk, not by B, as in `rollout`. B <= chunk_size runs as one vmapped batch.
-    `remat`: a function to differentiate (`jax.grad` with respect to the gains, `--tuner grad`):
-    the control loop runs under `jax.checkpoint` in segments (`_scan`), so the backward pass's
-    memory grows as sqrt(T), not T. A crashed rollout's reward (the constant crash reward) has a
-    zero gradient.
-
-    No host-side validation happens here: the caller produces gains inside their ranges.
-    """
-    S.check_scoring(perturb is not None, samples, objective)
-    constrained = objective == "constrained"
-    if constrained != (gate is not None):
-      raise ValueError("the constrained objective needs the gate's (tolerances, limits), and only it takes them")
-    tuned = tuple(self.arm.index(j) for j in G.check_joints(joints, self.arm))
-    if constrained:
-      from pidtune.sim.feasibility import torque_rating
-
-      tol, limits = gate
-      rating = jnp.asarray(torque_rating(self, joints), jnp.float32)
-    n_dev = len(self.devices)
-    chunk = self.chunk_size
-    plant_path = self.realistic or perturb is not None or bool(self.sim.payload)
-    if plant_path:
-      nominal = self.nominal_params()
-      payload = float(nominal.payload) > 0 if perturb is None else self.payload_range(perturb)[1] > 0
-      noise = bool(np.any(nominal.q_noise_std > 0))
-      lines = (int(nominal.sensor_delay) + 1 + (perturb.latency if perturb is not None and self.realistic else 0),
-               int(nominal.actuator_delay) + 1)
-      self._build_perturbed(payload)
-
-    def params_of(key, n):
-      if perturb is None:
-        p = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + np.shape(a)), nominal)
-      else:
-        p = self.sample_plants(key, n, perturb)
-      return plant.to_welded(p, self.full_arm.model, self.arm.model, self._cols) if self.weld else p
-
-    def batch_of(data, gains, idx, key, given=None):
-      """Rollouts of `gains` on motions `idx`: plants and noise keys drawn from `key`, or `given`
-      (`(params, key data)`, one row per rollout: the constrained objective's common plants)."""
-      batch = (gains, data["q_cmd"][idx], data["v_cmd"][idx], data["w"][idx], data["mask"][idx])
-      extra = {}
-      if plant_path:
-        if given is None:
-          k_plant, k_noise = jax.random.split(key)
-          n = gains.shape[0]
-          given = (params_of(k_plant, n), jax.random.key_data(jax.random.split(k_noise, n)))
-        batch = batch + (data["grasp"][idx], *given)
-        extra = dict(noise=noise, payload=payload, lines=lines)
-      if constrained:
-        batch = batch + (None, None, tuple(data[k][idx] for k in ("win_path", "win_grasp", "win_held", "win_sign")))
-        extra["metrics"] = True
-      if n_dev > 1 and gains.shape[0] % n_dev == 0:
-        batch = jax.lax.with_sharding_constraint(batch, self._batch_sharding)
-      res = self._rollout(*batch, tuned=tuned, traces=False, remat=remat, **extra)
-      if not constrained:
-        return res.reward, res.crashed
-      r = feasibility.ratios(jnp, res.figures, data["win_none"][idx], res.peak_torque / rating, res.saturation,
-                             tol, limits)
-      return res.reward, res.crashed, r
-
-    def chunked(data, gains, idx, key, given=None):
-      B = gains.shape[0]
-      if B <= chunk:
-        return batch_of(data, gains, idx, key, given)
-      n = -(-B // chunk)
-      rows = jnp.minimum(jnp.arange(n * chunk), B - 1)  # pad by repeating the last row
-      split = lambda a: a[rows].reshape((n, chunk) + a.shape[1:])
-      g, i = split(gains), split(idx)
-      keys = jax.random.split(key, n)
-      out = jax.lax.map(lambda a: batch_of(data, *a), (g, i, keys, jax.tree.map(split, given)))
-      return jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:])[:B], out)
-
-    def common(data, gains, idx, key):
-      """The constrained objective: every gain set on the same `samples` plants and keys."""
-      B = gains.shape[0]
-      k_plant, k_noise = jax.random.split(key)
-      p = params_of(k_plant, samples)
-      tile = lambda a: jnp.tile(a, (B,) + (1,) * (a.ndim - 1))
-      given = (jax.tree.map(tile, p), tile(jax.random.key_data(jax.random.split(k_noise, samples))))
-      reward, crashed, r = chunked(data, jnp.repeat(gains, samples, axis=0), jnp.repeat(idx, samples), key, given)
-      crashed = crashed.reshape(B, samples).any(-1)
-      worst = {k: v.reshape(B, samples).max(-1) for k, v in r.items()}
-      return feasibility.score(jnp, reward.reshape(B, samples).mean(-1), feasibility.violation(jnp, worst, crashed)), crashed
-
-    def fn(data, gains, idx, key=None):
-      key = jax.random.key(0) if key is None else key
-      if constrained:
-        return common(data, gains, idx, key)
-      if samples == 1:
-        return chunked(data, gains, idx, key)
-      B = gains.shape[0]
-      reward, crashed = chunked(data, jnp.repeat(gains, samples, axis=0), jnp.repeat(idx, samples), key)
-      reward, crashed = reward.reshape(B, samples), crashed.reshape(B, samples)
-      score = reward.mean(-1) if objective == "mean" else jnp.quantile(reward, 0.05, axis=-1)
-      return score, crashed.any(-1)
-
-    return fn

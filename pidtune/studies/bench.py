@@ -24,6 +24,7 @@ from mujoco import rollout as mj_rollout
 from pidtune import gains as G
 from pidtune import settings as S, xla
 from pidtune.robots.apple_arm import constants as AA
+from pidtune.problem import reward_fn as objective_of
 from pidtune.sim.reference import closed_loop, rollout_closed_loop
 from pidtune.sim.rollout import Simulator
 from pidtune.sim.trajectory import Trajectories, plan
@@ -223,10 +224,10 @@ def step_levers(traj: Trajectories, B: int, repeats: int = 3) -> dict:
 
 def tile_sizes(steps: int, B: int, tiles=(16, 32, 64, 128, 256, 1024), repeats: int = 3) -> dict:
   """The chain step's rollout of B rollouts in one call (`chunk_size` B) in tiles of each size of
-  `tiles` per device (`pidtune.sim.rollout.TILE`, set while each simulator traces), against
+  `tiles` per device (`pidtune.sim.device.TILE`, set while each simulator traces), against
   `mjx.step`'s untiled, in alternation: best of `repeats` rounds of at least `MIN_STAGE_S`; the
   ideal plant, the thesis apple's first `steps` control steps, the baseline gains."""
-  from pidtune.sim import rollout as R
+  from pidtune.sim import device as R
 
   traj = plan(thesis_simulator().arm, AA.THESIS_APPLE).head(steps)
   g = np.repeat(G.baseline()[None], B, axis=0)
@@ -372,7 +373,7 @@ def _trainer(sim: Simulator, batch: int):
   from pidtune.tuners.a2c.train import AgentSettings, Trainer
 
   traj = plan(sim.full_arm, AA.THESIS_APPLE)
-  trainer = Trainer(AgentSettings(batch=batch), sim.reward_fn(("J1", "J2")), np.array([AA.THESIS_APPLE]))
+  trainer = Trainer(AgentSettings(batch=batch), objective_of(sim, ("J1", "J2")), np.array([AA.THESIS_APPLE]))
   return trainer, sim.traj_data(traj)
 
 

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import write_atomic, write_json
+from pidtune.problem import reward_fn as objective_of
 from pidtune.sim.reward import ci95
 from pidtune.tuners import registry
 
@@ -266,7 +267,7 @@ class Leaderboard:
     import jax.numpy as jnp
 
     tuner = run.tuner
-    fwd = run.train_sim.reward_fn(run.joints)
+    fwd = objective_of(run.train_sim, run.joints)
     B = tuner.batch * tuner.per_candidate
     g = jnp.asarray(np.random.default_rng(0).uniform(tuner.low, tuner.high, (B,) + tuner.low.shape), jnp.float32)
     idx = jnp.asarray(np.arange(B) % len(run.train_traj))
@@ -426,7 +427,7 @@ class Leaderboard:
 
     low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
     chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
-    search = oracle_cmaes(run.train_sim.reward_fn(run.joints), low, high, pop, gens)
+    search = oracle_cmaes(objective_of(run.train_sim, run.joints), low, high, pop, gens)
     todo = [i for i in range(n) if str(i) not in have]
     for c0 in range(0, len(todo), chunk):
       ids = todo[c0:c0 + chunk]

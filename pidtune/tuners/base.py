@@ -26,7 +26,7 @@ from flax import struct
 from pidtune import settings as S
 
 # reward_fn(data, gains [B, J, 3], idx [B], key) -> (reward [B], crashed [B]); data is a pytree of
-# arrays, key seeds the plant (sensor noise, a randomised plant; see Simulator.reward_fn).
+# arrays, key seeds the plant (sensor noise, a randomised plant; see pidtune.problem.reward_fn).
 RewardFn = Callable[[Any, jnp.ndarray, jnp.ndarray, jax.Array], tuple[jnp.ndarray, jnp.ndarray]]
 
 

@@ -19,7 +19,7 @@ the controller's figures need) minimises
 infeasible one, and among infeasible ones the smaller violation ranks first (Deb's rule in one
 number). CMA-ES uses only the ranks, so the scale of the violation does not matter beyond its
 order. The in-scan version, for every tuner, is `pidtune train --objective constrained`
-(`Simulator.reward_fn`): the same figures as running maxima in the rollout's carry.
+(`pidtune.problem.reward_fn`): the same figures as running maxima in the rollout's carry.
 
 The recommendation: the finalists (the best feasible candidate of the whole run, of each of the
 last `FINAL_GENERATIONS` generations, and the distribution's mean) are re-scored on `score_plants`

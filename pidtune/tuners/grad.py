@@ -2,7 +2,7 @@
 
 B chains, each a gain set x in the normalised box [0, 1]^(3J), start uniformly at random; every
 update differentiates the batch's rewards with respect to x (`jax.value_and_grad` of a rollout
-whose control loop runs under `jax.checkpoint`, `Simulator.reward_fn(remat=True)`: memory grows
+whose control loop runs under `jax.checkpoint`, `pidtune.problem.reward_fn(remat=True)`: memory grows
 as sqrt(T)), takes one Adam step per chain (optax, one optimiser state per chain) and projects
 back into the box. The rewards the gradient pass computes are the samples: the best-so-far is
 kept as for every tuner.
@@ -58,7 +58,7 @@ class GradAscent(AskTell):
 
   def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, per_candidate: int = 1,
                lr: float = LR):
-    """`reward_fn` must be differentiable in the gains (`Simulator.reward_fn(remat=True)`);
+    """`reward_fn` must be differentiable in the gains (`pidtune.problem.reward_fn(remat=True)`);
     `batch / per_candidate` chains, each scored (and differentiated) on `per_candidate` motions."""
     self.dim = int(np.size(low))
     self.tx = optax.adam(lr)

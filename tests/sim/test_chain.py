@@ -18,6 +18,7 @@ from pidtune.robots import apple_arm
 from pidtune.robots.arm import build_arm
 from pidtune.robots.robot import load_robot
 from pidtune.sim import chain
+from pidtune.sim import device
 from pidtune.sim.rollout import TILE, Simulator
 
 from helpers import GAINS
@@ -176,10 +177,11 @@ def test_tiles_take_every_rollout_once_and_put_it_back_in_place(simulator, monke
   monkeypatch.setattr(jax.lax, "map", lambda f, xs: maps.append(jax.tree.leaves(xs)[0].shape) or real_map(f, xs))
   B = 3 * TILE
   rows = jnp.arange(B * 2.0).reshape(B, 2)
-  out = simulator._batched(jax.vmap(lambda r, i: (r * 10, i + 1)), simulator.physics, (rows, jnp.arange(B)))
+  out = device.batched(jax.vmap(lambda r, i: (r * 10, i + 1)), simulator.physics, (rows, jnp.arange(B)),
+                       simulator.devices)
   np.testing.assert_array_equal(out[0], rows * 10)
   np.testing.assert_array_equal(out[1], np.arange(B) + 1)
   assert maps == [(3, TILE, 2)]
   maps.clear()
-  simulator._batched(jax.vmap(lambda r: r), simulator.physics, (rows[:TILE],))  # one tile: no map
+  device.batched(jax.vmap(lambda r: r), simulator.physics, (rows[:TILE],), simulator.devices)  # one tile: no map
   assert maps == []

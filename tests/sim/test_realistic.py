@@ -9,6 +9,7 @@ import pytest
 from scipy import signal
 
 from pidtune import settings as S
+from pidtune.problem import reward_fn
 from pidtune.sim import law
 from pidtune.sim.plant import PlantParams
 from pidtune.sim.reference import closed_loop
@@ -188,8 +189,8 @@ def test_reward_fn_on_perturbed_plants_is_seeded_and_reduces_by_objective(realis
   g = np.repeat(STABLE[1:], 4, axis=0).astype(np.float32)
   idx = np.zeros(4, np.int32)
   pert = S.Perturbations()
-  mean = jax.jit(realistic.reward_fn(("J1", "J2"), perturb=pert, samples=3, objective="mean"))
-  p5 = jax.jit(realistic.reward_fn(("J1", "J2"), perturb=pert, samples=3, objective="p5"))
+  mean = jax.jit(reward_fn(realistic, ("J1", "J2"), perturb=pert, samples=3, objective="mean"))
+  p5 = jax.jit(reward_fn(realistic, ("J1", "J2"), perturb=pert, samples=3, objective="p5"))
   r1, c1 = mean(data, g, idx, jax.random.key(0))
   r2, _ = mean(data, g, idx, jax.random.key(0))
   r3, _ = mean(data, g, idx, jax.random.key(1))
@@ -281,7 +282,7 @@ def test_the_payload_is_a_setting_on_both_plants(realistic, simulator, motion):
   np.testing.assert_allclose(r.traces.q[0], ref["q"], atol=5e-4)
   assert abs(r.reward[0] - simulator.rollout(STABLE[1:], motion).reward[0]) > 1e-6
   data = ideal_heavy.traj_data(motion)
-  fn = jax.jit(ideal_heavy.reward_fn(("J1", "J2")))
+  fn = jax.jit(reward_fn(ideal_heavy, ("J1", "J2")))
   np.testing.assert_allclose(fn(data, STABLE[1:].astype(np.float32), np.zeros(1, np.int32))[0], r.reward, rtol=1e-5)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from pidtune import settings as S
+from pidtune.problem import reward_fn
 from pidtune.robots.apple_arm import constants as AA
 from pidtune.sim.reference import closed_loop
 from pidtune.sim.reward import spline_integral
@@ -132,9 +133,9 @@ def test_training_batch_larger_than_a_chunk_is_simulated_in_chunks(simulator, th
   data = simulator.traj_data(thesis_traj.head(400))
   gains = jnp.asarray(np.concatenate([GAINS, GAINS[:1]]), jnp.float32)  # B = 5: chunks 3 + 2 (padded)
   idx = jnp.zeros(5, jnp.int32)
-  r_one, c_one = jax.jit(simulator.reward_fn(("J1", "J2")))(data, gains, idx)
-  jaxpr = jax.make_jaxpr(small.reward_fn(("J1", "J2")))(data, gains, idx)
+  r_one, c_one = jax.jit(reward_fn(simulator, ("J1", "J2")))(data, gains, idx)
+  jaxpr = jax.make_jaxpr(reward_fn(small, ("J1", "J2")))(data, gains, idx)
   assert "scan" in str(jaxpr) and "length=2" in str(jaxpr)  # lax.map: a scan over 2 chunks
-  r_ch, c_ch = jax.jit(small.reward_fn(("J1", "J2")))(data, gains, idx)
+  r_ch, c_ch = jax.jit(reward_fn(small, ("J1", "J2")))(data, gains, idx)
   np.testing.assert_allclose(np.asarray(r_ch), np.asarray(r_one), rtol=1e-5)
   np.testing.assert_array_equal(np.asarray(c_ch), np.asarray(c_one))

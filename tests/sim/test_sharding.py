@@ -30,7 +30,7 @@ res = sim.rollout(GAINS, traj, ("J1", "J2"))
 # 2048 rollouts per device in one call never return on 2 host devices (MAX_PER_DEVICE): split
 from pidtune import settings as S
 big = Simulator(S.SimSettings(chunk_size=4096, plant="ideal"))
-# (and each device's 1024 in tiles of pidtune.sim.rollout.TILE: every row back in its place)
+# (and each device's 1024 in tiles of pidtune.sim.device.TILE: every row back in its place)
 r_big = big.rollout(np.tile(GAINS, (1024, 1, 1)), traj.head(20)).reward
 r_small = sim.rollout(GAINS, traj.head(20)).reward
 print(json.dumps({"devices": len(jax.devices()), "reward": res.reward.tolist(),

@@ -152,14 +152,16 @@ def three_link():
 
 
 def test_gravity_is_mj_rne_at_the_commanded_pose(three_link):
-  """MJX's g(q*) (`Simulator._gravity`: kinematics, com, rne at zero velocity) against C MuJoCo's
+  """MJX's g(q*) (`pidtune.sim.device.gravity`: kinematics, com, rne at zero velocity) against C MuJoCo's
   qfrc_bias after mj_forward at the same pose and zero velocity: float32 against float64, 1e-5 Nm
   on torques of ~1-5 Nm. The yaw joint (vertical axis) carries none."""
   import mujoco
 
   sim = three_link.simulator
   arm = sim.arm
-  g = jax.jit(jax.vmap(sim._gravity()))
+  from pidtune.sim import device
+
+  g = jax.jit(jax.vmap(device.gravity(sim)))
   rng = np.random.default_rng(3)
   qs = rng.uniform(arm.joint_range[:, 0] * 0.8, arm.joint_range[:, 1] * 0.8, (8, len(arm.names)))
   ours = np.asarray(g(jnp.asarray(qs, jnp.float32)))

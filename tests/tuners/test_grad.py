@@ -9,6 +9,7 @@ import pytest
 
 from helpers import APPLE, FAST
 from pidtune import gains as G
+from pidtune.problem import reward_fn
 from pidtune.tuners.a2c.train import schedule
 from pidtune.tuners.grad import GradAscent
 
@@ -22,8 +23,8 @@ def test_rollout_gradient_matches_finite_differences(simulator):
   traj = plan(simulator.arm, np.array([APPLE]), FAST, simulator.sim.ctrl_dt)
   data = simulator.traj_data(traj)
   idx = jnp.zeros(2, int)
-  fwd = jax.jit(lambda g: simulator.reward_fn(("J1", "J2"))(data, g, idx)[0])
-  grad_fn = simulator.reward_fn(("J1", "J2"), remat=True)
+  fwd = jax.jit(lambda g: reward_fn(simulator, ("J1", "J2"))(data, g, idx)[0])
+  grad_fn = reward_fn(simulator, ("J1", "J2"), remat=True)
   vg = jax.jit(jax.value_and_grad(lambda g: grad_fn(data, g, idx)[0].sum()))
   g0 = jnp.array([[[300.0, 0.5, 20.0], [200.0, 0.5, 5.0]], [[80.0, 0.2, 2.0], [60.0, 0.9, 1.0]]])
   value, grad = vg(g0)
@@ -52,8 +53,8 @@ def test_checkpointed_rollout_on_the_realistic_plant_is_the_plain_scan(realistic
   # recommendations, Ki per tick): a set that saturates the PWM bang-bang (Ki 1 per tick, Kd 40)
   # makes the loop amplify the two programs' float32 rounding past 1e-6 (measured 1.8 %)
   g0 = jnp.array([[[60.0, 0.002, 0.0], [60.0, 0.002, 0.0]], [[75.6, 0.0018, 0.79], [110.0, 0.0005, 0.78]]])
-  plain = jax.jit(realistic.reward_fn(("J1", "J2")))(data, g0, idx, jax.random.key(3))
-  remat = jax.jit(realistic.reward_fn(("J1", "J2"), remat=True))(data, g0, idx, jax.random.key(3))
+  plain = jax.jit(reward_fn(realistic, ("J1", "J2")))(data, g0, idx, jax.random.key(3))
+  remat = jax.jit(reward_fn(realistic, ("J1", "J2"), remat=True))(data, g0, idx, jax.random.key(3))
   assert not np.any(np.asarray(plain[1]))
   np.testing.assert_array_equal(np.asarray(remat[1]), np.asarray(plain[1]))
   np.testing.assert_allclose(np.asarray(remat[0]), np.asarray(plain[0]), rtol=2e-3)
