@@ -484,20 +484,18 @@ def oracle_cmaes(reward_fn, low, high, pop: int, gens: int):
   one call of `reward_fn`. Each motion's CMA-ES and plant keys come from its seed alone."""
   import jax
   import jax.numpy as jnp
-  from evosax.algorithms import CMA_ES
 
-  from pidtune.tuners.cmaes import STD_INIT
+  from pidtune.tuners.cmaes import BoxES
 
   low, high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)
   dim = int(low.size)
-  es = CMA_ES(population_size=pop, solution=jnp.zeros(dim))
-  params = es.default_params.replace(std_init=STD_INIT)
+  es = BoxES(pop, dim)
 
   @jax.jit
   def search(data, motions, seeds):
     keys = jax.vmap(lambda s: jax.random.key(s))(seeds)
     keys, k0 = jax.vmap(lambda k: tuple(jax.random.split(k)))(keys)
-    state = jax.vmap(lambda k: es.init(k, jnp.full(dim, 0.5), params))(k0)
+    state = jax.vmap(lambda k: es.init(k))(k0)
     A = motions.shape[0]
     idx = jnp.repeat(motions, pop)
 
@@ -505,13 +503,12 @@ def oracle_cmaes(reward_fn, low, high, pop: int, gens: int):
       state, keys, best_g, best_r = carry
       split = jax.vmap(lambda k: tuple(jax.random.split(k, 4)))(keys)
       keys, k_ask, k_tell, k_plant = split
-      x, state = jax.vmap(lambda k, s: es.ask(k, s, params))(k_ask, state)  # [A, pop, D]
+      x, state = jax.vmap(es.ask)(k_ask, state)  # [A, pop, D]
       g = low + (high - low) * jnp.clip(x, 0.0, 1.0).reshape((A * pop,) + low.shape)
       # the plant key: one per generation (as AskTell folds the step), here from the first motion's
       reward, crashed = reward_fn(data, g, idx, k_plant[0])
       reward, crashed = reward.reshape(A, pop), crashed.reshape(A, pop)
-      outside = jnp.sum((x - jnp.clip(x, 0.0, 1.0)) ** 2, axis=-1)
-      state, _ = jax.vmap(lambda k, xs, f, s: es.tell(k, xs, f, s, params))(k_tell, x, -reward + outside, state)
+      state = jax.vmap(es.tell)(k_tell, state, x, -reward)
       ok = jnp.where(crashed, -jnp.inf, reward)
       i = jnp.argmax(ok, axis=1)
       r_i = jnp.take_along_axis(ok, i[:, None], 1)[:, 0]

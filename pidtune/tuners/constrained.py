@@ -50,8 +50,6 @@ FINAL_GENERATIONS = 3
 PLANTS = 16
 #: Fresh plants the finalists are re-scored on: the gate's number (`pidtune tune --gate-plants`).
 SCORE_PLANTS = 64
-#: The initial step in the normalised box (as `--tuner cmaes`).
-STD_INIT = 0.3
 #: `scale="log"`: the decades of each gain the normalised coordinate spans below the box's top; a
 #: coordinate at or below 0 is the box's bottom itself (0 for the thesis box: the term off).
 LOG_DECADES = 4.0
@@ -209,19 +207,19 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
   reported beside the pick with the paired difference's 95 % interval (never picked)."""
   import jax
   import jax.numpy as jnp
-  from evosax.algorithms import CMA_ES
+
+  from pidtune.tuners.cmaes import BoxES
 
   if generations < 1 or popsize < 2 or plants < 1 or score_plants < 1:
     raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
   t0 = time.perf_counter()
   low, high = (np.asarray(b, np.float64) for b in (low, high))
   dim = low.size
-  es = CMA_ES(population_size=popsize, solution=jnp.zeros(dim))
-  params = es.default_params.replace(std_init=STD_INIT)
+  es = BoxES(popsize, dim)
   ask, tell = jax.jit(es.ask), jax.jit(es.tell)
   key = jax.random.key(seed)
   key, k = jax.random.split(key)
-  state = es.init(k, jnp.full(dim, 0.5) if x0 is None else jnp.asarray(x0, jnp.float32), params)
+  state = es.init(k, x0)
   box = box_map(low, high, scale)[0]
   to_gains = lambda x: box(np.asarray(x, np.float64).reshape((-1,) + low.shape))
   history, best, last = [], None, []
@@ -236,7 +234,7 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
     done = resume_jsonl(journal, match, "generation")
   for gen in range(generations):
     key, k_ask, k_tell = jax.random.split(key, 3)
-    x, state = ask(k_ask, state, params)
+    x, state = ask(k_ask, state)
     row = done.get(gen)
     if row is not None:  # replayed: the same candidates, the journal's scores
       if not np.allclose(np.asarray(x, np.float64), row["x"], rtol=0, atol=1e-6):
@@ -253,9 +251,8 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
                                "gains": s.gains.tolist(), "reward": s.reward.tolist(), "rewards": s.rewards.tolist(),
                                "violation": s.violation.tolist(), "crashed": s.crashed.tolist(),
                                "ratios": {k: np.asarray(v).tolist() for k, v in s.ratios.items()}})
-    outside = np.sum((np.asarray(x) - np.clip(np.asarray(x), 0, 1)) ** 2, axis=-1)
     fit = fitness(s, constrained)
-    state, _ = tell(k_tell, x, jnp.asarray(fit + outside, jnp.float32), state, params)
+    state = tell(k_tell, state, x, jnp.asarray(fit, jnp.float32))
     i = int(np.argmin(fit))
     ok = s.feasible[i] if constrained else not s.crashed[i]
     if ok and (best is None or s.reward[i] > best[1]):

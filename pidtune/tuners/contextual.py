@@ -35,7 +35,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from pidtune.tuners.base import AskTell, BestSoFar, BlackBoxMetrics
-from pidtune.tuners.cmaes import STD_INIT
+from pidtune.tuners.cmaes import outside
 
 #: Phase 2's first step at least this (in the unit box and per scaled coordinate of a slope):
 #: phase 1 ends converged on the best fixed set (its step 1e-3 and less on a smooth objective), a
@@ -64,9 +64,8 @@ class ContextualCMAES(AskTell):
     `featurize`: states -> features in [-1, 1] (default: apples scaled over the thesis workspace);
     `fixed_updates`: phase 1's updates (0: the map from the first update)."""
     super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)
-    from evosax.algorithms import CMA_ES
-
     from pidtune.tuners.a2c import agent as A
+    from pidtune.tuners.cmaes import BoxES
 
     if states is None:
       raise ValueError("the contextual tuner needs the motions' states")
@@ -74,11 +73,8 @@ class ContextualCMAES(AskTell):
     self.features = jnp.asarray(self.featurize(jnp.asarray(states, jnp.float32)), jnp.float32)
     self.G, self.F = int(self.low.size), int(self.features.shape[-1])
     self.dim = self.G * (1 + self.F)
-    self.es = CMA_ES(population_size=self.batch, solution=jnp.zeros(self.dim))
-    self.params = self.es.default_params.replace(std_init=STD_INIT)
-    self.es_fixed = CMA_ES(population_size=self.batch, solution=jnp.zeros(self.G))
-    # its own parameters: evosax derives CMA-ES's learning rates from the dimension
-    self.params_fixed = self.es_fixed.default_params.replace(std_init=STD_INIT)
+    self.es = BoxES(self.batch, self.dim)
+    self.es_fixed = BoxES(self.batch, self.G)  # its own: evosax derives CMA-ES's learning rates from the dimension
     self.fixed_updates = int(fixed_updates)
     self.mean_feature = self.features.mean(0)
 
@@ -103,12 +99,12 @@ class ContextualCMAES(AskTell):
 
   def init_tuner(self, key) -> ContextState:
     key, k, k1 = jax.random.split(key, 3)
-    es = self.es.init(k, self.theta0(), self.params)
+    es = self.es.init(k, self.theta0())
     t0 = self.theta0()
     return ContextState(best=BestSoFar(gains=self.gains(t0, self.mean_feature),
                                        reward=jnp.array(-jnp.inf, jnp.float32)),
                         best_theta=t0, key=key, step=jnp.array(0), es=es, x=jnp.zeros((self.batch, self.dim)),
-                        es_fixed=self.es_fixed.init(k1, t0[: self.G], self.params_fixed))
+                        es_fixed=self.es_fixed.init(k1, t0[: self.G]))
 
   def recommend(self, state: ContextState, states):
     """The best map's gains `[N, J, 3]` for N motions' states (featurised as the training motions')."""
@@ -121,16 +117,16 @@ class ContextualCMAES(AskTell):
     fixed = state.step < self.fixed_updates
 
     def ask_fixed(_):
-      xb, esf = self.es_fixed.ask(k_ask, state.es_fixed, self.params_fixed)  # [P, G]
+      xb, esf = self.es_fixed.ask(k_ask, state.es_fixed)  # [P, G]
       return jnp.concatenate([xb, jnp.zeros((xb.shape[0], self.dim - self.G))], -1), esf, state.es
 
     def ask_map(_):
       # phase 2 starts at phase 1's mean with W = 0 and phase 1's step (a run with no phase 1: its own start)
       start = self.es.init(k_init, jnp.concatenate([state.es_fixed.mean, jnp.zeros(self.dim - self.G)]),
-                           self.params.replace(std_init=jnp.maximum(state.es_fixed.std, MAP_STD_MIN)))
+                           std=jnp.maximum(state.es_fixed.std, MAP_STD_MIN))
       es0 = jax.tree.map(lambda a, b: jnp.where(state.step == self.fixed_updates, a, b), start, state.es) \
           if self.fixed_updates else state.es
-      xm, es = self.es.ask(k_ask, es0, self.params)
+      xm, es = self.es.ask(k_ask, es0)
       return xm, state.es_fixed, es
 
     x, es_fixed, es = jax.lax.cond(fixed, ask_fixed, ask_map, None)  # x [P, D]
@@ -140,12 +136,12 @@ class ContextualCMAES(AskTell):
     reward, crashed = self.reward_fn(data, g, idx, plant_key)
     r_c, c_c = reward.reshape(-1, m).mean(-1), crashed.reshape(-1, m).any(-1)
     u = self.unit(th, f)
-    outside = (jnp.sum((u - jnp.clip(u, 0, 1)) ** 2, -1).reshape(-1, m).mean(-1)
-               + jnp.sum((x[:, : self.G] - jnp.clip(x[:, : self.G], 0, 1)) ** 2, -1))
-    fit = -r_c + outside
+    # the map's gains outside the box, and its offsets b (not its slopes W) outside the box
+    fit = -r_c + jnp.sum((u - jnp.clip(u, 0, 1)) ** 2, -1).reshape(-1, m).mean(-1)
+    pen = outside(x[:, : self.G])
     es_fixed, es = jax.lax.cond(
-        fixed, lambda _: (self.es_fixed.tell(k_tell, x[:, : self.G], fit, es_fixed, self.params_fixed)[0], es),
-        lambda _: (es_fixed, self.es.tell(k_tell, x, fit, es, self.params)[0]), None)
+        fixed, lambda _: (self.es_fixed.tell(k_tell, es_fixed, x[:, : self.G], fit, pen), es),
+        lambda _: (es_fixed, self.es.tell(k_tell, es, x, fit, pen)), None)
     ok = jnp.where(c_c, -jnp.inf, r_c)
     i = jnp.argmax(ok)
     better = ok[i] > state.best.reward

@@ -66,7 +66,7 @@ def test_the_two_phases_recover_the_map_from_the_best_fixed_set():
   half, _ = ctx.run(ctx.init(), {}, idx[:150])
   g_half = np.asarray(ctx.recommend(half, TEST))
   np.testing.assert_array_equal(g_half, np.broadcast_to(g_half[:1], g_half.shape))  # phase 1: a fixed set
-  assert float(ctx.params_fixed.c_mu) > 5 * float(ctx.params.c_mu)  # 6 dims learn faster than 24
+  assert float(ctx.es_fixed.params.c_mu) > 5 * float(ctx.es.params.c_mu)  # 6 dims learn faster than 24
   state, _ = ctx.run(half, {}, idx[150:])
   err = np.abs(np.asarray(ctx.recommend(state, TEST), np.float64) - optimum(TEST)) / SPAN
   assert err.max() < 0.03, err.max()
