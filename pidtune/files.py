@@ -101,6 +101,13 @@ def line_ending(head: bytes) -> bytes:
   return b"\r\n" if i > 0 and head[i - 1:i] == b"\r" else b"\n"
 
 
+def complete_lines(raw: bytes) -> tuple[bytes, bytes]:
+  """`(complete, eol)` of a stream a killed writer may have torn (a CSV of rows, a journal): the
+  bytes of its complete lines, each ending at a newline (a torn last line left out), and its line
+  ending (`line_ending`). Every resumable stream of pidtune is read through this one rule."""
+  return raw[: raw.rfind(b"\n") + 1], line_ending(raw)
+
+
 def resume_jsonl(path: str | Path, match: dict, key: str) -> dict:
   """A study's stream of one JSON object per line, for resuming: its complete rows whose fields
   equal `match`, by `row[key]`; the file is rewritten (atomically) to just those, so the partial

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from pidtune import cliargs, xla
 from pidtune import gains as G
-from pidtune.files import InputError, line_ending, read_json, write_atomic, write_json
+from pidtune.files import InputError, complete_lines, read_json, write_atomic, write_json
 from pidtune.run.training import prepare
 from pidtune.run.config import RunConfig, check_new_run_dir, load_settings
 from pidtune.sim.trajectory import plan
@@ -202,9 +202,7 @@ class Run:
     path = self.dir / "metrics.csv"
     if not path.is_file():
       return [], b"\r\n"
-    raw = path.read_bytes()
-    eol = line_ending(raw)
-    complete = raw[: raw.rfind(b"\n") + 1]
+    complete, eol = complete_lines(path.read_bytes())
     try:
       text = complete.decode()
     except UnicodeDecodeError:

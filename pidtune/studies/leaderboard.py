@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidtune.files import write_atomic, write_json
+from pidtune.files import complete_lines, write_atomic, write_json
 from pidtune.problem import reward_fn as objective_of
 from pidtune.sim.reward import ci95
 from pidtune.tuners import registry
@@ -114,7 +114,7 @@ def _read_rows(path: Path) -> list[dict]:
   if not path.is_file():
     return []
   raw = path.read_bytes()
-  keep = raw[: raw.rfind(b"\n") + 1]
+  keep = complete_lines(raw)[0]
   if keep != raw:  # a kill mid-row: drop the torn line (atomically; the file's line endings kept)
     write_atomic(path, keep)
   return list(csv.DictReader(io.StringIO(keep.decode(), newline="")))

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import gains as G, settings as S
-from pidtune.files import line_ending, write_json
+from pidtune.files import complete_lines, write_json
 
 #: The largest design a sweep accepts (rows = apples x gain sets): 1e7 rows is about 17 h at the
 #: ~160 full-length motions/s of a 2-core CPU, and its gains array alone is 0.5-1 GB.
@@ -168,15 +168,15 @@ def _existing_rows(path: Path, joints, apples, gains, first: int = 0, last: int 
     raise ValueError(f"--out {str(path)!r} is not a file")
   raw = path.read_bytes()
   header = ",".join(columns(joints, keys))
-  keep = raw.rfind(b"\n") + 1  # complete lines end at a newline
+  complete, eol = complete_lines(raw)
+  keep = len(complete)
   if keep == 0:  # no complete line: empty, or our own torn header, or someone else's file
     if header.encode().startswith(raw.rstrip(b"\r")):
       return Existing(size=len(raw))
     raise ValueError(f"{str(path)!r} is not a sweep CSV (its first line is not this sweep's header); "
                      f"choose another --out")
-  eol = line_ending(raw)
   try:
-    lines = raw[:keep].decode().splitlines()
+    lines = complete.decode().splitlines()
   except UnicodeDecodeError:
     raise ValueError(f"{str(path)!r} is not a sweep CSV (not text); choose another --out") from None
   if lines[0] != header:
