@@ -207,3 +207,24 @@ def test_bench_on_a_robot_times_every_stage_for_half_a_second(tmp_path, capsys):
   for r in rep["rows"]:
     assert r["wall_s"] * r["timed_calls"] >= 0.5 and r["env_steps_per_s"] > 0
   assert (tmp_path / "bench_robot.md").read_text().startswith("# three_link")
+
+
+def test_a_realistic_problem_reads_its_drives_file_once(monkeypatch):
+  """The drives file is parsed once per Problem: its checks, the simulator's plant, the gains'
+  controller check and the baselines all read the Robot's one `Drives` (read-only, shared)."""
+  import pytest
+
+  import pidtune.robots.drives as D
+  from pidtune import settings as S
+  from pidtune.problem import load_problem
+
+  calls = []
+  real = D.load_drives
+  monkeypatch.setattr(D, "load_drives", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+  p = load_problem(sim=S.SimSettings(plant="realistic"))
+  p.gains_with({"J1": (15.0, 0.0, 1.0)})
+  p.with_joints(("J1", "J2")).baseline()
+  drives = p.robot.load_drives()
+  assert len(calls) == 1 and p.robot.load_drives() is drives
+  with pytest.raises(ValueError, match="read-only"):  # shared, so no reader may change it
+    drives.torque_bandwidth[0] = 1.0

@@ -205,90 +205,76 @@ def calibrate(args) -> int:
 
 
 def calibrated_drives(robot, arm, fit) -> str:
-  """The robot's drives file with the fitted numbers in place, each with its interval and the log."""
-  import tomllib
+  """The robot's drives file with the fitted numbers in place, each with its interval and the log:
+  the source file edited with tomlkit, so every comment of it (the numbers' sources) is kept, and
+  each fitted number says so on its line."""
+  import tomlkit
 
   from pidtune.identify.fit import UNRELIABLE
 
   src = Path(robot.drives)
-  raw = tomllib.loads(src.read_text())
+  doc = tomlkit.parse(src.read_text())
   fitted = {(p.joint, p.kind): (v, lo, hi, ok) for p, v, lo, hi, ok in
             zip(fit.pars, fit.values, fit.low, fit.high, fit.excited)}
-  stamp = datetime.date.today().isoformat()
   intervals = _intervals(fit)
-  lines = [f"# Calibrated by pidtune calibrate on {stamp} from the log {fit.source!r}; the robot's drives file",
-           f"# was {str(src)!r}. A fitted number carries its 95 % interval (Gauss-Newton, residuals' autocorrelation",
-           "# counted, widened to the values a slice over the box cannot tell from the fit); one the log did not",
-           "# excite says so and keeps the fit's guess. Everything else as the source file.",
-           "", "[plant]",
-           f"# round-trip delay {fit.delay} periods, fitted (nominal {fit.nominal_delay}); a host log sees only the sum,",
-           "# split as the source file splits it",
-           f"sensor_delay = {fit.sensor_delay}", f"actuator_delay = {fit.actuator_delay}"]
+  r5 = lambda v: float(f"{v:.5g}")
+  said = lambda lo, hi, ok: f"fitted: 95 % [{lo:.5g}, {hi:.5g}]" + ("" if ok else " NOT EXCITED by the log")
+
+  def put(table, key, value, note=None):
+    """`table[key] = value`, with `note` as the line's comment (the source's own comment replaced)."""
+    item = tomlkit.item(value)
+    if note:
+      item.comment(note)
+    table[key] = item
+
+  plant = doc["plant"]
+  note = f"fitted round trip {fit.delay} periods (nominal {fit.nominal_delay}), split as the source splits it"
+  put(plant, "sensor_delay", fit.sensor_delay, note)
+  put(plant, "actuator_delay", fit.actuator_delay, note)
   if ("plant", "payload") in fitted:
     fv, lo, hi, ok = fitted[("plant", "payload")]
-    lines += [f"# fitted: the load the arm carried through the log (kg), 95 % [{lo:.5g}, {hi:.5g}]"
-              + ("" if ok else " NOT EXCITED by the log") + f"; the source file's {raw['plant']['payload']}",
-              f"payload = {float(f'{fv:.5g}')}"]
-  else:
-    lines.append(f"payload = {json.dumps(raw['plant']['payload'])}")
-  lines.append(f"payload_range = {json.dumps(raw['plant']['payload_range'])}")
-  for d in raw["drive"]:
-    lines += ["", "[[drive]]", f"name = {json.dumps(d['name'])}"]
+    put(plant, "payload", r5(fv), said(lo, hi, ok) + f" (kg carried through the log; source {plant['payload']})")
+  for d in doc["drive"]:
+    name = d["name"]
     stiff_ratio = d.get("spring_stiffness_full", 0) / d["spring_stiffness"] if "spring_stiffness" in d else None
-    for f, v in d.items():
-      if f == "name":
-        continue
+    for f in list(d.keys()):
       kind = {"spring_stiffness": "stiffness"}.get(f, f)
-      if (d["name"], kind) in fitted:
-        fv, lo, hi, ok = fitted[(d["name"], kind)]
-        lines.append(f"# fitted: 95 % [{lo:.5g}, {hi:.5g}]" + ("" if ok else " NOT EXCITED by the log")
-                     + (" (calibrate does not identify this reliably yet: README 'Calibrate')" if kind in UNRELIABLE else ""))
-        v = float(f"{fv:.5g}")
-      elif f == "spring_stiffness_full" and (d["name"], "stiffness") in fitted:
-        v = float(f"{fitted[(d['name'], 'stiffness')][0] * stiff_ratio:.5g}")
-        lines.append("# scaled with the fitted spring_stiffness (the source file's ratio)")
-      elif f == "calibrate":
-        lines.append(f"calibrate = {_toml_value(v)}")
-        continue
-      elif f in ("interval", "hebi"):  # below: merged with the fit's; the drive's own controller, after the keys
-        continue
-      elif f == "noise_counts" and d["name"] in fit.joints:
-        i = fit.joints.index(d["name"])
-        v = float(f"{fit.noise_std[i] * d['counts_per_unit']:.4g}")
-        lines.append("# read off the log (second differences)")
-      lines.append(f"{f} = {json.dumps(v)}")
+      if (name, kind) in fitted:
+        fv, lo, hi, ok = fitted[(name, kind)]
+        put(d, f, r5(fv), said(lo, hi, ok) + (" (not identified reliably yet: docs/plant.md)" if kind in UNRELIABLE else ""))
+      elif f == "spring_stiffness_full" and (name, "stiffness") in fitted:
+        put(d, f, r5(fitted[(name, "stiffness")][0] * stiff_ratio), "scaled with the fitted spring_stiffness")
+      elif f == "noise_counts" and name in fit.joints:
+        i = fit.joints.index(name)
+        put(d, f, float(f"{fit.noise_std[i] * d['counts_per_unit']:.4g}"), "read off the log (second differences)")
     for kind in ("friction", "damping", "armature"):
-      if (d["name"], kind) in fitted and kind not in d:
-        fv, lo, hi, ok = fitted[(d["name"], kind)]
-        lines.append(f"# fitted ({UNIT[kind]}, in place of the MJCF's): 95 % [{lo:.5g}, {hi:.5g}]"
-                     + ("" if ok else " NOT EXCITED by the log"))
-        lines.append(f"{kind} = {float(f'{fv:.5g}')}")
-    known = {k: [float(f"{lo:.5g}"), float(f"{hi:.5g}")] for (j, k), (lo, hi) in intervals.items()
-             if j == d["name"]}
-    merged = d.get("interval", {}) | known
+      if (name, kind) in fitted and kind not in d:
+        fv, lo, hi, ok = fitted[(name, kind)]
+        put(d, kind, r5(fv), said(lo, hi, ok) + f" ({UNIT[kind]}, in place of the MJCF's)")
+    known = {k: [r5(lo), r5(hi)] for (j, k), (lo, hi) in intervals.items() if j == name}
     if known:
-      lines += ["# what the log pins down: perturbed plants (training with --randomize, robustness, the gate)",
-                "# draw each log-uniform over it; a kind the log did not excite, or that calibrate does not",
-                "# identify reliably yet, gets its whole box"]
-    if merged:
-      lines.append(f"interval = {_toml_value(merged)}")
-    if "hebi" in d:  # the module's own controller, as the source file gives it (not fitted)
-      lines += ["", "[drive.hebi]"] + [f"{k} = {_toml_value(v)}" for k, v in d["hebi"].items()]
-  scaled = dict(b for b in ((d["name"], d["mass_scale"]) for d in raw.get("body", [])))
-  for b in dict.fromkeys([*scaled, *(p.joint for p in fit.pars if p.kind == "mass_scale")]):
-    lines += ["", "[[body]]", f"name = {json.dumps(b)}"]
-    if (b, "mass_scale") in fitted:
-      fv, lo, hi, ok = fitted[(b, "mass_scale")]
-      lo, hi = intervals[(b, "mass_scale")]
-      lines += [f"# fitted: mass and rotational inertia x the MJCF's, 95 % [{lo:.5g}, {hi:.5g}]"
-                + ("" if ok else " NOT EXCITED by the log (the interval: its whole box)"),
-                f"mass_scale = {float(f'{fv:.5g}')}", f"interval = [{lo:.5g}, {hi:.5g}]"]
-    else:
-      src_b = next(x for x in raw["body"] if x["name"] == b)
-      lines.append(f"mass_scale = {json.dumps(scaled[b])}")
-      if "interval" in src_b:
-        lines.append(f"interval = {json.dumps(src_b['interval'])}")
-  return "\n".join(lines) + "\n"
+      merged = {**{k: list(v) for k, v in d.get("interval", {}).items()}, **known}
+      table = tomlkit.inline_table()
+      table.update(merged)
+      put(d, "interval", table, "what the log pins down (perturbed plants draw each log-uniform over it)")
+  bodies = doc.get("body")
+  for b in dict.fromkeys(p.joint for p in fit.pars if p.kind == "mass_scale"):
+    fv, lo, hi, ok = fitted[(b, "mass_scale")]
+    lo, hi = intervals[(b, "mass_scale")]
+    if bodies is None:
+      bodies = doc["body"] = tomlkit.aot()
+    row = next((x for x in bodies if x["name"] == b), None)
+    if row is None:
+      row = tomlkit.table()
+      row["name"] = b
+      bodies.append(row)
+    put(row, "mass_scale", r5(fv), said(lo, hi, ok) + " (mass and rotational inertia x the MJCF's)")
+    row["interval"] = [r5(lo), r5(hi)]
+  head = (f"# Calibrated by pidtune calibrate on {datetime.date.today().isoformat()} from the log {fit.source!r};\n"
+          f"# the source drives file was {str(src)!r}, kept here with every comment. A fitted number\n"
+          f"# carries its 95 % interval (Gauss-Newton, residuals' autocorrelation counted, widened to the values\n"
+          f"# a slice over the box cannot tell from the fit) on its line; one the log did not excite says so.\n\n")
+  return head + tomlkit.dumps(doc)
 
 
 def _intervals(fit) -> dict:
@@ -303,17 +289,6 @@ def _intervals(fit) -> dict:
 
 
 UNIT = {"friction": "Nm or N", "damping": "Nm s/rad or N s/m", "armature": "kg m^2 or kg"}
-
-
-def _toml_value(v) -> str:
-  """A TOML value: a string, number (inf as TOML's inf), bool, or an inline table of them."""
-  if isinstance(v, dict):
-    return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-  if isinstance(v, bool):
-    return "true" if v else "false"
-  if isinstance(v, float) and v in (float("inf"), -float("inf")):
-    return "inf" if v > 0 else "-inf"
-  return json.dumps(v)
 
 
 def _robot_file(robot, out: Path) -> str:

@@ -223,9 +223,13 @@ def load_drives(path: str | Path, joint_names) -> Drives:
     bodies.append((b["name"], float(_number(path, f"{where}.mass_scale", b["mass_scale"]))))
     if "interval" in b:
       intervals[(b["name"], "mass_scale")] = _boxes(path, where, {"interval": b["interval"]}, ("interval",), False)["interval"]
-  return Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea,
-                body_mass_scale=tuple(bodies), calibrate_bounds=bounds, intervals=intervals,
-                hebi=tuple(hebi_of.get(n) for n in joint_names), velocity=tuple(vel_of.get(n) for n in joint_names))
+  d = Drives(**cols, **delays, **over, payload=payload, payload_range=pr, source=path, series_elastic=sea,
+             body_mass_scale=tuple(bodies), calibrate_bounds=bounds, intervals=intervals,
+             hebi=tuple(hebi_of.get(n) for n in joint_names), velocity=tuple(vel_of.get(n) for n in joint_names))
+  for v in vars(d).values():  # read once and shared (`Robot.load_drives`): no reader may change it
+    if isinstance(v, np.ndarray):
+      v.setflags(write=False)
+  return d
 
 
 def _hebi(path, where, t) -> dict:

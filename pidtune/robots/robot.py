@@ -124,15 +124,18 @@ class Robot:
   contacts: str | bool = "auto"  # "auto", True (keep the MJCF's) or False (off); see `pidtune.problem`
 
   def load_drives(self):
-    """The robot's `Drives` (`pidtune.robots.drives`), in its joint order; ValueError when it has
-    no drives file (then only the ideal plant can run it)."""
+    """The robot's `Drives` (`pidtune.robots.drives`, frozen), in its joint order, read once;
+    ValueError when it has no drives file (then only the ideal plant can run it)."""
     from pidtune.robots.drives import load_drives
 
     if self.drives is None:
       raise ValueError(f"robot {self.name!r} has no drives file (drives = \"drives.toml\" in its robot "
                        f"file: encoder, latency, torque lag, speed-torque line), so the realistic plant "
                        f"cannot model it; use --plant ideal or add one (see pidtune/robots/apple_arm/drives.toml)")
-    return load_drives(self.drives, self.names)
+    # parsed once per Robot (a Problem holds one): every reader of the plant shares this `Drives`
+    if "_drives" not in self.__dict__:
+      object.__setattr__(self, "_drives", load_drives(self.drives, self.names))
+    return self.__dict__["_drives"]
 
   @property
   def names(self) -> tuple[str, ...]:

@@ -53,6 +53,10 @@ def test_a_bodys_mass_scale_comes_back_and_the_drives_file_carries_it(setup, tmp
   src.write_text(open(arm.robot.drives).read().replace('name = "J2"', 'name = "J2"\ncalibrate = { damping = [0.05, 0.2] }', 1))
   text = calibrated_drives(dataclasses.replace(arm.robot, drives=src), arm, fit)
   assert "[[body]]" in text and 'name = "forearm"' in text
+  # every comment of the source file is kept (tomlkit edits it in place): the numbers' sources
+  comments = [ln.strip() for ln in src.read_text().splitlines() if ln.strip().startswith("#")]
+  assert len(comments) > 50 and all(c in text for c in comments)
+  assert text.count("# fitted: 95 %") >= 2  # the fitted numbers say so on their lines
   path = tmp_path / "drives.toml"
   path.write_text(text)
   dr = load_drives(path, arm.robot.names)
