@@ -84,6 +84,10 @@ class Common:
   """With --plant-samples > 1: the expected reward or its 5th percentile; `constrained`: the mean
   subject to the gate's figures (needs --randomize, --plant-samples >= 4; the motions hold 0.5 s
   at home for the settle window)."""
+  engine: Literal["auto", "mjx"] = "auto"
+  """What steps the physics: `auto` pidtune's chain step where the model is a contact-free tree of
+  hinges and slides (the same equations as MuJoCo's Euler step), else `mjx.step`; `mjx` always
+  `mjx.step` (docs/benchmark.md, "The engine")."""
   full_model: bool = False
   """Tune on the full model (default: untuned joints the task never moves are welded in place,
   faster; evaluation and results always use the full model)."""
@@ -150,7 +154,7 @@ def _plant(cli: Common, robot=None) -> dict:
     plant = "ideal"
   return dict(per_candidate=cli.per_candidate, relay_rule=cli.relay_rule,
               sim=dataclasses.replace(S.SimSettings(), plant=plant, payload=cli.payload_kg, antiwindup=cli.antiwindup,
-                                      terms=tuple(cli.terms)),
+                                      terms=tuple(cli.terms), engine=cli.engine),
               traj=dataclasses.replace(S.TrajectorySettings(), motion=cli.motion,
                                        settle_time=S.GATE_SETTLE if cli.objective == "constrained" else 0.0),
               randomize=cli.randomize, plant_samples=cli.plant_samples, objective=cli.objective,
