@@ -81,7 +81,7 @@ def main(argv=None) -> int:
     problem = on_simulator(sim, apples, joints=joints, traj=traj_s)
     done = SW.check_sweep(problem, gains, out)
     SW.write_plant_record(SW.plant_record(out, record, done), record)
-    stats = SW.run_sweep(problem, gains, out, progress=not args.no_progress, seed=args.seed)
+    stats = SW.run_sweep(problem, gains, out, progress=not args.no_progress, scoring=SW.Scoring(seed=args.seed))
     print(f"{name}: {stats['rows']} rows, {stats['new_rows']} new in {stats['wall_s']:.1f} s", file=sys.stderr)
     return SW.load(out, joints), stats
 

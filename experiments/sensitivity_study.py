@@ -105,7 +105,7 @@ def one_variant(robot_path: Path, samples: int, gate_plants: int) -> dict:
   base = G.baseline(JOINTS, robot=robot)
   verdicts = {}
   for name, g in (("main_job", MAIN_JOB), ("optimum", best)):
-    rep = gate.run(sim, g, base, JOINTS, gate_traj, plants=gate_plants)
+    rep = gate.run(sim, g, base, JOINTS, gate_traj, S.GateSettings(plants=gate_plants, seeds=1))
     verdicts[name] = {"passed": rep["passed"], "failed": rep["failed"]}
   return {"optimum_gains": best.tolist(), "optimum_reward": float(scored[0].mean()),
           "optimum_reward_ci95": float(1.96 * scored[0].std(ddof=1) / 4.0),

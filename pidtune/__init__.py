@@ -3,7 +3,7 @@ thesis and any MuJoCo robot). The library's functions - `pidtune.tune`, `pidtune
 `pidtune.calibrate`, `pidtune.export.write` - and their settings live in `pidtune.api`; the
 first three are forwarded here on first use, so that `import pidtune` imports no JAX."""
 
-__version__ = "0.1.0"
+from pidtune.version import __version__
 
 _API = ("tune", "evaluate", "calibrate")
 

@@ -133,13 +133,26 @@ def _sweep(args) -> int:
       raise ValueError(f"jax.distributed reports process {jax.process_index()} of {jax.process_count()}")
 
   SW.write_plant_record(record_path, record)
-  stats = SW.run_sweep(problem, gains, args.out, progress=not args.no_progress, block=block, perturb=perturb,
-                       samples=args.plant_samples, objective=args.objective, seed=args.seed)
+  stats = SW.run_sweep(problem, gains, args.out, progress=not args.no_progress, block=block,
+                       scoring=SW.Scoring(perturb, args.plant_samples, args.objective, args.seed))
   data = SW.load(args.out, joints)  # read once for the best gains and the plots
   best = SW.write_best(args.out, data, joints)
   if not args.no_plots:
     _sweep_plots(args, problem, data)
-  print(json.dumps({**stats, "best": str(best), "devices": len(problem.simulator.devices), "plant": args.plant}))
+  summary = {**stats, "best": str(best), "devices": len(problem.simulator.devices), "plant": args.plant}
+  if args.json:
+    print(json.dumps(summary))
+    return 0
+  ok = ~data["crashed"]
+  print(f"sweep: {stats['rows']} rows ({stats['new_rows']} new, {stats['wall_s']:.0f} s) on the {args.plant} plant; "
+        f"{int((~ok).sum())} crashed")
+  if ok.any():
+    i = int(np.argmax(np.where(ok, data["reward"], -np.inf)))
+    gains = "  ".join(f"{j}={','.join(f'{x:.4g}' for x in g)}" for j, g in zip(joints, data["gains"][i]))
+    print(f"best     reward {data['reward'][i]:.5g}: {gains}")
+  print(f"written  {args.out}, {best}" + ("" if args.no_plots else " and its figures beside it"))
+  print(f"next     pidtune export --sweep-best {best} --format ros2 --out gains.yaml   (gated; --entry N for "
+        f"another apple's)")
   return 0
 
 
@@ -340,6 +353,7 @@ def main(argv=None) -> int:
   w.add_argument("--heatmap", help="two gains for the heat map, e.g. J1.Kp,J1.Kd")
   w.add_argument("--no-plots", action="store_true")
   w.add_argument("--no-progress", action="store_true")
+  w.add_argument("--json", action="store_true", help="end with the sweep's summary as one JSON object")
   w.add_argument("--coordinator", default="127.0.0.1:12355",
                  help="multi-host: HOST:PORT of process 0 (jax.distributed.initialize)")
   w.add_argument("--num-processes", type=int, default=1, help="multi-host: number of processes")

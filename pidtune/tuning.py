@@ -143,9 +143,11 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
   log(f"tune: constrained robust CMA-ES, {st.generations} x {st.popsize} candidates x {st.plants} plants "
       f"({st.sim.plant} plant, {st.motion} motion); tolerances from the gate's {what}")
   journal = Path(f"{out}.tune.journal.jsonl")  # a killed tune goes on from its last generation
-  r = constrained.tune(problem, gate.limits, gate.perturb, start=st.start, scale=st.scale, generations=st.generations,
-                       popsize=st.popsize, plants=st.plants, score_plants=st.score_plants, seed=st.seed, tol=tol,
-                       constrained=st.constrained, progress=lambda s: log(f"tune: {s}"), journal=journal)
+  search = constrained.Search(generations=st.generations, popsize=st.popsize, plants=st.plants,
+                              score_plants=st.score_plants, seed=st.seed, constrained=st.constrained,
+                              start=st.start, scale=st.scale)
+  r = constrained.tune(problem, gate.limits, gate.perturb, search, tol=tol, progress=lambda s: log(f"tune: {s}"),
+                       journal=journal)
   gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
   log(f"tune: recommendation {json.dumps(gains)}: reward {r['reward']:.6g} over {st.score_plants} fresh "
       f"plants (95 % {r['reward_ci95'][0]:.6g} .. {r['reward_ci95'][1]:.6g}), "

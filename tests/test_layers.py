@@ -11,7 +11,7 @@ PKG = Path(__file__).resolve().parents[1] / "pidtune"
 
 #: low to high; a module may import its own layer and any below
 LAYERS = (
-    {"settings", "files", "cliargs", "cache", "xla", "__init__"},
+    {"settings", "files", "cliargs", "cache", "xla", "version"},
     {"robots"},
     {"gains"},
     {"sim"},
@@ -21,7 +21,7 @@ LAYERS = (
     {"export"},
     {"identify", "tuning", "evaluation", "studies"},
     {"api"},
-    {"cli"},
+    {"cli", "__init__"},  # the package's face: it forwards the library's functions (PEP 562); nothing imports it
 )
 
 
@@ -61,8 +61,6 @@ def test_no_import_runs_back_up_the_layers():
     here = _layer(list(rel))
     for line, parts in _imports(path):
       there = _layer(parts)
-      if rel == ("__init__",) and parts == ["api"]:  # the package forwards the library's functions (PEP 562)
-        continue
       if there > here:
         back.append(f"pidtune/{'/'.join(rel)}.py:{line} imports pidtune.{'.'.join(parts)} (layer {there} > {here})")
   assert not back, "imports back up the layers:\n" + "\n".join(back)

@@ -159,7 +159,8 @@ def test_sweep_on_a_task_keys_rows_by_target_and_finds_each_targets_best(reach, 
   out = tmp_path / "s.csv"
   assert cli.main(["sweep", "--robot", ROBOT, "--task", REACH, "--plant", "ideal", "--samples", "4",
                    "--out", str(out), "--no-progress", "--no-plots"]) == 0
-  capsys.readouterr()
+  said = capsys.readouterr().out  # a few lines for a person: the best row, the files, the next command
+  assert "best     reward" in said and f"pidtune export --sweep-best {out}.best.json" in said
   lines = out.read_text().splitlines()
   assert lines[0].startswith("target,yaw.Kp,") and len(lines) == 9
   best = json.loads((tmp_path / "s.csv.best.json").read_text())

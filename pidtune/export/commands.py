@@ -92,6 +92,8 @@ def add_parsers(sub) -> None:
   _source_flags(r, gains_file=True)
   r.add_argument("--apple", type=F.apple, default=None,
                  help="X,Y,Z of the apple (thesis arm; default the run's first apple, else the thesis apple)")
+  r.add_argument("--target", type=int, default=None, metavar="N",
+                 help="a task's target N (0-based; default 0): the motion to render")
   r.add_argument("--out", default=None, help="MP4 file")
   r.add_argument("--gif", default=None, help="GIF file (for a README)")
   r.add_argument("--width", type=int, default=320, help="pixels of each panel (a multiple of 16)")
@@ -248,7 +250,8 @@ def write(src, settings: S.ExportSettings, gate_settings: S.GateSettings = S.Gat
   says, with the gate's record in the file; the gate's report is written pass or fail. Every input
   and output is checked before any simulation (a `ValueError` / `FileExistsError` names it).
   `log(line)`: progress lines (default silent)."""
-  from pidtune import __version__, gains as G
+  from pidtune import gains as G
+  from pidtune.version import __version__
   from pidtune import flags as F
   from pidtune.export import gainset, gate, source
   from pidtune.files import write_atomic, write_json
@@ -298,7 +301,7 @@ def write(src, settings: S.ExportSettings, gate_settings: S.GateSettings = S.Gat
     return _export_schedule(job, htask, rtask, space, traj, what, sched_out, log)
   sim = problem.simulator
   log(f"export: gate on {what} and {gs.plants} perturbed plants ({src.plant} plant, {src.motion} motion)")
-  rep = gate.run(sim, gains, base, joints, traj, gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds)
+  rep = gate.run(sim, gains, base, joints, traj, gs)
   rep.update(source=src.record(), heldout=what, motion=src.motion, settle_s=gs.settle, format=st.format,
              out=str(out), forced=bool(st.force and not rep["passed"]))
   rep = _finite(rep)
@@ -423,7 +426,7 @@ def _export_schedule(job: _Job, htask, rtask, space, both, what, sched_out, log)
     ids = np.concatenate([np.flatnonzero(assign == i), [n_held + i]])
     log(f"export: row {i} at {np.round(pts[i], 3).tolist()}: gate on its {len(ids) - 1} held-out motions and its "
         f"own ({gs.plants} perturbed plants)")
-    rep = gate.run(sim, rec[i], job.base, joints, both.take(ids), gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds)
+    rep = gate.run(sim, rec[i], job.base, joints, both.take(ids), gs)
     reps.append(_finite({"row": i, **rep}))
     rows.append({"params": schedule.params(rec[i], joints, mjcf, rep["tolerances"], st.ros_distro),
                  "gate": {"passed": bool(rep["passed"]), "heldout_motions": int(len(ids) - 1),
@@ -516,7 +519,7 @@ def render(args) -> int:
   outs = [check_new_file(p, args.overwrite) for p in (args.out, args.gif) if p]
   apple = args.apple
   if apple is not None and src.robot_file is not None:
-    raise ValueError("--apple is for the thesis arm; a task run renders its first target")
+    raise ValueError("--apple is for the thesis arm; a task run renders its --target N (default 0)")
   video.choose_gl()
   gl = video.gl_problem()
   if gl:
@@ -530,8 +533,13 @@ def render(args) -> int:
       apple = list(load_settings(src.path).train_apples[0])
     apple = apple or list(AA.THESIS_APPLE)
   problem = _problem(src, joints, apples=[apple] if apple is not None else None)
-  if problem.task.kind != "apples":  # a task: its first target
-    problem = problem.with_task(problem.task.take([0]))
+  if problem.task.kind != "apples":  # a task: its target N (default its first)
+    n = 0 if args.target is None else args.target
+    if not 0 <= n < len(problem.task):
+      raise ValueError(f"--target {n}: task {problem.task.name!r} has targets 0..{len(problem.task) - 1}")
+    problem = problem.with_task(problem.task.take([n]))
+  elif args.target is not None:
+    raise ValueError("--target is for a task's targets; the thesis arm's motion is --apple X,Y,Z")
   F.start_jax()
   sim, traj = problem.simulator, problem.traj
   base = G.baseline(joints, sim.sim.pid, robot=sim.arm)
@@ -549,7 +557,7 @@ def render(args) -> int:
   labels = ((f"baseline, reward {reward[0]:.4f}", fmt(base)), (f"tuned, reward {reward[1]:.4f}", fmt(gains)))
   point = np.round(traj.apples[0], 3).tolist()
   where = (f"apple {point}" if problem.task.kind == "apples" else
-           f"task {problem.task.name!r}, target 0" + (f" {point}" if np.all(np.isfinite(traj.apples[0])) else ""))
+           f"task {problem.task.name!r}, target {args.target or 0}" + (f" {point}" if np.all(np.isfinite(traj.apples[0])) else ""))
   title = f"{src.plant} plant, {src.motion} motion, {where}; ghost = commanded pose"
   target = np.asarray(traj.apples[0], np.float64)  # the apple, or a site task's point
   focus = []
@@ -568,9 +576,9 @@ def render(args) -> int:
         focus.append(d.site(arm.robot.site).xpos.copy())
   if np.all(np.isfinite(target)):
     focus.insert(0, target)
-  frames = video.frames(arm.model, qpos[0], qpos[1], ghost, err[0], err[1], traj.t[:n], joints,
-                        labels, apple=target, fps=args.fps, speed=args.speed,
-                        width=args.width, height=args.height, title=title, focus=focus or None)
+  frames = video.frames(arm.model, video.Motion(traj.t[:n], qpos[0], qpos[1], ghost, err[0], err[1], joints, labels,
+                                              title),
+                        video.View(args.width, args.height, args.fps, args.speed, target, focus or None))
   with atomic_paths(*outs) as tmps:
     count = video.write(frames, mp4=str(tmps[0]) if args.out else None, gif=str(tmps[-1]) if args.gif else None,
                         fps=args.fps, gif_every=args.gif_every)

@@ -124,16 +124,19 @@ def describe(c: dict) -> str:
           + f" > limit {fmt(c['limit'])} ({c['flag']}); baseline {fmt(c['baseline'])}")
 
 
-def run(sim, gains, baseline, joints, traj, limits: S.GateLimits = S.GateLimits(), plants: int = 64,
-        perturb: S.Perturbations = S.Perturbations(), seed: int = 0, seeds: int = 1) -> dict:
+def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.GateSettings(seeds=1)) -> dict:
   """The gate's report (JSON-ready) for `gains` `[J, 3]` against `baseline` `[J, 3]` on the
-  held-out motions `traj` and `plants` perturbed plants, on `seeds` gate seeds (`seed`,
-  `seed + 1`, ...: each its own perturbed plants and noise keys): a check passes only if it
-  passes on every seed; its value is the worst seed's, with every seed's value and the margin."""
+  held-out motions `traj` (their targets and hold are the caller's: `gate_settings.targets` and
+  `.settle` are not read here) and `gate_settings.plants` perturbed plants (`.perturb`'s ranges),
+  on `.seeds` gate seeds (`.seed`, `.seed + 1`, ...: each its own perturbed plants and noise
+  keys), against `.limits`: a check passes only if it passes on every seed; its value is the worst
+  seed's, with every seed's value and the margin."""
   import jax
 
   from pidtune.sim.plant import draw_plants
 
+  gs = gate_settings
+  limits, plants, perturb, seed, seeds = gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds
   limits.validate()
   if not (isinstance(seeds, int) and seeds >= 1):
     raise ValueError(f"gate seeds must be an integer >= 1, got {seeds!r}")

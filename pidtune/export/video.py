@@ -10,6 +10,8 @@ imageio-ffmpeg's ffmpeg, GIF through Pillow)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import os
 
 import numpy as np
@@ -157,21 +159,49 @@ def label(img: np.ndarray, lines) -> np.ndarray:
   return np.asarray(im)
 
 
-def frames(model, qpos_base, qpos_tuned, qpos_cmd, err_base, err_tuned, t, joints, labels, apple=None,
-           fps: float = 25.0, speed: float = 1.0, width: int = 320, height: int = 240, title: str = "",
-           focus=None):
+@dataclasses.dataclass(frozen=True)
+class Motion:
+  """One motion as the video shows it: `t` `[T]` s; the baseline's and the tuned gains' `qpos`
+  `[T, nq]` and the commanded pose's (`cmd`, the ghost); their tracked joints' errors `err_*` `[T,
+  J]` (|q* - q|) over `joints`; each panel's `labels` (two lines each); the strip's `title`."""
+
+  t: np.ndarray
+  qpos_base: np.ndarray
+  qpos_tuned: np.ndarray
+  cmd: np.ndarray
+  err_base: np.ndarray
+  err_tuned: np.ndarray
+  joints: tuple
+  labels: tuple
+  title: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class View:
+  """How the video looks: panels of `width` x `height` pixels, `fps` frames per second, `speed`
+  motion seconds per video second; `apple` the point marked (or None), `focus` `[K, 3]` points the
+  camera keeps in view (the whole arm's reach when None)."""
+
+  width: int = 320
+  height: int = 240
+  fps: float = 25.0
+  speed: float = 1.0
+  apple: object = None
+  focus: object = None
+
+
+def frames(model, m: Motion, view: View = View()):
   """Yields the video's frames `[H, W, 3]` uint8: the baseline and tuned panels side by side,
-  the error strip under them. `qpos_*` `[T, nq]`, `err_*` `[T, J]` (|q* - q| of the tuned
-  joints), `t` `[T]` s; one frame every `speed / fps` s of the motion; `focus` `[K, 3]`: points
-  the camera keeps in view."""
+  the error strip under them; one frame every `view.speed / view.fps` s of the motion."""
+  t, width, height = m.t, view.width, view.height
   strip_h = max(144, (height // 2) // 16 * 16)
-  strip, x_pixel = error_strip(t, err_base, err_tuned, joints, 2 * width, strip_h, title)
-  panels = [Panel(model, width, height, apple, focus), Panel(model, width, height, apple, focus)]
+  strip, x_pixel = error_strip(t, m.err_base, m.err_tuned, m.joints, 2 * width, strip_h, m.title)
+  panels = [Panel(model, width, height, view.apple, view.focus), Panel(model, width, height, view.apple, view.focus)]
   try:
-    for time in np.arange(t[0], t[-1] + 1e-9, speed / fps):
+    for time in np.arange(t[0], t[-1] + 1e-9, view.speed / view.fps):
       k = int(np.searchsorted(t, time - 1e-12).clip(0, len(t) - 1))
-      left = label(panels[0].render(qpos_base[k], qpos_cmd[k]), labels[0])
-      right = label(panels[1].render(qpos_tuned[k], qpos_cmd[k]), labels[1])
+      left = label(panels[0].render(m.qpos_base[k], m.cmd[k]), m.labels[0])
+      right = label(panels[1].render(m.qpos_tuned[k], m.cmd[k]), m.labels[1])
       s = strip.copy()
       x, (r0, r1) = x_pixel(t[k])
       s[r0:r1, max(x - 1, 0):x + 1] = (220, 30, 30)

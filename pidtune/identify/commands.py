@@ -151,7 +151,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
     raise InputError(f"--iterations must be >= 1, got {st.iterations}")
   if len(set(st.bodies)) < len(st.bodies):
     raise InputError(f"--bodies names a body twice: {' '.join(st.bodies)}")
-  from pidtune.identify.fit import calibrate as fit_plant, parameters, score
+  from pidtune.identify.fit import Scope, calibrate as fit_plant, parameters, score
 
   from pidtune.robots.drives import body_ids
 
@@ -164,8 +164,8 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   from pidtune import flags as F
 
   F.start_jax()
-  fit = fit_plant(arm, sim, logs[0], gains, max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"),
-                  bodies=tuple(st.bodies), payload=st.payload)
+  fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload),
+                  max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"))
   held = None
   if st.held_out:
     h = logs[1]

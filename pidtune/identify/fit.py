@@ -315,14 +315,24 @@ def _rms(q, log: Log) -> np.ndarray:
   return np.sqrt(np.mean((q - log.position) ** 2, axis=-2))
 
 
-def calibrate(arm, sim: S.SimSettings, log: Log, gains, max_iter: int = 12, progress=None, bodies=(),
-              payload: bool = False, kinds=JOINT_KINDS) -> Fit:
+@dataclasses.dataclass(frozen=True)
+class Scope:
+  """What `calibrate` fits besides the delay (`parameters`): each logged joint's `kinds`, the mass
+  scale of MJCF `bodies`, and with `payload` the load carried through the log."""
+
+  kinds: tuple = JOINT_KINDS
+  bodies: tuple = ()
+  payload: bool = False
+
+
+def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), max_iter: int = 12,
+              progress=None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
-  (module docstring). `max_iter`: the most Levenberg-Marquardt iterations per round;
-  `progress(text)`: called once per iteration; `bodies`, `payload`, `kinds`: what is fitted
-  besides the delay (`parameters`)."""
+  (module docstring): `scope`'s parameters and the delay. `max_iter`: the most
+  Levenberg-Marquardt iterations per round; `progress(text)`: called once per iteration."""
   t0 = time.perf_counter()
-  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, bodies, payload, kinds))
+  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, scope.bodies, scope.payload,
+                                                scope.kinds))
   pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   x = np.clip(np.log([p.nominal for p in pars]), lo, hi)

@@ -339,6 +339,15 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
   key = lookup(model, mujoco.mjtObj.mjOBJ_KEY, robot.home)
   jids = np.array(jids)
   dof = model.jnt_dofadr[jids]
+  # a tuned joint whose MJCF damping exceeds its default Kd: the model's damping, not the D term,
+  # damps it, and every tuned gain is tuned on top of it (one line naming them all)
+  heavy = [(j.name, float(model.dof_damping[d]), j.gains[2]) for j, d in zip(robot.joints, dof)
+           if j.tuned and model.dof_damping[d] > j.gains[2]]
+  if heavy:
+    notes.append("the MJCF's own joint damping exceeds the default Kd of "
+                 + ", ".join(f"joint {n!r} ({d:g} against Kd {kd:g})" for n, d, kd in heavy)
+                 + ": that damping, not the D term, damps them, and the tuned gains act on top of it "
+                   "(a published model's damping is often its servo's, not the joint's: set the real one in the MJCF)")
   return Arm(
       model=model, path=Path(path), robot=robot,
       qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),

@@ -236,8 +236,8 @@ class Leaderboard:
       self._gates[k] = (problem.simulator, problem.with_task(apple_task(problem.arm, apples)).traj)
     sim, traj = self._gates[k]
     base = G.baseline(run.joints, run.cfg.sim.pid, sim.arm, run.cfg.sim.term_columns)
-    rep = gate.run(sim, np.asarray(gains, np.float64), base, run.joints, traj, S.GateLimits(), self.plan.gate_plants,
-                   S.Perturbations(), 0, self.plan.gate_seeds)
+    rep = gate.run(sim, np.asarray(gains, np.float64), base, run.joints, traj,
+                   S.GateSettings(plants=self.plan.gate_plants, seeds=self.plan.gate_seeds))
     return {"passed": rep["passed"], "failed": rep["failed"],
             "margins": {c["figure"]: c["margin"] for c in rep["checks"]}}
 

@@ -249,14 +249,26 @@ def _check(problem, gains, out, block):
   return keys, out, _existing_rows(out, tuple(problem.joints), keys, gains, first, last, names)
 
 
-def score_rows(simulator, gains, traj, joints, rows, perturb: S.Perturbations | None = None,
-               samples: int = 1, objective: str = "mean", seed: int = 0):
+@dataclasses.dataclass(frozen=True)
+class Scoring:
+  """How a sweep scores each row: with `perturb` on `samples` perturbed plants drawn for it,
+  reduced by `objective` (mean, or p5: the 5th percentile); its noise (and plants) from `seed`."""
+
+  perturb: S.Perturbations | None = None
+  samples: int = 1
+  objective: str = "mean"
+  seed: int = 0
+
+
+def score_rows(simulator, gains, traj, joints, rows, scoring: Scoring = Scoring()):
   """`(reward [n], crashed [n], joint_error [n, J])` of gain sets `[n, J, 3]` on their
-  trajectories, row r's noise (and plants) drawn from fold_in(key(seed), r): a row's score does
-  not depend on how the sweep was chunked or resumed. With `perturb`: each row scored on
-  `samples` plants drawn for it, reduced by `objective` (mean, or p5: the 5th percentile);
-  crashed if any of them crashed; the error is the mean over the plants."""
+  trajectories, row r's noise (and plants) drawn from fold_in(key(scoring.seed), r): a row's score
+  does not depend on how the sweep was chunked or resumed. With `scoring.perturb`: each row scored
+  on its `samples` plants, reduced by `objective`; crashed if any of them crashed; the error is the
+  mean over the plants."""
   import jax
+
+  perturb, samples, objective, seed = scoring.perturb, scoring.samples, scoring.objective, scoring.seed
 
   base = jax.random.key(seed)
   keys = jax.vmap(lambda r: jax.random.fold_in(base, r))(np.asarray(rows))
@@ -275,12 +287,11 @@ def score_rows(simulator, gains, traj, joints, rows, perturb: S.Perturbations | 
 
 
 def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = True,
-              block: tuple[int, int] | None = None, perturb: S.Perturbations | None = None,
-              samples: int = 1, objective: str = "mean", seed: int = 0) -> dict:
+              block: tuple[int, int] | None = None, scoring: Scoring = Scoring()) -> dict:
   """Evaluates every (motion, gain set) row of `block` (default: all) not yet in `out`, streaming
   rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
   was checked to be this sweep's; rows keep the file's line ending. Rows are scored by
-  `score_rows` (`perturb`, `samples`, `objective`, `seed`) on `problem.simulator`.
+  `score_rows` (`scoring`) on `problem.simulator`.
 
   Returns `{"rows": rows of the block, "new_rows": evaluated now, "wall_s": s, "rows_per_s": ...}`.
   """
@@ -309,7 +320,7 @@ def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = Tr
       stop = min(start + chunk, last)
       a, g = design_rows(keys, gains, start, stop)
       reward, crashed, error = score_rows(simulator, gains[g], traj.take(a), joints, np.arange(start, stop),
-                                          perturb, samples, objective, seed)
+                                          scoring)
       for i in range(stop - start):
         key = [str(int(keys[a[i], 0]))] if integer else [*map(repr, keys[a[i]].tolist())]
         w.writerow([*key, *map(repr, gains[g[i]].reshape(-1).tolist()),

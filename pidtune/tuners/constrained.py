@@ -147,50 +147,66 @@ def draw(sim, n: int, perturb: S.Perturbations, seed: int, stream: int):
   return params, jax.random.split(k_noise, n)
 
 
-def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbations = S.Perturbations(), *,
-         generations: int = 30, popsize: int = 16, plants: int = PLANTS, score_plants: int = SCORE_PLANTS,
-         seed: int = 0, tol=None, constrained: bool = True, progress=None, journal=None, start: str = "baseline",
-         scale: str = "log") -> dict:
+@dataclasses.dataclass(frozen=True)
+class Search:
+  """The search's settings: CMA-ES `generations` x `popsize` candidates, each scored on `plants`
+  perturbed plants (and noise keys) of its generation's stream, the finalists re-scored on
+  `score_plants` fresh ones; `seed` the search's and the plants'; `constrained` False: the score
+  alone; `start` "baseline" (the robot's default gains of the tuned joints, the design a control
+  engineer starts from: the thesis arm's are HEBI's defaults) or "centre" (the box's centre: on
+  HEBI's module Ki 0.5 per tick, Kd 50, where every candidate saturates the PWM); `scale` the
+  coordinates, "log" or "linear" (`box_map`)."""
+
+  generations: int = 30
+  popsize: int = 16
+  plants: int = PLANTS
+  score_plants: int = SCORE_PLANTS
+  seed: int = 0
+  constrained: bool = True
+  start: str = "baseline"
+  scale: str = "log"
+
+  def validate(self) -> None:
+    if self.generations < 1 or self.popsize < 2 or self.plants < 1 or self.score_plants < 1:
+      raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
+    if self.start not in ("baseline", "centre"):
+      raise ValueError(f"start must be 'baseline' or 'centre', got {self.start!r}")
+    if self.scale not in ("linear", "log"):
+      raise ValueError(f"scale must be 'linear' or 'log', got {self.scale!r}")
+
+
+def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbations = S.Perturbations(),
+         search_settings: Search = Search(), *, tol=None, progress=None, journal=None) -> dict:
   """Constrained robust CMA-ES on `problem` (its motions, joints, plant and gain box; module
-  docstring). `start`: where the search distribution starts, "baseline" (the robot's default
-  gains of the tuned joints, the design a control engineer starts from: the thesis arm's are
-  HEBI's defaults) or "centre" (the box's centre, pidtune's before the drive's own loop: on HEBI's
-  module it is Ki 0.5 per tick, Kd 50, where every candidate saturates the PWM); `scale`: the
-  search's coordinates, "log" (default) or "linear" (`box_map`). `tol`: the gate's tolerances (`gate.Tolerances`; default: from `limits` over the
-  problem's own motions; `pidtune tune` passes the gate's, from its held-out motions);
-  `constrained` False: the same search on the score alone. Returns the recommendation, its
-  re-scored figures, the finalists and the record of every generation (JSON-ready)."""
+  docstring) as `search_settings` say. `tol`: the gate's tolerances (`gate.Tolerances`; default:
+  from `limits` over the problem's own motions; `pidtune tune` passes the gate's, from its held-out
+  motions). Returns the recommendation, its re-scored figures, the finalists and the record of
+  every generation (JSON-ready)."""
+  st = search_settings
+  st.validate()
   from pidtune.sim import feasibility
 
   sim, joints, traj = problem.simulator, problem.joints, problem.traj
   tol = tol or feasibility.tolerances(sim.arm, joints, limits, feasibility.configurations(traj))
 
   def score_fn(gains, stream: int, n: int) -> Scored:
-    params, keys = draw(sim, n, perturb, seed, stream)
+    params, keys = draw(sim, n, perturb, st.seed, stream)
     return score(sim, joints, gains, traj, params, keys, tol, limits)
 
   low, high = problem.bounds()
   cols = [problem.simulator.arm.index(j) for j in joints]
   baseline = np.asarray(problem.simulator.default_gains, np.float64)[cols, :np.shape(low)[-1]]
-  x0 = None
-  if start == "baseline":
-    x0 = box_map(low, high, scale)[1](baseline).ravel()
-  elif start != "centre":
-    raise ValueError(f"start must be 'baseline' or 'centre', got {start!r}")
   # what the scores depend on beyond the search's settings: the plant, the motions, the limits
   tag = {"plant": problem.sim.plant, "task": problem.task.name, "joints": list(joints),
          "tolerances": tol.record(), "limits": dataclasses.asdict(limits), "perturb": dataclasses.asdict(perturb),
-         "motions": float(np.asarray(traj.q_cmd, np.float64).sum()), **({"start": start} if x0 is not None else {})}
-  r = search(score_fn, low, high, generations=generations, popsize=popsize, plants=plants,
-             score_plants=score_plants, seed=seed, constrained=constrained, progress=progress, journal=journal,
-             tag=tag, x0=x0, scale=scale, baseline=baseline)
-  r.update(start=start, scale=scale, joints=list(joints), tolerances=tol.record(),
+         "motions": float(np.asarray(traj.q_cmd, np.float64).sum()), **({"start": st.start} if st.start == "baseline" else {})}
+  r = search(score_fn, low, high, st, progress=progress, journal=journal, tag=tag, baseline=baseline)
+  r.update(start=st.start, scale=st.scale, joints=list(joints), tolerances=tol.record(),
            finalists=[dict(row, gains={j: g for j, g in zip(joints, row["gains"])}) for row in r["finalists"]])
   return r
 
 
-def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, score_plants: int, seed: int = 0,
-           constrained: bool = True, progress=None, journal=None, tag=None, x0=None, scale: str = "linear",
+def search(score_fn, low, high, search_settings: Search, *, progress=None, journal=None, tag=None,
            baseline=None) -> dict:
   """The search of `tune` over the box [`low`, `high`] (`[J, 3]`) with any scorer:
   `score_fn(gains [P, J, 3], stream, n) -> Scored` on the n plants of `stream` (the same stream:
@@ -201,17 +217,19 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
   a search killed and run again with the same settings (and `tag`: what else the scores depend
   on) replays the journal's generations through CMA-ES without a rollout (ask is deterministic in
   its key; each replayed generation's candidates are checked against the journal's) and goes on
-  from there, to the same result as an unbroken run. `x0`: the normalised point (`[J * 3]` in
-  [0, 1]) the distribution starts at (default the box's centre); `scale`: how x maps to the gains
-  (`box_map`); `baseline`: gains `[J, 3]` re-scored with the finalists on the same plants and keys,
-  reported beside the pick with the paired difference's 95 % interval (never picked)."""
+  from there, to the same result as an unbroken run. `baseline`: gains `[J, 3]` re-scored with the
+  finalists on the same plants and keys, reported beside the pick with the paired difference's
+  95 % interval (never picked), and with `start` "baseline" the point the distribution starts at
+  (else the box's centre)."""
   import jax
   import jax.numpy as jnp
 
   from pidtune.tuners.cmaes import BoxES
 
-  if generations < 1 or popsize < 2 or plants < 1 or score_plants < 1:
-    raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
+  st = search_settings
+  st.validate()
+  generations, popsize, plants, score_plants, seed, constrained, scale = (
+      st.generations, st.popsize, st.plants, st.score_plants, st.seed, st.constrained, st.scale)
   t0 = time.perf_counter()
   low, high = (np.asarray(b, np.float64) for b in (low, high))
   dim = low.size
@@ -219,6 +237,8 @@ def search(score_fn, low, high, *, generations: int, popsize: int, plants: int, 
   ask, tell = jax.jit(es.ask), jax.jit(es.tell)
   key = jax.random.key(seed)
   key, k = jax.random.split(key)
+  x0 = box_map(low, high, scale)[1](np.asarray(baseline, np.float64)).ravel() \
+      if st.start == "baseline" and baseline is not None else None
   state = es.init(k, x0)
   box = box_map(low, high, scale)[0]
   to_gains = lambda x: box(np.asarray(x, np.float64).reshape((-1,) + low.shape))

@@ -144,6 +144,6 @@ def test_a_gate_on_motions_without_a_settle_window_is_refused_before_any_rollout
   g = arm.default_gains[[arm.index("J1")]]
   traj = plan(arm, AA.THESIS_APPLE)  # no hold at home after the return
   with pytest.raises(ValueError, match="--gate-settle must exceed --goal-time"):
-    gate.run(sim, g, g, ("J1",), traj, plants=0)
+    gate.run(sim, g, g, ("J1",), traj, S.GateSettings(plants=0, seeds=1))
   # the arrival at home plus 0.5 s of 2 ms periods
   assert gate.settle_steps(plan(arm, AA.THESIS_APPLE, S.TrajectorySettings(settle_time=0.5)))[0] == 251

@@ -92,3 +92,20 @@ def test_long_labels_wrap_inside_the_panel():
   rows = np.flatnonzero(black.any(1))
   assert rows.max() >= 3 * video.LINE_PX  # the label, then at least three lines of gains
   assert not black[:, -1].any()  # nothing runs off the right edge
+
+
+@pytest.mark.parametrize("flags, needle", [(["--target", "9"], "--target 9: task 'points' has targets 0..1"),
+                                           (["--target", "0", "--robot", None], "--target is for a task's targets")])
+def test_render_picks_a_tasks_target_or_says_why_not(flags, needle, tmp_path, capsys):
+  """`--target N` renders a task's target N; out of the task's range, or on the thesis arm (whose
+  motion is --apple), one line before any work."""
+  from pathlib import Path
+
+  robot = Path(__file__).resolve().parents[1] / "robots" / "three_link"
+  task = ["--robot", str(robot / "three_link.toml"), "--task", str(robot / "points.toml"), "--gains", "pitch=60,1,2"]
+  if None in flags:  # the thesis arm
+    flags, task = flags[:2], ["--gains", "J1=60,0.5,5"]
+  assert cli.main(["render", *task, "--plant", "ideal", "--gif", str(tmp_path / "m.gif"), *flags]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 1 and needle in err[0], err
+  assert not (tmp_path / "m.gif").exists()

@@ -13,7 +13,7 @@ from pidtune import settings as S
 from pidtune.cli import main
 from pidtune.identify import excite as X
 from pidtune.identify.commands import calibrated_drives
-from pidtune.identify.fit import calibrate, simulate_log
+from pidtune.identify.fit import Scope, calibrate, simulate_log
 from pidtune.robots.apple_arm import load_arm
 from pidtune.robots.drives import load_drives
 from pidtune.sim.plant import PlantParams
@@ -42,7 +42,7 @@ def test_a_bodys_mass_scale_comes_back_and_the_drives_file_carries_it(setup, tmp
   ms = nom.mass_scale.copy()
   ms[_forearm(arm)] = 1.5  # hidden: the forearm 1.5x the MJCF's (an unmodelled cable and bracket)
   log = simulate_log(arm, sim, traj, JOINTS, gains, dataclasses.replace(nom, mass_scale=ms, payload=np.zeros(())), key=3)
-  fit = calibrate(arm, sim, log, gains, max_iter=2, kinds=("friction",), bodies=("forearm",))
+  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), bodies=("forearm",)), max_iter=2)
   k = [p.name for p in fit.pars].index("forearm.mass_scale")
   # 5 %: the fit's measured error is 0.7 % (3 iterations), its 95 % interval +-1.1 %; the tolerance
   # allows for two iterations in place of three, far below the nominal's 33 % error
@@ -77,7 +77,7 @@ def test_the_payload_carried_through_the_log_comes_back(setup):
   sim, arm, traj, nom, gains = setup
   assert float(nom.payload) == 0.2  # the drives file's apple: calibrate fits a factor of it
   log = simulate_log(arm, sim, traj, JOINTS, gains, dataclasses.replace(nom, payload=np.array(0.35)), key=3)
-  fit = calibrate(arm, sim, log, gains, max_iter=2, kinds=("friction",), payload=True)
+  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), payload=True), max_iter=2)
   k = [p.name for p in fit.pars].index("plant.payload")
   # 5 %: measured 1.4 % off (3 iterations); the nominal is 43 % off
   assert abs(fit.values[k] - 0.35) < 0.05 * 0.35

@@ -66,6 +66,15 @@ def _copy_robot(tmp_path, toml_edit=None, xml_edit=None):
   return d / "three_link.toml"
 
 
+def test_an_mjcf_damping_above_the_default_kd_is_named_in_one_note(tmp_path):
+  """A published model's servo damping (200 Nm s/rad on a 1 Nm s/rad default Kd) would silently
+  carry every tuned gain: one note names each such joint; the test arm's 0.5 gives none."""
+  assert load_robot(THREE).load().notes == ()
+  path = _copy_robot(tmp_path, xml_edit=lambda s: s.replace('damping="0.5"', 'damping="200"'))
+  notes = load_robot(path).load().notes
+  assert len(notes) == 1 and "joint 'yaw' (200 against Kd 1)" in notes[0] and "joint 'elbow'" in notes[0]
+
+
 def test_a_joint_without_torque_limit_is_refused_by_name(tmp_path):
   path = _copy_robot(tmp_path, xml_edit=lambda s: s.replace(' forcerange="-12 12"', ""))
   with pytest.raises(ValueError, match="joint 'pitch' .* has no torque limit"):

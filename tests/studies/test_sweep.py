@@ -196,7 +196,7 @@ def test_perturbed_rows_do_not_depend_on_the_chunking(tmp_path, simulator, reali
   for chunk in (2, 5):
     out = tmp_path / f"c{chunk}.csv"
     SW.run_sweep(on_simulator(sim, apples, traj=fast), gains, out, chunk=chunk, progress=False,
-                 perturb=pert, samples=2, objective="p5", seed=9)
+                 scoring=SW.Scoring(pert, samples=2, objective="p5", seed=9))
     rows.append(SW.load(out, ("J1", "J2")))
   if plant == "ideal":
     # measured 4.2e-4 on 1 of 5 rows since the apple sits at the site (2026-12-17; the composite's

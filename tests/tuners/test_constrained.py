@@ -23,8 +23,8 @@ def _toy(gains, stream, n):
 
 @pytest.mark.parametrize("constrained, g0", [(True, 0.6), (False, 0.8)])
 def test_the_search_finds_the_toys_constrained_and_unconstrained_optimum(constrained, g0):
-  r = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), generations=40, popsize=16, plants=4, score_plants=16,
-               constrained=constrained)
+  r = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)),
+               C.Search(generations=40, popsize=16, plants=4, score_plants=16, constrained=constrained, scale="linear"))
   g = r["gains"].reshape(3)
   # 0.02: measured within 0.0001 (g_0) and 0.003 (the others) on seeds 0-2 after 40 generations of 16; a feasible
   # candidate approaches the boundary from inside, so the constrained g_0 is at most 0.6
@@ -83,8 +83,8 @@ def slow(g, stream, n):
   time.sleep(0.3)
   return _toy(g, stream, n)
 
-C.search(slow, np.zeros((1, 3)), np.ones((1, 3)), generations=12, popsize=8, plants=2, score_plants=4,
-         journal={journal!r})
+C.search(slow, np.zeros((1, 3)), np.ones((1, 3)), C.Search(generations=12, popsize=8, plants=2, score_plants=4,
+         scale="linear"), journal={journal!r})
 """
 
 
@@ -113,10 +113,10 @@ def test_a_killed_search_goes_on_from_its_journal_to_the_unbroken_result(tmp_pat
     f.write('{"journal_of": {"generations": 12, "popsi')  # a write the kill tore
   scored = []
   count = lambda g, stream, n: scored.append(stream) or _toy(g, stream, n)
-  kw = dict(generations=12, popsize=8, plants=2, score_plants=4)
-  resumed = C.search(count, np.zeros((1, 3)), np.ones((1, 3)), journal=journal, **kw)
+  kw = C.Search(generations=12, popsize=8, plants=2, score_plants=4, scale="linear")
+  resumed = C.search(count, np.zeros((1, 3)), np.ones((1, 3)), kw, journal=journal)
   assert scored[0] == kept and 10_000 in scored  # only the generations the journal lacked, then the finalists
-  unbroken = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), **kw)
+  unbroken = C.search(_toy, np.zeros((1, 3)), np.ones((1, 3)), kw)
   np.testing.assert_array_equal(resumed["gains"], unbroken["gains"])
   assert [h["best_fitness"] for h in resumed["history"]] == [h["best_fitness"] for h in unbroken["history"]]
 
