@@ -176,10 +176,12 @@ class SimSettings:
   crash_reward: float = -3.0  # thesis 5.2.1
   chunk_size: int = 1024  # rollouts per jitted call; bounds memory for any batch
   unroll: int = 1  # lax.scan unroll of the control loop
-  #: what steps the physics: "auto" pidtune's own step for a contact-free tree of hinges and
-  #: slides (`pidtune.sim.chain`, the same equations as MuJoCo's Euler step) where the model is one,
-  #: else `mjx.step`; "mjx" always `mjx.step`
-  engine: str = "auto"
+  #: what steps the physics: "mjx" `mjx.step` (the default); "auto" pidtune's own step for a
+  #: contact-free tree of hinges and slides (`pidtune.sim.chain`, the same equations as MuJoCo's
+  #: Euler step) where the model is one, else `mjx.step`. Decided by measurement (docs/benchmark.md,
+  #: "The engine"): on the main job, three whole-process runs each in alternation, the chain step
+  #: bought 1.08x (median; the rule: MJX unless it buys >= 1.3x), so it is opt-in.
+  engine: str = "mjx"
   pid: PIDDefaults = PIDDefaults()
   plant: str = "realistic"
   #: kg at the grasp site from the grasp on, the nominal plant's apple; None: the drives file's

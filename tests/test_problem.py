@@ -222,9 +222,10 @@ def test_a_realistic_problem_reads_its_drives_file_once(monkeypatch):
   calls = []
   real = D.load_drives
   monkeypatch.setattr(D, "load_drives", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
-  p = load_problem(sim=S.SimSettings(plant="realistic"))
-  p.gains_with({"J1": (15.0, 0.0, 1.0)})
-  p.with_joints(("J1", "J2")).baseline()
+  arm = Path(__file__).resolve().parent / "robots" / "three_link"  # a fresh Robot (the thesis arm's is cached)
+  p = load_problem(robot=arm / "velocity.toml", task=arm / "points.toml", sim=S.SimSettings(plant="realistic"))
+  p.gains_with({"yaw": (1.0, 0.0, 0.1)})
+  p.with_joints(("yaw", "pitch")).baseline()
   drives = p.robot.load_drives()
   assert len(calls) == 1 and p.robot.load_drives() is drives
   with pytest.raises(ValueError, match="read-only"):  # shared, so no reader may change it

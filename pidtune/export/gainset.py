@@ -220,10 +220,14 @@ def summary_lines(gf: GainFile) -> list[str]:
                  f"{gate.get('plants')} perturbed plants" + (" -- WRITTEN ANYWAY (--force)" if m.get("forced") else ""))
     lines += [f"  {c}" for c in gate.get("failed", [])]
   fb = m.get("fallback", {})
-  if fb:
-    lines.append("fallback (revert to these, the robot's baseline gains): "
-                 + "; ".join(f"{gf.meta['joint_names'].get(n, n)} Kp={g[0]:g} Ki={g[1]:g} Kd={g[2]:g}" for n, g in fb.items()))
   law = m.get("law")
+  if fb:  # with the term columns the gate's baseline ran with (the controller's own, at their baselines)
+    from pidtune import settings as S
+
+    cols = S.term_columns(law.get("antiwindup", "legacy"), law.get("terms") or ()) if law else ()
+    lines.append("fallback (revert to these, the robot's baseline gains): "
+                 + "; ".join(f"{gf.meta['joint_names'].get(n, n)} Kp={g[0]:g} Ki={g[1]:g} Kd={g[2]:g}"
+                             + "".join(f" {c}={x:g}" for c, x in zip(cols, g[3:])) for n, g in fb.items()))
   if law:
     lines.append(f"controller: anti-windup {law.get('antiwindup')}; terms {', '.join(law.get('terms') or ['none'])} "
                  f"(per joint: the pidtune-meta line's law)")

@@ -84,10 +84,10 @@ class Common:
   """With --plant-samples > 1: the expected reward or its 5th percentile; `constrained`: the mean
   subject to the gate's figures (needs --randomize, --plant-samples >= 4; the motions hold 0.5 s
   at home for the settle window)."""
-  engine: Literal["auto", "mjx"] = "auto"
-  """What steps the physics: `auto` pidtune's chain step where the model is a contact-free tree of
-  hinges and slides (the same equations as MuJoCo's Euler step), else `mjx.step`; `mjx` always
-  `mjx.step` (docs/benchmark.md, "The engine")."""
+  engine: Literal["auto", "mjx"] = "mjx"
+  """What steps the physics: `mjx` `mjx.step` (the default); `auto` pidtune's chain step where the
+  model is a contact-free tree of hinges and slides (the same equations as MuJoCo's Euler step),
+  else `mjx.step`: 1.08x on this job, measured (docs/benchmark.md, "The engine")."""
   full_model: bool = False
   """Tune on the full model (default: untuned joints the task never moves are welded in place,
   faster; evaluation and results always use the full model)."""

@@ -139,49 +139,55 @@ def test_what_the_chain_step_does_not_compute_is_named():
   assert "free or ball joint" in chain.why_not(free)
 
 
-def test_the_simulator_steps_the_chain_where_it_can_and_says_why_not(simulator):
-  assert simulator.physics.chain is not None and simulator.why_not_chain is None
-  sim = Simulator(S.SimSettings(plant="ideal", engine="mjx"), arm=simulator.full_arm)
+@pytest.fixture(scope="module")
+def chain_sim(simulator):
+  """The thesis arm's ideal plant on pidtune's chain step (`engine="auto"`, opt-in)."""
+  return Simulator(S.SimSettings(plant="ideal", engine="auto"), arm=simulator.full_arm)
+
+
+def test_the_simulator_steps_the_chain_where_it_can_and_says_why_not(chain_sim, simulator):
+  assert chain_sim.physics.chain is not None and chain_sim.why_not_chain is None
+  assert S.SimSettings().engine == "mjx"  # the default, by measurement (docs/benchmark.md)
+  sim = simulator
   assert sim.physics.chain is None and sim.why_not_chain == "engine mjx"
   with pytest.raises(ValueError, match="engine must be one of"):
     S.SimSettings(engine="warp").validate()
 
 
-def test_rollouts_on_the_chain_step_are_mjxs_on_the_ideal_plant(simulator, thesis_traj):
+def test_rollouts_on_the_chain_step_are_mjxs_on_the_ideal_plant(chain_sim, simulator, thesis_traj):
   """The ideal plant's loop is smooth, so two float32 engines stay together over the whole motion
   (measured: 3.5e-6 relative on the fourth gain set, whose reward is the smallest, 4e-3; 2e-7 on
   the other three)."""
-  mjx_sim = Simulator(S.SimSettings(plant="ideal", engine="mjx"), arm=simulator.full_arm)
-  a, b = simulator.rollout(GAINS, thesis_traj), mjx_sim.rollout(GAINS, thesis_traj)
+  a, b = chain_sim.rollout(GAINS, thesis_traj), simulator.rollout(GAINS, thesis_traj)
   np.testing.assert_allclose(a.reward, b.reward, rtol=1e-5)
   np.testing.assert_array_equal(a.crashed, b.crashed)
 
 
-def test_a_batch_in_tiles_is_the_batch_at_once(simulator, thesis_traj):
+def test_a_batch_in_tiles_is_the_batch_at_once(chain_sim, thesis_traj):
   """A batch of 2 TILE rollouts per device runs as `lax.map` over two tiles; each rollout's reward
   is the one it has in a batch of 4 (float32 results of one program per rollout, whatever its
   batch: equal to the bit, or to rounding where XLA vectorises another way)."""
-  assert (2 * TILE) % len(simulator.devices) == 0
+  assert (2 * TILE) % len(chain_sim.devices) == 0
   traj = thesis_traj.head(150)
   rng = np.random.default_rng(1)
   g = np.repeat(GAINS, 2 * TILE // 4, axis=0) * rng.uniform(0.9, 1.0, (2 * TILE, 1, 3))
-  big = Simulator(S.SimSettings(plant="ideal", chunk_size=2 * TILE), arm=simulator.full_arm)
+  big = Simulator(S.SimSettings(plant="ideal", chunk_size=2 * TILE, engine="auto"), arm=chain_sim.full_arm)
   tiled = big.rollout(g, traj).reward
-  small = np.concatenate([simulator.rollout(g[i:i + 4], traj).reward for i in (0, TILE, 2 * TILE - 4)])
+  small = np.concatenate([chain_sim.rollout(g[i:i + 4], traj).reward for i in (0, TILE, 2 * TILE - 4)])
   np.testing.assert_allclose(tiled[np.r_[0:4, TILE:TILE + 4, 2 * TILE - 4:2 * TILE]], small, rtol=1e-6)
 
 
-def test_tiles_take_every_rollout_once_and_put_it_back_in_place(simulator, monkeypatch):
+def test_tiles_take_every_rollout_once_and_put_it_back_in_place(chain_sim, monkeypatch):
   maps = []
   real_map = jax.lax.map
   monkeypatch.setattr(jax.lax, "map", lambda f, xs: maps.append(jax.tree.leaves(xs)[0].shape) or real_map(f, xs))
   B = 3 * TILE
   rows = jnp.arange(B * 2.0).reshape(B, 2)
-  out = device.batched(jax.vmap(lambda r, i: (r * 10, i + 1)), simulator.physics, (rows, jnp.arange(B)),
-                       simulator.devices)
+  out = device.batched(jax.vmap(lambda r, i: (r * 10, i + 1)), chain_sim.physics, (rows, jnp.arange(B)),
+                       chain_sim.devices)
   np.testing.assert_array_equal(out[0], rows * 10)
   np.testing.assert_array_equal(out[1], np.arange(B) + 1)
   assert maps == [(3, TILE, 2)]
   maps.clear()
-  device.batched(jax.vmap(lambda r: r), simulator.physics, (rows[:TILE],), simulator.devices)  # one tile: no map
+  device.batched(jax.vmap(lambda r: r), chain_sim.physics, (rows[:TILE],), chain_sim.devices)  # one tile: no map
   assert maps == []
