@@ -56,6 +56,11 @@ class Problem:
     self.mjcf_contacts = not arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     #: what the user should know of how the model is simulated (entry points print them)
     self.notes = list(arm.notes) + (contacts(arm, self.traj, robot.contacts) if probe_contacts else [])
+    from pidtune.robots.arm import damping_note
+
+    kinds = robot.load_drives().kind if sim.plant == "realistic" and robot.drives is not None else None
+    effort = [n for n in arm.names if kinds is None or kinds(robot.names.index(n)) == "effort"]
+    self.notes += damping_note(arm, effort)
 
   def __len__(self) -> int:
     return len(self.task)

@@ -339,18 +339,27 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
   key = lookup(model, mujoco.mjtObj.mjOBJ_KEY, robot.home)
   jids = np.array(jids)
   dof = model.jnt_dofadr[jids]
-  # a tuned joint whose MJCF damping exceeds its default Kd: the model's damping, not the D term,
-  # damps it, and every tuned gain is tuned on top of it (one line naming them all)
-  heavy = [(j.name, float(model.dof_damping[d]), j.gains[2]) for j, d in zip(robot.joints, dof)
-           if j.tuned and model.dof_damping[d] > j.gains[2]]
-  if heavy:
-    notes.append("the MJCF's own joint damping exceeds the default Kd of "
-                 + ", ".join(f"joint {n!r} ({d:g} against Kd {kd:g})" for n, d, kd in heavy)
-                 + ": that damping, not the D term, damps them, and the tuned gains act on top of it "
-                   "(a published model's damping is often its servo's, not the joint's: set the real one in the MJCF)")
   return Arm(
       model=model, path=Path(path), robot=robot,
       qpos_adr=model.jnt_qposadr[jids].copy(), dof_adr=dof.copy(), act_id=np.array(acts),
       torque_limit=np.array(limits), joint_range=model.jnt_range[jids].copy(),
       friction=model.dof_frictionloss[dof].copy(), home_qpos=model.key_qpos[key].copy(),
       welded=tuple((n, float(q)) for n, q in weld), notes=tuple(notes), dynamics=dynamics)
+
+
+def damping_note(arm: Arm, names) -> list[str]:
+  """One note naming each joint of `names` (joints whose PID commands a torque: the host's PID on
+  the effort interface) whose MJCF damping exceeds its default Kd: the model's damping, not the D
+  term, damps it, and every tuned gain acts on top of it. Gains in other units (a velocity
+  interface's, a drive's own loop's) are not compared."""
+  heavy = []
+  for n in names:
+    j, d = arm.robot.joint(n), float(arm.model.dof_damping[arm.dof_adr[arm.index(n)]])
+    if j.tuned and d > j.gains[2]:
+      heavy.append((n, d, j.gains[2]))
+  if not heavy:
+    return []
+  return ["the MJCF's own joint damping exceeds the default Kd of "
+          + ", ".join(f"joint {n!r} ({d:g} against Kd {kd:g})" for n, d, kd in heavy)
+          + ": that damping, not the D term, damps them, and the tuned gains act on top of it "
+            "(a published model's damping is often its servo's, not the joint's: set the real one in the MJCF)"]

@@ -68,11 +68,18 @@ def _copy_robot(tmp_path, toml_edit=None, xml_edit=None):
 
 def test_an_mjcf_damping_above_the_default_kd_is_named_in_one_note(tmp_path):
   """A published model's servo damping (200 Nm s/rad on a 1 Nm s/rad default Kd) would silently
-  carry every tuned gain: one note names each such joint; the test arm's 0.5 gives none."""
-  assert load_robot(THREE).load().notes == ()
+  carry every tuned gain: one note names each joint whose PID commands a torque; the test arm's 0.5
+  gives none, and a velocity interface's gains (other units: (rad/s)/rad) are not compared."""
+  from pidtune.problem import load_problem
+
+  task = THREE.parent / "points.toml"
+  ideal = S.SimSettings(plant="ideal")
+  assert not [n for n in load_problem(robot=THREE, task=task, sim=ideal).notes if "damping" in n]
   path = _copy_robot(tmp_path, xml_edit=lambda s: s.replace('damping="0.5"', 'damping="200"'))
-  notes = load_robot(path).load().notes
+  notes = [n for n in load_problem(robot=path, task=path.parent / "points.toml", sim=ideal).notes if "damping" in n]
   assert len(notes) == 1 and "joint 'yaw' (200 against Kd 1)" in notes[0] and "joint 'elbow'" in notes[0]
+  vel = load_problem(robot=THREE.parent / "velocity.toml", task=task, sim=S.SimSettings(plant="realistic"))
+  assert not [n for n in vel.notes if "damping" in n]  # yaw, pitch on velocity; the elbow's 0.5 < its Kd
 
 
 def test_a_joint_without_torque_limit_is_refused_by_name(tmp_path):
