@@ -46,7 +46,7 @@ def _evaluate(args) -> int:
     check_new_file(args.trace, args.overwrite)
 
   F.start_jax()
-  from pidtune.evaluation import evaluate
+  from pidtune.api import evaluate
   from pidtune.sim.evaluate import save_trace
 
   res = evaluate(problem, given, traces=bool(args.trace))
@@ -316,9 +316,9 @@ def main(argv=None) -> int:
   from pidtune.identify import commands as identify
 
   identify.add_parsers(sub)
-  from pidtune import tuning
+  from pidtune import api
 
-  tuning.add_parser(sub)
+  api.add_parser(sub)
   e = sub.add_parser("evaluate", help="reward of given PID gains for a task's motions (the thesis arm: the motion to one apple)")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
@@ -391,7 +391,7 @@ def main(argv=None) -> int:
     if args.command in ("excite", "calibrate"):
       return getattr(identify, args.command)(args)
     if args.command == "tune":
-      return tuning.command(args)
+      return api.command(args)
     if args.command == "robustness":
       return _robustness(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)

@@ -29,11 +29,11 @@ def test_the_docs_example_runs_and_agrees_with_its_files(tmp_path, monkeypatch, 
   assert json.loads(capsys.readouterr().out)["reward"] == base.reward
 
 
-def test_import_pidtune_is_light_and_forwards_the_library():
-  """`import pidtune` imports no JAX (a CLI error answers fast); `pidtune.tune` is the library's."""
+def test_import_pidtune_is_light():
+  """`import pidtune` imports no JAX (a CLI error answers fast); the library is `pidtune.api`."""
   import subprocess
   import sys
 
   code = ("import sys, pidtune; assert 'jax' not in sys.modules; from pidtune import api; "
-          "assert pidtune.tune is api.tune and pidtune.calibrate is api.calibrate; print('ok')")
+          "assert api.export.__module__ == 'pidtune.export.commands'; print('ok')")
   assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "ok\n"

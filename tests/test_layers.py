@@ -11,7 +11,7 @@ PKG = Path(__file__).resolve().parents[1] / "pidtune"
 
 #: low to high; a module may import its own layer and any below
 LAYERS = (
-    {"settings", "files", "cliargs", "cache", "xla", "version"},
+    {"settings", "files", "cliargs", "cache", "xla", "version", "__init__"},
     {"robots"},
     {"gains"},
     {"sim"},
@@ -19,9 +19,9 @@ LAYERS = (
     {"flags"},
     {"run"},
     {"export"},
-    {"identify", "tuning", "evaluation", "studies"},
+    {"identify", "studies"},
     {"api"},
-    {"cli", "__init__"},  # the package's face: it forwards the library's functions (PEP 562); nothing imports it
+    {"cli"},
 )
 
 

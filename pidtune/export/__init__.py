@@ -44,11 +44,3 @@ def read(path: str | Path) -> GainFile:
     return ros2_control.load(text, path) if "ros__parameters" in text else plain.load(text, path, "yaml")
   raise InputError(f"gain file {str(path)!r}: unknown suffix {suffix!r} (.yaml, .yml, .xml or .json)")
 
-
-def write(source, settings, gate_settings=None, log=None):
-  """Gate `source`'s gains and write them as `settings` say (`pidtune.export.commands.write`: its
-  docstring; `pidtune.api` holds the settings types)."""
-  from pidtune import settings as S
-  from pidtune.export import commands
-
-  return commands.write(source, settings, gate_settings or S.GateSettings(), log=log)

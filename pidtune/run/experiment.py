@@ -74,6 +74,67 @@ def _file_digests(folder: Path) -> dict[str, str]:
           if f.is_file() and f.name != "pidtune.json"}
 
 
+def read_metrics(run_dir: Path, fields) -> tuple[list[dict], bytes]:
+  """The rows of a run directory's metrics.csv (every complete row; its columns `fields`) and its
+  line ending; a torn last line (a kill mid-write) is left out. Anything else malformed names the
+  file and line."""
+  path = run_dir / "metrics.csv"
+  if not path.is_file():
+    return [], b"\r\n"
+  complete, eol = complete_lines(path.read_bytes())
+  try:
+    text = complete.decode()
+  except UnicodeDecodeError:
+    raise InputError(f"metrics file {str(path)!r} is not text") from None
+  reader = csv.DictReader(io.StringIO(text, newline=""))
+  if reader.fieldnames != fields:
+    raise InputError(f"metrics file {str(path)!r} has the header {reader.fieldnames!r}, "
+                     f"expected {','.join(fields)}")
+  rows = []
+  for n, r in enumerate(reader, start=2):
+    try:
+      ok = None not in r and None not in r.values() and int(r["step"]) == len(rows) + 1
+      [float(r[k]) for k in fields]
+    except ValueError:
+      ok = False
+    if not ok:
+      raise InputError(f"metrics file {str(path)!r}: line {n} is not update {len(rows) + 1}'s row")
+    rows.append(r)
+  return rows, eol
+
+def truncate(run_dir: Path, fields, step: int) -> None:
+  """Drops a run directory's metrics rows and sample blocks written after the checkpoint of
+  `step` (a kill mid-block)."""
+  rows, eol = read_metrics(run_dir, fields)
+  path = run_dir / "metrics.csv"
+  if len(rows) < step:
+    raise InputError(f"metrics file {str(path)!r} holds {len(rows)} updates, the checkpoint {step}")
+  buf = io.StringIO(newline="")
+  w = csv.DictWriter(buf, fieldnames=fields, lineterminator=eol.decode())
+  w.writeheader()
+  w.writerows(rows[:step])
+  if path.is_file() and buf.getvalue().encode() != path.read_bytes():
+    write_atomic(path, buf.getvalue().encode())
+  for p in (run_dir / "samples").glob("*.npz"):
+    if int(p.stem) >= step:
+      p.unlink()
+
+def check_samples(run_dir: Path) -> None:
+  """Every sample block of a run directory loads and holds the keys `Run.samples()` reads; named if not."""
+  for p in sorted((run_dir / "samples").glob("*.npz")):
+    if not p.stem.isdigit():
+      raise InputError(f"sample file {str(p)!r} is not a pidtune sample block (name)")
+    try:
+      with np.load(p) as z:
+        missing = {"step", "gains", "reward", "crashed", "idx"} - set(z.files)
+        if not missing:
+          [z[k] for k in z.files]
+    except Exception as err:  # zipfile / pickle / OSError for a torn or garbled file
+      raise InputError(f"sample file {str(p)!r} is corrupt ({type(err).__name__})") from None
+    if missing:
+      raise InputError(f"sample file {str(p)!r} lacks {', '.join(sorted(missing))}")
+
+
 class Run:
   """Creates (or resumes) a run directory and trains in it."""
 
@@ -92,7 +153,7 @@ class Run:
     if resume:
       if load_settings(self.dir).to_json() != cfg.to_json():
         raise InputError(f"cannot resume {str(self.dir)!r}: its settings.json differs from these settings")
-      self._check_samples()
+      check_samples(self.dir)
     else:
       check_new_run_dir(self.dir)
     self.training = prepare(cfg, problem)
@@ -192,68 +253,9 @@ class Run:
         bad.rename(dest)
         cliargs.note(f"{why}; resuming from the previous checkpoint (step {int(state.step)}); "
               f"the bad one is kept as {str(dest)!r}")
-      self._truncate(int(state.step))
+      truncate(self.dir, self.tuner.metric_fields(self.joints), int(state.step))
       return state, wall
     raise InputError("cannot resume: no intact checkpoint: " + "; ".join(why for _, why in errors))
-
-  def _read_metrics(self) -> tuple[list[dict], bytes]:
-    """The rows of metrics.csv (every complete row) and its line ending; a torn last line (a
-    kill mid-write) is left out. Anything else malformed names the file and line."""
-    path = self.dir / "metrics.csv"
-    if not path.is_file():
-      return [], b"\r\n"
-    complete, eol = complete_lines(path.read_bytes())
-    try:
-      text = complete.decode()
-    except UnicodeDecodeError:
-      raise InputError(f"metrics file {str(path)!r} is not text") from None
-    reader = csv.DictReader(io.StringIO(text, newline=""))
-    fields = self.tuner.metric_fields(self.joints)
-    if reader.fieldnames != fields:
-      raise InputError(f"metrics file {str(path)!r} has the header {reader.fieldnames!r}, "
-                       f"expected {','.join(fields)}")
-    rows = []
-    for n, r in enumerate(reader, start=2):
-      try:
-        ok = None not in r and None not in r.values() and int(r["step"]) == len(rows) + 1
-        [float(r[k]) for k in fields]
-      except ValueError:
-        ok = False
-      if not ok:
-        raise InputError(f"metrics file {str(path)!r}: line {n} is not update {len(rows) + 1}'s row")
-      rows.append(r)
-    return rows, eol
-
-  def _truncate(self, step: int) -> None:
-    """Drops metrics rows and sample blocks written after the checkpoint (a kill mid-block)."""
-    rows, eol = self._read_metrics()
-    path = self.dir / "metrics.csv"
-    if len(rows) < step:
-      raise InputError(f"metrics file {str(path)!r} holds {len(rows)} updates, the checkpoint {step}")
-    buf = io.StringIO(newline="")
-    w = csv.DictWriter(buf, fieldnames=self.tuner.metric_fields(self.joints), lineterminator=eol.decode())
-    w.writeheader()
-    w.writerows(rows[:step])
-    if path.is_file() and buf.getvalue().encode() != path.read_bytes():
-      write_atomic(path, buf.getvalue().encode())
-    for p in (self.dir / "samples").glob("*.npz"):
-      if int(p.stem) >= step:
-        p.unlink()
-
-  def _check_samples(self) -> None:
-    """Every sample block loads and holds the keys `samples()` reads; named if not."""
-    for p in sorted((self.dir / "samples").glob("*.npz")):
-      if not p.stem.isdigit():
-        raise InputError(f"sample file {str(p)!r} is not a pidtune sample block (name)")
-      try:
-        with np.load(p) as z:
-          missing = {"step", "gains", "reward", "crashed", "idx"} - set(z.files)
-          if not missing:
-            [z[k] for k in z.files]
-      except Exception as err:  # zipfile / pickle / OSError for a torn or garbled file
-        raise InputError(f"sample file {str(p)!r} is corrupt ({type(err).__name__})") from None
-      if missing:
-        raise InputError(f"sample file {str(p)!r} lacks {', '.join(sorted(missing))}")
 
   # ---- training -------------------------------------------------------------------------------
 

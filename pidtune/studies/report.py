@@ -37,20 +37,25 @@ def scripts_table(scripts: dict) -> str:
 
 def _robot_bench(args) -> int:
   """`pidtune bench --robot R --task T`: the user's robot's MJX throughput (each stage >= 0.5 s)."""
-  from pidtune import flags as F, xla
+  from pidtune import xla
+  from pidtune.cache import enable_compilation_cache
   from pidtune.files import InputError, write_atomic, write_json
+  from pidtune.problem import load_problem
 
   if args.out.exists() and not args.out.is_dir():
     cliargs.fail(f"--out {str(args.out)!r} is a file; give a directory for bench_robot.json and bench_robot.md")
   args.apple, args.motion = None, "slow"
   try:
-    problem = F.problem(args)
+    problem = load_problem(robot=args.robot, task=args.task, sim=S.SimSettings(plant=args.plant),
+                           traj=S.TrajectorySettings(motion="slow"))
+    for line in problem.notes:
+      cliargs.note(line)
   except (InputError, FileNotFoundError) as err:
     cliargs.fail(err)
   import mujoco
 
   xla.configure()
-  F.start_jax()
+  enable_compilation_cache()
   from pidtune.studies import bench
 
   batches = [16, 64] if args.quick else [64, 256, 1024]

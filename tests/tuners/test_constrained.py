@@ -143,7 +143,7 @@ def test_tune_hands_its_loops_and_terms_to_export_as_export_parses_them(tmp_path
   import dataclasses
   import shlex
 
-  from pidtune import cli, tuning
+  from pidtune import api, cli
   from pidtune.export import commands, source
 
   seen = {}
@@ -159,7 +159,7 @@ def test_tune_hands_its_loops_and_terms_to_export_as_export_parses_them(tmp_path
     seen["exported"] = (src.sim.antiwindup, tuple(src.sim.terms))
     raise ValueError("captured")
 
-  monkeypatch.setattr(tuning, "tune", capture_tune)
+  monkeypatch.setattr(api, "tune", capture_tune)
   monkeypatch.setattr(commands, "write", capture_write)
   assert cli.main(["tune", "--out", str(tmp_path / "g.xml"), "--plant", "realistic", "--loops", "velocity", "effort",
                    "--terms", "ff_velocity_scale"]) == 2
