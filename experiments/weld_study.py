@@ -68,13 +68,13 @@ def main(argv=None) -> int:
       print(f"pidtune's chain step cannot step this model: {changed.why_not_chain}")
       return 1
     what, models = "pidtune's chain step against mjx.step", "both engines"
-  rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, n=args.samples)
+  rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, freeze.Draw(n=args.samples))
   if args.change == "weld":
     rep["probe"] = probe
   else:  # the control: mjx.step against itself with one float32 ulp (1e-7 rad) on the tuned joints' readings
     rep["engines"] = ["mjx", "chain"]
     rep["control"] = freeze.judge_by_distribution(base, base, problem.traj, problem.joints, gains, labels,
-                                                  n=args.samples, offset=1e-7)
+                                                  freeze.Draw(n=args.samples), offset=1e-7)
   out_dir.mkdir(parents=True, exist_ok=True)
   name = change["name"]
   write_json(out_dir / f"{name}.json", rep)

@@ -70,7 +70,7 @@ def evaluate(problem, gains: dict | None = None, traces: bool = False) -> Evalua
     problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
   g = problem.gains_with(given)
   evs = [Evaluation(joints=problem.joints, gains=g[None], traj=problem.traj.take([i]),
-                    result=problem.rollout(g[None], motions=[i], traces=traces))
+                    result=problem.rollout(g[None], motions=[i], record=S.Record(traces=traces)))
          for i in range(len(problem))]
   per = [e.summary() for e in evs]
   return EvaluateResult(reward=float(np.mean([e["reward"] for e in per])), crashed=any(e["crashed"] for e in per),

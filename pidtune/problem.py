@@ -37,12 +37,13 @@ class Problem:
     traj: the task's motions planned once (`Trajectories`, `[N, T, J_all]`).
   """
 
-  def __init__(self, robot, arm, task, joints, sim: S.SimSettings, traj_settings: S.TrajectorySettings,
+  def __init__(self, arm, task, joints, sim: S.SimSettings, traj_settings: S.TrajectorySettings,
                robot_file: str | None = None, task_file: str | None = None, probe_contacts: bool = False):
     import mujoco
 
     from pidtune.sim.trajectory import plan_task
 
+    robot = arm.robot
     self.robot, self.arm, self.task = robot, arm, task
     self.joints = G.check_joints(joints, robot)
     G.check_controller(self.joints, sim.antiwindup, sim.terms, robot)
@@ -299,7 +300,7 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
   if joints is None:
     joints = THESIS_JOINTS if robot is None else rob.tuned
   with _input_errors():
-    return Problem(rob, arm, motions, tuple(joints), sim, traj, robot_file=None if robot is None else str(robot),
+    return Problem(arm, motions, tuple(joints), sim, traj, robot_file=None if robot is None else str(robot),
                    task_file=None if task is None else str(task), probe_contacts=True)
 
 
@@ -334,7 +335,7 @@ def on_simulator(sim, apples=None, task=None, joints=THESIS_JOINTS,
   arm = sim.full_arm
   if task is None:
     task = apple_task(arm, [list(AA.THESIS_APPLE)] if apples is None else apples)
-  p = Problem(arm.robot, arm, task, joints, sim.sim, traj,
+  p = Problem(arm, task, joints, sim.sim, traj,
               robot_file=None if arm.robot.source == _robot(None).source else str(arm.robot.source))
   p.__dict__["simulator"] = sim  # the cached property, filled
   return p

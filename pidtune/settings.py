@@ -164,6 +164,18 @@ def check_scoring(randomize: bool, plant_samples, objective: str) -> None:
 
 
 @dataclasses.dataclass(frozen=True)
+class Record:
+  """What `Simulator.rollout` returns beyond the reward: the per-step `traces` (memory grows as
+  B * T), each tuned joint's peak torque and time at the torque bound (`metrics`), and, with
+  `gate` the goal time (s) of the gate's settle window, the gate's figures
+  (`RolloutResult.figures`, `pidtune.sim.feasibility`)."""
+
+  traces: bool = False
+  metrics: bool = False
+  gate: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
 class SimSettings:
   """Physics, control and crash settings of a rollout. `plant`: "realistic" (the robot's drives:
   encoder, latency, torque lag, speed-torque line, payload; `pidtune.sim.law`) or "ideal" (a

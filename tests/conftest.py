@@ -100,4 +100,4 @@ def thesis_traj(arm):
 @pytest.fixture(scope="session")
 def traced(simulator, thesis_traj):
   """The four GAINS at the thesis apple, with traces."""
-  return simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), traces=True)
+  return simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), record=S.Record(traces=True))

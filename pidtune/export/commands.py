@@ -544,7 +544,7 @@ def render(args) -> int:
   sim, traj = problem.simulator, problem.traj
   base = G.baseline(joints, sim.sim.pid, robot=sim.arm)
   # one rollout per gain set, as `pidtune evaluate` runs it (B = 1: the same noise, the same reward)
-  runs = [sim.rollout(g[None], traj, joints, traces=True) for g in (base, gains)]
+  runs = [sim.rollout(g[None], traj, joints, record=S.Record(traces=True)) for g in (base, gains)]
   reward = [float(r.reward[0]) for r in runs]
   n = int(traj.mask[0].sum())
   arm, idx = sim.arm, [sim.arm.index(j) for j in joints]

@@ -43,7 +43,7 @@ def _figures(sim, gains, traj, joints, params, key, n_nominal: int, tol: Toleran
   arm = sim.arm
   idx = [arm.index(j) for j in joints]
   g = np.repeat(np.asarray(gains, np.float64)[None], len(traj), axis=0)
-  res = sim.rollout(g, traj, joints, traces=True, metrics=True, params=params, key=key)
+  res = sim.rollout(g, traj, joints, params=params, key=key, record=S.Record(traces=True, metrics=True))
   reward, crashed = res.reward.astype(np.float64), res.crashed
   figures, goal_reached = rollout_figures(sim, res, traj, joints, tol)
   # after a crash the state is frozen or meaningless: the crash is the figure, the others fail

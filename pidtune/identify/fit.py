@@ -251,7 +251,8 @@ class Replay:
     # depend on its row (measured: one candidate 1.09e5 in one row, 1.23e5 in another)
     keys = jax.random.wrap_key_data(np.repeat(np.asarray(jax.random.key_data(jax.random.key(0)))[None], n, 0))
     res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
-                           traces=True, params=params, key=keys, offset=self.offsets(params.sensor_delay))
+                           params=params, key=keys, offset=self.offsets(params.sensor_delay),
+                           record=S.Record(traces=True))
     return np.asarray(res.traces.q_read)[:B, :, self.cols]
 
   def residuals(self, X, delays) -> tuple[np.ndarray, np.ndarray]:
@@ -457,7 +458,8 @@ def simulate_log(arm, sim: S.SimSettings, traj: Trajectories, joints, gains, par
   from pidtune.sim.rollout import Simulator
 
   simulator = Simulator(sim, arm)
-  res = simulator.rollout(np.asarray(gains)[None], traj, joints=tuple(joints), traces=True, params=params, key=key)
+  res = simulator.rollout(np.asarray(gains)[None], traj, joints=tuple(joints), params=params, key=key,
+                          record=S.Record(traces=True))
   cols = [arm.index(j) for j in joints]
   q, v = np.asarray(res.traces.q_read[0], float), np.asarray(res.traces.v_read[0], float)
   qc, vc = traj.q_cmd[0], traj.v_cmd[0]
@@ -466,6 +468,7 @@ def simulate_log(arm, sim: S.SimSettings, traj: Trajectories, joints, gains, par
   i_term, u = np.zeros(len(arm.names)), np.empty_like(q)
   clamp, u_max = sim.pid.clamp_array(arm), arm.torque_limit
   for k in range(q.shape[0]):
-    u[k], i_term = law.pid(np, g_all, clamp, u_max, i_term, q[k], v[k], qc[k], vc[k], sim.ctrl_dt)
+    u[k], i_term = law.pid(np, g_all, law.Bounds(clamp, u_max), i_term, law.Track(q[k], v[k], qc[k], vc[k]),
+                           sim.ctrl_dt)
   return Log(time=traj.t.copy(), joints=tuple(joints), position=q[:, cols], reference=qc[:, cols],
              reference_velocity=vc[:, cols], velocity=v[:, cols], effort=u[:, cols], source=source)

@@ -25,7 +25,7 @@ for _line in _out.getvalue().splitlines():
   if not _line.startswith(("Failed to import warp", "Failed to import mujoco_warp")):
     print(_line, file=sys.stderr)
 
-from pidtune.sim import chain as chain_step, plant, step
+from pidtune.sim import chain as chain_step, law, plant, step
 
 #: Rollouts per device that pidtune's chain step (`pidtune.sim.chain`) advances together: a larger
 #: batch per device runs as `lax.map` over tiles of this size (the largest divisor of the batch up to
@@ -243,7 +243,7 @@ def _one(simulator, m, x0, inp: "Inputs", st: "Static"):
     qc, vc, wk, mk = x[:4]
     qpos, qvel = phys.qv(state)
     q, v = qpos[qadr], qvel[dadr]
-    tau, f, _, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, u_ff=None if grav is None else grav(qc))
+    tau, f, _, s = step.control(jnp, pl, gains_all, s, law.Track(q, v, qc, vc), u_ff=None if grav is None else grav(qc))
     ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
     state = phys.advance(m, state, ctrl, qfrc)
     # Outside the motion (mk False, w = 0) nothing is added, even if the padded tail went NaN.
@@ -321,13 +321,14 @@ def _one_plant(simulator, m, phys, x0, inp: "Inputs", st: "Static"):
     n_k = 0.0 if noise_k is None else noise_k
     if off_k is not None:
       n_k = n_k + off_k
-    tau, f, sat, s = step.control(jnp, pl, gains_all, s, q, v, qc, vc, n_k, k, law_hook,
+    hook_k = None if law_hook is None else (lambda e, u, h: law_hook(k, e, u, h))  # bound to its step
+    tau, f, sat, s = step.control(jnp, pl, gains_all, s, law.Track(q, v, qc, vc), n_k, hook_k,
                                   None if grav is None else grav(qc))
     ctrl, qfrc = ctrl_of(tau), qfrc_of(f)
     mk_model = m_load.replace(**plant.carried(free, load, k >= grasp)) if payload else m_load
     state = phys.advance(mk_model, state, ctrl, qfrc)
     qpos_after = phys.qv(state)[0]
-    s = step.account(jnp, pl, s, q, qc, mk, wk, tau, sat, metrics)
+    s = step.account(jnp, pl, s, q, qc, mk, wk, (tau, sat) if metrics else None)
     out = None
     if traces or win_k is not None:
       q_r, v_r = step.reading(jnp, pl, s, q, v, n_k)

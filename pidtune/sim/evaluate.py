@@ -41,7 +41,7 @@ def evaluate(apples, gains=None, joints=("J1", "J2"), simulator: Simulator | Non
   g = G.check_gains(G.baseline(joints) if gains is None else gains, joints)
   sim = simulator if simulator is not None else Simulator()
   traj = plan(sim.arm, apples, traj_settings, sim.sim.ctrl_dt)
-  res = sim.rollout(g, traj, joints, traces=traces)
+  res = sim.rollout(g, traj, joints, record=S.Record(traces=traces))
   return Evaluation(joints=joints, gains=g, traj=traj, result=res)
 
 

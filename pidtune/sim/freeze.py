@@ -17,6 +17,8 @@ fast motion, in tests/run), so the probe bound is ten times tighter than the tar
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from pidtune import gains as G
@@ -97,12 +99,22 @@ DIST_SAMPLES = 64
 DIST_MAX_RELATIVE = 1e-3
 
 
-def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int = DIST_SAMPLES,
-                          perturb: S.Perturbations = S.Perturbations(), seed: int = 0, offset: float = 0.0) -> dict:
+@dataclasses.dataclass(frozen=True)
+class Draw:
+  """The plants a weld is judged on: `n` perturbed plants and noise keys, drawn from `perturb`'s
+  ranges with `seed`."""
+
+  n: int = DIST_SAMPLES
+  perturb: S.Perturbations = S.Perturbations()
+  seed: int = 0
+
+
+def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: Draw = Draw(),
+                          offset: float = 0.0) -> dict:
   """Whether the welded simulator `welded` may stand in for `full` (both `Simulator`s of one plant)
   on the realistic plant, where the encoder's rounding turns any change of the model into another
   draw of a chattering loop, so two single rollouts differ by the spread between noise keys: each
-  gain set of `gains` `[P, J, 3]` on the same `n` perturbed plants and noise keys on both models
+  gain set of `gains` `[P, J, 3]` on the same `draw.n` perturbed plants and noise keys on both models
   (plant i on motion i mod len(traj)), the paired differences' mean, its 95 % interval and its
   size relative to the full model's mean reward. Accepted where, for every gain set, the shift is
   inside its interval and at most `DIST_MAX_RELATIVE` relative. `offset` (rad): added to the tuned
@@ -110,6 +122,7 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, n: int
   ulp (1e-7), the control: what the rule says of a change that is only rounding. JSON-ready."""
   import jax
 
+  n, perturb, seed = draw.n, draw.perturb, draw.seed
   key = jax.random.fold_in(jax.random.key(seed), 777)
   k_plant, k_noise = jax.random.split(key)
   params = jax.tree.map(np.asarray, full.sample_plants(k_plant, n, perturb))

@@ -138,7 +138,19 @@ def motor_torque(xp, pwm_cmd, omega, m: Motor):
   """The output torque (Nm) of PWM `pwm_cmd` at output velocity `omega` (rad/s): the module
   docstring's motor law (`generateForce`)."""
   tau = ((pwm_cmd * m.voltage - omega * m.gear * m.k_e) / m.resistance) * m.k_t * m.gear * m.efficiency
-  return xp.where(pwm_cmd == 0, 0.0, tau)
+  # At PWM 0 the bridge is off: 0 Nm, as `tau - tau` (the same value) so that the law's derivative
+  # there is the motor's own rather than a constant's (a measure-zero point; the margins linearise
+  # the module at rest, where the PWM is exactly 0: `pidtune.sim.margins`).
+  return xp.where(pwm_cmd == 0, tau - _constant(xp, tau), tau)
+
+
+def _constant(xp, x):
+  """x, its derivative cut (jax.lax.stop_gradient; numpy: x)."""
+  if xp.__name__ == "numpy":
+    return x
+  import jax
+
+  return jax.lax.stop_gradient(x)
 
 
 def stall_torque(m: Motor):
@@ -190,20 +202,22 @@ def init(xp, q0) -> DriveState:
   return DriveState(q0, z, q0, z, tuple(zero_state(xp, q0.shape) for _ in LOOPS))
 
 
-def control_step(xp, d: Drive, s: DriveState, loops, q_t, v_t, e_t, q, v, noise, dt, quantize):
+def control_step(xp, d: Drive, s: DriveState, targets, link, noise, dt, quantize):
   """One control period `dt` of the drives: `(tau_link, saturated, state)`. `d.ticks` ticks of
   the cascade, each reading the drive's own encoder (the link at `q + v t`, plus this period's
   `noise`, rounded by `quantize(x, lsb)`), its velocity estimate (the differenced reading through
   the first-order filter `a_v`) and its effort sensor (the spring's elastic torque, as HEBI's
   series-elastic modules measure effort), then `d.substeps` semi-implicit Euler steps of the
   motor side against the spring under the motor law. `tau_link` is the mean spring torque on the
-  link over the period; `saturated` where the PWM reached +-1 at any tick; `loops` the three
-  loops (the position loop's gains from the rollout)."""
+  link over the period; `saturated` where the PWM reached +-1 at any tick; `d.loops` the three
+  loops (the position loop's gains from the rollout); `targets` the `(position, velocity,
+  effort)` targets and `link` the link's `(q, v)` at the period's start."""
   n = d.ticks * d.substeps
   h_tick = dt / d.ticks
   h = dt / n
   h_J = h / d.J_m
   theta, omega, q_s, v_s, pids = s
+  (q, v), loops = link, d.loops
   tau_sum, sat = 0.0, False
   for t in range(d.ticks):
     t0 = t * h_tick
@@ -212,7 +226,7 @@ def control_step(xp, d: Drive, s: DriveState, loops, q_t, v_t, e_t, q, v, noise,
     q_s = q_new
     delta = theta - (q + v * t0)
     tau_el = d.k0 * delta + d.c * delta**3
-    p, pids = pwm(xp, d.strategy, loops, d.scales, pids, (q_t, v_t, e_t), (q_s, v_s, tau_el), h_tick)
+    p, pids = pwm(xp, d.strategy, loops, d.scales, pids, targets, (q_s, v_s, tau_el), h_tick)
     sat = sat | (xp.abs(p) >= 1.0)
     for i in range(d.substeps):
       ts = t0 + i * h

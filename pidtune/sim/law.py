@@ -84,9 +84,26 @@ class Terms(NamedTuple):
   loops: tuple = ()
 
 
-def pid(xp, gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt, terms: Terms | None = None, u_ff=None):
-  """One PID step. gains `[..., J, G]` (Kp, Ki, Kd, then `terms`' columns); i_clamp, u_max `[J]`;
-  the rest `[..., J]`; `u_ff` `[..., J]` a feed-forward torque added after the clamp (gravity).
+class Track(NamedTuple):
+  """One control step's joint state as the PID reads it and its reference, each `[..., J]`."""
+
+  q: Any
+  v: Any
+  q_cmd: Any
+  v_cmd: Any
+
+
+class Bounds(NamedTuple):
+  """A PID's clamps `[J]`: on its integral term (`i_clamp`) and on its output (`u_max`)."""
+
+  i_clamp: Any
+  u_max: Any
+
+
+def pid(xp, gains, bounds: Bounds, i_prev, x: Track, dt, terms: Terms | None = None, u_ff=None):
+  """One PID step. gains `[..., J, G]` (Kp, Ki, Kd, then `terms`' columns); `bounds` `[J]`;
+  `i_prev` and `x` `[..., J]`; `u_ff` `[..., J]` a feed-forward torque added after the clamp
+  (gravity).
 
   Returns `(u [..., J], I_k [..., J])`: the command and the integral term after this step.
 
@@ -103,6 +120,7 @@ def pid(xp, gains, i_clamp, u_max, i_prev, q, v, q_cmd, v_cmd, dt, terms: Terms 
   its clamp) and, on the effort interface, the trajectory point's effort (`u_ff`). control_toolbox
   skips the integration where |e| <= error_deadband (default the double epsilon, 2.2e-16): an
   increment below Ki 2.2e-16 dt, under float32's resolution of any integral term, so not modelled."""
+  (i_clamp, u_max), (q, v, q_cmd, v_cmd) = bounds, x
   e = q_cmd - q
   i_legacy = xp.clip(i_prev + gains[..., 1] * e * dt, -i_clamp, i_clamp)
   if terms is None or terms.antiwindup == "legacy":
@@ -188,10 +206,11 @@ def _round_straight_through():
   return _ROUND[0]
 
 
-def sense(xp, q, noise, q_prev, v_prev, lsb, a_v, dt, through=None):
+def sense(xp, q, noise, prev, lsb, a_v, dt, through=None):
   """One encoder sample and velocity estimate: `(q^s_k, v^s_k)` from the true q, this step's
-  noise, the previous reading `q_prev` and estimate `v_prev` (see the module docstring;
-  `through`: see `quantize`)."""
+  noise and `prev`, the previous `(reading, estimate)` (see the module docstring; `through`: see
+  `quantize`)."""
+  q_prev, v_prev = prev
   q_s = quantize(xp, q + noise, lsb, through)
   return q_s, v_prev + a_v * ((q_s - q_prev) / dt - v_prev)
 
@@ -235,11 +254,29 @@ def spring_cubic(k0, k_full, tau_full):
   return (k_full - k0) / (3.0 * d_f**2)
 
 
-def series_elastic(xp, theta, omega, u, q, v, k0, c, b, J_m, w_c, zeta, u_peak, w0, dt, n):
+class SeriesElastic(NamedTuple):
+  """A series-elastic drive's constants (see the module docstring), each broadcasting over
+  `[..., J]`: the spring's stiffness at rest `k0` (Nm/rad), its cubic `c` (`spring_cubic`) and
+  damping `b` (Nm s/rad), the motor side's inertia `J_m`, the torque loop's bandwidth `w_c`
+  (rad/s) and damping ratio `zeta`, the motor's peak torque `u_peak` and no-load speed `w0`."""
+
+  k0: Any
+  c: Any
+  b: Any
+  J_m: Any
+  w_c: Any
+  zeta: Any
+  u_peak: Any
+  w0: Any
+
+
+def series_elastic(xp, drive: SeriesElastic, motor, u, q, v, dt, n):
   """One control step of a series-elastic drive (see the module docstring): `(tau_s, saturated,
   theta, omega)` `[..., J]`, the mean spring torque on the link over the step, whether the motor
   sat on its speed-torque line in any of the `n` (static) inner steps, and the motor's new
-  position and velocity. Every argument broadcasts over `[..., J]`."""
+  position and velocity; `motor` its `(theta, omega)` before the step. Every argument broadcasts
+  over `[..., J]`."""
+  (k0, c, b, J_m, w_c, zeta, u_peak, w0), (theta, omega) = drive, motor
   h = dt / n
   K = J_m * w_c**2 / k0 - 1.0
   D = 2.0 * zeta * w_c * J_m - b

@@ -12,25 +12,37 @@ import numpy as np
 
 from pidtune import settings as S
 from pidtune.robots.arm import Arm
-from pidtune.sim import step
+from pidtune.sim import law, step
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
 
 PLANT_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams))
 
 
-def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
-                v_cmd: np.ndarray, params: PlantParams | None = None, q_noise: np.ndarray | None = None,
-                w: np.ndarray | None = None, mask: np.ndarray | None = None, grasp: int | None = None,
-                metrics: bool = False, tuned=()) -> dict[str, np.ndarray]:
+@dataclasses.dataclass(frozen=True)
+class Options:
+  """`closed_loop`'s inputs beyond the commands and the plant (see there): the error integral's
+  trapezoid weights `w` and motion `mask` `[T]`, the `grasp` step, whether to keep the `metrics`,
+  and the joints `tuned` the controller's terms apply to."""
+
+  w: np.ndarray | None = None
+  mask: np.ndarray | None = None
+  grasp: int | None = None
+  metrics: bool = False
+  tuned: tuple = ()
+
+
+def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray, v_cmd: np.ndarray,
+                params: PlantParams | None = None, q_noise: np.ndarray | None = None,
+                opts: Options = Options()) -> dict[str, np.ndarray]:
   """One rollout with `mujoco.mj_step`: gains_all `[J_all, G]`, q_cmd/v_cmd `[T, J_all]`, on
   `sim.plant` (the realistic plant's drives from `arm.robot.load_drives()`; `pidtune.sim.law`).
 
   `params`: one rollout's `PlantParams` (unbatched), applied to a copy of the model as
   `pidtune.plant` does for MJX (default: the ideal model as it is, or the realistic plant's
   nominal one); `q_noise [T, J_all]`: the encoder noise added to the measured position at each
-  step (draw it as the MJX rollout does to compare them); `grasp`: the step the payload is picked
-  up at (default: never); `w`, `mask` `[T]`: trapezoid weights and the motion mask for the error
-  integral (default: every step, w = dt); `tuned`: the indices of the joints the controller's
+  step (draw it as the MJX rollout does to compare them). `opts` (`Options`): `grasp` the step the
+  payload is picked up at (default: never); `w`, `mask` `[T]`: trapezoid weights and the motion mask
+  for the error integral (default: every step, w = dt); `tuned`: the indices of the joints the controller's
   terms (`sim.antiwindup`, `sim.terms`) apply to, the gravity feed-forward from `mj_forward` at
   each command on the nominal model (`arm.model`, zero velocity).
 
@@ -38,6 +50,7 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
   `crashed` (bool) and `joint_error [J_all]` (the integral of |e| dt, frozen at a crash); with
   `metrics`, `peak_torque` and `saturation` `[J_all]` as `RolloutResult`'s.
   """
+  w, mask, grasp, metrics, tuned = opts.w, opts.mask, opts.grasp, opts.metrics, opts.tuned
   m, m_free, pl, lines = plant_setup(arm, sim, params, tuned)
   d = mujoco.MjData(m)
   d_g = None
@@ -62,14 +75,14 @@ def closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.n
       d_g.qpos[arm.qpos_adr], d_g.qvel[:] = q_cmd[k], 0.0
       mujoco.mj_forward(arm.model, d_g)
       u_ff = d_g.qfrc_bias[arm.dof_adr].copy()
-    tau, f, sat, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], n_k, k, u_ff=u_ff)
+    tau, f, sat, s = step.control(np, pl, gains_all, s, law.Track(q, v, q_cmd[k], v_cmd[k]), n_k, u_ff=u_ff)
     d.ctrl[arm.act_id] = tau
     d.qfrc_applied[:] = 0.0
     d.qfrc_applied[arm.dof_adr] = f
     model = m if k >= grasp else m_free
     for _ in range(sim.substeps):
       mujoco.mj_step(model, d)
-    s = step.account(np, pl, s, q, q_cmd[k], np.array(mask[k]), np.array(w[k]), tau, sat, metrics)
+    s = step.account(np, pl, s, q, q_cmd[k], np.array(mask[k]), np.array(w[k]), (tau, sat) if metrics else None)
     qs[k], qpos[k] = q, d.qpos
   crashed, err, peak, nsat = bool(s.crashed), s.err, s.peak, s.nsat
   out = {"q": qs, "qpos": qpos, "crashed": crashed, "joint_error": err}
@@ -135,7 +148,7 @@ def batch_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd
   qs = np.empty((B, T, len(arm.qpos_adr)))
   for k in range(T):
     q, v = qpos[:, arm.qpos_adr], qvel[:, arm.dof_adr]
-    ctrl[:, arm.act_id], f_j, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[:, k], v_cmd[:, k])
+    ctrl[:, arm.act_id], f_j, _, s = step.control(np, pl, gains_all, s, law.Track(q, v, q_cmd[:, k], v_cmd[:, k]))
     f = np.zeros_like(qfrc)
     f[:, arm.dof_adr] = f_j
     qfrc[:] = f
@@ -183,7 +196,7 @@ def rollout_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_c
     models, free = [m] * B, [m_free] * B  # skip_checks takes the per-rollout model list as given
     for k in range(T):
       q, v = state[:, qpos], state[:, qvel]
-      u, f, _, s = step.control(np, pl, gains_all, s, q, v, q_cmd[k], v_cmd[k], 0.0, k)
+      u, f, _, s = step.control(np, pl, gains_all, s, law.Track(q, v, q_cmd[k], v_cmd[k]), 0.0)
       control[:, 0, arm.act_id] = u
       control[:, 0, m.nu + arm.dof_adr] = f
       qs[k] = q

@@ -211,9 +211,8 @@ class Simulator:
     full arm's model; the realistic plant only."""
     return self._intervals if self.realistic else None
 
-  def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), traces: bool = False,
-              params: plant.PlantParams | None = None, key=None, metrics: bool = False,
-              hook: Hook | None = None, offset=None, gate: float | None = None) -> RolloutResult:
+  def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), params: plant.PlantParams | None = None,
+              key=None, hook: Hook | None = None, offset=None, record: S.Record = S.Record()) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -221,18 +220,16 @@ class Simulator:
         the robot's defaults (with `SimSettings.pid`'s overrides). Units as in `pidtune.sim.law`.
       traj: B trajectories, or one trajectory used for every gain set.
       joints: thesis names of the tuned joints, e.g. `("J1", "J2")`.
-      traces: also return the per-step `Traces` (memory grows as B * T).
       params: `PlantParams` over the full arm's model, each field `[B, ...]` or unbatched (every
         rollout the same); None: the nominal plant (`nominal_params`; for the ideal plant the
         model folded into the program as a constant, the fastest).
       key: a `jax.random.key` (or an int seed) split into one key per rollout, for sensor
         noise; default seed 0. Or B keys (typed, `[B]`), one per rollout as given.
-      metrics: also return each tuned joint's peak torque and time at the torque bound.
       hook: a law override (`Hook`: its params' fields `[B, ...]`), or None.
       offset: `[B or 1, T, len(joints)]` added to the encoder's input of the tuned joints at each
         control step (the realistic plant only: a log's own noise, replayed), or None.
-      gate: the goal time (s) of the gate's settle window: also return the gate's figures
-        (`RolloutResult.figures`, `pidtune.sim.feasibility`), or None.
+      record: what to return beyond the reward (`Record`: the traces, the metrics, the gate's
+        figures).
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -241,6 +238,7 @@ class Simulator:
       ValueError: bad gains (shape, NaN, out of range), joints, plant parameters, or a
         batch-size mismatch.
     """
+    traces, metrics, gate = record.traces, record.metrics, record.gate
     joints = G.check_joints(joints, self.arm)
     g = G.check_gains(gains, joints, self.arm, self.sim.term_columns)
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:

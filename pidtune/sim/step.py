@@ -2,9 +2,9 @@
 `xp`: every MJX kernel (`pidtune.sim.rollout`) and every C MuJoCo loop (`pidtune.sim.reference`)
 calls these two functions around its own physics step, so no engine composes the loop itself.
 
-    tau, f, sat, state = control(xp, plant, gains, state, q, v, q_cmd, v_cmd, noise, k, hook)
+    tau, f, sat, state = control(xp, plant, gains, state, law.Track(q, v, q_cmd, v_cmd), noise, hook)
     ... the engine applies tau (ctrl) and f (qfrc_applied) over its physics substeps ...
-    state = account(xp, plant, state, q, q_cmd, inside, w, tau, sat, metrics)
+    state = account(xp, plant, state, q, q_cmd, inside, w, (tau, sat) if metrics else None)
 
 `control`: sense (the realistic plant's encoder, velocity estimate and sensor delay; the ideal
 plant's exact state plus optional noise) -> PID (with the controller's terms, `law.Terms`: the
@@ -236,18 +236,20 @@ def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> S
                ndrive=xp.zeros(q0.shape, xp.int32) if plant.realistic else None)
 
 
-def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k=None,
-            hook: Callable | None = None, u_ff=None):
+def control(xp, plant: Plant, gains, s: State, x: law.Track, noise=None, hook: Callable | None = None,
+            u_ff=None):
   """`(tau, f, saturated, state)`: the drive's torque (ctrl) and the friction force `[..., J]` to
   hold over the physics substeps, whether the torque bound limits it, and the new state. A
   series-elastic joint's torque is its spring's, applied with the friction (its ctrl 0: the spring
   is a passive element, not bounded by the actuator's ctrlrange); `state.tau` is every joint's
-  torque on its link. `noise`:
+  torque on its link. `x`: the true state (q, v) and the command (q_cmd, v_cmd); `noise`:
   this step's encoder noise (None: none added on the ideal plant; 0.0 is added as given);
-  `hook(k, e_meas, u, hook_state) -> (u, hook_state)`: a law override inside the loop; `u_ff`:
-  the gravity feed-forward `[..., J]` at this step's command (`plant.terms.gravity`), or None."""
+  `hook(e_meas, u, hook_state) -> (u, hook_state)`: a law override inside the loop (bound to its
+  step by the caller); `u_ff`: the gravity feed-forward `[..., J]` at this step's command
+  (`plant.terms.gravity`), or None."""
+  q, v, q_cmd, v_cmd = x
   if plant.realistic:
-    q_s, v_s = law.sense(xp, q, noise, s.q_s, s.v_s, plant.lsb, plant.a_v, plant.dt, plant.through)
+    q_s, v_s = law.sense(xp, q, noise, (s.q_s, s.v_s), plant.lsb, plant.a_v, plant.dt, plant.through)
     hq, hv = law.push(xp, s.hq, q_s), law.push(xp, s.hv, v_s)
     q_meas, v_meas = law.delayed(hq, plant.sensor_delay), law.delayed(hv, plant.sensor_delay)
     s = s._replace(q_s=q_s, v_s=v_s, hq=hq, hv=hv)
@@ -261,11 +263,11 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
     u_ff = xp.where(tm.gravity, u_ff, 0.0)
   vl = plant.on_velocity
   u_pid = plant.u_max if vl is None else _put(xp, plant.u_max, vl, plant.v_lim)  # a velocity command's bound
-  u, i_term = law.pid(xp, gains, plant.i_clamp, u_pid, s.i_term, q_meas, v_meas, q_cmd, v_cmd, plant.dt,
-                      tm, u_ff)
+  u, i_term = law.pid(xp, gains, law.Bounds(plant.i_clamp, u_pid), s.i_term, law.Track(q_meas, v_meas, q_cmd, v_cmd),
+                      plant.dt, tm, u_ff)
   s = s._replace(i_term=i_term)
   if hook is not None:
-    u, h = hook(k, q_cmd - q_meas, u, s.hook)
+    u, h = hook(q_cmd - q_meas, u, s.hook)
     s = s._replace(hook=h)
   if plant.realistic:
     hu = law.push(xp, s.hu, u)
@@ -287,9 +289,10 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
   f = law.friction(xp, plant.friction, v, plant.friction_velocity)
   if plant.spring is not None:
     sp = plant.spring
-    tau_s, sat_s, th, om = law.series_elastic(xp, s.theta_m, s.omega_m, u_d[..., sp], q[..., sp], v[..., sp],
-                                              plant.k0, plant.c, plant.b_s, plant.J_m, plant.w_c, plant.zeta,
-                                              plant.u_peak, plant.w0[..., sp], plant.dt, plant.inner)
+    sea = law.SeriesElastic(plant.k0, plant.c, plant.b_s, plant.J_m, plant.w_c, plant.zeta, plant.u_peak,
+                            plant.w0[..., sp])
+    tau_s, sat_s, th, om = law.series_elastic(xp, sea, (s.theta_m, s.omega_m), u_d[..., sp], q[..., sp], v[..., sp],
+                                              plant.dt, plant.inner)
     s = s._replace(tau=_put(xp, tau, sp, tau_s), theta_m=th, omega_m=om)
     f, tau, dsat = _put(xp, f, sp, f[..., sp] + tau_s), _put(xp, tau, sp, 0.0), _put(xp, dsat, sp, sat_s)
     sat = _put(xp, sat, sp, xp.abs(u[..., sp]) >= plant.u_max[..., sp])  # the host PID's own clamp
@@ -302,9 +305,9 @@ def control(xp, plant: Plant, gains, s: State, q, v, q_cmd, v_cmd, noise=None, k
       loops[lp] = loops[lp]._replace(**{field: xp.where(tm.tuned[hb], gains[..., hb, col], getattr(loops[lp], field))})
     through = None if plant.through is None else plant.through[hb]
     n_h = noise[..., hb] if getattr(noise, "ndim", 0) else noise  # the realistic plant's: an array or a float
-    tau_h, sat_h, ds = hebi.control_step(xp, d, s.drive, tuple(loops), sp_d[..., 0, :], sp_d[..., 1, :],
-                                         0.0, q[..., hb], v[..., hb], n_h, plant.dt,
-                                         lambda x, lsb: law.quantize(xp, x, lsb, through))
+    tau_h, sat_h, ds = hebi.control_step(xp, d._replace(loops=tuple(loops)), s.drive,
+                                         (sp_d[..., 0, :], sp_d[..., 1, :], 0.0), (q[..., hb], v[..., hb]), n_h,
+                                         plant.dt, lambda y, lsb: law.quantize(xp, y, lsb, through))
     s = s._replace(hc=hc, drive=ds, tau=_put(xp, s.tau, hb, tau_h))
     f, tau, sat = _put(xp, f, hb, f[..., hb] + tau_h), _put(xp, tau, hb, 0.0), _put(xp, sat, hb, sat_h)
     dsat = _put(xp, dsat, hb, sat_h)  # the module's PWM at +-1 is its motor on its speed-torque line
@@ -339,14 +342,16 @@ def reading(xp, plant: Plant, s: State, q, v, noise=0.0):
   return q + noise, v
 
 
-def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, tau=None, sat=None, metrics: bool = False) -> State:
+def account(xp, plant: Plant, s: State, q, q_cmd, inside, w, metrics=None) -> State:
   """The state after a physics step: the crash test and the error integral on the true `q` read
-  before it (`law.crash`, `law.accumulate`); with `metrics`, the peak |torque| and the steps at
-  the bound, inside the motion and before a crash."""
+  before it (`law.crash`, `law.accumulate`); with `metrics`, `control`'s `(tau, saturated)` of
+  this step, the peak |torque| and the steps at the bound, inside the motion and before a crash
+  (None: neither kept)."""
   crashed = s.crashed | (law.crash(xp, q, q_cmd, plant.lo, plant.hi, plant.crash_error) & inside)
   err = law.accumulate(xp, s.err, crashed, inside, w, q, q_cmd)
   s = s._replace(crashed=crashed, err=err)
-  if metrics:
+  if metrics is not None:
+    tau, sat = metrics
     live = (inside & ~crashed)[..., None]
     on_link = s.tau if plant.realistic else tau  # a spring's torque is not in ctrl (`control`)
     s = s._replace(peak=xp.where(live, xp.maximum(s.peak, xp.abs(on_link)), s.peak), nsat=s.nsat + (sat & live))

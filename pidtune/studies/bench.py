@@ -328,7 +328,7 @@ def _open_loop(m, controls, state, nbatch: int, threads: int):
 
 def open_loop_controls(sim: Simulator, traj: Trajectories):
   """ctrl and qfrc_applied `[T, nu + nv]` of the baseline closed loop, and the initial state."""
-  res = sim.rollout(G.baseline(), traj, traces=True)
+  res = sim.rollout(G.baseline(), traj, record=S.Record(traces=True))
   controls = np.concatenate([res.traces.ctrl[0], res.traces.qfrc_applied[0]], axis=-1)
   controls = np.repeat(controls, sim.substeps, axis=0).astype(np.float64)
   m = sim.arm.stepped()

@@ -43,8 +43,9 @@ def report(sim, gain_sets: dict[str, np.ndarray], traj, joints, n: int = 256,
          "gain_sets": {}}
   for label, g in gain_sets.items():
     g = G.check_gains(np.asarray(g, np.float64)[None], joints, sim.arm.robot, sim.sim.term_columns)[0]
-    nominal = sim.rollout(np.repeat(g[None], len(traj), axis=0), traj, joints, metrics=True)
-    res = sim.rollout(np.repeat(g[None], n, axis=0), motion, joints, params=params, key=key, metrics=True)
+    nominal = sim.rollout(np.repeat(g[None], len(traj), axis=0), traj, joints, record=S.Record(metrics=True))
+    res = sim.rollout(np.repeat(g[None], n, axis=0), motion, joints, params=params, key=key,
+                      record=S.Record(metrics=True))
     r = res.reward.astype(np.float64)
     out["gain_sets"][label] = {
         "gains": G.as_dict(g, joints),

@@ -119,7 +119,7 @@ def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> 
   g = np.repeat(np.asarray(gains, np.float64), m, axis=0)
   p = jax.tree.map(lambda a: np.tile(np.asarray(a), (P,) + (1,) * (np.ndim(a) - 1)), params)
   k = jax.random.wrap_key_data(np.tile(np.asarray(jax.random.key_data(keys)), (P, 1)))
-  res = sim.rollout(g, motions, joints, traces=True, metrics=True, params=p, key=k)
+  res = sim.rollout(g, motions, joints, params=p, key=k, record=S.Record(traces=True, metrics=True))
   ratios = {n: v.reshape(P, m) for n, v in constraint_ratios(sim, res, motions, joints, tol, limits).items()}
   crashed = np.asarray(res.crashed).reshape(P, m)
   rewards = np.asarray(res.reward, np.float64).reshape(P, m)

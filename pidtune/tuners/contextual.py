@@ -30,6 +30,8 @@ candidate map seen (by its training mean), phase 1's best fixed set included.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -55,20 +57,30 @@ class ContextState:
   plant_key: jax.Array | None = None
 
 
+class Context(NamedTuple):
+  """What the contextual tuner conditions on: `states` `[N, S]` the training motions' states
+  (apples, or a task's features); `featurize`: states -> features in [-1, 1] (None: apples scaled
+  over the thesis workspace); `fixed_updates`: phase 1's updates (0: the map from the first
+  update)."""
+
+  states: Any
+  featurize: Any = None
+  fixed_updates: int = 0
+
+
 class ContextualCMAES(AskTell):
   name = "ccmaes"
 
   def __init__(self, joints, batch: int, reward_fn, low, high, seed: int = 0, per_candidate: int = 1,
-               states=None, featurize=None, fixed_updates: int = 0):
-    """`states` `[N, S]`: the training motions' states (apples, or a task's features);
-    `featurize`: states -> features in [-1, 1] (default: apples scaled over the thesis workspace);
-    `fixed_updates`: phase 1's updates (0: the map from the first update)."""
+               context: Context | None = None):
+    """`context`: the training motions' states and phase 1's length (`Context`)."""
     super().__init__(joints, batch, reward_fn, low, high, seed, per_candidate)
     from pidtune.tuners.a2c import agent as A
     from pidtune.tuners.cmaes import BoxES
 
-    if states is None:
+    if context is None:
       raise ValueError("the contextual tuner needs the motions' states")
+    states, featurize, fixed_updates = context.states, context.featurize, context.fixed_updates
     self.featurize = A.scale_apples if featurize is None else featurize
     self.features = jnp.asarray(self.featurize(jnp.asarray(states, jnp.float32)), jnp.float32)
     self.G, self.F = int(self.low.size), int(self.features.shape[-1])
@@ -80,8 +92,8 @@ class ContextualCMAES(AskTell):
 
   @classmethod
   def create(cls, setup):
-    return cls(*setup.box_args(), per_candidate=setup.cfg.per_candidate, states=setup.states,
-               featurize=setup.featurize, fixed_updates=setup.cfg.updates // 2)
+    return cls(*setup.box_args(), per_candidate=setup.cfg.per_candidate,
+               context=Context(setup.states, setup.featurize, setup.cfg.updates // 2))
 
   def theta0(self) -> jnp.ndarray:
     return jnp.concatenate([jnp.full(self.G, 0.5), jnp.zeros(self.G * self.F)])

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from pidtune import gains as G
+from pidtune import gains as G, settings as S
 from pidtune.sim import law
 from pidtune.tuners.base import AskTell, BestSoFar
 
@@ -124,7 +124,8 @@ def experiment(sim, traj_settings, target_traj_fn, joints, rule: str = "tl") -> 
     amp[i, c] = AMPLITUDE * sim.arm.torque_limit[c]
     eps[i, c] = HYSTERESIS_COUNTS * lsb[c] if lsb is not None else HYSTERESIS_IDEAL
   test = RelayTest(mask=mask, amplitude=amp, hysteresis=eps, stop=np.full(n, grasp + hold))
-  res = sim.rollout(np.repeat(base[None], n, axis=0), traj, joints, traces=True, hook=Hook(test, relay_law))
+  res = sim.rollout(np.repeat(base[None], n, axis=0), traj, joints, hook=Hook(test, relay_law),
+                    record=S.Record(traces=True))
   out = {"rule": rule, "ku": [], "pu": [], "amplitude": [], "raw": [], "rollouts": n, "relay_s": HOLD_S}
   for i, c in enumerate(cols):
     y = res.traces.q[i, grasp + hold // 2: grasp + hold, c]

@@ -131,7 +131,7 @@ def _jtc_humble(kp, ki, kd, i_clamp, e, de, dt):
 def _pidtune(kp, ki, kd, i_clamp, u_max, e, de, dt):
   i, out = 0.0, []
   for ek, dek in zip(e, de):
-    u, i = law.pid(np, np.array([kp, ki, kd]), i_clamp, u_max, i, 0.0, 0.0, ek, dek, dt)
+    u, i = law.pid(np, np.array([kp, ki, kd]), law.Bounds(i_clamp, u_max), i, law.Track(0.0, 0.0, ek, dek), dt)
     out.append(float(u))
   return np.array(out)
 

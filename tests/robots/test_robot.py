@@ -11,7 +11,7 @@ import pytest
 from pidtune import gains as G, settings as S
 from pidtune.robots import apple_arm
 from pidtune.robots.robot import load_robot
-from pidtune.sim.reference import closed_loop
+from pidtune.sim.reference import Options, closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.sim.trajectory import plan_targets
 
@@ -122,11 +122,11 @@ def test_second_robot_rollout_matches_c_mujoco(three):
   gains = np.array([[[30.0, 0.0, 1.0], [60.0, 1.0, 2.0], [40.0, 0.0, 1.0]],
                     [[150.0, 2.0, 5.0], [180.0, 0.5, 8.0], [100.0, 1.0, 3.0]]])
   names = three.names
-  res = sim.rollout(gains, traj, names, traces=True)
+  res = sim.rollout(gains, traj, names, record=S.Record(traces=True))
   assert not res.crashed.any()
   w = trapezoid_weights(traj.mask, traj.dt)
   for b in range(2):
-    ref = closed_loop(three, sim.sim, gains[b], traj.q_cmd[b], traj.v_cmd[b], w=w[b], mask=traj.mask[b])
+    ref = closed_loop(three, sim.sim, gains[b], traj.q_cmd[b], traj.v_cmd[b], opts=Options(w=w[b], mask=traj.mask[b]))
     np.testing.assert_allclose(res.traces.q[b], ref["q"], atol=PARITY_ATOL, err_msg=f"q, motion {b}")
     np.testing.assert_allclose(res.joint_error[b], ref["joint_error"], rtol=2e-3)
   assert res.reward[1] > res.reward[0]  # stiffer gains track this arm better

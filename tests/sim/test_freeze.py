@@ -7,8 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from pidtune import settings as S
 from pidtune.sim.plant import PlantParams
-from pidtune.sim.reference import closed_loop
+from pidtune.sim.reference import Options, closed_loop
 from pidtune.sim.reward import trapezoid_weights
 
 from helpers import GAINS, PARITY_ATOL
@@ -44,12 +45,12 @@ def test_welded_reward_is_within_the_stated_error(traced, thesis_traj, frozen):
 
 def test_welded_mjx_matches_c_on_the_welded_model(frozen, thesis_traj):
   short = thesis_traj.head(800)
-  res = frozen.rollout(GAINS[1], short, traces=True)
+  res = frozen.rollout(GAINS[1], short, record=S.Record(traces=True))
   g = frozen.default_gains.copy()
   g[[frozen.arm.index("J1"), frozen.arm.index("J2")]] = GAINS[1]
   cols = [frozen.full_arm.index(n) for n in frozen.arm.names]
   ref = closed_loop(frozen.arm, frozen.sim, g, short.q_cmd[0][:, cols], short.v_cmd[0][:, cols],
-                    w=trapezoid_weights(short.mask, short.dt)[0], mask=short.mask[0])
+                    opts=Options(w=trapezoid_weights(short.mask, short.dt)[0], mask=short.mask[0]))
   np.testing.assert_allclose(res.traces.q[0], ref["q"], atol=PARITY_ATOL)
   np.testing.assert_allclose(res.joint_error[0], ref["joint_error"][[0, 1]], rtol=1e-4)
 
@@ -105,9 +106,10 @@ def test_chosen_welds_hold_on_gains_the_probes_never_tried(arm, simulator, thesi
     full_g = simulator.default_gains.copy()
     full_g[[arm.index("J1"), arm.index("J2")]] = g
     weld_g = np.delete(full_g, [arm.index(n) for n, _ in weld], axis=0)
-    a = closed_loop(arm, simulator.sim, full_g, thesis_traj.q_cmd[0], thesis_traj.v_cmd[0], w=w, mask=mask)
+    a = closed_loop(arm, simulator.sim, full_g, thesis_traj.q_cmd[0], thesis_traj.v_cmd[0],
+                    opts=Options(w=w, mask=mask))
     b = closed_loop(welded, simulator.sim, weld_g, thesis_traj.q_cmd[0][:, cols], thesis_traj.v_cmd[0][:, cols],
-                    w=w, mask=mask)
+                    opts=Options(w=w, mask=mask))
     ra, rb = a["joint_error"][[1, 2]].sum(), b["joint_error"][[welded.index("J1"), welded.index("J2")]].sum()
     assert abs(rb - ra) / ra <= 1e-4, (g.tolist(), ra, rb)
 

@@ -244,7 +244,7 @@ def test_strategy4_holds_a_load_at_kp():
   q = v = one(0.0)
   load, I, dt = 5.0, 0.12, 2e-3
   for _ in range(3000):  # 6 s
-    tau, sat, s = hebi.control_step(xp, d, s, loops, one(0), one(0), one(0), q, v, 0.0, dt, lambda x, lsb: x)
+    tau, sat, s = hebi.control_step(xp, d, s, (one(0), one(0), one(0)), (q, v), 0.0, dt, lambda x, lsb: x)
     v = v + (tau - load) / I * dt
     q = q + v * dt
   assert abs(v[0]) < 1e-4

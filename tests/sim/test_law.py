@@ -36,14 +36,14 @@ def test_pid_matches_python_loop_with_clamp_and_saturation():
   q_cmd = np.cumsum(rng.normal(0, 0.02, (T, J)), axis=0) + 0.3  # a drifting error -> windup
   v_cmd = rng.normal(0, 0.5, (T, J))
 
-  step = jax.jit(lambda s, x: law.pid(jnp, gains, i_clamp, u_max, s, *x, DT)[::-1])
+  step = jax.jit(lambda s, x: law.pid(jnp, gains, law.Bounds(i_clamp, u_max), s, law.Track(*x), DT)[::-1])
   _, u = jax.lax.scan(step, jnp.zeros(J), (q, v, q_cmd, v_cmd))
   ref = python_pid(gains, i_clamp, u_max, q_cmd - q, v_cmd - v)
   # float32 against float64: relative 1e-5 of torques up to 16 Nm
   np.testing.assert_allclose(np.asarray(u), ref, rtol=1e-5, atol=1e-4, err_msg="PID torque (jax)")
   i_np, u_np = np.zeros(J), []
   for k in range(T):
-    uk, i_np = law.pid(np, gains, i_clamp, u_max, i_np, q[k], v[k], q_cmd[k], v_cmd[k], DT)
+    uk, i_np = law.pid(np, gains, law.Bounds(i_clamp, u_max), i_np, law.Track(q[k], v[k], q_cmd[k], v_cmd[k]), DT)
     u_np.append(uk)
   np.testing.assert_allclose(np.array(u_np), ref, rtol=1e-12, atol=1e-12, err_msg="PID torque (numpy)")
   # the test exercised what it claims to

@@ -7,8 +7,9 @@ import jax
 import numpy as np
 import pytest
 
+from pidtune import settings as S
 from pidtune.sim.plant import PlantParams
-from pidtune.sim.reference import closed_loop
+from pidtune.sim.reference import Options, closed_loop
 from pidtune.sim.reward import trapezoid_weights
 
 from helpers import GAINS, PARITY_ATOL, gains_all as _gains_all
@@ -46,7 +47,7 @@ def test_todays_rewards_are_unchanged(simulator, thesis_traj, traced):
 
 def test_a_rollout_is_deterministic(simulator, thesis_traj, traced):
   """The same call twice gives the same floats to the last bit (no hidden state, no race)."""
-  again = simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), traces=True)
+  again = simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), record=S.Record(traces=True))
   np.testing.assert_array_equal(again.reward, traced.reward)
   np.testing.assert_array_equal(again.joint_error, traced.joint_error)
   np.testing.assert_array_equal(again.traces.qpos, traced.traces.qpos)
@@ -79,7 +80,7 @@ def short(thesis_traj):
 @pytest.fixture(scope="module")
 def perturbed_run(simulator, short):
   params = perturbed(simulator, 2)
-  res = simulator.rollout(GAINS[1:3], short, params=params, key=7, traces=True)
+  res = simulator.rollout(GAINS[1:3], short, params=params, key=7, record=S.Record(traces=True))
   return params, res
 
 
@@ -91,8 +92,8 @@ def test_mjx_matches_c_on_perturbed_plants(simulator, short, perturbed_run):
   for b in range(2):
     one = jax.tree.map(lambda a: a[b] if np.ndim(a) else a, params)
     ref = closed_loop(simulator.arm, simulator.sim, _gains_all(simulator, GAINS[1 + b]), short.q_cmd[0],
-                      short.v_cmd[0], params=one, q_noise=noise[b], w=w, mask=short.mask[0],
-                      grasp=int(short.grasp[0]))
+                      short.v_cmd[0], params=one, q_noise=noise[b],
+                      opts=Options(w=w, mask=short.mask[0], grasp=int(short.grasp[0])))
     np.testing.assert_allclose(res.traces.q[b], ref["q"], atol=PARITY_ATOL, err_msg=f"q, plant {b}")
     assert bool(res.crashed[b]) == ref["crashed"]
     np.testing.assert_allclose(res.joint_error[b], ref["joint_error"][1:3], rtol=2e-3, err_msg=f"error, plant {b}")

@@ -12,7 +12,7 @@ from pidtune import settings as S
 from pidtune.problem import reward_fn
 from pidtune.sim import law
 from pidtune.sim.plant import PlantParams
-from pidtune.sim.reference import closed_loop
+from pidtune.sim.reference import Options, closed_loop
 from pidtune.sim.reward import trapezoid_weights
 
 from helpers import gains_all as _gains_all
@@ -28,7 +28,7 @@ def test_velocity_estimate_is_a_first_order_lowpass_of_the_differenced_reading()
   q_prev, v = law.quantize(np, q[:1] * 0 + q[0], lsb), np.zeros(1)
   got_q, got_v = [], []
   for k in range(400):
-    q_prev, v = law.sense(np, q[k:k + 1], noise[k:k + 1], q_prev, v, lsb, a, dt)
+    q_prev, v = law.sense(np, q[k:k + 1], noise[k:k + 1], (q_prev, v), lsb, a, dt)
     got_q.append(q_prev[0])
     got_v.append(v[0])
   reading = lsb * np.floor((q + noise) / lsb + 0.5)  # round half up: ties have probability 0 here
@@ -93,7 +93,7 @@ def plants(realistic):
 
 @pytest.fixture(scope="module")
 def mjx_run(realistic, motion, plants):
-  return realistic.rollout(STABLE, motion, params=plants, key=11, traces=True, metrics=True)
+  return realistic.rollout(STABLE, motion, params=plants, key=11, record=S.Record(traces=True, metrics=True))
 
 
 def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run):
@@ -104,8 +104,8 @@ def test_mjx_matches_c_on_the_realistic_plant(realistic, motion, plants, mjx_run
     one = jax.tree.map(lambda a: a[b], plants)
     noise = noise_of(jax.random.key(11), 2, T, np.asarray(one.q_noise_std), J)[b]
     ref = closed_loop(realistic.arm, realistic.sim, _gains_all(realistic, STABLE[b]), motion.q_cmd[0],
-                      motion.v_cmd[0], params=one, q_noise=noise, w=w, mask=motion.mask[0],
-                      grasp=int(motion.grasp[0]), metrics=True)
+                      motion.v_cmd[0], params=one, q_noise=noise,
+                      opts=Options(w=w, mask=motion.mask[0], grasp=int(motion.grasp[0]), metrics=True))
     # A reading near an encoder step can round to the other count in float32 than in float64; the
     # loop then runs a count (3.8e-4 rad on J1 / J2) apart for a while. Measured: J1 / J2 part by
     # at most 7.3e-4 rad (two counts, after the grasp; 5e-5 without noise or without payload) and
@@ -140,8 +140,8 @@ def test_a_reading_offset_is_the_encoder_noise_given_from_outside(realistic, mot
   off = np.stack([noise_of(jax.random.key(11), 2, T, std[b], J)[b][:, tuned] for b in range(2)])
   quiet = std.copy()
   quiet[:, tuned] = 0.0
-  res = realistic.rollout(STABLE, motion, params=dataclasses.replace(plants, q_noise_std=quiet), key=11,
-                          traces=True, offset=off)
+  res = realistic.rollout(STABLE, motion, params=dataclasses.replace(plants, q_noise_std=quiet), key=11, offset=off,
+                          record=S.Record(traces=True))
   # the same noise, added in float64 here and in float32 there: a count may flip (see above)
   np.testing.assert_allclose(res.traces.q[..., tuned], mjx_run.traces.q[..., tuned], atol=1e-3)
   np.testing.assert_allclose(res.reward, mjx_run.reward, rtol=1e-2)
@@ -153,9 +153,9 @@ def test_a_reading_offset_is_the_encoder_noise_given_from_outside(realistic, mot
 
 
 def test_noise_is_seeded_per_rollout_key(realistic, motion, mjx_run, plants):
-  again = realistic.rollout(STABLE, motion, params=plants, key=11, metrics=True)
+  again = realistic.rollout(STABLE, motion, params=plants, key=11, record=S.Record(metrics=True))
   np.testing.assert_array_equal(again.reward, mjx_run.reward)
-  other = realistic.rollout(STABLE, motion, params=plants, key=12, metrics=True)
+  other = realistic.rollout(STABLE, motion, params=plants, key=12, record=S.Record(metrics=True))
   assert np.all(other.reward != mjx_run.reward)
 
 
@@ -164,8 +164,8 @@ def test_the_payload_rides_from_the_grasp_on(realistic, motion):
   light = dataclasses.replace(nom, payload=np.array(0.0))
   heavy = dataclasses.replace(nom, payload=np.array(0.3))
   g = STABLE[1:]
-  a = realistic.rollout(g, motion, params=light, key=1, traces=True)
-  b = realistic.rollout(g, motion, params=heavy, key=1, traces=True)
+  a = realistic.rollout(g, motion, params=light, key=1, record=S.Record(traces=True))
+  b = realistic.rollout(g, motion, params=heavy, key=1, record=S.Record(traces=True))
   k = int(motion.grasp[0])
   # the same until the grasp (float32 of two programs: to rounding), apart after it
   np.testing.assert_allclose(a.traces.qpos[0, :k - 1], b.traces.qpos[0, :k - 1], atol=1e-6)
@@ -276,9 +276,9 @@ def test_the_payload_is_a_setting_on_both_plants(realistic, simulator, motion):
   np.testing.assert_array_equal(heavy.rollout(STABLE, motion, key=2).reward,
                                 realistic.rollout(STABLE, motion, params=p3, key=2).reward)
   ideal_heavy = Simulator(dataclasses.replace(simulator.sim, payload=0.3))
-  r = ideal_heavy.rollout(STABLE[1:], motion, traces=True)
+  r = ideal_heavy.rollout(STABLE[1:], motion, record=S.Record(traces=True))
   ref = closed_loop(ideal_heavy.arm, ideal_heavy.sim, _gains_all(ideal_heavy, STABLE[1]), motion.q_cmd[0],
-                    motion.v_cmd[0], grasp=int(motion.grasp[0]))
+                    motion.v_cmd[0], opts=Options(grasp=int(motion.grasp[0])))
   np.testing.assert_allclose(r.traces.q[0], ref["q"], atol=5e-4)
   assert abs(r.reward[0] - simulator.rollout(STABLE[1:], motion).reward[0]) > 1e-6
   data = ideal_heavy.traj_data(motion)

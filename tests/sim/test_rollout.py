@@ -34,7 +34,7 @@ def test_mjx_matches_c_with_substeps(thesis_traj):
   assert sim.substeps == 2
   traj = plan(sim.arm, AA.THESIS_APPLE, ctrl_dt=0.002)
   short = traj.head(600)
-  res = sim.rollout(GAINS[1], short, traces=True)
+  res = sim.rollout(GAINS[1], short, record=S.Record(traces=True))
   ref = closed_loop(sim.arm, sim.sim, _gains_all(sim, GAINS[1]), short.q_cmd[0], short.v_cmd[0])
   np.testing.assert_allclose(res.traces.q[0], ref["q"], atol=PARITY_ATOL, err_msg="q")
 
@@ -67,7 +67,7 @@ def test_unstable_gains_crash_with_crash_reward(simulator, thesis_traj):
 
 
 def test_deterministic(simulator, thesis_traj, traced):
-  again = simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), traces=True)
+  again = simulator.rollout(GAINS, thesis_traj, ("J1", "J2"), record=S.Record(traces=True))
   np.testing.assert_array_equal(again.reward, traced.reward)
   np.testing.assert_array_equal(again.traces.q, traced.traces.q)
 

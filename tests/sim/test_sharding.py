@@ -12,7 +12,7 @@ import pytest
 from helpers import GAINS
 
 from pidtune import xla
-from pidtune.sim.reference import batch_closed_loop, closed_loop, rollout_closed_loop
+from pidtune.sim.reference import Options, batch_closed_loop, closed_loop, rollout_closed_loop
 
 SCRIPT = """
 import json, sys
@@ -83,6 +83,6 @@ def test_the_realistic_c_closed_loop_matches_the_mj_step_loop(arm, thesis_traj):
   v_cmd = np.repeat(thesis_traj.v_cmd[:, :T], 3, axis=0)
   qs = rollout_closed_loop(arm, sim, g, q_cmd, v_cmd, nthread=2, grasp=grasp)
   for i in range(3):
-    ref = closed_loop(arm, sim, g[i], q_cmd[i], v_cmd[i], grasp=grasp)
+    ref = closed_loop(arm, sim, g[i], q_cmd[i], v_cmd[i], opts=Options(grasp=grasp))
     np.testing.assert_array_equal(qs[i], ref["q"])
   assert not np.array_equal(qs[0], qs[1])  # the gains matter

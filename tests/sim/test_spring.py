@@ -21,7 +21,8 @@ def _held(u, k0, J_m, f, zeta, b=0.0, c=0.0, T=100, n=8, u_peak=1e9):
   """The drive's spring torque per control step with the link held at 0 (numpy)."""
   th, om, out = 0.0, 0.0, []
   for _ in range(T):
-    tau, _, th, om = law.series_elastic(np, th, om, u, 0.0, 0.0, k0, c, b, J_m, 2 * np.pi * f, zeta, u_peak, 1e9, DT, n)
+    sea = law.SeriesElastic(k0, c, b, J_m, 2 * np.pi * f, zeta, u_peak, 1e9)
+    tau, _, th, om = law.series_elastic(np, sea, (th, om), u, 0.0, 0.0, DT, n)
     out.append(tau)
   return np.array(out)
 

@@ -76,8 +76,9 @@ def _terms(strategy, J, ff=True):
 def test_one_period_by_hand(xp, strategy, u_want, i_want):
   terms, cols = _terms(strategy, 1)
   g = np.array([[10.0, 2.0, 1.0] + [0.8 if c == "ff_velocity_scale" else 0.1 for c in cols]])
-  u, i = law.pid(xp, g, np.array([1.0]), np.array([5.0]), np.array([0.3]), np.array([0.0]), np.array([0.0]),
-                 np.array([0.5]), np.array([0.2]), DT, terms, u_ff=np.array([0.7]))
+  u, i = law.pid(xp, g, law.Bounds(np.array([1.0]), np.array([5.0])), np.array([0.3]),
+                 law.Track(np.array([0.0]), np.array([0.0]), np.array([0.5]), np.array([0.2])), DT, terms,
+                 u_ff=np.array([0.7]))
   # past the clamp: k_ff v* = 0.8 * 0.2 and the 0.7 Nm effort (gravity)
   np.testing.assert_allclose(np.asarray(u), [u_want + 0.8 * 0.2 + 0.7], rtol=1e-6)
   np.testing.assert_allclose(np.asarray(i), [i_want], rtol=1e-6)
@@ -125,7 +126,8 @@ def test_law_is_the_controllers_law_over_a_motion(xp, strategy):
   # the JTC's error e = q* - q and its rate de = v* - v: q = 0, q* = e, v* = v_ref, v = v_ref - de
   i, out = np.zeros(J), []
   for k in range(T):
-    u, i = law.pid(xp, g, i_clamp, u_max, i, np.zeros(J), v_ref[k] - de[k], e[k], v_ref[k], DT, terms, u_ff=effort[k])
+    x = law.Track(np.zeros(J), v_ref[k] - de[k], e[k], v_ref[k])
+    u, i = law.pid(xp, g, law.Bounds(i_clamp, u_max), i, x, DT, terms, u_ff=effort[k])
     out.append(np.asarray(u))
   tol = dict(rtol=1e-12, atol=1e-12) if xp is np else dict(rtol=1e-5, atol=1e-4)
   np.testing.assert_allclose(np.array(out), ref, err_msg=f"{strategy} ({xp.__name__})", **tol)
@@ -135,8 +137,8 @@ def test_feed_forward_reads_the_commanded_velocity():
   """k_ff multiplies v* (the trajectory's velocity), not the measured one, and only on tuned joints."""
   terms = law.Terms(antiwindup="legacy", tuned=np.array([True, False]), ff=3)
   g = np.array([[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 2.0]])
-  u, _ = law.pid(np, g, np.ones(2), np.full(2, 100.0), np.zeros(2), np.zeros(2), np.array([5.0, 5.0]),
-                 np.zeros(2), np.array([1.5, 1.5]), DT, terms)
+  u, _ = law.pid(np, g, law.Bounds(np.ones(2), np.full(2, 100.0)), np.zeros(2),
+                 law.Track(np.zeros(2), np.array([5.0, 5.0]), np.zeros(2), np.array([1.5, 1.5])), DT, terms)
   np.testing.assert_allclose(u, [3.0, 0.0])
 
 
@@ -197,21 +199,21 @@ def test_mjx_rollout_with_every_term_matches_c(three_link):
   feed-forward, the derivative filter and gravity compensation, tuned on every joint: MJX against
   the C loop (`reference.closed_loop`, the same law over numpy, gravity from mj_forward) on one
   motion. Tolerance: the parity test's 5e-4 rad (float32 against float64 over a whole motion)."""
-  from pidtune.sim.reference import closed_loop
+  from pidtune.sim.reference import Options, closed_loop
 
   p = three_link
   sim = p.simulator
   g = p.baseline().copy()
   g[:, 1], g[:, 3], g[:, 4], g[:, 5] = 4.0, 1.0, 0.05, 30.0  # Ki, k_ff, T_t, the filter at 30 Hz
-  res = p.rollout(g[None], motions=0, traces=True)
+  res = p.rollout(g[None], motions=0, record=S.Record(traces=True))
   tuned = [sim.arm.index(j) for j in p.joints]
   ga = sim.default_gains.copy()
   ga[tuned] = g
-  ref = closed_loop(sim.arm, sim.sim, ga, p.traj.q_cmd[0], p.traj.v_cmd[0], tuned=tuned)
+  ref = closed_loop(sim.arm, sim.sim, ga, p.traj.q_cmd[0], p.traj.v_cmd[0], opts=Options(tuned=tuned))
   np.testing.assert_allclose(res.traces.q[0], ref["q"], atol=5e-4)
   # the terms act: without them the same Kp, Ki, Kd track differently
   plain = dataclasses.replace(sim.sim, antiwindup="legacy", terms=())
-  ref0 = closed_loop(sim.arm, plain, ga[:, :3], p.traj.q_cmd[0], p.traj.v_cmd[0], tuned=tuned)
+  ref0 = closed_loop(sim.arm, plain, ga[:, :3], p.traj.q_cmd[0], p.traj.v_cmd[0], opts=Options(tuned=tuned))
   assert np.abs(ref0["q"] - ref["q"]).max() > 10 * 5e-4
 
 
@@ -296,7 +298,7 @@ def test_the_realistic_plant_with_the_terms_matches_c(monkeypatch):
   paths); tolerance 1e-3 rad."""
   from pidtune.problem import load_problem
   from pidtune.robots import drives as D
-  from pidtune.sim.reference import closed_loop
+  from pidtune.sim.reference import Options, closed_loop
 
   monkeypatch.setattr(D.Drives, "lsb", lambda self: np.full(len(self.noise_counts), 1e-9))
 
@@ -307,10 +309,10 @@ def test_the_realistic_plant_with_the_terms_matches_c(monkeypatch):
   traj = p.traj.head(1500)
   g = np.array([[300.0, 0.5, 4.0, 0.8, 0.2, 60.0], [180.0, 0.7, 2.8, 0.5, 0.5, 120.0]])
   params = dataclasses.replace(sim.nominal_params(), q_noise_std=np.zeros_like(sim.nominal_params().q_noise_std))
-  res = sim.rollout(g[None], traj, p.joints, params=params, traces=True)
+  res = sim.rollout(g[None], traj, p.joints, params=params, record=S.Record(traces=True))
   tuned = [sim.arm.index(j) for j in p.joints]
   ga = sim.default_gains.copy()
   ga[tuned] = g
-  ref = closed_loop(sim.arm, sim_s, ga, traj.q_cmd[0], traj.v_cmd[0], params=params, grasp=int(traj.grasp[0]),
-                    tuned=tuned)
+  ref = closed_loop(sim.arm, sim_s, ga, traj.q_cmd[0], traj.v_cmd[0], params=params,
+                    opts=Options(grasp=int(traj.grasp[0]), tuned=tuned))
   np.testing.assert_allclose(res.traces.q[0][:, tuned], ref["q"][:, tuned], atol=1e-3)

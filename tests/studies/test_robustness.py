@@ -9,7 +9,7 @@ import pytest
 
 from pidtune import cli, settings as S
 from pidtune.sim.plant import draw_plants
-from pidtune.sim.reference import closed_loop
+from pidtune.sim.reference import Options, closed_loop
 from pidtune.sim.reward import trapezoid_weights
 from pidtune.studies import robustness as R
 
@@ -56,8 +56,9 @@ def test_report_plant_matches_c_mujoco(realistic, motion, rep):
   noise = np.asarray(jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(keys[2], k), (J,)))(np.arange(T)),
                      np.float64) * np.asarray(one.q_noise_std)
   ref = closed_loop(realistic.arm, realistic.sim, _gains_all(realistic, BASE), motion.q_cmd[0], motion.v_cmd[0],
-                    params=one, q_noise=noise, w=trapezoid_weights(motion.mask, motion.dt)[0],
-                    mask=motion.mask[0], grasp=int(motion.grasp[0]), metrics=True)
+                    params=one, q_noise=noise,
+                    opts=Options(w=trapezoid_weights(motion.mask, motion.dt)[0], mask=motion.mask[0],
+                                 grasp=int(motion.grasp[0]), metrics=True))
   s = rep["gain_sets"]["baseline"]
   np.testing.assert_allclose(s["rewards"][2], -ref["joint_error"][1:3].sum(), rtol=1e-2)
 

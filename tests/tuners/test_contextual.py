@@ -9,7 +9,7 @@ from pidtune import gains as G
 from pidtune.tuners.a2c import agent as A
 from pidtune.tuners.a2c.train import schedule
 from pidtune.tuners.cmaes import CMAES
-from pidtune.tuners.contextual import ContextualCMAES
+from pidtune.tuners.contextual import Context, ContextualCMAES
 
 LOW, HIGH = (np.asarray(b, np.float64) for b in G.bounds(("J1", "J2")))
 SPAN = HIGH - LOW
@@ -43,7 +43,7 @@ def test_contextual_cmaes_recovers_a_known_map_and_beats_a_fixed_set_on_unseen_m
   the best fixed set (CMA-ES at the same budget) cannot follow the map: its regret is the spread
   of the optimum over the apples, more than 5x the contextual tuner's."""
   idx = schedule(len(TRAIN), 64, 0, 200, 0)
-  ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4, states=TRAIN)
+  ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4, context=Context(TRAIN))
   state, m = ctx.run(ctx.init(), {}, idx)
   g = np.asarray(ctx.recommend(state, TEST), np.float64)
   err = np.abs(g - optimum(TEST)) / SPAN
@@ -62,7 +62,8 @@ def test_the_two_phases_recover_the_map_from_the_best_fixed_set():
   candidate is a fixed set (every motion the same gains) at least as good as CMA-ES's at the same
   updates would find, and the phase-1 search uses its own 6-dimensional learning rates."""
   idx = schedule(len(TRAIN), 64, 0, 300, 0)
-  ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4, states=TRAIN, fixed_updates=150)
+  ctx = ContextualCMAES(("J1", "J2"), 64, toy, LOW, HIGH, seed=0, per_candidate=4,
+                        context=Context(TRAIN, fixed_updates=150))
   half, _ = ctx.run(ctx.init(), {}, idx[:150])
   g_half = np.asarray(ctx.recommend(half, TEST))
   np.testing.assert_array_equal(g_half, np.broadcast_to(g_half[:1], g_half.shape))  # phase 1: a fixed set
@@ -73,6 +74,6 @@ def test_the_two_phases_recover_the_map_from_the_best_fixed_set():
 
 
 def test_a_map_with_zero_slopes_gives_every_motion_the_same_gains():
-  ctx = ContextualCMAES(("J1", "J2"), 8, toy, LOW, HIGH, states=TRAIN)
+  ctx = ContextualCMAES(("J1", "J2"), 8, toy, LOW, HIGH, context=Context(TRAIN))
   g = np.asarray(ctx.recommend(ctx.init(), TEST))
   np.testing.assert_allclose(g, np.broadcast_to((LOW + HIGH) / 2, g.shape), rtol=1e-6)
