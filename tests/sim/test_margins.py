@@ -1,0 +1,188 @@
+"""The margins (`pidtune.sim.margins`) against oracles from outside it: the link against MuJoCo's own
+step, the linearised loop against a transfer function written by hand from the law's equations
+(pidtune.sim.law's docstring) in python-control, the margins against python-control's
+`stability_margins` on that transfer function, and their verdict against the nonlinear rollout
+(`reference.closed_loop`, C MuJoCo): a loop the margins call unstable keeps oscillating, one with
+30 deg or more settles; a delay past the delay margin turns a stable loop into an oscillating one.
+
+The toy joint: the three-link test arm's yaw (tests/robots/three_link, vertical axis: no gravity
+stiffness), on its stiff torque drives (the host PID on the effort interface, 1 + 1 periods of
+delay, a 100 Hz torque lag, a 50 Hz velocity filter)."""
+
+import copy
+import dataclasses
+import warnings
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from pidtune import settings as S
+from pidtune.robots.robot import load_robot
+from pidtune.sim import law, margins as MG
+from pidtune.sim.plant import PlantParams
+from pidtune.sim.reference import closed_loop
+
+control = pytest.importorskip("control")
+
+ROBOT = Path(__file__).parents[1] / "robots" / "three_link" / "torque.toml"
+#: (Kp, Ki, Kd) on the yaw: margins from 55 deg down to below 0 (measured on this plant)
+SETS = [(30.0, 0.0, 1.0), (30.0, 5.0, 2.0), (100.0, 2.0, 0.5), (60.0, 0.0, 4.0), (150.0, 0.0, 0.2),
+        (200.0, 0.0, 0.3)]
+
+
+def _setup(plant):
+  rob = load_robot(ROBOT)
+  sim = S.SimSettings(plant=plant)
+  arm = rob.load(sim.sim_dt)
+  d = mujoco.MjData(arm.model)
+  mujoco.mj_resetDataKeyframe(arm.model, d, arm.model.key(arm.robot.home).id)
+  pose = d.qpos[arm.qpos_adr].copy()
+  j = arm.index("yaw")
+  G = np.repeat(sim.pid.gain_array(arm)[None], len(SETS), 0)
+  G[:, j] = SETS
+  return rob, sim, arm, pose, j, G
+
+
+@pytest.fixture(scope="module")
+def realistic():
+  return _setup("realistic")
+
+
+@pytest.fixture(scope="module")
+def ideal():
+  return _setup("ideal")
+
+
+def test_the_link_is_mujocos_euler_step(realistic):
+  """Phi, Gam against mj_step itself on the same model, the other joints held by a huge armature
+  (1e12 kg m^2: their motion over a period is ~1e-12 of the joint's), from a 1e-6 rad, 1e-6 rad/s
+  and 1e-6 Nm perturbation of rest at the pose: equal to 1e-6 relative (the pitch joint, whose
+  gravity slope the finite difference holds to ~eps^2)."""
+  rob, sim, arm, pose, _, _ = realistic
+  j = arm.index("pitch")
+  Phi, Gam = MG.link(arm, arm.model, pose[None], j, sim.substeps)
+  m = copy.deepcopy(arm.model)
+  dof = arm.dof_adr[j]
+  for k in range(m.nv):
+    if k != dof:
+      m.dof_armature[k] = 1e12
+  d = mujoco.MjData(m)
+
+  def period(q, v, tau):
+    mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
+    d.qpos[arm.qpos_adr] = pose
+    d.qpos[arm.qpos_adr[j]] += q
+    d.qvel[:] = 0.0
+    d.qvel[dof] = v
+    d.ctrl[:] = 0.0
+    d.qfrc_applied[:] = 0.0
+    d.qfrc_applied[dof] = tau
+    for _ in range(sim.substeps):
+      mujoco.mj_step(m, d)
+    return np.array([d.qpos[arm.qpos_adr[j]] - pose[j], d.qvel[dof]])
+
+  eps = 1e-6
+  x0 = period(0.0, 0.0, 0.0)
+  got = np.stack([(period(eps, 0, 0) - x0) / eps, (period(0, eps, 0) - x0) / eps], axis=1)
+  np.testing.assert_allclose(got, Phi[0], rtol=1e-5, atol=1e-9)
+  np.testing.assert_allclose((period(0, 0, eps) - x0) / eps, Gam[0], rtol=1e-5, atol=1e-12)
+
+
+def _hand(lin, sets, plant, rob, j, dt):
+  """The loop gain written from the law's equations with python-control's transfer functions."""
+  z = control.tf([1, 0], [1], dt)
+  zi = 1 / z
+  out = []
+  # state space, where sums and products are exact (a sum of transfer functions multiplies their
+  # denominators, and minreal's cancellation then errs by 1e-4 at low frequency)
+  Pq = control.ss(lin.Phi[0], lin.Gam[0].reshape(2, 1), [[1, 0]], 0, dt)
+  Pv = control.ss(lin.Phi[0], lin.Gam[0].reshape(2, 1), [[0, 1]], 0, dt)
+  dr = rob.load_drives()
+  for kp, ki, kd in sets:
+    Ce = control.ss(kp + ki * dt / (1 - zi) if ki else control.tf([kp], [1], dt))  # legacy: I_k = I_k-1 + Ki e_k dt
+    if plant == "ideal":  # the exact state read: u = Ce e - Kd v, broken at the torque
+      out.append(Ce * Pq + kd * Pv)
+      continue
+    a_v = law.lowpass(np, dr.velocity_cutoff[j], dt)
+    a_t = law.lowpass(np, dr.torque_bandwidth[j], dt)
+    Fv = a_v * (1 - zi) / dt / (1 - (1 - a_v) * zi)  # the velocity estimate from the readings
+    At = a_t / (1 - (1 - a_t) * zi)  # the drive's torque lag
+    ds, da = int(dr.sensor_delay), int(dr.actuator_delay)
+    out.append(control.ss(zi**(ds + da) * At) * (Ce + control.ss(kd * Fv)) * Pq)
+  return out
+
+
+@pytest.mark.parametrize("plant", ["realistic", "ideal"])
+def test_the_loop_and_its_margins_against_python_control(plant, request):
+  """The linearised loop's response equals the hand-written transfer function's to 1e-5 relative
+  (the linearisation is exact: the law is linear at rest; measured 1e-9), and the margins python-control's
+  `stability_margins` to 0.5 deg (the issue's bound; measured 1e-3 deg) and 0.05 dB."""
+  rob, sim, arm, pose, j, G = request.getfixturevalue(plant)
+  lin = MG.linear(arm, sim, G, [j], pose[None])[j]
+  w = MG.frequencies(sim.ctrl_dt)
+  L = MG.loop_gain(lin, w)[:, 0]
+  mine = MG.from_response(L, w)
+  for b, Lh in enumerate(_hand(lin, SETS, plant, rob, j, sim.ctrl_dt)):
+    resp = np.squeeze(Lh(np.exp(1j * w * sim.ctrl_dt)))
+    np.testing.assert_allclose(L[b], resp, rtol=1e-5, err_msg=str(SETS[b]))
+    # python-control's margins of the hand-written loop's response on a 50x finer grid of its own
+    # (its `stability_margins` on the state space falls back to an interpolated response of its
+    # own choosing, which on these loops reports crossings where |L| is 0.7: checked, not used)
+    wf = np.logspace(np.log10(w[0]), np.log10(w[-1]), 50 * len(w))
+    frd = control.frd(np.squeeze(Lh(np.exp(1j * wf * sim.ctrl_dt))), wf)
+    with warnings.catch_warnings():
+      warnings.simplefilter("ignore", UserWarning)
+      GM, PM, _, w180, wc, _ = control.stability_margins(frd, returnall=True)
+    k = np.argmin(np.abs(PM))
+    assert abs(mine["phase"][b] - PM[k]) < 0.5, (SETS[b], mine["phase"][b], PM)
+    assert abs(mine["crossover"][b] - wc[k]) / wc[k] < 1e-3
+    if GM.size:
+      g = 20 * np.log10(GM[np.argmin(np.abs(np.log(GM)))])
+      assert abs(mine["gain_db"][b] - g) < 0.05, (SETS[b], mine["gain_db"][b], g)
+    else:
+      assert not np.isfinite(mine["gain_db"][b])
+
+
+def _oscillation(arm, sim, G, pose, j, params=None, T=1000):
+  """The peak-to-peak of joint j's error over the last 0.6 s of a 0.05 rad step held for 2 s."""
+  qc = np.repeat(pose[None], T, 0)
+  qc[:, j] += 0.05
+  out = [closed_loop(arm, sim, g, qc, np.zeros_like(qc), params=params) for g in G]
+  return np.array([np.ptp(qc[-300:, j] - o["q"][-300:, j]) for o in out])
+
+
+def test_the_rollout_agrees_in_sign(realistic):
+  """Sets the margins call unstable (phase margin < 0, an eigenvalue outside the circle) keep an
+  oscillation of over 40 % of the step two seconds on (the torque limit bounds it: a limit
+  cycle); sets above 30 deg settle to under 2 % of it."""
+  rob, sim, arm, pose, j, G = realistic
+  m = MG.margins(arm, sim, G, ("yaw",), pose[None])
+  p2p = _oscillation(arm, sim, G, pose, j) / 0.05
+  assert (m.phase[:, 0] < 0).sum() >= 2 and (m.phase[:, 0] > 30).sum() >= 3, m.phase[:, 0]
+  for b in range(len(SETS)):
+    if m.phase[b, 0] < 0:
+      assert not m.stable[b, 0] and p2p[b] > 0.4, (SETS[b], m.phase[b, 0], p2p[b])
+    if m.phase[b, 0] > 30:
+      assert m.stable[b, 0] and p2p[b] < 0.02, (SETS[b], m.phase[b, 0], p2p[b])
+
+
+def test_a_delay_past_the_delay_margin_destabilises(realistic):
+  """(60, 0, 4): a 55 deg phase margin, a delay margin of ~37 ms (18 periods) on 1 + 1 periods of
+  delay. Half the margin's periods more of sensor delay stay inside it (the margins: stable, about
+  half the phase margin left; the rollout settles), two periods past it go outside (the margins:
+  unstable, the phase margin negative; the rollout oscillates). A delay moves no gain crossover, so
+  the delay margin predicts both exactly."""
+  rob, sim, arm, pose, j, G = realistic
+  g = G[3:4]
+  dm = MG.margins(arm, sim, g, ("yaw",), pose[None]).delay[0, 0]
+  periods = dm / sim.ctrl_dt
+  assert 10 < periods < 30, periods
+  nominal = PlantParams.nominal_realistic(arm.model, rob.load_drives(), arm)
+  for extra, stable in ((int(periods / 2), True), (int(periods) + 2, False)):
+    p = dataclasses.replace(nominal, sensor_delay=np.array(int(nominal.sensor_delay) + extra, np.int32))
+    m = MG.margins(arm, sim, g, ("yaw",), pose[None], params=p)
+    p2p = _oscillation(arm, sim, g, pose, j, params=p)[0] / 0.05
+    assert bool(m.stable[0, 0]) is stable and bool(m.phase[0, 0] > 0) is stable, (extra, m.row(0))
+    assert (p2p < 0.05) if stable else (p2p > 0.2), (extra, p2p)
