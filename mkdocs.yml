@@ -25,6 +25,7 @@ nav:
   - User guide:
       - Use (evaluate, sweep, train): use.md
       - Tune: tune.md
+      - Stability margins: margins.md
       - Export: export.md
       - Use it from Python: api.md
       - Bring your own robot: robots.md

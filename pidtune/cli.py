@@ -73,6 +73,42 @@ def _evaluate(args) -> int:
   return 0
 
 
+def _margins(args) -> int:
+  from pidtune import flags as F
+
+  robot = F.robot_of(args)
+  law = F.law_of(args, None)
+  sim_settings = S.SimSettings(plant=args.plant, antiwindup=law[0], terms=law[1])
+  sim_settings.validate()
+  if args.poses < 1:
+    raise ValueError(f"--poses {args.poses}: give 1 or more poses per motion")
+  given = F.gains_by_joint(args.gains, robot)
+  problem = F.problem(args, sim=sim_settings, traj=S.TrajectorySettings(motion=args.motion))
+  problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
+  gains = np.stack([problem.gains_with(given), problem.baseline()])  # checked here, before JAX
+  F.start_jax()
+  m = problem.margins(gains, per_motion=args.poses)
+  out = {"plant": args.plant, "break": m.where, "poses": args.poses * len(problem), "gains": m.row(0),
+         "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}
+  if args.json:
+    print(json.dumps(out))
+    return 0
+  print(f"margins of the loop broken at the {m.where} ({args.plant} plant), worst over {out['poses']} poses of "
+        f"{len(problem)} motion(s); the other joints held (docs/margins.md)")
+  w = max(5, *(len(j) for j in problem.joints))
+  print(f"{'joint':<{w}}  {'gains':<22} {'phase':>8} {'gain':>9} {'delay':>9} {'crossover':>10} {'bandwidth':>10}  "
+        f"closed loop")
+  fmt = lambda x, unit: "inf" if x is None else f"{x:.1f}{unit}"
+  for label, row, g in (("given", out["gains"], gains[0]), ("baseline", out["baseline"], gains[1])):
+    for k, j in enumerate(problem.joints):
+      r = row[j]
+      print(f"{j:<{w}}  {label + ' ' + ','.join(f'{x:g}' for x in g[k]):<22} {fmt(r['phase_margin_deg'], ' deg'):>8} "
+            f"{fmt(r['gain_margin_db'], ' dB'):>9} {fmt(r['delay_margin_ms'], ' ms'):>9} "
+            f"{fmt(r['crossover_hz'], ' Hz'):>10} {fmt(r['bandwidth_hz'], ' Hz'):>10}  "
+            f"{'stable' if r['stable'] else 'UNSTABLE'}")
+  return 0
+
+
 def _sweep(args) -> int:
   from pidtune import flags as F
   from pidtune.studies import sweep as SW
@@ -339,6 +375,18 @@ def main(argv=None) -> int:
                  help="the payload's mass, kg, carried from the grasp on (the thesis arm: the apple; default: the "
                       "drives file's payload on the realistic plant, none on the ideal one)")
   F.plant_flags(e)
+  mg = sub.add_parser("margins", help="stability margins of given gains: phase, gain and delay margin, crossover, "
+                                      "bandwidth per joint (the loop linearised at the motion's poses)")
+  F.problem_flags(mg)
+  mg.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
+                  help="gains of one joint (repeat per joint); the others at the robot's defaults")
+  mg.add_argument("--joints", nargs="+", default=None, metavar="JOINT",
+                  help="joints whose margins to report (default: J1 J2 on the thesis arm, every tunable joint of a "
+                       "--robot); any joint named in --gains is added")
+  mg.add_argument("--poses", type=int, default=5, help="poses per motion the loop is linearised at (default 5)")
+  mg.add_argument("--json", action="store_true", help="print one JSON object")
+  F.controller_flags(mg)
+  F.plant_flags(mg)
   w = sub.add_parser("sweep", help="evaluate a grid / Sobol design / CSV of gains; stream to CSV")
   F.problem_flags(w, apples="many")
   w.add_argument("--joints", nargs="+", default=None,
@@ -394,6 +442,8 @@ def main(argv=None) -> int:
       return api.command(args)
     if args.command == "robustness":
       return _robustness(args)
+    if args.command == "margins":
+      return _margins(args)
     return _evaluate(args) if args.command == "evaluate" else _sweep(args)
   except (ValueError, FileExistsError, FileNotFoundError) as err:  # InputError is a ValueError
     cliargs.error(err)

@@ -115,3 +115,13 @@ def parse_gain_spec(spec: str, robot=None) -> tuple[str, tuple[float, ...]]:
 def as_dict(gains: np.ndarray, joints) -> dict[str, list[float]]:
   """`[J, 3]` -> `{"J1": [Kp, Ki, Kd], ...}`."""
   return {j: [float(x) for x in g] for j, g in zip(joints, np.asarray(gains))}
+
+
+def defaults_all(arm, sim: S.SimSettings) -> np.ndarray:
+  """`[J, G]` every controlled joint of `arm` at its default gains: Kp, Ki, Kd (with `sim.pid`'s
+  overrides) and the term columns' baselines (`pidtune.robots.robot.TERM_BASELINE`; a held joint's
+  terms are off in the law whatever they are)."""
+  cols = sim.term_columns
+  terms = np.array(arm.robot.term_baselines(arm.names, cols)).reshape(len(arm.names), len(cols))
+  return np.concatenate([sim.pid.gain_array(arm), terms], axis=1)
+

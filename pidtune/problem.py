@@ -143,6 +143,27 @@ class Problem:
         gains[k] = given[j]
     return self.check_gains(gains[None])[0]
 
+  def poses(self, per_motion: int = 5) -> np.ndarray:
+    """`[P, J_all]`: `per_motion` commanded poses of each motion, evenly spaced from its start to
+    its end (the margins' linearisation points)."""
+    out = []
+    for i in range(len(self.traj)):
+      steps = np.flatnonzero(self.traj.mask[i])
+      pick = steps[np.linspace(0, len(steps) - 1, max(1, per_motion)).round().astype(int)]
+      out.append(self.traj.q_cmd[i, pick])
+    return np.concatenate(out)
+
+  def margins(self, gains, per_motion: int = 5, params=None):
+    """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for
+    the tuned joints, the other joints at their defaults, worst over `per_motion` poses of every
+    motion, on the plant `params` (None: the nominal)."""
+    from pidtune.sim import margins as MG
+
+    g = self.check_gains(gains)
+    full = np.repeat(G.defaults_all(self.arm, self.sim)[None], len(g), 0)
+    full[:, [self.arm.index(j) for j in self.joints]] = g
+    return MG.margins(self.arm, self.sim, full, self.joints, self.poses(per_motion), params)
+
   # ---- scoring --------------------------------------------------------------------------------
 
   def rollout(self, gains, motions=None, **kw):

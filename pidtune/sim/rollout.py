@@ -74,11 +74,7 @@ class Simulator:
     self.physics, self.why_not_chain = self._physics_of(stepped)
     #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
     #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
-    cols = sim.term_columns
-    self.default_gains = np.concatenate(
-        [sim.pid.gain_array(self.arm),
-         np.array(self.arm.robot.term_baselines(self.arm.names, cols)).reshape(len(self.arm.names), len(cols))],
-        axis=1)
+    self.default_gains = G.defaults_all(self.arm, sim)
     self.realistic = sim.plant == "realistic"
     #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
     #: of its own (`plant.composite_fields`): an extra body, even massless, cost a third of the

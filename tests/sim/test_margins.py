@@ -186,3 +186,24 @@ def test_a_delay_past_the_delay_margin_destabilises(realistic):
     p2p = _oscillation(arm, sim, g, pose, j, params=p)[0] / 0.05
     assert bool(m.stable[0, 0]) is stable and bool(m.phase[0, 0] > 0) is stable, (extra, m.row(0))
     assert (p2p < 0.05) if stable else (p2p > 0.2), (extra, p2p)
+
+
+def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys):
+  """`pidtune margins` on a robot file and task: the JSON's given set is the library's, the
+  baseline beside it; a bad flag is one line, exit 2, before any JAX work."""
+  import json
+
+  from pidtune import cli
+
+  task = str(ROBOT.parent / "reach.toml")
+  args = ["margins", "--robot", str(ROBOT), "--task", task, "--plant", "realistic", "--gains", "yaw=60,0,4",
+          "--joints", "yaw", "--poses", "2"]
+  assert cli.main([*args, "--json"]) == 0
+  out = json.loads(capsys.readouterr().out)
+  assert out["break"] == "encoder" and out["poses"] == 4 and out["values"]["yaw"] == [60.0, 0.0, 4.0]
+  assert 50 < out["gains"]["yaw"]["phase_margin_deg"] < 60 and out["gains"]["yaw"]["stable"]
+  assert set(out["baseline"]) == {"yaw"}
+  for bad, says in ((["--poses", "0"], "--poses 0"), (["--gains", "nope=1,2,3"], "unknown joint 'nope'")):
+    assert cli.main([*args, *bad]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
