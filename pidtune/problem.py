@@ -104,7 +104,7 @@ class Problem:
   def with_joints(self, joints) -> "Problem":
     """The same robot, plant, motions and compiled simulator with other tuned joints."""
     p = Problem.__new__(Problem)
-    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
+    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded", "_loops")})
     p.joints = G.check_joints(joints, self.robot)
     G.check_controller(p.joints, self.sim.antiwindup, self.sim.terms, self.robot)
     return p
@@ -162,7 +162,12 @@ class Problem:
     g = self.check_gains(gains)
     full = np.repeat(G.defaults_all(self.arm, self.sim)[None], len(g), 0)
     full[:, [self.arm.index(j) for j in self.joints]] = g
-    return MG.margins(self.arm, self.sim, full, self.joints, self.poses(per_motion), params)
+    loops = None
+    if params is None:  # the nominal plant's, compiled once per Problem
+      loops = self.__dict__.get("_loops")
+      if loops is None:
+        loops = self.__dict__["_loops"] = MG.Loops(self.arm, self.sim, [self.arm.index(j) for j in self.joints])
+    return MG.margins(self.arm, self.sim, full, self.joints, self.poses(per_motion), params, loops)
 
   # ---- scoring --------------------------------------------------------------------------------
 

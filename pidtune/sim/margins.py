@@ -7,10 +7,12 @@ What is linearised is the loop as pidtune simulates it, so every controller kind
 gets its margins from one place: the host PID (ideal or realistic plant, effort or velocity
 interface, the controller's terms), a series-elastic drive's torque loop, a HEBI module's cascade.
 
-    controller   (s_k, q_k, v_k, n_k) -> (s_k+1, tau_k)   `step.control` at rest at the pose, its
-                 Jacobians by forward-mode AD in float64; `n_k` the encoder's input (the noise
-                 input), its rounding passed straight through (`law.quantize`'s `through`), the
-                 Coulomb friction left out (no small-signal gain while the joint moves), tau_k the
+    controller   (s_k, q_k, v_k, n_k) -> (s_k+1, tau_k)   `step.control` at rest at the pose with
+                 each spring deflected to hold the link's gravity torque (`Loops`), its Jacobians
+                 by forward-mode AD in float64; `n_k` the encoder's input (the noise input), its
+                 rounding passed straight through (`law.quantize`'s `through`) and its step made
+                 negligible (`FINE_LSB`), the Coulomb friction left out (docs/margins.md: its
+                 smoothing is a simulation constant, and a loop must not count on it), tau_k the
                  torque on the link held over the period (ctrl x gear + the drive's spring torque)
     link         per joint, the others held: inertia I = M[j, j] at the pose (armature included),
                  damping b, stiffness k = the joint's spring + d(qfrc_bias)/dq (gravity's slope),
@@ -29,10 +31,9 @@ closed-loop bandwidth the first frequency where |L / (1 + L)| falls below -3 dB.
 eigenvalue of the closed loop inside the unit circle (the truth where a margin reads ambiguously:
 an open loop with its own unstable poles, several crossings).
 
-Not in the model: the other joints' motion (their coupling through the mass matrix), a hardening
-spring's stiffening under load (the tangent at rest, the softest), the payload unless the plant
-carries it, and anything that only exists at large signals (saturation, the encoder's steps):
-margins speak of small motions about the pose.
+Not in the model: the other joints' motion (their coupling through the mass matrix), the payload
+unless the plant carries it, and anything that only exists at large signals (saturation, the
+encoder's steps, the friction's relay): margins speak of small motions about the pose.
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ class Margins:
   stable: np.ndarray
   joints: tuple
   where: str
+  #: `[B]`: every pose's operating point under gravity found (else linearised at rest, unloaded)
+  loaded: np.ndarray | None = None
 
   def row(self, b: int) -> dict:
     """Gain set `b`'s figures per joint, JSON-ready (inf as None)."""
@@ -94,109 +97,214 @@ class Margins:
             for i, j in enumerate(self.joints)}
 
 
-def link(arm, model: mujoco.MjModel, poses: np.ndarray, j: int, substeps: int) -> tuple[np.ndarray, np.ndarray]:
-  """`(Phi [P, 2, 2], Gam [P, 2])`: joint `j`'s link over one control period at each pose `[P,
-  J_all]` (the arm's joints; the others at home), torque held (see the module docstring)."""
+def link_constants(arm, model: mujoco.MjModel, pose: np.ndarray) -> dict:
+  """Each joint's link at `pose` `[J_all]` (the arm's joints; the rest of the model at home), at
+  rest, the other joints held: `inertia` M[j, j] (armature included), `damping`, `stiffness` (the
+  joint's spring + d(qfrc_bias)/dq, gravity's slope, by a central difference of 1e-6 rad) and
+  `bias` (qfrc_bias: the torque that holds the link against gravity), each `[J_all]`."""
   d = mujoco.MjData(model)
   mujoco.mj_resetDataKeyframe(model, d, model.key(arm.robot.home).id)
-  dof, qadr = int(arm.dof_adr[j]), int(arm.qpos_adr[j])
-  h, b = model.opt.timestep, float(model.dof_damping[dof])
-  k_spring = float(model.jnt_stiffness[model.dof_jntid[dof]])
+  d.qpos[arm.qpos_adr], d.qvel[:] = pose, 0.0
+  mujoco.mj_forward(model, d)
+  dofs = np.asarray(arm.dof_adr, int)
+  bias = d.qfrc_bias[dofs].copy()
+  inertia = np.empty(len(dofs))
   unit, col = np.zeros(model.nv), np.zeros(model.nv)
-  unit[dof] = 1.0
-  Phi, Gam = [], []
-  for q in np.atleast_2d(poses):
-    d.qpos[arm.qpos_adr], d.qvel[:] = q, 0.0
-    mujoco.mj_forward(model, d)
+  for i, dof in enumerate(dofs):
+    unit[:] = 0.0
+    unit[dof] = 1.0
     mujoco.mj_mulM(model, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
-    inertia = col[dof]
-    eps = 1e-6
-    bias = []
-    for s in (1, -1):
-      d.qpos[qadr] = q[j] + s * eps
+    inertia[i] = col[dof]
+  slope = np.empty(len(dofs))
+  eps = 1e-6
+  for i, (dof, qadr) in enumerate(zip(dofs, arm.qpos_adr)):
+    f = []
+    for sgn in (1, -1):
+      d.qpos[arm.qpos_adr] = pose
+      d.qpos[qadr] += sgn * eps
       mujoco.mj_forward(model, d)
-      bias.append(d.qfrc_bias[dof])
-    d.qpos[qadr] = q[j]
-    k = k_spring + (bias[0] - bias[1]) / (2 * eps)
-    m_eff = inertia + h * b
-    one = np.array([[1.0 - h * h * k / m_eff, h * (1.0 - h * b / m_eff)], [-h * k / m_eff, 1.0 - h * b / m_eff]])
-    g1 = np.array([h * h / m_eff, h / m_eff])
-    F, G_ = np.eye(2), np.zeros(2)
-    for _ in range(substeps):
-      F, G_ = one @ F, one @ G_ + g1
-    Phi.append(F)
-    Gam.append(G_)
-  return np.array(Phi), np.array(Gam)
+      f.append(d.qfrc_bias[dof])
+    slope[i] = (f[0] - f[1]) / (2 * eps)
+  springs = model.jnt_stiffness[model.dof_jntid[dofs]]
+  return dict(inertia=inertia, damping=model.dof_damping[dofs].copy(), stiffness=springs + slope, bias=bias)
 
 
-def controller(arm, sim: S.SimSettings, gains_all: np.ndarray, tuned, pose: np.ndarray, params=None) -> dict:
-  """The controller's Jacobians at rest at `pose` `[J_all]` for gain sets `gains_all [B, J_all,
-  G]`: `{"S_s", "S_n", "S_q", "S_v" [B, N, ...], "T_s", "T_n", "T_q", "T_v" [B, J_all, ...]}` over the
-  flat dynamic state (`DYNAMIC`), and `"model"`, the MuJoCo model of this plant."""
-  import jax
-  import jax.numpy as jnp
-  from jax.flatten_util import ravel_pytree
+def _euler(xp, q, v, tau, lc: dict, h: float, substeps: int):
+  """The link over one period under the held torque `tau` (MuJoCo's Euler: damping implicit),
+  about the pose (q, v its deviation), gravity's torque and slope included."""
+  m_eff = lc["inertia"] + h * lc["damping"]
+  for _ in range(substeps):
+    a = (tau - lc["bias"] - lc["stiffness"] * q - lc["damping"] * v) / m_eff
+    v = v + h * a
+    q = q + h * v
+  return q, v
 
+
+def link(lc: dict, j: int, h: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+  """`(Phi [2, 2], Gam [2])`: joint `j`'s link (`link_constants`) over one control period,
+  torque held: the linear map of `_euler`."""
+  one = {k: v[j] for k, v in lc.items()}
+  one["bias"] = 0.0
+  cols = [_euler(np, *x0, 0.0, one, h, substeps) for x0 in ((1.0, 0.0), (0.0, 1.0))]
+  Phi = np.array(cols).T
+  Gam = np.array(_euler(np, 0.0, 0.0, 1.0, one, h, substeps))
+  return Phi, Gam
+
+
+#: The encoder's step while linearising (rad): its rounding made negligible, so the law is
+#: linearised on its continuous values (the derivative passes straight through in any case).
+FINE_LSB = 1e-12
+
+
+def _plant(arm, sim, params, tuned):
   from pidtune.sim.reference import plant_setup
 
   m, _, pl, lines = plant_setup(arm, sim, params, tuned)
   J = len(arm.names)
   pl = pl._replace(friction=np.zeros(J))
   if pl.realistic:
-    pl = pl._replace(through=np.ones(J, bool))
-  gear = m.actuator_gear[arm.act_id, 0]
-  pose = np.asarray(pose, np.float64)
-  with jax.enable_x64(True):
-    s0 = step.init(jnp, pl, jnp.asarray(pose), lines)
-    dyn0 = {f: getattr(s0, f) for f in DYNAMIC if getattr(s0, f) is not None}
-    flat0, unravel = ravel_pytree(dyn0)
+    pl = pl._replace(through=np.ones(J, bool), lsb=np.full(J, FINE_LSB))
+    if pl.hebi is not None:
+      pl = pl._replace(hebi=pl.hebi._replace(lsb=np.full(len(pl.on_drive), FINE_LSB)))
+  return m, pl, lines
 
-    def period(g, x, q, v, n):
-      s = s0._replace(**unravel(x))
-      tau, f, _, s2 = step.control(jnp, pl, g, s, law.Track(pose + q, v, jnp.asarray(pose), jnp.zeros(J)), n)
-      x2, _ = ravel_pytree({k: getattr(s2, k) for k in dyn0})
-      return x2, gear * tau + f
 
-    def jac(g):
+class Loops:
+  """The linearisation of one plant's loops, compiled once (`pidtune.sim.step.control` at each
+  pose's loaded operating point, its Jacobians): `jacobians(gains_all, poses)` for any gain sets
+  of one batch size reuses the compiled program (a tuner asks it once a generation).
+
+  The operating point: at rest at the pose, each spring deflected to hold the link's gravity
+  torque (`deflection`). The law is linear in every other state while no clamp or limit is
+  reached (the PID and a module's loops, the delays, the filters, the torque loop, the motor's
+  PWM law), so its Jacobians there are those at the loop's loaded equilibrium: only the hardening
+  spring's tangent k0 + 3 c d^2 depends on where the loop sits."""
+
+  def __init__(self, arm, sim: S.SimSettings, tuned, params=None):
+    import jax
+    import jax.numpy as jnp
+    from jax.flatten_util import ravel_pytree
+
+    self.arm, self.sim, self.tuned = arm, sim, tuple(tuned)
+    m, pl, lines = _plant(arm, sim, params, tuned)
+    self.model = m
+    J = len(arm.names)
+    gear = m.actuator_gear[arm.act_id, 0]
+    self.h, n_sub = float(m.opt.timestep), sim.substeps
+    h = self.h
+    feed = pl.terms is not None and pl.terms.gravity is not None  # the gravity feed-forward at the command
+    with jax.enable_x64(True):
+      s_init = lambda pose: step.init(jnp, pl, pose, lines)
+      dyn = lambda s: {f: getattr(s, f) for f in DYNAMIC if getattr(s, f) is not None}
+      flat0, unravel = ravel_pytree(dyn(s_init(jnp.zeros(J))))
+    N = flat0.size
+
+    def ctrl(g, pose, lc, x, q, v, n):
+      s = s_init(pose)._replace(**unravel(x))
+      u_ff = lc["bias"] if feed else None
+      tau, f, _, s2 = step.control(jnp, pl, g, s, law.Track(pose + q, v, pose, jnp.zeros(J)), n, None, u_ff)
+      return ravel_pytree(dyn(s2))[0], gear * tau + f
+
+    def at(g, pose, lc, delta):
       z = jnp.zeros(J)
-      args = (flat0, z, z, z)
-      return jax.jacfwd(lambda *a: period(g, *a), argnums=(0, 1, 2, 3))(*args)
+      s = s_init(pose)
+      if s.theta_m is not None:  # the spring holding the link against gravity
+        s = s._replace(theta_m=s.theta_m + delta[pl.spring])
+      if s.drive is not None:
+        s = s._replace(drive=s.drive._replace(theta=s.drive.theta + delta[pl.on_drive]))
+      x = ravel_pytree(dyn(s))[0]
+      return jax.jacfwd(lambda *a: ctrl(g, pose, lc, *a), argnums=(0, 1, 2, 3))(x, z, z, z)
 
-    (S_s, S_q, S_v, S_n), (T_s, T_q, T_v, T_n) = jax.tree.map(
-        np.asarray, jax.jit(jax.vmap(jac))(jnp.asarray(gains_all, jnp.float64)))
-  return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n, model=m)
+    self._pl = pl
+    #: each joint's torque limit (a HEBI module's: its motor's stall torque)
+    self._peak = np.asarray(pl.u_max, np.float64).copy()
+    if pl.on_drive is not None:
+      from pidtune.sim import hebi
+
+      self._peak[pl.on_drive] = np.asarray(hebi.stall_torque(pl.hebi.motor))
+    self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(0, None, None, None)), in_axes=(None, 0, 0, 0)))
+
+  def deflection(self, bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`(delta [J], held [J])`: each spring's deflection whose torque k0 d + c d^3 holds the link's
+    gravity torque `bias` (0 where a joint has no spring), and whether it can (the torque within
+    the drive's peak; else the spring is left at rest, unloaded)."""
+    pl = self._pl
+    delta, held = np.zeros(len(bias)), np.ones(len(bias), bool)
+    for idx, k0, c, peak in ((pl.spring, pl.k0, pl.c, pl.u_peak),
+                             (pl.on_drive, None if pl.hebi is None else pl.hebi.k0,
+                              None if pl.hebi is None else pl.hebi.c, None)):
+      if idx is None:
+        continue
+      for i, j in enumerate(idx):
+        t, k, cc = float(bias[j]), float(np.asarray(k0)[i]), float(np.asarray(c)[i])
+        lim = float(self._peak[j]) if peak is None else float(np.asarray(peak)[i])
+        if abs(t) > lim:
+          held[j] = False
+          continue
+        d = t / k
+        for _ in range(50):  # Newton on k d + c d^3 = t (monotone: k, c >= 0)
+          d -= (k * d + cc * d**3 - t) / (k + 3 * cc * d * d)
+        delta[j] = d
+    return delta, held
+
+  def jacobians(self, gains_all: np.ndarray, poses: np.ndarray) -> dict:
+    """The controller's Jacobians at each pose's loaded operating point for gain sets `gains_all
+    [B, J_all, G]`: `{"S_s", "S_n", "S_q", "S_v" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v" [P, B,
+    J_all, ...]}` over the flat dynamic state (`DYNAMIC`); `"loaded" [P, B]` whether every tuned
+    joint's spring can hold the pose against gravity (else that spring is left at rest, unloaded);
+    `"links"` each pose's `link_constants`; `"h"` the physics step."""
+    import jax
+    import jax.numpy as jnp
+
+    links = [link_constants(self.arm, self.model, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
+    held = [self.deflection(lc["bias"]) for lc in links]
+    with jax.enable_x64(True):
+      lc = {k: jnp.asarray(np.stack([x[k] for x in links])) for k in links[0]}
+      jx, jt = jax.tree.map(np.asarray, self._run(jnp.asarray(gains_all, jnp.float64),
+                                                  jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
+                                                  jnp.asarray(np.stack([d for d, _ in held]))))
+    ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
+    out = [(tuple(a[p] for a in jx), tuple(a[p] for a in jt), ok[p]) for p in range(len(links))]
+    stack = lambda i, k: np.stack([o[i][k] for o in out])
+    return dict(S_s=stack(0, 0), S_q=stack(0, 1), S_v=stack(0, 2), S_n=stack(0, 3), T_s=stack(1, 0),
+                T_q=stack(1, 1), T_v=stack(1, 2), T_n=stack(1, 3), loaded=np.stack([o[2] for o in out]), links=links,
+                h=self.h)
 
 
 def _states_of(c: dict, j: int) -> np.ndarray:
   """The flat state's indices in joint `j`'s loop: reached from its inputs and reaching its
   torque (the union over the batch of the Jacobians' nonzeros)."""
-  nz = lambda a: np.any(np.abs(a) > 0, axis=0)
+  nz = lambda a: np.any(np.abs(a) > 0, axis=(0, 1))
   A = nz(c["S_s"])
   inputs = nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j])
-  output = nz(c["T_s"][:, j, :])
+  output = nz(c["T_s"][:, :, j, :])
   fwd, back = inputs.copy(), output.copy()
   for _ in range(A.shape[0]):
     fwd, back = fwd | np.any(A[:, fwd], axis=1), back | np.any(A[back, :], axis=0)
   return np.flatnonzero(fwd & back)
 
 
-def linear(arm, sim: S.SimSettings, gains_all, tuned, poses, params=None) -> dict[int, Linear]:
-  """Each tuned joint's `Linear` loop (`tuned`: indices into `arm.names`)."""
-  c = controller(arm, sim, gains_all, tuned, poses[0], params)
+def linear(loops: Loops, gains_all, poses) -> tuple[dict[int, list[Linear]], np.ndarray]:
+  """`({joint: [Linear per pose]}, loaded [P, B])`: each of `loops`' tuned joints' loop at each
+  pose's operating point (`Loops.jacobians`)."""
+  c = loops.jacobians(gains_all, poses)
+  sim = loops.sim
   out = {}
-  for j in tuned:
+  for j in loops.tuned:
     idx = _states_of(c, j)
-    S_s = c["S_s"][:, idx][:, :, idx]
-    cols = lambda a: a[:, idx, j]
-    S_n, S_q, S_v = cols(c["S_n"]), cols(c["S_q"]), cols(c["S_v"])
-    T_s = c["T_s"][:, j, idx]
-    T_n, T_q, T_v = c["T_n"][:, j, j], c["T_q"][:, j, j], c["T_v"][:, j, j]
-    # the reading's path apart from the position's mechanical ones: reading = q + n
-    S_u = np.stack([S_n, S_q - S_n, S_v], axis=-1)
-    T_u = np.stack([T_n, T_q - T_n, T_v], axis=-1)
-    Phi, Gam = link(arm, c["model"], poses, j, sim.substeps)
-    out[j] = Linear(S_s, S_u, T_s, T_u, Phi, Gam, sim.ctrl_dt, BREAK[sim.plant])
-  return out
+    out[j] = []
+    for p, lc in enumerate(c["links"]):
+      S_s = c["S_s"][p][:, idx][:, :, idx]
+      cols = lambda a: a[p][:, idx, j]
+      S_n, S_q, S_v = cols(c["S_n"]), cols(c["S_q"]), cols(c["S_v"])
+      T_s = c["T_s"][p][:, j, idx]
+      T_n, T_q, T_v = c["T_n"][p][:, j, j], c["T_q"][p][:, j, j], c["T_v"][p][:, j, j]
+      # the reading's path apart from the position's mechanical ones: reading = q + n
+      S_u = np.stack([S_n, S_q - S_n, S_v], axis=-1)
+      T_u = np.stack([T_n, T_q - T_n, T_v], axis=-1)
+      Phi, Gam = link(lc, j, c["h"], sim.substeps)
+      out[j].append(Linear(S_s, S_u, T_s, T_u, Phi[None], Gam[None], sim.ctrl_dt, BREAK[sim.plant]))
+  return out, c["loaded"]
 
 
 def frequencies(dt: float, n: int = N_FREQ) -> np.ndarray:
@@ -286,26 +394,31 @@ def closed_loop_stable(lin: Linear) -> np.ndarray:
   return np.max(np.abs(np.linalg.eigvals(A)), axis=-1) < 1.0 + STABLE_TOL
 
 
-def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None) -> Margins:
+def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loops: Loops | None = None) -> Margins:
   """The `Margins` of gain sets `gains_all [B, J_all, G]` (every controlled joint's: the tuned
   joints' candidates beside the others' defaults) for the tuned `joints` (names), worst over the
-  `poses [P, J_all]`, on the plant `params` (one `PlantParams`, None: the nominal)."""
+  `poses [P, J_all]`, on the plant `params` (one `PlantParams`, None: the nominal); `loops`: a
+  `Loops` of these (arm, sim, joints, params) to reuse its compiled program."""
   tuned = [arm.index(j) for j in joints]
-  lin = linear(arm, sim, np.asarray(gains_all, np.float64), tuned, np.atleast_2d(poses), params)
+  loops = loops or Loops(arm, sim, tuned, params)
+  if list(loops.tuned) != tuned:
+    raise ValueError(f"margins of {list(joints)} asked of the loops of {[arm.names[j] for j in loops.tuned]}")
+  lins, loaded = linear(loops, np.asarray(gains_all, np.float64), np.atleast_2d(poses))
   w = frequencies(sim.ctrl_dt)
-  cols = {k: [] for k in ("phase", "gain_db", "delay", "crossover", "bandwidth", "stable")}
+  keys = ("phase", "gain_db", "delay", "crossover", "bandwidth")
+  cols = {k: [] for k in keys + ("stable",)}
   for j in tuned:
-    r = from_response(loop_gain(lin[j], w), w)
+    per = [from_response(loop_gain(lin, w)[:, 0], w) for lin in lins[j]]  # each [B]
+    r = {k: np.stack([x[k] for x in per], axis=1) for k in keys}  # [B, P]
     worst = np.argmin(r["phase"], axis=1)[:, None]
-    pick = lambda a: np.take_along_axis(a, worst, 1)[:, 0]
     cols["phase"].append(r["phase"].min(1))
     cols["gain_db"].append(r["gain_db"].min(1))
     cols["delay"].append(r["delay"].min(1))
-    cols["crossover"].append(pick(r["crossover"]))
+    cols["crossover"].append(np.take_along_axis(r["crossover"], worst, 1)[:, 0])
     cols["bandwidth"].append(np.nanmin(np.where(np.isnan(r["bandwidth"]), np.inf, r["bandwidth"]), 1))
-    cols["stable"].append(closed_loop_stable(lin[j]).all(1))
+    cols["stable"].append(np.stack([closed_loop_stable(lin)[:, 0] for lin in lins[j]], axis=1).all(1))
   st = lambda k: np.stack(cols[k], axis=1)
   bw = st("bandwidth")
   return Margins(phase=st("phase"), gain_db=st("gain_db"), delay=st("delay"), crossover_hz=st("crossover") / (2 * np.pi),
                  bandwidth_hz=np.where(np.isfinite(bw), bw, np.nan) / (2 * np.pi), stable=st("stable"),
-                 joints=tuple(joints), where=BREAK[sim.plant])
+                 joints=tuple(joints), where=BREAK[sim.plant], loaded=loaded.all(0))

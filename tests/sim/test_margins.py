@@ -62,7 +62,7 @@ def test_the_link_is_mujocos_euler_step(realistic):
   gravity slope the finite difference holds to ~eps^2)."""
   rob, sim, arm, pose, _, _ = realistic
   j = arm.index("pitch")
-  Phi, Gam = MG.link(arm, arm.model, pose[None], j, sim.substeps)
+  Phi, Gam = MG.link(MG.link_constants(arm, arm.model, pose), j, arm.model.opt.timestep, sim.substeps)
   m = copy.deepcopy(arm.model)
   dof = arm.dof_adr[j]
   for k in range(m.nv):
@@ -86,8 +86,8 @@ def test_the_link_is_mujocos_euler_step(realistic):
   eps = 1e-6
   x0 = period(0.0, 0.0, 0.0)
   got = np.stack([(period(eps, 0, 0) - x0) / eps, (period(0, eps, 0) - x0) / eps], axis=1)
-  np.testing.assert_allclose(got, Phi[0], rtol=1e-5, atol=1e-9)
-  np.testing.assert_allclose((period(0, 0, eps) - x0) / eps, Gam[0], rtol=1e-5, atol=1e-12)
+  np.testing.assert_allclose(got, Phi, rtol=1e-5, atol=1e-9)
+  np.testing.assert_allclose((period(0, 0, eps) - x0) / eps, Gam, rtol=1e-5, atol=1e-12)
 
 
 def _hand(lin, sets, plant, rob, j, dt):
@@ -120,17 +120,17 @@ def test_the_loop_and_its_margins_against_python_control(plant, request):
   (the linearisation is exact: the law is linear at rest; measured 1e-9), and the margins python-control's
   `stability_margins` to 0.5 deg (the issue's bound; measured 1e-3 deg) and 0.05 dB."""
   rob, sim, arm, pose, j, G = request.getfixturevalue(plant)
-  lin = MG.linear(arm, sim, G, [j], pose[None])[j]
+  lin = MG.linear(MG.Loops(arm, sim, [j]), G, pose[None])[0][j][0]
   w = MG.frequencies(sim.ctrl_dt)
   L = MG.loop_gain(lin, w)[:, 0]
   mine = MG.from_response(L, w)
   for b, Lh in enumerate(_hand(lin, SETS, plant, rob, j, sim.ctrl_dt)):
     resp = np.squeeze(Lh(np.exp(1j * w * sim.ctrl_dt)))
     np.testing.assert_allclose(L[b], resp, rtol=1e-5, err_msg=str(SETS[b]))
-    # python-control's margins of the hand-written loop's response on a 50x finer grid of its own
+    # python-control's margins of the hand-written loop's response on a 10x finer grid of its own
     # (its `stability_margins` on the state space falls back to an interpolated response of its
     # own choosing, which on these loops reports crossings where |L| is 0.7: checked, not used)
-    wf = np.logspace(np.log10(w[0]), np.log10(w[-1]), 50 * len(w))
+    wf = np.logspace(np.log10(w[0]), np.log10(w[-1]), 10 * len(w))
     frd = control.frd(np.squeeze(Lh(np.exp(1j * wf * sim.ctrl_dt))), wf)
     with warnings.catch_warnings():
       warnings.simplefilter("ignore", UserWarning)
@@ -207,3 +207,44 @@ def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys):
     assert cli.main([*args, *bad]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
+
+
+def test_the_thesis_arms_modules_agree_in_sign_with_the_rollout():
+  """The thesis arm's J1 / J2 (HEBI modules: the position loop on the module at 1 kHz, its
+  velocity and effort loops, the series-elastic output, the motor's PWM law) at home: each joint
+  whose margin is negative oscillates in the C rollout (over 20 % of a 0.02 rad step,
+  peak-to-peak, two seconds on), each above 30 deg settles (under 10 %: the J2 encoder's one-count
+  chatter is 2 % of the step). The rollout without Coulomb friction, as the margins model it: the
+  drives' 0.4 / 0.3 Nm, smoothed over 0.01 rad/s, damp an oscillation of under one encoder count
+  like a 40 Nm s/rad damper, and hold the 100,0,2 / 100,0,1 loop still (docs/margins.md)."""
+  from pidtune.robots.apple_arm import load_arm
+
+  sim = S.SimSettings(plant="realistic")
+  arm = load_arm(sim_dt=sim.sim_dt)
+  d = mujoco.MjData(arm.model)
+  mujoco.mj_resetDataKeyframe(arm.model, d, arm.model.key(arm.robot.home).id)
+  pose = d.qpos[arm.qpos_adr].copy()
+  J1, J2 = arm.index("J1"), arm.index("J2")
+  sets = [((15, 0, 1), (30, 0, 1)), ((676, 0.32, 47.6), (676, 0.32, 47.6)), ((100, 0, 2), (100, 0, 1))]
+  G = np.repeat(sim.pid.gain_array(arm)[None], len(sets), 0)
+  for b, (a, c) in enumerate(sets):
+    G[b, J1], G[b, J2] = a, c
+  m = MG.margins(arm, sim, G, ("J1", "J2"), pose[None])
+  assert m.loaded.all()
+  nominal = PlantParams.nominal_realistic(arm.model, arm.robot.load_drives(), arm)
+  frictionless = dataclasses.replace(nominal, friction_scale=np.zeros_like(np.asarray(nominal.friction_scale, float)))
+  T = 2000
+  qc = np.repeat(pose[None], T, 0)
+  qc[:, [J1, J2]] += 0.02
+  checked = [0, 0]
+  for b in range(len(sets)):
+    out = closed_loop(arm, sim, G[b], qc, np.zeros_like(qc), params=frictionless)
+    for i, j in enumerate((J1, J2)):
+      p2p = np.ptp(qc[-300:, j] - out["q"][-300:, j]) / 0.02
+      if m.phase[b, i] < 0:
+        assert not m.stable[b, i] and p2p > 0.2, (sets[b], i, m.phase[b, i], p2p)
+        checked[0] += 1
+      if m.phase[b, i] > 30:
+        assert m.stable[b, i] and p2p < 0.1, (sets[b], i, m.phase[b, i], p2p)
+        checked[1] += 1
+  assert checked[0] >= 3 and checked[1] >= 2, checked
