@@ -109,6 +109,10 @@ def add_parser(sub) -> None:
   t.add_argument("--scale", choices=("log", "linear"), default="log",
                  help="the search's coordinates over the gain box: log (default; a step is a factor, 4 decades "
                       "below the box's top, then 0) or linear")
+  t.add_argument("--min-phase-margin", type=float, default=45.0, metavar="DEG",
+                 help="a candidate whose phase margin (pidtune margins, the nominal plant) is under DEG, or whose "
+                      "loop is unstable, is scored by its deficit without a rollout, and the box's tops are cut "
+                      "where the margin ends (default 45; 0: off)")
   t.add_argument("--seed", type=int, default=0, help="the tuner's, the plants' and the gate's seed")
   t.add_argument("--overwrite", action="store_true", help="replace existing outputs")
   t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
@@ -147,9 +151,12 @@ class TuneSettings:
   start: str = "baseline"
   scale: str = "log"
   seed: int = 0
+  min_phase_margin: float = 45.0
 
   def validate(self) -> None:
     self.sim.validate()
+    if not 0 <= self.min_phase_margin < 90:
+      raise ValueError(f"--min-phase-margin must be in [0, 90) deg, got {self.min_phase_margin:g}")
     if self.apple is not None and self.robot is not None:
       raise ValueError("--apple is for the thesis arm; give another robot a --task FILE")
     for n in ("generations", "plants", "score_plants"):
@@ -213,7 +220,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
   journal = Path(f"{out}.tune.journal.jsonl")  # a killed tune goes on from its last generation
   search = constrained.Search(generations=st.generations, popsize=st.popsize, plants=st.plants,
                               score_plants=st.score_plants, seed=st.seed, constrained=st.constrained,
-                              start=st.start, scale=st.scale)
+                              start=st.start, scale=st.scale, min_phase_margin=st.min_phase_margin)
   r = constrained.tune(problem, gate.limits, gate.perturb, search, tol=tol, progress=lambda s: log(f"tune: {s}"),
                        journal=journal)
   gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
@@ -249,7 +256,7 @@ def command(args) -> int:
                     sim=S.SimSettings(plant=args.plant, antiwindup=aw, terms=terms), motion=args.motion,
                     generations=args.generations, popsize=args.popsize, plants=args.plants,
                     score_plants=args.score_plants, constrained=not args.unconstrained, start=args.start,
-                    scale=args.scale, seed=args.seed)
+                    scale=args.scale, seed=args.seed, min_phase_margin=args.min_phase_margin)
   st.validate()
   ex = S.ExportSettings(format=args.format, out=args.out, ros_distro=args.ros_distro, overwrite=args.overwrite)
   res = tune(st, ex, commands.gate_settings(args), log=lambda s: print(s, file=sys.stderr))
@@ -261,10 +268,22 @@ def command(args) -> int:
     line += (f" against the baseline's {r['baseline']['reward']:.5g} (paired 95 % {d['ci95'][0]:+.4g} .. "
              f"{d['ci95'][1]:+.4g})")
   print(line + f"; the gate {'PASSED' if res.passed else 'REFUSED'}")
+  mg = r.get("margins", {})
+  if mg:
+    print("margins  " + "; ".join(f"{j} {_deg(v['phase_margin_deg'])}{'' if v['stable'] else ' UNSTABLE'}"
+                                  for j, v in mg.items()) + f" (phase; the search's floor {r['min_phase_margin']:g} deg)")
+  for e in r.get("edges", []):
+    why = (f"the {r['min_phase_margin']:g} deg margin's cut; --min-phase-margin lower lifts it" if e["from"] == "margin"
+           else "the robot file's gain box; widen it there (gain_low / gain_high)")
+    print(f"edge     {e['joint']} {e['gain']} {e['value']:.4g} sits at the {e['side']} of its search box ({why})")
   print(f"report   {args.out}.tune.md")
   if not res.written:
     print(f"next     the report's figures say which check failed; pidtune tune --generations N widens the search")
   return code
+
+
+def _deg(x) -> str:
+  return "inf" if x is None else f"{x:.1f} deg"
 
 
 def _markdown(r: dict, rep: dict, problem) -> str:
@@ -300,5 +319,23 @@ def _markdown(r: dict, rep: dict, problem) -> str:
             "|---|---|---|---|"]
   for row in r["finalists"]:
     lines.append(f"| {json.dumps(row['gains'])} | {row['reward']:.5g} | {row['feasible']} | {row['violation']:.3g} |")
+  if r.get("margins"):
+    lines += ["", f"Stability margins of the recommendation (the nominal plant, `pidtune margins`; the search's "
+                  f"floor {r['min_phase_margin']:g} deg):", "",
+              "| joint | phase | gain | delay | crossover | closed loop |", "|---|---|---|---|---|---|"]
+    for j, v in r["margins"].items():
+      fmt = lambda x, u: "inf" if x is None else f"{x:.3g} {u}"
+      lines.append(f"| {j} | {fmt(v['phase_margin_deg'], 'deg')} | {fmt(v['gain_margin_db'], 'dB')} | "
+                   f"{fmt(v['delay_margin_ms'], 'ms')} | {fmt(v['crossover_hz'], 'Hz')} | "
+                   f"{'stable' if v['stable'] else 'UNSTABLE'} |")
+  stable = r.get("box", {}).get("stable")
+  if stable:
+    cut = [f"{b['joint']} {b['gain']} {b['top']:.4g} (the box's {b['box']:.4g})" for b in stable["gains"] if b["cut"]]
+    lines += ["", f"Search box: the tops cut where the {stable['floor']:g} deg margin ends, each gain alone from the "
+                  f"baseline: " + (", ".join(cut) if cut else "none cut")
+              + ("." if stable["baseline_ok"] else f"; the baseline itself is under {stable['floor']:g} deg, the box kept.")]
+  for e in r.get("edges", []):
+    lines.append(f"- {e['joint']} {e['gain']} = {e['value']:.4g} sits at the {e['side']} of its search box "
+                 f"({'the margin' if e['from'] == 'margin' else 'the robot file'}'s bound {e['bound']:.4g}).")
   lines += ["", f"Reproduce the export: `pidtune {r['export']}`"]
   return "\n".join(lines) + "\n"

@@ -88,7 +88,7 @@ def _margins(args) -> int:
   gains = np.stack([problem.gains_with(given), problem.baseline()])  # checked here, before JAX
   F.start_jax()
   m = problem.margins(gains, per_motion=args.poses)
-  out = {"plant": args.plant, "break": m.where, "poses": args.poses * len(problem), "gains": m.row(0),
+  out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "gains": m.row(0),
          "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}
   if args.json:
     print(json.dumps(out))

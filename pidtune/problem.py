@@ -25,6 +25,9 @@ from pidtune.files import InputError
 
 #: The thesis arm's default tuned joints (thesis 5.1: the shoulder and the elbow).
 THESIS_JOINTS = ("J1", "J2")
+#: The most poses the margins are taken at (`Problem.poses`): their cost grows with the poses, a
+#: tuner asks every generation, and a task's many motions pass through nearby poses.
+MAX_POSES = 20
 
 
 class Problem:
@@ -143,15 +146,16 @@ class Problem:
         gains[k] = given[j]
     return self.check_gains(gains[None])[0]
 
-  def poses(self, per_motion: int = 5) -> np.ndarray:
+  def poses(self, per_motion: int = 5, limit: int = MAX_POSES) -> np.ndarray:
     """`[P, J_all]`: `per_motion` commanded poses of each motion, evenly spaced from its start to
-    its end (the margins' linearisation points)."""
+    its end (the margins' linearisation points); of more than `limit`, `limit` evenly spaced."""
     out = []
     for i in range(len(self.traj)):
       steps = np.flatnonzero(self.traj.mask[i])
       pick = steps[np.linspace(0, len(steps) - 1, max(1, per_motion)).round().astype(int)]
       out.append(self.traj.q_cmd[i, pick])
-    return np.concatenate(out)
+    poses = np.concatenate(out)
+    return poses if len(poses) <= limit else poses[np.linspace(0, len(poses) - 1, limit).round().astype(int)]
 
   def margins(self, gains, per_motion: int = 5, params=None):
     """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for

@@ -103,6 +103,24 @@ def violation(xp, worst: dict, crashed):
   return xp.where(crashed, CRASH_VIOLATION + v, v)
 
 
+#: A candidate under the phase-margin floor (`margin_violation`) is scored without a rollout and
+#: ranks after every candidate that was rolled out, crashed ones included.
+MARGIN_VIOLATION = 2 * CRASH_VIOLATION
+
+
+def margin_violation(xp, phase, stable, floor: float):
+  """`[P]`: 0 where every tuned joint's phase margin `phase [P, J]` (deg) is at least `floor` and
+  its closed loop `stable [P, J]`; else `MARGIN_VIOLATION` plus the deficits summed over the
+  joints, each (floor - margin) / floor (a loop the eigenvalues call unstable at least 1: as bad
+  as a margin of 0, whatever its margin reads). `floor` 0: always 0."""
+  if floor <= 0:
+    return xp.zeros(phase.shape[0])
+  d = xp.maximum(0.0, (floor - xp.where(xp.isfinite(phase), phase, -180.0)) / floor)
+  d = xp.where(stable, d, xp.maximum(d, 1.0))
+  v = d.sum(axis=-1)
+  return xp.where(v > 0, MARGIN_VIOLATION + v, 0.0)
+
+
 def score(xp, reward, viol):
   """One number a tuner maximises: the mean `reward` where feasible, else -(INFEASIBLE + violation)."""
   return xp.where(viol <= 0, reward, -(INFEASIBLE + viol))

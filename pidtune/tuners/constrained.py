@@ -39,7 +39,7 @@ import time
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.sim.feasibility import INFEASIBLE, score as deb_score, violation as violation_of
+from pidtune.sim.feasibility import INFEASIBLE, margin_violation, score as deb_score, violation as violation_of
 from pidtune.sim.reward import ci95
 
 FINAL_GENERATIONS = 3
@@ -53,6 +53,13 @@ SCORE_PLANTS = 64
 #: `scale="log"`: the decades of each gain the normalised coordinate spans below the box's top; a
 #: coordinate at or below 0 is the box's bottom itself (0 for the thesis box: the term off).
 LOG_DECADES = 4.0
+#: The default phase-margin floor (deg) of the search: what MATLAB's `pidtune` designs for is 60;
+#: 45 is the common textbook floor for a loop with unmodelled lag, and it leaves the thesis arm's
+#: baseline (80.7 / 52.1 deg on the realistic plant) inside (docs/margins.md).
+MIN_PHASE_MARGIN = 45.0
+#: The stable box's grid: values per gain, geometric from the baseline (or 1e-3 of the box's top)
+#: to the top.
+BOX_GRID = 24
 
 
 def box_map(low, high, scale: str = "linear"):
@@ -165,10 +172,17 @@ class Search:
   constrained: bool = True
   start: str = "baseline"
   scale: str = "log"
+  #: deg: a candidate whose worst phase margin (`Problem.margins`, the nominal plant) is under it,
+  #: or whose closed loop is unstable, is scored by its deficit without a rollout
+  #: (`feasibility.margin_violation`), and the box's tops are cut where the margin ends
+  #: (`stable_box`); 0: neither
+  min_phase_margin: float = MIN_PHASE_MARGIN
 
   def validate(self) -> None:
     if self.generations < 1 or self.popsize < 2 or self.plants < 1 or self.score_plants < 1:
       raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
+    if not 0 <= self.min_phase_margin < 90:
+      raise ValueError(f"--min-phase-margin must be in [0, 90) deg, got {self.min_phase_margin:g}")
     if self.start not in ("baseline", "centre"):
       raise ValueError(f"start must be 'baseline' or 'centre', got {self.start!r}")
     if self.scale not in ("linear", "log"):
@@ -189,21 +203,132 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   sim, joints, traj = problem.simulator, problem.joints, problem.traj
   tol = tol or feasibility.tolerances(sim.arm, joints, limits, feasibility.configurations(traj))
 
-  def score_fn(gains, stream: int, n: int) -> Scored:
+  floor = st.min_phase_margin
+
+  def rolled(gains, stream: int, n: int) -> Scored:
     params, keys = draw(sim, n, perturb, st.seed, stream)
     return score(sim, joints, gains, traj, params, keys, tol, limits)
+
+  def score_fn(gains, stream: int, n: int) -> Scored:
+    return rolled(gains, stream, n) if floor <= 0 else margin_first(problem, gains, floor, lambda g: rolled(g, stream, n))
 
   low, high = problem.bounds()
   cols = [problem.simulator.arm.index(j) for j in joints]
   baseline = np.asarray(problem.simulator.default_gains, np.float64)[cols, :np.shape(low)[-1]]
+  box = None
+  if floor > 0:
+    high, box = stable_box(problem, baseline, low, high, floor)
+    if progress:
+      cut = [f"{b['joint']} {b['gain']} {b['top']:.4g} (was {b['box']:.4g})" for b in box["gains"] if b["cut"]]
+      progress(f"the {floor:g} deg margin's box: " + (", ".join(cut) if cut else "no top cut")
+               + ("" if box["baseline_ok"] else f"; the baseline itself is under {floor:g} deg, the box kept"))
   # what the scores depend on beyond the search's settings: the plant, the motions, the limits
   tag = {"plant": problem.sim.plant, "task": problem.task.name, "joints": list(joints),
+         **({"min_phase_margin": floor} if floor > 0 else {}),
          "tolerances": tol.record(), "limits": dataclasses.asdict(limits), "perturb": dataclasses.asdict(perturb),
          "motions": float(np.asarray(traj.q_cmd, np.float64).sum()), **({"start": st.start} if st.start == "baseline" else {})}
   r = search(score_fn, low, high, st, progress=progress, journal=journal, tag=tag, baseline=baseline)
   r.update(start=st.start, scale=st.scale, joints=list(joints), tolerances=tol.record(),
-           finalists=[dict(row, gains={j: g for j, g in zip(joints, row["gains"])}) for row in r["finalists"]])
+           finalists=[dict(row, gains={j: g for j, g in zip(joints, row["gains"])}) for row in r["finalists"]],
+           min_phase_margin=floor, box={"low": np.asarray(low).tolist(), "high": np.asarray(high).tolist(),
+                                        **({"stable": box} if box is not None else {})},
+           edges=edges(problem, r["gains"], low, high, box))
+  r["margins"] = problem.margins(np.asarray(r["gains"])[None]).row(0)
   return r
+
+
+def margin_first(problem, gains, floor: float, rolled) -> Scored:
+  """`gains [P, J, G]` scored as `rolled` scores them where their phase margins meet `floor`
+  (`feasibility.margin_violation`), the others by their deficit alone, not rolled out: reward the
+  crash reward, figures 0, `ratios["phase_margin"]` every candidate's 1 + (floor - worst margin) /
+  floor. The rolled-out batch keeps its size (the passing candidates repeated): its compiled
+  program is reused; a batch with no passing candidate runs no rollout."""
+  g = np.asarray(gains, np.float64)
+  m = problem.margins(g)
+  v_m = margin_violation(np, m.phase, m.stable, floor)
+  worst = np.where(m.stable.all(1), np.min(np.where(np.isfinite(m.phase), m.phase, 180.0), axis=1), -180.0)
+  ratio = 1.0 + (floor - worst) / floor
+  ok = v_m <= 0
+  P = len(g)
+  crash = float(problem.sim.crash_reward)
+  if ok.any():
+    idx = np.flatnonzero(ok)
+    s = rolled(g[np.resize(idx, P)])
+    n = s.rewards.shape[1]
+    rewards = np.full((P, n), crash)
+    rewards[idx] = s.rewards[:len(idx)]
+    violation = v_m.copy()
+    violation[idx] = s.violation[:len(idx)]
+    ratios = {k: np.zeros(P) for k in s.ratios}
+    for k, v in s.ratios.items():
+      ratios[k][idx] = v[:len(idx)]
+    crashed = np.zeros(P, bool)
+    crashed[idx] = s.crashed[:len(idx)]
+  else:
+    rewards, violation, ratios, crashed = np.full((P, 1), crash), v_m, {}, np.zeros(P, bool)
+  ratios["phase_margin"] = ratio
+  return Scored(gains=g, reward=rewards.mean(1), rewards=rewards, violation=violation, ratios=ratios, crashed=crashed)
+
+
+def stable_box(problem, baseline, low, high, floor: float, n: int = BOX_GRID) -> tuple[np.ndarray, dict]:
+  """`(high', record)`: the box's tops of Kp, Ki, Kd cut, each with the other gains at the
+  baseline, at the largest value of a geometric grid (`n` values from the baseline to the top)
+  below which every grid value keeps the worst phase margin at `floor` and the loop stable on the
+  nominal plant (`Problem.margins`). Where the baseline itself is under the floor, the box is kept
+  and the record says so."""
+  base = np.asarray(baseline, np.float64)
+  low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+  J = base.shape[0]
+  cands, where = [base], []
+  grids = {}
+  for j in range(J):
+    for c in range(min(3, base.shape[1])):
+      start = max(base[j, c], high[j, c] * 1e-3, low[j, c])
+      grid = np.unique(np.concatenate([np.geomspace(start, high[j, c], n), [base[j, c]]])) if high[j, c] > 0 else np.array([0.0])
+      grid = grid[grid >= base[j, c]]
+      grids[j, c] = grid
+      for v in grid:
+        g = base.copy()
+        g[j, c] = v
+        cands.append(g)
+        where.append((j, c))
+  m = problem.margins(np.stack(cands))
+  ok = (np.min(m.phase, axis=1) >= floor) & m.stable.all(1)
+  new, rows = high.copy(), []
+  k = 1
+  base_ok = bool(ok[0])
+  for j in range(J):
+    for c in range(min(3, base.shape[1])):
+      grid = grids[j, c]
+      passed = ok[k:k + len(grid)]
+      k += len(grid)
+      top = high[j, c]
+      if base_ok and not passed.all():
+        first_bad = int(np.argmin(passed))
+        top = float(grid[max(first_bad - 1, 0)]) if first_bad > 0 else float(base[j, c])
+      new[j, c] = max(top, low[j, c])
+      rows.append({"joint": problem.joints[j], "gain": S.GAIN_NAMES[c], "box": float(high[j, c]), "top": float(new[j, c]),
+                   "cut": bool(new[j, c] < high[j, c])})
+  return new, {"floor": floor, "baseline_ok": base_ok, "gains": rows}
+
+
+def edges(problem, gains, low, high, box=None, rel: float = 1e-3) -> list[dict]:
+  """The gains of the recommendation at their box's edge (within `rel` of its span): each with the
+  bound and where it came from (the robot file's box, or the margin's cut of `stable_box`)."""
+  g = np.asarray(gains, np.float64)
+  out = []
+  cut = {(b["joint"], b["gain"]): b for b in (box or {}).get("gains", [])}
+  for j, name in enumerate(problem.joints):
+    for c in range(min(3, g.shape[1])):
+      span = high[j, c] - low[j, c]
+      if span <= 0:
+        continue
+      for side, bound in (("top", high[j, c]), ("bottom", low[j, c])):
+        if abs(g[j, c] - bound) <= rel * span and not (side == "bottom" and bound == 0 and c > 0):
+          b = cut.get((name, S.GAIN_NAMES[c]))
+          out.append({"joint": name, "gain": S.GAIN_NAMES[c], "value": float(g[j, c]), "side": side,
+                      "bound": float(bound), "from": "margin" if side == "top" and b and b["cut"] else "box"})
+  return out
 
 
 def search(score_fn, low, high, search_settings: Search, *, progress=None, journal=None, tag=None,

@@ -36,7 +36,7 @@ t3 = dataclasses.replace(traj, q_cmd=bad, v_cmd=np.repeat(traj.v_cmd, 3, axis=0)
                          mask=np.repeat(traj.mask, 3, axis=0), duration=np.repeat(traj.duration, 3),
                          apples=np.repeat(traj.apples, 3, axis=0), targets=np.repeat(traj.targets, 3, axis=0),
                          grasp=np.repeat(traj.grasp, 3))
-res = sim.rollout(np.repeat(GAINS[1:2], 3, axis=0), t3, traces=True)
+res = sim.rollout(np.repeat(GAINS[1:2], 3, axis=0), t3, record=S.Record(traces=True))
 ok = sim.rollout(GAINS, traj)
 print(json.dumps({"crashed": res.crashed.tolist(), "finite_end": np.isfinite(res.traces.qpos[:, -1]).all(-1).tolist(),
                   "min_J2": float(res.traces.q[2, :, sim.arm.index("J2")].min()),

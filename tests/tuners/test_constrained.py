@@ -165,3 +165,62 @@ def test_tune_hands_its_loops_and_terms_to_export_as_export_parses_them(tmp_path
                    "--terms", "ff_velocity_scale"]) == 2
   assert cli.main(seen["argv"]) == 2
   assert seen["exported"] == seen["tuned"] == ("legacy", ("ff_velocity_scale", "velocity_loop", "effort_loop"))
+
+
+class _Margined:
+  """A problem whose loop's phase margin is known: 60 - 100 Kp - 10 Kd deg, unstable past
+  Kp = 0.5 (so its margin reads as it will, the eigenvalues decide)."""
+
+  joints = ("A",)
+
+  class sim:
+    crash_reward = -3.0
+
+  def margins(self, g):
+    from types import SimpleNamespace
+
+    g = np.asarray(g).reshape(len(g), 3)
+    phase = (60.0 - 100.0 * g[:, 0] - 10.0 * g[:, 2])[:, None]
+    return SimpleNamespace(phase=phase, stable=(g[:, 0] < 0.5)[:, None])
+
+
+def test_the_margin_floor_is_a_constraint_scored_without_a_rollout():
+  """The toy's reward -|g - (0.8, 0.5, 0.5)|^2 wants Kp = 0.8; a 45 deg floor allows
+  100 Kp + 10 Kd <= 15, so the optimum is on that line where the reward's gradient is normal to it:
+  Kp = 10.8 / 101 = 0.1069, Kd = 0.5 - (0.8 - Kp) / 10 = 0.4307. Candidates under the floor are
+  never rolled out (the toy's scorer sees every candidate it is given), and a generation of them
+  alone runs none."""
+  seen = []
+
+  def rolled(stream, n):
+    def f(g):
+      seen.append(np.asarray(g).reshape(len(g), 3))
+      return _toy(g, stream, n)
+    return f
+
+  prob = _Margined()
+  fn = lambda g, stream, n: C.margin_first(prob, g, 45.0, rolled(stream, n))
+  r = C.search(fn, np.zeros((1, 3)), np.ones((1, 3)),
+               C.Search(generations=40, popsize=16, plants=4, score_plants=16, scale="linear"))
+  g = r["gains"].reshape(3)
+  kp = 10.8 / 101
+  # 0.01 / 0.02: measured 0.001 / 0.011 on seed 0 (from inside the floor, as a feasible candidate approaches it)
+  assert r["feasible"] and abs(g[0] - kp) < 0.01 and abs(g[2] - (0.5 - (0.8 - kp) / 10)) < 0.02, g
+  rolled_out = np.concatenate(seen)
+  assert np.all(60 - 100 * rolled_out[:, 0] - 10 * rolled_out[:, 2] >= 45 - 1e-9)
+  s = C.margin_first(prob, np.full((4, 1, 3), 0.9), 45.0, lambda g: pytest.fail("rolled out"))
+  assert not s.feasible.any() and np.all(s.violation > C.margin_violation(np, np.zeros((1, 1)), np.ones((1, 1), bool), 45)[0] - 1)
+  assert np.all(s.ratios["phase_margin"] >= 2.0)  # unstable: as bad as a margin of 0 or worse
+
+
+def test_the_stable_box_cuts_each_top_where_the_margin_ends():
+  """From the baseline (0.05, 0, 0.1): Kp alone keeps 45 deg up to 0.14, Ki has no say, Kd up to
+  1.0 = the box's top. The cut lands on the last grid value inside (a geometric grid of 24 from
+  1e-3 of the top: within one step of the grid, 35 % here)."""
+  base = np.array([[0.05, 0.0, 0.1]])
+  high, rec = C.stable_box(_Margined(), base, np.zeros((1, 3)), np.ones((1, 3)), 45.0)
+  assert rec["baseline_ok"]
+  assert 0.14 / 1.35 <= high[0, 0] <= 0.14 and high[0, 1] == 1.0 and high[0, 2] == 1.0, high
+  assert [b["cut"] for b in rec["gains"]] == [True, False, False]
+  e = C.edges(_Margined(), np.array([[high[0, 0], 0.3, 0.5]]), np.zeros((1, 3)), high, rec)
+  assert e == [{"joint": "A", "gain": "Kp", "value": high[0, 0], "side": "top", "bound": high[0, 0], "from": "margin"}]
