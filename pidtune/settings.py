@@ -313,6 +313,12 @@ class GateLimits:
   site_stopped_velocity: float = 0.0
   goal_time: float = 0.25
   joint_tolerances: tuple = ()  # ((joint, path, goal, grasp), ...) in rad or m, in place of the site's
+  #: deg, each tuned joint's worst phase margin at the held-out motions' poses on the nominal plant
+  #: (`pidtune margins`), its closed loop stable: 30 deg is the common floor of a loop accepted
+  #: for hardware (the search's own floor, `pidtune tune --min-phase-margin`, is 45, so its
+  #: recommendation has room); under it a step rings for cycles and a few ms more delay than
+  #: modelled destabilises. 0: not checked.
+  gate_phase_margin: float = 30.0
 
   def validate(self) -> None:
     for f in dataclasses.fields(self):
@@ -328,6 +334,8 @@ class GateLimits:
       raise ValueError("gate limit goal_time must be > 0 s (the controller's 0 would wait forever)")
     if self.max_crash_rate > 1 or self.max_saturation > 1:
       raise ValueError("gate limits max_crash_rate and max_saturation are fractions in [0, 1]")
+    if self.gate_phase_margin >= 90:
+      raise ValueError(f"gate limit gate_phase_margin must be under 90 deg, got {self.gate_phase_margin:g}")
 
 
 @dataclasses.dataclass(frozen=True)

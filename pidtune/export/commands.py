@@ -338,8 +338,13 @@ def check_export(src, st: S.ExportSettings, problem=None):
       raise ValueError(f"--schedule: run {src.path!r} has one motion (a single apple): there is nothing to schedule")
     schedule.parse_grid(st.schedule_grid)
     sched_out = check_new_file(f"{st.out}{schedule.SUFFIX}", st.overwrite)
-  if problem is not None:
-    _text(_Job(src, st, None, problem, problem.joints, None, {}, out, report), problem.arm)
+  if problem is not None:  # with the metadata the format reads (the plant, the joints on their drive)
+    from pidtune.export import gainset
+
+    meta = {"plant": src.plant}
+    if src.plant == "realistic" and problem.robot.drives is not None:
+      meta.update(gainset.drive_meta(problem.robot))
+    _text(_Job(src, st, None, problem, problem.joints, None, meta, out, report), problem.arm)
   return out, report, sched_out
 
 

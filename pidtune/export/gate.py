@@ -121,7 +121,40 @@ def describe(c: dict) -> str:
   fmt = (lambda v: f"{100 * v:.1f} %") if pct else (lambda v: f"{v:.4g}{'' if c['unit'] == 'x' else ' ' + c['unit']}")
   return (f"{c['figure']} {fmt(c['value'])}" + (f" at {c['where']}" if c["where"] else "")
           + (f" (gate seed {c['seed']})" if "seed" in c else "")
-          + f" > limit {fmt(c['limit'])} ({c['flag']}); baseline {fmt(c['baseline'])}")
+          + (f" < limit {fmt(c['limit'])}" if c.get("higher") else f" > limit {fmt(c['limit'])}")
+          + ("" if c.get("stable", True) else ", the closed loop UNSTABLE")
+          + f" ({c['flag']}); baseline {fmt(c['baseline'])}")
+
+
+def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits) -> list[dict]:
+  """Each tuned joint's worst phase margin (`pidtune.sim.margins`) of `gains` and `baseline`
+  `[J, G]` at up to 20 poses of the held-out motions `traj` on the nominal plant, against
+  `limits.gate_phase_margin` (a figure that must be at least its limit, `higher`; an unstable closed
+  loop fails whatever its margin reads). The simulator keeps the compiled linearisation."""
+  from pidtune.sim import margins as MG
+
+  if limits.gate_phase_margin <= 0:
+    return []
+  cols = [sim.arm.index(j) for j in joints]
+  full = np.repeat(np.asarray(sim.default_gains, np.float64)[None], 2, axis=0)
+  full[0][cols], full[1][cols] = gains, baseline
+  poses = []
+  for i in range(len(traj)):
+    steps = np.flatnonzero(traj.mask[i])
+    poses.append(traj.q_cmd[i, steps[np.linspace(0, len(steps) - 1, 5).round().astype(int)]])
+  poses = np.concatenate(poses)
+  poses = poses[np.linspace(0, len(poses) - 1, min(len(poses), 20)).round().astype(int)]
+  cache = sim.__dict__.setdefault("_margin_loops", {})
+  loops = cache.get(tuple(joints)) or cache.setdefault(tuple(joints), MG.Loops(sim.arm, sim.sim, cols))
+  m = MG.margins(sim.arm, sim.sim, full, joints, poses, loops=loops)
+  out = []
+  for a, j in enumerate(joints):
+    v = float(m.phase[0, a])
+    out.append({"figure": f"{j} phase margin", "flag": "--gate-phase-margin", "value": v,
+                "limit": limits.gate_phase_margin, "unit": "deg", "higher": True, "stable": bool(m.stable[0, a]),
+                "passed": bool(m.stable[0, a] and v >= limits.gate_phase_margin), "where": None,
+                "baseline": float(m.phase[1, a]), "nominal": v})
+  return out
 
 
 def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.GateSettings(seeds=1)) -> dict:
@@ -165,6 +198,9 @@ def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.Ga
     c = dict(rows[worst])
     c.update(passed=all(r["passed"] for r in rows), seed=seed + worst, values=[r["value"] for r in rows],
              margin=float(c["limit"] - c["value"]), baseline=float(max(r["baseline"] for r in rows)))
+    checks.append(c)
+  for c in margin_checks(sim, gains, baseline, joints, traj, limits):  # the nominal plant's: one for every seed
+    c.update(values=[c["value"]] * seeds, margin=float(c["value"] - c["limit"]))
     checks.append(c)
   failed = [describe(c) for c in checks if not c["passed"]]
   # the drive's own output at its limit (its motor's line): beside the tuned loop's, not gated

@@ -166,6 +166,13 @@ def _plant(arm, sim, params, tuned):
     pl = pl._replace(through=np.ones(J, bool), lsb=np.full(J, FINE_LSB))
     if pl.hebi is not None:
       pl = pl._replace(hebi=pl.hebi._replace(lsb=np.full(len(pl.on_drive), FINE_LSB)))
+  # copies of their own: the plant shares numpy arrays with the robot (read-only, cached), which a
+  # float32 program traced in this process may have made constants of, and JAX keeps a converted
+  # constant per array: reused in this float64 program it fails to lower (measured: `pidtune
+  # export`'s gate after its rollouts)
+  import jax
+
+  pl = jax.tree.map(lambda a: np.array(a) if isinstance(a, np.ndarray) and a.dtype.kind == "f" else a, pl)
   return m, pl, lines
 
 
@@ -189,7 +196,7 @@ class Loops:
     m, pl, lines = _plant(arm, sim, params, tuned)
     self.model = m
     J = len(arm.names)
-    gear = m.actuator_gear[arm.act_id, 0]
+    gear = np.array(m.actuator_gear[arm.act_id, 0])
     self.h, n_sub = float(m.opt.timestep), sim.substeps
     h = self.h
     feed = pl.terms is not None and pl.terms.gravity is not None  # the gravity feed-forward at the command
