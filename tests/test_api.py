@@ -37,3 +37,23 @@ def test_import_pidtune_is_light():
   code = ("import sys, pidtune; assert 'jax' not in sys.modules; from pidtune import api; "
           "assert api.export.__module__ == 'pidtune.export.commands'; print('ok')")
   assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "ok\n"
+
+
+def test_a_hebi_file_is_checked_with_its_modules_before_the_search():
+  """`pidtune tune --format hebi` on the thesis arm's realistic plant: the format's check before
+  the search builds the file with the metadata naming the joints on their modules (it refused
+  every such tune once, "J1, J2 were tuned on the host's PID")."""
+  import dataclasses
+
+  from pidtune import settings as S
+  from pidtune.export import commands, source
+  from pidtune.problem import load_problem
+
+  problem = load_problem(sim=S.SimSettings(plant="realistic"))
+  src = source.from_cli({}, "realistic", "slow", None, None)
+  src = dataclasses.replace(src, sim=problem.sim, gains={j: [15.0, 0.0, 1.0] for j in problem.joints})
+  import tempfile
+
+  with tempfile.TemporaryDirectory() as tmp:
+    out, report, _ = commands.check_export(src, S.ExportSettings(format="hebi", out=f"{tmp}/g.xml"), problem)
+  assert str(out).endswith("g.xml") and str(report).endswith("g.xml.gate.json")

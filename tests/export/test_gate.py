@@ -147,3 +147,30 @@ def test_a_gate_on_motions_without_a_settle_window_is_refused_before_any_rollout
     gate.run(sim, g, g, ("J1",), traj, S.GateSettings(plants=0, seeds=1))
   # the arrival at home plus 0.5 s of 2 ms periods
   assert gate.settle_steps(plan(arm, AA.THESIS_APPLE, S.TrajectorySettings(settle_time=0.5)))[0] == 251
+
+
+def test_the_gate_checks_each_joints_phase_margin():
+  """The gate's margin rows (`gate.margin_checks`): the three-link arm's yaw on its realistic
+  torque drives, at its reach task's poses. (60, 0, 4) keeps 55 deg (tests/sim/test_margins.py)
+  and passes a 30 deg limit; (150, 0, 0.2) is unstable and fails with one line that says so; a
+  limit of 0 checks nothing."""
+  from pathlib import Path
+  from types import SimpleNamespace
+
+  from pidtune import gains as G, settings as S
+  from pidtune.export import gate
+  from pidtune.problem import load_problem
+
+  here = Path(__file__).parents[1] / "robots" / "three_link"
+  p = load_problem(robot=here / "torque.toml", task=here / "reach.toml", joints=("yaw",),
+                   sim=S.SimSettings(plant="realistic"))
+  sim = SimpleNamespace(arm=p.arm, sim=p.sim, default_gains=G.defaults_all(p.arm, p.sim))
+  base = p.baseline()
+  ok = gate.margin_checks(sim, np.array([[60.0, 0.0, 4.0]]), base, ("yaw",), p.traj, S.GateLimits())
+  assert [c["figure"] for c in ok] == ["yaw phase margin"] and ok[0]["passed"] and 50 < ok[0]["value"] < 60
+  bad = gate.margin_checks(sim, np.array([[150.0, 0.0, 0.2]]), base, ("yaw",), p.traj, S.GateLimits())
+  assert not bad[0]["passed"] and not bad[0]["stable"]
+  line = gate.describe(dict(bad[0], seed=0))
+  assert "yaw phase margin" in line and "< limit 30 deg" in line and "UNSTABLE" in line and "--gate-phase-margin" in line
+  assert gate.margin_checks(sim, np.array([[150.0, 0.0, 0.2]]), base, ("yaw",), p.traj,
+                            S.GateLimits(gate_phase_margin=0.0)) == []
