@@ -113,6 +113,9 @@ def add_parser(sub) -> None:
                  help="a candidate whose phase margin (pidtune margins, the nominal plant) is under DEG, or whose "
                       "loop is unstable, is scored by its deficit without a rollout, and the box's tops are cut "
                       "where the margin ends (default 45; 0: off)")
+  t.add_argument("--box", choices=("stable", "robot"), default="stable",
+                 help="stable: the box's tops cut where --min-phase-margin ends, each gain alone from the baseline; "
+                      "robot: the robot file's box searched whole, the margin a constraint only (default stable)")
   t.add_argument("--seed", type=int, default=0, help="the tuner's, the plants' and the gate's seed")
   t.add_argument("--overwrite", action="store_true", help="replace existing outputs")
   t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
@@ -152,6 +155,7 @@ class TuneSettings:
   scale: str = "log"
   seed: int = 0
   min_phase_margin: float = 45.0
+  box: str = "stable"
 
   def validate(self) -> None:
     self.sim.validate()
@@ -220,7 +224,8 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
   journal = Path(f"{out}.tune.journal.jsonl")  # a killed tune goes on from its last generation
   search = constrained.Search(generations=st.generations, popsize=st.popsize, plants=st.plants,
                               score_plants=st.score_plants, seed=st.seed, constrained=st.constrained,
-                              start=st.start, scale=st.scale, min_phase_margin=st.min_phase_margin)
+                              start=st.start, scale=st.scale, min_phase_margin=st.min_phase_margin,
+                              box=st.box)
   r = constrained.tune(problem, gate.limits, gate.perturb, search, tol=tol, progress=lambda s: log(f"tune: {s}"),
                        journal=journal)
   gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
@@ -256,7 +261,7 @@ def command(args) -> int:
                     sim=S.SimSettings(plant=args.plant, antiwindup=aw, terms=terms), motion=args.motion,
                     generations=args.generations, popsize=args.popsize, plants=args.plants,
                     score_plants=args.score_plants, constrained=not args.unconstrained, start=args.start,
-                    scale=args.scale, seed=args.seed, min_phase_margin=args.min_phase_margin)
+                    scale=args.scale, seed=args.seed, min_phase_margin=args.min_phase_margin, box=args.box)
   st.validate()
   ex = S.ExportSettings(format=args.format, out=args.out, ros_distro=args.ros_distro, overwrite=args.overwrite)
   res = tune(st, ex, commands.gate_settings(args), log=lambda s: print(s, file=sys.stderr))

@@ -177,10 +177,15 @@ class Search:
   #: (`feasibility.margin_violation`), and the box's tops are cut where the margin ends
   #: (`stable_box`); 0: neither
   min_phase_margin: float = MIN_PHASE_MARGIN
+  #: "stable": the box's tops cut where the margin ends (`stable_box`); "robot": the robot file's
+  #: box searched whole, the margin a constraint only (the cut reported, not applied)
+  box: str = "stable"
 
   def validate(self) -> None:
     if self.generations < 1 or self.popsize < 2 or self.plants < 1 or self.score_plants < 1:
       raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
+    if self.box not in ("stable", "robot"):
+      raise ValueError(f"box must be 'stable' or 'robot', got {self.box!r}")
     if not 0 <= self.min_phase_margin < 90:
       raise ValueError(f"--min-phase-margin must be in [0, 90) deg, got {self.min_phase_margin:g}")
     if self.start not in ("baseline", "centre"):
@@ -217,10 +222,14 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   baseline = np.asarray(problem.simulator.default_gains, np.float64)[cols, :np.shape(low)[-1]]
   box = None
   if floor > 0:
-    high, box = stable_box(problem, baseline, low, high, floor)
+    cut, box = stable_box(problem, baseline, low, high, floor)
+    box["applied"] = st.box == "stable"
+    if box["applied"]:
+      high = cut
     if progress:
       cut = [f"{b['joint']} {b['gain']} {b['top']:.4g} (was {b['box']:.4g})" for b in box["gains"] if b["cut"]]
-      progress(f"the {floor:g} deg margin's box: " + (", ".join(cut) if cut else "no top cut")
+      progress(f"the {floor:g} deg margin's box{'' if box['applied'] else ' (reported, not applied: --box robot)'}: "
+               + (", ".join(cut) if cut else "no top cut")
                + ("" if box["baseline_ok"] else f"; the baseline itself is under {floor:g} deg, the box kept"))
   # what the scores depend on beyond the search's settings: the plant, the motions, the limits
   tag = {"plant": problem.sim.plant, "task": problem.task.name, "joints": list(joints),
@@ -317,7 +326,7 @@ def edges(problem, gains, low, high, box=None, rel: float = 1e-3) -> list[dict]:
   bound and where it came from (the robot file's box, or the margin's cut of `stable_box`)."""
   g = np.asarray(gains, np.float64)
   out = []
-  cut = {(b["joint"], b["gain"]): b for b in (box or {}).get("gains", [])}
+  cut = {(b["joint"], b["gain"]): b for b in (box or {}).get("gains", [])} if (box or {}).get("applied", True) else {}
   for j, name in enumerate(problem.joints):
     for c in range(min(3, g.shape[1])):
       span = high[j, c] - low[j, c]
