@@ -113,9 +113,10 @@ def add_parser(sub) -> None:
                  help="a candidate whose phase margin (pidtune margins, the nominal plant) is under DEG, or whose "
                       "loop is unstable, is scored by its deficit without a rollout, and the box's tops are cut "
                       "where the margin ends (default 45; 0: off)")
-  t.add_argument("--box", choices=("stable", "robot"), default="stable",
-                 help="stable: the box's tops cut where --min-phase-margin ends, each gain alone from the baseline; "
-                      "robot: the robot file's box searched whole, the margin a constraint only (default stable)")
+  t.add_argument("--box", choices=("robot", "stable"), default="robot",
+                 help="robot: the robot file's box searched whole, the margin a constraint only (the margin's cut "
+                      "reported); stable: the box's tops cut where --min-phase-margin ends, each gain alone from the "
+                      "baseline (default robot)")
   t.add_argument("--seed", type=int, default=0, help="the tuner's, the plants' and the gate's seed")
   t.add_argument("--overwrite", action="store_true", help="replace existing outputs")
   t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
@@ -155,7 +156,7 @@ class TuneSettings:
   scale: str = "log"
   seed: int = 0
   min_phase_margin: float = 45.0
-  box: str = "stable"
+  box: str = "robot"
 
   def validate(self) -> None:
     self.sim.validate()

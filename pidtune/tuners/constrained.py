@@ -177,9 +177,13 @@ class Search:
   #: (`feasibility.margin_violation`), and the box's tops are cut where the margin ends
   #: (`stable_box`); 0: neither
   min_phase_margin: float = MIN_PHASE_MARGIN
-  #: "stable": the box's tops cut where the margin ends (`stable_box`); "robot": the robot file's
-  #: box searched whole, the margin a constraint only (the cut reported, not applied)
-  box: str = "stable"
+  #: "robot": the robot file's box searched whole, the margin a constraint only (the cut of
+  #: `stable_box` reported, not applied); "stable": the box's tops cut where the margin ends, each
+  #: gain alone from the baseline. "robot" by default: the cut stops a set that raises Kp and Kd
+  #: together short of its margin (measured: the thesis arm's search ended at the cut, -0.149,
+  #: against -0.135 past it; the three-link tune of the README was refused at the cut, passed
+  #: without it; docs/tune.md)
+  box: str = "robot"
 
   def validate(self) -> None:
     if self.generations < 1 or self.popsize < 2 or self.plants < 1 or self.score_plants < 1:

@@ -209,10 +209,11 @@ def test_a_task_run_on_another_robot_is_gated_on_its_targets_and_exported(tmp_pa
     assert json.loads(capsys.readouterr().out)["frames"] > 2
 
 
-#: `pidtune tune --format hebi`'s recommendation on the thesis arm (its defaults, seed 0; README,
-#: "Tune"): the modules' position gains
-MODULE = {"J1": [43.347098194469, 0.078257562311, 0.034255542648],
-          "J2": [96.281832989231, 0.000948512964, 0.312606653033]}
+#: `pidtune tune --format hebi --generations 4 --popsize 8 --plants 4` on the thesis arm (seed 0,
+#: the 45 deg margin's box): the modules' position gains, 49 / 52 deg of phase margin, passing this
+#: file's small gate (the issue-36 recommendation that stood here is small-signal unstable on J2,
+#: which the gate's margin check now refuses: docs/tune.md)
+MODULE = {"J1": [31.13814805033, 0.0, 1.047429167628], "J2": [30.0, 0.0, 1.024435971918]}
 
 
 @pytest.mark.parametrize("fmt, suffix", [("hebi", ".xml"), ("ros2", ".yaml")])
