@@ -43,6 +43,8 @@ from pidtune.sim.feasibility import INFEASIBLE, margin_violation, score as deb_s
 from pidtune.sim.reward import ci95
 
 FINAL_GENERATIONS = 3
+#: The noise stream of the finalists' re-score (generation g's is g).
+FINAL_STREAM = 10_000
 #: Plants per generation: the search's constraint is the worst figure over them, and the gate's the
 #: worst over 64 per seed, so too few let the search settle where the gate's draw fails. Measured on
 #: the thesis arm's realistic plant (README, "Tune"): 4 plants passed the gate on one seed of two
@@ -219,7 +221,11 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
     return score(sim, joints, gains, traj, params, keys, tol, limits)
 
   def score_fn(gains, stream: int, n: int) -> Scored:
-    return rolled(gains, stream, n) if floor <= 0 else margin_first(problem, gains, floor, lambda g: rolled(g, stream, n))
+    if floor <= 0:
+      return rolled(gains, stream, n)
+    # the finalists (and the baseline) are rolled out whatever their margins: the report's figures
+    # are measured, and a pick under the floor says how it fails besides
+    return margin_first(problem, gains, floor, lambda g: rolled(g, stream, n), every=stream == FINAL_STREAM)
 
   low, high = problem.bounds()
   cols = [problem.simulator.arm.index(j) for j in joints]
@@ -250,17 +256,22 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   return r
 
 
-def margin_first(problem, gains, floor: float, rolled) -> Scored:
+def margin_first(problem, gains, floor: float, rolled, every: bool = False) -> Scored:
   """`gains [P, J, G]` scored as `rolled` scores them where their phase margins meet `floor`
   (`feasibility.margin_violation`), the others by their deficit alone, not rolled out: reward the
   crash reward, figures 0, `ratios["phase_margin"]` every candidate's 1 + (floor - worst margin) /
   floor. The rolled-out batch keeps its size (the passing candidates repeated): its compiled
-  program is reused; a batch with no passing candidate runs no rollout."""
+  program is reused; a batch with no passing candidate runs no rollout. `every`: all rolled out,
+  the margin's violation added to the figures' where it is short (the finalists' re-score)."""
   g = np.asarray(gains, np.float64)
   m = problem.margins(g)
   v_m = margin_violation(np, m.phase, m.stable, floor)
   worst = np.where(m.stable.all(1), np.min(np.where(np.isfinite(m.phase), m.phase, 180.0), axis=1), -180.0)
   ratio = 1.0 + (floor - worst) / floor
+  if every:
+    s = rolled(g)
+    return Scored(gains=g, reward=s.reward, rewards=s.rewards, violation=s.violation + v_m,
+                  ratios={**s.ratios, "phase_margin": ratio}, crashed=s.crashed)
   ok = v_m <= 0
   P = len(g)
   crash = float(problem.sim.crash_reward)
@@ -427,7 +438,7 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
   finalists = np.unique(np.round(np.stack(finalists), 12), axis=0)
   n_fin = len(finalists)
   batch = finalists if baseline is None else np.concatenate([finalists, np.asarray(baseline, np.float64)[None]])
-  f = score_fn(batch, 10_000, score_plants)  # fresh plants and keys: a stream no generation used
+  f = score_fn(batch, FINAL_STREAM, score_plants)  # fresh plants and keys: a stream no generation used
   base_row = None
   if baseline is not None:  # the baseline on the same plants and keys (paired), apart from the finalists
     b = n_fin

@@ -211,6 +211,12 @@ def test_the_margin_floor_is_a_constraint_scored_without_a_rollout():
   s = C.margin_first(prob, np.full((4, 1, 3), 0.9), 45.0, lambda g: pytest.fail("rolled out"))
   assert not s.feasible.any() and np.all(s.violation > C.margin_violation(np, np.zeros((1, 1)), np.ones((1, 1), bool), 45)[0] - 1)
   assert np.all(s.ratios["phase_margin"] >= 2.0)  # unstable: as bad as a margin of 0 or worse
+  # the finalists' re-score: every candidate rolled out, the margin's shortfall added to its figures'
+  both = np.array([[[0.1, 0.5, 0.5]], [[0.9, 0.5, 0.5]]])
+  f = C.margin_first(prob, both, 45.0, lambda g: _toy(g, 0, 4), every=True)
+  t = _toy(both, 0, 4)
+  np.testing.assert_array_equal(f.reward, t.reward)
+  assert f.violation[0] == t.violation[0] == 0 and f.violation[1] > C.margin_violation(np, np.zeros((1, 1)), np.zeros((1, 1), bool), 45)[0] - 1
 
 
 def test_the_stable_box_cuts_each_top_where_the_margin_ends():
