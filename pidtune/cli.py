@@ -86,10 +86,26 @@ def _margins(args) -> int:
   problem = F.problem(args, sim=sim_settings, traj=S.TrajectorySettings(motion=args.motion))
   problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
   gains = np.stack([problem.gains_with(given), problem.baseline()])  # checked here, before JAX
+  if args.plot:
+    check_new_file(args.plot, args.overwrite)
   F.start_jax()
   m = problem.margins(gains, per_motion=args.poses)
+  if args.plot:
+    from pidtune.sim import margins as MG
+
+    full = problem.full_gains(gains)
+    poses = problem.poses(args.poses)
+    w, L = MG.responses(problem.__dict__["_loops"], full, poses)
+    curves = {}
+    for k, j in enumerate(problem.joints):
+      Lj = L[problem.arm.index(j)]
+      worst = int(np.argmin(MG.from_response(Lj[0], w)["phase"]))
+      curves[j] = [("given", Lj[0, worst], "-"), ("baseline", Lj[1, worst], "--")]
+    MG.bode(args.plot, w, curves, m, f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}")
   out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "gains": m.row(0),
          "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}
+  if args.plot:
+    out["plot"] = args.plot
   if args.json:
     print(json.dumps(out))
     return 0
@@ -106,6 +122,8 @@ def _margins(args) -> int:
             f"{fmt(r['gain_margin_db'], ' dB'):>9} {fmt(r['delay_margin_ms'], ' ms'):>9} "
             f"{fmt(r['crossover_hz'], ' Hz'):>10} {fmt(r['bandwidth_hz'], ' Hz'):>10}  "
             f"{'stable' if r['stable'] else 'UNSTABLE'}")
+  if args.plot:
+    print(f"bode     {args.plot}")
   return 0
 
 
@@ -385,6 +403,9 @@ def main(argv=None) -> int:
                        "--robot); any joint named in --gains is added")
   mg.add_argument("--poses", type=int, default=5, help="poses per motion the loop is linearised at (default 5)")
   mg.add_argument("--json", action="store_true", help="print one JSON object")
+  mg.add_argument("--plot", metavar="FILE.png", help="a Bode plot of each joint's loop gain at its worst pose, the "
+                                                     "baseline's beside it, the phase margin marked")
+  mg.add_argument("--overwrite", action="store_true", help="allow --plot to replace a file")
   F.controller_flags(mg)
   F.plant_flags(mg)
   w = sub.add_parser("sweep", help="evaluate a grid / Sobol design / CSV of gains; stream to CSV")

@@ -157,15 +157,21 @@ class Problem:
     poses = np.concatenate(out)
     return poses if len(poses) <= limit else poses[np.linspace(0, len(poses) - 1, limit).round().astype(int)]
 
+  def full_gains(self, gains) -> np.ndarray:
+    """`[B, J_all, G]`: gain sets `[B, J, G]` of the tuned joints (checked) among every controlled
+    joint's defaults."""
+    g = self.check_gains(gains)
+    full = np.repeat(G.defaults_all(self.arm, self.sim)[None], len(g), 0)
+    full[:, [self.arm.index(j) for j in self.joints]] = g
+    return full
+
   def margins(self, gains, per_motion: int = 5, params=None):
     """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for
     the tuned joints, the other joints at their defaults, worst over `per_motion` poses of every
     motion, on the plant `params` (None: the nominal)."""
     from pidtune.sim import margins as MG
 
-    g = self.check_gains(gains)
-    full = np.repeat(G.defaults_all(self.arm, self.sim)[None], len(g), 0)
-    full[:, [self.arm.index(j) for j in self.joints]] = g
+    full = self.full_gains(gains)
     loops = None
     if params is None:  # the nominal plant's, compiled once per Problem
       loops = self.__dict__.get("_loops")

@@ -429,3 +429,51 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
   return Margins(phase=st("phase"), gain_db=st("gain_db"), delay=st("delay"), crossover_hz=st("crossover") / (2 * np.pi),
                  bandwidth_hz=np.where(np.isfinite(bw), bw, np.nan) / (2 * np.pi), stable=st("stable"),
                  joints=tuple(joints), where=BREAK[sim.plant], loaded=loaded.all(0))
+
+
+def responses(loops: Loops, gains_all, poses) -> tuple[np.ndarray, dict]:
+  """`(w [W] rad/s, {joint index: L [B, P, W]})`: each tuned joint's loop gain at each pose (the
+  Bode plot's data)."""
+  lins, _ = linear(loops, np.asarray(gains_all, np.float64), np.atleast_2d(poses))
+  w = frequencies(loops.sim.ctrl_dt)
+  return w, {j: np.stack([loop_gain(lin, w)[:, 0] for lin in per], axis=1) for j, per in lins.items()}
+
+
+def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str) -> None:
+  """A Bode plot of each joint's loop gain (`curves`: `{joint: [(label, L [W], style)]}`), the
+  first curve's phase margin and gain crossover marked, to `path` (PNG; matplotlib's object API,
+  no global state)."""
+  from matplotlib.backends.backend_agg import FigureCanvasAgg
+  from matplotlib.figure import Figure
+
+  joints = list(curves)
+  fig = Figure(figsize=(4.2 * len(joints), 5.6), layout="constrained")
+  FigureCanvasAgg(fig)
+  axes = fig.subplots(2, len(joints), squeeze=False, sharex=True)
+  hz = w / (2 * np.pi)
+  for c, j in enumerate(joints):
+    am, ap = axes[0, c], axes[1, c]
+    for label, L, style in curves[j]:
+      am.semilogx(hz, 20 * np.log10(np.abs(L)), style, label=label)
+      ap.semilogx(hz, np.degrees(np.unwrap(np.angle(L))), style, label=label)
+    am.axhline(0.0, color="0.5", lw=0.8)
+    i = m.joints.index(j)
+    pm, fc = m.phase[0, i], m.crossover_hz[0, i]
+    if np.isfinite(fc):
+      for ax in (am, ap):
+        ax.axvline(fc, color="tab:red", lw=0.8, ls=":")
+      ap.annotate(f"PM {pm:.1f} deg at {fc:.2g} Hz" + ("" if m.stable[0, i] else " (UNSTABLE)"),
+                  (fc, 0.05), xycoords=("data", "axes fraction"), color="tab:red", fontsize=8)
+    ylo, yhi = ap.get_ylim()
+    for k in range(int(np.floor((ylo + 180) / 360)), int(np.ceil((yhi + 180) / 360)) + 1):
+      if ylo <= -180.0 + 360.0 * k <= yhi:
+        ap.axhline(-180.0 + 360.0 * k, color="0.5", lw=0.8)
+    ap.set_ylim(ylo, yhi)
+    am.set_title(f"{j}: loop gain at its worst pose", fontsize=9)
+    am.set_ylabel("|L| (dB)")
+    ap.set_ylabel("angle L (deg)")
+    ap.set_xlabel("frequency (Hz)")
+    am.legend(fontsize=7)
+  fig.suptitle(title, fontsize=9)
+  fig.savefig(path, dpi=110)
+

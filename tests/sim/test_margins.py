@@ -188,9 +188,10 @@ def test_a_delay_past_the_delay_margin_destabilises(realistic):
     assert (p2p < 0.05) if stable else (p2p > 0.2), (extra, p2p)
 
 
-def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys):
+def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys, tmp_path):
   """`pidtune margins` on a robot file and task: the JSON's given set is the library's, the
-  baseline beside it; a bad flag is one line, exit 2, before any JAX work."""
+  baseline beside it; `--plot` writes the Bode plot; a bad flag (or a plot file that exists) is
+  one line, exit 2, before any JAX work."""
   import json
 
   from pidtune import cli
@@ -203,7 +204,11 @@ def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys):
   assert out["break"] == "encoder" and out["poses"] == 4 and out["values"]["yaw"] == [60.0, 0.0, 4.0]
   assert 50 < out["gains"]["yaw"]["phase_margin_deg"] < 60 and out["gains"]["yaw"]["stable"]
   assert set(out["baseline"]) == {"yaw"}
-  for bad, says in ((["--poses", "0"], "--poses 0"), (["--gains", "nope=1,2,3"], "unknown joint 'nope'")):
+  png = tmp_path / "bode.png"
+  assert cli.main([*args, "--plot", str(png)]) == 0
+  assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"bode     {png}" in capsys.readouterr().out
+  for bad, says in ((["--poses", "0"], "--poses 0"), (["--gains", "nope=1,2,3"], "unknown joint 'nope'"),
+                    (["--plot", str(png)], "exists")):
     assert cli.main([*args, *bad]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
