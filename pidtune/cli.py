@@ -89,18 +89,14 @@ def _margins(args) -> int:
   if args.plot:
     check_new_file(args.plot, args.overwrite)
   F.start_jax()
-  m = problem.margins(gains, per_motion=args.poses)
+  m, w, L = problem.margins(gains, per_motion=args.poses, response=True)
   if args.plot:
     from pidtune.sim import margins as MG
 
-    full = problem.full_gains(gains)
-    poses = problem.poses(args.poses)
-    w, L = MG.responses(problem.__dict__["_loops"], full, poses)
     curves = {}
-    for k, j in enumerate(problem.joints):
-      Lj = L[problem.arm.index(j)]
-      worst = int(np.argmin(MG.from_response(Lj[0], w)["phase"]))
-      curves[j] = [("given", Lj[0, worst], "-"), ("baseline", Lj[1, worst], "--")]
+    for j in problem.joints:
+      worst = int(np.argmin(MG.from_response(L[j][0], w)["phase"]))
+      curves[j] = [("given", L[j][0, worst], "-"), ("baseline", L[j][1, worst], "--")]
     MG.bode(args.plot, w, curves, m, f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}")
   out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "gains": m.row(0),
          "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}

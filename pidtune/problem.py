@@ -25,9 +25,6 @@ from pidtune.files import InputError
 
 #: The thesis arm's default tuned joints (thesis 5.1: the shoulder and the elbow).
 THESIS_JOINTS = ("J1", "J2")
-#: The most poses the margins are taken at (`Problem.poses`): their cost grows with the poses, a
-#: tuner asks every generation, and a task's many motions pass through nearby poses.
-MAX_POSES = 20
 
 
 class Problem:
@@ -107,7 +104,7 @@ class Problem:
   def with_joints(self, joints) -> "Problem":
     """The same robot, plant, motions and compiled simulator with other tuned joints."""
     p = Problem.__new__(Problem)
-    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded", "_loops")})
+    p.__dict__.update({k: v for k, v in self.__dict__.items() if k not in ("_welds", "_welded")})
     p.joints = G.check_joints(joints, self.robot)
     G.check_controller(p.joints, self.sim.antiwindup, self.sim.terms, self.robot)
     return p
@@ -146,38 +143,32 @@ class Problem:
         gains[k] = given[j]
     return self.check_gains(gains[None])[0]
 
-  def poses(self, per_motion: int = 5, limit: int = MAX_POSES) -> np.ndarray:
-    """`[P, J_all]`: `per_motion` commanded poses of each motion, evenly spaced from its start to
-    its end (the margins' linearisation points); of more than `limit`, `limit` evenly spaced."""
-    out = []
-    for i in range(len(self.traj)):
-      steps = np.flatnonzero(self.traj.mask[i])
-      pick = steps[np.linspace(0, len(steps) - 1, max(1, per_motion)).round().astype(int)]
-      out.append(self.traj.q_cmd[i, pick])
-    poses = np.concatenate(out)
-    return poses if len(poses) <= limit else poses[np.linspace(0, len(poses) - 1, limit).round().astype(int)]
+  def poses(self, per_motion: int = 5) -> np.ndarray:
+    """`[P, J_all]`: the margins' linearisation points, `per_motion` poses of each motion
+    (`pidtune.sim.margins.sample_poses`)."""
+    from pidtune.sim import margins as MG
+
+    return MG.sample_poses(self.traj, per_motion)
 
   def full_gains(self, gains) -> np.ndarray:
     """`[B, J_all, G]`: gain sets `[B, J, G]` of the tuned joints (checked) among every controlled
     joint's defaults."""
-    g = self.check_gains(gains)
-    full = np.repeat(G.defaults_all(self.arm, self.sim)[None], len(g), 0)
-    full[:, [self.arm.index(j) for j in self.joints]] = g
-    return full
-
-  def margins(self, gains, per_motion: int = 5, params=None):
-    """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for
-    the tuned joints, the other joints at their defaults, worst over `per_motion` poses of every
-    motion, on the plant `params` (None: the nominal)."""
     from pidtune.sim import margins as MG
 
-    full = self.full_gains(gains)
-    loops = None
-    if params is None:  # the nominal plant's, compiled once per Problem
-      loops = self.__dict__.get("_loops")
-      if loops is None:
-        loops = self.__dict__["_loops"] = MG.Loops(self.arm, self.sim, [self.arm.index(j) for j in self.joints])
-    return MG.margins(self.arm, self.sim, full, self.joints, self.poses(per_motion), params, loops)
+    return MG.full_gains(G.defaults_all(self.arm, self.sim), [self.arm.index(j) for j in self.joints],
+                         self.check_gains(gains))
+
+  def margins(self, gains, per_motion: int = 5, params=None, response: bool = False):
+    """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for
+    the tuned joints, the other joints at their defaults, worst over `per_motion` poses of every
+    motion, on the plant `params` (None: the nominal, its linearisation compiled once per Problem);
+    `response`: with the loop gains too (`pidtune.sim.margins.margins`)."""
+    from pidtune.sim import margins as MG
+
+    loops = None if params is not None else MG.loops_for(self, self.arm, self.sim,
+                                                         [self.arm.index(j) for j in self.joints])
+    return MG.margins(self.arm, self.sim, self.full_gains(gains), self.joints, self.poses(per_motion), params, loops,
+                      response)
 
   # ---- scoring --------------------------------------------------------------------------------
 

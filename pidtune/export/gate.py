@@ -136,17 +136,9 @@ def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits) -> l
   if limits.gate_phase_margin <= 0:
     return []
   cols = [sim.arm.index(j) for j in joints]
-  full = np.repeat(np.asarray(sim.default_gains, np.float64)[None], 2, axis=0)
-  full[0][cols], full[1][cols] = gains, baseline
-  poses = []
-  for i in range(len(traj)):
-    steps = np.flatnonzero(traj.mask[i])
-    poses.append(traj.q_cmd[i, steps[np.linspace(0, len(steps) - 1, 5).round().astype(int)]])
-  poses = np.concatenate(poses)
-  poses = poses[np.linspace(0, len(poses) - 1, min(len(poses), 20)).round().astype(int)]
-  cache = sim.__dict__.setdefault("_margin_loops", {})
-  loops = cache.get(tuple(joints)) or cache.setdefault(tuple(joints), MG.Loops(sim.arm, sim.sim, cols))
-  m = MG.margins(sim.arm, sim.sim, full, joints, poses, loops=loops)
+  full = MG.full_gains(sim.default_gains, cols, np.stack([gains, baseline]))
+  loops = MG.loops_for(sim, sim.arm, sim.sim, cols)
+  m = MG.margins(sim.arm, sim.sim, full, joints, MG.sample_poses(traj), loops=loops)
   out = []
   for a, j in enumerate(joints):
     v = float(m.phase[0, a])

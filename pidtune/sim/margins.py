@@ -271,11 +271,46 @@ class Loops:
                                                   jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
                                                   jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
-    out = [(tuple(a[p] for a in jx), tuple(a[p] for a in jt), ok[p]) for p in range(len(links))]
-    stack = lambda i, k: np.stack([o[i][k] for o in out])
-    return dict(S_s=stack(0, 0), S_q=stack(0, 1), S_v=stack(0, 2), S_n=stack(0, 3), T_s=stack(1, 0),
-                T_q=stack(1, 1), T_v=stack(1, 2), T_n=stack(1, 3), loaded=np.stack([o[2] for o in out]), links=links,
+    (S_s, S_q, S_v, S_n), (T_s, T_q, T_v, T_n) = jx, jt
+    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n, loaded=ok, links=links,
                 h=self.h)
+
+
+def loops_for(holder, arm, sim: S.SimSettings, tuned) -> Loops:
+  """The nominal plant's `Loops` of the joints `tuned` (indices into `arm.names`), built once per
+  `holder` (a `Problem`, a `Simulator`: the object whose arm and settings these are) and kept in
+  its `__dict__`."""
+  cache = holder.__dict__.setdefault("_margin_loops", {})
+  key = tuple(int(j) for j in tuned)
+  if key not in cache:
+    cache[key] = Loops(arm, sim, key)
+  return cache[key]
+
+
+#: The most poses the margins are taken at (`sample_poses`): their cost grows with the poses, a
+#: tuner asks every generation, and a task's many motions pass through nearby poses.
+MAX_POSES = 20
+
+
+def sample_poses(traj, per_motion: int = 5, limit: int = MAX_POSES) -> np.ndarray:
+  """`[P, J_all]`: `per_motion` commanded poses of each of `traj`'s motions, evenly spaced from its
+  start to its end (the margins' linearisation points); of more than `limit`, `limit` evenly
+  spaced."""
+  out = []
+  for i in range(len(traj)):
+    steps = np.flatnonzero(traj.mask[i])
+    out.append(traj.q_cmd[i, steps[np.linspace(0, len(steps) - 1, max(1, per_motion)).round().astype(int)]])
+  poses = np.concatenate(out)
+  return poses if len(poses) <= limit else poses[np.linspace(0, len(poses) - 1, limit).round().astype(int)]
+
+
+def full_gains(defaults, cols, gains) -> np.ndarray:
+  """`[B, J_all, G]`: gain sets `gains [B, J, G]` of the joints at `cols` among every controlled
+  joint's `defaults [J_all, G]`."""
+  g = np.asarray(gains, np.float64)
+  full = np.repeat(np.asarray(defaults, np.float64)[None], len(g), 0)
+  full[:, list(cols)] = g
+  return full
 
 
 def _states_of(c: dict, j: int) -> np.ndarray:
@@ -401,11 +436,13 @@ def closed_loop_stable(lin: Linear) -> np.ndarray:
   return np.max(np.abs(np.linalg.eigvals(A)), axis=-1) < 1.0 + STABLE_TOL
 
 
-def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loops: Loops | None = None) -> Margins:
+def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loops: Loops | None = None,
+            response: bool = False):
   """The `Margins` of gain sets `gains_all [B, J_all, G]` (every controlled joint's: the tuned
   joints' candidates beside the others' defaults) for the tuned `joints` (names), worst over the
   `poses [P, J_all]`, on the plant `params` (one `PlantParams`, None: the nominal); `loops`: a
-  `Loops` of these (arm, sim, joints, params) to reuse its compiled program."""
+  `Loops` of these (arm, sim, joints, params) to reuse its compiled program. `response`: also
+  the loop gains, `(Margins, w [W] rad/s, {joint: L [B, P, W]})` (the Bode plot's data)."""
   tuned = [arm.index(j) for j in joints]
   loops = loops or Loops(arm, sim, tuned, params)
   if list(loops.tuned) != tuned:
@@ -414,9 +451,11 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
   w = frequencies(sim.ctrl_dt)
   keys = ("phase", "gain_db", "delay", "crossover", "bandwidth")
   cols = {k: [] for k in keys + ("stable",)}
-  for j in tuned:
-    per = [from_response(loop_gain(lin, w)[:, 0], w) for lin in lins[j]]  # each [B]
-    r = {k: np.stack([x[k] for x in per], axis=1) for k in keys}  # [B, P]
+  gains_L = {}
+  for name, j in zip(joints, tuned):
+    L = np.stack([loop_gain(lin, w)[:, 0] for lin in lins[j]], axis=1)  # [B, P, W]
+    gains_L[name] = L
+    r = from_response(L, w)  # each [B, P]
     worst = np.argmin(r["phase"], axis=1)[:, None]
     cols["phase"].append(r["phase"].min(1))
     cols["gain_db"].append(r["gain_db"].min(1))
@@ -426,17 +465,10 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
     cols["stable"].append(np.stack([closed_loop_stable(lin)[:, 0] for lin in lins[j]], axis=1).all(1))
   st = lambda k: np.stack(cols[k], axis=1)
   bw = st("bandwidth")
-  return Margins(phase=st("phase"), gain_db=st("gain_db"), delay=st("delay"), crossover_hz=st("crossover") / (2 * np.pi),
-                 bandwidth_hz=np.where(np.isfinite(bw), bw, np.nan) / (2 * np.pi), stable=st("stable"),
-                 joints=tuple(joints), where=BREAK[sim.plant], loaded=loaded.all(0))
-
-
-def responses(loops: Loops, gains_all, poses) -> tuple[np.ndarray, dict]:
-  """`(w [W] rad/s, {joint index: L [B, P, W]})`: each tuned joint's loop gain at each pose (the
-  Bode plot's data)."""
-  lins, _ = linear(loops, np.asarray(gains_all, np.float64), np.atleast_2d(poses))
-  w = frequencies(loops.sim.ctrl_dt)
-  return w, {j: np.stack([loop_gain(lin, w)[:, 0] for lin in per], axis=1) for j, per in lins.items()}
+  m = Margins(phase=st("phase"), gain_db=st("gain_db"), delay=st("delay"), crossover_hz=st("crossover") / (2 * np.pi),
+              bandwidth_hz=np.where(np.isfinite(bw), bw, np.nan) / (2 * np.pi), stable=st("stable"),
+              joints=tuple(joints), where=BREAK[sim.plant], loaded=loaded.all(0))
+  return (m, w, gains_L) if response else m
 
 
 def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str) -> None:

@@ -303,8 +303,7 @@ def stable_box(problem, baseline, low, high, floor: float, n: int = BOX_GRID) ->
   base = np.asarray(baseline, np.float64)
   low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
   J = base.shape[0]
-  cands, where = [base], []
-  grids = {}
+  cands, grids = [base], {}
   for j in range(J):
     for c in range(min(3, base.shape[1])):
       start = max(base[j, c], high[j, c] * 1e-3, low[j, c])
@@ -315,7 +314,6 @@ def stable_box(problem, baseline, low, high, floor: float, n: int = BOX_GRID) ->
         g = base.copy()
         g[j, c] = v
         cands.append(g)
-        where.append((j, c))
   m = problem.margins(np.stack(cands))
   ok = (np.min(m.phase, axis=1) >= floor) & m.stable.all(1)
   new, rows = high.copy(), []
