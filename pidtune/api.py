@@ -111,8 +111,8 @@ def add_parser(sub) -> None:
                       "below the box's top, then 0) or linear")
   t.add_argument("--min-phase-margin", type=float, default=45.0, metavar="DEG",
                  help="a candidate whose phase margin (pidtune margins, the nominal plant) is under DEG, or whose "
-                      "loop is unstable, is scored by its deficit without a rollout, and the box's tops are cut "
-                      "where the margin ends (default 45; 0: off)")
+                      "loop is unstable, is scored by its deficit without a rollout; where each gain alone loses "
+                      "the margin is reported (--box stable cuts the box there) (default 45; 0: off)")
   t.add_argument("--box", choices=("robot", "stable"), default="robot",
                  help="robot: the robot file's box searched whole, the margin a constraint only (the margin's cut "
                       "reported); stable: the box's tops cut where --min-phase-margin ends, each gain alone from the "
@@ -140,7 +140,8 @@ class TuneSettings:
   `popsize` candidates, each scored on `plants` perturbed plants (and noise keys), the finalists
   re-scored on `score_plants` fresh ones (None: the gate's number); `constrained` False: the mean
   reward alone; `start` "baseline" (the robot's default gains) or "centre"; `scale` "log" or
-  "linear"; `seed` the search's and the plants'."""
+  "linear"; `seed` the search's and the plants'; `min_phase_margin` (deg, 0 off) and `box` as
+  `pidtune.tuners.constrained.Search` has them."""
 
   robot: str | None = None
   task: str | None = None

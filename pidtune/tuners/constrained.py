@@ -176,8 +176,8 @@ class Search:
   scale: str = "log"
   #: deg: a candidate whose worst phase margin (`Problem.margins`, the nominal plant) is under it,
   #: or whose closed loop is unstable, is scored by its deficit without a rollout
-  #: (`feasibility.margin_violation`), and the box's tops are cut where the margin ends
-  #: (`stable_box`); 0: neither
+  #: (`feasibility.margin_violation`; the finalists are rolled out all the same), and where each
+  #: gain alone loses it is found (`stable_box`: the box cut there with `box` "stable"); 0: neither
   min_phase_margin: float = MIN_PHASE_MARGIN
   #: "robot": the robot file's box searched whole, the margin a constraint only (the cut of
   #: `stable_box` reported, not applied); "stable": the box's tops cut where the margin ends, each
