@@ -402,56 +402,6 @@ class Leaderboard:
 
   # ---- the per-apple oracle -------------------------------------------------------------------
 
-  def oracle(self, plant: str) -> dict:
-    """Per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`): one
-    CMA-ES per apple (population min(32, batch), `oracle_budget` rollouts), as `--tuner cmaes` on
-    that apple alone, run side by side in chunks of apples (`oracle_cmaes`); each chunk is saved
-    as it finishes, so a killed oracle resumes at its next chunk."""
-    from pidtune.run.training import prepare
-
-    path = self.out / "oracle.json"
-    allo = json.loads(path.read_text()) if path.is_file() else {}
-    have = allo.get(plant, {})
-    n = self.plan.oracle_apples
-    if len(have) >= n and all("reward" in v for v in have.values()):
-      return have
-    cfg = self.config(plant, "multi", "cmaes", 0, 1)
-    cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
-    d = self.out / "oracle-run"
-    if d.exists():
-      shutil.rmtree(d)  # a leaderboard of an earlier version made one; nothing in it is needed
-    run = prepare(cfg)  # a simulator, trajectories and reward function for these apples
-    pop = min(32, self.plan.batch)
-    gens = max(1, self.plan.oracle_budget // pop)
-    from pidtune import gains as G
-
-    low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
-    chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
-    search = oracle_cmaes(objective_of(run.train_sim, run.joints), low, high, pop, gens)
-    todo = [i for i in range(n) if str(i) not in have]
-    for c0 in range(0, len(todo), chunk):
-      ids = todo[c0:c0 + chunk]
-      pad = ids + [ids[-1]] * (chunk - len(ids))  # one compiled shape: the last chunk padded
-      gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
-      for k, i in enumerate(ids):
-        have[str(i)] = {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])}
-      allo[plant] = have
-      write_json(path, allo)
-      self.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
-    # re-scored as every method is: the held-out apples in one batch, on the held-out keys
-    base = G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm, run.cfg.sim.term_columns)
-    g = np.broadcast_to(base, (len(cfg.test_apples),) + base.shape).copy()
-    for i in range(n):
-      g[i] = have[str(i)]["gains"]
-    keyed = self._score_keys(run, g)
-    for i in range(n):
-      have[str(i)]["reward"] = float(keyed[i].mean())
-      if keyed.shape[1] > 1:
-        have[str(i)]["reward_keys"] = keyed[i].tolist()
-    allo[plant] = have
-    write_json(path, allo)
-    return have
-
   def run_all(self) -> None:
     """Relay, then one round per seed over every plant, task and tuner (the oracle after the
     first): a leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
@@ -468,7 +418,58 @@ class Leaderboard:
           for tuner in p.labels:
             self.run_cell(plant, task, tuner, seed)
         if seed == 0 and "multi" in p.tasks and p.oracle_apples:
-          self.oracle(plant)
+          per_apple_oracle(self, plant)
+
+
+def per_apple_oracle(board: Leaderboard, plant: str) -> dict:
+  """`board`'s per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`): one
+  CMA-ES per apple (population min(32, batch), `oracle_budget` rollouts), as `--tuner cmaes` on
+  that apple alone, run side by side in chunks of apples (`oracle_cmaes`); each chunk is saved
+  as it finishes, so a killed oracle resumes at its next chunk."""
+  from pidtune.run.training import prepare
+
+  path = board.out / "oracle.json"
+  allo = json.loads(path.read_text()) if path.is_file() else {}
+  have = allo.get(plant, {})
+  n = board.plan.oracle_apples
+  if len(have) >= n and all("reward" in v for v in have.values()):
+    return have
+  cfg = board.config(plant, "multi", "cmaes", 0, 1)
+  cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
+  d = board.out / "oracle-run"
+  if d.exists():
+    shutil.rmtree(d)  # a leaderboard of an earlier version made one; nothing in it is needed
+  run = prepare(cfg)  # a simulator, trajectories and reward function for these apples
+  pop = min(32, board.plan.batch)
+  gens = max(1, board.plan.oracle_budget // pop)
+  from pidtune import gains as G
+
+  low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
+  chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
+  search = oracle_cmaes(objective_of(run.train_sim, run.joints), low, high, pop, gens)
+  todo = [i for i in range(n) if str(i) not in have]
+  for c0 in range(0, len(todo), chunk):
+    ids = todo[c0:c0 + chunk]
+    pad = ids + [ids[-1]] * (chunk - len(ids))  # one compiled shape: the last chunk padded
+    gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
+    for k, i in enumerate(ids):
+      have[str(i)] = {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])}
+    allo[plant] = have
+    write_json(path, allo)
+    board.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
+  # re-scored as every method is: the held-out apples in one batch, on the held-out keys
+  base = G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm, run.cfg.sim.term_columns)
+  g = np.broadcast_to(base, (len(cfg.test_apples),) + base.shape).copy()
+  for i in range(n):
+    g[i] = have[str(i)]["gains"]
+  keyed = board._score_keys(run, g)
+  for i in range(n):
+    have[str(i)]["reward"] = float(keyed[i].mean())
+    if keyed.shape[1] > 1:
+      have[str(i)]["reward_keys"] = keyed[i].tolist()
+  allo[plant] = have
+  write_json(path, allo)
+  return have
 
 
 #: The oracle's rollouts per jitted call (apples x population): the MJX batch at which the CPU's
