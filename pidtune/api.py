@@ -163,8 +163,6 @@ class TuneSettings:
     self.sim.validate()
     if not 0 <= self.min_phase_margin < 90:
       raise ValueError(f"--min-phase-margin must be in [0, 90) deg, got {self.min_phase_margin:g}")
-    if self.apple is not None and self.robot is not None:
-      raise ValueError("--apple is for the thesis arm; give another robot a --task FILE")
     for n in ("generations", "plants", "score_plants"):
       v = getattr(self, n)
       if v is not None and (not S.is_int(v) or v < 1):

@@ -82,6 +82,8 @@ def _margins(args) -> int:
   sim_settings.validate()
   if args.poses < 1:
     raise ValueError(f"--poses {args.poses}: give 1 or more poses per motion")
+  if args.plants < 0:
+    raise ValueError(f"--plants {args.plants}: give 0 (the nominal plant) or more perturbed plants")
   given = F.gains_by_joint(args.gains, robot)
   problem = F.problem(args, sim=sim_settings, traj=S.TrajectorySettings(motion=args.motion))
   problem = problem.with_joints(tuple(dict.fromkeys(problem.joints + tuple(given))))
@@ -89,35 +91,42 @@ def _margins(args) -> int:
   if args.plot:
     check_new_file(args.plot, args.overwrite)
   F.start_jax()
-  m, w, L = problem.margins(gains, per_motion=args.poses, response=True)
+  plants = None if not args.plants else [None] + problem.plants(args.plants, seed=args.seed)
+  m, r = problem.margins(gains, per_motion=args.poses, params=plants, response=True)
   if args.plot:
     from pidtune.sim import margins as MG
 
-    curves = {}
+    curves, steps = {}, {}
     for j in problem.joints:
-      worst = int(np.argmin(MG.from_response(L[j][0], w)["phase"]))
-      curves[j] = [("given", L[j][0, worst], "-"), ("baseline", L[j][1, worst], "--")]
-    MG.bode(args.plot, w, curves, m, f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}")
-  out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "gains": m.row(0),
-         "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}
+      worst = int(r.worst[j][0])
+      curves[j] = [("given", r.L[j][0, worst], "-"), ("baseline", r.L[j][1, worst], "--")]
+      steps[j] = [("given", r.step[j][0, worst], "-"), ("baseline", r.step[j][1, worst], "--")]
+    MG.bode(args.plot, r.w, curves, m, f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}",
+            r.t, steps)
+  over = f"{len(problem.poses(args.poses))} poses of {len(problem)} motion(s)" + (
+      f" on the nominal plant and {args.plants} perturbed (seed {args.seed})" if args.plants else "")
+  out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "plants": 1 + args.plants,
+         "gains": m.row(0), "baseline": m.row(1), "values": {j: gains[0, k].tolist() for k, j in enumerate(problem.joints)}}
   if args.plot:
     out["plot"] = args.plot
   if args.json:
     print(json.dumps(out))
     return 0
-  print(f"margins of the loop broken at the {m.where} ({args.plant} plant), worst over {out['poses']} poses of "
-        f"{len(problem)} motion(s); the other joints held (docs/margins.md)")
+  print(f"margins of the loop broken at the {m.where} ({args.plant} plant), worst over {over}; the other joints "
+        f"held (docs/margins.md)")
   w = max(5, *(len(j) for j in problem.joints))
   print(f"{'joint':<{w}}  {'gains':<22} {'phase':>8} {'gain':>9} {'delay':>9} {'crossover':>10} {'bandwidth':>10}  "
-        f"closed loop")
-  fmt = lambda x, unit: "inf" if x is None else f"{x:.1f}{unit}"
+        f"{'step over':>9} {'settles':>8}  closed loop")
+  fmt = lambda x, unit, d=1: "inf" if x is None else f"{x:.{d}f}{unit}"
   for label, row, g in (("given", out["gains"], gains[0]), ("baseline", out["baseline"], gains[1])):
     for k, j in enumerate(problem.joints):
-      r = row[j]
-      print(f"{j:<{w}}  {label + ' ' + ','.join(f'{x:g}' for x in g[k]):<22} {fmt(r['phase_margin_deg'], ' deg'):>8} "
-            f"{fmt(r['gain_margin_db'], ' dB'):>9} {fmt(r['delay_margin_ms'], ' ms'):>9} "
-            f"{fmt(r['crossover_hz'], ' Hz'):>10} {fmt(r['bandwidth_hz'], ' Hz'):>10}  "
-            f"{'stable' if r['stable'] else 'UNSTABLE'}")
+      r_ = row[j]
+      ov, st = r_["step_overshoot"], r_["step_settle_s"]
+      print(f"{j:<{w}}  {label + ' ' + ','.join(f'{x:g}' for x in g[k]):<22} {fmt(r_['phase_margin_deg'], ' deg'):>8} "
+            f"{fmt(r_['gain_margin_db'], ' dB'):>9} {fmt(r_['delay_margin_ms'], ' ms'):>9} "
+            f"{fmt(r_['crossover_hz'], ' Hz'):>10} {fmt(r_['bandwidth_hz'], ' Hz'):>10}  "
+            f"{'-' if ov is None else f'{100 * ov:.0f} %':>9} {'-' if st is None else f'{st:.2f} s':>8}  "
+            f"{'stable' if r_['stable'] else 'UNSTABLE'}")
   if args.plot:
     print(f"bode     {args.plot}")
   return 0
@@ -398,6 +407,9 @@ def main(argv=None) -> int:
                   help="joints whose margins to report (default: J1 J2 on the thesis arm, every tunable joint of a "
                        "--robot); any joint named in --gains is added")
   mg.add_argument("--poses", type=int, default=5, help="poses per motion the loop is linearised at (default 5)")
+  mg.add_argument("--plants", type=int, default=0, help="also worst over N perturbed plants (the gate's "
+                  "perturbations: mass, payload, delay), drawn with --seed (default 0: the nominal plant only)")
+  mg.add_argument("--seed", type=int, default=0, help="the perturbed plants' seed (default 0)")
   mg.add_argument("--json", action="store_true", help="print one JSON object")
   mg.add_argument("--plot", metavar="FILE.png", help="a Bode plot of each joint's loop gain at its worst pose, the "
                                                      "baseline's beside it, the phase margin marked")

@@ -25,6 +25,8 @@ from pidtune.files import InputError
 
 #: The thesis arm's default tuned joints (thesis 5.1: the shoulder and the elbow).
 THESIS_JOINTS = ("J1", "J2")
+#: The thesis arm's robot name: a robot file of that name is a copy of it (its IK, its apple).
+THESIS_NAME = "apple_arm"
 
 
 class Problem:
@@ -161,14 +163,25 @@ class Problem:
   def margins(self, gains, per_motion: int = 5, params=None, response: bool = False):
     """The stability margins (`pidtune.sim.margins.Margins`, `[B, J]`) of gain sets `[B, J, G]` for
     the tuned joints, the other joints at their defaults, worst over `per_motion` poses of every
-    motion, on the plant `params` (None: the nominal, its linearisation compiled once per Problem);
-    `response`: with the loop gains too (`pidtune.sim.margins.margins`)."""
+    motion and over the plants `params` (one `PlantParams`, a list of them — `plants` draws them —
+    or None: the nominal), each plant structure's linearisation compiled once per Problem;
+    `response`: `(Margins, Response)`, the loop gains and step responses too
+    (`pidtune.sim.margins.margins`)."""
     from pidtune.sim import margins as MG
 
-    loops = None if params is not None else MG.loops_for(self, self.arm, self.sim,
-                                                         [self.arm.index(j) for j in self.joints])
+    loops = MG.loops_for(self, self.arm, self.sim, [self.arm.index(j) for j in self.joints])
     return MG.margins(self.arm, self.sim, self.full_gains(gains), self.joints, self.poses(per_motion), params, loops,
                       response)
+
+  def plants(self, n: int, seed: int = 0, perturb: S.Perturbations | None = None) -> list:
+    """`n` perturbed plants (`PlantParams` each) around the nominal one, drawn as the gate and the
+    robustness report draw theirs (`pidtune.sim.plant.draw_plants`; default `Perturbations()`)."""
+    from pidtune.sim.plant import draw_plants
+
+    import jax
+
+    stacked, _ = draw_plants(self.simulator, n, perturb or S.Perturbations(), seed)
+    return [jax.tree.map(lambda a, i=i: np.asarray(a)[i], stacked) for i in range(n)]
 
   # ---- scoring --------------------------------------------------------------------------------
 
@@ -307,10 +320,13 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
 
   sim.validate()
   rob = _robot(robot)
-  if robot is not None and task is None and apples is None:
+  # a robot file named as the thesis arm (a copy of it: `pidtune calibrate`'s, a drives variant)
+  # keeps the thesis arm's kinematics, its closed-form IK and its default apple
+  thesis = robot is None or rob.name == THESIS_NAME
+  if not thesis and task is None and apples is None:
     raise InputError(f"robot {rob.name!r} ({robot}) needs a task: --task FILE (targets by joint name or "
                      f"site points; docs/robots.md)")
-  if robot is not None and apples is not None:
+  if not thesis and apples is not None:
     raise InputError("--apple is for the thesis arm (its closed-form IK); give another robot a --task FILE")
   if sim.plant == "realistic" or traj.motion == "fast":
     with _input_errors():
@@ -325,7 +341,7 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
     apples = [list(AA.THESIS_APPLE)]
   motions = load_task(task, arm, apples)
   if joints is None:
-    joints = THESIS_JOINTS if robot is None else rob.tuned
+    joints = THESIS_JOINTS if thesis else rob.tuned
   with _input_errors():
     return Problem(arm, motions, tuple(joints), sim, traj, robot_file=None if robot is None else str(robot),
                    task_file=None if task is None else str(task), probe_contacts=True)

@@ -69,6 +69,10 @@ class Linear:
   Gam: np.ndarray
   dt: float
   where: str
+  #: the position command's input (its offset from the pose): `S_r [B, n]`, `T_r [B]` (the step
+  #: response's; None where not linearised)
+  S_r: np.ndarray | None = None
+  T_r: np.ndarray | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,14 +91,23 @@ class Margins:
   where: str
   #: `[B]`: every pose's operating point under gravity found (else linearised at rest, unloaded)
   loaded: np.ndarray | None = None
+  #: `[B, J]`, with the curves only (`margins(response=True)`): the set-point step's overshoot (a
+  #: share of the step) and 2 % settling time (s), worst over the poses and plants (nan: unstable,
+  #: or not settled within `STEP_TIME`)
+  overshoot: np.ndarray | None = None
+  settle: np.ndarray | None = None
 
   def row(self, b: int) -> dict:
-    """Gain set `b`'s figures per joint, JSON-ready (inf as None)."""
+    """Gain set `b`'s figures per joint, JSON-ready (inf and nan as None)."""
     f = lambda x: None if not np.isfinite(x) else round(float(x), 4)
-    return {j: {"phase_margin_deg": f(self.phase[b, i]), "gain_margin_db": f(self.gain_db[b, i]),
-                "delay_margin_ms": f(1e3 * self.delay[b, i]), "crossover_hz": f(self.crossover_hz[b, i]),
-                "bandwidth_hz": f(self.bandwidth_hz[b, i]), "stable": bool(self.stable[b, i])}
-            for i, j in enumerate(self.joints)}
+    out = {j: {"phase_margin_deg": f(self.phase[b, i]), "gain_margin_db": f(self.gain_db[b, i]),
+               "delay_margin_ms": f(1e3 * self.delay[b, i]), "crossover_hz": f(self.crossover_hz[b, i]),
+               "bandwidth_hz": f(self.bandwidth_hz[b, i]), "stable": bool(self.stable[b, i])}
+           for i, j in enumerate(self.joints)}
+    if self.overshoot is not None:
+      for i, j in enumerate(self.joints):
+        out[j].update(step_overshoot=f(self.overshoot[b, i]), step_settle_s=f(self.settle[b, i]))
+    return out
 
 
 def link_constants(arm, model: mujoco.MjModel, pose: np.ndarray) -> dict:
@@ -176,10 +189,32 @@ def _plant(arm, sim, params, tuned):
   return m, pl, lines
 
 
+def _split(pl):
+  """`(floats, rebuild, structure)` of a plant: its float arrays (what a perturbed plant changes:
+  masses, armatures, springs, gains of the drives), a function rebuilding the plant from them,
+  and the rest (index arrays, flags, delay lengths: what a compiled program keeps) as a hashable
+  key."""
+  import jax
+
+  leaves, treedef = jax.tree.flatten(pl)
+  is_f = [isinstance(a, np.ndarray) and a.dtype.kind == "f" for a in leaves]
+  floats = [a for a, f in zip(leaves, is_f) if f]
+
+  def rebuild(fl):
+    it = iter(fl)
+    return treedef.unflatten([next(it) if f else a for a, f in zip(leaves, is_f)])
+
+  key = (treedef, tuple((np.asarray(a).dtype.str, np.asarray(a).shape, np.asarray(a).tobytes()) if not f else
+                        (a.dtype.str, a.shape) for a, f in zip(leaves, is_f)))
+  return floats, rebuild, key
+
+
 class Loops:
-  """The linearisation of one plant's loops, compiled once (`pidtune.sim.step.control` at each
-  pose's loaded operating point, its Jacobians): `jacobians(gains_all, poses)` for any gain sets
-  of one batch size reuses the compiled program (a tuner asks it once a generation).
+  """The linearisation of one plant structure's loops, compiled once (`pidtune.sim.step.control`
+  at each pose's loaded operating point, its Jacobians): `jacobians(gains_all, poses, params)` for
+  any gain sets of one batch size and any plant of this structure (`structure`: the same delay
+  lines and drives; a perturbed plant's masses, armatures and springs are arguments) reuses the
+  compiled program (a tuner asks it once a generation).
 
   The operating point: at rest at the pose, each spring deflected to hold the link's gravity
   torque (`deflection`). The law is linear in every other state while no clamp or limit is
@@ -193,49 +228,56 @@ class Loops:
     from jax.flatten_util import ravel_pytree
 
     self.arm, self.sim, self.tuned = arm, sim, tuple(tuned)
+    #: built on the nominal plant (`jacobians(params=None)` is the nominal's)
+    self.nominal = params is None
     m, pl, lines = _plant(arm, sim, params, tuned)
-    self.model = m
+    self.model, self._pl, self._lines = m, pl, lines
+    floats, rebuild, self.structure = _split(pl)
     J = len(arm.names)
     gear = np.array(m.actuator_gear[arm.act_id, 0])
     self.h, n_sub = float(m.opt.timestep), sim.substeps
-    h = self.h
     feed = pl.terms is not None and pl.terms.gravity is not None  # the gravity feed-forward at the command
     with jax.enable_x64(True):
-      s_init = lambda pose: step.init(jnp, pl, pose, lines)
+      s_init = lambda plx, pose: step.init(jnp, plx, pose, lines)
       dyn = lambda s: {f: getattr(s, f) for f in DYNAMIC if getattr(s, f) is not None}
-      flat0, unravel = ravel_pytree(dyn(s_init(jnp.zeros(J))))
-    N = flat0.size
+      flat0, unravel = ravel_pytree(dyn(s_init(pl, jnp.zeros(J))))
 
-    def ctrl(g, pose, lc, x, q, v, n):
-      s = s_init(pose)._replace(**unravel(x))
+    def ctrl(plx, g, pose, lc, x, q, v, n, r):
+      s = s_init(plx, pose)._replace(**unravel(x))
       u_ff = lc["bias"] if feed else None
-      tau, f, _, s2 = step.control(jnp, pl, g, s, law.Track(pose + q, v, pose, jnp.zeros(J)), n, None, u_ff)
+      tau, f, _, s2 = step.control(jnp, plx, g, s, law.Track(pose + q, v, pose + r, jnp.zeros(J)), n, None, u_ff)
       return ravel_pytree(dyn(s2))[0], gear * tau + f
 
-    def at(g, pose, lc, delta):
+    def at(fl, g, pose, lc, delta):
+      plx = rebuild(fl)
       z = jnp.zeros(J)
-      s = s_init(pose)
+      s = s_init(plx, pose)
       if s.theta_m is not None:  # the spring holding the link against gravity
         s = s._replace(theta_m=s.theta_m + delta[pl.spring])
       if s.drive is not None:
         s = s._replace(drive=s.drive._replace(theta=s.drive.theta + delta[pl.on_drive]))
       x = ravel_pytree(dyn(s))[0]
-      return jax.jacfwd(lambda *a: ctrl(g, pose, lc, *a), argnums=(0, 1, 2, 3))(x, z, z, z)
+      return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1, 2, 3, 4))(x, z, z, z, z)
 
-    self._pl = pl
-    #: each joint's torque limit (a HEBI module's: its motor's stall torque)
-    self._peak = np.asarray(pl.u_max, np.float64).copy()
+    self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(None, 0, None, None, None)), in_axes=(None, None, 0, 0, 0)))
+
+  @staticmethod
+  def _peak(pl) -> np.ndarray:
+    """Each joint's torque limit (a HEBI module's: its motor's stall torque)."""
+    peak = np.asarray(pl.u_max, np.float64).copy()
     if pl.on_drive is not None:
       from pidtune.sim import hebi
 
-      self._peak[pl.on_drive] = np.asarray(hebi.stall_torque(pl.hebi.motor))
-    self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(0, None, None, None)), in_axes=(None, 0, 0, 0)))
+      peak[pl.on_drive] = np.asarray(hebi.stall_torque(pl.hebi.motor))
+    return peak
 
-  def deflection(self, bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  def deflection(self, bias: np.ndarray, pl=None) -> tuple[np.ndarray, np.ndarray]:
     """`(delta [J], held [J])`: each spring's deflection whose torque k0 d + c d^3 holds the link's
     gravity torque `bias` (0 where a joint has no spring), and whether it can (the torque within
-    the drive's peak; else the spring is left at rest, unloaded)."""
-    pl = self._pl
+    the drive's peak; else the spring is left at rest, unloaded); `pl` the plant (default this
+    one's nominal)."""
+    pl = self._pl if pl is None else pl
+    top = self._peak(pl)
     delta, held = np.zeros(len(bias)), np.ones(len(bias), bool)
     for idx, k0, c, peak in ((pl.spring, pl.k0, pl.c, pl.u_peak),
                              (pl.on_drive, None if pl.hebi is None else pl.hebi.k0,
@@ -244,7 +286,7 @@ class Loops:
         continue
       for i, j in enumerate(idx):
         t, k, cc = float(bias[j]), float(np.asarray(k0)[i]), float(np.asarray(c)[i])
-        lim = float(self._peak[j]) if peak is None else float(np.asarray(peak)[i])
+        lim = float(top[j]) if peak is None else float(np.asarray(peak)[i])
         if abs(t) > lim:
           held[j] = False
           continue
@@ -254,36 +296,66 @@ class Loops:
         delta[j] = d
     return delta, held
 
-  def jacobians(self, gains_all: np.ndarray, poses: np.ndarray) -> dict:
+  def plant(self, params):
+    """`(model, plant)` of the plant `params` (None: this one's nominal), checked to be of this
+    `structure` (ValueError naming what differs: its delay lines, say, need `Loops` of their own)."""
+    if params is None:
+      return self.model, self._pl
+    m, pl, lines = _plant(self.arm, self.sim, params, self.tuned)
+    if _split(pl)[2] != self.structure or lines != self._lines:
+      raise ValueError(f"a plant of another structure (delay lines {lines}, these loops' {self._lines}): "
+                       f"its own Loops (margins.margins groups plants by structure)")
+    return m, pl
+
+  def jacobians(self, gains_all: np.ndarray, poses: np.ndarray, params=None) -> dict:
     """The controller's Jacobians at each pose's loaded operating point for gain sets `gains_all
-    [B, J_all, G]`: `{"S_s", "S_n", "S_q", "S_v" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v" [P, B,
-    J_all, ...]}` over the flat dynamic state (`DYNAMIC`); `"loaded" [P, B]` whether every tuned
-    joint's spring can hold the pose against gravity (else that spring is left at rest, unloaded);
-    `"links"` each pose's `link_constants`; `"h"` the physics step."""
+    [B, J_all, G]` on the plant `params` (one `PlantParams` of this structure; None: the nominal):
+    `{"S_s", "S_n", "S_q", "S_v", "S_r" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v", "T_r" [P, B,
+    J_all, ...]}` (`r` the position command's offset from the pose) over the flat dynamic state
+    (`DYNAMIC`); `"loaded" [P, B]` whether every tuned joint's spring can hold the pose against
+    gravity (else that spring is left at rest, unloaded); `"links"` each pose's `link_constants`;
+    `"h"` the physics step."""
     import jax
     import jax.numpy as jnp
 
-    links = [link_constants(self.arm, self.model, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
-    held = [self.deflection(lc["bias"]) for lc in links]
+    m, pl = self.plant(params)
+    links = [link_constants(self.arm, m, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
+    held = [self.deflection(lc["bias"], pl) for lc in links]
     with jax.enable_x64(True):
+      fl = [jnp.asarray(a, jnp.float64) for a in _split(pl)[0]]
       lc = {k: jnp.asarray(np.stack([x[k] for x in links])) for k in links[0]}
-      jx, jt = jax.tree.map(np.asarray, self._run(jnp.asarray(gains_all, jnp.float64),
+      jx, jt = jax.tree.map(np.asarray, self._run(fl, jnp.asarray(gains_all, jnp.float64),
                                                   jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
                                                   jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
-    (S_s, S_q, S_v, S_n), (T_s, T_q, T_v, T_n) = jx, jt
-    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n, loaded=ok, links=links,
-                h=self.h)
+    (S_s, S_q, S_v, S_n, S_r), (T_s, T_q, T_v, T_n, T_r) = jx, jt
+    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, S_r=S_r, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n, T_r=T_r,
+                loaded=ok, links=links, h=self.h)
 
 
-def loops_for(holder, arm, sim: S.SimSettings, tuned) -> Loops:
-  """The nominal plant's `Loops` of the joints `tuned` (indices into `arm.names`), built once per
-  `holder` (a `Problem`, a `Simulator`: the object whose arm and settings these are) and kept in
-  its `__dict__`."""
+def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:
+  """The `Loops` cache of the joints `tuned` (indices into `arm.names`) for `margins`: `{structure:
+  Loops}`, the nominal plant's built at once, others as `margins` meets them; one per `holder` (a
+  `Problem`, a `Simulator`: the object whose arm and settings these are), kept in its
+  `__dict__`."""
   cache = holder.__dict__.setdefault("_margin_loops", {})
   key = tuple(int(j) for j in tuned)
   if key not in cache:
-    cache[key] = Loops(arm, sim, key)
+    lp = Loops(arm, sim, key)
+    cache[key] = {(lp.structure, lp._lines): lp}
+  return cache[key]
+
+
+def _loops_of(cache: dict, arm, sim, tuned, params) -> Loops:
+  """The `Loops` in `cache` whose structure is `params`' plant's (built and kept where none is)."""
+  if params is None:
+    for lp in cache.values():
+      if lp.nominal:
+        return lp
+  _, pl, lines = _plant(arm, sim, params, tuned)
+  key = (_split(pl)[2], lines)
+  if key not in cache:
+    cache[key] = Loops(arm, sim, tuned, params)
   return cache[key]
 
 
@@ -314,11 +386,12 @@ def full_gains(defaults, cols, gains) -> np.ndarray:
 
 
 def _states_of(c: dict, j: int) -> np.ndarray:
-  """The flat state's indices in joint `j`'s loop: reached from its inputs and reaching its
-  torque (the union over the batch of the Jacobians' nonzeros)."""
+  """The flat state's indices in joint `j`'s loop: reached from its inputs (the encoder, the link,
+  the position command: the step response's) and reaching its torque (the union over the batch of
+  the Jacobians' nonzeros)."""
   nz = lambda a: np.any(np.abs(a) > 0, axis=(0, 1))
   A = nz(c["S_s"])
-  inputs = nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j])
+  inputs = nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j]) | nz(c["S_r"][..., j])
   output = nz(c["T_s"][:, :, j, :])
   fwd, back = inputs.copy(), output.copy()
   for _ in range(A.shape[0]):
@@ -326,10 +399,10 @@ def _states_of(c: dict, j: int) -> np.ndarray:
   return np.flatnonzero(fwd & back)
 
 
-def linear(loops: Loops, gains_all, poses) -> tuple[dict[int, list[Linear]], np.ndarray]:
+def linear(loops: Loops, gains_all, poses, params=None) -> tuple[dict[int, list[Linear]], np.ndarray]:
   """`({joint: [Linear per pose]}, loaded [P, B])`: each of `loops`' tuned joints' loop at each
-  pose's operating point (`Loops.jacobians`)."""
-  c = loops.jacobians(gains_all, poses)
+  pose's operating point (`Loops.jacobians`) on the plant `params` (None: the loops' own)."""
+  c = loops.jacobians(gains_all, poses, params)
   sim = loops.sim
   out = {}
   for j in loops.tuned:
@@ -345,7 +418,8 @@ def linear(loops: Loops, gains_all, poses) -> tuple[dict[int, list[Linear]], np.
       S_u = np.stack([S_n, S_q - S_n, S_v], axis=-1)
       T_u = np.stack([T_n, T_q - T_n, T_v], axis=-1)
       Phi, Gam = link(lc, j, c["h"], sim.substeps)
-      out[j].append(Linear(S_s, S_u, T_s, T_u, Phi[None], Gam[None], sim.ctrl_dt, BREAK[sim.plant]))
+      out[j].append(Linear(S_s, S_u, T_s, T_u, Phi[None], Gam[None], sim.ctrl_dt, BREAK[sim.plant],
+                           S_r=cols(c["S_r"]), T_r=c["T_r"][p][:, j, j]))
   return out, c["loaded"]
 
 
@@ -354,18 +428,36 @@ def frequencies(dt: float, n: int = N_FREQ) -> np.ndarray:
   return 2 * np.pi * np.logspace(np.log10(F_LOW), np.log10(0.999 / (2 * dt)), n)
 
 
-def loop_gain(lin: Linear, w: np.ndarray, chunk: int = 64) -> np.ndarray:
+def controller_response(S: np.ndarray, U: np.ndarray, T: np.ndarray, D: np.ndarray, z: np.ndarray) -> np.ndarray:
+  """K(z) = T (z I - S)^-1 U + D `[B, W, k]` of a batch of discrete systems `S [B, n, n]`, `U [B,
+  n, k]`, `T [B, n]`, `D [B, k]` at the points `z [W]`. Each S is brought to its complex Schur
+  form S = Q R Q^H once (scipy's LAPACK `gees`; unlike an eigenbasis it is well conditioned for the
+  defective S a delay line makes: a Jordan block at 0), then every point's system (z I - R) x =
+  Q^H U is back-substituted, n vector steps over the batch and the points together: per point
+  O(n^2) where a dense solve is O(n^3) (the 7-state HEBI loop: 8.1 s -> see docs/margins.md)."""
+  from scipy.linalg import schur
+
+  B, n = S.shape[:2]
+  if n == 0:
+    return np.broadcast_to(D[:, None, :], (B, len(z), D.shape[-1])).astype(complex)
+  R = np.empty((B, n, n), complex)
+  Q = np.empty((B, n, n), complex)
+  for b in range(B):
+    R[b], Q[b] = schur(S[b], output="complex")
+  rhs = np.einsum("bnm,bnk->bmk", Q.conj(), U)  # Q^H U   [B, n, k]
+  c = np.einsum("bn,bnm->bm", T, Q)  # T Q              [B, n]
+  # the row y = c (z I - R)^-1, forward: y_i (z - R_ii) = c_i + sum_{m<i} y_m R_mi
+  y = np.empty((B, len(z), n), complex)
+  for i in range(n):
+    acc = c[:, None, i] + (y[:, :, :i] @ R[:, :i, i, None])[..., 0]  # [B, W]
+    y[:, :, i] = acc / (z[None, :] - R[:, None, i, i])
+  return y @ rhs + D[:, None, :]
+
+
+def loop_gain(lin: Linear, w: np.ndarray) -> np.ndarray:
   """L(e^{j w dt}) `[B, P, W]`, the return ratio at the break (see the module docstring)."""
   z = np.exp(1j * w * lin.dt)
-  B, n = lin.S_s.shape[:2]
-  K = np.empty((B, len(w), 3), complex)  # the controller: inputs (reading, q mech, v) -> tau
-  eye = np.eye(n)
-  for a in range(0, B, chunk):
-    S, U = lin.S_s[a:a + chunk], lin.S_u[a:a + chunk]
-    M = z[None, :, None, None] * eye - S[:, None]
-    X = np.linalg.solve(M, np.broadcast_to(U[:, None], M.shape[:2] + U.shape[1:])) if n else np.zeros(
-        (len(S), len(w), 0, 3))
-    K[a:a + chunk] = np.einsum("bn,bwnk->bwk", lin.T_s[a:a + chunk], X) + lin.T_u[a:a + chunk, None, :]
+  K = controller_response(lin.S_s, lin.S_u, lin.T_s, lin.T_u, z)  # inputs (reading, q mech, v) -> tau
   # the link: tau -> (q, v) one period later, per pose
   Mi = z[None, :, None, None] * np.eye(2) - lin.Phi[:, None]
   Pl = np.linalg.solve(Mi, np.broadcast_to(lin.Gam[:, None, :, None], Mi.shape[:2] + (2, 1)))[..., 0]  # [P, W, 2]
@@ -385,7 +477,8 @@ def from_response(L: np.ndarray, w: np.ndarray) -> dict:
   gain crossovers (negative where a crossing's margin is)."""
   mag = np.abs(L)
   ph = np.unwrap(np.angle(L), axis=-1)
-  lw, lm = np.log(w), np.log(mag)
+  with np.errstate(divide="ignore"):  # a zero loop gain (no gain on this joint): log -inf, no crossing
+    lw, lm = np.log(w), np.log(mag)
   shape = L.shape[:-1]
   pm, wc, gm = np.full(shape, np.inf), np.full(shape, np.nan), np.full(shape, np.inf)
   dm = np.full(shape, np.inf)
@@ -418,9 +511,9 @@ def from_response(L: np.ndarray, w: np.ndarray) -> dict:
 STABLE_TOL = 1e-9
 
 
-def closed_loop_stable(lin: Linear) -> np.ndarray:
-  """`[B, P]` True where every eigenvalue of the closed loop (the controller on the link) lies
-  inside the unit circle (or on it, within `STABLE_TOL`)."""
+def closed_loop(lin: Linear) -> np.ndarray:
+  """`A [B, P, n + 2, n + 2]`: the closed loop (the controller on the link, the reading = q) over
+  the state (controller, link q, link v), one control period a step."""
   B, n = lin.S_s.shape[:2]
   P = lin.Phi.shape[0]
   A = np.zeros((B, P, n + 2, n + 2))
@@ -433,28 +526,100 @@ def closed_loop_stable(lin: Linear) -> np.ndarray:
   G_ = lin.Gam[None]  # [1, P, 2]
   A[:, :, n:, :n] = G_[..., :, None] * lin.T_s[:, None, None, :]
   A[:, :, n:, n:] = lin.Phi[None] + G_[..., :, None] * np.stack([Tq, lin.T_u[:, 2]], -1)[:, None, None, :]
-  return np.max(np.abs(np.linalg.eigvals(A)), axis=-1) < 1.0 + STABLE_TOL
+  return A
 
 
-def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loops: Loops | None = None,
-            response: bool = False):
+def closed_loop_stable(lin: Linear) -> np.ndarray:
+  """`[B, P]` True where every eigenvalue of the closed loop (the controller on the link) lies
+  inside the unit circle (or on it, within `STABLE_TOL`)."""
+  return np.max(np.abs(np.linalg.eigvals(closed_loop(lin))), axis=-1) < 1.0 + STABLE_TOL
+
+
+#: The step response's length (s) and its settling band (a share of the step).
+STEP_TIME, SETTLE_BAND = 2.0, 0.02
+
+
+def step_response(lin: Linear, duration: float = STEP_TIME) -> np.ndarray:
+  """`[B, P, K + 1]`: the link's position (a share of the step) after a unit step of the position
+  command at t = 0 (its velocity command 0: a set-point step, not a planned motion), the closed
+  loop linear from rest at the pose's operating point, at each control period up to `duration`."""
+  if lin.S_r is None:
+    raise ValueError("this Linear has no command input (built without it)")
+  A = closed_loop(lin)
+  B, P, N = A.shape[:3]
+  n = N - 2
+  b = np.zeros((B, P, N))
+  b[:, :, :n] = lin.S_r[:, None]
+  b[:, :, n:] = lin.Gam[None] * lin.T_r[:, None, None]
+  K = int(round(duration / lin.dt))
+  x = np.zeros((B, P, N))
+  out = np.empty((B, P, K + 1))
+  out[..., 0] = 0.0
+  for k in range(K):
+    x = np.einsum("bpij,bpj->bpi", A, x) + b
+    out[..., k + 1] = x[..., n]
+  return out
+
+
+def step_figures(y: np.ndarray, dt: float, band: float = SETTLE_BAND) -> dict:
+  """Of step responses `y [..., K + 1]` (shares of a unit step, from t = 0): the overshoot (a share
+  of the step, 0 where none), the 10-90 % rise time (s; nan where 90 % is never reached) and the
+  settling time into +-`band` of the step (s; nan where it has not settled by the end)."""
+  t = np.arange(y.shape[-1]) * dt
+  finite = np.all(np.isfinite(y), axis=-1)
+  yy = np.where(np.isfinite(y), y, 1e9)
+  over = np.clip(yy.max(-1) - 1.0, 0.0, None)
+  first = lambda m: np.where(m.any(-1), t[np.argmax(m, -1)], np.nan)
+  rise = first(yy >= 0.9) - first(yy >= 0.1)
+  out = np.abs(yy - 1.0) > band
+  last = y.shape[-1] - 1 - np.argmax(out[..., ::-1], -1)  # the last sample outside the band
+  settle = np.where(~out.any(-1), 0.0, np.where(last < y.shape[-1] - 1, t[np.minimum(last + 1, len(t) - 1)], np.nan))
+  return dict(overshoot=np.where(finite, over, np.nan), rise=rise, settle=np.where(finite, settle, np.nan))
+
+
+@dataclasses.dataclass(frozen=True)
+class Response:
+  """The curves behind `Margins` (the Bode plot's and the step response's data), per tuned joint
+  over every (plant, pose) `[B, P]` the margins took the worst of: the loop gain `L [B, P, W]` at
+  `w [W]` (rad/s), the set-point step response `step [B, P, K + 1]` at `t [K + 1]` (s), and
+  `worst [B]`, the (plant, pose) of the least phase margin."""
+
+  w: np.ndarray
+  L: dict
+  t: np.ndarray
+  step: dict
+  worst: dict
+
+
+def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loops=None, response: bool = False):
   """The `Margins` of gain sets `gains_all [B, J_all, G]` (every controlled joint's: the tuned
   joints' candidates beside the others' defaults) for the tuned `joints` (names), worst over the
-  `poses [P, J_all]`, on the plant `params` (one `PlantParams`, None: the nominal); `loops`: a
-  `Loops` of these (arm, sim, joints, params) to reuse its compiled program. `response`: also
-  the loop gains, `(Margins, w [W] rad/s, {joint: L [B, P, W]})` (the Bode plot's data)."""
+  `poses [P, J_all]` and the plants `params` (one `PlantParams`, a list of them, or None: the
+  nominal); `loops`: a `loops_for` cache (or one `Loops`) of these (arm, sim, joints) to reuse
+  their compiled programs (one per plant structure: the perturbed plants' delay lines). `response`:
+  `(Margins, Response)`, the curves too."""
   tuned = [arm.index(j) for j in joints]
-  loops = loops or Loops(arm, sim, tuned, params)
-  if list(loops.tuned) != tuned:
-    raise ValueError(f"margins of {list(joints)} asked of the loops of {[arm.names[j] for j in loops.tuned]}")
-  lins, loaded = linear(loops, np.asarray(gains_all, np.float64), np.atleast_2d(poses))
+  if isinstance(loops, Loops):
+    loops = {(loops.structure, loops._lines): loops}
+  cache = {} if loops is None else loops
+  plants = list(params) if isinstance(params, (list, tuple)) else [params]
+  gains_all = np.asarray(gains_all, np.float64)
+  lins, loaded = {j: [] for j in tuned}, []
+  for pp in plants:
+    lp = _loops_of(cache, arm, sim, tuned, pp)
+    if list(lp.tuned) != tuned:
+      raise ValueError(f"margins of {list(joints)} asked of the loops of {[arm.names[j] for j in lp.tuned]}")
+    li, ld = linear(lp, gains_all, np.atleast_2d(poses), pp)
+    for j in tuned:
+      lins[j] += li[j]
+    loaded.append(ld)
+  loaded = np.concatenate(loaded)
   w = frequencies(sim.ctrl_dt)
   keys = ("phase", "gain_db", "delay", "crossover", "bandwidth")
   cols = {k: [] for k in keys + ("stable",)}
-  gains_L = {}
+  curves, steps, worsts = {}, {}, {}
   for name, j in zip(joints, tuned):
     L = np.stack([loop_gain(lin, w)[:, 0] for lin in lins[j]], axis=1)  # [B, P, W]
-    gains_L[name] = L
     r = from_response(L, w)  # each [B, P]
     worst = np.argmin(r["phase"], axis=1)[:, None]
     cols["phase"].append(r["phase"].min(1))
@@ -463,28 +628,44 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
     cols["crossover"].append(np.take_along_axis(r["crossover"], worst, 1)[:, 0])
     cols["bandwidth"].append(np.nanmin(np.where(np.isnan(r["bandwidth"]), np.inf, r["bandwidth"]), 1))
     cols["stable"].append(np.stack([closed_loop_stable(lin)[:, 0] for lin in lins[j]], axis=1).all(1))
+    if response:
+      curves[name], worsts[name] = L, worst[:, 0]
+      with np.errstate(over="ignore", invalid="ignore"):  # an unstable loop's response grows past float range
+        steps[name] = np.stack([step_response(lin)[:, 0] for lin in lins[j]], axis=1)
   st = lambda k: np.stack(cols[k], axis=1)
   bw = st("bandwidth")
   m = Margins(phase=st("phase"), gain_db=st("gain_db"), delay=st("delay"), crossover_hz=st("crossover") / (2 * np.pi),
               bandwidth_hz=np.where(np.isfinite(bw), bw, np.nan) / (2 * np.pi), stable=st("stable"),
               joints=tuple(joints), where=BREAK[sim.plant], loaded=loaded.all(0))
-  return (m, w, gains_L) if response else m
+  if not response:
+    return m
+  t = np.arange(int(round(STEP_TIME / sim.ctrl_dt)) + 1) * sim.ctrl_dt
+  figs = [step_figures(steps[name], sim.ctrl_dt) for name in joints]  # each [B, P]
+  worst_of = lambda k: np.stack([np.max(f[k], 1) for f in figs], 1)  # nan (unsettled) anywhere: nan
+  stable = m.stable
+  m = dataclasses.replace(m, overshoot=np.where(stable, worst_of("overshoot"), np.nan),
+                          settle=np.where(stable, worst_of("settle"), np.nan))
+  return m, Response(w=w, L=curves, t=t, step=steps, worst=worsts)
 
 
-def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str) -> None:
+def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str, t: np.ndarray | None = None,
+         steps: dict | None = None) -> None:
   """A Bode plot of each joint's loop gain (`curves`: `{joint: [(label, L [W], style)]}`), the
-  first curve's phase margin and gain crossover marked, to `path` (PNG; matplotlib's object API,
-  no global state)."""
+  first curve's phase margin and gain crossover marked, and below it (with `t`, `steps`: `{joint:
+  [(label, y [K + 1], style)]}`) the set-point step response, to `path` (PNG; matplotlib's object
+  API, no global state)."""
   from matplotlib.backends.backend_agg import FigureCanvasAgg
   from matplotlib.figure import Figure
 
   joints = list(curves)
-  fig = Figure(figsize=(4.2 * len(joints), 5.6), layout="constrained")
+  rows = 3 if steps else 2
+  fig = Figure(figsize=(4.2 * len(joints), 2.8 * rows), layout="constrained")
   FigureCanvasAgg(fig)
-  axes = fig.subplots(2, len(joints), squeeze=False, sharex=True)
+  axes = fig.subplots(rows, len(joints), squeeze=False)
   hz = w / (2 * np.pi)
   for c, j in enumerate(joints):
     am, ap = axes[0, c], axes[1, c]
+    ap.sharex(am)
     for label, L, style in curves[j]:
       am.semilogx(hz, 20 * np.log10(np.abs(L)), style, label=label)
       ap.semilogx(hz, np.degrees(np.unwrap(np.angle(L))), style, label=label)
@@ -506,6 +687,17 @@ def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str) -> None:
     ap.set_ylabel("angle L (deg)")
     ap.set_xlabel("frequency (Hz)")
     am.legend(fontsize=7)
+    if steps:
+      ax = axes[2, c]
+      for label, y, style in steps[j]:
+        ax.plot(t, np.clip(y, -1.0, 3.0), style, label=label)  # an unstable loop's growth clipped
+      ax.axhline(1.0, color="0.5", lw=0.8)
+      for b in (1 - SETTLE_BAND, 1 + SETTLE_BAND):
+        ax.axhline(b, color="0.5", lw=0.5, ls=":")
+      ax.set_ylim(-0.2, 2.2)
+      ax.set_xlabel("time (s)")
+      ax.set_ylabel("position / step")
+      ax.set_title(f"{j}: linear set-point step at that pose", fontsize=9)
+      ax.legend(fontsize=7)
   fig.suptitle(title, fontsize=9)
   fig.savefig(path, dpi=110)
-

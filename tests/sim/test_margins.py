@@ -168,6 +168,45 @@ def test_the_rollout_agrees_in_sign(realistic):
       assert m.stable[b, 0] and p2p[b] < 0.02, (SETS[b], m.phase[b, 0], p2p[b])
 
 
+def test_the_step_response_is_the_rollouts(realistic):
+  """The linear set-point step (`Response.step`, the figures `Margins.overshoot` / `settle`) against
+  the nonlinear C rollout of the same 0.05 rad step, frictionless as the margins model it: on
+  every set the margins call stable with 30 deg or more, the two curves agree to 3 % of the step at
+  every period for 2 s (one encoder count of the drive, 1.5 mrad, is 3 % of the step: the rollout
+  reads the rounded encoder, the linear loop does not), and so do the overshoots."""
+  rob, sim, arm, pose, j, G = realistic
+  nominal = PlantParams.nominal_realistic(arm.model, rob.load_drives(), arm)
+  fr = dataclasses.replace(nominal, friction_scale=np.zeros_like(np.asarray(nominal.friction_scale, float)))
+  m, r = MG.margins(arm, sim, G, ("yaw",), pose[None], params=fr, response=True)
+  assert r.t[-1] == pytest.approx(MG.STEP_TIME) and (m.phase[:, 0] > 30).sum() >= 3
+  step = 0.05
+  qc = np.repeat(pose[None], len(r.t), 0)
+  qc[:, j] += step
+  for b in np.flatnonzero(m.phase[:, 0] > 30):
+    y = (closed_loop(arm, sim, G[b], qc, np.zeros_like(qc), params=fr)["q"][:, j] - pose[j]) / step
+    np.testing.assert_allclose(y, r.step["yaw"][b, 0], atol=0.03, err_msg=str(SETS[b]))
+    assert abs(max(y.max() - 1, 0) - m.overshoot[b, 0]) < 0.03, (SETS[b], y.max(), m.overshoot[b, 0])
+    assert np.isfinite(m.settle[b, 0]) and m.settle[b, 0] < MG.STEP_TIME
+  assert np.all(np.isnan(m.overshoot[~m.stable[:, 0], 0]))
+
+
+def test_margins_worst_over_plants_are_each_plants_worst(realistic):
+  """Over a list of plants (the nominal and perturbed ones, of two delay structures: two compiled
+  linearisations) each figure is the worst of the plants' own, taken one plant at a time."""
+  rob, sim, arm, pose, j, G = realistic
+  nominal = PlantParams.nominal_realistic(arm.model, rob.load_drives(), arm)
+  heavy = dataclasses.replace(nominal, mass_scale=np.asarray(nominal.mass_scale, float) * 1.2)
+  late = dataclasses.replace(nominal, sensor_delay=np.array(int(nominal.sensor_delay) + 2, np.int32))
+  cache = {}
+  both = MG.margins(arm, sim, G, ("yaw",), pose[None], params=[None, heavy, late], loops=cache)
+  assert len(cache) == 2  # the nominal's structure (heavy shares it) and the later delay's
+  each = [MG.margins(arm, sim, G, ("yaw",), pose[None], params=p) for p in (None, heavy, late)]
+  np.testing.assert_allclose(both.phase, np.min([e.phase for e in each], 0), rtol=1e-9)
+  np.testing.assert_allclose(both.delay, np.min([e.delay for e in each], 0), rtol=1e-9)
+  np.testing.assert_array_equal(both.stable, np.all([e.stable for e in each], 0))
+  assert np.any(each[2].phase < each[0].phase)  # the delay costs phase: the worst is not always the nominal
+
+
 def test_a_delay_past_the_delay_margin_destabilises(realistic):
   """(60, 0, 4): a 55 deg phase margin, a delay margin of ~37 ms (18 periods) on 1 + 1 periods of
   delay. Half the margin's periods more of sensor delay stay inside it (the margins: stable, about
@@ -203,11 +242,16 @@ def test_the_command_reports_each_joint_and_refuses_bad_flags(capsys, tmp_path):
   out = json.loads(capsys.readouterr().out)
   assert out["break"] == "encoder" and out["poses"] == 4 and out["values"]["yaw"] == [60.0, 0.0, 4.0]
   assert 50 < out["gains"]["yaw"]["phase_margin_deg"] < 60 and out["gains"]["yaw"]["stable"]
-  assert set(out["baseline"]) == {"yaw"}
+  assert set(out["baseline"]) == {"yaw"} and out["plants"] == 1
+  assert 0 <= out["gains"]["yaw"]["step_overshoot"] < 0.2 and 0 < out["gains"]["yaw"]["step_settle_s"] < 2
+  assert cli.main([*args, "--json", "--plants", "2", "--seed", "3"]) == 0  # worst over the nominal and 2 more
+  more = json.loads(capsys.readouterr().out)
+  assert more["plants"] == 3 and more["gains"]["yaw"]["phase_margin_deg"] <= out["gains"]["yaw"]["phase_margin_deg"]
   png = tmp_path / "bode.png"
   assert cli.main([*args, "--plot", str(png)]) == 0
   assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"bode     {png}" in capsys.readouterr().out
-  for bad, says in ((["--poses", "0"], "--poses 0"), (["--gains", "nope=1,2,3"], "unknown joint 'nope'"),
+  for bad, says in ((["--poses", "0"], "--poses 0"), (["--plants", "-1"], "--plants -1"),
+                    (["--gains", "nope=1,2,3"], "unknown joint 'nope'"),
                     (["--plot", str(png)], "exists")):
     assert cli.main([*args, *bad]) == 2
     err = capsys.readouterr().err.strip().splitlines()
