@@ -210,7 +210,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
                                     sim=st.sim, traj=S.TrajectorySettings(motion=st.motion, settle_time=gate.settle)))
   commands.check_joint_tolerances(gate.limits.joint_tolerances, problem.joints)
   out = Path(export.out)
-  reports = [check_new_file(f"{out}.tune.{ext}", export.overwrite, "--overwrite") for ext in ("json", "md")]
+  reports = [check_new_file(f"{out}.tune.{ext}", export.overwrite, "--overwrite") for ext in ("json", "md", "png")]
   src = source.from_cli({}, st.sim.plant, st.motion, st.robot, st.task)
   src = dataclasses.replace(src, sim=st.sim, gains={j: [0.0] * len(problem.gain_names) for j in problem.joints})
   commands.check_export(src, export, problem)  # the export's own checks (format, outputs), before the search
@@ -236,6 +236,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
     d = r["vs_baseline"]
     log(f"tune: the baseline {r['baseline']['reward']:.6g} on the same plants and keys; recommendation - baseline "
         f"{d['mean']:+.6g} (paired 95 % {d['ci95'][0]:+.6g} .. {d['ci95'][1]:+.6g})")
+  r.update(_bode(problem, r["gains"], reports[2]))
   src = dataclasses.replace(src, gains=gains)
   export = dataclasses.replace(export, origin=f"pidtune tune (seed {st.seed}; the search's report {out}.tune.md)")
   res = commands.write(src, export, gate, log=log)
@@ -282,9 +283,27 @@ def command(args) -> int:
            else "the robot file's gain box; widen it there (gain_low / gain_high)")
     print(f"edge     {e['joint']} {e['gain']} {e['value']:.4g} sits at the {e['side']} of its search box ({why})")
   print(f"report   {args.out}.tune.md")
+  print(f"bode     {r['plot']} (the loop gain and the step response, tuned and baseline)")
   if not res.written:
     print(f"next     the report's figures say which check failed; pidtune tune --generations N widens the search")
   return code
+
+
+def _bode(problem, gains, path) -> dict:
+  """The recommendation's margins and set-point step figures beside the baseline's (the nominal
+  plant; `pidtune margins`), and their Bode plot with the step responses at `path` (PNG): the
+  report's `margins`, `margins_baseline` and `plot`."""
+  from pidtune.sim import margins as MG
+
+  m, resp = problem.margins(np.stack([np.asarray(gains, np.float64), problem.baseline()]), response=True)
+  curves, steps = {}, {}
+  for j in problem.joints:
+    w = int(resp.worst[j][0])
+    curves[j] = [("tuned", resp.L[j][0, w], "-"), ("baseline", resp.L[j][1, w], "--")]
+    steps[j] = [("tuned", resp.step[j][0, w], "-"), ("baseline", resp.step[j][1, w], "--")]
+  MG.bode(path, resp.w, curves, m, f"pidtune tune: {problem.robot.name}, {problem.sim.plant} plant, the loop broken "
+          f"at the {m.where}", resp.t, steps)
+  return {"margins": m.row(0), "margins_baseline": m.row(1), "plot": str(path)}
 
 
 def _deg(x) -> str:
@@ -325,14 +344,20 @@ def _markdown(r: dict, rep: dict, problem) -> str:
   for row in r["finalists"]:
     lines.append(f"| {json.dumps(row['gains'])} | {row['reward']:.5g} | {row['feasible']} | {row['violation']:.3g} |")
   if r.get("margins"):
-    lines += ["", f"Stability margins of the recommendation (the nominal plant, `pidtune margins`; the search's "
-                  f"floor {r['min_phase_margin']:g} deg):", "",
-              "| joint | phase | gain | delay | crossover | closed loop |", "|---|---|---|---|---|---|"]
-    for j, v in r["margins"].items():
-      fmt = lambda x, u: "inf" if x is None else f"{x:.3g} {u}"
-      lines.append(f"| {j} | {fmt(v['phase_margin_deg'], 'deg')} | {fmt(v['gain_margin_db'], 'dB')} | "
-                   f"{fmt(v['delay_margin_ms'], 'ms')} | {fmt(v['crossover_hz'], 'Hz')} | "
-                   f"{'stable' if v['stable'] else 'UNSTABLE'} |")
+    lines += ["", f"Stability margins (the nominal plant, `pidtune margins`; the search's floor "
+                  f"{r['min_phase_margin']:g} deg; the step: the linear loop's set-point step at the worst pose):",
+              "", "| joint | gains | phase | gain | delay | crossover | step overshoot | settles (2 %) | closed loop |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    fmt = lambda x, u: "-" if x is None else f"{x:.3g} {u}"
+    for label, rows in (("tuned", r["margins"]), ("baseline", r.get("margins_baseline", {}))):
+      for j, v in rows.items():
+        ov = v.get("step_overshoot")
+        lines.append(f"| {j} | {label} | {fmt(v['phase_margin_deg'], 'deg')} | {fmt(v['gain_margin_db'], 'dB')} | "
+                     f"{fmt(v['delay_margin_ms'], 'ms')} | {fmt(v['crossover_hz'], 'Hz')} | "
+                     f"{'-' if ov is None else f'{100 * ov:.0f} %'} | {fmt(v.get('step_settle_s'), 's')} | "
+                     f"{'stable' if v['stable'] else 'UNSTABLE'} |")
+    if r.get("plot"):
+      lines += ["", f"![The loop gain and the step response, tuned and baseline]({Path(r['plot']).name})"]
   stable = r.get("box", {}).get("stable")
   if stable:
     cut = [f"{b['joint']} {b['gain']} {b['top']:.4g} (the box's {b['box']:.4g})" for b in stable["gains"] if b["cut"]]

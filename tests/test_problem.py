@@ -230,3 +230,19 @@ def test_a_realistic_problem_reads_its_drives_file_once(monkeypatch):
   assert len(calls) == 1 and p.robot.load_drives() is drives
   with pytest.raises(ValueError, match="read-only"):  # shared, so no reader may change it
     drives.torque_bandwidth[0] = 1.0
+
+
+def test_a_copy_of_the_thesis_arm_takes_its_apple(tmp_path):
+  """A robot file named as the thesis arm (a drives variant, `pidtune calibrate`'s output) keeps the
+  thesis arm's IK and apple: `--apple` and no task work, and the tuned joints are J1 J2."""
+  import shutil
+
+  from pidtune.problem import load_problem
+  from pidtune.robots import apple_arm
+
+  src = Path(apple_arm.__file__).parent
+  for f in ("apple_arm.xml", "robot.toml", "drives.toml"):
+    shutil.copy(src / f, tmp_path / f)
+  p = load_problem(robot=tmp_path / "robot.toml", apples=[[0.0, 0.6, 0.5]])
+  assert p.joints == ("J1", "J2") and p.task.kind == "apples" and len(p) == 1
+  assert load_problem(robot=tmp_path / "robot.toml").task.points.tolist() == [[0.0, 0.625, 0.5]]

@@ -126,11 +126,19 @@ def describe(c: dict) -> str:
           + f" ({c['flag']}); baseline {fmt(c['baseline'])}")
 
 
-def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits) -> list[dict]:
+#: The perturbed plants of each gate seed (its first ones) the margins are also taken on, beside the
+#: nominal: the margins of one plant cost about one compile per delay structure (the perturbed
+#: latency's 3) and ~0.1 s each, where the gate's rollouts on all of its plants take minutes.
+GATE_MARGIN_PLANTS = 8
+
+
+def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits, plants=((None,),)) -> list[dict]:
   """Each tuned joint's worst phase margin (`pidtune.sim.margins`) of `gains` and `baseline`
-  `[J, G]` at up to 20 poses of the held-out motions `traj` on the nominal plant, against
-  `limits.gate_phase_margin` (a figure that must be at least its limit, `higher`; an unstable closed
-  loop fails whatever its margin reads). The simulator keeps the compiled linearisation."""
+  `[J, G]` at up to 20 poses of the held-out motions `traj`, worst over each gate seed's plants
+  `plants` (per seed a list of `PlantParams`, None the nominal), against `limits.gate_phase_margin`
+  (a figure that must be at least its limit, `higher`; an unstable closed loop, on any plant,
+  fails whatever its margin reads): the value the worst seed's, `values` each seed's, `nominal`
+  the nominal plant's. The simulator keeps the compiled linearisations."""
   from pidtune.sim import margins as MG
 
   if limits.gate_phase_margin <= 0:
@@ -138,14 +146,19 @@ def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits) -> l
   cols = [sim.arm.index(j) for j in joints]
   full = MG.full_gains(sim.default_gains, cols, np.stack([gains, baseline]))
   loops = MG.loops_for(sim, sim.arm, sim.sim, cols)
-  m = MG.margins(sim.arm, sim.sim, full, joints, MG.sample_poses(traj), loops=loops)
+  poses = MG.sample_poses(traj)
+  nominal = MG.margins(sim.arm, sim.sim, full, joints, poses, loops=loops)
+  per = [MG.margins(sim.arm, sim.sim, full, joints, poses, params=list(ps), loops=loops) for ps in plants]
   out = []
   for a, j in enumerate(joints):
-    v = float(m.phase[0, a])
-    out.append({"figure": f"{j} phase margin", "flag": "--gate-phase-margin", "value": v,
-                "limit": limits.gate_phase_margin, "unit": "deg", "higher": True, "stable": bool(m.stable[0, a]),
-                "passed": bool(m.stable[0, a] and v >= limits.gate_phase_margin), "where": None,
-                "baseline": float(m.phase[1, a]), "nominal": v})
+    vals = [float(m.phase[0, a]) for m in per]
+    w = int(np.argmin(vals))
+    stable = all(bool(m.stable[0, a]) for m in per)
+    out.append({"figure": f"{j} phase margin", "flag": "--gate-phase-margin", "value": vals[w], "values": vals,
+                "limit": limits.gate_phase_margin, "unit": "deg", "higher": True, "stable": stable,
+                "passed": bool(stable and min(vals) >= limits.gate_phase_margin), "where": None,
+                "baseline": float(min(m.phase[1, a] for m in per)), "nominal": float(nominal.phase[0, a]),
+                "plants": len(plants[0])})
   return out
 
 
@@ -173,11 +186,14 @@ def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.Ga
                      f"goal time {tol.goal_time:g} s: nothing is left to read the settled goal on "
                      f"(--gate-settle must exceed --goal-time)")
   nominal = jax.tree.map(lambda a: np.broadcast_to(np.asarray(a), (n,) + np.shape(a)), sim.nominal_params())
-  per_seed = []
+  per_seed, margin_plants = [], []
   for s in range(seed, seed + seeds):
     params, motions = nominal, traj
+    margin_plants.append([None])
     if plants:
       drawn, _ = draw_plants(sim, plants, perturb, s)
+      margin_plants[-1] += [jax.tree.map(lambda a, i=i: np.asarray(a)[i], drawn)
+                            for i in range(min(plants, GATE_MARGIN_PLANTS))]
       params = jax.tree.map(lambda a, b: np.concatenate([a.astype(b.dtype), b]), nominal, drawn)
       motions = traj.take(np.concatenate([np.arange(n), np.arange(plants) % n]))
     key = jax.random.key(s)
@@ -191,8 +207,8 @@ def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.Ga
     c.update(passed=all(r["passed"] for r in rows), seed=seed + worst, values=[r["value"] for r in rows],
              margin=float(c["limit"] - c["value"]), baseline=float(max(r["baseline"] for r in rows)))
     checks.append(c)
-  for c in margin_checks(sim, gains, baseline, joints, traj, limits):  # the nominal plant's: one for every seed
-    c.update(values=[c["value"]] * seeds, margin=float(c["value"] - c["limit"]))
+  for c in margin_checks(sim, gains, baseline, joints, traj, limits, margin_plants):
+    c.update(seed=seed + int(np.argmin(c["values"])), margin=float(c["value"] - c["limit"]))
     checks.append(c)
   failed = [describe(c) for c in checks if not c["passed"]]
   # the drive's own output at its limit (its motor's line): beside the tuned loop's, not gated

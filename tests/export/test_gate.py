@@ -174,3 +174,8 @@ def test_the_gate_checks_each_joints_phase_margin():
   assert "yaw phase margin" in line and "< limit 30 deg" in line and "UNSTABLE" in line and "--gate-phase-margin" in line
   assert gate.margin_checks(sim, np.array([[150.0, 0.0, 0.2]]), base, ("yaw",), p.traj,
                             S.GateLimits(gate_phase_margin=0.0)) == []
+  # two seeds' perturbed plants: each seed's value is the worst over its plants, the nominal's apart
+  seeds = [[None, *p.plants(3, seed=s)] for s in (0, 1)]
+  two = gate.margin_checks(sim, np.array([[60.0, 0.0, 4.0]]), base, ("yaw",), p.traj, S.GateLimits(), seeds)[0]
+  assert two["nominal"] == pytest.approx(ok[0]["value"]) and len(two["values"]) == 2 and two["plants"] == 4
+  assert max(two["values"]) <= two["nominal"] + 1e-9 and two["value"] == min(two["values"])

@@ -59,7 +59,11 @@ def test_tune_end_to_end_on_the_test_arm(tmp_path, capsys):
   assert rc == (0 if gate["passed"] else 1) and out.exists() == gate["passed"] == r["gate"]["passed"]
   assert gate["tolerances"] == r["tolerances"]  # tuned against exactly what the gate checked
   assert r["rollouts"] == 2 * 4 * 1 + len(r["finalists"]) * 2 and set(r["gains"]) == {"yaw", "pitch", "elbow"}
-  assert "pidtune tune" in Path(f"{out}.tune.md").read_text()
+  md = Path(f"{out}.tune.md").read_text()
+  assert "pidtune tune" in md and f"]({out.name}.tune.png)" in md  # the Bode and step plot beside the report
+  assert Path(f"{out}.tune.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and r["plot"] == f"{out}.tune.png"
+  assert set(r["margins"]) == set(r["margins_baseline"]) == {"yaw", "pitch", "elbow"}
+  assert all("step_overshoot" in v for v in r["margins"].values())
   import shlex
 
   exp = shlex.split(r["export"])  # the reproducing command, quoted for a shell
