@@ -278,10 +278,10 @@ def command(args) -> int:
   if mg:
     print("margins  " + "; ".join(f"{j} {_deg(v['phase_margin_deg'])}{'' if v['stable'] else ' UNSTABLE'}"
                                   for j, v in mg.items()) + f" (phase; the search's floor {r['min_phase_margin']:g} deg)")
+  from pidtune.tuners.constrained import edge_line
+
   for e in r.get("edges", []):
-    why = (f"the {r['min_phase_margin']:g} deg margin's cut; --min-phase-margin lower lifts it" if e["from"] == "margin"
-           else "the robot file's gain box; widen it there (gain_low / gain_high)")
-    print(f"edge     {e['joint']} {e['gain']} {e['value']:.4g} sits at the {e['side']} of its search box ({why})")
+    print(f"edge     {edge_line(e, r['min_phase_margin'])}")
   print(f"report   {args.out}.tune.md")
   print(f"bode     {r['plot']} (the loop gain and the step response, tuned and baseline)")
   if not res.written:

@@ -199,16 +199,28 @@ def _sweep(args) -> int:
   if not args.no_plots:
     _sweep_plots(args, problem, data)
   summary = {**stats, "best": str(best), "devices": len(problem.simulator.devices), "plant": args.plant}
+  ok = ~data["crashed"]
+  edges = []
+  if ok.any():  # the best set's gains at the edge of the sweep's range, with the margin's bound for a top
+    from pidtune.tuners.constrained import box_edges
+
+    i = int(np.argmax(np.where(ok, data["reward"], -np.inf)))
+    g_all = np.asarray(data["gains"], np.float64)
+    edges = box_edges(problem, g_all[i], low=g_all.min(0), high=g_all.max(0))
+    summary["edges"] = edges
   if args.json:
     print(json.dumps(summary))
     return 0
-  ok = ~data["crashed"]
   print(f"sweep: {stats['rows']} rows ({stats['new_rows']} new, {stats['wall_s']:.0f} s) on the {args.plant} plant; "
         f"{int((~ok).sum())} crashed")
   if ok.any():
-    i = int(np.argmax(np.where(ok, data["reward"], -np.inf)))
+    from pidtune.tuners.constrained import edge_line
+
     gains = "  ".join(f"{j}={','.join(f'{x:.4g}' for x in g)}" for j, g in zip(joints, data["gains"][i]))
     print(f"best     reward {data['reward'][i]:.5g}: {gains}")
+    for e in edges:
+      print("edge     " + edge_line(e, box="sweep's range", widen="the sweep's design: --grid's STOP, or the robot "
+                                                                 "file's gain box for --samples"))
   print(f"written  {args.out}, {best}" + ("" if args.no_plots else " and its figures beside it"))
   print(f"next     pidtune export --sweep-best {best} --format ros2 --out gains.yaml   (gated; --entry N for "
         f"another apple's)")

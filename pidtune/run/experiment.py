@@ -386,9 +386,23 @@ class Run:
       tp = np.array([self._eval(self.train_traj, i, g) for i, g in enumerate(pol_train)])
       result["train_improved"] = int((tp > tb).sum())
       plots.reward_over_apples(self.dir / "reward_over_apples_train.png", train, tb, tp, "training set")
+    result.update(self._margins_and_edges(result))
     write_json(self.dir / "result.json", result)
     self._figures(smp, result["baseline"]["reward"])
     return result
+
+  def _margins_and_edges(self, result: dict) -> dict:
+    """The policy's and the best sample's stability margins on the nominal plant (`pidtune
+    margins`; the gate refuses a loop under its 30 deg) and each gain of theirs at its box's edge
+    (`tuners.constrained.box_edges`: the robot file's box, the margin's bound for a top edge)."""
+    from pidtune.tuners.constrained import box_edges
+
+    names = [n for n in ("policy", "best_sample") if n in result]
+    pb = self.problem
+    g = np.stack([np.asarray([result[n]["gains"][j] for j in self.joints], np.float64) for n in names])
+    m = pb.margins(g)
+    return {"margins": {n: m.row(i) for i, n in enumerate(names)},
+            "edges": {n: box_edges(pb, g[i]) for i, n in enumerate(names)}}
 
   def _figures(self, smp, baseline_reward: float) -> None:
     joints, d = self.joints, self.dir

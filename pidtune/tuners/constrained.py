@@ -353,6 +353,41 @@ def edges(problem, gains, low, high, box=None, rel: float = 1e-3) -> list[dict]:
   return out
 
 
+def box_edges(problem, gains, floor: float = MIN_PHASE_MARGIN, low=None, high=None) -> list[dict]:
+  """`edges` of `gains [J, G]` against `low`, `high` (default the robot file's box: what `train`
+  searched); where a gain sits at a top, the margin's bound for it too (`margin_top`: `stable_box`
+  at `floor` on the nominal plant, each gain alone from the baseline; computed only then, as a
+  top edge is where a user would widen the box, and it costs a margins batch)."""
+  if low is None:
+    low, high = problem.bounds()
+  low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+  out = edges(problem, gains, low, high)
+  if floor > 0 and any(e["side"] == "top" for e in out):
+    _, box = stable_box(problem, problem.baseline()[:, :low.shape[-1]], low, high, floor)
+    tops = {(b["joint"], b["gain"]): b["top"] for b in box["gains"]}
+    for e in out:
+      if e["side"] == "top" and box["baseline_ok"]:
+        e.update(margin_top=float(tops[e["joint"], e["gain"]]), floor=float(floor))
+  return out
+
+
+def edge_line(e: dict, floor: float | None = None, box: str = "search box",
+              widen: str = "the robot file's gain box; widen it there (gain_low / gain_high)") -> str:
+  """One line naming a gain at its box's edge (`edges` / `box_edges`), what bounds it and how to
+  widen it, and (where known) where the margin ends for it."""
+  if e["from"] == "margin":
+    why = f"the {floor:g} deg margin's cut; --min-phase-margin lower lifts it"
+  else:
+    why = widen
+  line = f"{e['joint']} {e['gain']} {e['value']:.4g} sits at the {e['side']} of its {box} ({why})"
+  if "margin_top" in e:
+    line += (f"; the {e['floor']:g} deg phase margin holds to the box's top, each gain alone from the baseline"
+             if e["margin_top"] >= e["bound"] else
+             f"; the {e['floor']:g} deg phase margin ends at {e['margin_top']:.4g}, each gain alone from the baseline: "
+             f"a wider box is unlikely to keep it")
+  return line
+
+
 def search(score_fn, low, high, search_settings: Search, *, progress=None, journal=None, tag=None,
            baseline=None) -> dict:
   """The search of `tune` over the box [`low`, `high`] (`[J, 3]`) with any scorer:

@@ -234,3 +234,32 @@ def test_the_stable_box_cuts_each_top_where_the_margin_ends():
   assert [b["cut"] for b in rec["gains"]] == [True, False, False]
   e = C.edges(_Margined(), np.array([[high[0, 0], 0.3, 0.5]]), np.zeros((1, 3)), high, rec)
   assert e == [{"joint": "A", "gain": "Kp", "value": high[0, 0], "side": "top", "bound": high[0, 0], "from": "margin"}]
+
+
+def test_a_gain_at_the_robot_box_top_is_named_with_the_margins_bound():
+  """`box_edges` (what train and sweep end with): the toy at the robot box's Kp top (1.0) is named
+  as the robot file's edge with the margin's bound for Kp (0.14 from the baseline, the stable box's
+  cut), and `edge_line` says the margin ends below the box; at Kd's top, where the margin holds
+  (the stable box keeps Kd's 1.0), it says so; a set inside the box names nothing and computes no
+  margins."""
+  class Boxed(_Margined):
+    calls = 0
+
+    def bounds(self):
+      return np.zeros((1, 3)), np.ones((1, 3))
+
+    def baseline(self):
+      return np.array([[0.05, 0.0, 0.1]])
+
+    def margins(self, g):
+      Boxed.calls += 1
+      return super().margins(g)
+
+  e = C.box_edges(Boxed(), np.array([[1.0, 0.3, 1.0]]), floor=45.0)
+  assert [(x["gain"], x["side"], x["from"]) for x in e] == [("Kp", "top", "box"), ("Kd", "top", "box")]
+  assert 0.14 / 1.35 <= e[0]["margin_top"] <= 0.14 and e[1]["margin_top"] == 1.0
+  kp, kd = C.edge_line(e[0]), C.edge_line(e[1])
+  assert "A Kp 1 sits at the top of its search box (the robot file's gain box" in kp and "margin ends at" in kp
+  assert "holds to the box's top" in kd
+  Boxed.calls = 0
+  assert C.box_edges(Boxed(), np.array([[0.1, 0.3, 0.5]]), floor=45.0) == [] and Boxed.calls == 0
