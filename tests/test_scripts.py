@@ -26,9 +26,13 @@ def test_single_apple_script(tmp_path):
   result = json.loads((d / "result.json").read_text())
   assert list(result["policy"]["gains"]) == ["J2"] and result["updates"] == 4
   # it ends with a few lines a person reads: the result against the baseline, the next command
-  tail = p.stdout.strip().splitlines()[-5:]
+  # the policy's and the best sample's phase margins, each in result.json too
+  tail = p.stdout.strip().splitlines()[-7:]
   assert tail[0].startswith("result   policy") and "against the baseline's" in tail[0], tail
   assert tail[-1].startswith(f"next     pidtune export --run {d} "), tail
+  said = [ln for ln in tail if ln.startswith("margins  ")]
+  assert [ln.split(":")[0] for ln in said] == ["margins  policy", "margins  best sample"], tail
+  assert set(result["margins"]["policy"]) == {"J2"} and "phase_margin_deg" in result["margins"]["policy"]["J2"]
   # resuming a finished run adds nothing and keeps every row
   rows = (d / "metrics.csv").read_text()
   p = run_script("single_apple.py", "--resume", str(d), "--no-progress")
