@@ -360,3 +360,60 @@ def test_a_study_stream_torn_by_a_kill_keeps_its_complete_rows(tmp_path):
   append_jsonl(p, {"seed": 3, "n": 3})
   assert sorted(resume_jsonl(p, {"n": 3}, "seed")) == [0, 2, 3]
   assert resume_jsonl(tmp_path / "none.jsonl", {"n": 3}, "seed") == {}
+
+
+def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_path):
+  """`pidtune calibrate` SIGKILLed after its first iteration leaves its --out holding only the
+  journal (the state after that iteration, written atomically, the parameters so far by name); the
+  same command run again goes on from it (says so) to the unbroken fit's parameters and delay, bit
+  for bit (the iterations are deterministic; the unbroken fit runs in this process, the resumed
+  one too). A garbled journal, or one of other settings, is one line and exit 2 before any work.
+  The three-link arm's yaw on its torque drives, a 1 s excitation log: a small, fast fit."""
+  from pidtune import settings as S
+  from pidtune.cli import main
+  from pidtune.identify import excite as X
+  from pidtune.identify.commands import JOURNAL, CalibrateSettings, calibrate_plant
+  from pidtune.identify.fit import simulate_log
+  from pidtune.identify.logs import write_log
+  from pidtune.robots.robot import load_robot
+
+  robot = ROOT / "tests" / "robots" / "three_link" / "torque.toml"
+  sim = S.SimSettings(plant="realistic")
+  arm = load_robot(robot).load(sim.sim_dt)
+  traj = X.excitation(arm, ("yaw",), sim.ctrl_dt).head(500)
+  gains = arm.default_gains[[arm.index("yaw")]]
+  log = write_log(tmp_path / "log.csv", simulate_log(arm, sim, traj, ("yaw",), gains, key=1))
+  flags = ["--robot", str(robot), "--log", str(log), "--iterations", "3"]
+  whole = calibrate_plant(CalibrateSettings(log=str(log), out=str(tmp_path / "whole"), robot=str(robot), iterations=3))
+
+  out = tmp_path / "killed"
+  journal = out / JOURNAL
+
+  def one_iteration_done():
+    try:
+      return json.loads(journal.read_text())["state"]["it"] >= 1
+    except (OSError, ValueError, KeyError):  # not written yet (the rename is atomic: never torn)
+      return False
+
+  kill_when(start(["-m", "pidtune.cli", "calibrate", *flags, "--out", out]), one_iteration_done)
+  assert [f.name for f in out.iterdir()] == [JOURNAL]
+  state = json.loads(journal.read_text())["state"]
+  assert 1 <= state["it"] < 3 and set(state["values"]) == {p.name for p in whole.fit.pars}
+  said = []
+  resumed = calibrate_plant(CalibrateSettings(log=str(log), out=str(out), robot=str(robot), iterations=3),
+                            log=said.append)
+  assert any("resumed from" in s for s in said), said
+  np.testing.assert_array_equal(resumed.fit.values, whole.fit.values)
+  assert resumed.fit.delay == whole.fit.delay and not journal.exists()
+  # a garbled journal; a journal of other gains: one line each, exit 2, nothing else touched
+  bad = tmp_path / "bad"
+  bad.mkdir()
+  (bad / JOURNAL).write_text('{"version": 1, "tag"')
+  code, _, err = run(["-m", "pidtune.cli", "calibrate", *flags, "--out", bad])
+  assert code == 2 and len(err.strip().splitlines()) == 1 and JOURNAL in err, err
+  other = tmp_path / "other"
+  other.mkdir()
+  (other / JOURNAL).write_text(json.dumps(dict(json.loads(json.dumps({"version": 1, "tag": {"gains": [[1, 2, 3]]},
+                                                                   "state": state})))))
+  code, _, err = run(["-m", "pidtune.cli", "calibrate", *flags, "--out", other])
+  assert code == 2 and "other settings" in err and len(err.strip().splitlines()) == 1, err

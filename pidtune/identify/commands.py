@@ -31,7 +31,12 @@ def add_parsers(sub) -> None:
                       "robot file's defaults)")
   c.add_argument("--gains-file", metavar="FILE", help="the gains that ran, as a file pidtune export wrote")
   c.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
-  c.add_argument("--iterations", type=int, default=12, help="most Levenberg-Marquardt iterations (default 12)")
+  c.add_argument("--iterations", type=int, default=12,
+                 help="Levenberg-Marquardt iterations in all, over every round (default 12); a killed calibrate "
+                      "run again with the same flags goes on from its journal in --out")
+  c.add_argument("--joints", nargs="+", default=None, metavar="JOINT",
+                 help="the joints to fit (default: every logged joint the robot file tunes whose effort is not at "
+                      "its limit for most of the log; the others are replayed on their logged references)")
   c.add_argument("--bodies", nargs="+", default=[], metavar="BODY",
                  help="MJCF bodies whose mass scale to fit too (mass and rotational inertia x [0.5, 2] of the "
                       "MJCF's; written as [[body]] tables)")
@@ -40,11 +45,28 @@ def add_parsers(sub) -> None:
                       "file's payload (written as the calibrated file's payload)")
 
 
-def _out_dir(path) -> Path:
+#: The file a running calibrate keeps its state in (inside --out; `fit.calibrate(journal=...)`).
+JOURNAL = "calibrate.journal.json"
+
+
+def _out_dir(path, journal: bool = False) -> Path:
+  """`path` checked to be a new or empty directory (or, with `journal`, one holding only a killed
+  calibrate's journal, which the run then finishes)."""
   p = Path(path)
-  if p.exists() and (not p.is_dir() or any(p.iterdir())):
+  if p.exists() and (not p.is_dir() or any(f.name != JOURNAL or not journal for f in p.iterdir())):
     raise InputError(f"--out {str(p)!r} exists and is not an empty directory; pidtune does not overwrite it")
   return p
+
+
+def _tag(st, robot, gains, logs) -> dict:
+  """What a calibrate's residuals depend on beyond its flags' iterations: the logs' and the robot's
+  files (their SHA-256), the gains, the fitted scope; a journal of another tag is not resumed."""
+  import hashlib
+
+  sha = lambda f: hashlib.sha256(Path(f).read_bytes()).hexdigest() if f and Path(f).is_file() else str(f)
+  return {"log": sha(st.log), "robot": sha(robot.source), "drives": sha(robot.drives),
+          "gains": np.asarray(gains, float).round(12).tolist(), "joints": list(logs[0].joints),
+          "bodies": list(st.bodies), "payload": bool(st.payload)}
 
 
 def excite(args) -> int:
@@ -104,6 +126,9 @@ class CalibrateSettings:
   iterations: int = 12
   bodies: tuple = ()
   payload: bool = False
+  #: the joints to fit (default: every logged joint the robot file tunes whose effort is not at its
+  #: limit for most of the log; the log's other joints are replayed on their logged references)
+  joints: tuple = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,6 +144,42 @@ class CalibrationResult:
   fit: object
 
 
+def _fitted(st, robot, arm, logs) -> tuple[list, list, list[str]]:
+  """`(logs, held, notes)`: the logs cut to the joints to fit (`st.joints`, or every logged joint
+  the robot file tunes whose effort is not at its limit for most of the log), the logs of their
+  other joints (None where there are none: replayed on their logged references), and one note per
+  joint left out. InputError for a --joints joint the log lacks, not tunable, or saturated."""
+  from pidtune.identify.logs import saturated, saturated_error, select
+
+  log = logs[0]
+  sat = saturated(log, arm)
+  notes = []
+  if st.joints:
+    for j in st.joints:
+      if j not in log.joints:
+        raise InputError(f"--joints {j}: the log {st.log!r} does not log it (it logs {', '.join(log.joints)})")
+      if j not in robot.tuned:
+        raise InputError(f"--joints {j}: not tunable (tuned = false in {robot.name}'s robot file); tunable: "
+                         f"{', '.join(robot.tuned)}")
+      if j in sat:
+        raise saturated_error(log, arm, j, sat[j])
+    fit = list(dict.fromkeys(st.joints))
+  else:
+    fit = [j for j in log.joints if j in robot.tuned and j not in sat]
+    for j in log.joints:
+      if j not in robot.tuned:
+        notes.append(f"{j} is logged but not tunable (tuned = false): left out of the fit, its logged reference "
+                     f"drives its replay")
+      elif j in sat:
+        notes.append(f"{j}'s effort sits at the drive's limit for {100 * sat[j]:.0f} % of the log: left out of the "
+                     f"fit (its plant cannot be seen through a saturated loop), its logged reference drives its "
+                     f"replay")
+  if not fit:
+    raise InputError(f"the log {st.log!r} leaves no joint to fit ({'; '.join(notes)})")
+  rest = [j for j in log.joints if j not in fit]
+  return ([select(lg, fit) for lg in logs], [select(lg, rest) if rest else None for lg in logs] + [None], notes)
+
+
 def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   """Identify the realistic plant of `st.robot` from `st.log` (`pidtune calibrate`); every input
   checked (`InputError`) before any simulation. `log(line)`: progress lines (default silent)."""
@@ -131,7 +192,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   if robot.drives is None:
     raise InputError(f"robot {robot.name!r} has no drives file: calibrate identifies the realistic plant, which "
                      f"a drives file describes (docs/robots.md)")
-  out = _out_dir(st.out)
+  out = _out_dir(st.out, journal=True)
   sim = S.SimSettings(plant="realistic")
   arm = build_arm(robot, sim.sim_dt)
   from pidtune.identify.logs import read_log, resample
@@ -140,6 +201,9 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   if len(logs) > 1 and logs[1].joints != logs[0].joints:
     raise InputError(f"--held-out {st.held_out!r} logs {', '.join(logs[1].joints)}, --log {st.log!r} "
                      f"{', '.join(logs[0].joints)}: give logs of the same joints")
+  logs, held, notes = _fitted(st, robot, arm, logs)
+  for n in notes:
+    say(f"pidtune: note: {n}")
   given = dict(st.gains)
   if st.gains_file:
     from pidtune.export import read
@@ -163,14 +227,21 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   parameters(arm, drives, logs[0].joints, st.bodies, st.payload)  # its one-line errors, before JAX
   from pidtune import flags as F
 
+  from pidtune.identify.fit import _resume
+
+  tag = _tag(st, robot, gains, logs)
+  journal = out / JOURNAL
+  _resume(journal, tag, parameters(arm, drives, logs[0].joints, st.bodies, st.payload))  # a foreign journal: one line
+  out.mkdir(parents=True, exist_ok=True)  # the journal's folder, from the first iteration on
   F.start_jax()
   fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload),
-                  max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"))
+                  max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"), journal=journal, tag=tag,
+                  held=held[0])
   held = None
   if st.held_out:
     h = logs[1]
     hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
-    rms_nominal, rms_fit = score(arm, sim, h, hg, fit)
+    rms_nominal, rms_fit = score(arm, sim, h, hg, fit, held[1])
     held = {"log": str(st.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
   out.mkdir(parents=True, exist_ok=True)
   write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))
@@ -179,6 +250,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   write_json(out / "calibration.json", report)
   write_atomic(out / "calibration.md", _markdown(report))
   _figure(out / "calibration.png", logs[0], fit)
+  journal.unlink(missing_ok=True)  # the report holds the fit's record now
   return CalibrationResult(out=out, drives=out / "drives.toml", robot=out / "robot.toml", report=report, fit=fit)
 
 
@@ -189,7 +261,8 @@ def calibrate(args) -> int:
   robot = F.robot_of(args)
   st = CalibrateSettings(log=args.log, out=args.out, robot=args.robot, held_out=args.held_out,
                          gains=F.gains_by_joint(args.gains, robot), gains_file=args.gains_file,
-                         iterations=args.iterations, bodies=tuple(args.bodies), payload=args.payload)
+                         iterations=args.iterations, bodies=tuple(args.bodies), payload=args.payload,
+                         joints=tuple(args.joints or ()))
   res = calibrate_plant(st, log=print)
   fit = res.fit
   for w in fit.warnings():
@@ -199,7 +272,10 @@ def calibrate(args) -> int:
         + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
                     zip(joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
   print(f"report   {res.out}/calibration.md\nwritten  {res.drives}, {res.robot}")
-  print(f"next     pidtune tune --robot {res.robot} --task TASK.toml --out gains.yaml  (or evaluate / export --gains "
+  from pidtune.problem import THESIS_NAME
+
+  task = "" if robot.name == THESIS_NAME else " --task TASK.toml"  # a copy of the thesis arm keeps its apple
+  print(f"next     pidtune tune --robot {res.robot}{task} --out gains.yaml  (or evaluate / export --gains "
         f"with --robot {res.robot})")
   return 0
 

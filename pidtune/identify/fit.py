@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -44,17 +45,22 @@ from pidtune.identify.logs import Log
 from pidtune.sim.plant import PlantParams
 from pidtune.sim.trajectory import Trajectories
 
-#: Box bounds of each parameter: ("x", lo, hi) a factor of the nominal value, ("abs", lo, hi)
-#: absolute. Friction and damping: a factor of 4 either way (gear trains and lubricants vary by
-#: that much with temperature and wear; reasoning); armature x [0.5, 2] (the rotor's inertia is
-#: known to within that from its size; reasoning); stiffness 30 to 1000 Nm/rad (the X-Series'
-#: range, HEBI forum [HEBI-K] in drives.toml); torque bandwidth 5 to 60 Hz (tens of Hz for a
-#: series-elastic actuator's torque loop, ASSUMED as in drives.toml, a decade around it).
+#: Box bounds of each parameter: ("x", lo, hi) a factor of the nominal value, so every box is
+#: centred (in log) on the drives file's nominal. Friction and damping: a factor of 4 either way
+#: (gear trains and lubricants vary by that much with temperature and wear; reasoning); armature
+#: x [0.5, 2] (the rotor's inertia is known to within that from its size; reasoning); stiffness
+#: x [1/20, 20]: the X-Series' 30 to 1000 Nm/rad (HEBI forum [HEBI-K] in drives.toml) reaches x 20
+#: above the thesis arm's 50, kept as wide on both sides (2.5 .. 1000 there); torque bandwidth
+#: x [1/6, 6]: tens of Hz for a series-elastic torque loop, 5 Hz (x 1/6) below the assumed 30 Hz
+#: (drives.toml), kept as wide on both sides (a 100 Hz stiff drive: 16.7 .. 600). These two were
+#: absolute boxes (30..1000 Nm/rad, 5..60 Hz) until a drive's nominal 100 Hz came back pinned at
+#: 60 (issue 39). A drives file's own box (`[drive] calibrate = {kind = [lo, hi]}`) must hold its
+#: nominal (`parameters` refuses it in one line otherwise).
 #: Bodies (`calibrate(bodies=...)`, `--bodies`): a mass scale x [0.5, 2] of the MJCF's (a CAD or
 #: datasheet mass with an unmodelled cable, bracket or tool; reasoning); the payload at the robot's
 #: site (`payload=True`, `--payload`) x [0.25, 4] of the drives file's.
 BOUNDS = {"friction": ("x", 0.25, 4.0), "damping": ("x", 0.25, 4.0), "armature": ("x", 0.5, 2.0),
-          "stiffness": ("abs", 30.0, 1000.0), "torque_bandwidth": ("abs", 5.0, 60.0),
+          "stiffness": ("x", 1 / 20, 20.0), "torque_bandwidth": ("x", 1 / 6, 6.0),
           "mass_scale": ("x", 0.5, 2.0), "payload": ("x", 0.25, 4.0)}
 JOINT_KINDS = ("friction", "damping", "armature", "stiffness", "torque_bandwidth")
 UNITS = {"friction": "Nm", "damping": "Nm s/rad", "armature": "kg m^2", "stiffness": "Nm/rad", "torque_bandwidth": "Hz",
@@ -139,8 +145,15 @@ def parameters(arm, drives, joints, bodies=(), payload: bool = False, kinds=JOIN
 
 
 def _bounded(name: str, kind: str, nominal: float, box=None) -> Parameter:
-  """The parameter inside `box` `(low, high)` (the drives file's) or its kind's default box."""
+  """The parameter inside `box` `(low, high)` (the drives file's) or its kind's default box
+  (centred on the nominal). InputError where the drives file's box does not hold the nominal."""
   how, lo, hi = BOUNDS[kind]
+  if box is not None and not box[0] <= nominal <= box[1]:
+    from pidtune.files import InputError
+
+    raise InputError(f"the drives file's calibrate box for {name}.{kind}, {box[0]:g} .. {box[1]:g} "
+                     f"{UNITS[kind]}, does not hold its nominal {nominal:g}: widen it to hold the nominal, "
+                     f"or drop it for the default box (x {lo:g} .. {hi:g} of the nominal)")
   lo, hi = box if box is not None else ((lo * nominal, hi * nominal) if how == "x" else (lo, hi))
   return Parameter(name, kind, nominal, lo, hi)
 
@@ -182,7 +195,7 @@ class Replay:
   (J1 / J2), 4.5 / 6x the encoder's floor, and so does the replay with the other joints welded
   (their noise shakes the arm); with both, 5.0e-4 / 7.4e-4 rad."""
 
-  def __init__(self, arm, sim: S.SimSettings, log: Log, gains, pars: list[Parameter]):
+  def __init__(self, arm, sim: S.SimSettings, log: Log, gains, pars: list[Parameter], held: Log | None = None):
     from pidtune.sim.rollout import Simulator
 
     self.arm, self.log, self.pars = arm, log, pars
@@ -199,6 +212,10 @@ class Replay:
     ref_v = log.reference_velocity if log.reference_velocity is not None else np.gradient(log.reference, dt, axis=0)
     for c, j in enumerate(log.joints):
       q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = log.reference[:, c], ref_v[:, c]
+    if held is not None:  # logged joints not fitted (not tunable, saturated): their logged reference drives them
+      hv = held.reference_velocity if held.reference_velocity is not None else np.gradient(held.reference, dt, axis=0)
+      for c, j in enumerate(held.joints):
+        q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = held.reference[:, c], hv[:, c]
     # grasp at step 0: a fitted payload is what the arm carried through the log
     self.traj = Trajectories(t=dt * np.arange(T), q_cmd=q_cmd[None], v_cmd=v_cmd[None], mask=np.ones((1, T), bool),
                              duration=np.array([dt * (T - 1)]), apples=np.zeros((1, 3)), targets=q_cmd[None, -1],
@@ -326,31 +343,84 @@ class Scope:
   payload: bool = False
 
 
+#: The journal's format (`calibrate(journal=...)`): a journal of another version is not resumed.
+JOURNAL_VERSION = 1
+
+
+def _resume(journal, tag, pars) -> dict | None:
+  """The state a killed `calibrate` left in `journal` (None: none, start afresh). InputError where
+  the journal is of other settings (`tag`) or garbled: one line, before any simulation."""
+  from pidtune.files import InputError, read_json
+
+  if journal is None or not Path(journal).exists():
+    return None
+  st = read_json(journal, "calibrate's journal")
+  if not isinstance(st, dict) or st.get("version") != JOURNAL_VERSION or "state" not in st:
+    raise InputError(f"calibrate's journal {str(journal)!r} is not one this pidtune writes; delete it to start afresh")
+  if st.get("tag") != tag or st["state"].get("names") != [q.name for q in pars]:
+    raise InputError(f"{str(Path(journal).parent)!r} holds a killed calibrate of other settings (its journal "
+                     f"{Path(journal).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
+  return st["state"]
+
+
 def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), max_iter: int = 12,
-              progress=None) -> Fit:
+              progress=None, journal=None, tag=None, held: Log | None = None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
-  (module docstring): `scope`'s parameters and the delay. `max_iter`: the most
-  Levenberg-Marquardt iterations per round; `progress(text)`: called once per iteration."""
+  (module docstring): `scope`'s parameters and the delay. `max_iter`: the Levenberg-Marquardt
+  iterations in all (over every round); `progress(text)`: called once per iteration, with the time
+  spent and an estimate of the time left. `journal`: a JSON file the fit's state is written to
+  (atomically) after every iteration and every round's slices, with the best parameters so far by
+  name; a fit killed and run again with the same `tag` (what else the residuals depend on: the
+  log, the robot, the gains) goes on from it, to the same result as an unbroken fit (its
+  iterations are deterministic). `held`: the log's other joints (not fitted), whose logged
+  references drive their replay."""
+  from pidtune.files import write_json
+
   t0 = time.perf_counter()
   rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, scope.bodies, scope.payload,
-                                                scope.kinds))
+                                                scope.kinds), held)
   pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
-  x = np.clip(np.log([p.nominal for p in pars]), lo, hi)
   P = len(pars)
+  state = _resume(journal, tag, pars)
+  resumed = state is not None
 
   def stencil(x, delay):
     R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
     return R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP), q[0]
 
+  def save():
+    if journal is not None:
+      st = dict(state, values={q.name: float(v) for q, v in zip(pars, np.exp(state["x"]))})
+      write_json(journal, {"version": JOURNAL_VERSION, "tag": tag, "state": st})
+
   # the delay: a scan over its integers on the nominal plant (which gives the nominal's RMS too)
+  x0 = np.clip(np.log([p.nominal for p in pars]), lo, hi)
   nominal_delay = int(dr.sensor_delay + dr.actuator_delay)
   scan = np.arange(max(MAX_DELAY, nominal_delay) + 1)
-  R, q = residuals(np.repeat(x[None], scan.size, 0), scan)
-  delay, q_nominal = int(scan[np.argmin((R**2).sum(1))]), q[nominal_delay]
-  history, lam, it = [], 1e-2, 0
-  for rnd in range(ROUNDS):
-    for _ in range(max_iter):
+  R, q = residuals(np.repeat(x0[None], scan.size, 0), scan)
+  q_nominal = q[nominal_delay]
+  if state is None:
+    state = {"names": [q_.name for q_ in pars], "x": x0.tolist(), "delay": int(scan[np.argmin((R**2).sum(1))]),
+             "lam": 1e-2, "it": 0, "rnd": 0, "lm_done": False, "final": False, "slices": None, "history": []}
+  elif progress:
+    progress(f"resumed from {Path(journal).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
+  history = state["history"]
+  x, delay, lam = np.asarray(state["x"], float), int(state["delay"]), float(state["lam"])
+  spent, done_here = [], 0
+  grid = np.linspace(0.0, 1.0, SLICE_POINTS)
+  others = lambda d: np.array([k for k in range(MAX_DELAY + 1) if k != d])
+
+  def slice_points(x):
+    S_x = np.repeat(x[None], P * SLICE_POINTS, 0)
+    for p in range(P):
+      S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p] = lo[p] + grid * (hi[p] - lo[p])
+    return S_x
+
+  while not state["final"]:
+    rnd = state["rnd"]
+    while not state["lm_done"] and state["it"] < max_iter:
+      t_it = time.perf_counter()
       r0, Jac, _ = stencil(x, delay)
       cost0 = float(r0 @ r0)
       A, g = Jac @ Jac.T, Jac @ r0
@@ -363,45 +433,53 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
       costs = (residuals(trials, td)[0] ** 2).sum(1)
       k = int(np.argmin(costs))
-      it += 1
-      history.append({"iteration": it, "round": rnd, "cost": cost0, "delay": delay, "trial_costs": costs.tolist()})
-      if progress:
-        progress(f"iteration {it}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]})")
+      state["it"] += 1
+      history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": delay,
+                      "trial_costs": costs.tolist()})
+      stop = False
       if costs[k] < cost0:
         step = np.max(np.abs(trials[k] - x))
-        converged = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
-        x, lam, delay = trials[k], tl[k], int(td[k])
-        if converged:
-          break
+        stop = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
+        x, lam, delay = trials[k], float(tl[k]), int(td[k])
       else:
         lam *= 100
-        if lam > 1e6:
-          break
+        stop = lam > 1e6
+      state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=stop)
+      save()
+      spent.append(time.perf_counter() - t_it)
+      done_here += 1
+      if progress:
+        left = (max_iter - state["it"] + 2) * float(np.mean(spent))  # the iterations left and the slices
+        progress(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]}); "
+                 f"{time.perf_counter() - t0:.0f} s, at most ~{left:.0f} s left")
     # slices: each parameter alone over its box (the others at the fit), one batch. Gauss-Newton
     # only sees its valley; a slice that beats the fit restarts it there, and the slices' costs
     # widen an interval that the local curvature makes too narrow.
-    grid = np.linspace(0.0, 1.0, SLICE_POINTS)
-    S_x = np.repeat(x[None], P * SLICE_POINTS, 0)
-    for p in range(P):
-      S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p] = lo[p] + grid * (hi[p] - lo[p])
+    S_x = slice_points(x)
     # and the fit at every other delay (the delay's own slice: LM only tries its neighbours)
-    others = np.array([d for d in range(MAX_DELAY + 1) if d != delay])
-    costs = (residuals(np.concatenate([x[None], S_x, np.repeat(x[None], others.size, 0)]),
-                       np.concatenate([[delay], np.full(S_x.shape[0], delay), others]))[0] ** 2).sum(1)
+    oth = others(delay)
+    costs = (residuals(np.concatenate([x[None], S_x, np.repeat(x[None], oth.size, 0)]),
+                       np.concatenate([[delay], np.full(S_x.shape[0], delay), oth]))[0] ** 2).sum(1)
     cost_x, slice_costs, delay_costs = float(costs[0]), costs[1:1 + S_x.shape[0]], costs[1 + S_x.shape[0]:]
     k = int(np.argmin(slice_costs))
     history.append({"round": rnd, "slice_costs": slice_costs.tolist(), "cost": cost_x,
-                    "delay_costs": dict(zip(others.tolist(), delay_costs.tolist()))})
+                    "delay_costs": dict(zip(oth.tolist(), delay_costs.tolist()))})
     if progress:
       progress(f"slices: best {slice_costs[k]:.6g} ({pars[k // SLICE_POINTS].name} = "
-               f"{np.exp(S_x[k, k // SLICE_POINTS]):.4g}), best other delay {others[np.argmin(delay_costs)]} "
+               f"{np.exp(S_x[k, k // SLICE_POINTS]):.4g}), best other delay {oth[np.argmin(delay_costs)]} "
                f"{delay_costs.min():.6g}, against the fit's {cost_x:.6g}")
-    if min(slice_costs[k], delay_costs.min()) >= cost_x * (1 - 1e-3) or rnd == ROUNDS - 1:
-      break
-    if delay_costs.min() < slice_costs[k]:
-      delay, lam = int(others[np.argmin(delay_costs)]), 1e-2
+    if (min(slice_costs[k], delay_costs.min()) >= cost_x * (1 - 1e-3) or rnd == ROUNDS - 1
+        or state["it"] >= max_iter):
+      state.update(final=True, slices=slice_costs.tolist())
     else:
-      x, lam = S_x[k], 1e-2
+      if delay_costs.min() < slice_costs[k]:
+        delay = int(oth[np.argmin(delay_costs)])
+      else:
+        x = S_x[k]
+      lam = 1e-2
+      state.update(x=x.tolist(), delay=delay, lam=lam, rnd=rnd + 1, lm_done=False)
+    save()
+  S_x, slice_costs = slice_points(x), np.asarray(state["slices"], float)
   # the covariance at the optimum: one more stencil there
   r0, Jac, q_fit = stencil(x, delay)
   N = r0.size
@@ -439,10 +517,11 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
              cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit)
 
 
-def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:
+def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit, held: Log | None = None) -> tuple[np.ndarray, np.ndarray]:
   """`([J], [J])` the RMS position error (rad or m) of `log`'s replay on the nominal and on the
-  calibrated plant (`fit`, of the same joints): a held-out log's check, one batch."""
-  rep = Replay(arm, sim, log, gains, fit.pars)
+  calibrated plant (`fit`, of the same joints; `held` the log's other joints): a held-out log's
+  check, one batch."""
+  rep = Replay(arm, sim, log, gains, fit.pars, held)
   dr = rep.drives
   q = rep(np.stack([[p.nominal for p in fit.pars], fit.values]), [dr.sensor_delay + dr.actuator_delay, fit.delay])
   return _rms(q[0], log), _rms(q[1], log)

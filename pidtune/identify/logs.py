@@ -145,13 +145,36 @@ def check_log(log: Log, arm, dt: float) -> None:
         deg = " (degrees? pidtune reads radians and metres)" if np.max(np.abs(x)) > 2 * np.pi else ""
         raise _err(p, f"{j}.{what} reaches {x[np.argmax(np.abs(x))]:.4g}, outside the joint's range "
                       f"[{lo:g}, {hi:g}]{deg}")
+
+
+def saturated(log: Log, arm) -> dict[str, float]:
+  """`{joint: share}` of the logged joints whose effort sits at the drive's limit for more than
+  `MAX_SATURATED` of the log (a gripper holding its grip, a loop saturated: its plant cannot be
+  seen through it)."""
+  out = {}
   if log.effort is not None:
     for c, j in enumerate(log.joints):
       lim = float(arm.torque_limit[arm.index(j)])
       share = float(np.mean(np.abs(log.effort[:, c]) >= 0.99 * lim))
       if share > MAX_SATURATED:
-        raise _err(p, f"{j}.effort sits at the drive's limit ({lim:g}) for {100 * share:.0f} % of the log: the "
-                      f"loop was saturated, its plant cannot be seen through it; log a gentler motion")
+        out[j] = share
+  return out
+
+
+def saturated_error(log: Log, arm, j: str, share: float) -> InputError:
+  lim = float(arm.torque_limit[arm.index(j)])
+  return _err(log.source, f"{j}.effort sits at the drive's limit ({lim:g}) for {100 * share:.0f} % of the log: the "
+                          f"loop was saturated, its plant cannot be seen through it; log a gentler motion "
+                          f"(or leave {j} out of --joints)")
+
+
+def select(log: Log, joints) -> Log:
+  """`log` of `joints` only (a subset of its own, in the order given)."""
+  c = [log.column(j) for j in joints]
+  pick = lambda a: None if a is None else a[:, c]
+  return dataclasses.replace(log, joints=tuple(joints), position=pick(log.position), reference=pick(log.reference),
+                             reference_velocity=pick(log.reference_velocity), velocity=pick(log.velocity),
+                             effort=pick(log.effort))
 
 
 def resample(log: Log, dt: float) -> Log:
