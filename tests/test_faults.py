@@ -368,7 +368,7 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   same command run again goes on from it (says so) to the unbroken fit's parameters and delay, bit
   for bit (the iterations are deterministic; the unbroken fit runs in this process, the resumed
   one too). A garbled journal, or one of other settings, is one line and exit 2 before any work.
-  The three-link arm's yaw on its torque drives, a 1 s excitation log: a small, fast fit."""
+  The three-link arm's yaw on its torque drives, a 2.2 s excitation log (the shortest calibrate takes is 2 s): a small, fast fit."""
   from pidtune import settings as S
   from pidtune.cli import main
   from pidtune.identify import excite as X
@@ -380,7 +380,7 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   robot = ROOT / "tests" / "robots" / "three_link" / "torque.toml"
   sim = S.SimSettings(plant="realistic")
   arm = load_robot(robot).load(sim.sim_dt)
-  traj = X.excitation(arm, ("yaw",), sim.ctrl_dt).head(500)
+  traj = X.excitation(arm, ("yaw",), sim.ctrl_dt).head(1100)
   gains = arm.default_gains[[arm.index("yaw")]]
   log = write_log(tmp_path / "log.csv", simulate_log(arm, sim, traj, ("yaw",), gains, key=1))
   flags = ["--robot", str(robot), "--log", str(log), "--iterations", "3"]

@@ -201,7 +201,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   if len(logs) > 1 and logs[1].joints != logs[0].joints:
     raise InputError(f"--held-out {st.held_out!r} logs {', '.join(logs[1].joints)}, --log {st.log!r} "
                      f"{', '.join(logs[0].joints)}: give logs of the same joints")
-  logs, held, notes = _fitted(st, robot, arm, logs)
+  logs, others, notes = _fitted(st, robot, arm, logs)
   for n in notes:
     say(f"pidtune: note: {n}")
   given = dict(st.gains)
@@ -236,12 +236,12 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   F.start_jax()
   fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload),
                   max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"), journal=journal, tag=tag,
-                  held=held[0])
+                  held=others[0])
   held = None
   if st.held_out:
     h = logs[1]
     hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
-    rms_nominal, rms_fit = score(arm, sim, h, hg, fit, held[1])
+    rms_nominal, rms_fit = score(arm, sim, h, hg, fit, others[1])
     held = {"log": str(st.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
   out.mkdir(parents=True, exist_ok=True)
   write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))

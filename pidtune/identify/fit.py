@@ -444,7 +444,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       else:
         lam *= 100
         stop = lam > 1e6
-      state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=stop)
+      state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=bool(stop))
       save()
       spent.append(time.perf_counter() - t_it)
       done_here += 1

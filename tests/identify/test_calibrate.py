@@ -64,3 +64,21 @@ def test_mujoco_sysid_on_the_same_residual_finds_the_friction_too(case):
   names = [f"{j}.{k}" for j in ("J1", "J2") for k in ("friction", "damping", "armature", "stiffness")]
   fr = r["values"][names.index("J1.friction")]
   assert abs(fr - 0.64) < 0.5 * abs(0.4 - 0.64)
+
+
+def test_each_box_is_centred_on_the_drives_files_nominal():
+  """Every default box is a factor either way of the nominal (`fit.BOUNDS`): the thesis arm's
+  stiff wrist drive's 100 Hz torque bandwidth, outside the 5..60 Hz box it once had, sits at its
+  box's centre in log; a drives file's own box that does not hold its nominal is refused in one
+  line."""
+  from pidtune.files import InputError
+  from pidtune.identify.fit import _bounded, parameters
+
+  arm = load_arm(sim_dt=0.002)
+  pars = parameters(arm, arm.robot.load_drives(), ("wrist", "J2"))
+  for p in pars:
+    assert p.low < p.nominal < p.high and abs(np.log(p.high / p.nominal) - np.log(p.nominal / p.low)) < 1e-9, p
+  bw = next(p for p in pars if p.name == "wrist.torque_bandwidth")
+  assert bw.nominal == 100.0 and bw.high > 60.0
+  with pytest.raises(InputError, match="does not hold its nominal 100"):
+    _bounded("wrist", "torque_bandwidth", 100.0, (5.0, 60.0))

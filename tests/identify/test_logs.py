@@ -1,6 +1,8 @@
 """Logs as robots write them: the CSV reader against hand-written files, every bad log one line
 before any work; the excitation motion against the robot's limits; a calibration end to end."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import yaml
@@ -80,17 +82,39 @@ def test_a_bad_log_is_one_line(arm, tmp_path, edit, needle):
   assert needle in _bad(arm, tmp_path, edit(_csv(arm)))
 
 
-def test_degrees_and_a_saturated_effort_are_refused(arm, tmp_path):
+def test_degrees_are_refused_and_a_saturated_joint_is_left_out_unless_asked(arm, tmp_path):
+  """Degrees: refused. A joint whose effort sits at its limit (J1 at its 16 Nm, a gripper holding
+  its grip) is read, left out of the fit with one note and replayed on its logged reference; named
+  in --joints it is refused in one line; a log that leaves nothing to fit is refused."""
+  from types import SimpleNamespace
+
+  from pidtune.identify.commands import _fitted
+
   log = _log(arm)
   deg = Log(time=log.time, joints=log.joints, position=np.degrees(log.position), reference=np.degrees(log.reference))
   write_log(tmp_path / "deg.csv", deg)
   with pytest.raises(InputError, match="degrees"):
     read_log(tmp_path / "deg.csv", arm, DT)
-  sat = Log(time=log.time, joints=log.joints, position=log.position, reference=log.reference,
-            effort=np.full_like(log.position, 16.0))
+  effort = np.zeros_like(log.position)
+  effort[:, log.column("J1")] = 16.0
+  sat = Log(time=log.time, joints=log.joints, position=log.position, reference=log.reference, effort=effort)
   write_log(tmp_path / "sat.csv", sat)
-  with pytest.raises(InputError, match="sits at the drive's limit"):
-    read_log(tmp_path / "sat.csv", arm, DT)
+  read = read_log(tmp_path / "sat.csv", arm, DT)
+  st = SimpleNamespace(joints=(), log=str(tmp_path / "sat.csv"))
+  (fit,), (held, _), notes = _fitted(st, arm.robot, arm, [read])
+  assert fit.joints == ("J2",) and held.joints == ("J1",) and len(notes) == 1
+  assert "J1's effort sits at the drive's limit for 100 % of the log: left out of the fit" in notes[0]
+  with pytest.raises(InputError, match="J1.effort sits at the drive's limit"):
+    _fitted(SimpleNamespace(joints=("J1",), log=st.log), arm.robot, arm, [read])
+  with pytest.raises(InputError, match="leaves no joint to fit"):
+    _fitted(st, arm.robot, arm, [dataclasses.replace(read, effort=np.full_like(effort, 16.0))])
+  # a whole-arm log: the rail (tuned = false) is read, left out of the fit with a note, replayed
+  rail = np.full((log.time.size, 1), arm.home[arm.index("rail")])
+  whole = Log(time=log.time, joints=("rail",) + log.joints, position=np.hstack([rail, log.position]),
+              reference=np.hstack([rail, log.reference]))
+  write_log(tmp_path / "whole.csv", whole)
+  (fit,), (held, _), notes = _fitted(st, arm.robot, arm, [read_log(tmp_path / "whole.csv", arm, DT)])
+  assert fit.joints == log.joints and held.joints == ("rail",) and "rail is logged but not tunable" in notes[0]
 
 
 def test_the_excitation_stays_inside_the_limits_and_reverses(arm):
