@@ -246,10 +246,13 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   out.mkdir(parents=True, exist_ok=True)
   write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))
   write_atomic(out / "robot.toml", _robot_file(robot, out))
+  from pidtune.identify import frf
+
   report = _report(robot, fit, logs[0], held)
+  report["frf"] = frf.compare(logs[0], {"nominal": fit.q_nominal, "calibrated": fit.q_fit}, sim.ctrl_dt)
   write_json(out / "calibration.json", report)
   write_atomic(out / "calibration.md", _markdown(report))
-  _figure(out / "calibration.png", logs[0], fit)
+  _figure(out / "calibration.png", logs[0], fit, report["frf"])
   journal.unlink(missing_ok=True)  # the report holds the fit's record now
   return CalibrationResult(out=out, drives=out / "drives.toml", robot=out / "robot.toml", report=report, fit=fit)
 
@@ -271,6 +274,10 @@ def calibrate(args) -> int:
   print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
         + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
                     zip(joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
+  fmt = lambda x: "-" if x is None else f"{x:.2f} dB"
+  print("response " + "; ".join(f"{j} nominal {fmt(v['nominal_error_db'])} -> calibrated {fmt(v['calibrated_error_db'])}"
+                                f" off the log's ({v['coherent_points']} coherent points)"
+                                for j, v in res.report["frf"]["joints"].items()))
   print(f"report   {res.out}/calibration.md\nwritten  {res.drives}, {res.robot}")
   from pidtune.problem import THESIS_NAME
 
@@ -397,17 +404,21 @@ def _report(robot, fit, log, held) -> dict:
           "held_out": held, "warnings": fit.warnings(), "history": fit.history}
 
 
-def _figure(path: Path, log, fit) -> None:
+def _figure(path: Path, log, fit, response: dict | None = None) -> None:
   """Per joint: the logged reading against the replay on the nominal and the calibrated plant,
-  and the residuals of both, with the encoder's floor."""
+  the residuals of both, with the encoder's floor, and (`response`: `frf.compare`'s) the loop's
+  frequency response from reference to reading, the log's beside the two replays', where the log's
+  coherence holds solid and dotted where it does not."""
   import matplotlib
 
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
 
   J = len(log.joints)
-  fig, ax = plt.subplots(2, J, figsize=(6 * J, 6), sharex=True, squeeze=False)
+  rows = 3 if response else 2
+  fig, ax = plt.subplots(rows, J, figsize=(6 * J, 3 * rows), squeeze=False)
   for c, j in enumerate(log.joints):
+    ax[1, c].sharex(ax[0, c])
     ax[0, c].plot(log.time, log.position[:, c], "k", lw=1, label="log")
     ax[0, c].plot(log.time, fit.q_nominal[:, c], lw=0.8, label="nominal plant")
     ax[0, c].plot(log.time, fit.q_fit[:, c], lw=0.8, label="calibrated plant")
@@ -422,6 +433,20 @@ def _figure(path: Path, log, fit) -> None:
     ax[1, c].set_xlabel("time (s)")
     ax[0, c].legend(fontsize=8)
     ax[1, c].legend(fontsize=8)
+    if response:
+      r, f = response["joints"][j], np.asarray(response["f_hz"])
+      ok = np.asarray(r["coherence"]) >= response["coherent"]
+      a = ax[2, c]
+      for key, label, style in (("log", "log", "k"), ("nominal", "nominal plant", "C0"),
+                                ("calibrated", "calibrated plant", "C1")):
+        y = np.asarray(r[f"{key}_db"])
+        err = "" if key == "log" or r.get(f"{key}_error_db") is None else f", {r[f'{key}_error_db']:.2f} dB off"
+        a.semilogx(f, np.where(ok, y, np.nan), style, lw=1, label=label + err)
+        a.semilogx(f, np.where(ok, np.nan, y), style, lw=0.5, ls=":")
+      a.set_title(f"{j}: reference -> reading (dotted: coherence < {response['coherent']:g})")
+      a.set_xlabel("frequency (Hz)")
+      a.set_ylabel("|H| (dB)")
+      a.legend(fontsize=8)
   fig.tight_layout()
   from pidtune.files import atomic_paths
 
@@ -447,6 +472,13 @@ def _markdown(r: dict) -> str:
   lines += ["", f"Cost {r['cost']:.6g}; its roughness (spread over parameters nudged by 1e-4) "
             f"{r['cost_roughness']:.3g}: an interval holds every value whose slice cost is within "
             "twice that (or the chi-square band) of the fit's.", "", "![measured vs simulated](calibration.png)"]
+  if r.get("frf"):
+    lines += ["", "Frequency response from reference to reading (Welch; `pidtune.identify.frf`), the mean "
+                  f"magnitude error against the log's where its coherence is at least {r['frf']['coherent']:g}:", "",
+              "| joint | coherent points | nominal | calibrated |", "|---|---|---|---|"]
+    fmt = lambda x: "-" if x is None else f"{x:.2f} dB"
+    for j, v in r["frf"]["joints"].items():
+      lines.append(f"| {j} | {v['coherent_points']} | {fmt(v['nominal_error_db'])} | {fmt(v['calibrated_error_db'])} |")
   if r["held_out"]:
     h = r["held_out"]
     lines += ["", f"Held-out log `{h['log']}`: RMS nominal {h['rms_nominal']}, calibrated {h['rms_calibrated']}."]

@@ -73,6 +73,9 @@ class Linear:
   #: response's; None where not linearised)
   S_r: np.ndarray | None = None
   T_r: np.ndarray | None = None
+  #: the velocity command's input, alike (a planned motion's feed-forward; 0 in a set-point step)
+  S_rv: np.ndarray | None = None
+  T_rv: np.ndarray | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,10 +245,10 @@ class Loops:
       dyn = lambda s: {f: getattr(s, f) for f in DYNAMIC if getattr(s, f) is not None}
       flat0, unravel = ravel_pytree(dyn(s_init(pl, jnp.zeros(J))))
 
-    def ctrl(plx, g, pose, lc, x, q, v, n, r):
+    def ctrl(plx, g, pose, lc, x, q, v, n, r, rv):
       s = s_init(plx, pose)._replace(**unravel(x))
       u_ff = lc["bias"] if feed else None
-      tau, f, _, s2 = step.control(jnp, plx, g, s, law.Track(pose + q, v, pose + r, jnp.zeros(J)), n, None, u_ff)
+      tau, f, _, s2 = step.control(jnp, plx, g, s, law.Track(pose + q, v, pose + r, rv), n, None, u_ff)
       return ravel_pytree(dyn(s2))[0], gear * tau + f
 
     def at(fl, g, pose, lc, delta):
@@ -257,7 +260,7 @@ class Loops:
       if s.drive is not None:
         s = s._replace(drive=s.drive._replace(theta=s.drive.theta + delta[pl.on_drive]))
       x = ravel_pytree(dyn(s))[0]
-      return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1, 2, 3, 4))(x, z, z, z, z)
+      return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1, 2, 3, 4, 5))(x, z, z, z, z, z)
 
     self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(None, 0, None, None, None)), in_axes=(None, None, 0, 0, 0)))
 
@@ -310,8 +313,9 @@ class Loops:
   def jacobians(self, gains_all: np.ndarray, poses: np.ndarray, params=None) -> dict:
     """The controller's Jacobians at each pose's loaded operating point for gain sets `gains_all
     [B, J_all, G]` on the plant `params` (one `PlantParams` of this structure; None: the nominal):
-    `{"S_s", "S_n", "S_q", "S_v", "S_r" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v", "T_r" [P, B,
-    J_all, ...]}` (`r` the position command's offset from the pose) over the flat dynamic state
+    `{"S_s", "S_n", "S_q", "S_v", "S_r", "S_rv" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v", "T_r",
+    "T_rv" [P, B, J_all, ...]}` (`r` the position command's offset from the pose, `rv` the velocity
+    command) over the flat dynamic state
     (`DYNAMIC`); `"loaded" [P, B]` whether every tuned joint's spring can hold the pose against
     gravity (else that spring is left at rest, unloaded); `"links"` each pose's `link_constants`;
     `"h"` the physics step."""
@@ -328,9 +332,9 @@ class Loops:
                                                   jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
                                                   jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
-    (S_s, S_q, S_v, S_n, S_r), (T_s, T_q, T_v, T_n, T_r) = jx, jt
-    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, S_r=S_r, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n, T_r=T_r,
-                loaded=ok, links=links, h=self.h)
+    (S_s, S_q, S_v, S_n, S_r, S_rv), (T_s, T_q, T_v, T_n, T_r, T_rv) = jx, jt
+    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, S_r=S_r, S_rv=S_rv, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n,
+                T_r=T_r, T_rv=T_rv, loaded=ok, links=links, h=self.h)
 
 
 def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:
@@ -391,7 +395,8 @@ def _states_of(c: dict, j: int) -> np.ndarray:
   the Jacobians' nonzeros)."""
   nz = lambda a: np.any(np.abs(a) > 0, axis=(0, 1))
   A = nz(c["S_s"])
-  inputs = nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j]) | nz(c["S_r"][..., j])
+  inputs = (nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j]) | nz(c["S_r"][..., j])
+            | nz(c["S_rv"][..., j]))
   output = nz(c["T_s"][:, :, j, :])
   fwd, back = inputs.copy(), output.copy()
   for _ in range(A.shape[0]):
@@ -419,7 +424,8 @@ def linear(loops: Loops, gains_all, poses, params=None) -> tuple[dict[int, list[
       T_u = np.stack([T_n, T_q - T_n, T_v], axis=-1)
       Phi, Gam = link(lc, j, c["h"], sim.substeps)
       out[j].append(Linear(S_s, S_u, T_s, T_u, Phi[None], Gam[None], sim.ctrl_dt, BREAK[sim.plant],
-                           S_r=cols(c["S_r"]), T_r=c["T_r"][p][:, j, j]))
+                           S_r=cols(c["S_r"]), T_r=c["T_r"][p][:, j, j], S_rv=cols(c["S_rv"]),
+                           T_rv=c["T_rv"][p][:, j, j]))
   return out, c["loaded"]
 
 
@@ -539,6 +545,37 @@ def closed_loop_stable(lin: Linear) -> np.ndarray:
 STEP_TIME, SETTLE_BAND = 2.0, 0.02
 
 
+def _command_input(lin: Linear, A: np.ndarray, velocity: bool = False) -> np.ndarray:
+  """`b [B, P, N]`: the closed loop's input column of the position command (`velocity`: of the
+  velocity command) over `closed_loop`'s state."""
+  B, P, N = A.shape[:3]
+  n = N - 2
+  S_, T_ = (lin.S_rv, lin.T_rv) if velocity else (lin.S_r, lin.T_r)
+  b = np.zeros((B, P, N))
+  b[:, :, :n] = S_[:, None]
+  b[:, :, n:] = lin.Gam[None] * T_[:, None, None]
+  return b
+
+
+def reference_response(lin: Linear, w: np.ndarray, rate: np.ndarray | None = None) -> np.ndarray:
+  """`T [B, P, W]`: the closed loop's response from the position command to the link's position,
+  T(z) = e_q (z I - A)^-1 (b_r + rate b_v) at z = e^{j w dt}, `rate [W]` the velocity command's
+  ratio to the position command at each frequency (None: 0, the step response's set-point; a
+  planned motion's velocity, differenced centrally: (z - 1/z) / (2 dt)). A log's reading adds the
+  sensor's delay to it. `pidtune.identify.frf`'s oracle."""
+  if lin.S_r is None:
+    raise ValueError("this Linear has no command input (built without it)")
+  A = closed_loop(lin)
+  b = _command_input(lin, A)[:, :, None, :]
+  if rate is not None:
+    b = b + np.asarray(rate)[None, None, :, None] * _command_input(lin, A, velocity=True)[:, :, None, :]
+  N = A.shape[-1]
+  z = np.exp(1j * w * lin.dt)
+  M = z[None, None, :, None, None] * np.eye(N) - A[:, :, None]
+  x = np.linalg.solve(M, np.broadcast_to(b[..., None], M.shape[:3] + (N, 1)))[..., 0]
+  return x[..., N - 2]
+
+
 def step_response(lin: Linear, duration: float = STEP_TIME) -> np.ndarray:
   """`[B, P, K + 1]`: the link's position (a share of the step) after a unit step of the position
   command at t = 0 (its velocity command 0: a set-point step, not a planned motion), the closed
@@ -548,9 +585,7 @@ def step_response(lin: Linear, duration: float = STEP_TIME) -> np.ndarray:
   A = closed_loop(lin)
   B, P, N = A.shape[:3]
   n = N - 2
-  b = np.zeros((B, P, N))
-  b[:, :, :n] = lin.S_r[:, None]
-  b[:, :, n:] = lin.Gam[None] * lin.T_r[:, None, None]
+  b = _command_input(lin, A)
   K = int(round(duration / lin.dt))
   x = np.zeros((B, P, N))
   out = np.empty((B, P, K + 1))

@@ -50,6 +50,9 @@ def test_calibrate_writes_a_drives_file_that_loads_and_finds_the_friction(case, 
   assert report["rms_calibrated"]["J1"] < report["rms_nominal"]["J1"]
   assert report["held_out"]["rms_calibrated"][0] < report["held_out"]["rms_nominal"][0]
   assert (out / "calibration.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+  resp = report["frf"]["joints"]  # the loop's response, the log's beside both replays'
+  assert set(resp) == {"J1", "J2"} and len(resp["J1"]["log_db"]) == len(report["frf"]["f_hz"]) > 10
+  assert "Frequency response from reference to reading" in (out / "calibration.md").read_text()
   assert "calibrated in" in capsys.readouterr().out
   assert main(["calibrate", "--log", str(csv), "--out", str(out)]) == 2  # an output is never overwritten
 

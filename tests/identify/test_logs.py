@@ -118,20 +118,30 @@ def test_degrees_are_refused_and_a_saturated_joint_is_left_out_unless_asked(arm,
 
 
 def test_the_excitation_stays_inside_the_limits_and_reverses(arm):
+  """The moves and each joint's swept sine inside the robot file's velocity and acceleration (the
+  sweep's jerk inside the drives file's fast one, the moves' inside the robot file's), at home at
+  the start and the end; the sweeps one joint at a time."""
   traj = X.excitation(arm, ("J1", "J2"), DT)
-  vmax, amax, _ = arm.trajectory_limits()
+  moves = X.excitation(arm, ("J1", "J2"), DT, chirps=False).q_cmd.shape[1]
+  vmax, amax, jmax = arm.trajectory_limits()
+  fast_jerk = arm.robot.load_drives().fast_max_jerk
+  moving = []
   for j in ("J1", "J2"):
     c = arm.index(j)
     q, v = traj.q_cmd[0, :, c], traj.v_cmd[0, :, c]
     lo, hi = arm.joint_range[c]
-    assert lo < q.min() < q.max() < hi
+    assert lo < q.min() < q.max() < hi and q[0] == q[-1] == arm.home[c]
     assert np.max(np.abs(v)) <= vmax[c] * (1 + 1e-6)
     assert np.max(np.abs(np.diff(v))) / DT <= amax[c] * 1.02  # sampled min-jerk: its peak, to 2 %
     np.testing.assert_allclose(np.diff(q), v[1:] * DT, atol=vmax[c] * DT * 0.05)  # v is q's rate
     assert np.sum(np.diff(np.sign(v[np.abs(v) > 1e-3])) != 0) >= 10  # speed reversals
+    jerk = np.abs(np.diff(v, 2)) / DT**2
+    assert jerk[:moves - 3].max() <= jmax[c] * 1.05 and jerk[moves:].max() <= fast_jerk[c] * 1.05
+    moving.append(np.abs(q[moves:] - arm.home[c]) > 1e-9)
+  assert not np.any(moving[0] & moving[1]) and moving[0].any() and moving[1].any()  # one sweep at a time
   others = [c for c in range(len(arm.names)) if arm.names[c] not in ("J1", "J2")]
   np.testing.assert_array_equal(traj.q_cmd[0, :, others], np.repeat(arm.home[others][:, None], traj.q_cmd.shape[1], 1))
-  assert 25 < traj.duration[0] < 45
+  assert 40 < traj.duration[0] < 60
 
 
 def test_the_trajectory_yaml_is_a_follow_joint_trajectory_goal(arm):
