@@ -229,7 +229,7 @@ def main(argv=None) -> int:
                      formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--plants", type=int, default=20)
   p.add_argument("--seconds", type=float, default=30.0, help="of the excitation motion per log (default 30)")
-  p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations in all")
+  p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations per round")
   p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
   p.add_argument("--loop", type=int, default=0, metavar="N",
                  help="also the loop: N Sobol gain sets chosen on the nominal, calibrated and true plants, scored on the truth")

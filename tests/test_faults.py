@@ -373,7 +373,7 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   from pidtune.cli import main
   from pidtune.identify import excite as X
   from pidtune.identify.commands import JOURNAL, CalibrateSettings, calibrate_plant
-  from pidtune.identify.fit import JOURNAL_VERSION, simulate_log
+  from pidtune.identify.fit import simulate_log
   from pidtune.identify.logs import write_log
   from pidtune.robots.robot import load_robot
 
@@ -408,11 +408,12 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   # a garbled journal; a journal of other gains: one line each, exit 2, nothing else touched
   bad = tmp_path / "bad"
   bad.mkdir()
-  (bad / JOURNAL).write_text('{"version": 2, "tag"')
+  (bad / JOURNAL).write_text('{"version": 1, "tag"')
   code, _, err = run(["-m", "pidtune.cli", "calibrate", *flags, "--out", bad])
   assert code == 2 and len(err.strip().splitlines()) == 1 and JOURNAL in err, err
   other = tmp_path / "other"
   other.mkdir()
-  (other / JOURNAL).write_text(json.dumps({"version": JOURNAL_VERSION, "tag": {"gains": [[1, 2, 3]]}, "state": state}))
+  (other / JOURNAL).write_text(json.dumps(dict(json.loads(json.dumps({"version": 1, "tag": {"gains": [[1, 2, 3]]},
+                                                                   "state": state})))))
   code, _, err = run(["-m", "pidtune.cli", "calibrate", *flags, "--out", other])
   assert code == 2 and "other settings" in err and len(err.strip().splitlines()) == 1, err

@@ -344,12 +344,7 @@ class Scope:
 
 
 #: The journal's format (`calibrate(journal=...)`): a journal of another version is not resumed.
-JOURNAL_VERSION = 2
-#: The delay's global stage (`calibrate`): the best delays of the scan at the nominal plant carried
-#: into it, and the iterations each gets with its delay held, before the local fit goes on from the
-#: best (the recovery study's diagnosis, README "Calibrate": from one delay the fit stops in the
-#: valley of another).
-GLOBAL_DELAYS, GLOBAL_ITERATIONS = 3, 2
+JOURNAL_VERSION = 1
 
 
 def _resume(journal, tag, pars) -> dict | None:
@@ -369,7 +364,7 @@ def _resume(journal, tag, pars) -> dict | None:
 
 
 def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), max_iter: int = 12,
-              progress=None, journal=None, tag=None, held: Log | None = None, delays: int = GLOBAL_DELAYS) -> Fit:
+              progress=None, journal=None, tag=None, held: Log | None = None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
   (module docstring): `scope`'s parameters and the delay. `max_iter`: the Levenberg-Marquardt
   iterations in all (over every round); `progress(text)`: called once per iteration, with the time
@@ -378,8 +373,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   name; a fit killed and run again with the same `tag` (what else the residuals depend on: the
   log, the robot, the gains) goes on from it, to the same result as an unbroken fit (its
   iterations are deterministic). `held`: the log's other joints (not fitted), whose logged
-  references drive their replay. `delays`: how many of the scan's best delays the global stage
-  fits apart before the local fit (1: none, the local fit from the scan's best)."""
+  references drive their replay."""
   from pidtune.files import write_json
 
   t0 = time.perf_counter()
@@ -413,7 +407,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
     progress(f"resumed from {Path(journal).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
   history = state["history"]
   x, delay, lam = np.asarray(state["x"], float), int(state["delay"]), float(state["lam"])
-  spent = []
+  spent, done_here = [], 0
   grid = np.linspace(0.0, 1.0, SLICE_POINTS)
   others = lambda d: np.array([k for k in range(MAX_DELAY + 1) if k != d])
 
@@ -423,77 +417,41 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       S_x[p * SLICE_POINTS:(p + 1) * SLICE_POINTS, p] = lo[p] + grid * (hi[p] - lo[p])
     return S_x
 
-  def lm_step(x, delay, lam, ds):
-    """One Levenberg-Marquardt iteration from (x, delay) with damping around `lam`, its trials at
-    the delays `ds`: `(x, lam, delay, cost before, best trial's cost, stop, trial costs)`."""
-    r0, Jac, _ = stencil(x, delay)
-    cost0 = float(r0 @ r0)
-    A, g = Jac @ Jac.T, Jac @ r0
-    # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
-    n_lam = max(3, width // 3)
-    lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
-    steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
-                      for l in lams])
-    trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
-    costs = (residuals(trials, td)[0] ** 2).sum(1)
-    k = int(np.argmin(costs))
-    if costs[k] < cost0:
-      stop = (cost0 - costs[k]) < 1e-4 * cost0 or np.max(np.abs(trials[k] - x)) < 1e-3
-      return trials[k], float(tl[k]), int(td[k]), cost0, float(costs[k]), bool(stop), costs
-    return x, lam * 100, delay, cost0, float(costs[k]), bool(lam * 100 > 1e6), costs
-
-  def say(line, t_it):
-    spent.append(time.perf_counter() - t_it)
-    if progress:
-      left = (max_iter - state["it"] + 2) * float(np.mean(spent))  # the iterations left and the slices
-      progress(f"{line}; {time.perf_counter() - t0:.0f} s, at most ~{left:.0f} s left")
-
-  # the global stage over the delay (issue 39: a local fit from the nominal delay trades it for a
-  # soft spring): the GLOBAL_DELAYS best delays of the scan, each fitted alone (its delay held) for
-  # GLOBAL_ITERATIONS iterations, one after the other within the budget; the local fit goes on
-  # from the best of them. Each of these iterations counts in `max_iter`.
-  if state.get("global") is None:
-    order = np.argsort((R**2).sum(1), kind="stable")[:max(1, int(delays))]
-    state["global"] = {"done": len(order) < 2, "rounds": 0,
-                       "cands": [{"delay": int(d), "x": x0.tolist(), "lam": 1e-2, "cost": float((R[d]**2).sum()),
-                                  "stop": False} for d in order]}
-  G = state["global"]
-  while not G["done"]:
-    for c in G["cands"]:
-      if c["stop"] or state["it"] >= max_iter:
-        continue
-      t_it = time.perf_counter()
-      xc, lc, _, c0, c1, stop, costs = lm_step(np.asarray(c["x"]), c["delay"], c["lam"], np.array([c["delay"]]))
-      state["it"] += 1
-      c.update(x=xc.tolist(), lam=lc, cost=min(c0, c1), stop=stop)
-      history.append({"iteration": state["it"], "stage": "global", "cost": c0, "delay": c["delay"],
-                      "trial_costs": costs.tolist()})
-      save()
-      say(f"iteration {state['it']}/{max_iter} (delay {c['delay']} alone): cost {c0:.6g} -> {c1:.6g}", t_it)
-    G["rounds"] += 1
-    if G["rounds"] >= GLOBAL_ITERATIONS or state["it"] >= max_iter or all(c["stop"] for c in G["cands"]):
-      best = min(G["cands"], key=lambda c: c["cost"])
-      G["done"] = True
-      state.update(x=best["x"], delay=best["delay"], lam=best["lam"])
-      x, delay, lam = np.asarray(best["x"], float), int(best["delay"]), float(best["lam"])
-      if progress:
-        progress("the delay's global stage: " + ", ".join(f"{c['delay']} -> {c['cost']:.6g}" for c in G["cands"])
-                 + f"; the fit goes on at {delay}")
-    save()
-
   while not state["final"]:
     rnd = state["rnd"]
     while not state["lm_done"] and state["it"] < max_iter:
       t_it = time.perf_counter()
+      r0, Jac, _ = stencil(x, delay)
+      cost0 = float(r0 @ r0)
+      A, g = Jac @ Jac.T, Jac @ r0
+      # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
+      n_lam = max(3, width // 3)
+      lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
+      steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
+                        for l in lams])
       ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
-      d0 = delay
-      x, lam, delay, cost0, cost1, stop, costs = lm_step(x, delay, lam, ds)
+      trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
+      costs = (residuals(trials, td)[0] ** 2).sum(1)
+      k = int(np.argmin(costs))
       state["it"] += 1
-      history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": d0,
+      history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": delay,
                       "trial_costs": costs.tolist()})
-      state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=stop)
+      stop = False
+      if costs[k] < cost0:
+        step = np.max(np.abs(trials[k] - x))
+        stop = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
+        x, lam, delay = trials[k], float(tl[k]), int(td[k])
+      else:
+        lam *= 100
+        stop = lam > 1e6
+      state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=bool(stop))
       save()
-      say(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {cost1:.6g} (delay {delay})", t_it)
+      spent.append(time.perf_counter() - t_it)
+      done_here += 1
+      if progress:
+        left = (max_iter - state["it"] + 2) * float(np.mean(spent))  # the iterations left and the slices
+        progress(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]}); "
+                 f"{time.perf_counter() - t0:.0f} s, at most ~{left:.0f} s left")
     # slices: each parameter alone over its box (the others at the fit), one batch. Gauss-Newton
     # only sees its valley; a slice that beats the fit restarts it there, and the slices' costs
     # widen an interval that the local curvature makes too narrow.

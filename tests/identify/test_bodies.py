@@ -42,8 +42,7 @@ def test_a_bodys_mass_scale_comes_back_and_the_drives_file_carries_it(setup, tmp
   ms = nom.mass_scale.copy()
   ms[_forearm(arm)] = 1.5  # hidden: the forearm 1.5x the MJCF's (an unmodelled cable and bracket)
   log = simulate_log(arm, sim, traj, JOINTS, gains, dataclasses.replace(nom, mass_scale=ms, payload=np.zeros(())), key=3)
-  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), bodies=("forearm",)), max_iter=4,
-                  delays=1)
+  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), bodies=("forearm",)), max_iter=4)
   k = [p.name for p in fit.pars].index("forearm.mass_scale")
   # 5 %: the fit's measured error is 0.7 % (an earlier count of 3 iterations); since issue 39
   # max_iter counts every round's: 2 give 13 %, 3 6.5 %, 4 inside 5 % (measured); its 95 % interval
@@ -79,10 +78,10 @@ def test_the_payload_carried_through_the_log_comes_back(setup):
   sim, arm, traj, nom, gains = setup
   assert float(nom.payload) == 0.2  # the drives file's apple: calibrate fits a factor of it
   log = simulate_log(arm, sim, traj, JOINTS, gains, dataclasses.replace(nom, payload=np.array(0.35)), key=3)
-  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), payload=True), max_iter=3, delays=1)
+  fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), payload=True), max_iter=3)
   k = [p.name for p in fit.pars].index("plant.payload")
   # 5 %: measured 1.4 % off (3 iterations; max_iter counts every round's since issue 39: 2 give
-  # 6.7 %); the nominal is 43 % off. The delay is the nominal's here: no global stage (delays=1)
+  # 6.7 %); the nominal is 43 % off
   assert abs(fit.values[k] - 0.35) < 0.05 * 0.35
   text = calibrated_drives(arm.robot, arm, fit)
   assert tomllib.loads(text)["plant"]["payload"] == float(f"{fit.values[k]:.5g}")
