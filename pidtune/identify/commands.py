@@ -58,14 +58,14 @@ def _out_dir(path, journal: bool = False) -> Path:
   return p
 
 
-def _tag(st, robot, gains, logs) -> dict:
+def _tag(st, robot, gains, joints) -> dict:
   """What a calibrate's residuals depend on beyond its flags' iterations: the logs' and the robot's
   files (their SHA-256), the gains, the fitted scope; a journal of another tag is not resumed."""
   import hashlib
 
   sha = lambda f: hashlib.sha256(Path(f).read_bytes()).hexdigest() if f and Path(f).is_file() else str(f)
   return {"log": sha(st.log), "robot": sha(robot.source), "drives": sha(robot.drives),
-          "gains": np.asarray(gains, float).round(12).tolist(), "joints": list(logs[0].joints),
+          "gains": np.asarray(gains, float).round(12).tolist(), "joints": list(joints),
           "bodies": list(st.bodies), "payload": bool(st.payload)}
 
 
@@ -144,12 +144,12 @@ class CalibrationResult:
   fit: object
 
 
-def _fitted(st, robot, arm, logs) -> tuple[list, list, list[str]]:
-  """`(logs, held, notes)`: the logs cut to the joints to fit (`st.joints`, or every logged joint
-  the robot file tunes whose effort is not at its limit for most of the log), the logs of their
-  other joints (None where there are none: replayed on their logged references), and one note per
-  joint left out. InputError for a --joints joint the log lacks, not tunable, or saturated."""
-  from pidtune.identify.logs import saturated, saturated_error, select
+def _fitted(st, robot, arm, logs) -> tuple[list, list[str]]:
+  """`(joints, notes)`: the joints to fit (`st.joints`, or every logged joint the robot file tunes
+  whose effort is not at its limit for most of the log; the log's others are replayed on their
+  logged references) and one note per joint left out. InputError for a --joints joint the log
+  lacks, not tunable, or saturated."""
+  from pidtune.identify.logs import saturated, saturated_error
 
   log = logs[0]
   sat = saturated(log, arm)
@@ -176,8 +176,7 @@ def _fitted(st, robot, arm, logs) -> tuple[list, list, list[str]]:
                      f"replay")
   if not fit:
     raise InputError(f"the log {st.log!r} leaves no joint to fit ({'; '.join(notes)})")
-  rest = [j for j in log.joints if j not in fit]
-  return ([select(lg, fit) for lg in logs], [select(lg, rest) if rest else None for lg in logs] + [None], notes)
+  return fit, notes
 
 
 def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
@@ -201,7 +200,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   if len(logs) > 1 and logs[1].joints != logs[0].joints:
     raise InputError(f"--held-out {st.held_out!r} logs {', '.join(logs[1].joints)}, --log {st.log!r} "
                      f"{', '.join(logs[0].joints)}: give logs of the same joints")
-  logs, others, notes = _fitted(st, robot, arm, logs)
+  fitted, notes = _fitted(st, robot, arm, logs)
   for n in notes:
     say(f"pidtune: note: {n}")
   given = dict(st.gains)
@@ -210,7 +209,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
 
     for j, g in read(st.gains_file).gains.items():
       given.setdefault(j, g)
-  gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in logs[0].joints], float)
+  gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in fitted], float)
   if not S.is_int(st.iterations) or st.iterations < 1:
     raise InputError(f"--iterations must be >= 1, got {st.iterations}")
   if len(set(st.bodies)) < len(st.bodies):
@@ -224,36 +223,37 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
     body_ids(drives, arm.model)
   except ValueError as err:
     raise InputError(str(err)) from None
-  parameters(arm, drives, logs[0].joints, st.bodies, st.payload)  # its one-line errors, before JAX
+  parameters(arm, drives, fitted, st.bodies, st.payload)  # its one-line errors, before JAX
   from pidtune import flags as F
 
   from pidtune.identify.fit import _resume
 
-  tag = _tag(st, robot, gains, logs)
-  journal = out / JOURNAL
-  _resume(journal, tag, parameters(arm, drives, logs[0].joints, st.bodies, st.payload))  # a foreign journal: one line
+  from pidtune.identify.fit import Journal
+
+  journal = Journal(out / JOURNAL, _tag(st, robot, gains, fitted))
+  _resume(journal.path, journal.tag, parameters(arm, drives, fitted, st.bodies, st.payload))  # a foreign one: one line
   out.mkdir(parents=True, exist_ok=True)  # the journal's folder, from the first iteration on
   F.start_jax()
-  fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload),
-                  max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"), journal=journal, tag=tag,
-                  held=others[0])
+  fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload, joints=tuple(fitted)),
+                  max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"), journal=journal)
   held = None
   if st.held_out:
-    h = logs[1]
-    hg = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in h.joints], float)
-    rms_nominal, rms_fit = score(arm, sim, h, hg, fit, others[1])
+    rms_nominal, rms_fit = score(arm, sim, logs[1], gains, fit)
     held = {"log": str(st.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
   out.mkdir(parents=True, exist_ok=True)
   write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))
   write_atomic(out / "robot.toml", _robot_file(robot, out))
   from pidtune.identify import frf
 
-  report = _report(robot, fit, logs[0], held)
-  report["frf"] = frf.compare(logs[0], {"nominal": fit.q_nominal, "calibrated": fit.q_fit}, sim.ctrl_dt)
+  from pidtune.identify.fit import split
+
+  shown = split(logs[0], fitted)[0]  # the fitted joints' columns of the log
+  report = _report(robot, fit, shown, held)
+  report["frf"] = frf.compare(shown, {"nominal": fit.q_nominal, "calibrated": fit.q_fit}, sim.ctrl_dt)
   write_json(out / "calibration.json", report)
   write_atomic(out / "calibration.md", _markdown(report))
-  _figure(out / "calibration.png", logs[0], fit, report["frf"])
-  journal.unlink(missing_ok=True)  # the report holds the fit's record now
+  _figure(out / "calibration.png", shown, fit, report["frf"])
+  journal.path.unlink(missing_ok=True)  # the report holds the fit's record now
   return CalibrationResult(out=out, drives=out / "drives.toml", robot=out / "robot.toml", report=report, fit=fit)
 
 

@@ -30,12 +30,14 @@ HOLD_S = 0.2
 CHIRP_F0, CHIRP_F1, CHIRP_S, CHIRP_MARGIN = 0.3, 20.0, 8.0, 0.8
 
 
-def chirp(home: float, room: float, v_max: float, a_max: float, j_max: float, dt: float,
-          f0: float = CHIRP_F0, f1: float = CHIRP_F1, duration: float = CHIRP_S) -> tuple[np.ndarray, np.ndarray]:
-  """(q, v) of a log-swept sine about `home`: frequency f(t) = f0 (f1 / f0)^(t / T), amplitude
+def chirp(home: float, room: float, caps, dt: float, sweep=(CHIRP_F0, CHIRP_F1, CHIRP_S)) -> tuple[np.ndarray, np.ndarray]:
+  """(q, v) of a log-swept sine about `home`, `caps` its (v_max, a_max, j_max), `sweep` its (f0,
+  f1 Hz, duration T s): frequency f(t) = f0 (f1 / f0)^(t / T), amplitude
   A(t) = CHIRP_MARGIN x (a smooth) min(room, v_max / w, a_max / w^2, j_max / w^3) at w = 2 pi f(t),
   faded in and out over one period of f0 (a raised cosine), so the motion starts and ends at rest
   at home."""
+  v_max, a_max, j_max = caps
+  f0, f1, duration = sweep
   t = np.arange(int(round(duration / dt)) + 1) * dt
   k = np.log(f1 / f0) / duration
   f = f0 * np.exp(k * t)
@@ -114,7 +116,7 @@ def excitation(arm, joints, dt: float, chirps: bool = True) -> Trajectories:
     j = arm.index(name)
     lo, hi = arm.joint_range[j]
     room = AMPLITUDES[0] * min(home[j] - lo, hi - home[j], MAX_AMPLITUDE / AMPLITUDES[-1])
-    q, v = chirp(home[j], room, *(lim[j] for lim in caps), dt)
+    q, v = chirp(home[j], room, [lim[j] for lim in caps], dt)
     sweeps[j] = (start, q, v)
     start += len(q) + hold
   T = start

@@ -341,6 +341,19 @@ class Scope:
   kinds: tuple = JOINT_KINDS
   bodies: tuple = ()
   payload: bool = False
+  #: the log's joints to fit (default: all of them); the others are replayed on their logged
+  #: references (`pidtune calibrate` leaves out the joints it cannot fit: not tuned, saturated)
+  joints: tuple = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Journal:
+  """Where `calibrate` keeps its state (`path`, a JSON file) and what else its residuals depend on
+  (`tag`, JSON-ready: the log's and robot's files, the gains; a journal of another tag is not
+  resumed)."""
+
+  path: Path
+  tag: dict
 
 
 #: The journal's format (`calibrate(journal=...)`): a journal of another version is not resumed.
@@ -363,26 +376,36 @@ def _resume(journal, tag, pars) -> dict | None:
   return st["state"]
 
 
+def split(log: Log, joints) -> tuple[Log, Log | None]:
+  """`(the log of joints, the log of its other joints or None)` (`joints` empty: all fitted)."""
+  from pidtune.identify.logs import select
+
+  joints = tuple(joints) or log.joints
+  rest = [j for j in log.joints if j not in joints]
+  return select(log, joints), (select(log, rest) if rest else None)
+
+
 def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), max_iter: int = 12,
-              progress=None, journal=None, tag=None, held: Log | None = None) -> Fit:
+              progress=None, journal: Journal | None = None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
-  (module docstring): `scope`'s parameters and the delay. `max_iter`: the Levenberg-Marquardt
+  (module docstring): `scope`'s parameters of its joints (the log's others replayed on their
+  logged references; `gains` are the fitted joints') and the delay. `max_iter`: the Levenberg-Marquardt
   iterations in all (over every round); `progress(text)`: called once per iteration, with the time
-  spent and an estimate of the time left. `journal`: a JSON file the fit's state is written to
+  spent and an estimate of the time left. `journal`: the file the fit's state is written to
   (atomically) after every iteration and every round's slices, with the best parameters so far by
-  name; a fit killed and run again with the same `tag` (what else the residuals depend on: the
-  log, the robot, the gains) goes on from it, to the same result as an unbroken fit (its
-  iterations are deterministic). `held`: the log's other joints (not fitted), whose logged
-  references drive their replay."""
+  name; a fit killed and run again with the same `journal.tag` goes on from it, to the same result
+  as an unbroken fit (its iterations are deterministic)."""
   from pidtune.files import write_json
 
   t0 = time.perf_counter()
+  log, held = split(log, scope.joints)
+  path, tag = (None, None) if journal is None else (journal.path, journal.tag)
   rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, scope.bodies, scope.payload,
                                                 scope.kinds), held)
   pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   P = len(pars)
-  state = _resume(journal, tag, pars)
+  state = _resume(path, tag, pars)
   resumed = state is not None
 
   def stencil(x, delay):
@@ -390,9 +413,9 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
     return R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP), q[0]
 
   def save():
-    if journal is not None:
+    if path is not None:
       st = dict(state, values={q.name: float(v) for q, v in zip(pars, np.exp(state["x"]))})
-      write_json(journal, {"version": JOURNAL_VERSION, "tag": tag, "state": st})
+      write_json(path, {"version": JOURNAL_VERSION, "tag": tag, "state": st})
 
   # the delay: a scan over its integers on the nominal plant (which gives the nominal's RMS too)
   x0 = np.clip(np.log([p.nominal for p in pars]), lo, hi)
@@ -404,7 +427,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
     state = {"names": [q_.name for q_ in pars], "x": x0.tolist(), "delay": int(scan[np.argmin((R**2).sum(1))]),
              "lam": 1e-2, "it": 0, "rnd": 0, "lm_done": False, "final": False, "slices": None, "history": []}
   elif progress:
-    progress(f"resumed from {Path(journal).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
+    progress(f"resumed from {Path(path).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
   history = state["history"]
   x, delay, lam = np.asarray(state["x"], float), int(state["delay"]), float(state["lam"])
   spent, done_here = [], 0
@@ -517,10 +540,11 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
              cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit)
 
 
-def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit, held: Log | None = None) -> tuple[np.ndarray, np.ndarray]:
+def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:
   """`([J], [J])` the RMS position error (rad or m) of `log`'s replay on the nominal and on the
-  calibrated plant (`fit`, of the same joints; `held` the log's other joints): a held-out log's
-  check, one batch."""
+  calibrated plant (`fit`; the log's joints the fit did not fit replayed on their references): a
+  held-out log's check, one batch."""
+  log, held = split(log, fit.joints)
   rep = Replay(arm, sim, log, gains, fit.pars, held)
   dr = rep.drives
   q = rep(np.stack([[p.nominal for p in fit.pars], fit.values]), [dr.sensor_delay + dr.actuator_delay, fit.delay])

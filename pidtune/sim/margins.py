@@ -50,6 +50,9 @@ from pidtune.sim import law, step
 BREAK = {"realistic": "encoder", "ideal": "torque"}
 #: The State fields that carry the loop's dynamics (the others count or flag).
 DYNAMIC = ("i_term", "q_s", "v_s", "hq", "hv", "hu", "tau", "theta_m", "omega_m", "v_d", "drive", "hc", "vi")
+#: The control step's inputs the loop is linearised in, in `Loops`' order: the link's position and
+#: velocity (about rest at the pose), the encoder's input, the position and velocity commands.
+INPUTS = ("q", "v", "n", "r", "rv")
 #: Frequencies of the response: log-spaced from `F_LOW` (Hz) to the Nyquist frequency.
 N_FREQ, F_LOW = 400, 0.05
 
@@ -245,7 +248,10 @@ class Loops:
       dyn = lambda s: {f: getattr(s, f) for f in DYNAMIC if getattr(s, f) is not None}
       flat0, unravel = ravel_pytree(dyn(s_init(pl, jnp.zeros(J))))
 
-    def ctrl(plx, g, pose, lc, x, q, v, n, r, rv):
+    def ctrl(plx, g, pose, lc, x, u):
+      """The control step from state `x` with the inputs `u [5, J]` (INPUTS: link position and
+      velocity about rest at the pose, encoder input, position and velocity command)."""
+      q, v, n, r, rv = u
       s = s_init(plx, pose)._replace(**unravel(x))
       u_ff = lc["bias"] if feed else None
       tau, f, _, s2 = step.control(jnp, plx, g, s, law.Track(pose + q, v, pose + r, rv), n, None, u_ff)
@@ -253,14 +259,13 @@ class Loops:
 
     def at(fl, g, pose, lc, delta):
       plx = rebuild(fl)
-      z = jnp.zeros(J)
       s = s_init(plx, pose)
       if s.theta_m is not None:  # the spring holding the link against gravity
         s = s._replace(theta_m=s.theta_m + delta[pl.spring])
       if s.drive is not None:
         s = s._replace(drive=s.drive._replace(theta=s.drive.theta + delta[pl.on_drive]))
       x = ravel_pytree(dyn(s))[0]
-      return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1, 2, 3, 4, 5))(x, z, z, z, z, z)
+      return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1))(x, jnp.zeros((len(INPUTS), J)))
 
     self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(None, 0, None, None, None)), in_axes=(None, None, 0, 0, 0)))
 
@@ -332,9 +337,11 @@ class Loops:
                                                   jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
                                                   jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
-    (S_s, S_q, S_v, S_n, S_r, S_rv), (T_s, T_q, T_v, T_n, T_r, T_rv) = jx, jt
-    return dict(S_s=S_s, S_q=S_q, S_v=S_v, S_n=S_n, S_r=S_r, S_rv=S_rv, T_s=T_s, T_q=T_q, T_v=T_v, T_n=T_n,
-                T_r=T_r, T_rv=T_rv, loaded=ok, links=links, h=self.h)
+    (S_s, S_u), (T_s, T_u) = jx, jt  # d/du [P, B, N | J, 5, J]: split by input
+    out = dict(S_s=S_s, T_s=T_s, loaded=ok, links=links, h=self.h)
+    for i, name in enumerate(INPUTS):
+      out[f"S_{name}"], out[f"T_{name}"] = S_u[..., i, :], T_u[..., i, :]
+    return out
 
 
 def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:

@@ -35,7 +35,7 @@ def test_the_logs_response_is_the_linear_loops():
   j = arm.index("yaw")
   # a sweep of its own, several encoder counts (1.5 mrad) up to 10 Hz: 40 rad/s^2 and no jerk cap
   # (excite's caps, the robot file's, leave under a count above 2.5 Hz on this arm)
-  q, v = X.chirp(arm.home[j], 0.2, 1.5, 40.0, 1e6, sim.ctrl_dt, duration=20.0)
+  q, v = X.chirp(arm.home[j], 0.2, (1.5, 40.0, 1e6), sim.ctrl_dt, (X.CHIRP_F0, X.CHIRP_F1, 20.0))
   T = len(q)
   q_cmd, v_cmd = np.repeat(arm.home[None], T, 0), np.zeros((T, len(arm.names)))
   q_cmd[:, j], v_cmd[:, j] = q, v

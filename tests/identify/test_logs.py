@@ -89,6 +89,7 @@ def test_degrees_are_refused_and_a_saturated_joint_is_left_out_unless_asked(arm,
   from types import SimpleNamespace
 
   from pidtune.identify.commands import _fitted
+  from pidtune.identify.fit import split
 
   log = _log(arm)
   deg = Log(time=log.time, joints=log.joints, position=np.degrees(log.position), reference=np.degrees(log.reference))
@@ -101,8 +102,8 @@ def test_degrees_are_refused_and_a_saturated_joint_is_left_out_unless_asked(arm,
   write_log(tmp_path / "sat.csv", sat)
   read = read_log(tmp_path / "sat.csv", arm, DT)
   st = SimpleNamespace(joints=(), log=str(tmp_path / "sat.csv"))
-  (fit,), (held, _), notes = _fitted(st, arm.robot, arm, [read])
-  assert fit.joints == ("J2",) and held.joints == ("J1",) and len(notes) == 1
+  fit, notes = _fitted(st, arm.robot, arm, [read])
+  assert fit == ["J2"] and len(notes) == 1
   assert "J1's effort sits at the drive's limit for 100 % of the log: left out of the fit" in notes[0]
   with pytest.raises(InputError, match="J1.effort sits at the drive's limit"):
     _fitted(SimpleNamespace(joints=("J1",), log=st.log), arm.robot, arm, [read])
@@ -113,8 +114,11 @@ def test_degrees_are_refused_and_a_saturated_joint_is_left_out_unless_asked(arm,
   whole = Log(time=log.time, joints=("rail",) + log.joints, position=np.hstack([rail, log.position]),
               reference=np.hstack([rail, log.reference]))
   write_log(tmp_path / "whole.csv", whole)
-  (fit,), (held, _), notes = _fitted(st, arm.robot, arm, [read_log(tmp_path / "whole.csv", arm, DT)])
-  assert fit.joints == log.joints and held.joints == ("rail",) and "rail is logged but not tunable" in notes[0]
+  whole = read_log(tmp_path / "whole.csv", arm, DT)
+  fit, notes = _fitted(st, arm.robot, arm, [whole])
+  assert fit == list(log.joints) and "rail is logged but not tunable" in notes[0]
+  mine, held = split(whole, fit)  # what calibrate's replay gets: the fitted joints, the rest driven
+  assert mine.joints == log.joints and held.joints == ("rail",)
 
 
 def test_the_excitation_stays_inside_the_limits_and_reverses(arm):
