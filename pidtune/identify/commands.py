@@ -214,7 +214,7 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
     raise InputError(f"--iterations must be >= 1, got {st.iterations}")
   if len(set(st.bodies)) < len(st.bodies):
     raise InputError(f"--bodies names a body twice: {' '.join(st.bodies)}")
-  from pidtune.identify.fit import Scope, calibrate as fit_plant, parameters, score
+  from pidtune.identify.fit import Journal, Scope, _resume, calibrate as fit_plant, parameters, score, split
 
   from pidtune.robots.drives import body_ids
 
@@ -223,15 +223,11 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
     body_ids(drives, arm.model)
   except ValueError as err:
     raise InputError(str(err)) from None
-  parameters(arm, drives, fitted, st.bodies, st.payload)  # its one-line errors, before JAX
+  pars = parameters(arm, drives, fitted, st.bodies, st.payload)  # its one-line errors, before JAX
   from pidtune import flags as F
 
-  from pidtune.identify.fit import _resume
-
-  from pidtune.identify.fit import Journal
-
   journal = Journal(out / JOURNAL, _tag(st, robot, gains, fitted))
-  _resume(journal.path, journal.tag, parameters(arm, drives, fitted, st.bodies, st.payload))  # a foreign one: one line
+  _resume(journal.path, journal.tag, pars)  # a garbled or foreign journal: one line, before JAX
   out.mkdir(parents=True, exist_ok=True)  # the journal's folder, from the first iteration on
   F.start_jax()
   fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload, joints=tuple(fitted)),
@@ -240,12 +236,9 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   if st.held_out:
     rms_nominal, rms_fit = score(arm, sim, logs[1], gains, fit)
     held = {"log": str(st.held_out), "rms_nominal": rms_nominal.tolist(), "rms_calibrated": rms_fit.tolist()}
-  out.mkdir(parents=True, exist_ok=True)
   write_atomic(out / "drives.toml", calibrated_drives(robot, arm, fit))
   write_atomic(out / "robot.toml", _robot_file(robot, out))
   from pidtune.identify import frf
-
-  from pidtune.identify.fit import split
 
   shown = split(logs[0], fitted)[0]  # the fitted joints' columns of the log
   report = _report(robot, fit, shown, held)
@@ -274,9 +267,8 @@ def calibrate(args) -> int:
   print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
         + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
                     zip(joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
-  fmt = lambda x: "-" if x is None else f"{x:.2f} dB"
-  print("response " + "; ".join(f"{j} nominal {fmt(v['nominal_error_db'])} -> calibrated {fmt(v['calibrated_error_db'])}"
-                                f" off the log's ({v['coherent_points']} coherent points)"
+  print("response " + "; ".join(f"{j} nominal {_db(v['nominal_error_db'])} -> calibrated "
+                                f"{_db(v['calibrated_error_db'])} off the log's ({v['coherent_points']} coherent points)"
                                 for j, v in res.report["frf"]["joints"].items()))
   print(f"report   {res.out}/calibration.md\nwritten  {res.drives}, {res.robot}")
   from pidtune.problem import THESIS_NAME
@@ -455,6 +447,11 @@ def _figure(path: Path, log, fit, response: dict | None = None) -> None:
   plt.close(fig)
 
 
+def _db(x) -> str:
+  """A frequency-response error (dB) as the report and the ending print it ("-": no coherent point)."""
+  return "-" if x is None else f"{x:.2f} dB"
+
+
 def _markdown(r: dict) -> str:
   lines = [f"# Calibration of {r['robot']}", "", f"Log: `{r['log']}`, {r['samples']} samples; "
            f"{r['rollouts']} rollouts in {r['wall_s']:.1f} s.", "",
@@ -476,9 +473,8 @@ def _markdown(r: dict) -> str:
     lines += ["", "Frequency response from reference to reading (Welch; `pidtune.identify.frf`), the mean "
                   f"magnitude error against the log's where its coherence is at least {r['frf']['coherent']:g}:", "",
               "| joint | coherent points | nominal | calibrated |", "|---|---|---|---|"]
-    fmt = lambda x: "-" if x is None else f"{x:.2f} dB"
     for j, v in r["frf"]["joints"].items():
-      lines.append(f"| {j} | {v['coherent_points']} | {fmt(v['nominal_error_db'])} | {fmt(v['calibrated_error_db'])} |")
+      lines.append(f"| {j} | {v['coherent_points']} | {_db(v['nominal_error_db'])} | {_db(v['calibrated_error_db'])} |")
   if r["held_out"]:
     h = r["held_out"]
     lines += ["", f"Held-out log `{h['log']}`: RMS nominal {h['rms_nominal']}, calibrated {h['rms_calibrated']}."]

@@ -209,13 +209,12 @@ class Replay:
     self.width = 2 * len(pars) + 1  # the stencil's batch: every call is cut to it (one compiled batch size)
     T = log.time.size
     q_cmd, v_cmd = np.repeat(arm.home[None], T, 0), np.zeros((T, len(arm.names)))
-    ref_v = log.reference_velocity if log.reference_velocity is not None else np.gradient(log.reference, dt, axis=0)
-    for c, j in enumerate(log.joints):
-      q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = log.reference[:, c], ref_v[:, c]
-    if held is not None:  # logged joints not fitted (not tunable, saturated): their logged reference drives them
-      hv = held.reference_velocity if held.reference_velocity is not None else np.gradient(held.reference, dt, axis=0)
-      for c, j in enumerate(held.joints):
-        q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = held.reference[:, c], hv[:, c]
+    # the fitted joints' logged references, and those of the logged joints not fitted (`held`: not
+    # tunable, saturated), which drive their replay
+    for lg in (log,) if held is None else (log, held):
+      ref_v = lg.reference_velocity if lg.reference_velocity is not None else np.gradient(lg.reference, dt, axis=0)
+      for c, j in enumerate(lg.joints):
+        q_cmd[:, arm.index(j)], v_cmd[:, arm.index(j)] = lg.reference[:, c], ref_v[:, c]
     # grasp at step 0: a fitted payload is what the arm carried through the log
     self.traj = Trajectories(t=dt * np.arange(T), q_cmd=q_cmd[None], v_cmd=v_cmd[None], mask=np.ones((1, T), bool),
                              duration=np.array([dt * (T - 1)]), apples=np.zeros((1, 3)), targets=q_cmd[None, -1],
@@ -406,7 +405,6 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   P = len(pars)
   state = _resume(path, tag, pars)
-  resumed = state is not None
 
   def stencil(x, delay):
     R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
@@ -430,7 +428,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
     progress(f"resumed from {Path(path).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
   history = state["history"]
   x, delay, lam = np.asarray(state["x"], float), int(state["delay"]), float(state["lam"])
-  spent, done_here = [], 0
+  spent = []
   grid = np.linspace(0.0, 1.0, SLICE_POINTS)
   others = lambda d: np.array([k for k in range(MAX_DELAY + 1) if k != d])
 
@@ -470,7 +468,6 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=bool(stop))
       save()
       spent.append(time.perf_counter() - t_it)
-      done_here += 1
       if progress:
         left = (max_iter - state["it"] + 2) * float(np.mean(spent))  # the iterations left and the slices
         progress(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]}); "
