@@ -276,8 +276,9 @@ def command(args) -> int:
   print(line + f"; the gate {'PASSED' if res.passed else 'REFUSED'}")
   mg = r.get("margins", {})
   if mg:
-    print("margins  " + "; ".join(f"{j} {_deg(v['phase_margin_deg'])}{'' if v['stable'] else ' UNSTABLE'}"
-                                  for j, v in mg.items()) + f" (phase; the search's floor {r['min_phase_margin']:g} deg)")
+    from pidtune.sim.margins import phase_line
+
+    print(f"margins  {phase_line(mg)} (phase; the search's floor {r['min_phase_margin']:g} deg)")
   from pidtune.tuners.constrained import edge_line
 
   for e in r.get("edges", []):
@@ -296,18 +297,9 @@ def _bode(problem, gains, path) -> dict:
   from pidtune.sim import margins as MG
 
   m, resp = problem.margins(np.stack([np.asarray(gains, np.float64), problem.baseline()]), response=True)
-  curves, steps = {}, {}
-  for j in problem.joints:
-    w = int(resp.worst[j][0])
-    curves[j] = [("tuned", resp.L[j][0, w], "-"), ("baseline", resp.L[j][1, w], "--")]
-    steps[j] = [("tuned", resp.step[j][0, w], "-"), ("baseline", resp.step[j][1, w], "--")]
-  MG.bode(path, resp.w, curves, m, f"pidtune tune: {problem.robot.name}, {problem.sim.plant} plant, the loop broken "
-          f"at the {m.where}", resp.t, steps)
+  MG.bode_beside(path, m, resp, ("tuned", "baseline"), f"pidtune tune: {problem.robot.name}, {problem.sim.plant} "
+                 f"plant, the loop broken at the {m.where}")
   return {"margins": m.row(0), "margins_baseline": m.row(1), "plot": str(path)}
-
-
-def _deg(x) -> str:
-  return "inf" if x is None else f"{x:.1f} deg"
 
 
 def _markdown(r: dict, rep: dict, problem) -> str:

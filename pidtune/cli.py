@@ -96,13 +96,8 @@ def _margins(args) -> int:
   if args.plot:
     from pidtune.sim import margins as MG
 
-    curves, steps = {}, {}
-    for j in problem.joints:
-      worst = int(r.worst[j][0])
-      curves[j] = [("given", r.L[j][0, worst], "-"), ("baseline", r.L[j][1, worst], "--")]
-      steps[j] = [("given", r.step[j][0, worst], "-"), ("baseline", r.step[j][1, worst], "--")]
-    MG.bode(args.plot, r.w, curves, m, f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}",
-            r.t, steps)
+    MG.bode_beside(args.plot, m, r, ("given", "baseline"),
+                   f"{problem.robot.name}, {args.plant} plant: the loop broken at the {m.where}")
   over = f"{len(problem.poses(args.poses))} poses of {len(problem)} motion(s)" + (
       f" on the nominal plant and {args.plants} perturbed (seed {args.seed})" if args.plants else "")
   out = {"plant": args.plant, "break": m.where, "poses": len(problem.poses(args.poses)), "plants": 1 + args.plants,

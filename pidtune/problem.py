@@ -176,12 +176,9 @@ class Problem:
   def plants(self, n: int, seed: int = 0, perturb: S.Perturbations | None = None) -> list:
     """`n` perturbed plants (`PlantParams` each) around the nominal one, drawn as the gate and the
     robustness report draw theirs (`pidtune.sim.plant.draw_plants`; default `Perturbations()`)."""
-    from pidtune.sim.plant import draw_plants
+    from pidtune.sim.plant import draw_plants, unstack
 
-    import jax
-
-    stacked, _ = draw_plants(self.simulator, n, perturb or S.Perturbations(), seed)
-    return [jax.tree.map(lambda a, i=i: np.asarray(a)[i], stacked) for i in range(n)]
+    return unstack(draw_plants(self.simulator, n, perturb or S.Perturbations(), seed)[0], n)
 
   # ---- scoring --------------------------------------------------------------------------------
 

@@ -148,16 +148,20 @@ def margin_checks(sim, gains, baseline, joints, traj, limits: S.GateLimits, plan
   loops = MG.loops_for(sim, sim.arm, sim.sim, cols)
   poses = MG.sample_poses(traj)
   nominal = MG.margins(sim.arm, sim.sim, full, joints, poses, loops=loops)
-  per = [MG.margins(sim.arm, sim.sim, full, joints, poses, params=list(ps), loops=loops) for ps in plants]
+  per = []  # each seed's worst: its perturbed plants' beside the nominal's, taken once
+  for ps in plants:
+    drawn = [p for p in ps if p is not None]
+    m = nominal if not drawn else MG.margins(sim.arm, sim.sim, full, joints, poses, params=drawn, loops=loops)
+    per.append((np.minimum(m.phase, nominal.phase), m.stable & nominal.stable))
   out = []
   for a, j in enumerate(joints):
-    vals = [float(m.phase[0, a]) for m in per]
+    vals = [float(phase[0, a]) for phase, _ in per]
     w = int(np.argmin(vals))
-    stable = all(bool(m.stable[0, a]) for m in per)
+    stable = all(bool(st[0, a]) for _, st in per)
     out.append({"figure": f"{j} phase margin", "flag": "--gate-phase-margin", "value": vals[w], "values": vals,
                 "limit": limits.gate_phase_margin, "unit": "deg", "higher": True, "stable": stable,
                 "passed": bool(stable and min(vals) >= limits.gate_phase_margin), "where": None,
-                "baseline": float(min(m.phase[1, a] for m in per)), "nominal": float(nominal.phase[0, a]),
+                "baseline": float(min(phase[1, a] for phase, _ in per)), "nominal": float(nominal.phase[0, a]),
                 "plants": len(plants[0])})
   return out
 
@@ -171,7 +175,7 @@ def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.Ga
   seed's, with every seed's value and the margin."""
   import jax
 
-  from pidtune.sim.plant import draw_plants
+  from pidtune.sim.plant import draw_plants, unstack
 
   gs = gate_settings
   limits, plants, perturb, seed, seeds = gs.limits, gs.plants, gs.perturb, gs.seed, gs.seeds
@@ -192,8 +196,7 @@ def run(sim, gains, baseline, joints, traj, gate_settings: S.GateSettings = S.Ga
     margin_plants.append([None])
     if plants:
       drawn, _ = draw_plants(sim, plants, perturb, s)
-      margin_plants[-1] += [jax.tree.map(lambda a, i=i: np.asarray(a)[i], drawn)
-                            for i in range(min(plants, GATE_MARGIN_PLANTS))]
+      margin_plants[-1] += unstack(drawn, min(plants, GATE_MARGIN_PLANTS))
       params = jax.tree.map(lambda a, b: np.concatenate([a.astype(b.dtype), b]), nominal, drawn)
       motions = traj.take(np.concatenate([np.arange(n), np.arange(plants) % n]))
     key = jax.random.key(s)

@@ -100,13 +100,12 @@ def ending(result: dict, run_dir) -> list[str]:
   if "test_improved" in result:
     out.append(f"held-out the policy beats the baseline on {result['test_improved']} of {result['test_total']} test "
                f"motions, the best sample on {result['test_beats_best_sample']}")
+  from pidtune.sim.margins import phase_line
   from pidtune.tuners.constrained import edge_line
 
   for name, rows in result.get("margins", {}).items():
-    out.append(f"margins  {name.replace('_', ' ')}: " + "; ".join(
-        f"{j} {'inf' if v['phase_margin_deg'] is None else format(v['phase_margin_deg'], '.1f')} deg"
-        + ("" if v["stable"] else " UNSTABLE") for j, v in rows.items())
-        + " (phase, the nominal plant; the gate needs 30 deg: pidtune margins)")
+    out.append(f"margins  {name.replace('_', ' ')}: {phase_line(rows)} (phase, the nominal plant; the gate needs "
+               f"30 deg: pidtune margins)")
   for name, rows in result.get("edges", {}).items():
     for e in rows:
       out.append(f"edge     {name.replace('_', ' ')}: {edge_line(e)}")

@@ -305,11 +305,12 @@ class Loops:
     return delta, held
 
   def plant(self, params):
-    """`(model, plant)` of the plant `params` (None: this one's nominal), checked to be of this
-    `structure` (ValueError naming what differs: its delay lines, say, need `Loops` of their own)."""
+    """`(model, plant)` of the plant `params` (None: this one's nominal; a `PlantParams`, or the
+    `(model, plant, lines)` `_plant` built of one), checked to be of this `structure` (ValueError
+    naming what differs: its delay lines, say, need `Loops` of their own)."""
     if params is None:
       return self.model, self._pl
-    m, pl, lines = _plant(self.arm, self.sim, params, self.tuned)
+    m, pl, lines = params if isinstance(params, tuple) else _plant(self.arm, self.sim, params, self.tuned)
     if _split(pl)[2] != self.structure or lines != self._lines:
       raise ValueError(f"a plant of another structure (delay lines {lines}, these loops' {self._lines}): "
                        f"its own Loops (margins.margins groups plants by structure)")
@@ -317,7 +318,7 @@ class Loops:
 
   def jacobians(self, gains_all: np.ndarray, poses: np.ndarray, params=None) -> dict:
     """The controller's Jacobians at each pose's loaded operating point for gain sets `gains_all
-    [B, J_all, G]` on the plant `params` (one `PlantParams` of this structure; None: the nominal):
+    [B, J_all, G]` on the plant `params` (one of this structure, as `plant` takes it; None: the nominal):
     `{"S_s", "S_n", "S_q", "S_v", "S_r", "S_rv" [P, B, N, ...], "T_s", "T_n", "T_q", "T_v", "T_r",
     "T_rv" [P, B, J_all, ...]}` (`r` the position command's offset from the pose, `rv` the velocity
     command) over the flat dynamic state
@@ -357,13 +358,14 @@ def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:
   return cache[key]
 
 
-def _loops_of(cache: dict, arm, sim, tuned, params) -> Loops:
-  """The `Loops` in `cache` whose structure is `params`' plant's (built and kept where none is)."""
+def _loops_of(cache: dict, arm, sim, tuned, params, built=None) -> Loops:
+  """The `Loops` in `cache` whose structure is `params`' plant's (`built`: that plant as `_plant`
+  built it; built and kept where none is)."""
   if params is None:
     for lp in cache.values():
       if lp.nominal:
         return lp
-  _, pl, lines = _plant(arm, sim, params, tuned)
+  _, pl, lines = built if built is not None else _plant(arm, sim, params, tuned)
   key = (_split(pl)[2], lines)
   if key not in cache:
     cache[key] = Loops(arm, sim, tuned, params)
@@ -648,10 +650,11 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
   gains_all = np.asarray(gains_all, np.float64)
   lins, loaded = {j: [] for j in tuned}, []
   for pp in plants:
-    lp = _loops_of(cache, arm, sim, tuned, pp)
+    built = None if pp is None else _plant(arm, sim, pp, tuned)  # once: its structure and its Jacobians
+    lp = _loops_of(cache, arm, sim, tuned, pp, built)
     if list(lp.tuned) != tuned:
       raise ValueError(f"margins of {list(joints)} asked of the loops of {[arm.names[j] for j in lp.tuned]}")
-    li, ld = linear(lp, gains_all, np.atleast_2d(poses), pp)
+    li, ld = linear(lp, gains_all, np.atleast_2d(poses), built)
     for j in tuned:
       lins[j] += li[j]
     loaded.append(ld)
@@ -743,3 +746,21 @@ def bode(path, w: np.ndarray, curves: dict, m: Margins, title: str, t: np.ndarra
       ax.legend(fontsize=7)
   fig.suptitle(title, fontsize=9)
   fig.savefig(path, dpi=110)
+
+
+def bode_beside(path, m: Margins, resp: Response, labels: tuple[str, str], title: str) -> None:
+  """`bode` of gain sets 0 and 1 of `margins(response=True)`'s `(m, resp)` (`labels`: theirs, the
+  second dashed), each joint's loop gain and step at the (plant, pose) of set 0's least margin."""
+  curves, steps = {}, {}
+  for j in m.joints:
+    w = int(resp.worst[j][0])
+    curves[j] = [(labels[0], resp.L[j][0, w], "-"), (labels[1], resp.L[j][1, w], "--")]
+    steps[j] = [(labels[0], resp.step[j][0, w], "-"), (labels[1], resp.step[j][1, w], "--")]
+  bode(path, resp.w, curves, m, title, resp.t, steps)
+
+
+def phase_line(rows: dict) -> str:
+  """`Margins.row`'s phase margins in one line: "J1 12.3 deg; J2 -4.1 deg UNSTABLE" ("inf" where
+  the loop gain never crosses 1, as `pidtune margins` prints it)."""
+  return "; ".join(f"{j} {'inf' if v['phase_margin_deg'] is None else format(v['phase_margin_deg'], '.1f') + ' deg'}"
+                   + ("" if v["stable"] else " UNSTABLE") for j, v in rows.items())

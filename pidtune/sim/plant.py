@@ -380,3 +380,10 @@ def draw_plants(sim, n: int, perturb, seed: int):
 
   k_plant, k_noise = jax.random.split(jax.random.key(seed))
   return jax.tree.map(np.asarray, sim.sample_plants(k_plant, n, perturb)), k_noise
+
+
+def unstack(params: PlantParams, n: int) -> list[PlantParams]:
+  """The first `n` plants of stacked `params` (`PlantParams [N, ...]`, `draw_plants`'), one each."""
+  import jax
+
+  return [jax.tree.map(lambda a, i=i: np.asarray(a)[i], params) for i in range(n)]
