@@ -639,12 +639,10 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
   """The `Margins` of gain sets `gains_all [B, J_all, G]` (every controlled joint's: the tuned
   joints' candidates beside the others' defaults) for the tuned `joints` (names), worst over the
   `poses [P, J_all]` and the plants `params` (one `PlantParams`, a list of them, or None: the
-  nominal); `loops`: a `loops_for` cache (or one `Loops`) of these (arm, sim, joints) to reuse
+  nominal); `loops`: a `loops_for` cache of these (arm, sim, joints) to reuse
   their compiled programs (one per plant structure: the perturbed plants' delay lines). `response`:
   `(Margins, Response)`, the curves too."""
   tuned = [arm.index(j) for j in joints]
-  if isinstance(loops, Loops):
-    loops = {(loops.structure, loops._lines): loops}
   cache = {} if loops is None else loops
   plants = list(params) if isinstance(params, (list, tuple)) else [params]
   gains_all = np.asarray(gains_all, np.float64)
