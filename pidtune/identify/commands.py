@@ -40,6 +40,10 @@ def add_parsers(sub) -> None:
   c.add_argument("--bodies", nargs="+", default=[], metavar="BODY",
                  help="MJCF bodies whose mass scale to fit too (mass and rotational inertia x [0.5, 2] of the "
                       "MJCF's; written as [[body]] tables)")
+  c.add_argument("--structure", choices=("auto", "file"), default="auto",
+                 help="auto (default): choose each host-loop drive's structure, stiff or series-elastic, first "
+                      "(the candidates ranked on held-out blocks of the log; the table in the report); file: keep "
+                      "the drives file's")
   c.add_argument("--payload", action="store_true",
                  help="fit the load the arm carried through the log at its site, x [0.25, 4] of the drives "
                       "file's payload (written as the calibrated file's payload)")
@@ -66,7 +70,7 @@ def _tag(st, robot, gains, joints) -> dict:
   sha = lambda f: hashlib.sha256(Path(f).read_bytes()).hexdigest() if f and Path(f).is_file() else str(f)
   return {"log": sha(st.log), "robot": sha(robot.source), "drives": sha(robot.drives),
           "gains": np.asarray(gains, float).round(12).tolist(), "joints": list(joints),
-          "bodies": list(st.bodies), "payload": bool(st.payload)}
+          "bodies": list(st.bodies), "payload": bool(st.payload), "structure": st.structure}
 
 
 def excite(args) -> int:
@@ -126,6 +130,7 @@ class CalibrateSettings:
   iterations: int = 12
   bodies: tuple = ()
   payload: bool = False
+  structure: str = "auto"  # "auto" (choose each host-loop drive's) or "file" (`fit.Scope.structure`)
   #: the joints to fit (default: every logged joint the robot file tunes whose effort is not at its
   #: limit for most of the log; the log's other joints are replayed on their logged references)
   joints: tuple = ()
@@ -212,6 +217,8 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   gains = np.array([given.get(j, arm.default_gains[arm.index(j)]) for j in fitted], float)
   if not S.is_int(st.iterations) or st.iterations < 1:
     raise InputError(f"--iterations must be >= 1, got {st.iterations}")
+  if st.structure not in ("auto", "file"):
+    raise InputError(f"--structure must be auto or file, got {st.structure!r}")
   if len(set(st.bodies)) < len(st.bodies):
     raise InputError(f"--bodies names a body twice: {' '.join(st.bodies)}")
   from pidtune.identify.fit import Journal, Scope, _resume, calibrate as fit_plant, parameters, score, split
@@ -230,7 +237,8 @@ def calibrate_plant(st: CalibrateSettings, log=None) -> CalibrationResult:
   _resume(journal.path, journal.tag, pars)  # a garbled or foreign journal: one line, before JAX
   out.mkdir(parents=True, exist_ok=True)  # the journal's folder, from the first iteration on
   F.start_jax()
-  fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload, joints=tuple(fitted)),
+  fit = fit_plant(arm, sim, logs[0], gains, Scope(bodies=tuple(st.bodies), payload=st.payload, joints=tuple(fitted),
+                                                  structure=st.structure),
                   max_iter=st.iterations, progress=lambda t: say(f"calibrate: {t}"), journal=journal)
   held = None
   if st.held_out:
@@ -258,7 +266,7 @@ def calibrate(args) -> int:
   st = CalibrateSettings(log=args.log, out=args.out, robot=args.robot, held_out=args.held_out,
                          gains=F.gains_by_joint(args.gains, robot), gains_file=args.gains_file,
                          iterations=args.iterations, bodies=tuple(args.bodies), payload=args.payload,
-                         joints=tuple(args.joints or ()))
+                         joints=tuple(args.joints or ()), structure=args.structure)
   res = calibrate_plant(st, log=print)
   fit = res.fit
   for w in fit.warnings():
@@ -267,6 +275,10 @@ def calibrate(args) -> int:
   print(f"calibrated in {fit.wall_s:.1f} s ({fit.rollouts} rollouts): RMS "
         + ", ".join(f"{j} {a:.3g} -> {b:.3g} (floor {c:.3g})" for j, a, b, c in
                     zip(joints, fit.rms_nominal, fit.rms_fit, fit.floor)))
+  if fit.structures:
+    rank = sorted(fit.structures, key=lambda c: c["criterion"])
+    print(f"structure {rank[0]['label']} (held-out criterion {rank[0]['criterion']:.1f}, delay {rank[0]['delay']}); "
+          f"runner-up {rank[1]['label']} ({rank[1]['criterion']:.1f}, delay {rank[1]['delay']})")
   print("response " + "; ".join(f"{j} nominal {_db(v['nominal_error_db'])} -> calibrated "
                                 f"{_db(v['calibrated_error_db'])} off the log's ({v['coherent_points']} coherent points)"
                                 for j, v in res.report["frf"]["joints"].items()))
@@ -309,8 +321,22 @@ def calibrated_drives(robot, arm, fit) -> str:
   if ("plant", "payload") in fitted:
     fv, lo, hi, ok = fitted[("plant", "payload")]
     put(plant, "payload", r5(fv), said(lo, hi, ok) + f" (kg carried through the log; source {plant['payload']})")
+  from pidtune.robots.drives import SPRING_FIELDS
+
   for d in doc["drive"]:
     name = d["name"]
+    if name in fit.structure:  # calibrate chose another structure than the file's (`fit.structure`)
+      spring, chose = fit.structure[name], next(r for r in fit.structures if r["chosen"])
+      why = (f"calibrate chose {chose['label']} (held-out criterion {chose['criterion']:.1f}; the candidates in "
+             f"calibration.md)")
+      for f in SPRING_FIELDS:
+        if spring is None:
+          d.pop(f, None)
+        else:
+          put(d, f, r5(spring[f]), "a spring the file did not have: " + why if f == SPRING_FIELDS[0] else
+              "hypothesised (pidtune.identify.structure)")
+      if spring is None:
+        d.add(tomlkit.comment(f"stiff: the file's spring removed: {why}"))
     stiff_ratio = d.get("spring_stiffness_full", 0) / d["spring_stiffness"] if "spring_stiffness" in d else None
     for f in list(d.keys()):
       kind = {"spring_stiffness": "stiffness"}.get(f, f)
@@ -393,7 +419,8 @@ def _report(robot, fit, log, held) -> dict:
           "rms_calibrated": dict(zip(log.joints, fit.rms_fit.tolist())),
           "floor": dict(zip(log.joints, fit.floor.tolist())),
           "cost": fit.cost, "cost_roughness": fit.roughness,
-          "held_out": held, "warnings": fit.warnings(), "history": fit.history}
+          "held_out": held, "warnings": fit.warnings(), "history": fit.history,
+          "structures": fit.structures}
 
 
 def _figure(path: Path, log, fit, response: dict | None = None) -> None:
@@ -475,6 +502,14 @@ def _markdown(r: dict) -> str:
               "| joint | coherent points | nominal | calibrated |", "|---|---|---|---|"]
     for j, v in r["frf"]["joints"].items():
       lines.append(f"| {j} | {v['coherent_points']} | {_db(v['nominal_error_db'])} | {_db(v['calibrated_error_db'])} |")
+  if r.get("structures"):
+    lines += ["", "Structures compared (`pidtune.identify.structure`: each fitted on the log's even "
+                  "0.5 s blocks, ranked by an information criterion on the odd ones; lower is better):", "",
+              "| structure | parameters | delay | fitting cost | held-out cost | criterion | |",
+              "|---|---|---|---|---|---|---|"]
+    for c in r["structures"]:
+      lines.append(f"| {c['label']} | {c['parameters']} | {c['delay']} | {c['cost_fit']:.6g} | {c['cost_held']:.6g} | "
+                   f"{c['criterion']:.1f} | {'**chosen**' if c['chosen'] else ''} |")
   if r["held_out"]:
     h = r["held_out"]
     lines += ["", f"Held-out log `{h['log']}`: RMS nominal {h['rms_nominal']}, calibrated {h['rms_calibrated']}."]

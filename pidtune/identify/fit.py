@@ -258,7 +258,7 @@ class Replay:
     values, delays = np.atleast_2d(values), np.asarray(delays, int).reshape(-1)
     B = values.shape[0]
     # every call at one batch size (the stencil's, padded by repetition): one compile per fit
-    n = max(B, 2 * len(self.pars) + 1)
+    n = max(B, self.width)
     rows = np.minimum(np.arange(n), B - 1)
     self.rollouts += n
     params = self.plants(values[rows], delays[rows])
@@ -317,6 +317,10 @@ class Fit:
   q_nominal: np.ndarray | None = None  # [T, J] the replay's readings on the nominal plant
   q_fit: np.ndarray | None = None  # [T, J] and on the calibrated one
   roughness: float = float("nan")  # the cost's spread over nudged copies of the fit (NUDGE)
+  #: the structure the fit chose where the drives file's differs (`{joint: spring fields, or None
+  #: for stiff}`; empty: the file's) and every candidate's row (`pidtune.identify.structure.select`)
+  structure: dict = dataclasses.field(default_factory=dict)
+  structures: list = dataclasses.field(default_factory=list)
 
   def warnings(self) -> list[str]:
     return [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
@@ -343,6 +347,9 @@ class Scope:
   #: the log's joints to fit (default: all of them); the others are replayed on their logged
   #: references (`pidtune calibrate` leaves out the joints it cannot fit: not tuned, saturated)
   joints: tuple = ()
+  #: "auto": each host-loop drive's structure chosen first (`pidtune.identify.structure`); "file":
+  #: the drives file's structure kept
+  structure: str = "auto"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -359,7 +366,7 @@ class Journal:
 JOURNAL_VERSION = 1
 
 
-def _resume(journal, tag, pars) -> dict | None:
+def _resume(journal, tag, pars=None) -> dict | None:
   """The state a killed `calibrate` left in `journal` (None: none, start afresh). InputError where
   the journal is of other settings (`tag`) or garbled: one line, before any simulation."""
   from pidtune.files import InputError, read_json
@@ -369,7 +376,9 @@ def _resume(journal, tag, pars) -> dict | None:
   st = read_json(journal, "calibrate's journal")
   if not isinstance(st, dict) or st.get("version") != JOURNAL_VERSION or "state" not in st:
     raise InputError(f"calibrate's journal {str(journal)!r} is not one this pidtune writes; delete it to start afresh")
-  if st.get("tag") != tag or st["state"].get("names") != [q.name for q in pars]:
+  # the parameters' names: those of the drives file's structure, unless calibrate chose another
+  named = pars is not None and not st["state"].get("structure")
+  if st.get("tag") != tag or (named and st["state"].get("names") != [q.name for q in pars]):
     raise InputError(f"{str(Path(journal).parent)!r} holds a killed calibrate of other settings (its journal "
                      f"{Path(journal).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
   return st["state"]
@@ -384,6 +393,47 @@ def split(log: Log, joints) -> tuple[Log, Log | None]:
   return select(log, joints), (select(log, rest) if rest else None)
 
 
+def central_stencil(residuals, P: int, width: int):
+  """`stencil(x, delay)` -> `(r0, Jacobian [P, N], q0)`: the residuals at `x` `[P]` and their
+  central differences (FD_STEP in log space), the 2P + 1 plants in one `width` batch. Forward
+  differences (P + 1 plants) were tried and dropped: on the bodies test's log (thesis arm, 5 s,
+  the forearm's mass x 1.5) they lowered the cost by only ~30 % an iteration and ended 4.8 % off
+  the mass after 6 iterations, where the central stencil is inside 5 % after 4 (measured)."""
+
+  def stencil(x, delay):
+    R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
+    return R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP), q[0]
+
+  return stencil
+
+
+def lm_iteration(residuals, stencil, at, box, width: int):
+  """One Levenberg-Marquardt iteration in log-parameter space: `(cost at x, the trials' costs,
+  (x, delay, lam, stop))` from `at` = `(x [P], delay, lam)` inside `box` = `(lo [P], hi [P])`.
+  `stencil(x, delay)` -> `(r0, Jacobian [P, N], q)`; `residuals(X [B, P], delays [B])` -> `(R, q)`.
+  The trials: damping factors around `lam`, as many as fill one `width` batch with the delay and
+  its two neighbours; the best trial is taken where it lowers the cost, else `lam` grows x 100.
+  `stop`: the cost's drop under 1e-4 of it, a step under 1e-3 in log, or `lam` past 1e6."""
+  x, delay, lam = at
+  lo, hi = box
+  P = x.size
+  r0, Jac, _ = stencil(x, delay)
+  cost0 = float(r0 @ r0)
+  A, g = Jac @ Jac.T, Jac @ r0
+  n_lam = max(3, width // 3)
+  lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
+  steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
+                    for l in lams])
+  ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
+  trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
+  costs = (residuals(trials, td)[0] ** 2).sum(1)
+  k = int(np.argmin(costs))
+  if costs[k] < cost0:
+    stop = (cost0 - costs[k]) < 1e-4 * cost0 or np.max(np.abs(trials[k] - x)) < 1e-3
+    return cost0, costs, (trials[k], int(td[k]), float(tl[k]), bool(stop))
+  return cost0, costs, (x, delay, lam * 100, lam * 100 > 1e6)
+
+
 def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), max_iter: int = 12,
               progress=None, journal: Journal | None = None) -> Fit:
   """Fits the plant of `arm` to `log` (resampled to `sim.ctrl_dt`) under `gains` `[J_log, 3]`
@@ -393,22 +443,37 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   spent and an estimate of the time left. `journal`: the file the fit's state is written to
   (atomically) after every iteration and every round's slices, with the best parameters so far by
   name; a fit killed and run again with the same `journal.tag` goes on from it, to the same result
-  as an unbroken fit (its iterations are deterministic)."""
+  as an unbroken fit (its iterations are deterministic). With `scope.structure` "auto" each
+  host-loop drive's structure is chosen first (`pidtune.identify.structure.select`; a fit killed
+  inside that stage runs it again), the fit then goes on from the chosen candidate's best point."""
   from pidtune.files import write_json
+  from pidtune.identify import structure as ST
 
   t0 = time.perf_counter()
   log, held = split(log, scope.joints)
   path, tag = (None, None) if journal is None else (journal.path, journal.tag)
-  rep = Replay(arm, sim, log, gains, parameters(arm, arm.robot.load_drives(), log.joints, scope.bodies, scope.payload,
-                                                scope.kinds), held)
+  state = _resume(path, tag)
+  # the structure first (`pidtune.identify.structure`), where the file leaves a choice: the
+  # chosen candidate's drives and its start; a resumed fit takes them from its journal
+  changes, table, start, rep = {}, [], None, None
+  if state is not None:
+    changes, table = ST.from_json(state.get("structure", {})), state.get("structures", [])
+  elif scope.structure == "auto" and len(ST.candidates(arm, arm.robot.load_drives(), log.joints)) > 1:
+    changes, table, start, rep = ST.select(arm, sim, log, gains, scope, held, progress)
+  if rep is None:
+    arm, drives = ST.arm_with(arm, arm.robot.load_drives(), changes)
+    rep = Replay(arm, sim, log, gains, parameters(arm, drives, log.joints, scope.bodies, scope.payload, scope.kinds),
+                 held)
   pars, dr, residuals, width = rep.pars, rep.drives, rep.residuals, rep.width
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   P = len(pars)
-  state = _resume(path, tag, pars)
+  if state is not None and state.get("names") != [q.name for q in pars]:
+    from pidtune.files import InputError
 
-  def stencil(x, delay):
-    R, q = residuals(np.concatenate([x[None], x + FD_STEP * np.eye(P), x - FD_STEP * np.eye(P)]), np.full(width, delay))
-    return R[0], (R[1:P + 1] - R[P + 1:]) / (2 * FD_STEP), q[0]
+    raise InputError(f"{str(Path(path).parent)!r} holds a killed calibrate of other settings (its journal "
+                     f"{Path(path).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
+
+  stencil = central_stencil(residuals, P, width)
 
   def save():
     if path is not None:
@@ -422,8 +487,13 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   R, q = residuals(np.repeat(x0[None], scan.size, 0), scan)
   q_nominal = q[nominal_delay]
   if state is None:
-    state = {"names": [q_.name for q_ in pars], "x": x0.tolist(), "delay": int(scan[np.argmin((R**2).sum(1))]),
-             "lam": 1e-2, "it": 0, "rnd": 0, "lm_done": False, "final": False, "slices": None, "history": []}
+    x_start, d_start = x0, int(scan[np.argmin((R**2).sum(1))])
+    if start is not None:  # the structure stage's best point of the chosen candidate
+      x_start, d_start = np.clip(np.log([start["x"][q_.name] for q_ in pars]), lo, hi), int(start["delay"])
+    state = {"names": [q_.name for q_ in pars], "x": x_start.tolist(), "delay": d_start,
+             "lam": 1e-2, "it": 0, "rnd": 0, "lm_done": False, "final": False, "slices": None, "history": [],
+             "structure": ST.to_json(changes), "structures": table}
+    save()
   elif progress:
     progress(f"resumed from {Path(path).name}: {state['it']} of {max_iter} iterations done, round {state['rnd'] + 1}")
   history = state["history"]
@@ -442,35 +512,17 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
     rnd = state["rnd"]
     while not state["lm_done"] and state["it"] < max_iter:
       t_it = time.perf_counter()
-      r0, Jac, _ = stencil(x, delay)
-      cost0 = float(r0 @ r0)
-      A, g = Jac @ Jac.T, Jac @ r0
-      # damping factors around the last one, as many as fill the stencil's batch with the 3 delays
-      n_lam = max(3, width // 3)
-      lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
-      steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
-                        for l in lams])
-      ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
-      trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
-      costs = (residuals(trials, td)[0] ** 2).sum(1)
-      k = int(np.argmin(costs))
+      d0 = delay
+      cost0, costs, (x, delay, lam, stop) = lm_iteration(residuals, stencil, (x, delay, lam), (lo, hi), width)
       state["it"] += 1
-      history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": delay,
+      history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": d0,
                       "trial_costs": costs.tolist()})
-      stop = False
-      if costs[k] < cost0:
-        step = np.max(np.abs(trials[k] - x))
-        stop = (cost0 - costs[k]) < 1e-4 * cost0 or step < 1e-3
-        x, lam, delay = trials[k], float(tl[k]), int(td[k])
-      else:
-        lam *= 100
-        stop = lam > 1e6
       state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=bool(stop))
       save()
       spent.append(time.perf_counter() - t_it)
       if progress:
         left = (max_iter - state["it"] + 2) * float(np.mean(spent))  # the iterations left and the slices
-        progress(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {costs[k]:.6g} (delay {td[k]}); "
+        progress(f"iteration {state['it']}/{max_iter}: cost {cost0:.6g} -> {costs.min():.6g} (delay {delay}); "
                  f"{time.perf_counter() - t0:.0f} s, at most ~{left:.0f} s left")
     # slices: each parameter alone over its box (the others at the fit), one batch. Gauss-Newton
     # only sees its valley; a slice that beats the fit restarts it there, and the slices' costs
@@ -533,8 +585,10 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   return Fit(pars=pars, joints=log.joints, values=np.exp(x), low=np.exp(low), high=np.exp(high), excited=excited,
              delay=delay, sensor_delay=sens, actuator_delay=act, nominal_delay=nominal_delay, noise_std=rep.noise_std,
              rms_nominal=_rms(q_nominal, log), rms_fit=_rms(q_fit, log), floor=rep.scale,
-             wall_s=time.perf_counter() - t0, rollouts=rep.rollouts, history=history, source=log.source,
-             cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit)
+             wall_s=time.perf_counter() - t0, history=history, source=log.source,
+             rollouts=rep.rollouts + sum(r["rollouts"] for r in table if not r["chosen"]),
+             cost=cost_fit, roughness=roughness, q_nominal=q_nominal, q_fit=q_fit, structure=changes,
+             structures=list(state.get("structures", [])))
 
 
 def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarray, np.ndarray]:
@@ -542,6 +596,9 @@ def score(arm, sim: S.SimSettings, log: Log, gains, fit: Fit) -> tuple[np.ndarra
   calibrated plant (`fit`; the log's joints the fit did not fit replayed on their references): a
   held-out log's check, one batch."""
   log, held = split(log, fit.joints)
+  from pidtune.identify.structure import arm_with
+
+  arm = arm_with(arm, arm.robot.load_drives(), fit.structure)[0]  # the structure the fit chose
   rep = Replay(arm, sim, log, gains, fit.pars, held)
   dr = rep.drives
   q = rep(np.stack([[p.nominal for p in fit.pars], fit.values]), [dr.sensor_delay + dr.actuator_delay, fit.delay])

@@ -286,6 +286,32 @@ def _boxes(path, where, table, kinds, strict: bool) -> dict:
   return out
 
 
+def structure(drives: Drives, i: int) -> str:
+  """Joint `i`'s drive structure: "drive" (its module's own cascade, `[drive.hebi]`: HEBI's modules
+  have their spring), "velocity" (a stiff drive's velocity loop), "series-elastic" (the host's PID
+  into the drive's torque loop against a spring) or "stiff" (the host's PID into a torque lag)."""
+  return ("drive" if drives.on_drive[i] else "velocity" if drives.on_velocity[i]
+          else "series-elastic" if drives.series_elastic[i] else "stiff")
+
+
+def with_structure(drives: Drives, springs: dict) -> Drives:
+  """A copy of `drives` with joint `i`'s drive (`springs[i]`) made stiff (None: no spring, its
+  spring fields 0) or series-elastic (`{field: value}` for every SPRING_FIELDS), for the host-loop
+  drives only ("stiff" or "series-elastic": `structure`); ValueError for any other. The structures
+  `pidtune calibrate --structure auto` compares (`pidtune.identify.structure`)."""
+  sea = np.array(drives.series_elastic)
+  cols = {f: np.array(getattr(drives, f), float) for f in SPRING_FIELDS}
+  for i, spring in springs.items():
+    if structure(drives, i) not in ("stiff", "series-elastic"):
+      raise ValueError(f"joint {i}'s drive is {structure(drives, i)!r}: only a host-loop drive's structure changes")
+    sea[i] = spring is not None
+    for f in SPRING_FIELDS:
+      cols[f][i] = 0.0 if spring is None else float(spring[f])
+  for v in (sea, *cols.values()):
+    v.setflags(write=False)
+  return dataclasses.replace(drives, series_elastic=sea, **cols)
+
+
 def body_ids(drives: Drives, model) -> list[tuple[int, float]]:
   """`[(body id, mass scale)]` of the drives file's `[[body]]` tables in `model`; ValueError
   naming the file for a body the MJCF lacks."""

@@ -137,6 +137,13 @@ class Robot:
       object.__setattr__(self, "_drives", load_drives(self.drives, self.names))
     return self.__dict__["_drives"]
 
+  def with_drives(self, drives) -> "Robot":
+    """A copy of this robot whose `load_drives` gives `drives` (a `Drives` of its joints: a
+    structure `pidtune calibrate` tries, `pidtune.robots.drives.with_structure`)."""
+    out = dataclasses.replace(self)
+    object.__setattr__(out, "_drives", drives)
+    return out
+
   @property
   def names(self) -> tuple[str, ...]:
     return tuple(j.name for j in self.joints)

@@ -213,6 +213,14 @@ def rotor_model(arm: Arm, joints, fine_dt: float) -> tuple[mujoco.MjModel, np.nd
   (MjSpec), the oracle `series_elastic_closed_loop` runs its spring and torque loop on."""
   spec = mujoco.MjSpec.from_file(str(arm.robot.mjcf))
   m = arm.model
+  for i, a in enumerate(arm.act_id):  # the arm's drives as pidtune compiles them: plain motors (`build_arm`)
+    name = m.actuator(int(a)).name
+    act = spec.actuator(name) if name else spec.actuators[int(a)]
+    act.set_to_motor()
+    act.gear = [1.0, 0, 0, 0, 0, 0]
+    act.ctrlrange = [-float(arm.torque_limit[i]), float(arm.torque_limit[i])]
+    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
   for i in joints:
     name = arm.joint_names[i]
     jid = m.joint(name).id
