@@ -333,10 +333,9 @@ def calibrated_drives(robot, arm, fit) -> str:
         if spring is None:
           d.pop(f, None)
         else:
-          put(d, f, r5(spring[f]), "a spring the file did not have: " + why if f == SPRING_FIELDS[0] else
-              "hypothesised (pidtune.identify.structure)")
-      if spring is None:
-        d.add(tomlkit.comment(f"stiff: the file's spring removed: {why}"))
+          put(d, f, r5(spring[f]), "hypothesised (pidtune.identify.structure)")
+      what = "stiff: the file's spring removed" if spring is None else "series-elastic: a spring the file did not have"
+      d.add(tomlkit.comment(f"{what}: {why}"))
     stiff_ratio = d.get("spring_stiffness_full", 0) / d["spring_stiffness"] if "spring_stiffness" in d else None
     for f in list(d.keys()):
       kind = {"spring_stiffness": "stiffness"}.get(f, f)

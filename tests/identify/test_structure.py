@@ -68,7 +68,7 @@ def test_a_stiff_drive_behind_three_periods_is_found_stiff_with_its_delay(yaw):
   assert [r["label"] for r in fit.structures] == ["yaw stiff", "yaw series-elastic"]
 
 
-def test_a_spring_the_drives_file_does_not_have_is_found_with_its_stiffness(yaw):
+def test_a_spring_the_drives_file_does_not_have_is_found_and_written(yaw, tmp_path):
   sim, arm, traj, gains = yaw
   drives = arm.robot.load_drives()
   spring = dict(ST.hypothesised_spring(arm, drives, arm.index("yaw")), spring_stiffness=100.0,
@@ -87,6 +87,23 @@ def test_a_spring_the_drives_file_does_not_have_is_found_with_its_stiffness(yaw)
   # the law's coarser step meets the oracle's finer one a little better (measured: cost 1332 at
   # delay 1 against 1620 at 2, 300 Nm/rad), so only the stage's is asserted here
   assert chosen["delay"] == drives.sensor_delay + drives.actuator_delay
+  # the calibrated drives file carries the spring (loads as a series-elastic drive, the fitted
+  # stiffness on its line) and the md report the candidates' table
+  from pidtune.identify.commands import _markdown, calibrated_drives
+  from pidtune.robots.drives import load_drives
+
+  (tmp_path / "drives.toml").write_text(calibrated_drives(arm.robot, arm, fit))
+  d = load_drives(tmp_path / "drives.toml", arm.robot.names)
+  i = arm.index("yaw")
+  k = fit.values[[p.name for p in fit.pars].index("yaw.stiffness")]
+  assert d.series_elastic[i] and not d.series_elastic[arm.index("pitch")]
+  assert d.spring_stiffness[i] == float(f"{k:.5g}") and d.peak_torque[i] == arm.torque_limit[i]
+  assert "calibrate chose yaw series-elastic" in (tmp_path / "drives.toml").read_text()
+  report = {"robot": "three_link", "log": "oracle", "samples": 2500, "rollouts": fit.rollouts, "wall_s": fit.wall_s,
+            "parameters": [], "delay": {"round_trip": fit.delay, "nominal": 2, "sensor": 1, "actuator": 1},
+            "rms_nominal": {}, "cost": fit.cost, "cost_roughness": fit.roughness, "held_out": None, "warnings": [],
+            "structures": fit.structures}
+  assert "| yaw series-elastic | 6 | 2 |" in _markdown(report)
 
 
 def test_only_host_loop_hinges_have_a_choice_and_a_drive_module_keeps_its_own():
