@@ -383,8 +383,11 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   traj = X.excitation(arm, ("yaw",), sim.ctrl_dt).head(1100)
   gains = arm.default_gains[[arm.index("yaw")]]
   log = write_log(tmp_path / "log.csv", simulate_log(arm, sim, traj, ("yaw",), gains, key=1))
-  flags = ["--robot", str(robot), "--log", str(log), "--iterations", "3"]
-  whole = calibrate_plant(CalibrateSettings(log=str(log), out=str(tmp_path / "whole"), robot=str(robot), iterations=3))
+  # the drives file's structure kept (`--structure file`): the structure stage is the same in both
+  # runs and tested on its own (tests/identify/test_structure.py); here it would only double the fits
+  flags = ["--robot", str(robot), "--log", str(log), "--iterations", "3", "--structure", "file"]
+  whole = calibrate_plant(CalibrateSettings(log=str(log), out=str(tmp_path / "whole"), robot=str(robot), iterations=3,
+                                            structure="file"))
 
   out = tmp_path / "killed"
   journal = out / JOURNAL
@@ -400,8 +403,8 @@ def test_a_killed_calibrate_goes_on_from_its_journal_to_the_unbroken_fit(tmp_pat
   state = json.loads(journal.read_text())["state"]
   assert 1 <= state["it"] < 3 and set(state["values"]) == {p.name for p in whole.fit.pars}
   said = []
-  resumed = calibrate_plant(CalibrateSettings(log=str(log), out=str(out), robot=str(robot), iterations=3),
-                            log=said.append)
+  resumed = calibrate_plant(CalibrateSettings(log=str(log), out=str(out), robot=str(robot), iterations=3,
+                                              structure="file"), log=said.append)
   assert any("resumed from" in s for s in said), said
   np.testing.assert_array_equal(resumed.fit.values, whole.fit.values)
   assert resumed.fit.delay == whole.fit.delay and not journal.exists()

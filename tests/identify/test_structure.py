@@ -62,10 +62,9 @@ def test_a_stiff_drive_behind_three_periods_is_found_stiff_with_its_delay(yaw):
                               payload=np.zeros(()))
   g = np.array(Simulator(sim, arm).default_gains, float)
   out = closed_loop(arm, sim, g, traj.q_cmd[0], traj.v_cmd[0], params=truth)
-  fit = calibrate(arm, sim, _log(arm, out["q"], traj, 2), gains, Scope(), max_iter=1)
-  chosen = next(r for r in fit.structures if r["chosen"])
-  assert chosen["label"] == "yaw stiff" and fit.structure == {} and fit.delay == 3, fit.structures
-  assert [r["label"] for r in fit.structures] == ["yaw stiff", "yaw series-elastic"]
+  changes, table, start, _ = ST.select(arm, sim, _log(arm, out["q"], traj, 2), gains, Scope())  # the stage alone
+  assert [r["label"] for r in table] == ["yaw stiff", "yaw series-elastic"]
+  assert changes == {} and table[0]["chosen"] and start["delay"] == 3, table
 
 
 def test_a_spring_the_drives_file_does_not_have_is_found_and_written(yaw, tmp_path):
