@@ -407,12 +407,13 @@ def central_stencil(residuals, P: int, width: int):
   return stencil
 
 
-def lm_iteration(residuals, stencil, at, box, width: int):
+def lm_iteration(residuals, stencil, at, box, width: int, free_delay: bool = True):
   """One Levenberg-Marquardt iteration in log-parameter space: `(cost at x, the trials' costs,
   (x, delay, lam, stop))` from `at` = `(x [P], delay, lam)` inside `box` = `(lo [P], hi [P])`.
   `stencil(x, delay)` -> `(r0, Jacobian [P, N], q)`; `residuals(X [B, P], delays [B])` -> `(R, q)`.
   The trials: damping factors around `lam`, as many as fill one `width` batch with the delay and
-  its two neighbours; the best trial is taken where it lowers the cost, else `lam` grows x 100.
+  its two neighbours (`free_delay` False: the delay alone); the best trial is taken where it
+  lowers the cost, else `lam` grows x 100.
   `stop`: the cost's drop under 1e-4 of it, a step under 1e-3 in log, or `lam` past 1e6."""
   x, delay, lam = at
   lo, hi = box
@@ -420,11 +421,11 @@ def lm_iteration(residuals, stencil, at, box, width: int):
   r0, Jac, _ = stencil(x, delay)
   cost0 = float(r0 @ r0)
   A, g = Jac @ Jac.T, Jac @ r0
-  n_lam = max(3, width // 3)
+  ds = np.array([d for d in ((delay - 1, delay, delay + 1) if free_delay else (delay,)) if 0 <= d <= MAX_DELAY])
+  n_lam = max(3, min(9, width // 3 if free_delay else width))
   lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
   steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
                     for l in lams])
-  ds = np.array([d for d in (delay - 1, delay, delay + 1) if 0 <= d <= MAX_DELAY])
   trials, tl, td = np.repeat(steps, ds.size, 0), np.repeat(lams, ds.size), np.tile(ds, n_lam)
   costs = (residuals(trials, td)[0] ** 2).sum(1)
   k = int(np.argmin(costs))

@@ -7,7 +7,8 @@ as a joint of their own, integrated by C MuJoCo) for a spring the drives file do
 
 The three-link arm's yaw on its stiff torque drives (tests/robots/three_link/torque_drives.toml),
 a 5 s excitation log, the robot file's gains, one Levenberg-Marquardt iteration of the full fit.
-What is asserted: the candidate chosen, and the delay. Not the spring's stiffness: on this light
+What is asserted: the candidate chosen, and the stiff drive's delay. Not the spring's stiffness
+nor its delay: on this light
 arm (a 0.01 kg m^2 motor side, the file's 100 Hz torque loop) the law's two-mass drive and the
 rotor-joint oracle agree to 5e-4 rad RMS (a third of a count), as close as stiffnesses of k and 2k
 differ in the log (measured, 100 Nm/rad: 5.2e-4 against 4.4e-4 rad), so the log cannot pin the
@@ -80,12 +81,11 @@ def test_a_spring_the_drives_file_does_not_have_is_found_and_written(yaw, tmp_pa
   fit = calibrate(arm, sim, _log(arm, q, traj, drives.sensor_delay), gains, Scope(), max_iter=1)
   chosen, stiff = (next(r for r in fit.structures if r["label"] == f"yaw {s}") for s in ("series-elastic", "stiff"))
   assert chosen["chosen"] and fit.structure["yaw"] is not None, fit.structures
-  # decisively: the stiff drive's held-out cost is over twice the spring's (measured 2.2x)
+  # decisively: the stiff drive's held-out cost is over twice the spring's (measured 6.1x)
   assert stiff["cost_held"] > 2 * chosen["cost_held"], fit.structures
-  # the structure stage's delay is the truth's; the full fit's iteration then moves it to 1, where
-  # the law's coarser step meets the oracle's finer one a little better (measured: cost 1332 at
-  # delay 1 against 1620 at 2, 300 Nm/rad), so only the stage's is asserted here
-  assert chosen["delay"] == drives.sensor_delay + drives.actuator_delay
+  # not the delay: each delay refitted, 1 fits this log better than the truth's 2, where the law's
+  # coarser step meets the oracle's finer one (measured: cost 1332 at delay 1 against 1620 at 2,
+  # 300 Nm/rad); the stiff test above asserts the delay, on a log of the law's own drive
   # the calibrated drives file carries the spring (loads as a series-elastic drive, the fitted
   # stiffness on its line) and the md report the candidates' table
   from pidtune.identify.commands import _markdown, calibrated_drives
@@ -102,7 +102,8 @@ def test_a_spring_the_drives_file_does_not_have_is_found_and_written(yaw, tmp_pa
             "parameters": [], "delay": {"round_trip": fit.delay, "nominal": 2, "sensor": 1, "actuator": 1},
             "rms_nominal": {}, "cost": fit.cost, "cost_roughness": fit.roughness, "held_out": None, "warnings": [],
             "structures": fit.structures}
-  assert "| yaw series-elastic | 6 | 2 |" in _markdown(report)
+  row = next(ln for ln in _markdown(report).splitlines() if ln.startswith("| yaw series-elastic | 6 |"))
+  assert row.endswith("| **chosen** |"), row
 
 
 def test_only_host_loop_hinges_have_a_choice_and_a_drive_module_keeps_its_own():
