@@ -9,7 +9,8 @@ theirs) flipped to the other, every combination (single flips only past MAX_FLEX
 drive the file calls stiff gets a hypothesised spring (`hypothesised_spring`); one it calls
 series-elastic loses its spring (its torque loop's bandwidth becomes the stiff drive's lag).
 
-Each candidate, on one compiled replay (`pidtune.identify.fit.Replay`): the delay scanned over
+Each candidate, on one compiled replay (`pidtune.identify.fit.Replay`; the stage is
+`pidtune.identify.fit.select_structure`, this module its pieces): the delay scanned over
 its integers at the nominal, a coarse grid at the best delay (each spring's stiffness over
 SPRING_GRID and each torque bandwidth x BANDWIDTH_GRID, one at a time), then LOCAL_ITERATIONS of
 Levenberg-Marquardt from the grid's best at each delay in turn (the delay held), the best delay
@@ -115,83 +116,13 @@ def criterion(cost_held: float, rho: float, k: int, n_fit: int) -> float:
   return cost_held * f + k * float(np.log(max(n_fit * f, 2.0)))
 
 
-def _lag1(R: np.ndarray, J: int) -> float:
+def lag1(R: np.ndarray, J: int) -> float:
   """The residuals' mean lag-1 autocorrelation over the joints, in [0, 0.999] (0 where one is
   constant: a replay that matches the log to the count)."""
   rr = R.reshape(-1, J)
   with np.errstate(invalid="ignore", divide="ignore"):
     r = [np.corrcoef(rr[:-1, c], rr[1:, c])[0, 1] for c in range(J)]
   return float(np.clip(np.nan_to_num(np.mean(r)), 0.0, 0.999))
-
-
-def select(arm, sim, log, gains, scope, held=None, progress=None) -> tuple[dict, list[dict], dict, object]:
-  """`(changes, table, start, replay)`: the chosen candidate's `changes` (`{joint: spring fields or
-  None}`), one row per candidate (`label`, `parameters`, `delay`, `cost_fit`, `cost_held`,
-  `criterion`, `chosen`), the chosen one's start for the full fit (`{"x": {name: value}, "delay":
-  int}`) and its `Replay` (compiled: the full fit goes on on it)."""
-  from pidtune.identify.fit import MAX_DELAY, Replay, central_stencil, lm_iteration, parameters
-
-  drives = arm.robot.load_drives()
-  cands = candidates(arm, drives, log.joints)
-  T, J = log.time.size, len(log.joints)
-  fit_cols = blocks(T, sim.ctrl_dt, J)
-  rows, starts, replays = [], [], []
-  for n, changes in enumerate(cands):
-    arm_c, dr_c = arm_with(arm, drives, changes)
-    pars = parameters(arm_c, dr_c, log.joints, scope.bodies, scope.payload, scope.kinds)
-    rep = Replay(arm_c, sim, log, gains, pars, held)
-    P, width = len(pars), rep.width
-    lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
-    x0 = np.clip(np.log([p.nominal for p in pars]), lo, hi)
-
-    def fitting(X, delays, rep=rep):
-      R, q = rep.residuals(X, delays)
-      return R[:, fit_cols], q
-
-    stencil = central_stencil(fitting, P, width)
-    scan = np.arange(MAX_DELAY + 1)
-    delay = int(scan[np.argmin((fitting(np.repeat(x0[None], scan.size, 0), scan)[0] ** 2).sum(1))])
-    grid = [x0]
-    for p, par in enumerate(pars):
-      values = (SPRING_GRID if par.kind == "stiffness" else
-                [par.nominal * f for f in BANDWIDTH_GRID] if par.kind == "torque_bandwidth" else ())
-      for v in values:
-        g = x0.copy()
-        g[p] = np.clip(np.log(v), lo[p], hi[p])
-        grid.append(g)
-    grid = np.unique(np.array(grid), axis=0)
-    x_grid = grid[int(np.argmin((fitting(grid, np.full(len(grid), delay))[0] ** 2).sum(1)))]
-    # every delay refitted from the grid's best: at the nominal the scan can prefer a wrong delay
-    # (the issue's hidden log: delay 0 at the nominal, the truth 3 after two iterations at each)
-    at_delay = {}
-    for d in range(MAX_DELAY + 1):
-      x, lam, cost = x_grid, 1e-2, None
-      for _ in range(LOCAL_ITERATIONS):
-        c0, costs, (x, _, lam, stop) = lm_iteration(fitting, stencil, (x, d, lam), (lo, hi), width, free_delay=False)
-        cost = min(c0, float(costs.min()))
-        if stop:
-          break
-      at_delay[d] = (cost, x)
-    delay = min(at_delay, key=lambda d: at_delay[d][0])
-    x = at_delay[delay][1]
-    R = rep.residuals(x[None], [delay])[0][0]
-    cost_fit, cost_held = float(R[fit_cols] @ R[fit_cols]), float(R[~fit_cols] @ R[~fit_cols])
-    rows.append({"label": label(drives, arm, log.joints, changes), "parameters": P + 1, "delay": delay,  # + the delay
-                 "cost_fit": cost_fit, "cost_held": cost_held, "rho": _lag1(R[fit_cols], J), "chosen": False,
-                 "rollouts": rep.rollouts, "delay_costs": {d: c for d, (c, _) in at_delay.items()}})
-    starts.append({"x": {q.name: float(v) for q, v in zip(pars, np.exp(x))}, "delay": delay})
-    replays.append(rep)
-    if progress:
-      progress(f"structure {n + 1}/{len(cands)} {rows[-1]['label']}: delay {delay}, held-out cost {cost_held:.6g}")
-  # one autocorrelation for every candidate (their median): the log's information is the log's; a
-  # candidate's own would discount a worse fit whose misfit is smoother (measured: the hidden log's
-  # true structure ranked third on its own rho with the lowest held-out cost)
-  rho = float(np.median([r["rho"] for r in rows]))
-  for r in rows:
-    r["criterion"] = criterion(r["cost_held"], rho, r["parameters"], int(fit_cols.sum()))
-  best = int(np.argmin([r["criterion"] for r in rows]))
-  rows[best]["chosen"] = True
-  return cands[best], rows, starts[best], replays[best]
 
 
 def to_json(changes: dict) -> dict:

@@ -23,7 +23,7 @@ import pytest
 from pidtune import settings as S
 from pidtune.identify import excite as X
 from pidtune.identify import structure as ST
-from pidtune.identify.fit import Scope, calibrate
+from pidtune.identify.fit import Scope, calibrate, select_structure
 from pidtune.identify.logs import Log
 from pidtune.robots.robot import load_robot
 from pidtune.sim.reference import closed_loop, series_elastic_closed_loop
@@ -63,7 +63,7 @@ def test_a_stiff_drive_behind_three_periods_is_found_stiff_with_its_delay(yaw):
                               payload=np.zeros(()))
   g = np.array(Simulator(sim, arm).default_gains, float)
   out = closed_loop(arm, sim, g, traj.q_cmd[0], traj.v_cmd[0], params=truth)
-  changes, table, start, _ = ST.select(arm, sim, _log(arm, out["q"], traj, 2), gains, Scope())  # the stage alone
+  changes, table, start, _ = select_structure(arm, sim, _log(arm, out["q"], traj, 2), gains, Scope())  # the stage alone
   assert [r["label"] for r in table] == ["yaw stiff", "yaw series-elastic"]
   assert changes == {} and table[0]["chosen"] and start["delay"] == 3, table
 
