@@ -46,7 +46,7 @@ SPRING_NOMINAL = 300.0
 SPRING_ZETA = 0.05
 #: The torque bandwidth's coarse grid, factors of the drives file's (a decade around it).
 BANDWIDTH_GRID = (1 / 3, 3.0)
-LOCAL_ITERATIONS = 2
+LOCAL_ITERATIONS = 1
 #: The blocks the log is cut into (s): even ones fit, odd ones held out. Longer than the loop's
 #: settling under a thesis arm's gains (~0.3 s, docs/margins.md), so a block's error is mostly its
 #: own; short against one joint's excitation segment (several seconds), so both halves see each.

@@ -81,11 +81,12 @@ def test_a_spring_the_drives_file_does_not_have_is_found_and_written(yaw, tmp_pa
   fit = calibrate(arm, sim, _log(arm, q, traj, drives.sensor_delay), gains, Scope(), max_iter=1)
   chosen, stiff = (next(r for r in fit.structures if r["label"] == f"yaw {s}") for s in ("series-elastic", "stiff"))
   assert chosen["chosen"] and fit.structure["yaw"] is not None, fit.structures
-  # decisively: the stiff drive's held-out cost is over twice the spring's (measured 6.1x)
+  # decisively: the stiff drive's held-out cost is over twice the spring's (measured 3.0x)
   assert stiff["cost_held"] > 2 * chosen["cost_held"], fit.structures
-  # not the delay: each delay refitted, 1 fits this log better than the truth's 2, where the law's
-  # coarser step meets the oracle's finer one (measured: cost 1332 at delay 1 against 1620 at 2,
-  # 300 Nm/rad); the stiff test above asserts the delay, on a log of the law's own drive
+  # not the delay: with two LM iterations per delay, 1 fitted this log better than the truth's 2
+  # (the law's coarser step against the oracle's finer one: cost 1332 at delay 1 against 1620 at 2,
+  # 300 Nm/rad); with one (today's) the stage's delay is 2 and the full fit's 1. The stiff test
+  # above asserts the delay
   # the calibrated drives file carries the spring (loads as a series-elastic drive, the fitted
   # stiffness on its line) and the md report the candidates' table
   from pidtune.identify.commands import _markdown, calibrated_drives
