@@ -379,9 +379,16 @@ def _resume(journal, tag, pars=None) -> dict | None:
   # the parameters' names: those of the drives file's structure, unless calibrate chose another
   named = pars is not None and not st["state"].get("structure")
   if st.get("tag") != tag or (named and st["state"].get("names") != [q.name for q in pars]):
-    raise InputError(f"{str(Path(journal).parent)!r} holds a killed calibrate of other settings (its journal "
-                     f"{Path(journal).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
+    raise _other_settings(journal)
   return st["state"]
+
+
+def _other_settings(journal):
+  """The one-line InputError for a journal left by a calibrate of other settings."""
+  from pidtune.files import InputError
+
+  return InputError(f"{str(Path(journal).parent)!r} holds a killed calibrate of other settings (its journal "
+                    f"{Path(journal).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
 
 
 def split(log: Log, joints) -> tuple[Log, Log | None]:
@@ -412,8 +419,8 @@ def lm_iteration(residuals, stencil, at, box, width: int, free_delay: bool = Tru
   (x, delay, lam, stop))` from `at` = `(x [P], delay, lam)` inside `box` = `(lo [P], hi [P])`.
   `stencil(x, delay)` -> `(r0, Jacobian [P, N], q)`; `residuals(X [B, P], delays [B])` -> `(R, q)`.
   The trials: damping factors around `lam`, as many as fill one `width` batch with the delay and
-  its two neighbours (`free_delay` False: the delay alone); the best trial is taken where it
-  lowers the cost, else `lam` grows x 100.
+  its two neighbours (`free_delay` False: the delay alone, at most 9 factors, 1e-4 .. 1e4 x `lam`);
+  the best trial is taken where it lowers the cost, else `lam` grows x 100.
   `stop`: the cost's drop under 1e-4 of it, a step under 1e-3 in log, or `lam` past 1e6."""
   x, delay, lam = at
   lo, hi = box
@@ -422,7 +429,7 @@ def lm_iteration(residuals, stencil, at, box, width: int, free_delay: bool = Tru
   cost0 = float(r0 @ r0)
   A, g = Jac @ Jac.T, Jac @ r0
   ds = np.array([d for d in ((delay - 1, delay, delay + 1) if free_delay else (delay,)) if 0 <= d <= MAX_DELAY])
-  n_lam = max(3, min(9, width // 3 if free_delay else width))
+  n_lam = max(3, width // 3) if free_delay else max(3, min(9, width))
   lams = lam * 10.0 ** (np.arange(n_lam) - n_lam // 2)
   steps = np.stack([np.clip(x - np.linalg.solve(A + l * np.diag(np.diag(A)) + 1e-9 * np.eye(P), g), lo, hi)
                     for l in lams])
@@ -439,12 +446,15 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
   """`(changes, table, start, replay)`: the chosen candidate's `changes` (`{joint: spring fields or
   None}`), one row per candidate (`label`, `parameters`, `delay`, `cost_fit`, `cost_held`,
   `criterion`, `chosen`), the chosen one's start for the full fit (`{"x": {name: value}, "delay":
-  int}`) and its `Replay` (compiled: the full fit goes on on it). The stage, its candidates and
-  its criterion: `pidtune.identify.structure` (which does not import this module)."""
+  int}`) and its `Replay` (compiled: the full fit goes on on it); `({}, [], None, None)` where the
+  drives file leaves no choice. The stage, its candidates and its criterion:
+  `pidtune.identify.structure` (which does not import this module)."""
   from pidtune.identify import structure as ST
 
   drives = arm.robot.load_drives()
   cands = ST.candidates(arm, drives, log.joints)
+  if len(cands) < 2:
+    return {}, [], None, None
   T, J = log.time.size, len(log.joints)
   fit_cols = ST.blocks(T, sim.ctrl_dt, J)
   rows, starts, replays = [], [], []
@@ -530,7 +540,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   changes, table, start, rep = {}, [], None, None
   if state is not None:
     changes, table = ST.from_json(state.get("structure", {})), state.get("structures", [])
-  elif scope.structure == "auto" and len(ST.candidates(arm, arm.robot.load_drives(), log.joints)) > 1:
+  elif scope.structure == "auto":
     changes, table, start, rep = select_structure(arm, sim, log, gains, scope, held, progress)
   if rep is None:
     arm, drives = ST.arm_with(arm, arm.robot.load_drives(), changes)
@@ -540,10 +550,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
   P = len(pars)
   if state is not None and state.get("names") != [q.name for q in pars]:
-    from pidtune.files import InputError
-
-    raise InputError(f"{str(Path(path).parent)!r} holds a killed calibrate of other settings (its journal "
-                     f"{Path(path).name}); rerun with the same log, robot and flags to finish it, or give a new --out")
+    raise _other_settings(path)
 
   stencil = central_stencil(residuals, P, width)
 
@@ -627,9 +634,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
   # the covariance at the optimum: one more stencil there
   r0, Jac, q_fit = stencil(x, delay)
   N = r0.size
-  T = log.time.size
-  rr = r0.reshape(T, -1)
-  rho = float(np.clip(np.mean([np.corrcoef(rr[:-1, c], rr[1:, c])[0, 1] for c in range(rr.shape[1])]), 0.0, 0.999))
+  rho = ST.lag1(r0, len(log.joints))  # [T * J] residuals, time-major
   s2 = float(r0 @ r0) / max(N - P, 1) * (1 + rho) / (1 - rho)
   # The cost's roughness: the closed loop (friction's stick-slip, the encoders' counts) makes the
   # cost jump by percents for a parameter change of 1e-4 (measured on the recovery study's
