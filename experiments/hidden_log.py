@@ -3,9 +3,9 @@ closed loop, `pidtune.sim.reference.closed_loop`) of the thesis arm with J1 and 
 drives (a 20 Hz torque lag, no spring) behind **3 periods** of round-trip delay, friction x 1.5,
 damping x 0.7 and armature x 1.2 of the nominal (picked inside calibrate's boxes, not tuned to a
 result), encoder noise of one count; calibrated on the arm whose drives file says J1 and J2 are
-series-elastic on the host's PID (its drives file without the `[drive.hebi]` tables, as
-`tests/helpers.host_drives` makes it: the plant of the issue, where a host loop's structure is
-open). Before the structure stage calibrate fitted that log with delay 0 and a 70 Nm/rad spring.
+series-elastic on the host's PID (its drives file without the `[drive.hebi]` tables,
+`pidtune.robots.drives.without_modules`: the plant of the issue, where a host loop's structure
+is open). Before the structure stage calibrate fitted that log with delay 0 and a 70 Nm/rad spring.
 
     python experiments/hidden_log.py                 # 30 s of the excitation (a few minutes)
     python experiments/hidden_log.py --seconds 51 --out-dir studies/calibration
@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import re
 import tempfile
 import time
 from pathlib import Path
@@ -38,13 +37,14 @@ def hidden(seconds: float):
   from pidtune.identify.logs import Log
   from pidtune.robots import apple_arm
   from pidtune.robots.arm import build_arm
+  from pidtune.robots.drives import without_modules
   from pidtune.sim.reference import closed_loop
   from pidtune.sim.rollout import Simulator
 
   sim = S.SimSettings(plant="realistic")
   src = (Path(apple_arm.__file__).parent / "drives.toml").read_text()
   tmp = Path(tempfile.mkdtemp())
-  (tmp / "drives.toml").write_text(re.sub(r"\n\[drive\.hebi\]\n.*?(?=\n\[\[drive\]\]|\Z)", "\n", src, flags=re.S))
+  (tmp / "drives.toml").write_text(without_modules(src))
   arm = build_arm(dataclasses.replace(apple_arm.robot(), drives=tmp / "drives.toml"), sim.sim_dt)
   drives = arm.robot.load_drives()
   # the truth: J1, J2 stiff, a 20 Hz lag, 3 periods, other friction, damping and armature

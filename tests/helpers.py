@@ -50,9 +50,9 @@ def config(updates=24, tuner="a2c", plant="ideal", **agent):
 
 
 def host_drives(txt: str) -> str:
-  """A drives file's text without its `[drive.hebi]` tables: those series-elastic drives then run
-  the host's PID into their own torque loop (`pidtune.sim.law.series_elastic`), the kind the
+  """A drives file's text without its `[drive.hebi]` tables (`pidtune.robots.drives.without_modules`):
+  those series-elastic drives then run the host's PID into their own torque loop, the kind the
   torque-loop oracles test."""
-  import re
+  from pidtune.robots.drives import without_modules
 
-  return re.sub(r"\n\[drive\.hebi\]\n.*?(?=\n\[\[drive\]\]|\Z)", "\n", txt, flags=re.S)
+  return without_modules(txt)

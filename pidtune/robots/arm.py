@@ -234,6 +234,18 @@ def _weld(spec: mujoco.MjSpec, model: mujoco.MjModel, mjcf: str, q: float) -> No
   spec.delete(spec.joint(mjcf))
 
 
+def as_motor(spec: mujoco.MjSpec, model: mujoco.MjModel, a: int, limit: float) -> None:
+  """Actuator `a` of `model` (found by name in `spec`, else by index) as pidtune's torque drive
+  in `spec`: a plain motor, gear 1, its control bounded at +-`limit` (Nm or N), the force unbounded."""
+  name = model.actuator(a).name
+  act = spec.actuator(name) if name else spec.actuators[a]
+  act.set_to_motor()
+  act.gear = [1.0, 0, 0, 0, 0, 0]
+  act.ctrlrange = [-limit, limit]
+  act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+  act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
 def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
               weld: tuple[tuple[str, float], ...] = ()) -> Arm:
   """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.
@@ -289,13 +301,7 @@ def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
   def edit(spec: mujoco.MjSpec) -> None:
     """pidtune's changes to its copy of the MJCF (`spec`, read from `path`)."""
     for i in convert:  # position / velocity / geared actuators -> plain motors
-      a = src_acts[i]
-      act = spec.actuator(source.actuator(a).name) if source.actuator(a).name else spec.actuators[a]
-      act.set_to_motor()
-      act.gear = [1.0, 0, 0, 0, 0, 0]
-      act.ctrlrange = [-src_limits[i], src_limits[i]]
-      act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-      act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+      as_motor(spec, source, src_acts[i], src_limits[i])
     if payload:
       sid = lookup(source, mujoco.mjtObj.mjOBJ_SITE, robot.site)
       parent = spec.body(source.body(source.site_bodyid[sid]).name)

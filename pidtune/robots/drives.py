@@ -286,6 +286,15 @@ def _boxes(path, where, table, kinds, strict: bool) -> dict:
   return out
 
 
+def without_modules(text: str) -> str:
+  """A drives file's text without its `[drive.hebi]` tables: those series-elastic drives then run
+  the host's PID into their own torque loop (`pidtune.sim.law.series_elastic`): the plant before
+  issue 36, which the torque-loop oracles and the hidden-log study (experiments/hidden_log.py) run."""
+  import re
+
+  return re.sub(r"\n\[drive\.hebi\]\n.*?(?=\n\[\[drive\]\]|\Z)", "\n", text, flags=re.S)
+
+
 def structure(drives: Drives, i: int) -> str:
   """Joint `i`'s drive structure: "drive" (its module's own cascade, `[drive.hebi]`: HEBI's modules
   have their spring), "velocity" (a stiff drive's velocity loop), "series-elastic" (the host's PID

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.robots.arm import Arm
+from pidtune.robots.arm import Arm, as_motor
 from pidtune.sim import law, step
 from pidtune.sim.plant import PlantParams, apply_mujoco, has_payload, perturbed_model
 
@@ -214,13 +214,7 @@ def rotor_model(arm: Arm, joints, fine_dt: float) -> tuple[mujoco.MjModel, np.nd
   spec = mujoco.MjSpec.from_file(str(arm.robot.mjcf))
   m = arm.model
   for i, a in enumerate(arm.act_id):  # the arm's drives as pidtune compiles them: plain motors (`build_arm`)
-    name = m.actuator(int(a)).name
-    act = spec.actuator(name) if name else spec.actuators[int(a)]
-    act.set_to_motor()
-    act.gear = [1.0, 0, 0, 0, 0, 0]
-    act.ctrlrange = [-float(arm.torque_limit[i]), float(arm.torque_limit[i])]
-    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    as_motor(spec, m, int(a), float(arm.torque_limit[i]))
   for i in joints:
     name = arm.joint_names[i]
     jid = m.joint(name).id
