@@ -15,6 +15,18 @@ Nm/rad and torque bandwidth 5 to 60 Hz (the issue's sensitivity ranges: the X-Se
 a decade around the assumed 30 Hz); the round-trip delay 0 to 3 periods, split as the drives file
 splits it. One row per plant streams to `recovery.jsonl` in --out-dir (a killed study resumes at
 the next plant); the summary is `recovery.json` and `recovery.md` there.
+
+`--arm host` (issue 39's study over every structure; `--out-dir` default
+studies/calibration/structures): the thesis arm with J1 and J2 on the host's PID
+(`pidtune.robots.drives.without_modules`, where a drive's structure is open), each hidden plant's
+J1 and J2 drawn **stiff or series-elastic** (even odds; a stiff drive's torque lag 5 to 60 Hz, a
+spring's stiffness as above), the other parameters as above; calibrated with the structure stage
+(`--structure auto`, the default), scored on the structure per joint besides; with `--tune` the
+loop as a user runs it: gains tuned by `pidtune tune --unconstrained`'s search
+(`pidtune.tuners.constrained.tune`, the budget `TUNE`, the margin floor kept) on the nominal, the calibrated and the true plant, each scored on the true one
+over the same fresh noise keys: the regret of each against the truth's.
+
+    python experiments/calibration_study.py --arm host --tune    # 20 plants
 """
 
 from __future__ import annotations
@@ -163,6 +175,169 @@ def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int
   return out
 
 
+# --- --arm host: hidden plants over every structure (module docstring) ---------------------------
+
+STIFF_ODDS = 0.5  # a hidden drive is stiff with these odds, else series-elastic
+#: the loop's budget per tune (`pidtune.tuners.constrained.Search`): a tenth of `pidtune tune`'s
+#: default 30 x 16 x 16, so 20 plants x 3 tunes fit in an hour on 2 cores; the same for each plant
+TUNE = {"generations": 12, "popsize": 8, "plants": 4, "score_plants": 16}
+SCORE_KEYS = 16  # fresh noise keys each tuned set is scored on, on the true plant (paired)
+
+
+def host_arm(sim, out_dir: Path):
+  """The thesis arm on the host's PID (`without_modules`: J1, J2 series-elastic into the drive's
+  torque loop), its drives file written to `out_dir` (the calibrated files name it as their source)."""
+  from pidtune.robots import apple_arm
+  from pidtune.robots.arm import build_arm
+  from pidtune.robots.drives import without_modules
+
+  src = (Path(apple_arm.__file__).parent / "drives.toml").read_text()
+  path = out_dir / "host_drives.toml"
+  if not path.exists() or path.read_text() != without_modules(src):
+    path.write_text(without_modules(src))
+  return build_arm(dataclasses.replace(apple_arm.robot(), drives=path.resolve()), sim.sim_dt)
+
+
+def host_truth(rng, arm):
+  """`(truth arm, truth {name: value}, stiff {joint: bool}, delay)`: one hidden plant of `arm`
+  (the host arm) as a drives file of its own: each tuned joint's structure, friction, damping,
+  armature, spring or lag, and the round-trip delay (module docstring)."""
+  from pidtune.identify import structure as ST
+  from pidtune.identify.fit import split_delay
+
+  drives = arm.robot.load_drives()
+  stiff = {j: bool(rng.random() < STIFF_ODDS) for j in JOINTS}
+  t_arm, t_dr = ST.arm_with(arm, drives, {j: None for j in JOINTS if stiff[j]})
+  n = len(arm.names)
+  over = {k: np.full(n, np.nan) for k in ("friction", "damping", "armature")}
+  st, full, bw = (np.array(getattr(t_dr, f), float) for f in ("spring_stiffness", "spring_stiffness_full",
+                                                               "torque_bandwidth"))
+  draw = lambda kind: float(np.exp(rng.uniform(np.log(RANGES[kind][1]), np.log(RANGES[kind][2]))))
+  truth = {}
+  for j in JOINTS:
+    i = arm.index(j)
+    dof = int(arm.dof_adr[i])
+    nominal = {"friction": float(arm.friction[i]), "damping": float(arm.model.dof_damping[dof]),
+               "armature": float(arm.model.dof_armature[dof])}
+    for kind, v in nominal.items():
+      over[kind][i] = truth[f"{j}.{kind}"] = draw(kind) * v
+    bw[i] = truth[f"{j}.torque_bandwidth"] = draw("torque_bandwidth")
+    if not stiff[j]:
+      ratio = full[i] / st[i]
+      st[i] = truth[f"{j}.stiffness"] = draw("stiffness")
+      full[i] = st[i] * ratio
+  delay = int(rng.integers(0, 4))
+  sens, act = split_delay(delay, drives)
+  frozen = lambda a: (a.setflags(write=False), a)[1]
+  t_dr = dataclasses.replace(t_dr, **{k: frozen(v) for k, v in over.items()}, spring_stiffness=frozen(st),
+                             spring_stiffness_full=frozen(full), torque_bandwidth=frozen(bw),
+                             sensor_delay=sens, actuator_delay=act)
+  return dataclasses.replace(t_arm, robot=t_arm.robot.with_drives(t_dr)), truth, stiff, delay
+
+
+def host_case(seed: int, seconds: float, out_dir: Path):
+  """`(arm, truth arm, sim, log, gains, truth, stiff, delay)`: hidden plant `seed` of the host arm
+  and its excitation log (deterministic)."""
+  from pidtune import settings as S
+  from pidtune.identify import excite as X
+  from pidtune.identify.fit import simulate_log
+
+  sim = S.SimSettings(plant="realistic")
+  arm = host_arm(sim, out_dir)
+  t_arm, truth, stiff, delay = host_truth(np.random.default_rng(seed), arm)
+  traj = X.excitation(arm, JOINTS, sim.ctrl_dt)
+  traj = traj.head(min(traj.q_cmd.shape[1], int(round(seconds / sim.ctrl_dt)) + 1))
+  gains = arm.default_gains[[arm.index(j) for j in JOINTS]]
+  log = simulate_log(t_arm, sim, traj, JOINTS, gains, _unloaded(sim, t_arm), key=2 * seed + 1,
+                     source=f"hidden plant {seed}")
+  return arm, t_arm, sim, log, gains, truth, stiff, delay
+
+
+def _unloaded(sim, arm):
+  """`arm`'s nominal plant carrying nothing (the excitation and held-out logs hold no apple)."""
+  from pidtune.sim.rollout import Simulator
+
+  return dataclasses.replace(Simulator(sim, arm).nominal_params(), payload=np.zeros(()))
+
+
+def host_plant(seed: int, seconds: float, iterations: int, out_dir: Path) -> dict:
+  """One hidden plant of the host arm calibrated with the structure stage; the calibrated drives
+  file written to `out_dir/plant-<seed>/drives.toml` (the loop tunes on it)."""
+  from pidtune.identify import commands as C
+  from pidtune.identify.fit import Scope, calibrate, score, simulate_log
+  from pidtune.robots import drives as D
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.sim.trajectory import plan
+
+  arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(seed, seconds, out_dir)
+  fit = calibrate(arm, sim, log, gains, Scope(), max_iter=iterations)
+  chosen = D.with_structure(arm.robot.load_drives(), {arm.index(j): s for j, s in fit.structure.items()})
+  fit_stiff = {j: D.structure(chosen, arm.index(j)) == "stiff" for j in JOINTS}
+  held = simulate_log(t_arm, sim, plan(arm, AA.THESIS_APPLE), JOINTS, gains, _unloaded(sim, t_arm), key=2 * seed + 2)
+  rms_nom, rms_fit = score(arm, sim, held, gains, fit)
+  rows = []  # a parameter the truth and the chosen structure share (a spring's where both have one)
+  for p, v, lo, hi, ok in zip(fit.pars, fit.values, fit.low, fit.high, fit.excited):
+    if p.name in truth and (p.kind not in ("stiffness", "torque_bandwidth") or fit_stiff[p.joint] == stiff[p.joint]):
+      t = truth[p.name]
+      rows.append({"name": p.name, "kind": p.kind, "truth": t, "nominal": p.nominal, "fit": float(v),
+                   "rel_error": float(abs(v - t) / t), "nominal_rel_error": float(abs(p.nominal - t) / t),
+                   "low": float(lo), "high": float(hi), "excited": bool(ok), "covered": bool(lo <= t <= hi)})
+  d = out_dir / f"plant-{seed}"
+  d.mkdir(exist_ok=True)
+  from pidtune.files import write_atomic
+
+  write_atomic(d / "drives.toml", C.calibrated_drives(arm.robot, arm, fit))
+  chosen_row = next((r for r in fit.structures if r["chosen"]), None)
+  runner = sorted((r for r in fit.structures if not r["chosen"]), key=lambda r: r["criterion"])
+  return {"seed": seed, "seconds": float(log.duration), "delay_true": delay, "delay_fit": fit.delay,
+          "stiff_true": stiff, "stiff_fit": fit_stiff, "structure_right": fit_stiff == stiff,
+          "criterion_gap": (runner[0]["criterion"] - chosen_row["criterion"]) if chosen_row and runner else None,
+          "wall_s": fit.wall_s, "rollouts": fit.rollouts, "parameters": rows, "cost": fit.cost,
+          "roughness": fit.roughness, "floor": fit.floor.tolist(), "rms_fit_log": fit.rms_fit.tolist(),
+          "rms_nominal_log": fit.rms_nominal.tolist(), "held_out_rms_nominal": rms_nom.tolist(),
+          "held_out_rms_fit": rms_fit.tolist()}
+
+
+def host_loop(seed: int, seconds: float, out_dir: Path) -> dict:
+  """The loop on hidden plant `seed`: `pidtune tune --unconstrained`'s search (budget `TUNE`, the
+  same seed and perturbations for each; the mean reward over a generation's perturbed plants, the
+  phase-margin floor kept: a small budget rarely finds a set the gate's figures allow, and the least
+  violating one's reward says nothing of the plant) on the nominal host arm, on the calibrated one (`plant-<seed>/drives.toml`,
+  as calibrate wrote it) and on the truth, each recommendation then scored on the true plant (with
+  the drives file's payload) over SCORE_KEYS fresh noise keys, paired: each one's regret against
+  the truth's recommendation, `(R_truth - R) / |R_truth|`, its mean and 95 % interval over the keys."""
+  from pidtune import settings as S
+  from pidtune.problem import on_simulator
+  from pidtune.robots.drives import load_drives
+  from pidtune.sim.rollout import Simulator
+  from pidtune.studies.robustness import over_keys
+  from pidtune.tuners import constrained
+
+  arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(seed, seconds, out_dir)
+  cal = load_drives(out_dir / f"plant-{seed}" / "drives.toml", arm.robot.names)
+  arms = {"nominal": arm, "calibrated": dataclasses.replace(arm, robot=arm.robot.with_drives(cal)), "truth": t_arm}
+  search = constrained.Search(**TUNE, seed=seed, constrained=False)
+  out = {"seed": seed, "tune": TUNE, "gains": {}, "feasible": {}, "tune_wall_s": {}}
+  for name, a in arms.items():
+    t0 = time.perf_counter()
+    r = constrained.tune(on_simulator(Simulator(sim, a), joints=JOINTS), S.GateLimits(), S.Perturbations(), search)
+    out["gains"][name], out["feasible"][name] = np.asarray(r["gains"], float).tolist(), bool(r["feasible"])
+    out["tune_wall_s"][name] = time.perf_counter() - t0
+  truth_sim = Simulator(sim, t_arm)
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.sim.trajectory import plan
+
+  W = np.stack([np.asarray(out["gains"][n])[:, :3] for n in arms])
+  R = over_keys(truth_sim, W, plan(arm, AA.THESIS_APPLE), JOINTS, SCORE_KEYS, 300 + seed)  # [3, keys]
+  best = R[2]
+  out["truth_reward_mean"] = dict(zip(arms, R.mean(1).tolist()))
+  for i, n in enumerate(("nominal", "calibrated")):
+    d = (best - R[i]) / abs(best.mean())
+    out[f"{n}_regret"] = float(d.mean())
+    out[f"{n}_regret_ci95"] = float(1.96 * d.std(ddof=1) / np.sqrt(SCORE_KEYS))
+  return out
+
+
 def summarise(rows: list[dict]) -> dict:
   kinds = sorted({p["name"] for r in rows for p in r["parameters"]}, key=lambda n: (n.split(".")[1], n))
   per = {}
@@ -205,6 +380,18 @@ def markdown(s: dict, cmd: str) -> str:
   f, w, nm = s["held_out_fit_over_floor_median"], s["held_out_fit_over_floor_worst"], s["held_out_nominal_over_floor_median"]
   lines += ["", f"Held-out log (thesis motion), RMS / encoder floor, median (worst): calibrated J1 {f[0]:.2f} "
             f"({w[0]:.2f}), J2 {f[1]:.2f} ({w[1]:.2f}); nominal J1 {nm[0]:.2f}, J2 {nm[1]:.2f}."]
+  if "structure_right" in s:
+    lines += ["", f"Structure (stiff or series-elastic per joint) right on {100 * s['structure_right']:.0f} % of the plants "
+              f"({100 * s['structure_right_per_joint']:.0f} % of the joints); a spring's stiffness and the torque "
+              f"bandwidth are scored where the chosen structure is the truth's."]
+  if "tune_loop" in s:
+    o = s["tune_loop"]
+    b = o["budget"]
+    lines += ["", f"The loop ({o['plants']} plants; `pidtune tune --unconstrained`'s search, {b['generations']} x {b['popsize']} x "
+              f"{b['plants']} plants, on the nominal, the calibrated and the true plant; each recommendation scored on "
+              f"the truth over {o['score_keys']} shared noise keys): regret against the truth's recommendation, median "
+              f"(worst): nominal {100 * o['nominal_regret_median']:.1f} % ({100 * o['nominal_regret_worst']:.1f} %), "
+              f"calibrated {100 * o['calibrated_regret_median']:.1f} % ({100 * o['calibrated_regret_worst']:.1f} %)."]
   if "loop" in s:
     o = s["loop"]
     lines += ["", f"The loop ({o['plants']} plants, {o['n_gains']} Sobol gain sets at the thesis apple, chosen on each plant over 4 shared "
@@ -230,13 +417,26 @@ def main(argv=None) -> int:
   p.add_argument("--plants", type=int, default=20)
   p.add_argument("--seconds", type=float, default=30.0, help="of the excitation motion per log (default 30)")
   p.add_argument("--iterations", type=int, default=12, help="calibrate's Levenberg-Marquardt iterations per round")
-  p.add_argument("--out-dir", type=Path, default=Path("studies/calibration"))
+  p.add_argument("--arm", choices=("thesis", "host"), default="thesis",
+                 help="thesis: the thesis arm's drives file, its structure given; host: J1, J2 on the host's PID, "
+                      "each hidden drive stiff or series-elastic, calibrated with the structure stage (module docstring)")
+  p.add_argument("--tune", action="store_true",
+                 help="--arm host: also the loop, gains tuned by pidtune tune's search on the nominal, calibrated "
+                      "and true plants, scored on the truth (the regret)")
+  p.add_argument("--out-dir", type=Path, default=None,
+                 help="default studies/calibration (--arm thesis) or studies/calibration/structures (--arm host)")
   p.add_argument("--loop", type=int, default=0, metavar="N",
                  help="also the loop: N Sobol gain sets chosen on the nominal, calibrated and true plants, scored on the truth")
   p.add_argument("--loop-plants", type=int, default=None, metavar="M", help="the loop on the first M plants only")
   p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
   p.add_argument("--sysid-plants", type=int, default=None, metavar="N", help="mujoco.sysid on the first N plants only")
   args = p.parse_args(argv)
+  if args.out_dir is None:
+    args.out_dir = Path("studies/calibration") / ("structures" if args.arm == "host" else "")
+  if args.arm == "host" and (args.loop or args.sysid):
+    cliargs.fail("--arm host takes --tune for the loop (not --loop or --sysid)")
+  if args.tune and args.arm != "host":
+    cliargs.fail("--tune is --arm host's loop; the thesis arm's is --loop N")
   if args.plants < 1 or args.iterations < 1:
     cliargs.fail("--plants and --iterations must be >= 1")
   if not 2.0 <= args.seconds:
@@ -255,6 +455,8 @@ def main(argv=None) -> int:
 
   tag = {"seconds_asked": args.seconds, "iterations": args.iterations}
   resume = lambda stream: resume_jsonl(stream, tag, "seed")
+  if args.arm == "host":
+    return host_main(args, argv, tag, resume)
   streams = {"pidtune": args.out_dir / "recovery.jsonl", "sysid": args.out_dir / "sysid.jsonl"}
   done = {k: resume(p) for k, p in streams.items() if k == "pidtune" or args.sysid}
   n_sysid = args.plants if args.sysid_plants is None else min(args.sysid_plants, args.plants)
@@ -290,6 +492,44 @@ def main(argv=None) -> int:
   write_atomic(args.out_dir / "recovery.json", json.dumps({"summary": s, "plants": rows, "command": cmd}, indent=2))
   md = markdown(s, cmd)
   write_atomic(args.out_dir / "recovery.md", md)
+  print(md)
+  return 0
+
+
+def host_main(args, argv, tag, resume) -> int:
+  """--arm host: the structure study (and with --tune its loop), resumable per plant."""
+  from pidtune.files import append_jsonl, write_atomic
+
+  out = args.out_dir
+  stream, loop_stream = out / "recovery.jsonl", out / "loop.jsonl"
+  done, loops = resume(stream), (resume(loop_stream) if args.tune else {})
+  for seed in range(args.plants):
+    if seed not in done or not (out / f"plant-{seed}" / "drives.toml").exists():
+      r = host_plant(seed, args.seconds, args.iterations, out) | tag
+      append_jsonl(stream, r)
+      done[seed] = r
+      print(f"plant {seed}: stiff {r['stiff_true']} -> {r['stiff_fit']}, delay {r['delay_true']} -> {r['delay_fit']}, "
+            f"wall {r['wall_s']:.0f} s", flush=True)
+    if args.tune and seed not in loops:
+      r = host_loop(seed, args.seconds, out) | tag
+      append_jsonl(loop_stream, r)
+      loops[seed] = r
+      print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:+.3f}, calibrated {r['calibrated_regret']:+.3f}",
+            flush=True)
+  rows = [done[s] for s in range(args.plants)]
+  s = summarise(rows)
+  s["structure_right"] = float(np.mean([r["structure_right"] for r in rows]))
+  s["structure_right_per_joint"] = float(np.mean([r["stiff_fit"][j] == r["stiff_true"][j] for r in rows for j in JOINTS]))
+  if args.tune:
+    L = [loops[i] for i in range(args.plants)]
+    s["tune_loop"] = {"plants": len(L), "budget": TUNE, "score_keys": SCORE_KEYS,
+                      **{f"{n}_regret_median": float(np.median([r[f"{n}_regret"] for r in L])) for n in ("nominal", "calibrated")},
+                      **{f"{n}_regret_worst": float(np.max([r[f"{n}_regret"] for r in L])) for n in ("nominal", "calibrated")}}
+  cmd = "python experiments/calibration_study.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+  write_atomic(out / "recovery.json", json.dumps({"summary": s, "plants": rows, "command": cmd,
+                                                  **({"loop": L} if args.tune else {})}, indent=2))
+  md = markdown(s, cmd)
+  write_atomic(out / "recovery.md", md)
   print(md)
   return 0
 

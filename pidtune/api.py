@@ -117,6 +117,9 @@ def add_parser(sub) -> None:
                  help="robot: the robot file's box searched whole, the margin a constraint only (the margin's cut "
                       "reported); stable: the box's tops cut where --min-phase-margin ends, each gain alone from the "
                       "baseline (default robot)")
+  t.add_argument("--margins-over", choices=("nominal", "plants"), default="nominal",
+                 help="where --min-phase-margin is taken: the nominal plant (default) or the worst over it and each "
+                      "generation's perturbed plants (as the gate takes its margin over its plants)")
   t.add_argument("--seed", type=int, default=0, help="the tuner's, the plants' and the gate's seed")
   t.add_argument("--overwrite", action="store_true", help="replace existing outputs")
   t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
@@ -158,6 +161,7 @@ class TuneSettings:
   seed: int = 0
   min_phase_margin: float = 45.0
   box: str = "robot"
+  margins_over: str = "nominal"
 
   def validate(self) -> None:
     self.sim.validate()
@@ -225,7 +229,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
   search = constrained.Search(generations=st.generations, popsize=st.popsize, plants=st.plants,
                               score_plants=st.score_plants, seed=st.seed, constrained=st.constrained,
                               start=st.start, scale=st.scale, min_phase_margin=st.min_phase_margin,
-                              box=st.box)
+                              box=st.box, margins_over=st.margins_over)
   r = constrained.tune(problem, gate.limits, gate.perturb, search, tol=tol, progress=lambda s: log(f"tune: {s}"),
                        journal=journal)
   gains = {j: [float(x) for x in g] for j, g in zip(problem.joints, r["gains"])}
@@ -262,7 +266,8 @@ def command(args) -> int:
                     sim=S.SimSettings(plant=args.plant, antiwindup=aw, terms=terms), motion=args.motion,
                     generations=args.generations, popsize=args.popsize, plants=args.plants,
                     score_plants=args.score_plants, constrained=not args.unconstrained, start=args.start,
-                    scale=args.scale, seed=args.seed, min_phase_margin=args.min_phase_margin, box=args.box)
+                    scale=args.scale, seed=args.seed, min_phase_margin=args.min_phase_margin, box=args.box,
+                    margins_over=args.margins_over)
   st.validate()
   ex = S.ExportSettings(format=args.format, out=args.out, ros_distro=args.ros_distro, overwrite=args.overwrite)
   res = tune(st, ex, commands.gate_settings(args), log=lambda s: print(s, file=sys.stderr))

@@ -186,8 +186,14 @@ class Search:
   #: against -0.135 past it; the three-link tune of the README was refused at the cut, passed
   #: without it; docs/tune.md)
   box: str = "robot"
+  #: where the margin is taken: "nominal" (the nominal plant alone) or "plants" (worst over the
+  #: nominal and the generation's own perturbed plants, as the gate takes its margin over its
+  #: plants and the search its other figures over the generation's)
+  margins_over: str = "nominal"
 
   def validate(self) -> None:
+    if self.margins_over not in ("nominal", "plants"):
+      raise ValueError(f"margins_over must be 'nominal' or 'plants', got {self.margins_over!r}")
     if self.generations < 1 or self.popsize < 2 or self.plants < 1 or self.score_plants < 1:
       raise ValueError("tune needs generations >= 1, popsize >= 2, plants >= 1, score_plants >= 1")
     if self.box not in ("stable", "robot"):
@@ -216,16 +222,19 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
 
   floor = st.min_phase_margin
 
-  def rolled(gains, stream: int, n: int) -> Scored:
-    params, keys = draw(sim, n, perturb, st.seed, stream)
-    return score(sim, joints, gains, traj, params, keys, tol, limits)
+  def rolled(gains, drawn) -> Scored:
+    return score(sim, joints, gains, traj, *drawn, tol, limits)
 
   def score_fn(gains, stream: int, n: int) -> Scored:
+    drawn = draw(sim, n, perturb, st.seed, stream)
     if floor <= 0:
-      return rolled(gains, stream, n)
+      return rolled(gains, drawn)
+    from pidtune.sim.plant import unstack
+
+    over = [None, *unstack(drawn[0], n)] if st.margins_over == "plants" else None
     # the finalists (and the baseline) are rolled out whatever their margins: the report's figures
     # are measured, and a pick under the floor says how it fails besides
-    return margin_first(problem, gains, floor, lambda g: rolled(g, stream, n), every=stream == FINAL_STREAM)
+    return margin_first(problem, gains, floor, lambda g: rolled(g, drawn), every=stream == FINAL_STREAM, params=over)
 
   low, high = problem.bounds()
   cols = [problem.simulator.arm.index(j) for j in joints]
@@ -244,6 +253,7 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   # what the scores depend on beyond the search's settings: the plant, the motions, the limits
   tag = {"plant": problem.sim.plant, "task": problem.task.name, "joints": list(joints),
          **({"min_phase_margin": floor} if floor > 0 else {}),
+         **({"margins_over": st.margins_over} if floor > 0 and st.margins_over != "nominal" else {}),
          "tolerances": tol.record(), "limits": dataclasses.asdict(limits), "perturb": dataclasses.asdict(perturb),
          "motions": float(np.asarray(traj.q_cmd, np.float64).sum()), **({"start": st.start} if st.start == "baseline" else {})}
   r = search(score_fn, low, high, st, progress=progress, journal=journal, tag=tag, baseline=baseline)
@@ -256,15 +266,16 @@ def tune(problem, limits: S.GateLimits = S.GateLimits(), perturb: S.Perturbation
   return r
 
 
-def margin_first(problem, gains, floor: float, rolled, every: bool = False) -> Scored:
+def margin_first(problem, gains, floor: float, rolled, every: bool = False, params=None) -> Scored:
   """`gains [P, J, G]` scored as `rolled` scores them where their phase margins meet `floor`
   (`feasibility.margin_violation`), the others by their deficit alone, not rolled out: reward the
   crash reward, figures 0, `ratios["phase_margin"]` every candidate's 1 + (floor - worst margin) /
   floor. The rolled-out batch keeps its size (the passing candidates repeated): its compiled
   program is reused; a batch with no passing candidate runs no rollout. `every`: all rolled out,
-  the margin's violation added to the figures' where it is short (the finalists' re-score)."""
+  the margin's violation added to the figures' where it is short (the finalists' re-score).
+  `params`: the plants the margin is the worst over (`Problem.margins`; None: the nominal)."""
   g = np.asarray(gains, np.float64)
-  m = problem.margins(g)
+  m = problem.margins(g, params=params)
   v_m = margin_violation(np, m.phase, m.stable, floor)
   worst = np.where(m.stable.all(1), np.min(np.where(np.isfinite(m.phase), m.phase, 180.0), axis=1), -180.0)
   ratio = 1.0 + (floor - worst) / floor

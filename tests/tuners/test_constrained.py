@@ -180,12 +180,27 @@ class _Margined:
   class sim:
     crash_reward = -3.0
 
-  def margins(self, g):
+  def margins(self, g, params=None):
+    """The toy's margin; `params` a list of plants, each None (the nominal) or the degrees it
+    takes off the nominal's phase: the worst over them, as `Problem.margins` takes it."""
     from types import SimpleNamespace
 
     g = np.asarray(g).reshape(len(g), 3)
-    phase = (60.0 - 100.0 * g[:, 0] - 10.0 * g[:, 2])[:, None]
+    lost = max(p or 0.0 for p in (params or [None]))
+    phase = (60.0 - 100.0 * g[:, 0] - 10.0 * g[:, 2] - lost)[:, None]
     return SimpleNamespace(phase=phase, stable=(g[:, 0] < 0.5)[:, None])
+
+
+def test_the_margin_is_the_worst_over_the_plants_it_is_given():
+  """`margins_over="plants"`: the floor holds on the worst plant. (0.1, 0, 0.5) has 45 deg on the
+  toy's nominal, so it is rolled out; with a plant that takes 10 deg off it is under the floor and
+  scored by its deficit alone (1 + (45 - 35) / 45); an unknown `margins_over` is refused."""
+  prob, g = _Margined(), np.array([[[0.1, 0.0, 0.5]]])
+  assert C.margin_first(prob, g, 45.0, lambda x: _toy(x, 0, 4)).feasible.all()
+  s = C.margin_first(prob, g, 45.0, lambda x: pytest.fail("rolled out"), params=[None, 10.0])
+  assert not s.feasible.any() and s.ratios["phase_margin"][0] == pytest.approx(1 + 10 / 45)
+  with pytest.raises(ValueError, match="margins_over"):
+    C.Search(margins_over="gate").validate()
 
 
 def test_the_margin_floor_is_a_constraint_scored_without_a_rollout():
