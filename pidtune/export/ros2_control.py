@@ -159,6 +159,12 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
     check_params(params, distro)
     blocks[f"{controller}{suffix}"] = params
   on = [j for j in gf.joints if j.name in drives]
+  grav = [j.name for j in on if j.gravity]
+  if grav:  # simulated as the module's effort command (HEBI's Arm API sends its gravity compensation so)
+    raise InputError(f"joint {grav[0]} runs its loop on its HEBI module, whose ros2_control interface (hebi_hardware) "
+                     f"takes position and velocity commands only: the gravity feed-forward these gains were verified "
+                     f"with cannot reach it; export --format json or yaml (HEBI's Arm API sends gravity compensation as "
+                     f"the effort command), or tune without gravity")
   if on:  # their loop runs on the module (hebi_hardware: position and velocity commands; no JTC gains)
     dparams = {"joints": [j.mjcf for j in on], "command_interfaces": list(DRIVE_COMMANDS),
                "state_interfaces": ["position", "velocity"]}

@@ -247,7 +247,8 @@ def rotor_model(arm: Arm, joints, fine_dt: float) -> tuple[mujoco.MjModel, np.nd
 
 
 def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarray, q_cmd: np.ndarray,
-                               v_cmd: np.ndarray, fine_dt: float = 0.25e-3, modules=None) -> np.ndarray:
+                               v_cmd: np.ndarray, fine_dt: float = 0.25e-3, modules=None,
+                               effort_ff: np.ndarray | None = None) -> np.ndarray:
   """The realistic plant's closed loop with each series-elastic drive as a rotor joint of its own
   (`rotor_model`), integrated by C MuJoCo at `fine_dt`: the spring's and the motor's torques are
   applied to the link and the rotor at every physics step, the drive's torque loop runs at every
@@ -256,11 +257,12 @@ def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarr
   law's module docstring, not from `step.control`; the encoders do not round and add no noise.
   `modules`: `{joint index: controller}` for the drives that run their own loop (a drives file's
   `[drive.hebi]`), each an object given by the caller (the test's transcription of HEBI's plugin)
-  with `pwm(q_target, v_target, q, v, effort, dt)` and `torque(pwm, omega)`: every `rate` tick it
-  gets the set-points one control period late (the bus), the exact link position, the module's
-  velocity estimate (the differenced position through the drives file's low-pass at the tick) and
-  the spring's elastic torque; its torque drives the rotor. Returns the controlled joints' q
-  `[T, J_all]` before each control step."""
+  with `pwm(q_target, v_target, q, v, effort, dt, effort_target)` and `torque(pwm, omega)`: every
+  `rate` tick it gets the set-points one control period late (the bus), the exact link position,
+  the module's velocity estimate (the differenced position through the drives file's low-pass at
+  the tick) and the spring's elastic torque; its torque drives the rotor. `effort_ff [T, J_all]`:
+  the effort target the host sends with step k's set-points (default 0). Returns the controlled
+  joints' q `[T, J_all]` before each control step."""
   dr = arm.robot.load_drives()
   sp = np.flatnonzero(dr.series_elastic)
   model, rdof = rotor_model(arm, sp, fine_dt)
@@ -292,7 +294,7 @@ def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarr
     mq = {i: d.qpos[qadr[i]] for i in modules}  # the module's last reading and velocity estimate
     mv = {i: 0.0 for i in modules}
     m_av = {i: 1.0 - np.exp(-2 * np.pi * dr.velocity_cutoff[i] * per_tick * fine_dt) for i in modules}
-    set_points = [{i: (d.qpos[qadr[i]], 0.0) for i in modules}] * (dr.actuator_delay + 1)
+    set_points = [{i: (d.qpos[qadr[i]], 0.0, 0.0) for i in modules}] * (dr.actuator_delay + 1)
     pwm = {i: 0.0 for i in modules}
     col = {int(i): c for c, i in enumerate(sp)}
   readings = [(q_prev, v_s)] * (dr.sensor_delay + 1)
@@ -316,7 +318,8 @@ def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarr
     d.ctrl[aid] = ctrl
     f = -arm.friction * np.tanh(v / sim.friction_velocity)
     if modules:
-      set_points = set_points[1:] + [{i: (q_cmd[k][i], v_cmd[k][i]) for i in modules}]
+      e_t = np.zeros(len(qadr)) if effort_ff is None else effort_ff[k]
+      set_points = set_points[1:] + [{i: (q_cmd[k][i], v_cmd[k][i], e_t[i]) for i in modules}]
     for step_i in range(n):
       th, om = d.qpos[rq], d.qvel[rdof]
       delta, rate = th - d.qpos[qadr[sp]], om - d.qvel[dadr[sp]]
@@ -332,8 +335,8 @@ def series_elastic_closed_loop(arm: Arm, sim: S.SimSettings, gains_all: np.ndarr
           q_i = d.qpos[qadr[i]]
           mv[i] = mv[i] + m_av[i] * ((q_i - mq[i]) / h - mv[i])
           mq[i] = q_i
-          qt, vt = set_points[0][i]
-          pwm[i] = ctl.pwm(qt, vt, q_i, mv[i], tau_el[c_i], h)
+          qt, vt, et = set_points[0][i]
+          pwm[i] = ctl.pwm(qt, vt, q_i, mv[i], tau_el[c_i], h, et)
         tau_m[c_i] = ctl.torque(pwm[i], om[c_i])
       d.qfrc_applied[:] = 0.0
       d.qfrc_applied[dadr] = f

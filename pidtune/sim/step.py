@@ -229,8 +229,8 @@ def init(xp, plant: Plant, q0, lines: tuple[int, int] = (1, 1), hook0=None) -> S
                v_d=z if plant.terms is not None and plant.terms.fc is not None else None,
                drive=None if plant.on_drive is None else hebi.init(xp, q0[..., plant.on_drive]),
                hc=None if plant.on_drive is None else xp.broadcast_to(
-                   xp.stack([q0[..., plant.on_drive], z[..., plant.on_drive]], axis=-2),
-                   (la,) + q0.shape[:-1] + (2, len(plant.on_drive))),
+                   xp.stack([q0[..., plant.on_drive], z[..., plant.on_drive], z[..., plant.on_drive]], axis=-2),
+                   (la,) + q0.shape[:-1] + (3, len(plant.on_drive))),
                vi=None if plant.on_velocity is None else z[..., plant.on_velocity],
                dsat=xp.zeros(q0.shape, bool) if plant.realistic else None,
                ndrive=xp.zeros(q0.shape, xp.int32) if plant.realistic else None)
@@ -298,7 +298,10 @@ def control(xp, plant: Plant, gains, s: State, x: law.Track, noise=None, hook: C
     sat = _put(xp, sat, sp, xp.abs(u[..., sp]) >= plant.u_max[..., sp])  # the host PID's own clamp
   if plant.on_drive is not None:
     hb, d = plant.on_drive, plant.hebi
-    hc = law.push(xp, s.hc, xp.stack([q_cmd[..., hb], v_cmd[..., hb]], axis=-2))
+    # the set-points the host sends the module over the bus: position, velocity and the effort
+    # feed-forward (the gravity term's torque, as HEBI's Arm API sends its gravity compensation)
+    e_ff = 0.0 * q_cmd[..., hb] if u_ff is None else u_ff[..., hb]
+    hc = law.push(xp, s.hc, xp.stack([q_cmd[..., hb], v_cmd[..., hb], e_ff], axis=-2))
     sp_d = law.delayed(hc, plant.actuator_delay)
     loops = [d.loops[0]._replace(kp=gains[..., hb, 0], ki=gains[..., hb, 1], kd=gains[..., hb, 2]), *d.loops[1:]]
     for (lp, field), col in (() if tm is None else tm.loops):  # a tuned inner loop's gain (held: the file's)
@@ -306,7 +309,7 @@ def control(xp, plant: Plant, gains, s: State, x: law.Track, noise=None, hook: C
     through = None if plant.through is None else plant.through[hb]
     n_h = noise[..., hb] if getattr(noise, "ndim", 0) else noise  # the realistic plant's: an array or a float
     tau_h, sat_h, ds = hebi.control_step(xp, d._replace(loops=tuple(loops)), s.drive,
-                                         (sp_d[..., 0, :], sp_d[..., 1, :], 0.0), (q[..., hb], v[..., hb]), n_h,
+                                         (sp_d[..., 0, :], sp_d[..., 1, :], sp_d[..., 2, :]), (q[..., hb], v[..., hb]), n_h,
                                          plant.dt, lambda y, lsb: law.quantize(xp, y, lsb, through))
     s = s._replace(hc=hc, drive=ds, tau=_put(xp, s.tau, hb, tau_h))
     f, tau, sat = _put(xp, f, hb, f[..., hb] + tau_h), _put(xp, tau, hb, 0.0), _put(xp, sat, hb, sat_h)

@@ -229,6 +229,18 @@ def test_the_ros2_file_has_one_controller_per_kind(gain_file):
   assert types[R.DEFAULT_CONTROLLER + R.DRIVE_SUFFIX]["type"] == "joint_trajectory_controller/JointTrajectoryController"
 
 
+def test_gravity_on_a_module_is_refused_where_hebi_hardware_runs_it(gain_file):
+  """The gravity term on a HEBI joint is the module's effort command (`pidtune.sim.step`); hebi_hardware
+  takes position and velocity commands only, so a ros2 file of such gains is refused in one line."""
+  import dataclasses
+
+  grav = dataclasses.replace(gain_file, joints=[dataclasses.replace(j, gravity=j.name == "J1") for j in gain_file.joints])
+  with pytest.raises(InputError, match="joint J1 runs its loop on its HEBI module.*position and velocity commands only"):
+    dumps(grav, "ros2")
+  with pytest.raises(InputError, match="cannot hold gravity"):
+    dumps(grav, "hebi")
+
+
 def test_an_edited_untuned_loop_is_refused(gain_file, tmp_path):
   """The HEBI file carries what was verified: a velocity kp changed after export is refused."""
   path = tmp_path / "g.xml"

@@ -269,9 +269,9 @@ class Module:
     self.effort = PidController(self.R / (self.N * self.V * self.kt * self.eta), eff["kp"], eff["ki"], eff["kd"],
                                 eff["feed_forward"])
 
-  def pwm(self, q_t, v_t, q, v, effort, dt):  # strategy 4, effort command 0
+  def pwm(self, q_t, v_t, q, v, effort, dt, e_t=0.0):  # strategy 4, effort command e_t
     p = self.position.update(q_t, q, dt)
-    e = clip(self.effort.update(0.0 + p, effort, dt), MIN_PWM, MAX_PWM)
+    e = clip(self.effort.update(e_t + p, effort, dt), MIN_PWM, MAX_PWM)
     w = clip(self.velocity.update(v_t, v, dt), MIN_PWM, MAX_PWM)
     return clip(w + e, MIN_PWM, MAX_PWM)
 
@@ -329,3 +329,67 @@ def test_the_module_on_the_arm_matches_a_rotor_joint_in_c_mujoco(smooth_hebi_arm
   print("max |law - oracle| rad", gap, "max tracking error", np.max(np.abs(oracle - qc[:, tuned])))
   assert gap < 2.5e-3
   assert np.max(np.abs(oracle - qc[:, tuned])) > 10 * gap
+
+
+@pytest.fixture(scope="module")
+def wall_hebi_arm(smooth_hebi_arm, tmp_path_factory):
+  """`smooth_hebi_arm` mounted on a wall: gravity along -y, so the shoulder and the elbow (vertical
+  axes on the thesis arm, where gravity puts no torque on them) lift their links."""
+  import dataclasses
+  from pathlib import Path
+
+  from pidtune.robots.arm import build_arm
+
+  robot = smooth_hebi_arm.robot
+  xml = Path(robot.mjcf).read_text()
+  assert 'gravity="0 0 -9.81"' in xml
+  p = tmp_path_factory.mktemp("wall") / Path(robot.mjcf).name
+  p.write_text(xml.replace('gravity="0 0 -9.81"', 'gravity="0 -9.81 0"'))
+  return build_arm(dataclasses.replace(robot, mjcf=p), 0.002)
+
+
+def test_the_gravity_term_is_the_modules_effort_command(wall_hebi_arm):
+  """`--terms gravity` on a HEBI joint: the model's gravity torque at the commanded pose is the
+  effort command the host sends with the position and velocity set-points (HEBI's Arm API sends
+  its gravity compensation so: hebi-cpp-api's `GravityCompensationEffort` plugin), through the
+  bus, into strategy 4's effort target. Oracle: the plugin's cascade (`Module`) on a rotor joint in
+  C MuJoCo, given the effort command from `mj_forward`'s bias force at each command (zero
+  velocity, the nominal model); 3 s of the thesis motion with P-only position gains (the steady
+  gravity error is all the feed-forward can take away). Bound 2.5e-3 rad, as the test above; and
+  the feed-forward must matter: J1's worst tracking error with it at most half of without
+  (measured below). The thesis arm's J1 and J2 turn about vertical axes (no gravity torque), so
+  the arm is mounted on a wall here (`wall_hebi_arm`)."""
+  import mujoco
+
+  from pidtune import settings as S
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.sim.reference import Options, closed_loop, series_elastic_closed_loop
+  from pidtune.sim.trajectory import plan
+
+  arm = wall_hebi_arm
+  sim = S.SimSettings(plant="realistic", terms=("gravity",))
+  traj = plan(arm, AA.THESIS_APPLE)
+  qc, vc = traj.q_cmd[0][:1500], traj.v_cmd[0][:1500]
+  tuned = [arm.index("J1"), arm.index("J2")]
+  g = np.array(arm.default_gains)
+  g[tuned] = [[15.0, 0.0, 0.0], [30.0, 0.0, 0.0]]
+  dr = arm.robot.load_drives()
+  m = arm.model
+  d = mujoco.MjData(m)
+  mujoco.mj_resetDataKeyframe(m, d, m.key(arm.robot.home).id)
+  ff = np.zeros_like(qc)
+  for k in range(len(qc)):
+    d.qpos[arm.qpos_adr] = qc[k]
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    ff[k, tuned] = d.qfrc_bias[arm.dof_adr[tuned]]
+  law_q = closed_loop(arm, sim, g, qc, vc, opts=Options(tuned=tuned))["q"][:, tuned]
+  modules = {i: Module(dr.hebi[i], *g[i]) for i in tuned}
+  oracle = series_elastic_closed_loop(arm, sim, g, qc, vc, fine_dt=0.25e-3, modules=modules, effort_ff=ff)[:, tuned]
+  modules = {i: Module(dr.hebi[i], *g[i]) for i in tuned}
+  without = series_elastic_closed_loop(arm, sim, g, qc, vc, fine_dt=0.25e-3, modules=modules)[:, tuned]
+  gap = np.max(np.abs(law_q - oracle))
+  err_ff, err_0 = (np.max(np.abs(x - qc[:, tuned]), axis=0) for x in (oracle, without))
+  print("max |law - oracle| rad", gap, "worst error with / without the feed-forward", err_ff, err_0)
+  assert gap < 2.5e-3
+  assert err_ff[0] < 0.5 * err_0[0]
