@@ -356,6 +356,24 @@ def _train(argv) -> int:
                   prog="pidtune train" + ("" if preset == "task" else f" --experiment {preset}"))
 
 
+def _import(args) -> int:
+  from pidtune.problem import load_problem
+  from pidtune.robots import ros2
+
+  st = ros2.ImportSettings(description=args.description, out=args.out, controllers=args.controllers,
+                           xacro_args=tuple(args.xacro_arg), packages=tuple(args.package), name=args.name)
+  r = ros2.write(st, log=print)
+  problem = load_problem(robot=r["robot"], task=r["task"])  # the files load as pidtune reads them
+  w = max(len(n) for n in r["joints"])
+  for n, k in r["joints"].items():
+    print(f"{n:<{w}}  {'host PID on the ' + k + ' interface' if k in ros2.TUNABLE else 'position only: held, not tuned'}")
+  print(f"robot    {r['robot']} ({problem.robot.name}: {len(problem.robot.tuned)} tunable joint(s))")
+  print(f"drives   {r['drives']} (every number imported or ASSUMED, said on its line)")
+  print(f"task     {r['task']} ({len(problem)} joint-space reaches)")
+  print(f"next     pidtune tune --robot {r['robot']} --task {r['task']} --out gains.yaml")
+  return 0
+
+
 def main(argv=None) -> int:
   from pidtune import xla
 
@@ -385,6 +403,17 @@ def main(argv=None) -> int:
   from pidtune import api
 
   api.add_parser(sub)
+  im = sub.add_parser("import", help="a ROS 2 robot (URDF or xacro with <ros2_control> tags, a controllers.yaml) "
+                                     "to a robot directory pidtune tunes")
+  im.add_argument("description", metavar="ROBOT.urdf|ROBOT.urdf.xacro")
+  im.add_argument("--controllers", metavar="controllers.yaml",
+                  help="the controller_manager's parameters: each JointTrajectoryController's joints, command "
+                       "interface, gains (the baseline) and constraints (the gate's tolerances)")
+  im.add_argument("--xacro-arg", action="append", default=[], metavar="NAME:=VALUE", help="a xacro argument (repeat)")
+  im.add_argument("--package", action="append", default=[], metavar="NAME=PATH",
+                  help="where $(find NAME) and package://NAME/ point: the package's share directory (repeat)")
+  im.add_argument("--name", default=None, help="the robot's name (default: the URDF's)")
+  im.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
   e = sub.add_parser("evaluate", help="reward of given PID gains for a task's motions (the thesis arm: the motion to one apple)")
   F.problem_flags(e)
   e.add_argument("--gains", action="append", default=[], metavar="JOINT=KP,KI,KD",
@@ -476,6 +505,8 @@ def main(argv=None) -> int:
       return getattr(identify, args.command)(args)
     if args.command == "tune":
       return api.command(args)
+    if args.command == "import":
+      return _import(args)
     if args.command == "robustness":
       return _robustness(args)
     if args.command == "margins":

@@ -123,6 +123,8 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
   meta = {"version": META_VERSION, **meta, "robot": arm.robot.name,
           "joint_names": {j.name: j.mjcf for j in joints}, "tuned": [j.name for j in joints if j.tuned],
           "torque_limits": {j.name: j.torque_limit for j in joints}}
+  if getattr(arm.robot, "ros2_controller", None):  # its controllers.yaml's JTC (`pidtune import`)
+    meta["ros2_controller"] = arm.robot.ros2_controller
   if antiwindup != "legacy" or terms:
     meta["law"] = {"antiwindup": antiwindup, "terms": list(terms),
                    "joints": {j.name: {f: getattr(j, f) for f in TERM_FIELDS} for j in joints if j.tuned}}

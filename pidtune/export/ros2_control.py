@@ -143,6 +143,8 @@ def dump(gf: GainFile, distro: str = "jazzy", controller: str = DEFAULT_CONTROLL
   `controller: ros__parameters: {joints, command_interfaces, state_interfaces, gains}`."""
   import dataclasses
 
+  if controller == DEFAULT_CONTROLLER and gf.meta.get("ros2_controller"):  # the robot's own controller's name
+    controller = gf.meta["ros2_controller"]
   drives, vel = on_drive(gf), on_velocity(gf)
   blocks = {}
   for suffix, interface, group in (

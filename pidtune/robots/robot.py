@@ -51,7 +51,7 @@ from pidtune.files import InputError, read_toml
 from pidtune.settings import ANTIWINDUP, GAIN_NAMES, LOOP_FIELDS, TERM_COLUMNS
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
-                 "max_velocity", "max_acceleration", "max_jerk", "terms"}
+                 "max_velocity", "max_acceleration", "max_jerk", "terms", "tolerance"}
 _TERM_FIELDS = set(TERM_COLUMNS) | {"antiwindup", "gravity"}
 
 #: A joint's controller-term ranges when its robot file gives none (`[joint.terms]`), each with its
@@ -80,7 +80,8 @@ _FROM_ZERO = ("ff_velocity_scale", "velocity_kp", "effort_kp", "effort_kd")
 #: fallback): no feed-forward, T_t = 1 s, the derivative filter at its range's top (lightest).
 TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
                  "derivative_cutoff": lambda lo, hi: hi}
-_TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts"}
+_TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts",
+               "ros2_controller"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,6 +104,10 @@ class JointSpec:
   term_range: tuple[tuple[str, tuple[float, float]], ...] = ()
   antiwindup: tuple[str, ...] = ANTIWINDUP
   gravity: bool = True
+  #: the gate's tolerances of this joint `(path, goal, grasp)` (rad or m), the controller's own
+  #: (`tolerance = [path, goal]` or with the grasp's: a ros2 controllers.yaml's `constraints`,
+  #: `pidtune import`), in place of the site's; `--joint-tolerance` beats it. None: the site's
+  tolerance: tuple[float, float, float] | None = None
 
   def term_bounds(self, column: str) -> tuple[float, float]:
     """`(low, high)` of a term column of this joint's gain row."""
@@ -122,6 +127,7 @@ class Robot:
   source: Path | None = None  # the TOML it was read from
   drives: Path | None = None  # its drives file (the realistic plant's numbers), if it has one
   contacts: str | bool = "auto"  # "auto", True (keep the MJCF's) or False (off); see `pidtune.problem`
+  ros2_controller: str | None = None  # its controllers.yaml's JTC name: the ros2 export's default
 
   def load_drives(self):
     """The robot's `Drives` (`pidtune.robots.drives`, frozen), in its joint order, read once;
@@ -273,6 +279,13 @@ def load_robot(path: str | Path) -> Robot:
     if not isinstance(j.get("tuned", True), bool):
       raise _err(path, f"{where}: tuned must be true or false")
     terms = _terms(path, where, {**defaults.get("terms", {}), **j.get("terms", {})}, high)
+    tol = j.get("tolerance")
+    if tol is not None:
+      ok = isinstance(tol, list) and len(tol) in (2, 3)
+      tol = _floats(path, f"{where}.tolerance", tol, len(tol) if ok else 2)
+      if np.any(tol <= 0):
+        raise _err(path, f"{where}: tolerance is [path, goal] or [path, goal, grasp], each > 0 (rad or m)")
+      terms["tolerance"] = tuple(float(x) for x in (*tol, tol[1])[:3])
     joints.append(JointSpec(name=str(name), mjcf=j["mjcf"], tuned=j.get("tuned", True),
                             gains=tuple(gains.tolist()), gain_low=tuple(low.tolist()),
                             gain_high=tuple(high.tolist()), torque_limit=tl, **terms, **lim))
@@ -293,5 +306,8 @@ def load_robot(path: str | Path) -> Robot:
   contacts = raw.get("contacts", "auto")
   if contacts not in ("auto", True, False) or isinstance(contacts, int) and not isinstance(contacts, bool):
     raise _err(path, f"contacts must be \"auto\", true or false, got {contacts!r}")
+  rc = raw.get("ros2_controller")
+  if rc is not None and (not isinstance(rc, str) or not rc):
+    raise _err(path, f"ros2_controller must be a controller's name, got {rc!r}")
   return Robot(name=raw["name"], mjcf=mjcf, joints=tuple(joints), home=raw.get("home", "home"),
-               site=raw.get("site"), source=path, drives=drives, contacts=contacts)
+               site=raw.get("site"), source=path, drives=drives, contacts=contacts, ros2_controller=rc)

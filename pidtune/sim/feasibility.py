@@ -236,8 +236,10 @@ def configurations(traj, every: int = 25) -> np.ndarray:
 
 def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
   """The gate's tolerances for `joints`: `limits`' site lengths over each joint's lever (`levers`
-  over the configurations `qs`), or a joint's own (`limits.joint_tolerances`)."""
-  given = {t[0]: t[1:] for t in limits.joint_tolerances}
+  over the configurations `qs`), or a joint's own (`limits.joint_tolerances`, else the robot file's
+  `tolerance`: the controller's own constraints)."""
+  own = {j.name: j.tolerance for j in arm.robot.joints if j.tolerance is not None and j.name in joints}
+  given = {**own, **{t[0]: t[1:] for t in limits.joint_tolerances}}
   unknown = set(given) - set(joints)
   if unknown:
     raise ValueError(f"joint tolerance for {', '.join(sorted(unknown))}, which the gate does not tune "

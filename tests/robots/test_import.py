@@ -1,0 +1,189 @@
+"""`pidtune import`: published ROS 2 descriptions (tests/robots/published, copied from their public
+repositories, meshes stripped, licences kept: its README) to robot directories pidtune reads, each
+number checked against the description's own files (the YAML the xacro read its limits from, the
+ros2_control tags, the controllers.yaml); bad inputs one line each, before any JAX work. No JAX in
+these tests: the import is host-side."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import yaml
+
+from pidtune.files import InputError
+from pidtune.robots import ros2
+from pidtune.robots.robot import load_robot
+
+PUB = Path(__file__).parent / "published"
+UR, FR = PUB / "ur_description", PUB / "franka_description"
+UR_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+
+
+def _ur(out, **kw):
+  st = ros2.ImportSettings(description=str(UR / "urdf/ur_mocked.urdf.xacro"), out=str(out),
+                           xacro_args=("ur_type:=ur5e", "name:=ur5e"), packages=(f"ur_description={UR}",), **kw)
+  return ros2.write(st)
+
+
+def _fr3(out, **kw):
+  st = ros2.ImportSettings(description=str(FR / "robots/fr3/fr3.urdf.xacro"), out=str(out),
+                           xacro_args=("ros2_control:=true", "hand:=false"), packages=(f"franka_description={FR}",), **kw)
+  return ros2.write(st)
+
+
+def _degrees_yaml(path):
+  """ur_description's YAML, its `!degrees` tag read as the xacro reads it (radians)."""
+  loader = type("L", (yaml.SafeLoader,), {})
+  loader.add_constructor("!degrees", lambda l, n: np.radians(float(l.construct_scalar(n))))
+  return yaml.load(path.read_text(), Loader=loader)
+
+
+@pytest.fixture(scope="module")
+def ur5e(tmp_path_factory):
+  return _ur(tmp_path_factory.mktemp("ur") / "ur5e")
+
+
+def test_the_ur5e_imports_with_its_descriptions_own_figures(ur5e):
+  """Oracles: config/ur5e/joint_limits.yaml (what the xacro read the URDF's limits from) for each
+  torque limit and velocity (UR's manual figures, the file says), config/initial_positions.yaml for
+  home, and the ros2_control tags (position and velocity command interfaces: the velocity one is
+  pidtune's, a host PID whose output is the velocity command)."""
+  lim = _degrees_yaml(UR / "config/ur5e/joint_limits.yaml")["joint_limits"]
+  init = yaml.safe_load((UR / "config/initial_positions.yaml").read_text())
+  assert ur5e["joints"] == {j: "velocity" for j in UR_JOINTS}
+  robot = load_robot(ur5e["robot"])
+  drives = robot.load_drives()
+  arm = robot.load(0.002)
+  for i, j in enumerate(robot.joints):
+    L = lim[j.mjcf]
+    assert j.tuned and j.torque_limit == pytest.approx(L["max_effort"])
+    assert j.max_velocity == pytest.approx(ros2.SLOW * L["max_velocity"], rel=1e-3)  # 4 digits written
+    assert drives.no_load_speed[i] == pytest.approx(L["max_velocity"], rel=1e-3)
+    assert drives.velocity[i]["limit"] == pytest.approx(L["max_velocity"], rel=1e-3)
+  m = arm.model
+  q = m.key("home").qpos
+  for j in UR_JOINTS:
+    assert q[m.jnt_qposadr[m.joint(j).id]] == pytest.approx(init[j])
+  assert m.nu == 6 and m.site("tool").id >= 0
+  assert np.allclose(m.actuator_ctrlrange[:, 1], [lim[j]["max_effort"] for j in UR_JOINTS])
+  assert robot.ros2_controller is None  # no controllers.yaml: the export's default name
+
+
+def test_the_fr3_takes_its_controllers_yaml_and_exports_under_its_name(tmp_path):
+  """franka_ros2's own controllers.yaml (copied unchanged: two `/**:` keys, merged as ROS 2 reads
+  them): the effort JTC's gains become the baseline (p, i, d, i_clamp) and its name the ros2
+  export's, with its joints and its command interface; the torque limits are
+  robots/fr3/joint_limits.yaml's. The export's text is `pidtune.export.dumps`', what
+  `pidtune export` writes after its gate."""
+  r = _fr3(tmp_path / "fr3", controllers=str(PUB / "fr3_ros_controllers.yaml"))
+  doc = yaml.safe_load((PUB / "fr3_ros_controllers.yaml").read_text())["/**"]
+  gains = doc["fr3_arm_controller"]["ros__parameters"]["gains"]
+  lim = yaml.safe_load((FR / "robots/fr3/joint_limits.yaml").read_text())
+  robot = load_robot(r["robot"])
+  assert robot.ros2_controller == "fr3_arm_controller"
+  for j in robot.joints:
+    g = gains[j.mjcf]
+    assert j.gains == (g["p"], g["i"], g["d"]) and j.i_clamp == g["i_clamp"]
+    assert j.torque_limit == lim[j.mjcf.removeprefix("fr3_")]["limit"]["effort"]
+    assert j.tolerance is None  # the file has no constraints: the site's tolerances
+  from pidtune.export import dumps, gainset
+
+  arm = robot.load(0.002)
+  gf = gainset.from_arm(arm, {j.name: list(j.gains) for j in robot.joints}, {"plant": "realistic", "ctrl_dt": 0.002})
+  out = yaml.safe_load(dumps(gf, "ros2"))
+  p = out["fr3_arm_controller"]["ros__parameters"]
+  assert p["joints"] == [j.mjcf for j in robot.joints] and p["command_interfaces"] == ["effort"]
+  assert p["gains"]["fr3_joint5"]["p"] == 250.0
+  assert out["controller_manager"]["ros__parameters"]["fr3_arm_controller"]["type"] == ros2.JTC_TYPE
+
+
+def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
+  """A controllers.yaml with `constraints` (franka_ros2's with a trajectory and goal tolerance added
+  for two joints, 0 for a third: the JTC's "not checked"): those two joints carry them in the robot
+  file and the gate's tolerances take them (`feasibility.tolerances`), the third the site's."""
+  doc = yaml.safe_load((PUB / "fr3_ros_controllers.yaml").read_text().replace("/**", "root", 1))
+  text = (PUB / "fr3_ros_controllers.yaml").read_text() + (
+      "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n      constraints:\n        goal_time: 0.5\n"
+      "        fr3_joint1: {trajectory: 0.1, goal: 0.02}\n        fr3_joint2: {trajectory: 0.2, goal: 0.03}\n"
+      "        fr3_joint3: {trajectory: 0.0, goal: 0.03}\n")
+  assert doc  # the copy parses
+  c = tmp_path / "controllers.yaml"
+  c.write_text(text)
+  r = _fr3(tmp_path / "fr3", controllers=str(c))
+  robot = load_robot(r["robot"])
+  assert robot.joint("fr3_joint1").gains == (600.0, 0.0, 30.0)  # the merged file kept the gains
+  assert robot.joint("fr3_joint1").tolerance == (0.1, 0.02, 0.02)
+  assert robot.joint("fr3_joint2").tolerance == (0.2, 0.03, 0.03)
+  assert robot.joint("fr3_joint3").tolerance is None
+  from pidtune import settings as S
+  from pidtune.sim import feasibility
+
+  arm = robot.load(0.002)
+  joints = ("fr3_joint1", "fr3_joint2", "fr3_joint3")
+  tol = feasibility.tolerances(arm, joints, S.GateLimits(), arm.model.key("home").qpos[None, arm.qpos_adr])
+  assert tol.path[:2].tolist() == [0.1, 0.2] and tol.goal[:2].tolist() == [0.02, 0.03] and tol.how[2] == "site"
+  cli = feasibility.tolerances(arm, joints, S.GateLimits(joint_tolerances=(("fr3_joint1", 0.5, 0.4, 0.3),)),
+                               arm.model.key("home").qpos[None, arm.qpos_adr])
+  assert cli.path[0] == 0.5  # --joint-tolerance beats the file
+
+
+BROKEN_XACRO = '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="x"><xacro:nosuch_macro/></robot>'
+NO_LIMIT = ('<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/>'
+            '<child link="b"/></joint><ros2_control name="s" type="system"><joint name="j">'
+            '<command_interface name="effort"/></joint></ros2_control></robot>')
+NO_PARENT = NO_LIMIT.replace('<parent link="a"/>', '<parent link="nowhere"/>').replace(
+    '<child link="b"/>', '<child link="b"/><limit effort="1" velocity="1" lower="-1" upper="1"/>')
+
+
+@pytest.mark.parametrize("case,match", [
+    ("broken_xacro", "xacro could not expand .*nosuch_macro"),
+    ("no_package", "needs the package 'ur_description': give --package ur_description=PATH"),
+    ("other_robot", "names joint\\(s\\) fr3_joint1, .* which the URDF does not have .*another robot"),
+    ("no_limit", "joint 'j' has no <limit effort velocity>"),
+    ("mujoco", "MuJoCo cannot compile the URDF"),
+    ("bad_flag", "--xacro-arg takes NAME:=VALUE"),
+    ("no_arg", "needs the xacro argument 'name': give --xacro-arg name:=VALUE"),
+])
+def test_a_bad_input_is_one_line_and_writes_nothing(tmp_path, case, match):
+  out = tmp_path / "out"
+  kw = dict(description=str(UR / "urdf/ur_mocked.urdf.xacro"), out=str(out),
+            xacro_args=("ur_type:=ur5e", "name:=ur5e"), packages=(f"ur_description={UR}",))
+  if case == "broken_xacro":
+    (tmp_path / "b.urdf.xacro").write_text(BROKEN_XACRO)
+    kw.update(description=str(tmp_path / "b.urdf.xacro"))
+  elif case == "no_package":
+    kw.update(packages=())
+  elif case == "other_robot":
+    kw.update(controllers=str(PUB / "fr3_ros_controllers.yaml"))
+  elif case in ("no_limit", "mujoco"):
+    (tmp_path / "x.urdf").write_text(NO_LIMIT if case == "no_limit" else NO_PARENT)
+    kw.update(description=str(tmp_path / "x.urdf"))
+  elif case == "no_arg":
+    kw.update(xacro_args=("ur_type:=ur5e",))
+  else:
+    kw.update(xacro_args=("ur_type=ur5e",))
+  with pytest.raises(InputError, match=match) as e:
+    ros2.write(ros2.ImportSettings(**kw))
+  assert "\n" not in str(e.value) and not out.exists()
+
+
+def test_the_command_refuses_before_jax_and_ends_with_the_next_command(tmp_path):
+  """The CLI: a missing package is one line on stderr, exit 2, JAX never imported; a good import
+  ends with the files and the next command."""
+  code = ("import sys; from pidtune.cli import main; rc = main(sys.argv[1:]); "
+          "print('JAX', 'jax' in sys.modules); sys.exit(rc)")
+  base = [sys.executable, "-c", code, "import", str(UR / "urdf/ur_mocked.urdf.xacro"), "--xacro-arg", "ur_type:=ur5e",
+          "--xacro-arg", "name:=ur5e"]
+  bad = subprocess.run(base + ["--out", str(tmp_path / "a")], capture_output=True, text=True)
+  assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--package ur_description=PATH" in bad.stderr
+  assert "JAX False" in bad.stdout and not (tmp_path / "a").exists()
+  good = subprocess.run(base + ["--package", f"ur_description={UR}", "--out", str(tmp_path / "b")],
+                        capture_output=True, text=True)
+  assert good.returncode == 0, good.stderr
+  assert f"pidtune tune --robot {tmp_path / 'b' / 'robot.toml'} --task {tmp_path / 'b' / 'task.toml'}" in good.stdout
+  assert "JAX False" in good.stdout
+  m = mujoco.MjModel.from_xml_path(str(tmp_path / "b" / "ur5e.xml"))  # the written MJCF stands alone
+  assert m.nkey == 1
