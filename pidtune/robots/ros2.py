@@ -45,8 +45,8 @@ JTC_TYPE = "joint_trajectory_controller/JointTrajectoryController"
 #: when no controllers.yaml names it (the torque interface first: pidtune's PID is a torque PID).
 TUNABLE = ("effort", "velocity")
 #: ASSUMED, an imported effort joint's default gains (when the controllers.yaml gives none): a
-#: critically damped position loop of BASE_HZ on the link's inertia at home (mj_fullM's diagonal,
-#: the other joints held): Kp = I w^2, Kd = 2 I w, Ki 0; 5 Hz is well inside a 500 Hz control rate
+#: critically damped position loop of BASE_HZ on the link's largest inertia over home and the task's
+#: reaches (the joint-space inertia's diagonal, the other joints held): Kp = I w^2, Kd = 2 I w, Ki 0; 5 Hz is well inside a 500 Hz control rate
 #: and a 100 Hz torque lag. The box: 0 to BOX_X times each (Ki to Kp x 1 Hz x 2 pi x BOX_X).
 BASE_HZ = 5.0
 BOX_X = 10.0
@@ -360,8 +360,10 @@ def home_of(joints: dict, controlled: list) -> tuple[dict, dict]:
   return q, src
 
 
-def inertias(text: str, out: Path, controlled: list) -> dict:
-  """`{joint: I}` the diagonal of the joint-space inertia at home (mj_fullM; kg m^2 or kg)."""
+def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[dict, dict]:
+  """`({joint: I}, {joint: lever})`: the largest diagonal of the joint-space inertia (kg m^2 or
+  kg) and the tool site's largest distance from each hinge's axis over home and the `targets`
+  (m; 1 for a slide), as the gate's tolerances take it (`pidtune.sim.feasibility.levers`)."""
   import mujoco
 
   path = out / ".probe.xml"
@@ -373,14 +375,25 @@ def inertias(text: str, out: Path, controlled: list) -> dict:
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
   mujoco.mj_forward(m, d)
-  out = {}
-  for n in controlled:
-    dof = int(m.jnt_dofadr[m.joint(n).id])
-    unit, col = np.zeros(m.nv), np.zeros(m.nv)
-    unit[dof] = 1.0
-    mujoco.mj_mulM(m, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
-    out[n] = float(col[dof])
-  return out
+  inertia, lever = {n: 0.0 for n in controlled}, {n: 0.0 for n in controlled}
+  home = d.qpos.copy()
+  for t in [{}] + targets:
+    d.qpos[:] = home
+    for n, q in t.items():
+      d.qpos[m.jnt_qposadr[m.joint(n).id]] = q
+    mujoco.mj_forward(m, d)
+    p = d.site_xpos[m.site("tool").id]
+    for n in controlled:
+      j = m.joint(n).id
+      dof = int(m.jnt_dofadr[j])
+      unit, col = np.zeros(m.nv), np.zeros(m.nv)
+      unit[dof] = 1.0
+      mujoco.mj_mulM(m, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
+      inertia[n] = max(inertia[n], float(col[dof]))
+      r = 1.0 if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else float(
+          np.linalg.norm(np.cross(p - d.xanchor[j], d.xaxis[j])))
+      lever[n] = max(lever[n], r)
+  return inertia, lever
 
 
 def _fmt(x: float) -> str:
@@ -394,7 +407,7 @@ def _gains(kind: str, j: UrdfJoint, I: float, given: dict | None) -> tuple[list,
     base = [I * w * w, 0.0, 2 * I * w]
     top = [BOX_X * base[0], BOX_X * base[0] * 2 * math.pi, BOX_X * base[2]]
     clamp = 0.2 * j.effort
-    rule = f"ASSUMED: a critically damped {BASE_HZ:g} Hz loop on the link's {I:.4g} kg m^2 at home"
+    rule = f"ASSUMED: a critically damped {BASE_HZ:g} Hz loop on the link's largest {I:.4g} kg m^2 (home, the task's reaches)"
     box = f"ASSUMED: {BOX_X:g}x the default gains (Ki: Kp x 2 pi x {BOX_X:g} /s)"
   else:
     w = 2 * math.pi * VEL_BASE_HZ
@@ -447,7 +460,8 @@ def write(st: ImportSettings, log=None) -> dict:
     (out / "meshes").mkdir(exist_ok=True)
     for a, b in copies.items():
       shutil.copyfile(a, out / "meshes" / b)
-  I = inertias(model_text, out, controlled)
+  targets = _targets(joints, kind, home)
+  I, lever = probe(model_text, out, controlled, targets)
   by_joint = {j: (n, c) for n, c in controllers.items() for j in c["joints"]}
   gains = {}
   for n in controlled:
@@ -456,26 +470,37 @@ def write(st: ImportSettings, log=None) -> dict:
   files = {"mjcf": out / f"{name}.xml", "robot": out / "robot.toml", "drives": out / "drives.toml",
            "task": out / "task.toml"}
   write_atomic(files["mjcf"], model_text)
-  write_atomic(files["robot"], _robot_toml(name, src, files, joints, kind, gains, home_src, controllers))
+  write_atomic(files["robot"], _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, lever))
   write_atomic(files["drives"], _drives_toml(src, joints, kind, I))
-  write_atomic(files["task"], _task_toml(joints, kind, home, by_joint))
+  write_atomic(files["task"], _task_toml(targets))
   for line in notes:
     log(f"import: {line}")
   return {**{k: str(v) for k, v in files.items()}, "joints": {n: k for n, (k, _, _) in kind.items()}, "notes": notes}
 
 
-def _tolerance(c: dict, n: str) -> tuple[list | None, str]:
+#: ASSUMED, the tolerances (rad) of a joint that does not move the tool site (its lever 0: a
+#: wrist's last joint turning the flange about itself) where the controller gives none: the
+#: trajectory and goal tolerances of ros2_controllers' JTC documentation's example
+#: (`pidtune.settings.GateLimits`' reasoning for the site's 5 cm / 1 cm)
+NO_LEVER_TOLERANCE = (0.05, 0.01)
+
+
+def _tolerance(c: dict, n: str, lever: float) -> tuple[list | None, str]:
   """`(tolerance or None, its comment)` of joint `n` from its controller's `constraints`: the
-  trajectory (path) and goal tolerances where both are set (the JTC's 0 means not checked)."""
+  trajectory (path) and goal tolerances where both are set (the JTC's 0 means not checked); a joint
+  with no lever to the site gets NO_LEVER_TOLERANCE instead of the site's."""
   t = (c.get("constraints") or {}).get(n) or {}
   path, goal = float(t.get("trajectory", 0) or 0), float(t.get("goal", 0) or 0)
   if path > 0 and goal > 0:
     return [path, goal], "imported: the controller's constraints (trajectory, goal)"
+  if lever < 1e-6:
+    return list(NO_LEVER_TOLERANCE), ("ASSUMED: the JTC documentation's example (it does not move the tool site, "
+                                      "so the site's tolerances say nothing of it)")
   return None, ("the controller's constraints leave its trajectory or goal tolerance 0 (not checked): the gate "
                 "derives both from the site's") if c else "no controllers.yaml: the gate derives its tolerances from the site's"
 
 
-def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers) -> str:
+def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, lever) -> str:
   L = [f"# Imported by pidtune import from {src.name} (the URDF's <ros2_control> joints). Each number says where",
        "# it came from: imported (the URDF, its ros2_control tags, the controllers.yaml) or ASSUMED (the rule",
        "# in pidtune/robots/ros2.py). Gains of a velocity-interface joint are in (rad/s) per rad (the JTC's PID",
@@ -504,7 +529,7 @@ def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers) ->
           f"max_jerk = {_fmt(v / 0.5 / 0.1)}  # ASSUMED: the acceleration reached in 0.1 s",
           f"# home: {home_src[n]}"]
     if tuned:
-      tol, note = _tolerance(controllers.get(cname, {}), n)
+      tol, note = _tolerance(controllers.get(cname, {}), n, lever[n])
       L.append(f"tolerance = [{', '.join(_fmt(x) for x in tol)}]  # {note}" if tol else f"# tolerance: {note}")
     L.append("")
   return "\n".join(L)
@@ -532,27 +557,34 @@ def _drives_toml(src, joints, kind, I) -> str:
     if k == "velocity":
       w = 2 * math.pi * VEL_LOOP_HZ
       L += ["", "[drive.velocity]",
-            f"# ASSUMED: the drive's velocity PI for a {VEL_LOOP_HZ:g} Hz loop on the link's {I[n]:.4g} kg m^2 at home",
+            f"# ASSUMED: the drive's velocity PI for a {VEL_LOOP_HZ:g} Hz loop on the link's largest {I[n]:.4g} kg m^2 "
+            f"(home, the task's reaches)",
             f"kp = {_fmt(I[n] * w)}", f"ki = {_fmt(I[n] * w * w / 4)}",
             f"limit = {_fmt(j.velocity)}  # imported: the URDF's <limit velocity>"]
     L.append("")
   return "\n".join(L)
 
 
-def _task_toml(joints, kind, home, by_joint) -> str:
-  """Three joint-space reaches of the tuned joints, each to a quarter of its range from home and
-  back the other way (joints not named stay at home); the controllers.yaml's constraints as the
-  gate's tolerances."""
+def _targets(joints, kind, home) -> list[dict]:
+  """Three joint-space reaches of the tuned joints: each a quarter of its range (at most a turn)
+  from home, alternately up and down, the third half as far, clipped 5 % inside the range."""
   tuned = [n for n, (k, _, _) in kind.items() if k in TUNABLE]
-  L = ["# Joint-space reaches of the imported robot's tuned joints (pidtune import): each joint a quarter of",
-       "# its range from home, alternately up and down, clipped inside the range.", 'kind = "joints"', "hold = 0.5", ""]
+  out = []
   for t, sign in enumerate((1, -1, 1)):
-    L.append("[[target]]")
+    row = {}
     for i, n in enumerate(tuned):
       j = joints[n]
       span = min(j.upper - j.lower, 2 * math.pi)
       s = sign * (1 if i % 2 == 0 else -1) * (1 if t < 2 else 0.5)
-      q = float(np.clip(home[n] + s * span / 4, j.lower + 0.05 * span, j.upper - 0.05 * span))
-      L.append(f"{n} = {_fmt(q)}")
-    L.append("")
+      row[n] = float(f"{np.clip(home[n] + s * span / 4, j.lower + 0.05 * span, j.upper - 0.05 * span):.4g}")
+    out.append(row)
+  return out
+
+
+def _task_toml(targets) -> str:
+  L = ["# Joint-space reaches of the imported robot's tuned joints (pidtune import): each joint a quarter of",
+       "# its range from home, alternately up and down, the third half as far, clipped inside the range.",
+       'kind = "joints"', "hold = 0.5", ""]
+  for row in targets:
+    L += ["[[target]]", *(f"{n} = {q:g}" for n, q in row.items()), ""]
   return "\n".join(L)

@@ -245,9 +245,9 @@ def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
     raise ValueError(f"joint tolerance for {', '.join(sorted(unknown))}, which the gate does not tune "
                      f"(tuned: {', '.join(joints)})")
   lv = levers(arm, joints, qs) if len(given) < len(joints) or limits.site_stopped_velocity else np.ones(len(joints))
-  if np.any(lv <= 0):
-    j = joints[int(np.argmin(lv))]
-    raise ValueError(f"joint {j} does not move the site: give its tolerance (JOINT=PATH,GOAL,GRASP)")
+  short = [j for a, j in enumerate(joints) if j not in given and lv[a] <= 0]
+  if short:
+    raise ValueError(f"joint {short[0]} does not move the site: give its tolerance (JOINT=PATH,GOAL,GRASP)")
   site = np.array([limits.site_path, limits.site_goal, limits.site_grasp])
   rows = np.array([given[j] if j in given else site / lv[a] for a, j in enumerate(joints)], float)
   return Tolerances(joints=tuple(joints), path=rows[:, 0], goal=rows[:, 1], grasp=rows[:, 2],

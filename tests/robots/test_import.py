@@ -70,6 +70,8 @@ def test_the_ur5e_imports_with_its_descriptions_own_figures(ur5e):
   assert m.nu == 6 and m.site("tool").id >= 0
   assert np.allclose(m.actuator_ctrlrange[:, 1], [lim[j]["max_effort"] for j in UR_JOINTS])
   assert robot.ros2_controller is None  # no controllers.yaml: the export's default name
+  # wrist 3 turns the tool site about itself (no lever): the assumed tolerances, the others the site's
+  assert [j.tolerance for j in robot.joints] == [None] * 5 + [(0.05, 0.01, 0.01)]
 
 
 def test_the_fr3_takes_its_controllers_yaml_and_exports_under_its_name(tmp_path):
@@ -88,7 +90,8 @@ def test_the_fr3_takes_its_controllers_yaml_and_exports_under_its_name(tmp_path)
     g = gains[j.mjcf]
     assert j.gains == (g["p"], g["i"], g["d"]) and j.i_clamp == g["i_clamp"]
     assert j.torque_limit == lim[j.mjcf.removeprefix("fr3_")]["limit"]["effort"]
-    assert j.tolerance is None  # the file has no constraints: the site's tolerances
+    # no constraints in the file: the site's tolerances, but for joint 7, which turns the flange about itself
+    assert j.tolerance == (None if j.mjcf != "fr3_joint7" else (*ros2.NO_LEVER_TOLERANCE, ros2.NO_LEVER_TOLERANCE[1]))
   from pidtune.export import dumps, gainset
 
   arm = robot.load(0.002)
