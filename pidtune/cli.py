@@ -370,7 +370,11 @@ def _import(args) -> int:
   print(f"robot    {r['robot']} ({problem.robot.name}: {len(problem.robot.tuned)} tunable joint(s))")
   print(f"drives   {r['drives']} (every number imported or ASSUMED, said on its line)")
   print(f"task     {r['task']} ({len(problem)} joint-space reaches)")
-  print(f"next     pidtune tune --robot {r['robot']} --task {r['task']} --out gains.yaml")
+  vel = [n for n, k in r["joints"].items() if k == "velocity"]
+  # a JTC on the velocity interface follows the trajectory's velocity only through ff_velocity_scale
+  # (ros2_controllers' control law u = k_ff v_d + k_p e + ...; its default 0)
+  print(f"next     pidtune tune --robot {r['robot']} --task {r['task']} --out gains.yaml"
+        + (" --terms ff_velocity_scale" if vel else ""))
   return 0
 
 

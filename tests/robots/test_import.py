@@ -186,7 +186,9 @@ def test_the_command_refuses_before_jax_and_ends_with_the_next_command(tmp_path)
   good = subprocess.run(base + ["--package", f"ur_description={UR}", "--out", str(tmp_path / "b")],
                         capture_output=True, text=True)
   assert good.returncode == 0, good.stderr
-  assert f"pidtune tune --robot {tmp_path / 'b' / 'robot.toml'} --task {tmp_path / 'b' / 'task.toml'}" in good.stdout
+  # the UR5e's joints are on the velocity interface: the JTC's velocity feed-forward is a term to tune
+  assert (f"pidtune tune --robot {tmp_path / 'b' / 'robot.toml'} --task {tmp_path / 'b' / 'task.toml'} --out gains.yaml "
+          f"--terms ff_velocity_scale") in good.stdout
   assert "JAX False" in good.stdout
   m = mujoco.MjModel.from_xml_path(str(tmp_path / "b" / "ur5e.xml"))  # the written MJCF stands alone
   assert m.nkey == 1
