@@ -15,6 +15,7 @@ the field, the value and what is allowed.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 from pathlib import Path
 
@@ -325,6 +326,7 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
                      f"site points; docs/robots.md)")
   if not thesis and apples is not None:
     raise InputError("--apple is for the thesis arm (its closed-form IK); give another robot a --task FILE")
+  sim = at_robots_rate(sim, rob)
   if sim.plant == "realistic" or traj.motion == "fast":
     with _input_errors():
       rob.load_drives()
@@ -342,6 +344,18 @@ def load_problem(robot: str | Path | None = None, task: str | Path | None = None
   with _input_errors():
     return Problem(arm, motions, tuple(joints), sim, traj, robot_file=None if robot is None else str(robot),
                    task_file=None if task is None else str(task), probe_contacts=True)
+
+
+def at_robots_rate(sim: S.SimSettings, robot) -> S.SimSettings:
+  """`sim` at the robot's own control rate (`Robot.control_rate`: its controller_manager's), control
+  and physics period alike, where `sim` keeps the default periods; else `sim` as given (a
+  `--ctrl-dt` / `--sim-dt` of the user's wins)."""
+  rate = getattr(robot, "control_rate", None)
+  default = S.SimSettings()
+  if rate is None or (sim.ctrl_dt, sim.sim_dt) != (default.ctrl_dt, default.sim_dt):
+    return sim
+  dt = 1.0 / rate
+  return dataclasses.replace(sim, ctrl_dt=dt, sim_dt=dt)
 
 
 def from_config(cfg) -> Problem:

@@ -267,7 +267,9 @@ def write(src, settings: S.ExportSettings, gate_settings: S.GateSettings = S.Gat
     from pidtune.export import schedule
 
     grid = schedule.parse_grid(st.schedule_grid)
-  ss = source.sim_settings(src)
+  from pidtune.problem import at_robots_rate
+
+  ss = at_robots_rate(source.sim_settings(src), robot)  # the period the gate's problem runs at
   # the fallback: the robot's default gains in the same controller (its term columns at their baselines)
   base = G.baseline(joints, ss.pid, robot, ss.term_columns)
   meta = {"pidtune": __version__, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

@@ -81,7 +81,7 @@ _FROM_ZERO = ("ff_velocity_scale", "velocity_kp", "effort_kp", "effort_kd")
 TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
                  "derivative_cutoff": lambda lo, hi: hi}
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts",
-               "ros2_controller"}
+               "ros2_controller", "control_rate"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,6 +128,10 @@ class Robot:
   drives: Path | None = None  # its drives file (the realistic plant's numbers), if it has one
   contacts: str | bool = "auto"  # "auto", True (keep the MJCF's) or False (off); see `pidtune.problem`
   ros2_controller: str | None = None  # its controllers.yaml's JTC name: the ros2 export's default
+  #: Hz, the rate its controller runs at (a controller_manager's `update_rate`): the control and
+  #: physics period pidtune simulates it at where the command line keeps the default 500 Hz
+  #: (`pidtune.problem.load_problem`). None: 500 Hz
+  control_rate: float | None = None
 
   def load_drives(self):
     """The robot's `Drives` (`pidtune.robots.drives`, frozen), in its joint order, read once;
@@ -306,8 +310,12 @@ def load_robot(path: str | Path) -> Robot:
   contacts = raw.get("contacts", "auto")
   if contacts not in ("auto", True, False) or isinstance(contacts, int) and not isinstance(contacts, bool):
     raise _err(path, f"contacts must be \"auto\", true or false, got {contacts!r}")
+  rate = raw.get("control_rate")
+  if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0 < rate <= 10_000):
+    raise _err(path, f"control_rate must be a rate in Hz (0 .. 10000], got {rate!r}")
   rc = raw.get("ros2_controller")
   if rc is not None and (not isinstance(rc, str) or not rc):
     raise _err(path, f"ros2_controller must be a controller's name, got {rc!r}")
   return Robot(name=raw["name"], mjcf=mjcf, joints=tuple(joints), home=raw.get("home", "home"),
-               site=raw.get("site"), source=path, drives=drives, contacts=contacts, ros2_controller=rc)
+               site=raw.get("site"), source=path, drives=drives, contacts=contacts, ros2_controller=rc,
+               control_rate=None if rate is None else float(rate))

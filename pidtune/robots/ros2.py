@@ -225,6 +225,7 @@ def read_controllers(path: Path, joints: dict) -> dict:
   manager = nodes.get("controller_manager", {})
   names = [k for k, v in manager.items() if isinstance(v, dict) and v.get("type") == JTC_TYPE]
   out = {}
+  rate = manager.get("update_rate")
   for k, p in nodes.items():
     if k in names:
       js = list(p.get("joints") or [])
@@ -233,7 +234,8 @@ def read_controllers(path: Path, joints: dict) -> dict:
         raise InputError(f"{str(path)!r}: controller {k!r} names joint(s) {', '.join(bad)}, which the URDF does "
                          f"not have (its joints: {', '.join(joints)}); is it the controllers.yaml of another robot?")
       out[k] = {"joints": js, "command_interfaces": list(p.get("command_interfaces") or []),
-                       "gains": dict(p.get("gains") or {}), "constraints": dict(p.get("constraints") or {})}
+                "gains": dict(p.get("gains") or {}), "constraints": dict(p.get("constraints") or {}),
+                "update_rate": rate}
   if not out:
     raise InputError(f"{str(path)!r} has no {JTC_TYPE} (controller_manager's type entries)")
   return out
@@ -510,6 +512,10 @@ def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, le
   tuned_by = [c for n, (k, _, c) in kind.items() if k in TUNABLE and c]
   if tuned_by:  # the ros2 export names its controller so (one per command interface: suffixed)
     L.append(f'ros2_controller = "{tuned_by[0]}"  # imported: the controllers.yaml\'s JointTrajectoryController')
+    rate = controllers[tuned_by[0]].get("update_rate")
+    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+      L.append(f"control_rate = {_fmt(rate)}  # imported: the controller_manager's update_rate (Hz; pidtune's "
+               f"control and physics period)")
   L.append("")
   for n, (k, why, cname) in kind.items():
     j = joints[n]

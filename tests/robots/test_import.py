@@ -81,11 +81,20 @@ def test_the_fr3_takes_its_controllers_yaml_and_exports_under_its_name(tmp_path)
   robots/fr3/joint_limits.yaml's. The export's text is `pidtune.export.dumps`', what
   `pidtune export` writes after its gate."""
   r = _fr3(tmp_path / "fr3", controllers=str(PUB / "fr3_ros_controllers.yaml"))
-  doc = yaml.safe_load((PUB / "fr3_ros_controllers.yaml").read_text())["/**"]
-  gains = doc["fr3_arm_controller"]["ros__parameters"]["gains"]
+  # the file's two `/**:` blocks apart (PyYAML alone keeps the last): the manager's, the controller's
+  both = yaml.safe_load((PUB / "fr3_ros_controllers.yaml").read_text().replace("/**", "manager", 1))
+  gains = both["/**"]["fr3_arm_controller"]["ros__parameters"]["gains"]
+  rate = both["manager"]["controller_manager"]["ros__parameters"]["update_rate"]
   lim = yaml.safe_load((FR / "robots/fr3/joint_limits.yaml").read_text())
   robot = load_robot(r["robot"])
   assert robot.ros2_controller == "fr3_arm_controller"
+  # its controller_manager's update_rate: the period pidtune simulates, unless the flags give another
+  assert robot.control_rate == rate == 1000
+  from pidtune import settings as S
+  from pidtune.problem import load_problem
+
+  assert load_problem(robot=r["robot"], task=r["task"]).sim.ctrl_dt == 0.001
+  assert load_problem(robot=r["robot"], task=r["task"], sim=S.SimSettings(ctrl_dt=0.004)).sim.ctrl_dt == 0.004
   for j in robot.joints:
     g = gains[j.mjcf]
     assert j.gains == (g["p"], g["i"], g["d"]) and j.i_clamp == g["i_clamp"]
