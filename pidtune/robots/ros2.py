@@ -50,11 +50,13 @@ TUNABLE = ("effort", "velocity")
 #: and a 100 Hz torque lag. The box: 0 to BOX_X times each (Ki to Kp x 1 Hz x 2 pi x BOX_X).
 BASE_HZ = 5.0
 BOX_X = 10.0
-#: ASSUMED, a velocity joint's default PID (the JTC's on the velocity interface, (rad/s) per rad):
-#: Kp = 2 pi VEL_BASE_HZ, no I or D; the drive's velocity PI designed for VEL_LOOP_HZ on the same
-#: inertia (kp = I w_v, ki = kp w_v / 4: the PI's zero at a quarter of the bandwidth), as the
-#: three-link test arm's (tests/robots/three_link/velocity_drives.toml).
-VEL_BASE_HZ = 2.0
+#: ASSUMED, a velocity joint's drive and default PID. The drive's velocity PI: VEL_LOOP_HZ on the
+#: link's smallest inertia over home and the task's reaches (kp = I_min w_v), so the loop is never
+#: faster than that; on the largest it is I_min / I_max as fast (w_low), and the PI's zero sits at a
+#: quarter of that (ki = kp w_low / 4), so it stays below the crossover at every pose (the
+#: three-link test arm's rule, tests/robots/three_link/velocity_drives.toml, for one inertia). The
+#: JTC's PID on the velocity interface ((rad/s) per rad): Kp = w_low / 4, a position loop a quarter
+#: as fast as the slowest velocity loop, no I or D.
 VEL_LOOP_HZ = 10.0
 #: ASSUMED drive constants (no datasheet read for an imported robot; `pidtune calibrate` fits a log
 #: of the real one): a 20-bit encoder (a typical absolute encoder of an industrial arm's joint),
@@ -363,8 +365,8 @@ def home_of(joints: dict, controlled: list) -> tuple[dict, dict]:
 
 
 def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[dict, dict]:
-  """`({joint: I}, {joint: lever})`: the largest diagonal of the joint-space inertia (kg m^2 or
-  kg) and the tool site's largest distance from each hinge's axis over home and the `targets`
+  """`({joint: (I_min, I_max)}, {joint: lever})`: the smallest and largest diagonal of the
+  joint-space inertia (kg m^2 or kg) and the tool site's largest distance from each hinge's axis over home and the `targets`
   (m; 1 for a slide), as the gate's tolerances take it (`pidtune.sim.feasibility.levers`)."""
   import mujoco
 
@@ -377,7 +379,7 @@ def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[
   d = mujoco.MjData(m)
   mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
   mujoco.mj_forward(m, d)
-  inertia, lever = {n: 0.0 for n in controlled}, {n: 0.0 for n in controlled}
+  inertia, lever = {n: (np.inf, 0.0) for n in controlled}, {n: 0.0 for n in controlled}
   home = d.qpos.copy()
   for t in [{}] + targets:
     d.qpos[:] = home
@@ -391,7 +393,8 @@ def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[
       unit, col = np.zeros(m.nv), np.zeros(m.nv)
       unit[dof] = 1.0
       mujoco.mj_mulM(m, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
-      inertia[n] = max(inertia[n], float(col[dof]))
+      lo, hi = inertia[n]
+      inertia[n] = (min(lo, float(col[dof])), max(hi, float(col[dof])))
       r = 1.0 if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else float(
           np.linalg.norm(np.cross(p - d.xanchor[j], d.xaxis[j])))
       lever[n] = max(lever[n], r)
@@ -402,9 +405,17 @@ def _fmt(x: float) -> str:
   return f"{float(f'{x:.4g}'):g}" if abs(x) < 1e16 else f"{x:.4g}"
 
 
-def _gains(kind: str, j: UrdfJoint, I: float, given: dict | None) -> tuple[list, list, float, str, str]:
-  """`(gains, box top, i_clamp, source line, the box's)` of one joint (module docstring, `BASE_HZ`)."""
+def _velocity_loop(I: tuple) -> tuple[float, float, float]:
+  """`(kp, ki, w_low)` of a velocity joint's drive PI on its inertia range `I` (`VEL_LOOP_HZ`)."""
+  w = 2 * math.pi * VEL_LOOP_HZ
+  kp, w_low = I[0] * w, w * I[0] / I[1]
+  return kp, kp * w_low / 4, w_low
+
+
+def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> tuple[list, list, float, str, str]:
+  """`(gains, box top, i_clamp, source line, the box's)` of one joint (`BASE_HZ`, `VEL_LOOP_HZ`)."""
   if kind == "effort":
+    I = I[1]
     w = 2 * math.pi * BASE_HZ
     base = [I * w * w, 0.0, 2 * I * w]
     top = [BOX_X * base[0], BOX_X * base[0] * 2 * math.pi, BOX_X * base[2]]
@@ -412,11 +423,11 @@ def _gains(kind: str, j: UrdfJoint, I: float, given: dict | None) -> tuple[list,
     rule = f"ASSUMED: a critically damped {BASE_HZ:g} Hz loop on the link's largest {I:.4g} kg m^2 (home, the task's reaches)"
     box = f"ASSUMED: {BOX_X:g}x the default gains (Ki: Kp x 2 pi x {BOX_X:g} /s)"
   else:
-    w = 2 * math.pi * VEL_BASE_HZ
+    w = _velocity_loop(I)[2] / 4
     base = [w, 0.0, 0.0]
     top = [BOX_X * w, BOX_X * w * w, 1.0]
     clamp = 0.2 * j.velocity
-    rule = f"ASSUMED: a {VEL_BASE_HZ:g} Hz position loop around the drive's velocity loop"
+    rule = f"ASSUMED: a {w / (2 * math.pi):.3g} Hz position loop, a quarter of the drive's slowest velocity loop"
     box = f"ASSUMED: Kp to {BOX_X:g}x, Ki to {BOX_X:g} Kp^2, Kd to 1"
   if given:
     g = [float(given.get(k, 0.0)) for k in ("p", "i", "d")]
@@ -561,11 +572,11 @@ def _drives_toml(src, joints, kind, I) -> str:
           f"fast_max_acceleration = {_fmt(j.velocity / 0.25)}  # ASSUMED: reached in 0.25 s",
           f"fast_max_jerk = {_fmt(j.velocity / 0.25 / 0.05)}  # ASSUMED: that in 0.05 s"]
     if k == "velocity":
-      w = 2 * math.pi * VEL_LOOP_HZ
+      kp, ki, w_low = _velocity_loop(I[n])
       L += ["", "[drive.velocity]",
-            f"# ASSUMED: the drive's velocity PI for a {VEL_LOOP_HZ:g} Hz loop on the link's largest {I[n]:.4g} kg m^2 "
-            f"(home, the task's reaches)",
-            f"kp = {_fmt(I[n] * w)}", f"ki = {_fmt(I[n] * w * w / 4)}",
+            f"# ASSUMED: the drive's velocity PI, {VEL_LOOP_HZ:g} Hz on the link's smallest {I[n][0]:.4g} kg m^2 (home, "
+            f"the task's reaches), {w_low / (2 * math.pi):.3g} Hz on its largest {I[n][1]:.4g}, the zero a quarter of that",
+            f"kp = {_fmt(kp)}", f"ki = {_fmt(ki)}",
             f"limit = {_fmt(j.velocity)}  # imported: the URDF's <limit velocity>"]
     L.append("")
   return "\n".join(L)
