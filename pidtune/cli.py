@@ -361,7 +361,8 @@ def _import(args) -> int:
   from pidtune.robots import ros2
 
   st = ros2.ImportSettings(description=args.description, out=args.out, controllers=args.controllers,
-                           xacro_args=tuple(args.xacro_arg), packages=tuple(args.package), name=args.name)
+                           xacro_args=tuple(args.xacro_arg), packages=tuple(args.package), name=args.name,
+                           srdf=args.srdf)
   r = ros2.write(st, log=print)
   problem = load_problem(robot=r["robot"], task=r["task"])  # the files load as pidtune reads them
   w = max(len(n) for n in r["joints"])
@@ -416,6 +417,8 @@ def main(argv=None) -> int:
   im.add_argument("--xacro-arg", action="append", default=[], metavar="NAME:=VALUE", help="a xacro argument (repeat)")
   im.add_argument("--package", action="append", default=[], metavar="NAME=PATH",
                   help="where $(find NAME) and package://NAME/ point: the package's share directory (repeat)")
+  im.add_argument("--srdf", default=None, metavar="ROBOT.srdf|ROBOT.srdf.xacro",
+                  help="MoveIt's SRDF: its disable_collisions pairs excluded from contact (the adjacent links always are)")
   im.add_argument("--name", default=None, help="the robot's name (default: the URDF's)")
   im.add_argument("--out", required=True, metavar="DIR", help="a new or empty directory")
   e = sub.add_parser("evaluate", help="reward of given PID gains for a task's motions (the thesis arm: the motion to one apple)")

@@ -208,6 +208,8 @@ def test_bench_on_a_robot_times_every_stage_for_half_a_second(tmp_path, capsys):
   for r in rep["rows"]:
     assert r["wall_s"] * r["timed_calls"] >= 0.5 and r["env_steps_per_s"] > 0
   assert (tmp_path / "bench_robot.md").read_text().startswith("# three_link")
+  out = capsys.readouterr().out
+  assert "bench: stage 1/2: B=16 as pidtune runs it (contacts " in out and "s left" in out and "s in all" in out
 
 
 def test_a_realistic_problem_reads_its_drives_file_once(monkeypatch):

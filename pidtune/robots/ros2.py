@@ -7,8 +7,9 @@ targets) that `pidtune tune` and the rest take (`pidtune import`).
                   `package://` against the same paths, or dropped with a note; visual geoms are not
                   kept), one motor actuator per controlled joint (gear 1, ctrlrange the URDF's
                   `<limit effort>`), a `home` keyframe (the `<ros2_control>` state interfaces'
-                  `initial_value`, else 0 inside the joint's range) and a `tool` site at the last
-                  link of the chain.
+                  `initial_value`, else 0 inside the joint's range), a `tool` site at the last
+                  link of the chain, and each URDF joint's parent and child links excluded from
+                  contact (adjacent links touch by design: MoveIt's SRDF disables them so).
     controller    per `<ros2_control>` joint, the JTC's command interface (the controllers.yaml's
                   JointTrajectoryController naming the joint, else the joint's: effort before
                   velocity) gives the controller kind (`pidtune.robots.drives.structure`): effort
@@ -82,6 +83,9 @@ class ImportSettings:
   xacro_args: tuple = ()
   packages: tuple = ()
   name: str | None = None  # the robot's name (default: the URDF's)
+  #: a MoveIt SRDF (or its xacro, expanded with the same arguments and packages): each of its
+  #: `<disable_collisions>` pairs excluded from contact in the MJCF, beside the adjacent links
+  srdf: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -277,8 +281,23 @@ def _mesh_path(filename: str, base: Path, packages: dict) -> Path | None:
   return base / filename
 
 
+def disabled_pairs(text: str, where: str, links: set) -> list[tuple[str, str]]:
+  """The `<disable_collisions link1 link2>` pairs of an SRDF (MoveIt's: links never or always in
+  contact, adjacent ones); one line for a pair naming a link the URDF lacks."""
+  try:
+    root = ET.fromstring(text)
+  except ET.ParseError as e:
+    raise InputError(f"{where} is not valid XML: {e}") from e
+  pairs_ = [(d.get("link1"), d.get("link2")) for d in root.iter("disable_collisions")]
+  bad = sorted({x for p in pairs_ for x in p if x not in links})
+  if bad:
+    raise InputError(f"{where} disables collisions of link(s) {', '.join(bad[:3])}, which the URDF does not have; "
+                     f"is it the SRDF of another robot or of other xacro arguments?")
+  return pairs_
+
+
 def mjcf(root: ET.Element, joints: dict, controlled: list, home: dict, base: Path,
-         packages: dict) -> tuple[str, list[str], dict]:
+         packages: dict, excluded=()) -> tuple[str, list[str], dict]:
   """`(MJCF text, notes, {mesh source: its name under meshes/})`: the URDF compiled by MuJoCo with
   the controlled joints' motors, the `home` keyframe and the `tool` site (module docstring); the
   text names each kept mesh as `meshes/NAME` (the caller copies them there)."""
@@ -318,6 +337,24 @@ def mjcf(root: ET.Element, joints: dict, controlled: list, home: dict, base: Pat
     a.name, a.target, a.trntype = f"{n}_motor", n, mujoco.mjtTrn.mjTRN_JOINT
     a.ctrlrange = [-joints[n].effort, joints[n].effort]
     a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+  # adjacent links touch by design (MoveIt's SRDF disables their collisions as "Adjacent");
+  # MuJoCo filters a parent and its child, but not a child of a body welded to the world (the base)
+  adjacent = [(j.find("parent").get("link"), j.find("child").get("link")) for j in root.findall("joint")]
+  rigid = {}  # each link's group of links joined to it by fixed joints (one rigid body in the URDF)
+  for j in root.findall("joint"):
+    if j.get("type") == "fixed":
+      a, b = j.find("parent").get("link"), j.find("child").get("link")
+      group = rigid.get(a, {a}) | rigid.get(b, {b})
+      for x in group:
+        rigid[x] = group
+  seen = set()
+  for a0, b0 in adjacent + list(excluded):  # and the SRDF's pairs (`disabled_pairs`), over their rigid groups
+    for a in rigid.get(a0, {a0}):
+      for b in rigid.get(b0, {b0}):
+        if a != b and frozenset((a, b)) not in seen and spec.body(a) is not None and spec.body(b) is not None:
+          seen.add(frozenset((a, b)))
+          e = spec.add_exclude()
+          e.bodyname1, e.bodyname2 = a, b
   leaf = _leaf(root)
   body = spec.body(leaf)
   if body is None:  # a fused or renamed link: the last body of the compiled tree
@@ -463,10 +500,19 @@ def write(st: ImportSettings, log=None) -> dict:
     if not cp.is_file():
       raise InputError(f"no such controllers file: {str(cp)!r}")
     controllers = read_controllers(cp, joints)
+  excluded = []
+  if st.srdf:
+    sp = Path(st.srdf)
+    if not sp.is_file():
+      raise InputError(f"no such SRDF: {str(sp)!r}")
+    excluded = disabled_pairs(expand(sp, pairs(st.xacro_args, ":=", "--xacro-arg"), packages), str(sp),
+                              {l.get("name") for l in root.findall("link")})
   kind = kinds(joints, controllers)
   controlled = list(kind)
   home, home_src = home_of(joints, controlled)
-  model_text, notes, copies = mjcf(root, joints, controlled, home, src.parent, packages)
+  model_text, notes, copies = mjcf(root, joints, controlled, home, src.parent, packages, excluded)
+  if st.srdf:
+    notes.append(f"{len(excluded)} link pair(s) excluded from contact as the SRDF disables them")
   name = st.name or re.sub(r"[^A-Za-z0-9_]+", "_", root.get("name") or src.name.split(".")[0])
   out.mkdir(parents=True, exist_ok=True)  # every input checked and compiled: now the files
   if copies:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 from pathlib import Path
 
 from pidtune import cliargs, settings as S
@@ -59,24 +60,49 @@ def _robot_bench(args) -> int:
   from pidtune.studies import bench
 
   batches = [16, 64] if args.quick else [64, 256, 1024]
-  off = problem.arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+  off = bool(problem.arm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT)
   mjcf_contacts = problem.mjcf_contacts
-  rows = bench.robot_rollouts(problem, batches)
-  if mjcf_contacts and off:  # pidtune turned them off: what keeping them would cost
-    rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=True)
-  elif not off:  # they stay on (a pose comes near a contact): what they cost against none
-    rows += bench.robot_rollouts(problem, batches[-1:], contacts_on=False)
+  # the stages: each batch as pidtune runs the robot; then, where it matters, the other contact
+  # setting at the smallest batch (bounded: a contact-rich model at the largest batch ran 195 s a
+  # call), beside the same batch as pidtune runs it for the on/off ratio
+  plan = [(B, None) for B in batches]
+  other = True if (mjcf_contacts and off) else (False if not off else None)
+  if other is not None:
+    plan.append((batches[0], other))
+  label = lambda c: f"as pidtune runs it (contacts {'off' if off else 'on'})" if c is None else f"contacts {'on' if c else 'off'}"
+  rows, t0, per = [], time.perf_counter(), 0.0
+  for i, (B, c) in enumerate(plan):
+    t = time.perf_counter()
+    rows += bench.robot_rollouts(problem, [B], contacts_on=c)
+    took = time.perf_counter() - t
+    per = took / B if c is None else per  # the last stage's seconds per rollout, compile and timing in
+    rest = plan[i + 1:]
+    left = sum(b for b, cc in rest if cc is None) * per
+    when = (f"~{left:.0f} s left" + (" and the contact stage" if any(cc is not None for _, cc in rest) else "")
+            if rest else f"{time.perf_counter() - t0:.0f} s in all")
+    print(f"bench: stage {i + 1}/{len(plan)}: B={B} {label(c)}: {rows[-1]['env_steps_per_s']:,.0f} env-steps/s "
+          f"in {took:.0f} s; {when}", flush=True)
+  ratio = None
+  if other is not None:
+    base = next(r for r in rows if r["B"] == batches[0] and r["contacts"] is None)
+    on, no = (rows[-1], base) if other else (base, rows[-1])
+    ratio = no["env_steps_per_s"] / on["env_steps_per_s"]
+    print(f"bench: contacts on cost {ratio:.2f}x contacts off (env-steps/s off / on, B={batches[0]}); pidtune runs "
+          f"this robot with them {'off' if off else 'on'}")
   report = {"environment": bench.environment(), "robot": problem.robot.name, "task": problem.task_file,
             "plant": problem.sim.plant, "joints": list(problem.joints), "min_stage_s": bench.MIN_STAGE_S,
-            "contacts_in_mjcf": bool(mjcf_contacts), "contacts_in_pidtune": not off, "rows": rows}
+            "contacts_in_mjcf": bool(mjcf_contacts), "contacts_in_pidtune": not off, "rows": rows,
+            "contacts_on_off_ratio": ratio}
   args.out.mkdir(parents=True, exist_ok=True)
   write_json(args.out / "bench_robot.json", report)
   md = [f"# {problem.robot.name}: MJX rollouts ({problem.sim.plant} plant, its first motion, default gains)", "",
         "| B | devices | contacts | env-steps/s | rollouts/s | s per call (timed calls) |", "|---|---|---|---|---|---|"]
   for r in rows:
-    c = "as pidtune runs it" if r["contacts"] is None else ("on" if r["contacts"] else "off")
+    c = label(r["contacts"])
     md.append(f"| {r['B']} | {r['devices']} | {c} | {r['env_steps_per_s']:,.0f} | {r['rollouts_per_s']:,.1f} | "
               f"{r['wall_s']:.3f} ({r['timed_calls']}) |")
+  if ratio is not None:
+    md += ["", f"Contacts on cost {ratio:.2f}x contacts off (env-steps/s off / on at B={batches[0]})."]
   text = "\n".join(md) + "\n"
   write_atomic(args.out / "bench_robot.md", text.encode())
   print(text)

@@ -142,6 +142,38 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   assert cli.path[0] == 0.5  # --joint-tolerance beats the file
 
 
+def _excluded(m) -> set:
+  return {frozenset((m.body(int(x) >> 16).name, m.body(int(x) & 0xFFFF).name)) for x in m.exclude_signature}
+
+
+def test_adjacent_links_and_the_srdfs_pairs_are_excluded_from_contact(ur5e, tmp_path):
+  """A URDF's adjacent links touch by design, and MuJoCo filters a parent and its child but not a
+  child of a body welded to the world: each joint's two links are excluded (the UR5e's base and
+  shoulder). The FR3 with Franka's self-collision capsules (`with_sc:=true`): without its SRDF a
+  pair the SRDF disables is within the probe's 1 cm at home, so contacts stay on; with it
+  (`--srdf`, the xacro of franka_description) every `<disable_collisions>` pair of
+  franka_arm.srdf.xacro is excluded, capsules on fixed child links included, and contacts go off."""
+  import re
+
+  from pidtune.problem import load_problem
+
+  m = mujoco.MjModel.from_xml_path(ur5e["mjcf"])
+  assert frozenset(("base_link_inertia", "shoulder_link")) in _excluded(m)
+  kw = dict(xacro_args=("ros2_control:=true", "hand:=false", "with_sc:=true"))
+  src = FR / "robots/fr3/fr3.urdf.xacro"
+  common = dict(description=str(src), packages=(f"franka_description={FR}",), **kw)
+  plain = ros2.write(ros2.ImportSettings(out=str(tmp_path / "a"), **common))
+  assert any("contacts stay on" in n for n in load_problem(robot=plain["robot"], task=plain["task"]).notes)
+  r = ros2.write(ros2.ImportSettings(out=str(tmp_path / "b"), srdf=str(FR / "robots/fr3/fr3.srdf.xacro"), **common))
+  text = (FR / "robots/common/franka_arm.srdf.xacro").read_text()
+  pairs = re.findall(r'disable_collisions link1="\$\{prefix\}(\w+)" link2="\$\{prefix\}(\w+)"', text)
+  assert len(pairs) > 20
+  ex = _excluded(mujoco.MjModel.from_xml_path(r["mjcf"]))
+  assert all(frozenset((f"fr3_{a}", f"fr3_{b}")) in ex for a, b in pairs)
+  assert frozenset(("fr3_link0_sc", "fr3_link2_sc")) in ex  # the capsules' fixed links, as their links
+  assert any("contacts and the constraint solver are off" in n for n in load_problem(robot=r["robot"], task=r["task"]).notes)
+
+
 BROKEN_XACRO = '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="x"><xacro:nosuch_macro/></robot>'
 NO_LIMIT = ('<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/>'
             '<child link="b"/></joint><ros2_control name="s" type="system"><joint name="j">'
@@ -158,6 +190,7 @@ NO_PARENT = NO_LIMIT.replace('<parent link="a"/>', '<parent link="nowhere"/>').r
     ("mujoco", "MuJoCo cannot compile the URDF"),
     ("bad_flag", "--xacro-arg takes NAME:=VALUE"),
     ("no_arg", "needs the xacro argument 'name': give --xacro-arg name:=VALUE"),
+    ("other_srdf", "disables collisions of link\\(s\\) fr3_.* which the URDF does not have; is it the SRDF of another"),
 ])
 def test_a_bad_input_is_one_line_and_writes_nothing(tmp_path, case, match):
   out = tmp_path / "out"
@@ -173,6 +206,8 @@ def test_a_bad_input_is_one_line_and_writes_nothing(tmp_path, case, match):
   elif case in ("no_limit", "mujoco"):
     (tmp_path / "x.urdf").write_text(NO_LIMIT if case == "no_limit" else NO_PARENT)
     kw.update(description=str(tmp_path / "x.urdf"))
+  elif case == "other_srdf":
+    kw.update(srdf=str(FR / "robots/fr3/fr3.srdf.xacro"), packages=(f"ur_description={UR}", f"franka_description={FR}"))
   elif case == "no_arg":
     kw.update(xacro_args=("ur_type:=ur5e",))
   else:
