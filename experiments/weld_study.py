@@ -68,7 +68,8 @@ def main(argv=None) -> int:
       print(f"pidtune's chain step cannot step this model: {changed.why_not_chain}")
       return 1
     what, models = "pidtune's chain step against mjx.step", "both engines"
-  rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, freeze.Draw(n=args.samples))
+  rep = freeze.judge_by_distribution(base, changed, problem.traj, problem.joints, gains, labels, freeze.Draw(n=args.samples),
+                                     control=True)
   if args.change == "weld":
     rep["probe"] = probe
   else:  # the control: mjx.step against itself with one float32 ulp (1e-7 rad) on the tuned joints' readings
@@ -87,7 +88,17 @@ def main(argv=None) -> int:
   row = lambda r: (f"| {r['gains']} | {r['full_mean']:.6f} | {r['shift']:+.2e} | {r['ci95']:.2e} | {r['relative']:.2e} | "
                    f"{r['spread_between_plants']:.2e} | {'yes' if r['accepted'] else 'no'} |")
   lines += [row(r) for r in rep["rows"]]
-  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {change['use']}."]
+  lines += ["", f"**{'Accepted' if rep['accepted'] else 'Refused'}** {change['use']} by the relative bound."]
+  lines += ["", "By equivalence to the rounding control (issue 41; `pidtune.sim.freeze.equivalent`): each gain set's "
+            "shift against the model as it was with one float32 ulp (1e-7 rad) on the tuned joints' readings, the "
+            "same plants and keys; accepted where the shift's 90 % interval lies inside the control's 2.5-97.5 % "
+            "range of per-plant shifts.", "",
+            "| gain set | shift | 90 % interval | the control's 95 % range | equivalent |", "|---|---|---|---|---|"]
+  for r in rep["rows"]:
+    e = r["equivalence"]
+    lines.append(f"| {r['gains']} | {e['shift']:+.2e} | {e['ci90'][0]:+.2e} .. {e['ci90'][1]:+.2e} | "
+                 f"{e['margin'][0]:+.2e} .. {e['margin'][1]:+.2e} | {'yes' if e['accepted'] else 'no'} |")
+  lines += ["", f"**{'Equivalent' if rep['equivalent'] else 'Not equivalent'}** to rounding {change['use']}."]
   if "control" in rep:
     lines += ["", "The control: `mjx.step` against itself with a 1e-7 rad offset (one float32 ulp) on the tuned joints' "
               "readings at every step, the same plants and keys: what the rule says of rounding alone.", "",

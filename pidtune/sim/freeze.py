@@ -99,6 +99,27 @@ DIST_SAMPLES = 64
 DIST_MAX_RELATIVE = 1e-3
 
 
+#: The equivalence test's one-sided level: the change's mean shift and its 90 % interval (two
+#: one-sided tests at 5 % each, TOST) must lie inside the margin.
+EQUIVALENCE_Z = 1.645
+
+
+def equivalent(d, d_control) -> dict:
+  """Is a model change's paired shift `d` `[n]` (changed - full, per plant and noise key) no
+  larger than rounding's? The margin is the rounding control's 95 % range at the same sample
+  size: `d_control` `[n]`, the full model against itself with one float32 ulp on the readings on
+  the same plants and keys, its 2.5th and 97.5th percentiles (the spread one rollout's reward has
+  under rounding alone). Accepted when the 90 % interval of `d`'s mean lies inside that range
+  (two one-sided tests, `EQUIVALENCE_Z`): an equivalence test, so a change is accepted on
+  evidence that it is small, not for want of evidence that it is large. JSON-ready."""
+  d, c = np.asarray(d, np.float64), np.asarray(d_control, np.float64)
+  lo_m, hi_m = (float(x) for x in np.percentile(c, [2.5, 97.5]))
+  h = EQUIVALENCE_Z * d.std(ddof=1) / np.sqrt(d.size)
+  lo, hi = float(d.mean() - h), float(d.mean() + h)
+  return {"shift": float(d.mean()), "ci90": [lo, hi], "margin": [lo_m, hi_m],
+          "accepted": bool(lo_m <= lo and hi <= hi_m)}
+
+
 @dataclasses.dataclass(frozen=True)
 class Draw:
   """The plants a weld is judged on: `n` perturbed plants and noise keys, drawn from `perturb`'s
@@ -110,7 +131,7 @@ class Draw:
 
 
 def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: Draw = Draw(),
-                          offset: float = 0.0) -> dict:
+                          offset: float = 0.0, control: bool = False) -> dict:
   """Whether the welded simulator `welded` may stand in for `full` (both `Simulator`s of one plant)
   on the realistic plant, where the encoder's rounding turns any change of the model into another
   draw of a chattering loop, so two single rollouts differ by the spread between noise keys: each
@@ -119,7 +140,9 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: 
   size relative to the full model's mean reward. Accepted where, for every gain set, the shift is
   inside its interval and at most `DIST_MAX_RELATIVE` relative. `offset` (rad): added to the tuned
   joints' readings at every step of `welded`'s rollouts; with `full` given twice and one float32
-  ulp (1e-7), the control: what the rule says of a change that is only rounding. JSON-ready."""
+  ulp (1e-7), the control: what the rule says of a change that is only rounding. `control`: each
+  gain set's rounding control run beside it and the change judged against it too (`equivalent`:
+  `row["equivalence"]`, `"equivalent"` for all). JSON-ready."""
   import jax
 
   n, perturb, seed = draw.n, draw.perturb, draw.seed
@@ -138,9 +161,17 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: 
     lo, hi = ci95(d)
     half = (hi - lo) / 2
     rel = abs(d.mean()) / max(abs(r_full.mean()), 1e-12)
-    rows.append({"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()),
-                 "shift": float(d.mean()), "ci95": float(half), "relative": float(rel),
-                 "spread_between_plants": float(r_full.std(ddof=1)),
-                 "accepted": bool(abs(d.mean()) <= half and rel <= DIST_MAX_RELATIVE)})
-  return {"weld": [list(w) for w in welded.weld], "samples": n, "max_relative": DIST_MAX_RELATIVE,
-          "rows": rows, "accepted": all(r["accepted"] for r in rows)}
+    row = {"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()),
+           "shift": float(d.mean()), "ci95": float(half), "relative": float(rel),
+           "spread_between_plants": float(r_full.std(ddof=1)),
+           "accepted": bool(abs(d.mean()) <= half and rel <= DIST_MAX_RELATIVE)}
+    if control:  # the rounding control on the same plants and keys, and the equivalence test against it
+      r_ulp = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys,
+                                      offset=np.full((1, motions.q_cmd.shape[1], len(joints)), 1e-7)).reward, np.float64)
+      row["equivalence"] = equivalent(d, r_ulp - r_full)
+    rows.append(row)
+  out = {"weld": [list(w) for w in welded.weld], "samples": n, "max_relative": DIST_MAX_RELATIVE,
+         "rows": rows, "accepted": all(r["accepted"] for r in rows)}
+  if control:
+    out["equivalent"] = all(r["equivalence"]["accepted"] for r in rows)
+  return out

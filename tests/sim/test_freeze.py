@@ -127,3 +127,25 @@ def test_a_joint_the_task_moves_is_never_welded(arm, simulator):
 
   high = plan(arm, np.array([[0.0, 0.625, 0.8]]))  # above home: the rail moves
   assert "rail" not in dict(high.constant_joints(arm, ("J1", "J2")))
+
+
+def test_a_change_is_judged_against_the_rounding_control():
+  """`freeze.equivalent`: the margin is the control's 2.5-97.5 % range of per-plant shifts, the
+  change's mean shift must have its 90 % interval inside it. On draws with a known answer (64
+  samples, the study's size; seed 0): a change distributed as the control itself is accepted, one
+  whose mean sits at the margin's end is refused (half its interval lies outside), and a change
+  with a spread four times the control's but no mean shift is accepted (its mean's interval,
+  1.645 x 4 / 8 = 0.82 control sd, is inside the control's +-1.96 sd range), as the test's
+  definition says; an empty margin (a control with no spread) refuses any nonzero shift."""
+  from pidtune.sim.freeze import equivalent
+
+  rng = np.random.default_rng(0)
+  control = rng.normal(0.0, 1e-4, 64)
+  assert equivalent(rng.normal(0.0, 1e-4, 64), control)["accepted"]
+  edge = np.percentile(control, 97.5)
+  assert not equivalent(rng.normal(edge, 1e-4, 64), control)["accepted"]
+  wide = rng.normal(0.0, 4e-4, 64)
+  wide -= wide.mean()
+  r = equivalent(wide, control)
+  assert r["accepted"] and r["margin"][0] < r["ci90"][0] < 0 < r["ci90"][1] < r["margin"][1]
+  assert not equivalent(np.full(64, 1e-9) + rng.normal(0, 1e-12, 64), np.zeros(64))["accepted"]
