@@ -116,12 +116,10 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   """A controllers.yaml with `constraints` (franka_ros2's with a trajectory and goal tolerance added
   for two joints, 0 for a third: the JTC's "not checked"): those two joints carry them in the robot
   file and the gate's tolerances take them (`feasibility.tolerances`), the third the site's."""
-  doc = yaml.safe_load((PUB / "fr3_ros_controllers.yaml").read_text().replace("/**", "root", 1))
   text = (PUB / "fr3_ros_controllers.yaml").read_text() + (
       "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n      constraints:\n        goal_time: 0.5\n"
       "        fr3_joint1: {trajectory: 0.1, goal: 0.02}\n        fr3_joint2: {trajectory: 0.2, goal: 0.03}\n"
       "        fr3_joint3: {trajectory: 0.0, goal: 0.03}\n")
-  assert doc  # the copy parses
   c = tmp_path / "controllers.yaml"
   c.write_text(text)
   r = _fr3(tmp_path / "fr3", controllers=str(c))
