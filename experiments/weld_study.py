@@ -72,10 +72,8 @@ def main(argv=None) -> int:
                                      control=True)
   if args.change == "weld":
     rep["probe"] = probe
-  else:  # the control: mjx.step against itself with one float32 ulp (1e-7 rad) on the tuned joints' readings
+  else:
     rep["engines"] = ["mjx", "chain"]
-    rep["control"] = freeze.judge_by_distribution(base, base, problem.traj, problem.joints, gains, labels,
-                                                  freeze.Draw(n=args.samples), offset=1e-7)
   out_dir.mkdir(parents=True, exist_ok=True)
   name = change["name"]
   write_json(out_dir / f"{name}.json", rep)
@@ -99,11 +97,8 @@ def main(argv=None) -> int:
     lines.append(f"| {r['gains']} | {e['shift']:+.2e} | {e['ci90'][0]:+.2e} .. {e['ci90'][1]:+.2e} | "
                  f"{e['margin'][0]:+.2e} .. {e['margin'][1]:+.2e} | {'yes' if e['accepted'] else 'no'} |")
   lines += ["", f"**{'Equivalent' if rep['equivalent'] else 'Not equivalent'}** to rounding {change['use']}."]
-  if "control" in rep:
-    lines += ["", "The control: `mjx.step` against itself with a 1e-7 rad offset (one float32 ulp) on the tuned joints' "
-              "readings at every step, the same plants and keys: what the rule says of rounding alone.", "",
-              lines[4], lines[5], *[row(r) for r in rep["control"]["rows"]], "",
-              f"The rule {'accepts' if rep['control']['accepted'] else 'refuses'} one ulp of rounding."]
+  ok = [r["control"]["accepted"] for r in rep["rows"]]
+  lines += ["", f"The relative bound on rounding alone (the control): accepts {sum(ok)} of {len(ok)} gain sets."]
   write_atomic(out_dir / f"{name}.md", "\n".join(lines) + "\n")
   print("\n".join(lines))
   return 0

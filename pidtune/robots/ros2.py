@@ -529,7 +529,8 @@ def write(st: ImportSettings, log=None) -> dict:
   files = {"mjcf": out / f"{name}.xml", "robot": out / "robot.toml", "drives": out / "drives.toml",
            "task": out / "task.toml"}
   write_atomic(files["mjcf"], model_text)
-  write_atomic(files["robot"], _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, lever))
+  per_joint = {n: {"gains": gains[n], "home": home_src[n], "lever": lever[n]} for n in controlled}
+  write_atomic(files["robot"], _robot_toml(name, src, files, joints, kind, per_joint, controllers))
   write_atomic(files["drives"], _drives_toml(src, joints, kind, I))
   write_atomic(files["task"], _task_toml(targets))
   for line in notes:
@@ -559,7 +560,8 @@ def _tolerance(c: dict, n: str, lever: float) -> tuple[list | None, str]:
                 "derives both from the site's") if c else "no controllers.yaml: the gate derives its tolerances from the site's"
 
 
-def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, lever) -> str:
+def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
+  """robot.toml's text; `per_joint[n]`: `gains` (`_gains`' row), `home` (its source), `lever` (m)."""
   L = [f"# Imported by pidtune import from {src.name} (the URDF's <ros2_control> joints). Each number says where",
        "# it came from: imported (the URDF, its ros2_control tags, the controllers.yaml) or ASSUMED (the rule",
        "# in pidtune/robots/ros2.py). Gains of a velocity-interface joint are in (rad/s) per rad (the JTC's PID",
@@ -576,7 +578,7 @@ def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, le
   L.append("")
   for n, (k, why, cname) in kind.items():
     j = joints[n]
-    g, top, clamp, rule, box = gains[n]
+    g, top, clamp, rule, box = per_joint[n]["gains"]
     tuned = k in TUNABLE
     v = SLOW * j.velocity
     L += ["[[joint]]", f'mjcf = "{n}"',
@@ -590,9 +592,9 @@ def _robot_toml(name, src, files, joints, kind, gains, home_src, controllers, le
           f"max_velocity = {_fmt(v)}  # ASSUMED: {SLOW:g} x the URDF's <limit velocity> {_fmt(j.velocity)}",
           f"max_acceleration = {_fmt(v / 0.5)}  # ASSUMED: reached in 0.5 s",
           f"max_jerk = {_fmt(v / 0.5 / 0.1)}  # ASSUMED: the acceleration reached in 0.1 s",
-          f"# home: {home_src[n]}"]
+          f"# home: {per_joint[n]['home']}"]
     if tuned:
-      tol, note = _tolerance(controllers.get(cname, {}), n, lever[n])
+      tol, note = _tolerance(controllers.get(cname, {}), n, per_joint[n]["lever"])
       L.append(f"tolerance = [{', '.join(_fmt(x) for x in tol)}]  # {note}" if tol else f"# tolerance: {note}")
     L.append("")
   return "\n".join(L)

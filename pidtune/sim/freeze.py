@@ -131,18 +131,18 @@ class Draw:
 
 
 def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: Draw = Draw(),
-                          offset: float = 0.0, control: bool = False) -> dict:
+                          control: bool = False) -> dict:
   """Whether the welded simulator `welded` may stand in for `full` (both `Simulator`s of one plant)
   on the realistic plant, where the encoder's rounding turns any change of the model into another
   draw of a chattering loop, so two single rollouts differ by the spread between noise keys: each
   gain set of `gains` `[P, J, 3]` on the same `draw.n` perturbed plants and noise keys on both models
   (plant i on motion i mod len(traj)), the paired differences' mean, its 95 % interval and its
   size relative to the full model's mean reward. Accepted where, for every gain set, the shift is
-  inside its interval and at most `DIST_MAX_RELATIVE` relative. `offset` (rad): added to the tuned
-  joints' readings at every step of `welded`'s rollouts; with `full` given twice and one float32
-  ulp (1e-7), the control: what the rule says of a change that is only rounding. `control`: each
-  gain set's rounding control run beside it and the change judged against it too (`equivalent`:
-  `row["equivalence"]`, `"equivalent"` for all). JSON-ready."""
+  inside its interval and at most `DIST_MAX_RELATIVE` relative. `control`: each gain set's
+  rounding control beside it (`full` with one float32 ulp, 1e-7 rad, added to the tuned joints'
+  readings at every step, the same plants and keys) and the change judged against it too
+  (`equivalent`: `row["equivalence"]`, `"equivalent"` for all; `row["control"]` the relative
+  bound's verdict on rounding alone). JSON-ready."""
   import jax
 
   n, perturb, seed = draw.n, draw.perturb, draw.seed
@@ -155,8 +155,7 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: 
   for i, g in enumerate(np.asarray(gains, np.float64)):
     gg = np.repeat(g[None], n, axis=0)
     r_full = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
-    off = np.full((1, motions.q_cmd.shape[1], len(joints)), offset) if offset else None
-    r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys, offset=off).reward, np.float64)
+    r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
     d = r_weld - r_full
     lo, hi = ci95(d)
     half = (hi - lo) / 2
@@ -168,7 +167,12 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: 
     if control:  # the rounding control on the same plants and keys, and the equivalence test against it
       r_ulp = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys,
                                       offset=np.full((1, motions.q_cmd.shape[1], len(joints)), 1e-7)).reward, np.float64)
-      row["equivalence"] = equivalent(d, r_ulp - r_full)
+      c = r_ulp - r_full
+      lo_c, hi_c = ci95(c)
+      row["equivalence"] = equivalent(d, c)
+      row["control"] = {"shift": float(c.mean()), "ci95": float((hi_c - lo_c) / 2),
+                        "accepted": bool(abs(c.mean()) <= (hi_c - lo_c) / 2
+                                         and abs(c.mean()) / max(abs(r_full.mean()), 1e-12) <= DIST_MAX_RELATIVE)}
     rows.append(row)
   out = {"weld": [list(w) for w in welded.weld], "samples": n, "max_relative": DIST_MAX_RELATIVE,
          "rows": rows, "accepted": all(r["accepted"] for r in rows)}
