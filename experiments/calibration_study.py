@@ -305,7 +305,10 @@ def host_loop(seed: int, seconds: float, out_dir: Path) -> dict:
   violating one's reward says nothing of the plant) on the nominal host arm, on the calibrated one (`plant-<seed>/drives.toml`,
   as calibrate wrote it) and on the truth, each recommendation then scored on the true plant (with
   the drives file's payload) over SCORE_KEYS fresh noise keys, paired: each one's regret against
-  the truth's recommendation, `(R_truth - R) / |R_truth|`, its mean and 95 % interval over the keys."""
+  the truth's recommendation, `(R_truth - R) / |R_truth|`, its mean and 95 % interval over the keys.
+  Not yet counted: whether a recommendation keeps its phase margin on the truth (a set tuned on a
+  wrong plant may be unstable in the small on the true one and still score well there, held by
+  the friction); run on one short plant only so far (session 17's note)."""
   from pidtune import settings as S
   from pidtune.problem import on_simulator
   from pidtune.robots.drives import load_drives
