@@ -246,6 +246,38 @@ def as_motor(spec: mujoco.MjSpec, model: mujoco.MjModel, a: int, limit: float) -
   act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
+def inertia_diagonal(model: mujoco.MjModel, data: mujoco.MjData, dofs) -> np.ndarray:
+  """`[len(dofs)]` M[j, j] of the joint-space inertia at `data`'s pose (after `mj_forward`; the
+  armature included): each dof's link inertia with the other joints held."""
+  out = np.empty(len(dofs))
+  unit, col = np.zeros(model.nv), np.zeros(model.nv)
+  for i, dof in enumerate(dofs):
+    unit[:] = 0.0
+    unit[dof] = 1.0
+    mujoco.mj_mulM(model, data, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
+    out[i] = col[dof]
+  return out
+
+
+def site_levers(model: mujoco.MjModel, site: int, joints, qposes) -> np.ndarray:
+  """`[len(joints)]` each joint's lever to site `site` (m per rad; 1 for a slide): its largest
+  distance from the joint's axis over the full configurations `qposes` `[N, nq]` (`joints`: joint
+  ids)."""
+  d = mujoco.MjData(model)
+  out = np.zeros(len(joints))
+  for q in np.atleast_2d(qposes):
+    d.qpos[:] = q
+    mujoco.mj_kinematics(model, d)
+    p = d.site_xpos[site]
+    for a, jid in enumerate(joints):
+      if model.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
+        out[a] = 1.0
+        continue
+      n, r = d.xaxis[jid], p - d.xanchor[jid]
+      out[a] = max(out[a], float(np.linalg.norm(r - (r @ n) * n)))
+  return out
+
+
 def build_arm(robot, sim_dt: float | None = None, payload: bool = False,
               weld: tuple[tuple[str, float], ...] = ()) -> Arm:
   """Compiles the robot's MJCF with pidtune's torque drive and looks every id up by name.

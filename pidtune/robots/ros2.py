@@ -407,6 +407,8 @@ def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[
   (m; 1 for a slide), as the gate's tolerances take it (`pidtune.sim.feasibility.levers`)."""
   import mujoco
 
+  from pidtune.robots.arm import inertia_diagonal, site_levers
+
   path = out / ".probe.xml"
   path.write_text(text)
   try:
@@ -414,28 +416,20 @@ def probe(text: str, out: Path, controlled: list, targets: list[dict]) -> tuple[
   finally:
     path.unlink()
   d = mujoco.MjData(m)
-  mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-  mujoco.mj_forward(m, d)
-  inertia, lever = {n: (np.inf, 0.0) for n in controlled}, {n: 0.0 for n in controlled}
-  home = d.qpos.copy()
-  for t in [{}] + targets:
-    d.qpos[:] = home
+  jids = [m.joint(n).id for n in controlled]
+  qposes = np.repeat(m.key("home").qpos[None], len(targets) + 1, 0)
+  for row, t in zip(qposes[1:], targets):
     for n, q in t.items():
-      d.qpos[m.jnt_qposadr[m.joint(n).id]] = q
+      row[m.jnt_qposadr[m.joint(n).id]] = q
+  diag = []
+  for q in qposes:
+    d.qpos[:] = q
     mujoco.mj_forward(m, d)
-    p = d.site_xpos[m.site("tool").id]
-    for n in controlled:
-      j = m.joint(n).id
-      dof = int(m.jnt_dofadr[j])
-      unit, col = np.zeros(m.nv), np.zeros(m.nv)
-      unit[dof] = 1.0
-      mujoco.mj_mulM(m, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
-      lo, hi = inertia[n]
-      inertia[n] = (min(lo, float(col[dof])), max(hi, float(col[dof])))
-      r = 1.0 if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else float(
-          np.linalg.norm(np.cross(p - d.xanchor[j], d.xaxis[j])))
-      lever[n] = max(lever[n], r)
-  return inertia, lever
+    diag.append(inertia_diagonal(m, d, m.jnt_dofadr[jids]))
+  diag = np.array(diag)
+  levers = site_levers(m, m.site("tool").id, jids, qposes)
+  return ({n: (float(lo), float(hi)) for n, lo, hi in zip(controlled, diag.min(0), diag.max(0))},
+          dict(zip(controlled, levers.tolist())))
 
 
 def _fmt(x: float) -> str:
@@ -449,8 +443,9 @@ def _velocity_loop(I: tuple) -> tuple[float, float, float]:
   return kp, kp * w_low / 4, w_low
 
 
-def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> tuple[list, list, float, str, str]:
-  """`(gains, box top, i_clamp, source line, the box's)` of one joint (`BASE_HZ`, `VEL_LOOP_HZ`)."""
+def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
+  """One joint's default `gains`, box `top`, `clamp` (i_clamp) and each one's source line (`rule`,
+  `box`, `clamp_note`: "" where imported with the gains) (`BASE_HZ`, `VEL_LOOP_HZ`)."""
   if kind == "effort":
     I = I[1]
     w = 2 * math.pi * BASE_HZ
@@ -466,13 +461,16 @@ def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> tuple[list,
     clamp = 0.2 * j.velocity
     rule = f"ASSUMED: a {w / (2 * math.pi):.3g} Hz position loop, a quarter of the drive's slowest velocity loop"
     box = f"ASSUMED: Kp to {BOX_X:g}x, Ki to {BOX_X:g} Kp^2, Kd to 1"
+  out = {"gains": base, "top": top, "clamp": clamp, "rule": rule, "box": box,
+         "clamp_note": "ASSUMED: 20 % of the joint's limit"}
   if given:
     g = [float(given.get(k, 0.0)) for k in ("p", "i", "d")]
-    top = [max(t, BOX_X * x) for t, x in zip(top, g)]
-    clamp = float(given.get("i_clamp", given.get("i_clamp_max", clamp)))
-    return g, top, clamp, "imported: the controllers.yaml's gains (p, i, d)" + (
-        ", i_clamp" if "i_clamp" in given or "i_clamp_max" in given else ""), box + " or 10x the imported"
-  return base, top, clamp, rule, box
+    own_clamp = "i_clamp" in given or "i_clamp_max" in given
+    out.update(gains=g, top=[max(t, BOX_X * x) for t, x in zip(top, g)],
+               clamp=float(given.get("i_clamp", given.get("i_clamp_max", clamp))),
+               rule="imported: the controllers.yaml's gains (p, i, d)" + (", i_clamp" if own_clamp else ""),
+               box=box + " or 10x the imported", clamp_note="" if own_clamp else out["clamp_note"])
+  return out
 
 
 def write(st: ImportSettings, log=None) -> dict:
@@ -492,7 +490,8 @@ def write(st: ImportSettings, log=None) -> dict:
   for k, v in packages.items():
     if not Path(v).is_dir():
       raise InputError(f"--package {k}={v}: no such directory")
-  text = expand(src, pairs(st.xacro_args, ":=", "--xacro-arg"), packages)
+  args = pairs(st.xacro_args, ":=", "--xacro-arg")
+  text = expand(src, args, packages)
   root, joints = parse(text, str(src))
   controllers = {}
   if st.controllers:
@@ -505,7 +504,7 @@ def write(st: ImportSettings, log=None) -> dict:
     sp = Path(st.srdf)
     if not sp.is_file():
       raise InputError(f"no such SRDF: {str(sp)!r}")
-    excluded = disabled_pairs(expand(sp, pairs(st.xacro_args, ":=", "--xacro-arg"), packages), str(sp),
+    excluded = disabled_pairs(expand(sp, args, packages), str(sp),
                               {l.get("name") for l in root.findall("link")})
   kind = kinds(joints, controllers)
   controlled = list(kind)
@@ -561,7 +560,7 @@ def _tolerance(c: dict, n: str, lever: float) -> tuple[list | None, str]:
 
 
 def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
-  """robot.toml's text; `per_joint[n]`: `gains` (`_gains`' row), `home` (its source), `lever` (m)."""
+  """robot.toml's text; `per_joint[n]`: `gains` (`_gains`'), `home` (its source), `lever` (m)."""
   L = [f"# Imported by pidtune import from {src.name} (the URDF's <ros2_control> joints). Each number says where",
        "# it came from: imported (the URDF, its ros2_control tags, the controllers.yaml) or ASSUMED (the rule",
        "# in pidtune/robots/ros2.py). Gains of a velocity-interface joint are in (rad/s) per rad (the JTC's PID",
@@ -578,16 +577,16 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
   L.append("")
   for n, (k, why, cname) in kind.items():
     j = joints[n]
-    g, top, clamp, rule, box = per_joint[n]["gains"]
+    G = per_joint[n]["gains"]
     tuned = k in TUNABLE
     v = SLOW * j.velocity
     L += ["[[joint]]", f'mjcf = "{n}"',
           f"# controller: {'the host PID on the ' + k + ' interface' if tuned else 'position only: held, not tunable'} ({why})",
           f"tuned = {'true' if tuned else 'false'}",
-          f"gains = [{', '.join(_fmt(x) for x in g)}]  # {rule}",
+          f"gains = [{', '.join(_fmt(x) for x in G['gains'])}]  # {G['rule']}",
           "gain_low = [0.0, 0.0, 0.0]",
-          f"gain_high = [{', '.join(_fmt(x) for x in top)}]  # {box}",
-          f"i_clamp = {_fmt(clamp)}  # ASSUMED: 20 % of the joint's limit" if "i_clamp" not in rule else f"i_clamp = {_fmt(clamp)}",
+          f"gain_high = [{', '.join(_fmt(x) for x in G['top'])}]  # {G['box']}",
+          f"i_clamp = {_fmt(G['clamp'])}" + (f"  # {G['clamp_note']}" if G["clamp_note"] else ""),
           f"torque_limit = {_fmt(j.effort)}  # imported: the URDF's <limit effort>",
           f"max_velocity = {_fmt(v)}  # ASSUMED: {SLOW:g} x the URDF's <limit velocity> {_fmt(j.velocity)}",
           f"max_acceleration = {_fmt(v / 0.5)}  # ASSUMED: reached in 0.5 s",

@@ -201,25 +201,17 @@ def levers(arm, joints, qs) -> np.ndarray:
   its farthest reach."""
   import mujoco
 
+  from pidtune.robots.arm import site_levers
+
   m = arm.model
-  d = mujoco.MjData(m)
   if arm.robot.site is None:
     raise ValueError(f"robot {arm.robot.name!r} has no site: give joint tolerances (JOINT=PATH,GOAL,GRASP)")
   site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, arm.robot.site)
-  out = np.zeros(len(joints))
-  for q in np.atleast_2d(qs):
-    d.qpos[:] = arm.home_qpos
-    d.qpos[arm.qpos_adr] = q
-    mujoco.mj_kinematics(m, d)
-    p = d.site_xpos[site]
-    for a, j in enumerate(joints):
-      jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, arm.joint_names[arm.index(j)])
-      if m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_SLIDE:
-        out[a] = 1.0
-        continue
-      n, r = d.xaxis[jid], p - d.xanchor[jid]
-      out[a] = max(out[a], float(np.linalg.norm(r - (r @ n) * n)))
-  return out
+  qs = np.atleast_2d(qs)
+  full = np.repeat(np.asarray(arm.home_qpos, np.float64)[None], len(qs), 0)
+  full[:, arm.qpos_adr] = qs
+  jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, arm.joint_names[arm.index(j)]) for j in joints]
+  return site_levers(m, site, jids, full)
 
 
 def settle_steps(traj) -> np.ndarray:

@@ -125,15 +125,11 @@ def link_constants(arm, model: mujoco.MjModel, pose: np.ndarray) -> dict:
   mujoco.mj_resetDataKeyframe(model, d, model.key(arm.robot.home).id)
   d.qpos[arm.qpos_adr], d.qvel[:] = pose, 0.0
   mujoco.mj_forward(model, d)
+  from pidtune.robots.arm import inertia_diagonal
+
   dofs = np.asarray(arm.dof_adr, int)
   bias = d.qfrc_bias[dofs].copy()
-  inertia = np.empty(len(dofs))
-  unit, col = np.zeros(model.nv), np.zeros(model.nv)
-  for i, dof in enumerate(dofs):
-    unit[:] = 0.0
-    unit[dof] = 1.0
-    mujoco.mj_mulM(model, d, col, unit)  # M e_j (one signature across MuJoCo 3 and 4)
-    inertia[i] = col[dof]
+  inertia = inertia_diagonal(model, d, dofs)
   slope = np.empty(len(dofs))
   eps = 1e-6
   for i, (dof, qadr) in enumerate(zip(dofs, arm.qpos_adr)):
