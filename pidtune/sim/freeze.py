@@ -151,28 +151,29 @@ def judge_by_distribution(full, welded, traj, joints, gains, labels=None, draw: 
   params = jax.tree.map(np.asarray, full.sample_plants(k_plant, n, perturb))
   keys = jax.random.split(k_noise, n)
   motions = traj.take(np.arange(n) % len(traj))
+  def bound(d, r_full) -> dict:
+    """The relative bound's verdict on paired shifts `d`: inside their 95 % interval and at most
+    DIST_MAX_RELATIVE of the full model's mean."""
+    lo, hi = ci95(d)
+    half = (hi - lo) / 2
+    rel = abs(d.mean()) / max(abs(r_full.mean()), 1e-12)
+    return {"shift": float(d.mean()), "ci95": float(half), "relative": float(rel),
+            "accepted": bool(abs(d.mean()) <= half and rel <= DIST_MAX_RELATIVE)}
+
   rows = []
   for i, g in enumerate(np.asarray(gains, np.float64)):
     gg = np.repeat(g[None], n, axis=0)
     r_full = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
     r_weld = np.asarray(welded.rollout(gg, motions, joints, params=params, key=keys).reward, np.float64)
     d = r_weld - r_full
-    lo, hi = ci95(d)
-    half = (hi - lo) / 2
-    rel = abs(d.mean()) / max(abs(r_full.mean()), 1e-12)
-    row = {"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()),
-           "shift": float(d.mean()), "ci95": float(half), "relative": float(rel),
-           "spread_between_plants": float(r_full.std(ddof=1)),
-           "accepted": bool(abs(d.mean()) <= half and rel <= DIST_MAX_RELATIVE)}
+    row = {"gains": labels[i] if labels else g.tolist(), "full_mean": float(r_full.mean()), **bound(d, r_full),
+           "spread_between_plants": float(r_full.std(ddof=1))}
     if control:  # the rounding control on the same plants and keys, and the equivalence test against it
       r_ulp = np.asarray(full.rollout(gg, motions, joints, params=params, key=keys,
                                       offset=np.full((1, motions.q_cmd.shape[1], len(joints)), 1e-7)).reward, np.float64)
       c = r_ulp - r_full
-      lo_c, hi_c = ci95(c)
       row["equivalence"] = equivalent(d, c)
-      row["control"] = {"shift": float(c.mean()), "ci95": float((hi_c - lo_c) / 2),
-                        "accepted": bool(abs(c.mean()) <= (hi_c - lo_c) / 2
-                                         and abs(c.mean()) / max(abs(r_full.mean()), 1e-12) <= DIST_MAX_RELATIVE)}
+      row["control"] = {k: v for k, v in bound(c, r_full).items() if k != "relative"}
     rows.append(row)
   out = {"weld": [list(w) for w in welded.weld], "samples": n, "max_relative": DIST_MAX_RELATIVE,
          "rows": rows, "accepted": all(r["accepted"] for r in rows)}
