@@ -134,6 +134,19 @@ def sysid_plant(seed: int, seconds: float, iterations: int) -> dict:
           "cost": r["cost"], "parameters": _errors(pars, r["values"], truth)}
 
 
+def regrets(on_truth, names) -> dict:
+  """`{NAME_regret, NAME_regret_ci95}` of each of `names` against the last row of `on_truth`
+  `[len(names) + 1, keys]` (each choice's rewards on the true plant, paired by key, the truth's
+  own choice last): `(R_truth - R) / |mean R_truth|`, its mean and 95 % half-width over the keys."""
+  best, n_keys = on_truth[-1], on_truth.shape[1]
+  out = {}
+  for i, n in enumerate(names):
+    d = (best - on_truth[i]) / abs(best.mean())
+    out[f"{n}_regret"] = float(d.mean())
+    out[f"{n}_regret_ci95"] = float(1.96 * d.std(ddof=1) / np.sqrt(n_keys))
+  return out
+
+
 def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int = 4, score_keys: int = 16) -> dict:
   """The loop: the best of one Sobol design of `n_gains` gain sets at the thesis apple, chosen on
   the nominal, the calibrated (`fit_row`) and the hidden true plant (each gain set's mean over
@@ -165,14 +178,9 @@ def loop_plant(seed: int, seconds: float, fit_row: dict, n_gains: int, keys: int
   winners = {n: design[int(np.argmax(mean_reward(design, p, keys, 100).mean(1)))] for n, p in plants.items()}
   W = np.stack(list(winners.values()))
   on_truth = mean_reward(W, plants["truth"], score_keys, 200)  # [3, score_keys], paired by key
-  best = on_truth[2]
-  out = {"seed": seed, "gains": {n: w.tolist() for n, w in winners.items()},
-         "truth_reward_mean": dict(zip(winners, on_truth.mean(1).tolist()))}
-  for i, n in enumerate(("nominal", "calibrated")):
-    d = (best - on_truth[i]) / abs(best.mean())
-    out[f"{n}_regret"] = float(d.mean())
-    out[f"{n}_regret_ci95"] = float(1.96 * d.std(ddof=1) / np.sqrt(score_keys))
-  return out
+  return {"seed": seed, "gains": {n: w.tolist() for n, w in winners.items()},
+          "truth_reward_mean": dict(zip(winners, on_truth.mean(1).tolist())),
+          **regrets(on_truth, ("nominal", "calibrated"))}
 
 
 # --- --arm host: hidden plants over every structure (module docstring) ---------------------------
@@ -235,16 +243,24 @@ def host_truth(rng, arm):
   return dataclasses.replace(t_arm, robot=t_arm.robot.with_drives(t_dr)), truth, stiff, delay
 
 
-def host_case(seed: int, seconds: float, out_dir: Path):
-  """`(arm, truth arm, sim, log, gains, truth, stiff, delay)`: hidden plant `seed` of the host arm
-  and its excitation log (deterministic)."""
+def host_hidden(seed: int, out_dir: Path):
+  """`(arm, truth arm, sim, truth, stiff, delay)`: hidden plant `seed` of the host arm
+  (deterministic)."""
   from pidtune import settings as S
-  from pidtune.identify import excite as X
-  from pidtune.identify.fit import simulate_log
 
   sim = S.SimSettings(plant="realistic")
   arm = host_arm(sim, out_dir)
   t_arm, truth, stiff, delay = host_truth(np.random.default_rng(seed), arm)
+  return arm, t_arm, sim, truth, stiff, delay
+
+
+def host_case(seed: int, seconds: float, out_dir: Path):
+  """`(arm, truth arm, sim, log, gains, truth, stiff, delay)`: hidden plant `seed` of the host arm
+  and its excitation log (deterministic)."""
+  from pidtune.identify import excite as X
+  from pidtune.identify.fit import simulate_log
+
+  arm, t_arm, sim, truth, stiff, delay = host_hidden(seed, out_dir)
   traj = X.excitation(arm, JOINTS, sim.ctrl_dt)
   traj = traj.head(min(traj.q_cmd.shape[1], int(round(seconds / sim.ctrl_dt)) + 1))
   gains = arm.default_gains[[arm.index(j) for j in JOINTS]]
@@ -298,7 +314,7 @@ def host_plant(seed: int, seconds: float, iterations: int, out_dir: Path) -> dic
           "held_out_rms_fit": rms_fit.tolist()}
 
 
-def host_loop(seed: int, seconds: float, out_dir: Path) -> dict:
+def host_loop(seed: int, out_dir: Path) -> dict:
   """The loop on hidden plant `seed`: `pidtune tune --unconstrained`'s search (budget `TUNE`, the
   same seed and perturbations for each; the mean reward over a generation's perturbed plants, the
   phase-margin floor kept: a small budget rarely finds a set the gate's figures allow, and the least
@@ -316,7 +332,7 @@ def host_loop(seed: int, seconds: float, out_dir: Path) -> dict:
   from pidtune.studies.robustness import over_keys
   from pidtune.tuners import constrained
 
-  arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(seed, seconds, out_dir)
+  arm, t_arm, sim, truth, stiff, delay = host_hidden(seed, out_dir)  # the log is calibrate's, not needed here
   cal = load_drives(out_dir / f"plant-{seed}" / "drives.toml", arm.robot.names)
   arms = {"nominal": arm, "calibrated": dataclasses.replace(arm, robot=arm.robot.with_drives(cal)), "truth": t_arm}
   search = constrained.Search(**TUNE, seed=seed, constrained=False)
@@ -332,13 +348,8 @@ def host_loop(seed: int, seconds: float, out_dir: Path) -> dict:
 
   W = np.stack([np.asarray(out["gains"][n])[:, :3] for n in arms])
   R = over_keys(truth_sim, W, plan(arm, AA.THESIS_APPLE), JOINTS, SCORE_KEYS, 300 + seed)  # [3, keys]
-  best = R[2]
   out["truth_reward_mean"] = dict(zip(arms, R.mean(1).tolist()))
-  for i, n in enumerate(("nominal", "calibrated")):
-    d = (best - R[i]) / abs(best.mean())
-    out[f"{n}_regret"] = float(d.mean())
-    out[f"{n}_regret_ci95"] = float(1.96 * d.std(ddof=1) / np.sqrt(SCORE_KEYS))
-  return out
+  return out | regrets(R, ("nominal", "calibrated"))
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -514,7 +525,7 @@ def host_main(args, argv, tag, resume) -> int:
       print(f"plant {seed}: stiff {r['stiff_true']} -> {r['stiff_fit']}, delay {r['delay_true']} -> {r['delay_fit']}, "
             f"wall {r['wall_s']:.0f} s", flush=True)
     if args.tune and seed not in loops:
-      r = host_loop(seed, args.seconds, out) | tag
+      r = host_loop(seed, out) | tag
       append_jsonl(loop_stream, r)
       loops[seed] = r
       print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:+.3f}, calibrated {r['calibrated_regret']:+.3f}",
