@@ -191,3 +191,24 @@ def test_keep_best_recommends_the_best_checked_policy_and_stops_on_patience():
 def test_bad_learner_settings_refused(kw, needle):
   with pytest.raises(ValueError, match=needle):
     AgentSettings(**kw).validate()
+
+
+def test_runs_that_differ_only_in_the_seed_share_one_compiled_update():
+  """The seed enters through the state and the validation key argument, never as a constant of the
+  jitted update: the programs two seeds lower to are the same text (so a second seed, or a resumed
+  run's, loads the first one's compiled program from the cache instead of compiling its own);
+  the validation rewards still differ with the seed's keys (a toy whose reward reads the key)."""
+  def noisy(data, gains, idx, key):
+    r, c = toy_reward(data, gains, idx)
+    return r + jax.random.normal(key, r.shape), c
+
+  def lowered(seed):
+    tr = Trainer(AgentSettings(batch=8, lr_actor=3e-3, lr_critic=3e-3, keep_best=True, validation=4,
+                               seed=seed), noisy, APPLES)
+    st = tr.init()
+    idx = schedule(2, 8, 0, 2, seed)
+    return tr._run_jit.lower(st, DATA, idx, tr._val_key).as_text(), float(tr.run(st, DATA, idx)[0].best.score)
+
+  (text0, score0), (text1, score1) = lowered(0), lowered(1)
+  assert text0 == text1
+  assert score0 != score1

@@ -104,8 +104,16 @@ class Trainer:
     actor, critic = self._modules(jax.random.key(settings.seed))
     self.actor_def, _ = nnx.split(actor)
     self.critic_def, _ = nnx.split(critic)
-    self.run = jax.jit(self._run)
+    # The validation's noise key enters as an argument, not a constant: nothing seed-dependent is
+    # compiled into the update (as for the black-box tuners), so runs that differ only in the seed
+    # share one compiled program (a new seed cost a whole compile of the update: ~12 s here).
+    self._val_key = jax.random.key(settings.seed + 2_000_003)
+    self._run_jit = jax.jit(self._run)
     self.policy_mean = jax.jit(self._policy_mean)
+
+  def run(self, state: TrainState, data, idx_block):
+    """K updates on `idx_block [K, B]` (jitted; `_run`), then the validation check (keep_best)."""
+    return self._run_jit(state, data, idx_block, self._val_key)
 
   def _modules(self, key):
     k_actor, k_critic = jax.random.split(key)
@@ -198,7 +206,7 @@ class Trainer:
         gains=gains, reward=reward, crashed=crashed, idx=idx)
     return new, metrics
 
-  def _validate(self, state: TrainState, data) -> TrainState:
+  def _validate(self, state: TrainState, data, key) -> TrainState:
     """One check of `keep_best`: the policy's mean on the first `validation` training motions in
     turn, on noise keys from a stream training never draws (the same at every check: common
     random numbers between checks); keeps the actor if its mean reward beats the best so far."""
@@ -206,7 +214,7 @@ class Trainer:
     idx = jnp.arange(n) % self.states.shape[0]
     mu, _ = nnx.merge(self.actor_def, state.actor)(self.states[idx])
     gains = A.squash(mu, self.low, self.high, self.settings.scale).reshape(-1, self.n_joints, self.n_cols)
-    reward, _ = self.reward_fn(data, gains, idx, jax.random.key(self.settings.seed + 2_000_003))
+    reward, _ = self.reward_fn(data, gains, idx, key)
     score = jnp.where(jnp.isfinite(reward), reward, -jnp.inf).mean()
     b = state.best
     better = score > b.score
@@ -214,12 +222,12 @@ class Trainer:
     return state.replace(best=Kept(actor=keep(state.actor, b.actor), score=jnp.where(better, score, b.score),
                                    since=jnp.where(better, 0, b.since + 1), checks=b.checks + 1))
 
-  def _run(self, state: TrainState, data, idx_block):
-    """K updates: idx_block `[K, B]` apple indices, then (keep_best) one validation check. Returns
-    the state and `UpdateMetrics [K, ...]`."""
+  def _run(self, state: TrainState, data, idx_block, val_key):
+    """K updates: idx_block `[K, B]` apple indices, then (keep_best) one validation check on the
+    noise keys of `val_key`. Returns the state and `UpdateMetrics [K, ...]`."""
     state, m = jax.lax.scan(lambda st, idx: self._update(data, st, idx), state, idx_block)
     if state.best is not None:
-      state = self._validate(state, data)
+      state = self._validate(state, data, val_key)
     return state, m
 
 
