@@ -367,15 +367,20 @@ def _import(args) -> int:
   problem = load_problem(robot=r["robot"], task=r["task"])  # the files load as pidtune reads them
   w = max(len(n) for n in r["joints"])
   for n, k in r["joints"].items():
-    print(f"{n:<{w}}  {'host PID on the ' + k + ' interface' if k in ros2.TUNABLE else 'position only: held, not tuned'}")
+    print(f"{n:<{w}}  " + ("the HEBI module's own cascade (its position gains tuned)" if k == "hebi" else
+                          f"host PID on the {k} interface" if k in ros2.TUNABLE else "position only: held, not tuned"))
   print(f"robot    {r['robot']} ({problem.robot.name}: {len(problem.robot.tuned)} tunable joint(s))")
   print(f"drives   {r['drives']} (every number imported or ASSUMED, said on its line)")
   print(f"task     {r['task']} ({len(problem)} joint-space reaches)")
   vel = [n for n, k in r["joints"].items() if k == "velocity"]
   # a JTC on the velocity interface follows the trajectory's velocity only through ff_velocity_scale
   # (ros2_controllers' control law u = k_ff v_d + k_p e + ...; its default 0)
-  print(f"next     pidtune tune --robot {r['robot']} --task {r['task']} --out gains.yaml"
-        + (" --terms ff_velocity_scale" if vel else ""))
+  hebi = any(k == "hebi" for k in r["joints"].values())
+  # a HEBI arm's gains are its modules' gains file; its robot config's GravityCompensationEffort
+  # plugin sends the gravity torque as each module's effort command (`--terms gravity` simulates it)
+  print(f"next     pidtune tune --robot {r['robot']} --task {r['task']} "
+        + ("--out gains.xml --format hebi" if hebi else "--out gains.yaml")
+        + (" --terms ff_velocity_scale" if vel else "") + (" --terms gravity" if r.get("hebi_gravity") else ""))
   return 0
 
 

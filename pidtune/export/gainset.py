@@ -168,10 +168,11 @@ def with_law(j: JointGains, meta: dict, fields=TERM_FIELDS) -> JointGains:
   return dataclasses.replace(j, **{f: rec[f] for f in fields if f in rec})
 
 
-def refuse_terms(gf: GainFile, fmt: str) -> None:
-  """InputError naming the first joint's term beyond the legacy PID, which the format `fmt` cannot hold."""
+def refuse_terms(gf: GainFile, fmt: str, allow=()) -> None:
+  """InputError naming the first joint's term beyond the legacy PID, which the format `fmt` cannot
+  hold (`allow`: the terms it carries another way)."""
   for j in gf.joints:
-    bad = j.terms_on()
+    bad = [t for t in j.terms_on() if t not in allow]
     if bad:
       raise InputError(f"the {fmt} format cannot hold {bad[0]} (joint {j.name}); export these gains as "
                        f"--format ros2, json or yaml, or tune without that term")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta, refuse_terms,
-                                    summary_lines)
+                                    summary_lines, with_law)
 from pidtune.files import InputError
 from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS as SECTIONS
 from pidtune.settings import LOOP_COLUMNS, LOOP_FIELDS
@@ -32,8 +32,11 @@ def _num(v) -> str:
 
 def dump(gf: GainFile) -> str:
   """The XML text of the tuned joints that run on a HEBI module (the metadata's `on_drive`)."""
-  refuse_terms(gf, "HEBI gains XML")
   drives = on_drive(gf)
+  # the gravity term on a module is no gain of its: the host sends it as the module's effort command
+  # (HEBI's Arm API, the GravityCompensationEffort plugin of the arm's robot config), so the file
+  # says it was verified with it and the metadata's law block keeps it for the read-back
+  refuse_terms(gf, "HEBI gains XML", allow=("gravity",) if all(j.name in drives for j in gf.joints if j.gravity) else ())
   tuned = [j for j in gf.joints if j.tuned]
   host = [j.name for j in tuned if j.name not in drives]
   if host:
@@ -61,6 +64,11 @@ def dump(gf: GainFile) -> str:
   head = "\n".join(f"<!-- {s.replace('--', '- -')} -->" for s in summary_lines(GainFile(gf.robot, gf.joints, meta)))
   head += ("\n<!-- strategy 4: position kp Nm/rad, ki Nm/rad per control tick, kd Nm s/rad; velocity and effort "
            "loops output PWM. Simulated as HEBI's plugin computes the cascade (pidtune.sim.hebi). -->")
+  grav = [j.mjcf for j in mods if j.gravity]
+  if grav:
+    head += (f"\n<!-- verified with gravity compensation on {' '.join(grav)}: the host sends the arm model's gravity "
+             f"torque at the commanded pose as each module's effort command (HEBI's Arm API, the "
+             f"GravityCompensationEffort plugin of the robot config): run the arm with it enabled. -->")
   return ('<?xml version="1.0" encoding="UTF-8"?>\n' + head + f"\n<!-- modules, in order: {' '.join(meta['modules'])} -->"
           + f"\n<!-- {meta_line(meta)} -->\n" + ET.tostring(root, encoding="unicode") + "\n")
 
@@ -108,9 +116,9 @@ def load(text: str, path) -> GainFile:
   clamps = [float(rec[names.get(m, m)][3]) if names.get(m, m) in rec else clamp[i] for i, m in enumerate(mods)]
   tuned_loops = [c for t in ((meta.get("law") or {}).get("terms") or ()) for c in LOOP_COLUMNS.get(t, ())]
   loops = {c: _section_row(root, *LOOP_FIELDS[c], n, path) for c in tuned_loops}
-  joints = tuple(JointGains(name=names.get(m, m), mjcf=m, tuned=True, kp=kp[i], ki=ki[i], kd=kd[i],
-                            i_clamp=clamps[i], torque_limit=float(limits.get(names.get(m, m), hi[i])),
-                            **{c: loops[c][i] for c in tuned_loops})
+  joints = tuple(with_law(JointGains(name=names.get(m, m), mjcf=m, tuned=True, kp=kp[i], ki=ki[i], kd=kd[i],
+                                     i_clamp=clamps[i], torque_limit=float(limits.get(names.get(m, m), hi[i])),
+                                     **{c: loops[c][i] for c in tuned_loops}), meta, ("gravity",))
                  for i, m in enumerate(mods))
   _check_verified(root, meta, [names.get(m, m) for m in mods], path, tuned_loops)
   return GainFile(robot=meta.get("robot", "?"), joints=joints, meta=meta)

@@ -16,8 +16,12 @@ targets) that `pidtune tune` and the rest take (`pidtune import`).
                   -> the host's PID on the effort interface into a stiff drive's torque lag;
                   velocity -> the host's PID on the velocity interface into the drive's velocity
                   loop (`[drive.velocity]`); position only -> held, not tunable (the drive runs a
-                  loop pidtune cannot see). A hardware plugin of HEBI's (hebi_hardware) runs the
-                  module's cascade, which this importer does not write yet: refused in one line.
+                  loop pidtune cannot see). A joint on HEBI's hardware plugin (hebi_hardware) runs
+                  its module's own cascade (`[drive.hebi]`, `pidtune.sim.hebi`): the module's type
+                  from the HRDF and its gains from the gains file that the plugin's `config_pkg` /
+                  `config_file` name (as hebi_hardware resolves them), the motor's constants from
+                  HEBI's Gazebo plugin (`HEBI_GEAR`, `HEBI_SERIES`); the tuned gains are the module's
+                  position gains (strategy 4: Nm/rad to the effort target).
     gains         the controllers.yaml's `gains` (p, i, d, i_clamp) where it has them, else a rule
                   from the link's inertia (`ASSUMED` below); its `constraints` the gate's
                   tolerances (`[[tolerance]]` in the task file).
@@ -39,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, write_atomic
+from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS
 
 #: JointTrajectoryController's plugin name in a controller_manager's `type`
 JTC_TYPE = "joint_trajectory_controller/JointTrajectoryController"
@@ -69,6 +74,32 @@ VELOCITY_CUTOFF_HZ = 50.0
 #: ASSUMED: the planned (slow) motion at this fraction of the URDF's velocity limit, its
 #: acceleration reached in 0.5 s and its jerk in 0.1 s of that.
 SLOW = 0.25
+#: The controller kinds pidtune tunes: the host's PID on an interface, or a HEBI module's cascade.
+TUNED_KINDS = TUNABLE + ("hebi",)
+#: HEBI's ros2_control hardware plugin (HebiRobotics/hebi_hardware, hebi_hardware.xml).
+HEBI_PLUGIN = "hebi_hardware/HEBIHardwareInterface"
+#: HEBI's X-Series modules as HEBI's Gazebo plugin simulates them (HebiRobotics/HEBI-ROS-DEPRECATED,
+#: branch develop, hebiros_gazebo_plugin/sim/joint.cpp, the thesis arm's [HEBI-SIM] source): gear
+#: ratio per model (`gear_ratios`); speed constant (RPM/V) and terminal resistance (ohm) per series
+#: (`Joint::generateForce`: X5 1530 / 9.99, X8 1360 / 3.19); the force law's torque constant 0.00626
+#: Nm/A and efficiency 0.65. The plugin has constants for these six models only.
+HEBI_GEAR = {"X5-1": 272.22, "X5-4": 762.22, "X5-9": 1742.22, "X8-3": 272.22, "X8-9": 762.22, "X8-16": 1462.222}
+HEBI_SERIES = {"X5": (1530.0, 9.99), "X8": (1360.0, 3.19)}
+HEBI_TORQUE_CONSTANT, HEBI_EFFICIENCY = 0.00626, 0.65
+#: ASSUMED as on the thesis arm (pidtune/robots/apple_arm/drives.toml, whose sources these are):
+#: 24 V (the voltage of HEBI's performance figures; the plugin's 48 V is the top supply); the cascade
+#: ticks at 1 kHz (the plugin runs once per 1 ms Gazebo step; HEBI publishes no firmware rate); a
+#: 14-bit output encoder; the spring 50 Nm/rad at rest and 650 at the peak torque (the middles of the
+#: ranges HEBI's forum gives for post-2019 X-Series springs), its damping 5 % of critical against the
+#: motor side; a rotor of 7.0e-8 kg m^2 (the thesis arm's [ARM]: HEBI publishes none), the
+#: motor side's inertia rotor x gear ratio^2 (the MJCF's armature).
+HEBI_VOLTAGE, HEBI_RATE = 24.0, 1000.0
+HEBI_COUNTS_PER_RAD = 16384 / (2 * math.pi)
+HEBI_SPRING, HEBI_SPRING_FULL, HEBI_SPRING_ZETA = 50.0, 650.0, 0.05
+HEBI_ROTOR = 7.0e-8
+#: The gains file's loops and the fields `pidtune.sim.hebi` computes; the rest it does not
+#: simulate, and a non-neutral value of one is said in a note.
+HEBI_NOT_SIMULATED = {"dead_zone": 0.0, "punch": 0.0, "target_lowpass": 1.0}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,6 +131,7 @@ class UrdfJoint:
   command: tuple = ()  # the <ros2_control> command interfaces, in the tags' order
   initial: float | None = None  # the position state interface's initial_value
   plugin: str = ""  # the hardware plugin of its <ros2_control> block
+  hardware: tuple = ()  # that block's hardware <param>s, (name, value) pairs
 
 
 def pairs(items, sep: str, flag: str) -> dict:
@@ -160,6 +192,7 @@ def parse(text: str, where: str) -> tuple[ET.Element, dict[str, UrdfJoint]]:
   for rc in root.iter("ros2_control"):
     hw = rc.find("hardware")
     plugin = (hw.findtext("plugin") or "").strip() if hw is not None else ""
+    params = tuple((q.get("name"), (q.text or "").strip()) for q in hw.findall("param")) if hw is not None else ()
     for j in rc.findall("joint"):
       cmd = tuple(c.get("name") for c in j.findall("command_interface"))
       init = None
@@ -167,7 +200,7 @@ def parse(text: str, where: str) -> tuple[ET.Element, dict[str, UrdfJoint]]:
         p = s.find("param[@name='initial_value']")
         if s.get("name") == "position" and p is not None and (p.text or "").strip():
           init = float(p.text)
-      tags[j.get("name")] = (cmd, init, plugin)
+      tags[j.get("name")] = (cmd, init, plugin, params)
   joints = {}
   for j in root.findall("joint"):
     kind, name = j.get("type"), j.get("name")
@@ -179,9 +212,9 @@ def parse(text: str, where: str) -> tuple[ET.Element, dict[str, UrdfJoint]]:
     lo, hi = (-math.pi, math.pi) if kind == "continuous" else (float(lim.get("lower", 0)), float(lim.get("upper", 0)))
     if kind != "continuous" and not hi > lo:
       raise InputError(f"{where}: joint {name!r} has no range (lower {lo:g}, upper {hi:g})")
-    cmd, init, plugin = tags.get(name, ((), None, ""))
+    cmd, init, plugin, params = tags.get(name, ((), None, "", ()))
     joints[name] = UrdfJoint(name, kind, lo, hi, float(lim.get("effort")), float(lim.get("velocity")),
-                             j.find("child").get("link"), cmd, init, plugin)
+                             j.find("child").get("link"), cmd, init, plugin, params)
   unknown = sorted(set(tags) - set(joints))
   if unknown:
     raise InputError(f"{where}: <ros2_control> names joint(s) {', '.join(unknown)}, which the URDF has not as a "
@@ -255,9 +288,19 @@ def kinds(joints: dict, controllers: dict) -> dict[str, tuple[str, str, str | No
   for j in joints.values():
     if not j.command:
       continue
+    if j.plugin == HEBI_PLUGIN:  # the module's cascade takes the position (and velocity) set-points
+      if "position" not in j.command:
+        raise InputError(f"joint {j.name!r} runs on {HEBI_PLUGIN} without a position command interface; "
+                         f"pidtune simulates a HEBI module's position cascade")
+      name, c = by_joint.get(j.name, (None, None))
+      if c is not None and not set(c["command_interfaces"]) <= {"position", "velocity"}:
+        raise InputError(f"controller {name!r} commands {c['command_interfaces']} of joint {j.name!r}, which "
+                         f"{HEBI_PLUGIN} takes as position and velocity set-points only")
+      out[j.name] = ("hebi", f"the hardware plugin {HEBI_PLUGIN}: the module's own cascade", name)
+      continue
     if "hebi" in j.plugin.lower():
-      raise InputError(f"joint {j.name!r} runs on {j.plugin} (a HEBI module's own cascade): pidtune import does not "
-                       f"write HEBI drives yet; describe it by hand (docs/robots.md, [drive.hebi])")
+      raise InputError(f"joint {j.name!r} runs on {j.plugin}, not HEBI's ros2_control plugin {HEBI_PLUGIN}: "
+                       f"describe it by hand (docs/robots.md, [drive.hebi])")
     if j.name in by_joint:
       name, c = by_joint[j.name]
       ci = c["command_interfaces"]
@@ -269,6 +312,138 @@ def kinds(joints: dict, controllers: dict) -> dict[str, tuple[str, str, str | No
       kind = next((k for k in TUNABLE if k in j.command), "position")
       name, why = None, f"the <ros2_control> tags ({', '.join(j.command)})"
     out[j.name] = ("position" if kind not in TUNABLE else kind, why, name)
+  return out
+
+
+def _hebi_rows(root: ET.Element, where: str, n: int) -> dict:
+  """`{loop: {field: [n floats]}, "control_strategy": [n]}` of a HEBI gains file (`<group_gains>`)."""
+  def row(el, tag):
+    try:
+      vals = [float(x) for x in (el.text or "").split()]
+    except ValueError:
+      raise InputError(f"{where}: <{tag}> is not a row of numbers: {(el.text or '').strip()!r}") from None
+    if len(vals) != n:
+      raise InputError(f"{where}: <{tag}> has {len(vals)} value(s) for {n} module(s)")
+    return vals
+
+  if root.tag != "group_gains":
+    raise InputError(f"{where} is not a HEBI gains file (its root element is <{root.tag}>, not <group_gains>)")
+  cs = root.find("control_strategy")
+  if cs is None:
+    raise InputError(f"{where} has no <control_strategy>")
+  out = {"control_strategy": row(cs, "control_strategy")}
+  for loop in HEBI_LOOPS:
+    el = root.find(loop)
+    out[loop] = {} if el is None else {f.tag: row(f, f"{loop}/{f.tag}") for f in el}
+  return out
+
+
+def hebi_modules(joints: dict, kind: dict, packages: dict) -> tuple[dict, list[str]]:
+  """`({joint: module}, notes)` of the joints on HEBI's plugin: as hebi_hardware reads its arm, the
+  robot config `<share of config_pkg>/<config_file>` (its `names`, `hrdf`, `gains: default`), each
+  module's type the HRDF's `<actuator type>` in order, its loops the gains file's columns. A module
+  is `{"model", "strategy", "loops": {loop: {field: value}}, "i_clamp", "gear", "speed_constant",
+  "resistance"}`. One line for a missing package, file, module name or a model HEBI's plugin has no
+  constants for."""
+  import yaml
+
+  hebi = [n for n, (k, _, _) in kind.items() if k == "hebi"]
+  if not hebi:
+    return {}, []
+  by_config = {}
+  for n in hebi:
+    hw = dict(joints[n].hardware)
+    pkg, file = hw.get("config_pkg", ""), hw.get("config_file", "")
+    if not pkg or not file:
+      raise InputError(f"joint {n!r} runs on {HEBI_PLUGIN}, whose config_pkg / config_file are empty: give "
+                       f"--xacro-arg config_pkg:=PKG --xacro-arg config_file:=FILE (hebi_hardware reads the arm's "
+                       f"robot config at <share of PKG>/FILE)")
+    if pkg not in packages:
+      raise InputError(f"joint {n!r}'s robot config is in the package {pkg!r}: give --package {pkg}=PATH")
+    by_config.setdefault(Path(packages[pkg]) / file, []).append(n)
+  out, notes = {}, []
+  for cfg_path, names in by_config.items():
+    if not cfg_path.is_file():
+      raise InputError(f"no such HEBI robot config: {str(cfg_path)!r} (config_pkg / config_file)")
+    try:
+      cfg = yaml.safe_load(cfg_path.read_text())
+    except yaml.YAMLError as e:
+      raise InputError(f"{str(cfg_path)!r} is not valid YAML: {' '.join(str(e).split())}") from None
+    if not (isinstance(cfg, dict) and isinstance(cfg.get("names"), list) and isinstance(cfg.get("hrdf"), str)
+            and isinstance(cfg.get("gains"), dict) and isinstance(cfg["gains"].get("default"), str)):
+      raise InputError(f"{str(cfg_path)!r} is not a HEBI robot config (it needs names, hrdf and gains: default)")
+    modules = [str(m) for m in cfg["names"]]
+    hrdf, gains = (cfg_path.parent / cfg["hrdf"], cfg_path.parent / cfg["gains"]["default"])
+    for f in (hrdf, gains):
+      if not f.is_file():
+        raise InputError(f"{str(cfg_path)!r} names {str(f)!r}, which does not exist")
+    try:
+      types = [a.get("type", "") for a in ET.parse(hrdf).getroot().iter("actuator")]
+      groot = ET.parse(gains).getroot()
+    except ET.ParseError as e:
+      raise InputError(f"{str(hrdf)!r} or {str(gains)!r} is not valid XML: {e}") from None
+    if len(types) != len(modules):
+      raise InputError(f"{str(hrdf)!r} has {len(types)} actuator(s) for the config's {len(modules)} names")
+    rows = _hebi_rows(groot, str(gains), len(modules))
+    for n in names:
+      m = next((i for i, mod in enumerate(modules) if n == mod or n.endswith(mod)), None)  # a prefix added
+      if m is None:
+        raise InputError(f"joint {n!r} is none of the modules {str(cfg_path)!r} names ({', '.join(modules)})")
+      model = types[m]
+      if model not in HEBI_GEAR:
+        raise InputError(f"joint {n!r} is a HEBI {model}; HEBI's simulation (hebiros_gazebo_plugin) gives motor "
+                         f"constants for {', '.join(HEBI_GEAR)} only")
+      strategy = int(rows["control_strategy"][m])
+      if strategy not in (1, 2, 3, 4):
+        raise InputError(f"{str(gains)!r}: module {modules[m]!r} runs control strategy {strategy}; pidtune "
+                         f"simulates strategies 1-4")
+      loops = {lp: {f: rows[lp][f][m] for f in HEBI_LOOP_DEFAULTS if f in rows[lp]} for lp in HEBI_LOOPS}
+      for lp in HEBI_LOOPS:
+        odd = {f: rows[lp][f][m] for f, neutral in HEBI_NOT_SIMULATED.items() if f in rows[lp] and rows[lp][f][m] != neutral}
+        if odd:
+          notes.append(f"{n}: the gains file's {lp} " + ", ".join(f"{f} {v:g}" for f, v in odd.items())
+                       + " not simulated (pidtune.sim.hebi)")
+      k_s, r = HEBI_SERIES[model[:2]]
+      plugins = cfg.get("plugins") if isinstance(cfg.get("plugins"), list) else []
+      out[n] = {"gravity": any(isinstance(pl, dict) and pl.get("type") == "GravityCompensationEffort"
+                               and pl.get("enabled", True) for pl in plugins), "model": model, "strategy": strategy, "loops": loops, "module": modules[m],
+                "i_clamp": rows["position"].get("i_clamp", [None] * len(modules))[m],
+                "gear": HEBI_GEAR[model], "speed_constant": k_s, "resistance": r,
+                "files": (cfg_path, hrdf, gains)}
+  return out, notes
+
+
+#: The explicit coupling of a series-elastic drive and its link (`pidtune.sim.law`: the link gets the
+#: spring's mean torque, held over the control period h) is stable for h w < 2, w = sqrt(k / I_link)
+#: the link-side spring mode. A HEBI module is simulated on its cascade where h w <= SPRING_STEP_AT_REST
+#: with the spring at rest (half that limit: the thesis arm's J2 at 0.04) and <= 2 at its full-load
+#: stiffness; a stiffer mode (a light gripper on an X5-1: ~560 Hz) is beyond the realistic plant.
+SPRING_STEP_AT_REST = 1.0
+
+
+def _control_dt(controllers: dict, kind: dict) -> float:
+  """The control period the imported robot runs at (s): its JTC's update_rate, else pidtune's default."""
+  from pidtune.settings import SimSettings
+
+  for n, (k, _, c) in kind.items():
+    rate = controllers.get(c, {}).get("update_rate") if c else None
+    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+      return 1.0 / rate
+  return SimSettings().ctrl_dt
+
+
+def _unresolved_springs(I: dict, armature: dict, modules: dict, dt: float) -> dict[str, str]:
+  """`{joint: why}` of the HEBI modules whose link-side spring mode the realistic plant cannot
+  integrate at the control period `dt` (`SPRING_STEP_AT_REST`); `I[n][0]` the smallest joint-space
+  inertia over the motions (the armature included, which the series-elastic drive moves off the link)."""
+  out = {}
+  for n in modules:
+    link = max(I[n][0] - armature[n], 1e-12)
+    w0, wf = math.sqrt(HEBI_SPRING / link), math.sqrt(HEBI_SPRING_FULL / link)
+    if dt * w0 > SPRING_STEP_AT_REST or dt * wf > 2:
+      out[n] = (f"its spring's mode on the link's {link:.3g} kg m^2 is {w0 / (2 * math.pi):.0f} Hz at rest "
+                f"({wf / (2 * math.pi):.0f} at full load), beyond the realistic plant's {1e3 * dt:g} ms step "
+                f"(h w {dt * w0:.2f}, at most {SPRING_STEP_AT_REST:g}): held by a stiff stand-in")
   return out
 
 
@@ -297,10 +472,11 @@ def disabled_pairs(text: str, where: str, links: set) -> list[tuple[str, str]]:
 
 
 def mjcf(root: ET.Element, joints: dict, controlled: list, home: dict, base: Path,
-         packages: dict, excluded=()) -> tuple[str, list[str], dict]:
+         packages: dict, excluded=(), armature=None) -> tuple[str, list[str], dict]:
   """`(MJCF text, notes, {mesh source: its name under meshes/})`: the URDF compiled by MuJoCo with
   the controlled joints' motors, the `home` keyframe and the `tool` site (module docstring); the
-  text names each kept mesh as `meshes/NAME` (the caller copies them there)."""
+  text names each kept mesh as `meshes/NAME` (the caller copies them there). `armature`: `{joint:
+  kg m^2}` set on those joints (a HEBI module's motor side; a URDF has no armature)."""
   import mujoco
 
   root = ET.fromstring(ET.tostring(root))  # a copy: the caller's tree stays the URDF
@@ -332,6 +508,12 @@ def mjcf(root: ET.Element, joints: dict, controlled: list, home: dict, base: Pat
     spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
   except Exception as e:
     raise InputError(f"MuJoCo cannot compile the URDF: {' '.join(str(e).split())}") from e
+  for n, arm in (armature or {}).items():
+    spec.joint(n).armature = arm
+  for n in controlled:  # a continuous joint: unlimited in the physics, half a turn each way for pidtune
+    if joints[n].type == "continuous":  # (its targets' range; a state beyond it counts as a crash)
+      jt = spec.joint(n)
+      jt.range, jt.limited = [joints[n].lower, joints[n].upper], mujoco.mjtLimited.mjLIMITED_FALSE
   for n in controlled:
     a = spec.add_actuator()
     a.name, a.target, a.trntype = f"{n}_motor", n, mujoco.mjtTrn.mjTRN_JOINT
@@ -446,6 +628,20 @@ def _velocity_loop(I: tuple) -> tuple[float, float, float]:
 def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
   """One joint's default `gains`, box `top`, `clamp` (i_clamp) and each one's source line (`rule`,
   `box`, `clamp_note`: "" where imported with the gains) (`BASE_HZ`, `VEL_LOOP_HZ`)."""
+  if kind == "hebi":  # the module's position PID (strategy 4: Nm/rad to the effort target; ki per tick)
+    I = I[1]
+    w = 2 * math.pi * BASE_HZ
+    rule = [I * w * w, 0.0, 2 * I * w]
+    pos = given["loops"]["position"]
+    g = [float(pos.get(k, 0.0)) for k in ("kp", "ki", "kd")]
+    kp = max(g[0], rule[0])
+    top = [BOX_X * kp, max(BOX_X * g[1], BOX_X * kp * 2 * math.pi / HEBI_RATE), BOX_X * max(g[2], rule[2])]
+    return {"gains": g, "top": top, "clamp": float(given["i_clamp"] if given["i_clamp"] is not None else 1.0),
+            "rule": f"imported: the module's gains file (position kp, ki, kd), {given['files'][2].name}",
+            "box": (f"ASSUMED: {BOX_X:g}x the larger of the imported and a critically damped {BASE_HZ:g} Hz loop on the "
+                    f"link's largest {I:.4g} kg m^2 (Ki per {1e3 / HEBI_RATE:g} ms tick: Kp x 2 pi x {BOX_X:g} /s)"),
+            "clamp_note": "imported: the gains file's position i_clamp" if given["i_clamp"] is not None
+            else "ASSUMED: 1 (the gains file has no position i_clamp)"}
   if kind == "effort":
     I = I[1]
     w = 2 * math.pi * BASE_HZ
@@ -508,8 +704,11 @@ def write(st: ImportSettings, log=None) -> dict:
                               {l.get("name") for l in root.findall("link")})
   kind = kinds(joints, controllers)
   controlled = list(kind)
+  modules, module_notes = hebi_modules(joints, kind, packages)
   home, home_src = home_of(joints, controlled)
-  model_text, notes, copies = mjcf(root, joints, controlled, home, src.parent, packages, excluded)
+  armature = {n: HEBI_ROTOR * m["gear"] ** 2 for n, m in modules.items()}
+  model_text, notes, copies = mjcf(root, joints, controlled, home, src.parent, packages, excluded, armature)
+  notes += module_notes
   if st.srdf:
     notes.append(f"{len(excluded)} link pair(s) excluded from contact as the SRDF disables them")
   name = st.name or re.sub(r"[^A-Za-z0-9_]+", "_", root.get("name") or src.name.split(".")[0])
@@ -520,21 +719,30 @@ def write(st: ImportSettings, log=None) -> dict:
       shutil.copyfile(a, out / "meshes" / b)
   targets = _targets(joints, kind, home)
   I, lever = probe(model_text, out, controlled, targets)
+  held = _unresolved_springs(I, armature, modules, _control_dt(controllers, kind))
+  if held:  # those modules held by a stiff stand-in (the link's armature kept), the reaches made again
+    for n, why in held.items():
+      kind[n] = ("position", why, None)
+      modules.pop(n)
+      notes.append(f"{n}: held, not tuned: {why}")
+    targets = _targets(joints, kind, home)
+    I, lever = probe(model_text, out, controlled, targets)
   by_joint = {j: (n, c) for n, c in controllers.items() for j in c["joints"]}
   gains = {}
   for n in controlled:
     c = by_joint.get(n, (None, {}))[1]
-    gains[n] = _gains(kind[n][0], joints[n], I[n], (c.get("gains") or {}).get(n))
+    gains[n] = _gains(kind[n][0], joints[n], I[n], modules[n] if n in modules else (c.get("gains") or {}).get(n))
   files = {"mjcf": out / f"{name}.xml", "robot": out / "robot.toml", "drives": out / "drives.toml",
            "task": out / "task.toml"}
   write_atomic(files["mjcf"], model_text)
   per_joint = {n: {"gains": gains[n], "home": home_src[n], "lever": lever[n]} for n in controlled}
   write_atomic(files["robot"], _robot_toml(name, src, files, joints, kind, per_joint, controllers))
-  write_atomic(files["drives"], _drives_toml(src, joints, kind, I))
+  write_atomic(files["drives"], _drives_toml(src, joints, kind, I, modules, armature))
   write_atomic(files["task"], _task_toml(targets))
   for line in notes:
     log(f"import: {line}")
-  return {**{k: str(v) for k, v in files.items()}, "joints": {n: k for n, (k, _, _) in kind.items()}, "notes": notes}
+  return {**{k: str(v) for k, v in files.items()}, "joints": {n: k for n, (k, _, _) in kind.items()}, "notes": notes,
+          "hebi_gravity": any(m["gravity"] for m in modules.values())}
 
 
 #: ASSUMED, the tolerances (rad) of a joint that does not move the tool site (its lever 0: a
@@ -567,6 +775,9 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
        "# output is the velocity command); of an effort joint in Nm per rad.",
        f'name = "{name}"', f'mjcf = "{files["mjcf"].name}"', 'home = "home"', 'site = "tool"',
        f'drives = "{files["drives"].name}"']
+  if any(k == "hebi" for k, _, _ in kind.values()):
+    L.insert(4, "# A HEBI module's joint: its gains are the module's position PID (the gains file's kp, ki, kd; Ki per tick),")
+    L.insert(5, "# which `pidtune export --format hebi` writes back into that file's form.")
   tuned_by = [c for n, (k, _, c) in kind.items() if k in TUNABLE and c]
   if tuned_by:  # the ros2 export names its controller so (one per command interface: suffixed)
     L.append(f'ros2_controller = "{tuned_by[0]}"  # imported: the controllers.yaml\'s JointTrajectoryController')
@@ -578,10 +789,12 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
   for n, (k, why, cname) in kind.items():
     j = joints[n]
     G = per_joint[n]["gains"]
-    tuned = k in TUNABLE
+    tuned = k in TUNED_KINDS
     v = SLOW * j.velocity
+    what = ("the module's own position cascade" if k == "hebi" else "the host PID on the " + k + " interface"
+            if tuned else "position only: held, not tunable")
     L += ["[[joint]]", f'mjcf = "{n}"',
-          f"# controller: {'the host PID on the ' + k + ' interface' if tuned else 'position only: held, not tunable'} ({why})",
+          f"# controller: {what} ({why})",
           f"tuned = {'true' if tuned else 'false'}",
           f"gains = [{', '.join(_fmt(x) for x in G['gains'])}]  # {G['rule']}",
           "gain_low = [0.0, 0.0, 0.0]",
@@ -599,7 +812,48 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
   return "\n".join(L)
 
 
-def _drives_toml(src, joints, kind, I) -> str:
+def _hebi_drive(n: str, j: UrdfJoint, mod: dict, armature: float) -> list[str]:
+  """The drives file's lines of a HEBI module's joint: a series-elastic drive and its `[drive.hebi]`."""
+  cfg, hrdf, gains = (f.name for f in mod["files"])
+  damping = 2 * HEBI_SPRING_ZETA * math.sqrt(HEBI_SPRING * armature)
+  L = ["[[drive]]", f'name = "{n}"',
+       f"# HEBI {mod['model']} (the HRDF {hrdf}; module {mod['module']!r} of {cfg}): a series-elastic module running",
+       "# its own cascade. ASSUMED as on the thesis arm (HEBI_* in pidtune/robots/ros2.py): encoder, velocity",
+       "# estimate, spring, voltage and tick.",
+       f"counts_per_unit = {_fmt(HEBI_COUNTS_PER_RAD)}  # ASSUMED: a 14-bit output encoder",
+       "noise_counts = 1.0  # ASSUMED", f"velocity_cutoff = {_fmt(VELOCITY_CUTOFF_HZ)}  # ASSUMED",
+       f"torque_bandwidth = {_fmt(TORQUE_LAG_HZ)}  # unused: the module's cascade drives this joint",
+       f"no_load_speed = {_fmt(j.velocity)}  # imported: the URDF's <limit velocity> (HEBI's no-load speed)",
+       f"fast_max_velocity = {_fmt(0.8 * j.velocity)}  # ASSUMED: 0.8 x the no-load speed (as the thesis arm)",
+       f"fast_max_acceleration = {_fmt(0.8 * j.velocity / 0.25)}  # ASSUMED: reached in 0.25 s",
+       f"fast_max_jerk = {_fmt(0.8 * j.velocity / 0.25 / 0.05)}  # ASSUMED: that in 0.05 s",
+       f"spring_stiffness = {_fmt(HEBI_SPRING)}  # ASSUMED: HEBI's forum, X-Series springs 30-70 Nm/rad at rest",
+       f"spring_stiffness_full = {_fmt(HEBI_SPRING_FULL)}  # ASSUMED: 300-1000 Nm/rad at full load",
+       f"spring_damping = {_fmt(damping)}  # ASSUMED: {100 * HEBI_SPRING_ZETA:g} % of critical against the motor side "
+       f"{armature:.4g} kg m^2",
+       f"peak_torque = {_fmt(j.effort)}  # imported: the URDF's <limit effort> (hebi_description's peak)",
+       "torque_loop_damping = 1.0  # unused: the module's cascade drives this joint", "",
+       "[drive.hebi]",
+       f"# the module's cascade: motor constants of HEBI's Gazebo plugin (sim/joint.cpp; HEBI_GEAR, HEBI_SERIES), the",
+       f"# loops imported from the gains file {gains}",
+       f'model = "{mod["model"]}"', f"strategy = {mod['strategy']}  # imported: control_strategy",
+       f"rate = {_fmt(HEBI_RATE)}  # ASSUMED: the plugin's 1 ms tick",
+       f"gear_ratio = {_fmt(mod['gear'])}", f"voltage = {_fmt(HEBI_VOLTAGE)}  # ASSUMED: HEBI's performance figures' 24 V",
+       f"speed_constant = {_fmt(mod['speed_constant'])}", f"terminal_resistance = {_fmt(mod['resistance'])}",
+       f"torque_constant = {_fmt(HEBI_TORQUE_CONSTANT)}", f"efficiency = {_fmt(HEBI_EFFICIENCY)}"]
+  for lp in HEBI_LOOPS:
+    fields = {f: v for f, v in mod["loops"][lp].items() if not (lp == "position" and f in ("kp", "ki", "kd"))}
+    if fields:
+      L.append(f"{lp} = {{ " + ", ".join(f"{f} = {_toml_float(v)}" for f, v in fields.items()) + " }")
+  return L + [""]
+
+
+def _toml_float(x: float) -> str:
+  return "inf" if x == math.inf else "-inf" if x == -math.inf else _fmt(x)
+
+
+def _drives_toml(src, joints, kind, I, modules=None, armature=None) -> str:
+  modules = modules or {}
   cpu = 2**ENCODER_BITS / (2 * math.pi)
   L = [f"# Drives of the robot imported from {src.name} by pidtune import. The URDF gives each joint's torque and",
        "# speed limits (imported); nothing in a URDF gives the encoders, delays or the drive's own loops, so",
@@ -611,6 +865,9 @@ def _drives_toml(src, joints, kind, I) -> str:
        "payload_range = [0.0, 0.0]", ""]
   for n, (k, _, _) in kind.items():
     j = joints[n]
+    if n in modules:
+      L += _hebi_drive(n, j, modules[n], armature[n])
+      continue
     L += ["[[drive]]", f'name = "{n}"', f"counts_per_unit = {_fmt(cpu)}  # ASSUMED: {ENCODER_BITS}-bit",
           "noise_counts = 1.0  # ASSUMED", f"velocity_cutoff = {_fmt(VELOCITY_CUTOFF_HZ)}  # ASSUMED",
           f"torque_bandwidth = {_fmt(TORQUE_LAG_HZ)}  # ASSUMED: a current loop",
@@ -632,7 +889,7 @@ def _drives_toml(src, joints, kind, I) -> str:
 def _targets(joints, kind, home) -> list[dict]:
   """Three joint-space reaches of the tuned joints: each a quarter of its range (at most a turn)
   from home, alternately up and down, the third half as far, clipped 5 % inside the range."""
-  tuned = [n for n, (k, _, _) in kind.items() if k in TUNABLE]
+  tuned = [n for n, (k, _, _) in kind.items() if k in TUNED_KINDS]
   out = []
   for t, sign in enumerate((1, -1, 1)):
     row = {}

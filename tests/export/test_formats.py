@@ -229,16 +229,32 @@ def test_the_ros2_file_has_one_controller_per_kind(gain_file):
   assert types[R.DEFAULT_CONTROLLER + R.DRIVE_SUFFIX]["type"] == "joint_trajectory_controller/JointTrajectoryController"
 
 
-def test_gravity_on_a_module_is_refused_where_hebi_hardware_runs_it(gain_file):
+def test_gravity_on_a_module_is_refused_where_hebi_hardware_runs_it(gain_file, tmp_path):
   """The gravity term on a HEBI joint is the module's effort command (`pidtune.sim.step`); hebi_hardware
-  takes position and velocity commands only, so a ros2 file of such gains is refused in one line."""
+  takes position and velocity commands only, so a ros2 file of such gains is refused in one line. A
+  HEBI gains file is for HEBI's Arm API, which sends that command itself (its robot config's
+  GravityCompensationEffort plugin): written, saying it was verified with it, and read back with the
+  term on (the file's metadata). A gravity term on a host joint stays refused there."""
   import dataclasses
 
-  grav = dataclasses.replace(gain_file, joints=[dataclasses.replace(j, gravity=j.name == "J1") for j in gain_file.joints])
+  def with_gravity(name):  # as from_arm writes a file of --terms gravity: the joints and the law block
+    joints = [dataclasses.replace(j, gravity=j.name == name) for j in gain_file.joints]
+    law = {"antiwindup": "legacy", "terms": ["gravity"],
+           "joints": {j.name: {f: getattr(j, f) for f in gainset.TERM_FIELDS} for j in joints if j.tuned}}
+    return dataclasses.replace(gain_file, joints=joints, meta={**gain_file.meta, "law": law})
+
+  grav = with_gravity("J1")
   with pytest.raises(InputError, match="joint J1 runs its loop on its HEBI module.*position and velocity commands only"):
     dumps(grav, "ros2")
-  with pytest.raises(InputError, match="cannot hold gravity"):
-    dumps(grav, "hebi")
+  text = dumps(grav, "hebi")
+  assert "verified with gravity compensation on shoulder" in text and "GravityCompensationEffort" in text
+  path = tmp_path / "g.xml"
+  path.write_text(text)
+  back = {j.name: j.gravity for j in read(path).joints}
+  assert back == {"J1": True, "J2": False}
+  host = with_gravity("wrist")
+  with pytest.raises(InputError, match="cannot hold gravity \\(joint wrist\\)"):
+    dumps(host, "hebi")
 
 
 def test_an_edited_untuned_loop_is_refused(gain_file, tmp_path):

@@ -234,3 +234,131 @@ def test_the_command_refuses_before_jax_and_ends_with_the_next_command(tmp_path)
   assert "JAX False" in good.stdout
   m = mujoco.MjModel.from_xml_path(str(tmp_path / "b" / "ur5e.xml"))  # the written MJCF stands alone
   assert m.nkey == 1
+
+
+HB = PUB / "hebi_description"
+HEBI_ARGS = ("config_pkg:=hebi_description", "config_file:=config/arms/A-2085-06.cfg.yaml")
+HEBI_JOINTS = ("J1_base", "J2_shoulder", "J3_elbow", "J4_wrist1", "J5_wrist2", "J6_wrist3")
+
+
+def _hebi(out, **kw):
+  st = ros2.ImportSettings(description=str(HB / "urdf/kits/ros2_control/A-2085-06.urdf.xacro"), out=str(out),
+                           xacro_args=kw.pop("xacro_args", HEBI_ARGS), packages=(f"hebi_description={HB}",), **kw)
+  return ros2.write(st)
+
+
+def _gains_xml(path):
+  """HEBI's gains file as columns: `{section: {field: [per module]}}` (read here with ElementTree)."""
+  import xml.etree.ElementTree as ET
+
+  root = ET.parse(path).getroot()
+  out = {"control_strategy": [float(x) for x in root.findtext("control_strategy").split()]}
+  for sec in ("position", "velocity", "effort"):
+    out[sec] = {f.tag: [float(x) for x in f.text.split()] for f in root.find(sec)}
+  return out
+
+
+@pytest.fixture(scope="module")
+def hebi_arm(tmp_path_factory):
+  return _hebi(tmp_path_factory.mktemp("hebi") / "a2085")
+
+
+def test_a_hebi_arm_imports_its_modules_own_cascade(hebi_arm):
+  """hebi_description's A-2085-06 kit on hebi_hardware: the robot config the plugin's config_pkg /
+  config_file name (as hebi_hardware resolves them), each module's type from the HRDF, its loops
+  from the gains file (the oracle: that file's columns), the motor constants of HEBI's Gazebo plugin
+  (the X8 ones against the thesis arm's drives file, transcribed separately from the same source),
+  the URDF's effort limits as the peak torques. The wrist's last module, a light gripper on an
+  X5-1, has a 563 Hz spring mode the realistic plant cannot integrate: held, said in a note."""
+  from pidtune.robots import apple_arm
+
+  assert hebi_arm["joints"] == {**{j: "hebi" for j in HEBI_JOINTS[:5]}, "J6_wrist3": "position"}
+  assert any(n.startswith("J6_wrist3: held, not tuned: its spring's mode") and "563 Hz" in n for n in hebi_arm["notes"])
+  assert hebi_arm["hebi_gravity"]  # the robot config enables GravityCompensationEffort
+  robot = load_robot(hebi_arm["robot"])
+  drives = robot.load_drives()
+  xml = _gains_xml(HB / "config/arms/gains/A-2085-06.xml")
+  types = ["X8-9", "X8-16", "X8-9", "X5-1", "X5-1"]  # the HRDF, in order
+  thesis = {t["model"]: t for t in apple_arm.robot().load_drives().hebi if t}
+  limits = {"X8-9": 20.0, "X8-16": 38.0, "X5-1": 2.5}  # hebi_description's actuator.xacro effort_limit
+  arm = robot.load(0.002)
+  for i, j in enumerate(robot.joints[:5]):
+    h = drives.hebi[i]
+    assert j.tuned and h["model"] == types[i] and h["strategy"] == xml["control_strategy"][i] == 4
+    assert list(j.gains) == [xml["position"][k][i] for k in ("kp", "ki", "kd")]
+    for sec in ("velocity", "effort"):
+      for f, v in h["loops"][sec].items():
+        assert v == xml[sec][f][i], (j.name, sec, f)
+    assert h["loops"]["position"]["max_output"] == xml["position"]["max_output"][i]
+    if types[i] in thesis:
+      for f in ("gear_ratio", "speed_constant", "terminal_resistance", "torque_constant", "efficiency", "voltage", "rate"):
+        assert h[f] == pytest.approx(thesis[types[i]][f], rel=1e-3), (j.name, f)
+    assert drives.peak_torque[i] == j.torque_limit == limits[types[i]]
+    m = arm.model
+    jid = m.joint(j.mjcf).id
+    assert m.dof_armature[m.jnt_dofadr[jid]] == pytest.approx(ros2.HEBI_ROTOR * h["gear_ratio"] ** 2, rel=1e-3)
+    assert not m.jnt_limited[jid] and np.allclose(m.jnt_range[jid], [-np.pi, np.pi])  # continuous
+  assert not robot.joints[5].tuned and drives.hebi[5] is None
+
+
+def test_a_hebi_arms_baseline_exports_as_its_own_gains_file(hebi_arm, tmp_path):
+  """Round trip: the imported baseline written by `pidtune export --format hebi`'s writer gives back
+  the kit's gains file, module for module (strategy and every loop field pidtune simulates), read
+  by HEBI's own reader (hebi-py's GroupCommand.read_gains), and says it was verified with the
+  gravity compensation the kit's robot config runs."""
+  from hebi import GroupCommand
+
+  from pidtune.export import gainset
+  from pidtune.export import dumps
+
+  robot = load_robot(hebi_arm["robot"])
+  arm = robot.load(0.002)
+  base = {j.name: list(j.gains) for j in robot.joints if j.tuned}
+  gf = gainset.from_arm(arm, base, {"plant": "realistic", **gainset.drive_meta(robot)}, terms=("gravity",))
+  path = tmp_path / "gains.xml"
+  path.write_text(dumps(gf, "hebi"))
+  assert "verified with gravity compensation on J1_base J2_shoulder J3_elbow J4_wrist1 J5_wrist2" in path.read_text()
+  cmd = GroupCommand(5)
+  cmd.read_gains(str(path))
+  xml = _gains_xml(HB / "config/arms/gains/A-2085-06.xml")
+  np.testing.assert_array_equal(cmd.control_strategy, np.array(xml["control_strategy"][:5]))
+  for sec in ("position", "velocity", "effort"):
+    for f in ("kp", "ki", "kd", "feed_forward", "min_output", "max_output", "output_lowpass"):
+      got = np.asarray(getattr(cmd, f"{sec}_{f}"), np.float64)
+      np.testing.assert_allclose(got, np.float32(xml[sec][f][:5]), err_msg=f"{sec}/{f}")
+
+
+def test_the_spring_mode_rule_holds_what_the_step_cannot_integrate():
+  """`_unresolved_springs` on stated inertias: a link of 4e-6 kg m^2 (the kit's gripper on J6) at
+  50 Nm/rad is 563 Hz, h w 7.1 at 2 ms: held; the thesis arm's J2 (0.105 kg m^2, h w 0.04) and
+  the kit's J5 (1.63e-3: 0.35 at rest, 1.26 at full load) stay on their modules."""
+  arm_ = {"a": 0.005, "b": 0.04, "c": 0.005}
+  I = {"a": (0.005 + 4e-6, 1.0), "b": (0.04 + 0.105, 1.0), "c": (0.005 + 1.63e-3, 1.0)}
+  held = ros2._unresolved_springs(I, arm_, dict.fromkeys(arm_), 0.002)
+  assert list(held) == ["a"] and "563 Hz" in held["a"]
+
+
+@pytest.mark.parametrize("case,match", [
+    ("no_config", "whose config_pkg / config_file are empty: give --xacro-arg config_pkg:=PKG"),
+    ("other_model", "joint 'J1_base' is a HEBI R8-9; HEBI's simulation .* gives motor constants for X5-1"),
+    ("no_module", "joint 'J1_base' is none of the modules"),
+])
+def test_a_bad_hebi_config_is_one_line_and_writes_nothing(tmp_path, case, match):
+  """The robot config hebi_hardware would read: unnamed, a module HEBI's plugin has no constants
+  for (an R8-9 in a copy of the HRDF), a config whose names miss a joint."""
+  import shutil
+
+  pkg = tmp_path / "pkg"
+  shutil.copytree(HB, pkg)
+  cfg = pkg / "config/arms/A-2085-06.cfg.yaml"
+  if case == "other_model":
+    h = pkg / "config/arms/hrdf/A-2085-06.hrdf"
+    h.write_text(h.read_text().replace('type="X8-9"', 'type="R8-9"', 1))
+  elif case == "no_module":
+    cfg.write_text(cfg.read_text().replace('"J1_base"', '"J1_other"'))
+  out = tmp_path / "out"
+  st = ros2.ImportSettings(description=str(pkg / "urdf/kits/ros2_control/A-2085-06.urdf.xacro"), out=str(out),
+                           xacro_args=() if case == "no_config" else HEBI_ARGS, packages=(f"hebi_description={pkg}",))
+  with pytest.raises(InputError, match=match) as e:
+    ros2.write(st)
+  assert "\n" not in str(e.value) and not out.exists()
