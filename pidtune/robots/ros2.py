@@ -642,7 +642,7 @@ def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
                     f"link's largest {I:.4g} kg m^2 (Ki per {1e3 / HEBI_RATE:g} ms tick: Kp x 2 pi x {BOX_X:g} /s)"),
             "clamp_note": "imported: the gains file's position i_clamp" if given["i_clamp"] is not None
             else "ASSUMED: 1 (the gains file has no position i_clamp)"}
-  if kind == "effort":
+  if kind in ("effort", "position"):  # a held joint: the host's torque PID stands in for the drive's loop
     I = I[1]
     w = 2 * math.pi * BASE_HZ
     base = [I * w * w, 0.0, 2 * I * w]
