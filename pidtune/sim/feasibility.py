@@ -18,12 +18,16 @@ The masks, in the gate's terms (`gate.controller_figures`, `gate.overshoot`; tes
 
 And the rule that turns figures into one number a tuner maximises (`score`), shared with
 `pidtune tune` (`pidtune.tuners.constrained`): each figure as a fraction of its limit, worst over a
-candidate's plants; the violation is the sum of max(0, ratio - 1) (a non-finite ratio counts 1e6),
-plus `CRASH_VIOLATION` for a crash; a feasible candidate (violation 0) scores its mean reward, an
-infeasible one `-(INFEASIBLE + violation)`. `INFEASIBLE` (10) exceeds any feasible |reward| (a
-non-crashed motion's error integral is bounded by the crash error times the motion's length, under
-3 on the thesis arm), so every feasible candidate ranks before every infeasible one, and among
-infeasible ones the smaller violation ranks first (Deb's rule in one number).
+candidate's plants; the violation is the sum of max(0, ratio - 1) (a ratio counts at most 1e6,
+a non-finite one 1e6), plus `CRASH_VIOLATION` for a crash; a feasible candidate (violation 0) scores
+its mean reward, an infeasible one `-(INFEASIBLE + violation)`. `INFEASIBLE` (10) exceeds any
+feasible |reward| (a non-crashed motion's error integral is bounded by the crash error times the
+motion's length, under 3 on the thesis arm), so every feasible candidate ranks before every
+infeasible one, and among infeasible ones the smaller violation ranks first (Deb's rule in one
+number). The tiers are strict: a non-crashed candidate's violation is at most `len(NAMES)` x 1e6,
+under `CRASH_VIOLATION`, so every crashed candidate ranks after every one that did not crash (with
+a crash worth 100, as before issue 40's HEBI arm, five joints each 20-46x over a tolerance summed
+past it, and a search that crashed every candidate ranked them beside the baseline).
 """
 
 from __future__ import annotations
@@ -35,9 +39,11 @@ import numpy as np
 from pidtune import settings as S
 
 INFEASIBLE = 10.0
-CRASH_VIOLATION = 100.0
-#: A non-finite figure's ratio (a motion too short to settle; NaN after a blow-up).
+#: A non-finite figure's ratio (a motion too short to settle; NaN after a blow-up), and the most a
+#: finite one counts.
 NONFINITE = 1e6
+#: Above any non-crashed violation (`len(NAMES)` ratios of at most NONFINITE, and the phase margin's)
+CRASH_VIOLATION = 1e7
 #: The constraints, in the order `ratios` returns them.
 NAMES = ("saturation", "peak_torque", "overshoot", "path_error", "grasp_error", "held_error", "held_velocity")
 
@@ -99,7 +105,7 @@ def ratios(xp, fig: dict, no_window, peak_ratio, saturation, tol, limits) -> dic
 def violation(xp, worst: dict, crashed):
   """The violation of candidates whose worst ratios over their plants are `worst` (`{name: [P]}`)
   and which crashed on any of them (`[P]`): module docstring."""
-  v = sum(xp.maximum(0.0, xp.where(xp.isfinite(r), r, NONFINITE) - 1.0) for r in worst.values())
+  v = sum(xp.maximum(0.0, xp.minimum(xp.where(xp.isfinite(r), r, NONFINITE), NONFINITE) - 1.0) for r in worst.values())
   return xp.where(crashed, CRASH_VIOLATION + v, v)
 
 

@@ -97,3 +97,21 @@ def test_ranking_puts_every_feasible_candidate_first():
 def test_constrained_objective_needs_common_plants(randomize, samples, msg):
   with pytest.raises(ValueError, match=msg):
     S.check_scoring(randomize, samples, "constrained")
+
+
+def test_every_crashed_candidate_ranks_after_every_one_that_did_not_crash():
+  """The tiers are strict however far a candidate misses its tolerances: the imported HEBI arm's
+  baseline missed by 203 in all (its grasp and settled errors 46x and 40x their tolerances, five
+  joints), more than the 100 a crash was worth, so a search that crashed every candidate ranked them
+  beside it. Ratios as large as a ratio can count (every one non-finite) still rank before a crash
+  with no other figure over its limit, and a candidate under the margin floor after both."""
+  worst = {"grasp_error": np.array([47.0, 1.0, np.inf]), "held_error": np.array([41.0, 1.0, np.inf]),
+           "path_error": np.array([10.0, 1.0, 1e12])}
+  crashed = np.array([False, True, False])
+  v = feasibility.violation(np, {**worst, **{n: np.array([np.inf, 1.0, np.inf]) for n in feasibility.NAMES
+                                             if n not in worst}}, crashed)
+  assert v[0] < v[1] and v[2] < v[1]
+  s = feasibility.score(np, np.array([-0.77, -3.0, -3.0]), v)
+  assert s[0] > s[1] and s[2] > s[1]
+  m = feasibility.margin_violation(np, np.array([[10.0]]), np.array([[True]]), 45.0)
+  assert m[0] > v.max()
