@@ -29,7 +29,8 @@ def test_single_apple_script(tmp_path):
   # the policy's and the best sample's phase margins, each in result.json too
   tail = p.stdout.strip().splitlines()[-7:]
   assert tail[0].startswith("result   policy") and "against the baseline's" in tail[0], tail
-  assert tail[-1].startswith(f"next     pidtune export --run {d} "), tail
+  # J2 ran on its HEBI module (the realistic plant): its gains go in the module's gains file
+  assert tail[-1].startswith(f"next     pidtune export --run {d} --format hebi --out gains.xml"), tail
   said = [ln for ln in tail if ln.startswith("margins  ")]
   assert [ln.split(":")[0] for ln in said] == ["margins  policy", "margins  best sample"], tail
   assert set(result["margins"]["policy"]) == {"J2"} and "phase_margin_deg" in result["margins"]["policy"]["J2"]
@@ -87,3 +88,17 @@ def test_plant_study_script(tmp_path):
   p = run_script("plant_study.py", "--samples", "4", "--apples", "2", "--regret-samples", "3",
                  "--out-dir", str(tmp_path / "study"), "--no-progress", "--motion", "fast")
   assert p.returncode == 0 and "0 new" in p.stderr
+
+
+def test_the_ending_names_the_modules_gains_file_where_the_joints_ran_on_their_modules():
+  """The main job's joints run on their HEBI modules on the realistic plant: their gains are the
+  modules' position gains, which a HEBI gains file holds (a ros2 file's JTC for them carries none),
+  so the ending's next command is `--format hebi`; on the ideal plant (the host's PID) ros2."""
+  from pidtune.run.runner import ending
+
+  res = {"joints": ["J1", "J2"]}
+  hebi, host = ending(res, "runs/x", ("J1", "J2"))[-1], ending(res, "runs/x")[-1]
+  assert hebi.startswith("next     pidtune export --run runs/x --format hebi --out gains.xml") and "J1, J2" in hebi
+  assert host.startswith("next     pidtune export --run runs/x --format ros2 --out gains.yaml")
+  mixed = ending({"joints": ["J1", "wrist"]}, "runs/x", ("J1",))[-1]
+  assert "--format ros2 the host's wrist" in mixed

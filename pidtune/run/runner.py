@@ -79,13 +79,26 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
   if cli.json:
     print(json.dumps(summary, indent=2))
   else:
-    print("\n".join(ending(result, run.dir)))
+    print("\n".join(ending(result, run.dir, on_modules(run))))
   return 0
 
 
-def ending(result: dict, run_dir) -> list[str]:
+def on_modules(run) -> tuple[str, ...]:
+  """The run's tuned joints that ran on their HEBI module's cascade (the realistic plant, a drives
+  file's `[drive.hebi]`): their gains are the modules' position gains, which a HEBI gains file
+  holds (a ros2 file's JTC for those joints carries none)."""
+  if run.cfg.sim.plant != "realistic":
+    return ()
+  from pidtune.export.gainset import drive_meta
+
+  on = drive_meta(run.problem.robot).get("on_drive", {})
+  return tuple(j for j in run.joints if j in on)
+
+
+def ending(result: dict, run_dir, modules=()) -> list[str]:
   """The few lines a run ends with: the recommendation against the baseline on the training
-  motions, the crash rate and wall time, where the files are, and the next command (the gate)."""
+  motions, the crash rate and wall time, where the files are, and the next command (the gate):
+  `--format hebi` where the tuned joints ran on their HEBI modules (`modules`)."""
   def gains(g):
     return "; ".join(f"{j} " + ", ".join(f"{x:.4g}" for x in v) for j, v in g.items())
 
@@ -112,6 +125,13 @@ def ending(result: dict, run_dir) -> list[str]:
   if "crash_rate" in result:
     out.append(f"run      {100 * result['crash_rate']:.2f} % of training rollouts crashed; {result.get('wall_s', 0):.0f} s")
   out.append(f"files    {run_dir}/result.json (everything; --json prints the summary), metrics.csv, figures")
-  out.append(f"next     pidtune export --run {run_dir} --format ros2 --out gains.yaml   "
-             f"(the safety gate: nothing is written if it refuses)")
+  if modules:
+    host = [j for j in result.get("joints", []) if j not in modules]
+    out.append(f"next     pidtune export --run {run_dir} --format hebi --out gains.xml   (the safety gate: nothing is "
+               f"written if it refuses; {', '.join(modules)} ran on {'its' if len(modules) == 1 else 'their'} HEBI "
+               f"module{'s' if len(modules) > 1 else ''}: the gains file holds their gains"
+               + (f", --format ros2 the host's {', '.join(host)})" if host else ")"))
+  else:
+    out.append(f"next     pidtune export --run {run_dir} --format ros2 --out gains.yaml   "
+               f"(the safety gate: nothing is written if it refuses)")
   return out
