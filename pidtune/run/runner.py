@@ -87,11 +87,11 @@ def on_modules(run) -> tuple[str, ...]:
   """The run's tuned joints that ran on their HEBI module's cascade (the realistic plant, a drives
   file's `[drive.hebi]`): their gains are the modules' position gains, which a HEBI gains file
   holds (a ros2 file's JTC for those joints carries none)."""
-  if run.cfg.sim.plant != "realistic":
+  robot = run.problem.robot
+  if run.cfg.sim.plant != "realistic" or robot.drives is None:
     return ()
-  from pidtune.export.gainset import drive_meta
-
-  on = drive_meta(run.problem.robot).get("on_drive", {})
+  hebi = robot.load_drives().hebi
+  on = {n for n, h in zip(robot.names, hebi) if h is not None} if hebi else set()
   return tuple(j for j in run.joints if j in on)
 
 
