@@ -421,15 +421,26 @@ def hebi_modules(joints: dict, kind: dict, packages: dict) -> tuple[dict, list[s
 SPRING_STEP_AT_REST = 1.0
 
 
+def _tuning_controller(kind: dict) -> str | None:
+  """The controllers.yaml's JTC the robot file names (`ros2_controller`): the first of the host-tuned
+  joints' controllers, or None."""
+  return next((c for k, _, c in kind.values() if k in TUNABLE and c), None)
+
+
+def _control_rate(controllers: dict, kind: dict) -> float | None:
+  """The robot file's `control_rate` (Hz): the controller_manager's update_rate of that JTC, where it
+  is a positive number, else None (pidtune's default period)."""
+  c = _tuning_controller(kind)
+  rate = controllers[c].get("update_rate") if c else None
+  return rate if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0 else None
+
+
 def _control_dt(controllers: dict, kind: dict) -> float:
-  """The control period the imported robot runs at (s): its JTC's update_rate, else pidtune's default."""
+  """The control period the imported robot runs at (s): its `control_rate`, else pidtune's default."""
   from pidtune.settings import SimSettings
 
-  for n, (k, _, c) in kind.items():
-    rate = controllers.get(c, {}).get("update_rate") if c else None
-    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
-      return 1.0 / rate
-  return SimSettings().ctrl_dt
+  rate = _control_rate(controllers, kind)
+  return 1.0 / rate if rate else SimSettings().ctrl_dt
 
 
 def _unresolved_springs(I: dict, armature: dict, modules: dict, dt: float) -> dict[str, str]:
@@ -778,11 +789,11 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
   if any(k == "hebi" for k, _, _ in kind.values()):
     L.insert(4, "# A HEBI module's joint: its gains are the module's position PID (the gains file's kp, ki, kd; Ki per tick),")
     L.insert(5, "# which `pidtune export --format hebi` writes back into that file's form.")
-  tuned_by = [c for n, (k, _, c) in kind.items() if k in TUNABLE and c]
+  tuned_by = _tuning_controller(kind)
   if tuned_by:  # the ros2 export names its controller so (one per command interface: suffixed)
-    L.append(f'ros2_controller = "{tuned_by[0]}"  # imported: the controllers.yaml\'s JointTrajectoryController')
-    rate = controllers[tuned_by[0]].get("update_rate")
-    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+    L.append(f'ros2_controller = "{tuned_by}"  # imported: the controllers.yaml\'s JointTrajectoryController')
+    rate = _control_rate(controllers, kind)
+    if rate:
       L.append(f"control_rate = {_fmt(rate)}  # imported: the controller_manager's update_rate (Hz; pidtune's "
                f"control and physics period)")
   L.append("")
