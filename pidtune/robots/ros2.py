@@ -385,6 +385,9 @@ def hebi_modules(joints: dict, kind: dict, packages: dict) -> tuple[dict, list[s
     if len(types) != len(modules):
       raise InputError(f"{str(hrdf)!r} has {len(types)} actuator(s) for the config's {len(modules)} names")
     rows = _hebi_rows(groot, str(gains), len(modules))
+    plugins = cfg.get("plugins") if isinstance(cfg.get("plugins"), list) else []
+    gravity = any(isinstance(pl, dict) and pl.get("type") == "GravityCompensationEffort" and pl.get("enabled", True)
+                  for pl in plugins)  # HEBI's Arm API sends the gravity torque as the effort command
     for n in names:
       m = next((i for i, mod in enumerate(modules) if n == mod or n.endswith(mod)), None)  # a prefix added
       if m is None:
@@ -404,9 +407,7 @@ def hebi_modules(joints: dict, kind: dict, packages: dict) -> tuple[dict, list[s
           notes.append(f"{n}: the gains file's {lp} " + ", ".join(f"{f} {v:g}" for f, v in odd.items())
                        + " not simulated (pidtune.sim.hebi)")
       k_s, r = HEBI_SERIES[model[:2]]
-      plugins = cfg.get("plugins") if isinstance(cfg.get("plugins"), list) else []
-      out[n] = {"gravity": any(isinstance(pl, dict) and pl.get("type") == "GravityCompensationEffort"
-                               and pl.get("enabled", True) for pl in plugins), "model": model, "strategy": strategy, "loops": loops, "module": modules[m],
+      out[n] = {"gravity": gravity, "model": model, "strategy": strategy, "loops": loops, "module": modules[m],
                 "i_clamp": rows["position"].get("i_clamp", [None] * len(modules))[m],
                 "gear": HEBI_GEAR[model], "speed_constant": k_s, "resistance": r,
                 "files": (cfg_path, hrdf, gains)}
@@ -636,13 +637,18 @@ def _velocity_loop(I: tuple) -> tuple[float, float, float]:
   return kp, kp * w_low / 4, w_low
 
 
+def _critically_damped(I: float) -> list[float]:
+  """`[Kp, Ki, Kd]` of a critically damped position loop of `BASE_HZ` on inertia `I`: I w^2, 0, 2 I w."""
+  w = 2 * math.pi * BASE_HZ
+  return [I * w * w, 0.0, 2 * I * w]
+
+
 def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
   """One joint's default `gains`, box `top`, `clamp` (i_clamp) and each one's source line (`rule`,
   `box`, `clamp_note`: "" where imported with the gains) (`BASE_HZ`, `VEL_LOOP_HZ`)."""
   if kind == "hebi":  # the module's position PID (strategy 4: Nm/rad to the effort target; ki per tick)
     I = I[1]
-    w = 2 * math.pi * BASE_HZ
-    rule = [I * w * w, 0.0, 2 * I * w]
+    rule = _critically_damped(I)
     pos = given["loops"]["position"]
     g = [float(pos.get(k, 0.0)) for k in ("kp", "ki", "kd")]
     kp = max(g[0], rule[0])
@@ -655,8 +661,7 @@ def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
             else "ASSUMED: 1 (the gains file has no position i_clamp)"}
   if kind in ("effort", "position"):  # a held joint: the host's torque PID stands in for the drive's loop
     I = I[1]
-    w = 2 * math.pi * BASE_HZ
-    base = [I * w * w, 0.0, 2 * I * w]
+    base = _critically_damped(I)
     top = [BOX_X * base[0], BOX_X * base[0] * 2 * math.pi, BOX_X * base[2]]
     clamp = 0.2 * j.effort
     rule = f"ASSUMED: a critically damped {BASE_HZ:g} Hz loop on the link's largest {I:.4g} kg m^2 (home, the task's reaches)"

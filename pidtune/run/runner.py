@@ -90,9 +90,8 @@ def on_modules(run) -> tuple[str, ...]:
   robot = run.problem.robot
   if run.cfg.sim.plant != "realistic" or robot.drives is None:
     return ()
-  hebi = robot.load_drives().hebi
-  on = {n for n, h in zip(robot.names, hebi) if h is not None} if hebi else set()
-  return tuple(j for j in run.joints if j in on)
+  on = dict(zip(robot.names, robot.load_drives().on_drive))
+  return tuple(j for j in run.joints if on.get(j))
 
 
 def ending(result: dict, run_dir, modules=()) -> list[str]:
