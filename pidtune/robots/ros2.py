@@ -836,7 +836,7 @@ def _hebi_drive(n: str, j: UrdfJoint, mod: dict, armature: float) -> list[str]:
        f"# HEBI {mod['model']} (the HRDF {hrdf}; module {mod['module']!r} of {cfg}): a series-elastic module running",
        "# its own cascade. ASSUMED as on the thesis arm (HEBI_* in pidtune/robots/ros2.py): encoder, velocity",
        "# estimate, spring, voltage and tick.",
-       f"counts_per_unit = {_fmt(HEBI_COUNTS_PER_RAD)}  # ASSUMED: a 14-bit output encoder",
+       f"counts_per_unit = {_exact(HEBI_COUNTS_PER_RAD)}  # ASSUMED: a 14-bit output encoder",
        "noise_counts = 1.0  # ASSUMED", f"velocity_cutoff = {_fmt(VELOCITY_CUTOFF_HZ)}  # ASSUMED",
        f"torque_bandwidth = {_fmt(TORQUE_LAG_HZ)}  # unused: the module's cascade drives this joint",
        f"no_load_speed = {_fmt(j.velocity)}  # imported: the URDF's <limit velocity> (HEBI's no-load speed)",
@@ -854,18 +854,20 @@ def _hebi_drive(n: str, j: UrdfJoint, mod: dict, armature: float) -> list[str]:
        f"# loops imported from the gains file {gains}",
        f'model = "{mod["model"]}"', f"strategy = {mod['strategy']}  # imported: control_strategy",
        f"rate = {_fmt(HEBI_RATE)}  # ASSUMED: the plugin's 1 ms tick",
-       f"gear_ratio = {_fmt(mod['gear'])}", f"voltage = {_fmt(HEBI_VOLTAGE)}  # ASSUMED: HEBI's performance figures' 24 V",
-       f"speed_constant = {_fmt(mod['speed_constant'])}", f"terminal_resistance = {_fmt(mod['resistance'])}",
-       f"torque_constant = {_fmt(HEBI_TORQUE_CONSTANT)}", f"efficiency = {_fmt(HEBI_EFFICIENCY)}"]
+       f"gear_ratio = {_exact(mod['gear'])}", f"voltage = {_exact(HEBI_VOLTAGE)}  # ASSUMED: HEBI's performance figures' 24 V",
+       f"speed_constant = {_exact(mod['speed_constant'])}", f"terminal_resistance = {_exact(mod['resistance'])}",
+       f"torque_constant = {_exact(HEBI_TORQUE_CONSTANT)}", f"efficiency = {_exact(HEBI_EFFICIENCY)}"]
   for lp in HEBI_LOOPS:
     fields = {f: v for f, v in mod["loops"][lp].items() if not (lp == "position" and f in ("kp", "ki", "kd"))}
     if fields:
-      L.append(f"{lp} = {{ " + ", ".join(f"{f} = {_toml_float(v)}" for f, v in fields.items()) + " }")
+      L.append(f"{lp} = {{ " + ", ".join(f"{f} = {_exact(v)}" for f, v in fields.items()) + " }")
   return L + [""]
 
 
-def _toml_float(x: float) -> str:
-  return "inf" if x == math.inf else "-inf" if x == -math.inf else _fmt(x)
+def _exact(x: float) -> str:
+  """A source's number as TOML, every digit kept (`_fmt` keeps 4: a gear ratio of 1462.222 read 1462)."""
+  x = float(x)
+  return "inf" if x == math.inf else "-inf" if x == -math.inf else repr(x)
 
 
 def _drives_toml(src, joints, kind, I, modules=None, armature=None) -> str:

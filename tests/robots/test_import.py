@@ -292,7 +292,7 @@ def test_a_hebi_arm_imports_its_modules_own_cascade(hebi_arm):
     assert h["loops"]["position"]["max_output"] == xml["position"]["max_output"][i]
     if types[i] in thesis:
       for f in ("gear_ratio", "speed_constant", "terminal_resistance", "torque_constant", "efficiency", "voltage", "rate"):
-        assert h[f] == pytest.approx(thesis[types[i]][f], rel=1e-3), (j.name, f)
+        assert h[f] == thesis[types[i]][f], (j.name, f)  # every digit the plugin gives
     assert drives.peak_torque[i] == j.torque_limit == limits[types[i]]
     m = arm.model
     jid = m.joint(j.mjcf).id
