@@ -27,6 +27,11 @@ loop as a user runs it: gains tuned by `pidtune tune --unconstrained`'s search
 over the same fresh noise keys: the regret of each against the truth's.
 
     python experiments/calibration_study.py --arm host --tune    # 20 plants
+    python experiments/calibration_study.py --arm host --ray local   # the plants as Ray tasks, one per core
+
+With `--ray` (`pidtune.studies.cells`) each plant's fit (and its loop) is a task; the driver
+appends each row as its task finishes, so the streams' rows come in the order they finished
+(the summary reads them by seed).
 """
 
 from __future__ import annotations
@@ -444,7 +449,9 @@ def main(argv=None) -> int:
   p.add_argument("--loop-plants", type=int, default=None, metavar="M", help="the loop on the first M plants only")
   p.add_argument("--sysid", action="store_true", help="also fit each log with mujoco.sysid (pip install 'pidtune[sysid]')")
   p.add_argument("--sysid-plants", type=int, default=None, metavar="N", help="mujoco.sysid on the first N plants only")
+  cliargs.add_ray(p)
   args = p.parse_args(argv)
+  cliargs.check_ray(args)
   if args.out_dir is None:
     args.out_dir = Path("studies/calibration") / ("structures" if args.arm == "host" else "")
   if args.arm == "host" and (args.loop or args.sysid):
@@ -458,7 +465,7 @@ def main(argv=None) -> int:
   args.out_dir.mkdir(parents=True, exist_ok=True)
   xla.configure()
   from pidtune.cache import enable_compilation_cache
-  from pidtune.files import append_jsonl, resume_jsonl, write_atomic
+  from pidtune.files import resume_jsonl
 
   enable_compilation_cache()
   if args.sysid:
@@ -469,31 +476,40 @@ def main(argv=None) -> int:
 
   tag = {"seconds_asked": args.seconds, "iterations": args.iterations}
   resume = lambda stream: resume_jsonl(stream, tag, "seed")
-  if args.arm == "host":
-    return host_main(args, argv, tag, resume)
+  from pidtune.studies.cells import Pool
+
+  with Pool(args.ray, args.workers, say=lambda s: print(s, flush=True)) as pool:
+    if args.arm == "host":
+      return host_main(args, argv, tag, resume, pool)
+    return thesis_main(args, argv, tag, resume, pool)
+
+
+def thesis_main(args, argv, tag, resume, pool) -> int:
+  from pidtune.files import append_jsonl, write_atomic
+
   streams = {"pidtune": args.out_dir / "recovery.jsonl", "sysid": args.out_dir / "sysid.jsonl"}
   done = {k: resume(p) for k, p in streams.items() if k == "pidtune" or args.sysid}
   n_sysid = args.plants if args.sysid_plants is None else min(args.sysid_plants, args.plants)
-  for seed in range(args.plants):
-    for k, fn in (("pidtune", one_plant), ("sysid", sysid_plant)):
-      if k not in done or seed in done[k] or (k == "sysid" and seed >= n_sysid):
-        continue
-      r = fn(seed, args.seconds, args.iterations) | tag
-      append_jsonl(streams[k], r)
-      done[k][seed] = r
-      print(f"plant {seed} ({k}): delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s", flush=True)
+  cells = [(k, seed, args.seconds, args.iterations) for seed in range(args.plants) for k in ("pidtune", "sysid")
+           if k in done and seed not in done[k] and not (k == "sysid" and seed >= n_sysid)]
+  for (k, seed, *_), r in pool.run(_fit_cell, cells):
+    r = r | tag
+    append_jsonl(streams[k], r)
+    done[k][seed] = r
+    print(f"plant {seed} ({k}): delay {r['delay_true']} -> {r['delay_fit']}, wall {r['wall_s']:.0f} s", flush=True)
   rows = [done["pidtune"][s] for s in range(args.plants)]
   if args.loop:
     stream = args.out_dir / "loop.jsonl"
     loops = resume(stream)
     n_loop = args.plants if args.loop_plants is None else min(args.loop_plants, args.plants)
-    for seed in range(n_loop):
-      if seed not in loops or loops[seed].get("n_gains") != args.loop:
-        r = loop_plant(seed, args.seconds, rows[seed], args.loop) | tag | {"n_gains": args.loop}
-        append_jsonl(stream, r)
-        loops[seed] = r
-        print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:.3f}, calibrated {r['calibrated_regret']:.3f}",
-              flush=True)
+    cells = [(seed, args.seconds, rows[seed], args.loop) for seed in range(n_loop)
+             if seed not in loops or loops[seed].get("n_gains") != args.loop]
+    for (seed, *_), r in pool.run(loop_plant, cells):
+      r = r | tag | {"n_gains": args.loop}
+      append_jsonl(stream, r)
+      loops[seed] = r
+      print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:.3f}, calibrated {r['calibrated_regret']:.3f}",
+            flush=True)
   s = summarise(rows)
   if args.loop:
     L = [loops[i] for i in range(n_loop)]
@@ -510,22 +526,29 @@ def main(argv=None) -> int:
   return 0
 
 
-def host_main(args, argv, tag, resume) -> int:
+def _fit_cell(kind: str, seed: int, seconds: float, iterations: int) -> dict:
+  """One hidden plant's fit: pidtune's (`one_plant`) or mujoco.sysid's (`sysid_plant`)."""
+  return (one_plant if kind == "pidtune" else sysid_plant)(seed, seconds, iterations)
+
+
+def host_main(args, argv, tag, resume, pool) -> int:
   """--arm host: the structure study (and with --tune its loop), resumable per plant."""
   from pidtune.files import append_jsonl, write_atomic
 
   out = args.out_dir
   stream, loop_stream = out / "recovery.jsonl", out / "loop.jsonl"
   done, loops = resume(stream), (resume(loop_stream) if args.tune else {})
-  for seed in range(args.plants):
-    if seed not in done or not (out / f"plant-{seed}" / "drives.toml").exists():
-      r = host_plant(seed, args.seconds, args.iterations, out) | tag
-      append_jsonl(stream, r)
-      done[seed] = r
-      print(f"plant {seed}: stiff {r['stiff_true']} -> {r['stiff_fit']}, delay {r['delay_true']} -> {r['delay_fit']}, "
-            f"wall {r['wall_s']:.0f} s", flush=True)
-    if args.tune and seed not in loops:
-      r = host_loop(seed, out) | tag
+  cells = [(seed, args.seconds, args.iterations, out) for seed in range(args.plants)
+           if seed not in done or not (out / f"plant-{seed}" / "drives.toml").exists()]
+  for (seed, *_), r in pool.run(host_plant, cells):
+    r = r | tag
+    append_jsonl(stream, r)
+    done[seed] = r
+    print(f"plant {seed}: stiff {r['stiff_true']} -> {r['stiff_fit']}, delay {r['delay_true']} -> {r['delay_fit']}, "
+          f"wall {r['wall_s']:.0f} s", flush=True)
+  if args.tune:  # each plant's loop reads the drives file its fit wrote
+    for (seed, _), r in pool.run(host_loop, [(seed, out) for seed in range(args.plants) if seed not in loops]):
+      r = r | tag
       append_jsonl(loop_stream, r)
       loops[seed] = r
       print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:+.3f}, calibrated {r['calibrated_regret']:+.3f}",

@@ -4,6 +4,7 @@
     python experiments/leaderboard.py --quick --out-dir /tmp/lb     # a minute-scale check (CI)
     python experiments/leaderboard.py --plants realistic --seeds 3 --max-budget 4096
     python experiments/leaderboard.py --tuners cmaes --controllers pid ff bc ci df all   # which terms pay
+    python experiments/leaderboard.py --ray auto        # its cells as tasks on a running Ray cluster
 
 Runs a2c, random, sobol, cmaes and grad for several seeds (realistic plant: budgets 256, 1024,
 4096, 16384 rollouts; ideal plant: up to 4096; 3 seeds each -- to fit 2 hours the ideal plant was
@@ -19,6 +20,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 
 
@@ -50,7 +52,9 @@ def main(argv=None) -> int:
                  help="every tuner once per controller (default pid: the legacy PID): ff velocity feed-forward, "
                       "bc back-calculation, ci conditional integration, none, df derivative filter, grav gravity "
                       "feed-forward, all (bc + ff + df + grav); labels TUNER@NAME")
+  cliargs.add_ray(p)
   args = p.parse_args(argv)
+  cliargs.check_ray(args)
   plan = Plan.quick() if args.quick else Plan()
   if args.plants:
     plan = dataclasses.replace(plan, plants=tuple(args.plants))
@@ -104,6 +108,7 @@ def main(argv=None) -> int:
   xla.configure()
   from pidtune.cache import enable_compilation_cache
   from pidtune.files import write_json
+  from pidtune.studies.cells import Pool
   from pidtune.studies.leaderboard import Leaderboard, summarize
 
   enable_compilation_cache()
@@ -111,7 +116,11 @@ def main(argv=None) -> int:
   if not plan_file.is_file():
     write_json(plan_file, want)
   command = "python experiments/leaderboard.py " + " ".join(argv if argv is not None else sys.argv[1:])
-  Leaderboard(plan, out, progress=lambda s: print(s, flush=True)).run_all()
+  say = lambda s: print(s, flush=True)
+  t0 = time.perf_counter()
+  with Pool(args.ray, args.workers, say=say) as pool:
+    Leaderboard(plan, out, progress=say).run_all(pool)
+  say(f"cells done in {time.perf_counter() - t0:.0f} s ({'in this process' if args.ray == 'off' else 'ray ' + args.ray})")
   summary = summarize(out, plan, command.strip())
   print((out / "leaderboard.md").read_text())
   print(f"wrote {out / 'leaderboard.md'}, {out / 'leaderboard.json'}, {out / 'leaderboard.png'}")

@@ -139,6 +139,11 @@ def _sweep(args) -> int:
     raise ValueError(f"--chunk must be an integer >= 1 (rollouts per call), got {args.chunk}")
   if args.num_processes < 1:
     raise ValueError(f"--num-processes must be >= 1, got {args.num_processes}")
+  from pidtune.studies.cells import Pool, check
+
+  check(args.ray, args.workers)
+  if args.ray != "off" and args.num_processes > 1:
+    raise ValueError("give --ray or --num-processes, not both (Ray spreads the chunks itself)")
   F.robot_of(args)  # resolves --plant
   problem = F.problem(args, sim=S.SimSettings(chunk_size=args.chunk, plant=args.plant))
   robot, joints = problem.robot, problem.joints
@@ -187,8 +192,14 @@ def _sweep(args) -> int:
       raise ValueError(f"jax.distributed reports process {jax.process_index()} of {jax.process_count()}")
 
   SW.write_plant_record(record_path, record)
-  stats = SW.run_sweep(problem, gains, args.out, progress=not args.no_progress, block=block,
-                       scoring=SW.Scoring(perturb, args.plant_samples, args.objective, args.seed))
+  import functools
+
+  remake = functools.partial(F.problem, argparse.Namespace(**vars(args)),
+                             sim=S.SimSettings(chunk_size=args.chunk, plant=args.plant))
+  with Pool(args.ray, args.workers, say=lambda s: print(s, file=sys.stderr, flush=True)) as pool:
+    stats = SW.run_sweep(problem, gains, args.out, progress=not args.no_progress, block=block,
+                         scoring=SW.Scoring(perturb, args.plant_samples, args.objective, args.seed), pool=pool,
+                         remake=remake)
   data = SW.load(args.out, joints)  # read once for the best gains and the plots
   best = SW.write_best(args.out, data, joints)
   if not args.no_plots:
@@ -483,6 +494,7 @@ def main(argv=None) -> int:
                  help="multi-host: HOST:PORT of process 0 (jax.distributed.initialize)")
   w.add_argument("--num-processes", type=int, default=1, help="multi-host: number of processes")
   w.add_argument("--process-id", type=int, default=0, help="multi-host: this process's index")
+  cliargs.add_ray(w)
   F.plant_flags(w)
   w.add_argument("--randomize", action="store_true",
                  help="score each row on perturbed plants (domain randomisation; the ranges below)")

@@ -44,6 +44,26 @@ def note(message: str) -> None:
   print(f"pidtune: note: {message}", file=sys.stderr, flush=True)
 
 
+def add_ray(parser: argparse.ArgumentParser) -> None:
+  """A study's `--ray` and `--workers` (`pidtune.studies.cells`)."""
+  parser.add_argument("--ray", default="off", metavar="off|local|auto|ADDRESS",
+                      help="where the study's independent cells run: off (default) in this process; local: a Ray "
+                           "started on this machine; auto: the running Ray cluster; or a cluster's address "
+                           "(pip install 'pidtune[cluster]')")
+  parser.add_argument("--workers", type=int, default=None, help="--ray local's workers (default: one per core)")
+
+
+def check_ray(args: argparse.Namespace) -> None:
+  """`--ray` and `--workers` checked before any work: one line each (`cells.check`)."""
+  from pidtune.files import InputError
+  from pidtune.studies.cells import check
+
+  try:
+    check(args.ray, args.workers)
+  except InputError as err:
+    fail(err)
+
+
 def join_negative_values(argv: list[str], options: set[str]) -> list[str]:
   """`--apple -0.3,0.6,0.5` -> `--apple=-0.3,0.6,0.5` for the given single-value options
   (argparse would read the value as a flag)."""

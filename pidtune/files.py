@@ -47,6 +47,38 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
   return Path(path)
 
 
+#: The folders this process holds `locked` (a count each: a nested hold of the same folder is free).
+_HELD: dict[str, int] = {}
+
+
+@contextlib.contextmanager
+def locked(folder: str | Path):
+  """Holds an exclusive lock on `folder` (its `.lock` file, `fcntl.flock`) for a read-modify-write
+  of the study files in it: the processes of one study (its Ray workers, `pidtune.studies.cells`)
+  append and rewrite them one at a time, so no reader sees a row another is writing. A killed
+  holder's lock goes with its process (its torn row is a reader's to drop: `complete_lines`).
+  Re-entrant within a process. Linux's NFS client takes flock as a lock on the server, so a
+  cluster's shared folder works alike."""
+  import fcntl
+
+  key = str(Path(folder).resolve())
+  if _HELD.get(key):
+    _HELD[key] += 1
+    try:
+      yield
+    finally:
+      _HELD[key] -= 1
+    return
+  with open(Path(key) / ".lock", "a") as f:
+    fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+    _HELD[key] = 1
+    try:
+      yield
+    finally:
+      _HELD.pop(key, None)
+      fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
 def current_umask() -> int:
   """The process's umask (read by setting it and putting it back)."""
   mask = os.umask(0o022)

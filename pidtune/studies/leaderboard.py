@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidtune.files import complete_lines, write_atomic, write_json
+from pidtune.files import complete_lines, locked, write_atomic, write_json
 from pidtune.problem import reward_fn as objective_of
 from pidtune.sim.reward import ci95
 from pidtune.tuners import registry
@@ -129,6 +129,24 @@ def _append(path: Path, row: dict) -> None:
     w.writerow(row)
 
 
+def _append_line(out: Path, name: str, rec: dict) -> None:
+  """Appends one JSON line to a stream of `out` (`gate.jsonl`, `heldout.jsonl`) under its lock,
+  in one write; a reader drops a torn last line and keeps a cell's last record (`_read_lines`)."""
+  with locked(out), open(Path(out) / name, "a") as f:
+    f.write(json.dumps(rec) + "\n")
+
+
+def _read_lines(path: Path, key: tuple[str, ...]) -> list[dict]:
+  """A stream of `_append_line`: its complete lines, one record per `key` (the last: a cell re-run
+  after its worker died between its record and its row writes the same record again)."""
+  recs = {}
+  for line in complete_lines(Path(path).read_bytes())[0].decode().splitlines():
+    if line.strip():
+      r = json.loads(line)
+      recs[tuple(str(r[k]) for k in key)] = r
+  return list(recs.values())
+
+
 def _grad_costs(out: Path) -> dict:
   """`grad_cost.json` of a leaderboard folder: `{"plant/task": {"cost", "batch", ...}}`, or {}."""
   path = Path(out) / "grad_cost.json"
@@ -149,7 +167,8 @@ class Leaderboard:
     self.plan, self.out, self.say = plan, Path(out), progress
     self.out.mkdir(parents=True, exist_ok=True)
     self.csv = self.out / "leaderboard.csv"
-    rows = _read_rows(self.csv)
+    with locked(self.out):
+      rows = _read_rows(self.csv)
     if rows and set(FIELDS) - set(rows[0]):
       from pidtune.files import InputError
 
@@ -195,7 +214,8 @@ class Leaderboard:
     `heldout_keys` keys (`[N]`: the mean over them; `_score_keys` gives each, `[N, K]`)."""
     g = np.asarray(gains_per_motion, np.float64)
     if run.cfg.test_apples == ():
-      traj, g = run.train_traj.take(np.zeros(self.plan.score_keys, int)), np.repeat(g[:1], self.plan.score_keys, 0)
+      traj = self._score_traj(run, run.cfg.train_apples[:1])
+      traj, g = traj.take(np.zeros(self.plan.score_keys, int)), np.repeat(g[:1], self.plan.score_keys, 0)
       return np.asarray(run.sim.rollout(g, traj, run.joints, key=0).reward, np.float64)
     return self._score_keys(run, g).mean(1)
 
@@ -210,7 +230,7 @@ class Leaderboard:
     """`[N, K]`: every held-out apple on `heldout_keys` K keys, rollout n * K + k (one call, so
     the keys depend only on N and K: the same for every tuner)."""
     g = np.asarray(gains_per_motion, np.float64)
-    traj, K = self._test_traj(run), self.plan.heldout_keys
+    traj, K = self._score_traj(run, run.cfg.test_apples), self.plan.heldout_keys
     n = len(traj)
     if K > 1:
       traj, g = traj.take(np.repeat(np.arange(n), K)), np.repeat(g, K, 0)
@@ -241,12 +261,19 @@ class Leaderboard:
     return {"passed": rep["passed"], "failed": rep["failed"],
             "margins": {c["figure"]: c["margin"] for c in rep["checks"]}}
 
-  def _test_traj(self, run):
-    k = (run.cfg.sim.plant, run.cfg.test_apples)
+  def _score_traj(self, run, apples):
+    """The scoring motions to `apples`, planned alike for every tuner: the run's trajectory
+    settings without the constrained objective's settle window (a longer motion draws other
+    noise, so a constrained run scored on its own training motion was not paired with the
+    others; and this cache, keyed by the plant and apples alone, once handed a constrained run
+    whichever motion the first run of the process had planned: found 2026-12-24, when the same
+    cell on a fresh Ray worker scored −0.006422 against the in-process board's −0.006383)."""
+    traj = dataclasses.replace(run.cfg.traj, settle_time=0.0)
+    k = (run.cfg.sim.plant, tuple(map(tuple, apples)), traj, run.cfg.sim.ctrl_dt)
     if k not in self._test:
       from pidtune.sim.trajectory import plan
 
-      self._test[k] = plan(run.sim.arm, np.array(run.cfg.test_apples), run.cfg.traj, run.cfg.sim.ctrl_dt)
+      self._test[k] = plan(run.sim.arm, np.array(apples), traj, run.cfg.sim.ctrl_dt)
     return self._test[k]
 
   def _recommendation(self, run, task: str) -> np.ndarray:
@@ -284,7 +311,8 @@ class Leaderboard:
         best = min(best, time.perf_counter() - t)
       times[name_f] = best
     costs[name] = {**times, "batch": B, "cost": times["value_and_grad_s"] / times["forward_s"]}
-    write_json(self.out / "grad_cost.json", costs)
+    with locked(self.out):  # another worker's plant or task may have landed meanwhile
+      write_json(self.out / "grad_cost.json", _grad_costs(self.out) | {name: costs[name]})
     self.say(f"grad cost {name}: {costs[name]['cost']:.2f} rollouts per gradient evaluation")
     return float(costs[name]["cost"])
 
@@ -342,9 +370,8 @@ class Leaderboard:
       if task == "thesis" and self.plan.gate_targets:
         g = self._gate(run, rec[0])
         verdict = "passed" if g["passed"] else "refused"
-        with open(self.out / "gate.jsonl", "a") as f:
-          f.write(json.dumps({"plant": plant, "tuner": tuner, "seed": seed, "budget": b,
-                              "gains": np.asarray(rec[0]).tolist(), **g}) + "\n")
+        _append_line(self.out, "gate.jsonl", {"plant": plant, "tuner": tuner, "seed": seed, "budget": b,
+                                              "gains": np.asarray(rec[0]).tolist(), **g})
       rollouts = u * B * cost
       lo, hi = ci95(scores)
       row = dict(plant=plant, task=task, tuner=tuner, seed=seed, budget=b, updates=u,
@@ -354,7 +381,8 @@ class Leaderboard:
                  rollouts_per_s=round(rollouts / max(run.wall_s, 1e-9), 1))
       if task == "multi" and b == budgets[-1]:
         self._heldout(plant, tuner, seed, scores, rec, keyed)
-      _append(self.csv, row)
+      with locked(self.out):
+        _append(self.csv, row)
       self.done.add(_key(row))
       self.say(f"{plant:9s} {task:6s} {tuner:6s} seed {seed} budget {b:6d}: reward {row['reward']:.6f} "
                f"({row['wall_s']:.0f} s)")
@@ -363,8 +391,7 @@ class Leaderboard:
     rec = {"plant": plant, "tuner": tuner, "seed": seed, "reward": scores.tolist(), "gains": np.asarray(gains).tolist()}
     if keyed is not None and keyed.shape[1] > 1:
       rec["reward_keys"] = keyed.tolist()
-    with open(self.out / "heldout.jsonl", "a") as f:
-      f.write(json.dumps(rec) + "\n")
+    _append_line(self.out, "heldout.jsonl", rec)
 
   # ---- relay: deterministic, one experiment per rule ------------------------------------------
 
@@ -396,80 +423,160 @@ class Leaderboard:
     if task == "multi":
       self._heldout(plant, name, 0, scores, gains, keyed)
     write_json(self.out / f"relay-{plant}-{task}-{rule}.json", rep)
-    _append(self.csv, row)
+    with locked(self.out):
+      _append(self.csv, row)
     self.done.add(_key(row))
     self.say(f"{plant:9s} {task:6s} {name}: reward {row['reward']:.6f}, gains {np.round(rep['gains'], 3).tolist()}")
 
   # ---- the per-apple oracle -------------------------------------------------------------------
 
-  def run_all(self) -> None:
-    """Relay, then one round per seed over every plant, task and tuner (the oracle after the
-    first): a leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
+  def cells(self) -> list[list[tuple]]:
+    """The plan as stages of independent cells (`pidtune.studies.cells`), each stage done before
+    the next: grad's cost per plant and task (its budgets in updates depend on it), then relay,
+    one round per seed over every plant, task and tuner (the oracle's chunks after the first),
+    then each plant's oracle re-scored. In this order the in-process loop runs them, so a
+    leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
     p = self.plan
-    for plant in p.plants:
-      for task in p.tasks:
-        for rule in p.relay_rules:
-          self.run_relay(plant, task, rule)
+    costs = [("grad_cost", plant, task) for plant in p.plants for task in p.tasks
+             if any(split_label(t)[0] == "grad" for t in p.labels) and self._known_cost(plant, task) is None]
+    work = [("relay", plant, task, rule) for plant in p.plants for task in p.tasks for rule in p.relay_rules]
+    oracle = "multi" in p.tasks and p.oracle_apples > 0
     for seed in range(max(p.seeds.values())):
       for plant in p.plants:
         if seed >= p.seeds[plant]:
           continue
-        for task in p.tasks:
-          for tuner in p.labels:
-            self.run_cell(plant, task, tuner, seed)
-        if seed == 0 and "multi" in p.tasks and p.oracle_apples:
-          per_apple_oracle(self, plant)
+        work += [("run", plant, task, tuner, seed) for task in p.tasks for tuner in p.labels]
+        if seed == 0 and oracle:
+          work += [("oracle", plant, c) for c in range(len(oracle_chunks(p)))]
+    rescore = [("oracle_rescore", plant) for plant in p.plants] if oracle else []
+    return [stage for stage in (costs, work, rescore) if stage]
+
+  def run_cell_of(self, kind: str, *args) -> None:
+    """One cell of `cells()`."""
+    if kind == "grad_cost":
+      plant, task = args
+      if self._known_cost(plant, task) is None:
+        from pidtune.run.training import prepare
+
+        probe = self.config(plant, task, next(t for t in self.plan.labels if split_label(t)[0] == "grad"), 0, 1)
+        self.grad_cost(prepare(probe), plant, task)
+    elif kind == "relay":
+      self.run_relay(*args)
+    elif kind == "run":
+      self.run_cell(*args)
+    elif kind == "oracle":
+      oracle_chunk(self, *args)
+    elif kind == "oracle_rescore":
+      oracle_rescore(self, *args)
+    else:
+      raise ValueError(f"no leaderboard cell {kind!r}")
+
+  def run_all(self, pool=None) -> None:
+    """Every cell of the plan, in this process or on `pool` (`pidtune.studies.cells.Pool`)."""
+    from pidtune.studies.cells import Pool
+
+    pool = pool or Pool("off")
+    for stage in self.cells():
+      if pool.remote:
+        for _ in pool.run(_board_cell, [(self.out, self.plan, *c) for c in stage]):
+          pass
+      else:
+        for c in stage:
+          self.run_cell_of(*c)
 
 
-def per_apple_oracle(board: Leaderboard, plant: str) -> dict:
-  """`board`'s per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`): one
-  CMA-ES per apple (population min(32, batch), `oracle_budget` rollouts), as `--tuner cmaes` on
-  that apple alone, run side by side in chunks of apples (`oracle_cmaes`); each chunk is saved
-  as it finishes, so a killed oracle resumes at its next chunk."""
+def _board_cell(out: Path, plan: Plan, kind: str, *args) -> None:
+  """A leaderboard cell on a Ray worker: the folder's board as this worker reads it now."""
+  Leaderboard(plan, out, progress=lambda s: print(s, flush=True)).run_cell_of(kind, *args)
+
+
+def oracle_chunks(plan: Plan) -> list[list[int]]:
+  """The oracle's apples in its chunks: fixed ranges of `ORACLE_ROLLOUTS_PER_CALL // population`
+  apples (so an apple's optimum depends on its chunk, never on what a resumed run had left)."""
+  n, pop = plan.oracle_apples, min(32, plan.batch)
+  chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
+  return [list(range(c0, min(n, c0 + chunk))) for c0 in range(0, n, chunk)]
+
+
+def _oracle_problem(board: Leaderboard, plant: str):
+  """The oracle's run (a simulator, trajectories and reward for the held-out apples, the first
+  `oracle_apples` as its training apples) and its config."""
   from pidtune.run.training import prepare
 
-  path = board.out / "oracle.json"
-  allo = json.loads(path.read_text()) if path.is_file() else {}
-  have = allo.get(plant, {})
   n = board.plan.oracle_apples
-  if len(have) >= n and all("reward" in v for v in have.values()):
-    return have
   cfg = board.config(plant, "multi", "cmaes", 0, 1)
   cfg = dataclasses.replace(cfg, train_apples=cfg.test_apples[:n], test_apples=cfg.test_apples)
-  d = board.out / "oracle-run"
-  if d.exists():
-    shutil.rmtree(d)  # a leaderboard of an earlier version made one; nothing in it is needed
-  run = prepare(cfg)  # a simulator, trajectories and reward function for these apples
-  pop = min(32, board.plan.batch)
-  gens = max(1, board.plan.oracle_budget // pop)
+  return prepare(cfg), cfg
+
+
+def _oracle_have(board: Leaderboard, plant: str) -> dict:
+  path = board.out / "oracle.json"
+  return (json.loads(path.read_text()) if path.is_file() else {}).get(plant, {})
+
+
+def oracle_chunk(board: Leaderboard, plant: str, c: int) -> None:
+  """The per-apple CMA-ES of `oracle_chunks(plan)[c]`'s apples (one CMA-ES per apple,
+  population min(32, batch), `oracle_budget` rollouts, as `--tuner cmaes` on that apple alone),
+  side by side in one call (`oracle_cmaes`), merged into `oracle.json` under the folder's lock."""
+  ids = oracle_chunks(board.plan)[c]
+  if all(str(i) in _oracle_have(board, plant) for i in ids):
+    return
   from pidtune import gains as G
 
+  run, _ = _oracle_problem(board, plant)
+  pop = min(32, board.plan.batch)
+  gens = max(1, board.plan.oracle_budget // pop)
   low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
-  chunk = max(1, min(n, ORACLE_ROLLOUTS_PER_CALL // pop))
+  size = len(oracle_chunks(board.plan)[0])
   search = oracle_cmaes(objective_of(run.train_sim, run.joints), low, high, pop, gens)
-  todo = [i for i in range(n) if str(i) not in have]
-  for c0 in range(0, len(todo), chunk):
-    ids = todo[c0:c0 + chunk]
-    pad = ids + [ids[-1]] * (chunk - len(ids))  # one compiled shape: the last chunk padded
-    gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
+  pad = ids + [ids[-1]] * (size - len(ids))  # one compiled shape: the last chunk padded
+  gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
+  path = board.out / "oracle.json"
+  with locked(board.out):
+    allo = json.loads(path.read_text()) if path.is_file() else {}
+    have = allo.setdefault(plant, {})
     for k, i in enumerate(ids):
       have[str(i)] = {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])}
-    allo[plant] = have
     write_json(path, allo)
-    board.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
-  # re-scored as every method is: the held-out apples in one batch, on the held-out keys
+  board.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
+
+
+def oracle_rescore(board: Leaderboard, plant: str) -> dict:
+  """Each oracle apple's optimum re-scored as every method is: the held-out apples in one batch,
+  on the held-out keys (`reward`, and each key's where there are several)."""
+  from pidtune import gains as G
+
+  have, n = _oracle_have(board, plant), board.plan.oracle_apples
+  if len(have) >= n and all("reward" in v for v in have.values()):
+    return have
+  missing = [i for i in range(n) if str(i) not in have]
+  if missing:
+    raise RuntimeError(f"oracle {plant}: apples {missing} have no optimum (their chunks did not run)")
+  run, cfg = _oracle_problem(board, plant)
   base = G.baseline(run.joints, run.cfg.sim.pid, run.sim.arm, run.cfg.sim.term_columns)
   g = np.broadcast_to(base, (len(cfg.test_apples),) + base.shape).copy()
   for i in range(n):
     g[i] = have[str(i)]["gains"]
   keyed = board._score_keys(run, g)
-  for i in range(n):
-    have[str(i)]["reward"] = float(keyed[i].mean())
-    if keyed.shape[1] > 1:
-      have[str(i)]["reward_keys"] = keyed[i].tolist()
-  allo[plant] = have
-  write_json(path, allo)
+  path = board.out / "oracle.json"
+  with locked(board.out):
+    allo = json.loads(path.read_text()) if path.is_file() else {}
+    have = allo.setdefault(plant, {})
+    for i in range(n):
+      have[str(i)]["reward"] = float(keyed[i].mean())
+      if keyed.shape[1] > 1:
+        have[str(i)]["reward_keys"] = keyed[i].tolist()
+    write_json(path, allo)
   return have
+
+
+def per_apple_oracle(board: Leaderboard, plant: str) -> dict:
+  """`board`'s per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`),
+  chunk by chunk (`oracle_chunk`: each saved as it finishes, so a killed oracle resumes at its next
+  chunk), then re-scored (`oracle_rescore`)."""
+  for c in range(len(oracle_chunks(board.plan))):
+    oracle_chunk(board, plant, c)
+  return oracle_rescore(board, plant)
 
 
 #: The oracle's rollouts per jitted call (apples x population): the MJX batch at which the CPU's
@@ -610,7 +717,7 @@ def _heldout_and_best(out: Path, plan: Plan):
   path = out / "heldout.jsonl"
   if not path.is_file() or not (out / "oracle.json").is_file():
     return [], {}
-  recs = [r for r in (json.loads(x) for x in path.read_text().splitlines() if x.strip()) if _in_plan(r, plan)]
+  recs = [r for r in _read_lines(path, ("plant", "tuner", "seed")) if _in_plan(r, plan)]
   oracle = json.loads((out / "oracle.json").read_text())
   done = {k: v for k, v in oracle.items() if k in plan.plants and v and all("reward" in a for a in v.values())}
   return recs, done

@@ -286,12 +286,33 @@ def score_rows(simulator, gains, traj, joints, rows, scoring: Scoring = Scoring(
   return score, res.crashed.reshape(n, samples).any(-1), res.joint_error.reshape(n, samples, -1).mean(1)
 
 
+#: A Ray worker's problems, by the driver's key (`_remote_rows`): built once per worker process.
+_PROBLEMS: dict = {}
+
+
+def _remote_rows(key: str, remake, gains, a, start: int, stop: int, scoring: Scoring):
+  """A Ray cell of a sweep: rows start .. stop-1 (`a` their motions, `gains` their sets) scored
+  on the problem `remake()` builds (once per worker)."""
+  if key not in _PROBLEMS:
+    _PROBLEMS.clear()
+    _PROBLEMS[key] = remake()
+  problem = _PROBLEMS[key]
+  r, c, e = score_rows(problem.simulator, gains, problem.traj.take(a), problem.joints, np.arange(start, stop), scoring)
+  return np.asarray(r), np.asarray(c), np.asarray(e)
+
+
 def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = True,
-              block: tuple[int, int] | None = None, scoring: Scoring = Scoring()) -> dict:
+              block: tuple[int, int] | None = None, scoring: Scoring = Scoring(), pool=None,
+              remake=None) -> dict:
   """Evaluates every (motion, gain set) row of `block` (default: all) not yet in `out`, streaming
   rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
   was checked to be this sweep's; rows keep the file's line ending. Rows are scored by
   `score_rows` (`scoring`) on `problem.simulator`.
+
+  `pool` (`pidtune.studies.cells.Pool`) with Ray: each chunk a task on a worker, which builds
+  the problem with `remake()` (a picklable call: the worker's own simulator); the rows are written
+  in order as the chunks before them are in (a row's score does not depend on where it ran:
+  `score_rows`), so a killed sweep still resumes at its first missing row.
 
   Returns `{"rows": rows of the block, "new_rows": evaluated now, "wall_s": s, "rows_per_s": ...}`.
   """
@@ -316,11 +337,8 @@ def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = Tr
     if existing.keep == 0:
       w.writerow(columns(joints, motion_keys(problem)[1]))
     integer = keys.shape[1] == 1  # a target index
-    for start in range(first + done, last, chunk):
-      stop = min(start + chunk, last)
-      a, g = design_rows(keys, gains, start, stop)
-      reward, crashed, error = score_rows(simulator, gains[g], traj.take(a), joints, np.arange(start, stop),
-                                          scoring)
+
+    def write(start, stop, a, g, reward, crashed, error):
       for i in range(stop - start):
         key = [str(int(keys[a[i], 0]))] if integer else [*map(repr, keys[a[i]].tolist())]
         w.writerow([*key, *map(repr, gains[g[i]].reshape(-1).tolist()),
@@ -328,6 +346,31 @@ def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = Tr
                     *map(repr, error[i].astype(float).tolist())])
       f.flush()
       bar.update(stop - start)
+
+    spans = [(start, min(start + chunk, last)) for start in range(first + done, last, chunk)]
+    if pool is not None and pool.remote:
+      if remake is None:
+        raise ValueError("a sweep on Ray needs remake: the call that builds its problem on a worker")
+      import hashlib
+      import pickle
+
+      tag = hashlib.sha256(pickle.dumps(remake)).hexdigest()[:16]
+      cells = []
+      for start, stop in spans:
+        a, g = design_rows(keys, gains, start, stop)
+        cells.append((tag, remake, gains[g], a, start, stop, scoring))
+      ready, nxt = {}, spans[0][0] if spans else last
+      for (_, _, _, _, start, stop, _), res in pool.run(_remote_rows, cells):
+        ready[start] = (stop, res)
+        while nxt in ready:  # the rows in order: each chunk once the ones before it are written
+          stop, res = ready.pop(nxt)
+          write(nxt, stop, *design_rows(keys, gains, nxt, stop), *res)
+          nxt = stop
+    else:
+      for start, stop in spans:
+        a, g = design_rows(keys, gains, start, stop)
+        write(start, stop, a, g, *score_rows(simulator, gains[g], traj.take(a), joints, np.arange(start, stop),
+                                             scoring))
   bar.close()
   wall = time.perf_counter() - t0
   new = last - first - done

@@ -174,6 +174,24 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
   np.testing.assert_allclose(np.concatenate([p["reward"] for p in parts]), ref["reward"], rtol=1e-5)
 
 
+def test_a_sweep_on_a_local_ray_writes_the_in_process_rows(tmp_path):
+  """`pidtune sweep --ray local --workers 2`: its chunks of 2 rows scored on two Ray workers (each
+  its own simulator, one host device) and written in order; the CSV is the in-process sweep's,
+  byte for byte (a row's noise comes from its index, not from where it ran)."""
+  pytest.importorskip("ray")
+  import subprocess
+  import sys
+
+  common = [sys.executable, "-m", "pidtune.cli", "sweep", "--joints", "J1", "--samples", "6", "--chunk", "2",
+            "--no-plots", "--no-progress", "--plant", "ideal"]
+  for name, extra in (("here.csv", []), ("ray.csv", ["--ray", "local", "--workers", "2"])):
+    res = subprocess.run(common + ["--out", str(tmp_path / name), *extra], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+  assert "ray local: 2 workers" in res.stderr
+  here, ray = ((tmp_path / n).read_bytes() for n in ("here.csv", "ray.csv"))
+  assert len(here.splitlines()) == 7 and ray == here
+
+
 @pytest.mark.parametrize("plant", ["ideal", "realistic"])
 def test_perturbed_rows_do_not_depend_on_the_chunking(tmp_path, simulator, realistic, plant):
   """Each row's noise and plants come from its row index: chunks of 2 and of 5 give the same rows.
