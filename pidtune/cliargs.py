@@ -53,15 +53,27 @@ def add_ray(parser: argparse.ArgumentParser) -> None:
   parser.add_argument("--workers", type=int, default=None, help="--ray local's workers (default: one per core)")
 
 
-def check_ray(args: argparse.Namespace) -> None:
-  """`--ray` and `--workers` checked before any work: one line each (`cells.check`)."""
-  from pidtune.files import InputError
-  from pidtune.studies.cells import check
+def ray_problem(mode: str, workers: int | None = None) -> str | None:
+  """What is wrong with `--ray MODE --workers N` on this machine, in one line, or None: Ray not
+  installed, `--workers` without `--ray local` or under 1 (`pidtune.studies.cells.check`)."""
+  import importlib.util
 
-  try:
-    check(args.ray, args.workers)
-  except InputError as err:
-    fail(err)
+  if workers is not None and workers < 1:
+    return f"--workers must be >= 1, got {workers}"
+  if mode == "off":
+    return "--workers is the local Ray's size: give it with --ray local" if workers is not None else None
+  if workers is not None and mode != "local":
+    return "--workers is the local Ray's size; a cluster's workers are its nodes' cores"
+  if importlib.util.find_spec("ray") is None:
+    return f"--ray {mode} needs Ray: pip install 'pidtune[cluster]'"
+  return None
+
+
+def check_ray(args: argparse.Namespace) -> None:
+  """`--ray` and `--workers` checked before any work: one line each (`ray_problem`)."""
+  msg = ray_problem(args.ray, args.workers)
+  if msg:
+    fail(msg)
 
 
 def join_negative_values(argv: list[str], options: set[str]) -> list[str]:

@@ -56,3 +56,20 @@ def host_drives(txt: str) -> str:
   from pidtune.robots.drives import without_modules
 
   return without_modules(txt)
+
+
+def ray_workers_busy() -> list[int]:
+  """The pids of this machine's Ray workers that are running a cell now (Ray titles a worker
+  `ray::<function>` while it runs a task and `ray::IDLE` between tasks; a cell is `_call`)."""
+  from pathlib import Path
+
+  out = []
+  for d in Path("/proc").iterdir():
+    if d.name.isdigit():
+      try:
+        title = (d / "cmdline").read_bytes().split(b"\0")[0]
+      except OSError:
+        continue
+      if title.startswith(b"ray::_call"):
+        out.append(int(d.name))
+  return out

@@ -135,6 +135,14 @@ def check_samples(run_dir: Path) -> None:
       raise InputError(f"sample file {str(p)!r} lacks {', '.join(sorted(missing))}")
 
 
+def has_checkpoint(run_dir: Path) -> bool:
+  """Whether `run_dir` holds a checkpoint that counts (a step folder with its `pidtune.json`,
+  written last by `Run._save`): a run killed during its first save holds only orbax's temporary
+  folder, and starts again rather than being resumed."""
+  root = Path(run_dir) / "checkpoints"
+  return root.is_dir() and any(p.is_dir() and p.name.isdigit() and (p / "pidtune.json").is_file() for p in root.glob("*"))
+
+
 class Run:
   """Creates (or resumes) a run directory and trains in it."""
 

@@ -32,26 +32,17 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 MODES = ("off", "local", "auto")
 #: Retries of a cell whose worker died (Ray's `max_retries`; errors the cell raises are not retried).
 RETRIES = 3
-INSTALL = "pip install 'pidtune[cluster]'"
 
 
 def check(mode: str, workers: int | None = None) -> None:
   """One line (`InputError`) for a `--ray` the machine cannot serve, before any work: Ray not
-  installed, `--workers` without `--ray local` or under 1."""
+  installed, `--workers` without `--ray local` or under 1 (`cliargs.ray_problem`)."""
+  from pidtune.cliargs import ray_problem
   from pidtune.files import InputError
 
-  if workers is not None and workers < 1:
-    raise InputError(f"--workers must be >= 1, got {workers}")
-  if mode == "off":
-    if workers is not None:
-      raise InputError("--workers is the local Ray's size: give it with --ray local")
-    return
-  if workers is not None and mode != "local":
-    raise InputError("--workers is the local Ray's size; a cluster's workers are its nodes' cores")
-  import importlib.util
-
-  if importlib.util.find_spec("ray") is None:
-    raise InputError(f"--ray {mode} needs Ray: {INSTALL}")
+  msg = ray_problem(mode, workers)
+  if msg:
+    raise InputError(msg)
 
 
 def _setup(cache_dir: str | None) -> None:

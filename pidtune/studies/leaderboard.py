@@ -319,15 +319,15 @@ class Leaderboard:
   # ---- one run, stopped at every budget -------------------------------------------------------
 
   def run_cell(self, plant: str, task: str, tuner: str, seed: int) -> None:
-    from pidtune.run.experiment import Run
+    from pidtune.run.experiment import Run, has_checkpoint
 
     budgets = self.plan.budgets[plant]
     todo = [b for b in budgets if (plant, task, tuner, str(seed), str(b)) not in self.done]
     if not todo:
       return
     d = self.out / "runs" / f"{plant}-{task}-{tuner}-s{seed}"
-    has_ckpt = (d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir())
-    if d.exists() and not has_ckpt:  # killed before its first checkpoint: nothing to keep
+    has_ckpt = has_checkpoint(d)
+    if d.exists() and not has_ckpt:  # killed before its first checkpoint was whole: nothing to keep
       shutil.rmtree(d)
     # updates per budget: grad's from its measured cost per rollout
     probe = self.config(plant, task, tuner, seed, 1)

@@ -15,6 +15,7 @@ import pytest
 
 from pidtune.files import InputError, locked
 from pidtune.studies.cells import Pool, check
+from helpers import ray_workers_busy
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,36 +65,30 @@ def test_without_ray_installed_the_flag_names_the_extra(tmp_path):
   assert not (tmp_path / "lb").exists()  # refused before anything was made
 
 
-def _bump(folder, n):
-  for _ in range(n):
-    with locked(folder):
-      p = Path(folder) / "count.json"
-      c = json.loads(p.read_text()) if p.is_file() else 0
-      time.sleep(0.001)  # widen the read-modify-write window
-      p.write_text(json.dumps(c + 1))
+#: A process adding n to the counter file of a folder, each add a read-modify-write under `locked`.
+BUMP = """
+import json, sys, time
+from pathlib import Path
+from pidtune.files import locked
+folder, n = sys.argv[1], int(sys.argv[2])
+for _ in range(n):
+  with locked(folder):
+    p = Path(folder) / "count.json"
+    c = json.loads(p.read_text()) if p.is_file() else 0
+    time.sleep(0.001)  # widen the read-modify-write window
+    p.write_text(json.dumps(c + 1))
+"""
 
 
 def test_the_folder_lock_serialises_two_processes_read_modify_writes(tmp_path):
   """Two processes each add 100 to a counter file under `locked`: 200 (unlocked, measured: 106,
   each overwriting the other's updates between its read and its write, and one process died
   reading the other's half-written file)."""
-  code = f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); from test_cells import _bump; _bump(sys.argv[1], 100)"
-  ps = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path)]) for _ in range(2)]
+  ps = [subprocess.Popen([sys.executable, "-c", BUMP, str(tmp_path), "100"]) for _ in range(2)]
   assert [p.wait(timeout=60) for p in ps] == [0, 0]
   assert json.loads((tmp_path / "count.json").read_text()) == 200
   with locked(tmp_path), locked(tmp_path):  # re-entrant in one process
     pass
-
-
-def _ray_titles() -> dict[int, str]:
-  out = {}
-  for d in Path("/proc").iterdir():
-    if d.name.isdigit():
-      try:
-        out[int(d.name)] = (d / "cmdline").read_bytes().split(b"\0")[0].decode(errors="replace")
-      except OSError:
-        pass
-  return out
 
 
 def test_a_worker_killed_mid_cell_has_its_cell_rerun_on_a_local_ray(tmp_path):
@@ -107,11 +102,9 @@ def test_a_worker_killed_mid_cell_has_its_cell_rerun_on_a_local_ray(tmp_path):
     while not (tmp_path / "start-0").exists() and time.time() < deadline:
       time.sleep(0.05)
     victim = int((tmp_path / "start-0").read_text().split()[0])
-    assert _ray_titles()[victim].startswith("ray::")  # a Ray worker, not this process
+    assert victim in ray_workers_busy()  # a Ray worker running its cell, not this process
     os.kill(victim, signal.SIGKILL)  # mid-cell: it is waiting for the go
-    while len((tmp_path / "start-0").read_text().split()) < 2 and time.time() < deadline:
-      time.sleep(0.05)  # Ray started cell 0 again on a new worker
-    (tmp_path / "go").touch()
+    (tmp_path / "go").touch()  # (cells 1 and 2 may hold both workers until then: Ray re-runs cell 0 after)
     for c, r in it:
       seen[c[0]] = r
     with pytest.raises(InputError, match="cell 1 is bad"):  # the cell's own error: not retried

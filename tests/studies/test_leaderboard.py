@@ -104,6 +104,47 @@ def test_sigkilled_leaderboard_resumes_to_the_same_rows(board, tmp_path):
   assert _rows(out) == want
 
 
+def test_a_ray_leaderboard_with_a_worker_killed_mid_cell_writes_the_in_process_rows(board, tmp_path):
+  """The cut board on a local Ray of 2 workers (one cell each: the two seeds), one worker SIGKILLed
+  while its cell's run has a checkpoint and its rows are not all in: Ray re-runs that cell, which
+  resumes from its checkpoint; the rows are the in-process board's, bit for bit, none twice."""
+  pytest.importorskip("ray")
+  from helpers import ray_workers_busy
+
+  out = tmp_path / "ray"
+  p = _run(out, *CUT, "--ray", "local", "--workers", "2", wait=False)
+  deadline, victim = time.time() + 600, None
+  while time.time() < deadline and p.poll() is None and victim is None:
+    ckpt = any((d / "checkpoints").is_dir() and any((d / "checkpoints").iterdir())
+               for d in (out / "runs").glob("*")) if (out / "runs").is_dir() else False
+    rows = len((out / "leaderboard.csv").read_text().splitlines()) - 1 if (out / "leaderboard.csv").is_file() else 0
+    busy = ray_workers_busy()
+    if ckpt and rows < 4 and busy:
+      victim = busy[0]
+      os.kill(victim, signal.SIGKILL)
+    time.sleep(0.1)
+  log, _ = p.communicate(timeout=600)
+  assert victim is not None, log[-3000:]
+  assert p.returncode == 0, log[-3000:]
+  assert _rows(out) == _rows(board, "thesis", "cmaes")  # every row once, the in-process values
+
+
+def test_a_run_killed_in_its_first_save_has_no_checkpoint(tmp_path):
+  """What the Ray test above first left (its worker killed while orbax wrote the first
+  checkpoint): only orbax's temporary folder. That run starts again; a step folder counts once
+  its pidtune.json is written (`Run._save` writes it last)."""
+  from pidtune.run.experiment import has_checkpoint
+
+  ck = tmp_path / "checkpoints"
+  (ck / "00000002.orbax-checkpoint-tmp").mkdir(parents=True)
+  (ck / "00000002.orbax-checkpoint-tmp" / "_CHECKPOINT_METADATA").write_text("{}")
+  assert not has_checkpoint(tmp_path)
+  (ck / "00000002").mkdir()
+  assert not has_checkpoint(tmp_path)  # orbax's files without pidtune's metadata
+  (ck / "00000002" / "pidtune.json").write_text("{}")
+  assert has_checkpoint(tmp_path)
+
+
 def test_a_folder_of_another_leaderboard_is_refused(board):
   before = (board / "leaderboard.csv").read_bytes()
   res = _run(board, "--seeds", "3")
