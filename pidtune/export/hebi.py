@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 from pidtune.export.gainset import (GainFile, JointGains, drive_gains, meta_line, on_drive, parse_meta, refuse_terms,
                                     summary_lines, with_law)
 from pidtune.files import InputError
-from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS as SECTIONS
+from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS as SECTIONS, hebi_row
 from pidtune.settings import LOOP_COLUMNS, LOOP_FIELDS
 
 FIELDS = tuple(HEBI_LOOP_DEFAULTS)  # each section's fields, as the simulation computes them
@@ -100,10 +100,7 @@ def load(text: str, path) -> GainFile:
       if default is None:
         raise InputError(f"gain file {str(path)!r}: position/{tag} is missing")
       return default
-    try:
-      return [float(x) for x in el.text.split()]
-    except ValueError:
-      raise InputError(f"gain file {str(path)!r}: position/{tag} holds a non-number ({el.text.strip()!r})") from None
+    return hebi_row(el, f"position/{tag}", f"gain file {str(path)!r}")
 
   kp, ki, kd = row("kp"), row("ki"), row("kd")
   n = len(kp)
@@ -126,14 +123,7 @@ def load(text: str, path) -> GainFile:
 
 def _section_row(root, sec: str, f: str, n: int, path) -> list[float]:
   """The `n` values of `sec`/`f` (a tuned inner loop's gains)."""
-  el = root.find(f"{sec}/{f}")
-  try:
-    vals = [float(x) for x in (el.text or "").split()] if el is not None else []
-  except ValueError:
-    raise InputError(f"gain file {str(path)!r}: {sec}/{f} holds a non-number ({el.text.strip()!r})") from None
-  if len(vals) != n:
-    raise InputError(f"gain file {str(path)!r}: {sec}/{f} lists {len(vals)} modules, the position rows {n}")
-  return vals
+  return hebi_row(root.find(f"{sec}/{f}"), f"{sec}/{f}", f"gain file {str(path)!r}", n)
 
 
 def _check_verified(root, meta: dict, names, path, tuned_loops=()) -> None:
@@ -152,7 +142,7 @@ def _check_verified(root, meta: dict, names, path, tuned_loops=()) -> None:
       if (sec == "position" and f in ("kp", "ki", "kd")) or any(LOOP_FIELDS[c] == (sec, f) for c in tuned_loops):
         continue
       el = root.find(f"{sec}/{f}")
-      got = [float(x) for x in (el.text or "").split()] if el is not None else None
+      got = hebi_row(el, f"{sec}/{f}", f"gain file {str(path)!r}") if el is not None else None
       want = [float(drives[n]["loops"][sec][f]) for n in names]
       if got != want:
         raise InputError(f"gain file {str(path)!r}: {sec}/{f} {got} differs from what the gains were verified "

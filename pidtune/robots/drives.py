@@ -60,6 +60,23 @@ HEBI_LOOP_DEFAULTS = {"kp": 0.0, "ki": 0.0, "kd": 0.0, "feed_forward": 0.0, "min
                       "max_output": float("inf"), "output_lowpass": 1.0, "d_on_error": 1.0}
 
 
+def hebi_row(el, tag: str, where: str, n: int | None = None) -> list[float]:
+  """The numbers of one row of a HEBI gains file (`<group_gains>`: a field's value per module,
+  space-separated; `el` None: no row), read alike by `pidtune import` and `pidtune export`'s
+  read-back. One line (`InputError`, naming `where` and `tag`) for a non-number, or for other than
+  `n` values where `n` is given."""
+  from pidtune.files import InputError
+
+  text = "" if el is None else (el.text or "")
+  try:
+    vals = [float(x) for x in text.split()]
+  except ValueError:
+    raise InputError(f"{where}: <{tag}> holds a non-number: {text.strip()!r}") from None
+  if n is not None and len(vals) != n:
+    raise InputError(f"{where}: <{tag}> has {len(vals)} value(s) for {n} module(s)")
+  return vals
+
+
 @dataclasses.dataclass(frozen=True)
 class Drives:
   """Per controlled joint (the robot's joint order), `[J_all]` float arrays named as the file's

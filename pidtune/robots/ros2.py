@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, write_atomic
-from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS
+from pidtune.robots.drives import HEBI_LOOP_DEFAULTS, HEBI_LOOPS, hebi_row
 
 #: JointTrajectoryController's plugin name in a controller_manager's `type`
 JTC_TYPE = "joint_trajectory_controller/JointTrajectoryController"
@@ -317,15 +317,7 @@ def kinds(joints: dict, controllers: dict) -> dict[str, tuple[str, str, str | No
 
 def _hebi_rows(root: ET.Element, where: str, n: int) -> dict:
   """`{loop: {field: [n floats]}, "control_strategy": [n]}` of a HEBI gains file (`<group_gains>`)."""
-  def row(el, tag):
-    try:
-      vals = [float(x) for x in (el.text or "").split()]
-    except ValueError:
-      raise InputError(f"{where}: <{tag}> is not a row of numbers: {(el.text or '').strip()!r}") from None
-    if len(vals) != n:
-      raise InputError(f"{where}: <{tag}> has {len(vals)} value(s) for {n} module(s)")
-    return vals
-
+  row = lambda el, tag: hebi_row(el, tag, where, n)
   if root.tag != "group_gains":
     raise InputError(f"{where} is not a HEBI gains file (its root element is <{root.tag}>, not <group_gains>)")
   cs = root.find("control_strategy")
@@ -850,7 +842,7 @@ def _hebi_drive(n: str, j: UrdfJoint, mod: dict, armature: float) -> list[str]:
        f"peak_torque = {_fmt(j.effort)}  # imported: the URDF's <limit effort> (hebi_description's peak)",
        "torque_loop_damping = 1.0  # unused: the module's cascade drives this joint", "",
        "[drive.hebi]",
-       f"# the module's cascade: motor constants of HEBI's Gazebo plugin (sim/joint.cpp; HEBI_GEAR, HEBI_SERIES), the",
+       "# the module's cascade: motor constants of HEBI's Gazebo plugin (sim/joint.cpp; HEBI_GEAR, HEBI_SERIES), the",
        f"# loops imported from the gains file {gains}",
        f'model = "{mod["model"]}"', f"strategy = {mod['strategy']}  # imported: control_strategy",
        f"rate = {_fmt(HEBI_RATE)}  # ASSUMED: the plugin's 1 ms tick",
