@@ -99,7 +99,8 @@ def test_a_worker_killed_mid_cell_has_its_cell_rerun_on_a_local_ray(tmp_path):
   with Pool("local", workers=2, say=lambda s: None) as pool:
     it = pool.run(_square, cells)
     deadline = time.time() + 120
-    while not (tmp_path / "start-0").exists() and time.time() < deadline:
+    started = lambda: (tmp_path / "start-0").is_file() and (tmp_path / "start-0").read_text().endswith("\n")
+    while not started() and time.time() < deadline:  # its line written, not just the file opened
       time.sleep(0.05)
     victim = int((tmp_path / "start-0").read_text().split()[0])
     assert victim in ray_workers_busy()  # a Ray worker running its cell, not this process

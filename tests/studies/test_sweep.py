@@ -176,7 +176,7 @@ def test_two_processes_over_loopback_split_the_sweep(tmp_path, simulator):
 
 def test_a_sweep_on_a_local_ray_writes_the_in_process_rows(tmp_path):
   """`pidtune sweep --ray local --workers 2`: its chunks of 2 rows scored on two Ray workers (each
-  its own simulator, one host device) and written in order; the CSV is the in-process sweep's,
+  its own simulator) and written in order; the CSV is the in-process sweep's,
   byte for byte (a row's noise comes from its index, not from where it ran)."""
   pytest.importorskip("ray")
   import subprocess
