@@ -118,8 +118,13 @@ def main(argv=None) -> int:
   command = "python experiments/leaderboard.py " + " ".join(argv if argv is not None else sys.argv[1:])
   say = lambda s: print(s, flush=True)
   t0 = time.perf_counter()
-  with Pool(args.ray, args.workers, say=say) as pool:
-    Leaderboard(plan, out, progress=say).run_all(pool)
+  from pidtune.files import InputError
+
+  try:
+    with Pool(args.ray, args.workers, say=say) as pool:
+      Leaderboard(plan, out, progress=say).run_all(pool)
+  except InputError as err:  # a cell's (a run directory that cannot resume): one line, the folder kept
+    cliargs.fail(err)
   say(f"cells done in {time.perf_counter() - t0:.0f} s ({'in this process' if args.ray == 'off' else 'ray ' + args.ray})")
   summary = summarize(out, plan, command.strip())
   print((out / "leaderboard.md").read_text())
