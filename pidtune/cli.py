@@ -198,8 +198,8 @@ def _sweep(args) -> int:
                              sim=S.SimSettings(chunk_size=args.chunk, plant=args.plant))
   with Pool(args.ray, args.workers, say=lambda s: print(s, file=sys.stderr, flush=True)) as pool:
     stats = SW.run_sweep(problem, gains, args.out, progress=not args.no_progress, block=block,
-                         scoring=SW.Scoring(perturb, args.plant_samples, args.objective, args.seed), pool=pool,
-                         remake=remake)
+                         scoring=SW.Scoring(perturb, args.plant_samples, args.objective, args.seed),
+                         ray=(pool, remake) if pool.remote else None)
   data = SW.load(args.out, joints)  # read once for the best gains and the plots
   best = SW.write_best(args.out, data, joints)
   if not args.no_plots:

@@ -135,12 +135,17 @@ def check_samples(run_dir: Path) -> None:
       raise InputError(f"sample file {str(p)!r} lacks {', '.join(sorted(missing))}")
 
 
+def _step_dirs(run_dir: Path) -> list[Path]:
+  """A run directory's checkpoint folders (named by their step), oldest first."""
+  root = Path(run_dir) / "checkpoints"
+  return sorted(p for p in root.glob("*") if p.is_dir() and p.name.isdigit()) if root.is_dir() else []
+
+
 def has_checkpoint(run_dir: Path) -> bool:
   """Whether `run_dir` holds a checkpoint that counts (a step folder with its `pidtune.json`,
   written last by `Run._save`): a run killed during its first save holds only orbax's temporary
   folder, and starts again rather than being resumed."""
-  root = Path(run_dir) / "checkpoints"
-  return root.is_dir() and any(p.is_dir() and p.name.isdigit() and (p / "pidtune.json").is_file() for p in root.glob("*"))
+  return any((p / "pidtune.json").is_file() for p in _step_dirs(run_dir))
 
 
 class Run:
@@ -194,8 +199,7 @@ class Run:
 
   def _checkpoints(self) -> list[Path]:
     """Checkpoint folders (named by their step), oldest first."""
-    root = self.dir / "checkpoints"
-    return sorted(p for p in root.glob("*") if p.is_dir() and p.name.isdigit()) if root.is_dir() else []
+    return _step_dirs(self.dir)
 
   def _save(self, state: TrainState, wall: float) -> None:
     step = int(state.step)

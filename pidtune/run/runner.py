@@ -87,10 +87,10 @@ def on_modules(run) -> tuple[str, ...]:
   """The run's tuned joints that ran on their HEBI module's cascade (the realistic plant, a drives
   file's `[drive.hebi]`): their gains are the modules' position gains, which a HEBI gains file
   holds (a ros2 file's JTC for those joints carries none)."""
-  robot = run.problem.robot
-  if run.cfg.sim.plant != "realistic" or robot.drives is None:
+  drives = run.sim.drives  # the simulator's, loaded on the realistic plant only
+  if drives is None:
     return ()
-  on = dict(zip(robot.names, robot.load_drives().on_drive))
+  on = dict(zip(run.sim.full_arm.names, drives.on_drive))
   return tuple(j for j in run.joints if on.get(j))
 
 

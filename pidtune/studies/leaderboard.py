@@ -286,6 +286,16 @@ class Leaderboard:
     costs = _grad_costs(self.out)
     return float(costs[f"{plant}/{task}"]["cost"]) if f"{plant}/{task}" in costs else None
 
+  def _cost(self, plant: str, task: str, label: str) -> float:
+    """grad's cost on this plant and task: as recorded, else measured once on the set-up of the
+    grad label `label` (no run directory)."""
+    cost = self._known_cost(plant, task)
+    if cost is None:
+      from pidtune.run.training import prepare
+
+      cost = self.grad_cost(prepare(self.config(plant, task, label, 0, 1)), plant, task)
+    return cost
+
   def grad_cost(self, run, plant: str, task: str) -> float:
     """Measures grad's cost per gradient evaluation on `run` and records it in `grad_cost.json`."""
     costs = _grad_costs(self.out)
@@ -333,11 +343,7 @@ class Leaderboard:
     probe = self.config(plant, task, tuner, seed, 1)
     B = probe.agent.batch * probe.plant_samples  # rollouts per update
     if split_label(tuner)[0] == "grad":
-      cost = self._known_cost(plant, task)
-      if cost is None:  # measured once, on these settings' set-up (no run directory)
-        from pidtune.run.training import prepare
-
-        cost = self.grad_cost(prepare(probe), plant, task)
+      cost = self._cost(plant, task, tuner)
       steps = [max(1, int(round(b / (cost * B)))) for b in budgets]
     else:
       cost = 1.0
@@ -428,67 +434,67 @@ class Leaderboard:
     self.done.add(_key(row))
     self.say(f"{plant:9s} {task:6s} {name}: reward {row['reward']:.6f}, gains {np.round(rep['gains'], 3).tolist()}")
 
-  # ---- the per-apple oracle -------------------------------------------------------------------
-
-  def cells(self) -> list[list[tuple]]:
-    """The plan as stages of independent cells (`pidtune.studies.cells`), each stage done before
-    the next: grad's cost per plant and task (its budgets in updates depend on it), then relay,
-    one round per seed over every plant, task and tuner (the oracle's chunks after the first),
-    then each plant's oracle re-scored. In this order the in-process loop runs them, so a
-    leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
-    p = self.plan
-    costs = [("grad_cost", plant, task) for plant in p.plants for task in p.tasks
-             if any(split_label(t)[0] == "grad" for t in p.labels) and self._known_cost(plant, task) is None]
-    work = [("relay", plant, task, rule) for plant in p.plants for task in p.tasks for rule in p.relay_rules]
-    oracle = "multi" in p.tasks and p.oracle_apples > 0
-    for seed in range(max(p.seeds.values())):
-      for plant in p.plants:
-        if seed >= p.seeds[plant]:
-          continue
-        work += [("run", plant, task, tuner, seed) for task in p.tasks for tuner in p.labels]
-        if seed == 0 and oracle:
-          work += [("oracle", plant, c) for c in range(len(oracle_chunks(p)))]
-    rescore = [("oracle_rescore", plant) for plant in p.plants] if oracle else []
-    return [stage for stage in (costs, work, rescore) if stage]
-
-  def run_cell_of(self, kind: str, *args) -> None:
-    """One cell of `cells()`."""
-    if kind == "grad_cost":
-      plant, task = args
-      if self._known_cost(plant, task) is None:
-        from pidtune.run.training import prepare
-
-        probe = self.config(plant, task, next(t for t in self.plan.labels if split_label(t)[0] == "grad"), 0, 1)
-        self.grad_cost(prepare(probe), plant, task)
-    elif kind == "relay":
-      self.run_relay(*args)
-    elif kind == "run":
-      self.run_cell(*args)
-    elif kind == "oracle":
-      oracle_chunk(self, *args)
-    elif kind == "oracle_rescore":
-      oracle_rescore(self, *args)
-    else:
-      raise ValueError(f"no leaderboard cell {kind!r}")
-
   def run_all(self, pool=None) -> None:
-    """Every cell of the plan, in this process or on `pool` (`pidtune.studies.cells.Pool`)."""
+    """Every cell of the plan (`stages`), in this process or on `pool` (`pidtune.studies.cells.Pool`)."""
     from pidtune.studies.cells import Pool
 
     pool = pool or Pool("off")
-    for stage in self.cells():
+    for stage in stages(self):
       if pool.remote:
         for _ in pool.run(_board_cell, [(self.out, self.plan, *c) for c in stage]):
           pass
       else:
         for c in stage:
-          self.run_cell_of(*c)
+          run_one(self, *c)
+
+
+# ---- the plan as cells ------------------------------------------------------------------------
+
+def stages(board: Leaderboard) -> list[list[tuple]]:
+  """The plan as stages of independent cells (`pidtune.studies.cells`), each stage done before
+  the next: grad's cost per plant and task (its budgets in updates depend on it), then relay,
+  one round per seed over every plant, task and tuner (the oracle's chunks after the first),
+  then each plant's oracle re-scored. In this order the in-process loop runs them, so a
+  leaderboard stopped early holds every tuner with fewer seeds, not some tuners."""
+  p = board.plan
+  costs = [("grad_cost", plant, task) for plant in p.plants for task in p.tasks
+           if any(split_label(t)[0] == "grad" for t in p.labels) and board._known_cost(plant, task) is None]
+  work = [("relay", plant, task, rule) for plant in p.plants for task in p.tasks for rule in p.relay_rules]
+  oracle = "multi" in p.tasks and p.oracle_apples > 0
+  for seed in range(max(p.seeds.values())):
+    for plant in p.plants:
+      if seed >= p.seeds[plant]:
+        continue
+      work += [("run", plant, task, tuner, seed) for task in p.tasks for tuner in p.labels]
+      if seed == 0 and oracle:
+        work += [("oracle", plant, c) for c in range(len(oracle_chunks(p)))]
+  rescore = [("oracle_rescore", plant) for plant in p.plants] if oracle else []
+  return [stage for stage in (costs, work, rescore) if stage]
+
+
+def run_one(board: Leaderboard, kind: str, *args) -> None:
+  """One cell of `stages(board)`."""
+  if kind == "grad_cost":
+    plant, task = args
+    board._cost(plant, task, next(t for t in board.plan.labels if split_label(t)[0] == "grad"))
+  elif kind == "relay":
+    board.run_relay(*args)
+  elif kind == "run":
+    board.run_cell(*args)
+  elif kind == "oracle":
+    oracle_chunk(board, *args)
+  elif kind == "oracle_rescore":
+    oracle_rescore(board, *args)
+  else:
+    raise ValueError(f"no leaderboard cell {kind!r}")
 
 
 def _board_cell(out: Path, plan: Plan, kind: str, *args) -> None:
   """A leaderboard cell on a Ray worker: the folder's board as this worker reads it now."""
-  Leaderboard(plan, out, progress=lambda s: print(s, flush=True)).run_cell_of(kind, *args)
+  run_one(Leaderboard(plan, out, progress=lambda s: print(s, flush=True)), kind, *args)
 
+
+# ---- the per-apple oracle -----------------------------------------------------------------------
 
 def oracle_chunks(plan: Plan) -> list[list[int]]:
   """The oracle's apples in its chunks: fixed ranges of `ORACLE_ROLLOUTS_PER_CALL // population`
@@ -514,11 +520,22 @@ def _oracle_have(board: Leaderboard, plant: str) -> dict:
   return (json.loads(path.read_text()) if path.is_file() else {}).get(plant, {})
 
 
+def _update_oracle(board: Leaderboard, plant: str, update) -> None:
+  """`update(apples)` on `plant`'s records of `oracle.json` (`{apple index: record}`), read and
+  written back under the folder's lock, so the other plants' and chunks' records stay."""
+  path = board.out / "oracle.json"
+  with locked(board.out):
+    allo = json.loads(path.read_text()) if path.is_file() else {}
+    update(allo.setdefault(plant, {}))
+    write_json(path, allo)
+
+
 def oracle_chunk(board: Leaderboard, plant: str, c: int) -> None:
   """The per-apple CMA-ES of `oracle_chunks(plan)[c]`'s apples (one CMA-ES per apple,
   population min(32, batch), `oracle_budget` rollouts, as `--tuner cmaes` on that apple alone),
   side by side in one call (`oracle_cmaes`), merged into `oracle.json` under the folder's lock."""
-  ids = oracle_chunks(board.plan)[c]
+  chunks = oracle_chunks(board.plan)
+  ids = chunks[c]
   if all(str(i) in _oracle_have(board, plant) for i in ids):
     return
   from pidtune import gains as G
@@ -527,28 +544,22 @@ def oracle_chunk(board: Leaderboard, plant: str, c: int) -> None:
   pop = min(32, board.plan.batch)
   gens = max(1, board.plan.oracle_budget // pop)
   low, high = G.bounds(run.joints, run.sim.arm, run.cfg.sim.term_columns)
-  size = len(oracle_chunks(board.plan)[0])
   search = oracle_cmaes(objective_of(run.train_sim, run.joints), low, high, pop, gens)
-  pad = ids + [ids[-1]] * (size - len(ids))  # one compiled shape: the last chunk padded
+  pad = ids + [ids[-1]] * (len(chunks[0]) - len(ids))  # one compiled shape: the last chunk padded
   gains, reward = search(run.data, np.asarray(pad), np.asarray(pad))  # each apple's key: its index
-  path = board.out / "oracle.json"
-  with locked(board.out):
-    allo = json.loads(path.read_text()) if path.is_file() else {}
-    have = allo.setdefault(plant, {})
-    for k, i in enumerate(ids):
-      have[str(i)] = {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])}
-    write_json(path, allo)
+  _update_oracle(board, plant, lambda have: have.update(
+      {str(i): {"gains": np.asarray(gains[k]).tolist(), "sampled": float(reward[k])} for k, i in enumerate(ids)}))
   board.say(f"oracle {plant} apples {ids[0]}..{ids[-1]}: best sampled {np.asarray(reward[:len(ids)]).round(6).tolist()}")
 
 
-def oracle_rescore(board: Leaderboard, plant: str) -> dict:
+def oracle_rescore(board: Leaderboard, plant: str) -> None:
   """Each oracle apple's optimum re-scored as every method is: the held-out apples in one batch,
   on the held-out keys (`reward`, and each key's where there are several)."""
   from pidtune import gains as G
 
   have, n = _oracle_have(board, plant), board.plan.oracle_apples
   if len(have) >= n and all("reward" in v for v in have.values()):
-    return have
+    return
   missing = [i for i in range(n) if str(i) not in have]
   if missing:
     raise RuntimeError(f"oracle {plant}: apples {missing} have no optimum (their chunks did not run)")
@@ -558,25 +569,14 @@ def oracle_rescore(board: Leaderboard, plant: str) -> dict:
   for i in range(n):
     g[i] = have[str(i)]["gains"]
   keyed = board._score_keys(run, g)
-  path = board.out / "oracle.json"
-  with locked(board.out):
-    allo = json.loads(path.read_text()) if path.is_file() else {}
-    have = allo.setdefault(plant, {})
+
+  def scored(have):
     for i in range(n):
       have[str(i)]["reward"] = float(keyed[i].mean())
       if keyed.shape[1] > 1:
         have[str(i)]["reward_keys"] = keyed[i].tolist()
-    write_json(path, allo)
-  return have
 
-
-def per_apple_oracle(board: Leaderboard, plant: str) -> dict:
-  """`board`'s per-apple CMA-ES optima on the first `oracle_apples` held-out apples (`oracle.json`),
-  chunk by chunk (`oracle_chunk`: each saved as it finishes, so a killed oracle resumes at its next
-  chunk), then re-scored (`oracle_rescore`)."""
-  for c in range(len(oracle_chunks(board.plan))):
-    oracle_chunk(board, plant, c)
-  return oracle_rescore(board, plant)
+  _update_oracle(board, plant, scored)
 
 
 #: The oracle's rollouts per jitted call (apples x population): the MJX batch at which the CPU's

@@ -302,15 +302,14 @@ def _remote_rows(key: str, remake, gains, a, start: int, stop: int, scoring: Sco
 
 
 def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = True,
-              block: tuple[int, int] | None = None, scoring: Scoring = Scoring(), pool=None,
-              remake=None) -> dict:
+              block: tuple[int, int] | None = None, scoring: Scoring = Scoring(), ray=None) -> dict:
   """Evaluates every (motion, gain set) row of `block` (default: all) not yet in `out`, streaming
   rows to it. A torn last line (an interrupted write) is cut off only after the rest of the file
   was checked to be this sweep's; rows keep the file's line ending. Rows are scored by
   `score_rows` (`scoring`) on `problem.simulator`.
 
-  `pool` (`pidtune.studies.cells.Pool`) with Ray: each chunk a task on a worker, which builds
-  the problem with `remake()` (a picklable call: the worker's own simulator); the rows are written
+  `ray`: `(pool, remake)`, a `pidtune.studies.cells.Pool` on Ray and the picklable call that
+  builds this problem on a worker (its own simulator, once): each chunk a task; the rows are written
   in order as the chunks before them are in (a row's score does not depend on where it ran:
   `score_rows`), so a killed sweep still resumes at its first missing row.
 
@@ -348,12 +347,11 @@ def run_sweep(problem, gains, out, chunk: int | None = None, progress: bool = Tr
       bar.update(stop - start)
 
     spans = [(start, min(start + chunk, last)) for start in range(first + done, last, chunk)]
-    if pool is not None and pool.remote:
-      if remake is None:
-        raise ValueError("a sweep on Ray needs remake: the call that builds its problem on a worker")
+    if ray is not None:
       import hashlib
       import pickle
 
+      pool, remake = ray
       tag = hashlib.sha256(pickle.dumps(remake)).hexdigest()[:16]
       cells = []
       for start, stop in spans:
