@@ -240,6 +240,8 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
     d = r["vs_baseline"]
     log(f"tune: the baseline {r['baseline']['reward']:.6g} on the same plants and keys; recommendation - baseline "
         f"{d['mean']:+.6g} (paired 95 % {d['ci95'][0]:+.6g} .. {d['ci95'][1]:+.6g})")
+  if r["pick"] == "baseline":
+    log(f"tune: {BASELINE_PICKED}")
   r.update(_bode(problem, r["gains"], reports[2]))
   src = dataclasses.replace(src, gains=gains)
   export = dataclasses.replace(export, origin=f"pidtune tune (seed {st.seed}; the search's report {out}.tune.md)")
@@ -253,6 +255,12 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
   journal.unlink(missing_ok=True)  # the report holds the search's record now
   return TuneResult(gains=gains, reward=float(r["reward"]), passed=bool(rep["passed"]), written=res.written,
                     export=res, report=r)
+
+
+#: what `pidtune tune` says where the search's pick is the robot's own gains
+BASELINE_PICKED = ("no finalist ranks before the baseline by the search's rule (feasible on every plant first, "
+                   "then the reward; none feasible, the least violation): the recommendation is the baseline, "
+                   "the gains the robot runs")
 
 
 def command(args) -> int:
@@ -278,7 +286,8 @@ def command(args) -> int:
     d = r["vs_baseline"]
     line += (f" against the baseline's {r['baseline']['reward']:.5g} (paired 95 % {d['ci95'][0]:+.4g} .. "
              f"{d['ci95'][1]:+.4g})")
-  print(line + f"; the gate {'PASSED' if res.passed else 'REFUSED'}")
+  print(line + f"; the gate {'PASSED' if res.passed else 'REFUSED'}"
+        + ("; the search found nothing better than the baseline" if r["pick"] == "baseline" else ""))
   mg = r.get("margins", {})
   if mg:
     from pidtune.sim.margins import phase_line
@@ -319,6 +328,7 @@ def _markdown(r: dict, rep: dict, problem) -> str:
            f"({'constrained' if s['constrained'] else 'UNCONSTRAINED'}), {r['rollouts']} rollouts, {r['wall_s']:.0f} s.",
            f"Reward over {s['score_plants']} fresh plants: {r['reward']:.5g} (95 % {lo:.5g} .. {hi:.5g}); "
            f"{'feasible' if r['feasible'] else 'not feasible'} on all of them."
+           + (f" The recommendation is the baseline: {BASELINE_PICKED.split(': ')[0]}." if r["pick"] == "baseline" else "")
            + (f" The baseline (the robot's default gains) on the same plants and keys: {r['baseline']['reward']:.5g}; "
               f"recommendation - baseline {r['vs_baseline']['mean']:+.5g} (paired 95 % "
               f"{r['vs_baseline']['ci95'][0]:+.5g} .. {r['vs_baseline']['ci95'][1]:+.5g})." if "baseline" in r else "")

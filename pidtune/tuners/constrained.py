@@ -23,8 +23,10 @@ order. The in-scan version, for every tuner, is `pidtune train --objective const
 
 The recommendation: the finalists (the best feasible candidate of the whole run, of each of the
 last `FINAL_GENERATIONS` generations, and the distribution's mean) are re-scored on `score_plants`
-fresh plants and keys, all finalists on the same ones (paired); the one with the best mean among
-those feasible on all of them wins, else (none feasible) the least violating.
+fresh plants and keys, all finalists on the same ones (paired), with the robot's own gains (the
+baseline); the one with the best mean among those feasible on all of them wins, else (none
+feasible) the least violating. The baseline is one of them: a search that found nothing the rule
+ranks before the gains the robot runs recommends those, and says so.
 
 Host-side: the figures come from per-step traces (`Simulator.rollout(traces=True)`), so a
 finalist's report can name the figure and the plant.
@@ -399,6 +401,17 @@ def edge_line(e: dict, floor: float | None = None, box: str = "search box",
   return line
 
 
+def pick_of(s: Scored, constrained: bool = True) -> int:
+  """The index of the recommendation among the scored sets `s`: the feasible one with the best
+  reward; none feasible, the least violating (Deb's rule, `fitness`'s order); `constrained`
+  False, the best reward of those that did not crash."""
+  if not constrained:
+    return int(np.argmax(np.where(s.crashed, -np.inf, s.reward)))
+  if s.feasible.any():
+    return int(np.argmax(np.where(s.feasible, s.reward, -np.inf)))
+  return int(np.argmin(s.violation))
+
+
 def search(score_fn, low, high, search_settings: Search, *, progress=None, journal=None, tag=None,
            baseline=None) -> dict:
   """The search of `tune` over the box [`low`, `high`] (`[J, 3]`) with any scorer:
@@ -412,8 +425,9 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
   its key; each replayed generation's candidates are checked against the journal's) and goes on
   from there, to the same result as an unbroken run. `baseline`: gains `[J, 3]` re-scored with the
   finalists on the same plants and keys, reported beside the pick with the paired difference's
-  95 % interval (never picked), and with `start` "baseline" the point the distribution starts at
-  (else the box's centre)."""
+  95 % interval, and the pick where no finalist beats it by the pick's rule (`pick_of`; `pick`
+  "baseline"), and with `start` "baseline" the point the distribution starts at (else the box's
+  centre)."""
   import jax
   import jax.numpy as jnp
 
@@ -483,28 +497,24 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
   n_fin = len(finalists)
   batch = finalists if baseline is None else np.concatenate([finalists, np.asarray(baseline, np.float64)[None]])
   f = score_fn(batch, FINAL_STREAM, score_plants)  # fresh plants and keys: a stream no generation used
-  base_row = None
-  if baseline is not None:  # the baseline on the same plants and keys (paired), apart from the finalists
-    b = n_fin
-    base_row = {"gains": f.gains[b].tolist(), "reward": float(f.reward[b]), "reward_ci95": list(ci95(f.rewards[b])),
-                "feasible": bool(f.feasible[b]), "violation": float(f.violation[b]), "rewards": f.rewards[b].tolist()}
-    f = Scored(gains=f.gains[:n_fin], reward=f.reward[:n_fin], rewards=f.rewards[:n_fin],
-               violation=f.violation[:n_fin], ratios={k: v[:n_fin] for k, v in f.ratios.items()},
-               crashed=f.crashed[:n_fin])
-  if not constrained:
-    pick = int(np.argmax(np.where(f.crashed, -np.inf, f.reward)))
-  elif f.feasible.any():
-    pick = int(np.argmax(np.where(f.feasible, f.reward, -np.inf)))
-  else:
-    pick = int(np.argmin(f.violation))
+  # the pick: the search's own rule (`pick_of`) over the finalists and the baseline, all on the
+  # same plants and keys. A search that found nothing better than the gains the robot runs
+  # recommends those (issue 40: on imported arms a least-violating finalist was picked that tracked
+  # at 1.6-2x the error of a baseline the gate's own rule ranks before it)
+  pick = pick_of(f, constrained)
   rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": list(ci95(f.rewards[a])),
            "feasible": bool(f.feasible[a]), "violation": float(f.violation[a]),
-           "ratios": {n: float(v[a]) for n, v in f.ratios.items()}} for a in range(len(f.gains))]
+           "ratios": {n: float(v[a]) for n, v in f.ratios.items()}} for a in range(n_fin)]
   out_base = {}
-  if base_row is not None:
-    diff = f.rewards[pick] - np.asarray(base_row.pop("rewards"))
-    out_base = {"baseline": base_row, "vs_baseline": {"mean": float(diff.mean()), "ci95": list(ci95(diff))}}
-  return {**out_base, "gains": f.gains[pick], "feasible": bool(f.feasible[pick]), "finalists": rows, "pick": pick,
+  if baseline is not None:  # the baseline on the same plants and keys (paired), apart from the finalists
+    b = n_fin
+    diff = f.rewards[pick] - f.rewards[b]
+    out_base = {"baseline": {"gains": f.gains[b].tolist(), "reward": float(f.reward[b]),
+                             "reward_ci95": list(ci95(f.rewards[b])), "feasible": bool(f.feasible[b]),
+                             "violation": float(f.violation[b])},
+                "vs_baseline": {"mean": float(diff.mean()), "ci95": list(ci95(diff))}}
+  return {**out_base, "gains": f.gains[pick], "feasible": bool(f.feasible[pick]), "finalists": rows,
+          "pick": "baseline" if pick == n_fin else pick,
           "reward": float(f.reward[pick]), "reward_ci95": list(ci95(f.rewards[pick])), "history": history,
           "rollouts": generations * popsize * plants + len(finalists) * score_plants,
           "wall_s": time.perf_counter() - t0,

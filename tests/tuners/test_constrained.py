@@ -34,6 +34,36 @@ def test_the_search_finds_the_toys_constrained_and_unconstrained_optimum(constra
   assert r["rollouts"] == 40 * 16 * 4 + len(r["finalists"]) * 16
 
 
+def _near(b, radius):
+  """The toy's reward with a feasible region of `radius` about `b` alone (violation: the distance past it)."""
+  def fn(gains, stream, n):
+    s = _toy(gains, stream, n)
+    d = np.linalg.norm(gains.reshape(len(gains), 3) - b, axis=1)
+    return C.Scored(gains=s.gains, reward=s.reward, rewards=s.rewards, violation=np.maximum(0.0, d - radius),
+                    ratios={"d": d / radius}, crashed=s.crashed)
+  return fn
+
+
+@pytest.mark.parametrize("radius, constrained, picked", [
+    (0.01, True, "baseline"),  # only the baseline is feasible: a feasible set ranks before any infeasible one
+    (-1e-3, True, "baseline"),  # none feasible: the baseline violates least (1e-3 against > 0.1)
+    (0.01, False, 0),  # unconstrained: the reward decides, and the baseline's (-0.54) is the worst
+])
+def test_a_search_that_finds_nothing_better_recommends_the_baseline(radius, constrained, picked):
+  """The pick's rule over the finalists and the robot's own gains, on the same plants: 2 generations
+  of 4 from the box's centre (0.5, 0.5, 0.5) get nowhere near the baseline (0.2, 0.2, 0.2)."""
+  b = np.full((1, 3), 0.2)
+  r = C.search(_near(b[0], radius), np.zeros((1, 3)), np.ones((1, 3)),
+               C.Search(generations=2, popsize=4, plants=2, score_plants=4, constrained=constrained, scale="linear"),
+               baseline=b)
+  if picked == "baseline":
+    assert r["pick"] == "baseline" and np.array_equal(r["gains"], b) and r["vs_baseline"]["mean"] == 0.0
+    assert r["feasible"] == (radius > 0) and r["reward"] == r["baseline"]["reward"]
+    assert all(row["violation"] > 0 for row in r["finalists"])  # none of them was
+  else:
+    assert isinstance(r["pick"], int) and r["reward"] > r["baseline"]["reward"] and r["vs_baseline"]["mean"] > 0
+
+
 def test_feasible_ranks_before_infeasible_and_less_violation_first():
   s = C.Scored(gains=np.zeros((3, 1, 3)), reward=np.array([-2.9, -0.01, -0.01]), rewards=np.zeros((3, 1)),
                violation=np.array([0.0, 0.5, 0.1]), ratios={}, crashed=np.zeros(3, bool))
