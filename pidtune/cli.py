@@ -375,7 +375,11 @@ def _import(args) -> int:
                            xacro_args=tuple(args.xacro_arg), packages=tuple(args.package), name=args.name,
                            srdf=args.srdf)
   r = ros2.write(st, log=print)
-  problem = load_problem(robot=r["robot"], task=r["task"])  # the files load as pidtune reads them
+  from pidtune.robots.robot import load_robot
+
+  ff = any(j.ff_velocity_scale for j in load_robot(r["robot"]).joints)  # a feed-forward runs: simulated with it
+  problem = load_problem(robot=r["robot"], task=r["task"],  # the files load as pidtune reads them
+                         sim=S.SimSettings(terms=("ff_velocity_scale",) if ff else ()))
   w = max(len(n) for n in r["joints"])
   for n, k in r["joints"].items():
     print(f"{n:<{w}}  " + ("the HEBI module's own cascade (its position gains tuned)" if k == "hebi" else
@@ -383,7 +387,9 @@ def _import(args) -> int:
   print(f"robot    {r['robot']} ({problem.robot.name}: {len(problem.robot.tuned)} tunable joint(s))")
   print(f"drives   {r['drives']} (every number imported or ASSUMED, said on its line)")
   print(f"task     {r['task']} ({len(problem)} joint-space reaches)")
-  vel = [n for n, k in r["joints"].items() if k == "velocity"]
+  # (or a joint whose controllers.yaml sets a feed-forward: the loop that runs has it)
+  vel = [n for n, k in r["joints"].items() if k == "velocity"] + [j.name for j in problem.robot.joints
+                                                                    if j.ff_velocity_scale]
   # a JTC on the velocity interface follows the trajectory's velocity only through ff_velocity_scale
   # (ros2_controllers' control law u = k_ff v_d + k_p e + ...; its default 0)
   hebi = any(k == "hebi" for k in r["joints"].values())

@@ -90,6 +90,11 @@ def check_controller(joints, antiwindup: str, terms, robot=None) -> None:
       raise ValueError(f"--loops {' '.join(t.split('_')[0] for t in loops)} tunes a drive's own loops: "
                        f"{', '.join(off)} {'has' if len(off) == 1 else 'have'} no [drive.hebi] table in the robot's "
                        f"drives file (the host PID has only the position loop)")
+  ff = [j.name for j in robot.joints if j.ff_velocity_scale != 0.0]
+  if ff and "ff_velocity_scale" not in terms:  # the loop that runs has the feed-forward: simulate it
+    raise ValueError(f"{', '.join(ff)}: the controller runs a velocity feed-forward (the robot file's "
+                     f"ff_velocity_scale, e.g. {robot.joint(ff[0]).ff_velocity_scale:g}); give --terms "
+                     f"ff_velocity_scale to simulate the loop that runs")
   for j in check_joints(joints, robot):
     spec = robot.joint(j)
     if antiwindup not in spec.antiwindup:

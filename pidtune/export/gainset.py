@@ -102,7 +102,8 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
   """A `GainFile` of all `arm`'s controlled joints: the joints in `gains` (`{name: [Kp, Ki, Kd,
   term columns...]}`, the columns of `pidtune.settings.term_columns(antiwindup, terms)`) marked
   tuned with that controller, the others at the default gains the simulation used (the robot's,
-  with `pid`'s overrides, a `PIDDefaults`; the legacy PID); the integral clamps likewise."""
+  with `pid`'s overrides, a `PIDDefaults`; the legacy PID and the velocity feed-forward its
+  controller runs, `JointSpec.ff_velocity_scale`); the integral clamps likewise."""
   from pidtune import settings as S
 
   pid = S.PIDDefaults() if pid is None else pid
@@ -111,7 +112,8 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
   joints = []
   for a, n in enumerate(arm.names):
     g = gains.get(n, defaults[a])
-    extra = {}
+    own_ff = getattr(arm.robot.joint(n), "ff_velocity_scale", 0.0)  # a held joint keeps its controller's
+    extra = {"ff_velocity_scale": float(own_ff)} if own_ff else {}
     if n in gains:
       if len(g) != 3 + len(cols):
         raise ValueError(f"joint {n}: {len(g)} gains for the columns Kp, Ki, Kd{''.join(', ' + c for c in cols)}")

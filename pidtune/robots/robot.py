@@ -51,7 +51,7 @@ from pidtune.files import InputError, read_toml
 from pidtune.settings import ANTIWINDUP, GAIN_NAMES, LOOP_FIELDS, TERM_COLUMNS
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
-                 "max_velocity", "max_acceleration", "max_jerk", "terms", "tolerance"}
+                 "max_velocity", "max_acceleration", "max_jerk", "terms", "tolerance", "ff_velocity_scale"}
 _TERM_FIELDS = set(TERM_COLUMNS) | {"antiwindup", "gravity"}
 
 #: A joint's controller-term ranges when its robot file gives none (`[joint.terms]`), each with its
@@ -108,12 +108,18 @@ class JointSpec:
   #: (`tolerance = [path, goal]` or with the grasp's: a ros2 controllers.yaml's `constraints`,
   #: `pidtune import`), in place of the site's; `--joint-tolerance` beats it. None: the site's
   tolerance: tuple[float, float, float] | None = None
+  #: the velocity feed-forward its controller runs (a controllers.yaml's `gains.<joint>.ff_velocity_scale`,
+  #: the JTC's k_ff, default 0: `pidtune import`): the baseline of the `ff_velocity_scale` term. Not
+  #: 0: the loop is simulated with the term on (`pidtune.gains.check_controller` refuses it off)
+  ff_velocity_scale: float = 0.0
 
   def term_bounds(self, column: str) -> tuple[float, float]:
     """`(low, high)` of a term column of this joint's gain row."""
     return dict(self.term_range)[column]
 
   def term_baseline(self, column: str) -> float:
+    if column == "ff_velocity_scale":  # what its controller runs
+      return self.ff_velocity_scale
     return TERM_BASELINE[column](*self.term_bounds(column))
 
 
@@ -290,6 +296,13 @@ def load_robot(path: str | Path) -> Robot:
       if np.any(tol <= 0):
         raise _err(path, f"{where}: tolerance is [path, goal] or [path, goal, grasp], each > 0 (rad or m)")
       terms["tolerance"] = tuple(float(x) for x in (*tol, tol[1])[:3])
+    if "ff_velocity_scale" in j:
+      ff = float(_floats(path, f"{where}.ff_velocity_scale", j["ff_velocity_scale"]))
+      lo, hi = dict(terms["term_range"])["ff_velocity_scale"]
+      if not lo <= ff <= hi:
+        raise _err(path, f"{where}: ff_velocity_scale {ff:g} lies outside its term range [{lo:g}, {hi:g}] "
+                         f"([joint.terms] ff_velocity_scale, default [0, gain_high's Kd])")
+      terms["ff_velocity_scale"] = ff
     joints.append(JointSpec(name=str(name), mjcf=j["mjcf"], tuned=j.get("tuned", True),
                             gains=tuple(gains.tolist()), gain_low=tuple(low.tolist()),
                             gain_high=tuple(high.tolist()), torque_limit=tl, **terms, **lim))

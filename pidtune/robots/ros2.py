@@ -673,7 +673,10 @@ def _gains(kind: str, j: UrdfJoint, I: tuple, given: dict | None) -> dict:
     out.update(gains=g, top=[max(t, BOX_X * x) for t, x in zip(top, g)],
                clamp=float(given.get("i_clamp", given.get("i_clamp_max", clamp))),
                rule="imported: the controllers.yaml's gains (p, i, d)" + (", i_clamp" if own_clamp else ""),
-               box=box + " or 10x the imported", clamp_note="" if own_clamp else out["clamp_note"])
+               box=box + " or 10x the imported", clamp_note="" if own_clamp else out["clamp_note"],
+               # the JTC's velocity feed-forward k_ff (ros2_controllers' parameter file: gains.<joint>.
+               # ff_velocity_scale, default 0): the baseline of the ff_velocity_scale term
+               ff=float(given.get("ff_velocity_scale", 0.0)))
   return out
 
 
@@ -816,6 +819,12 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
     if tuned:
       tol, note = _tolerance(controllers.get(cname, {}), n, per_joint[n]["lever"])
       L.append(f"tolerance = [{', '.join(_fmt(x) for x in tol)}]  # {note}" if tol else f"# tolerance: {note}")
+    ff = G.get("ff", 0.0)
+    if ff:
+      L.append(f"ff_velocity_scale = {_exact(ff)}  # imported: the controllers.yaml's gains.{n}.ff_velocity_scale "
+               f"(the JTC's velocity feed-forward; simulated with --terms ff_velocity_scale)")
+      if ff > G["top"][2]:  # its term's range (default [0, Kd's top]) must hold it
+        L += ["[joint.terms]", f"ff_velocity_scale = [0.0, {_exact(ff)}]  # the imported feed-forward is its top"]
     L.append("")
   return "\n".join(L)
 

@@ -138,8 +138,8 @@ def pid(xp, gains, bounds: Bounds, i_prev, x: Track, dt, terms: Terms | None = N
     i_new = xp.clip(i_prev + inc, -i_clamp, i_clamp)
     u_legacy = xp.clip(gains[..., 0] * e + i_legacy + gains[..., 2] * (v_cmd - v), -u_max, u_max)
     u, i_term = xp.where(terms.tuned, u_new, u_legacy), xp.where(terms.tuned, i_new, i_legacy)
-  if terms is not None and terms.ff is not None:
-    u = u + xp.where(terms.tuned, gains[..., terms.ff], 0.0) * v_cmd
+  if terms is not None and terms.ff is not None:  # every joint's: a held joint's own (its baseline; 0 unless set)
+    u = u + gains[..., terms.ff] * v_cmd
   if u_ff is not None:
     u = u + u_ff
   return u, i_term

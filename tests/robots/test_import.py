@@ -140,6 +140,50 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   assert cli.path[0] == 0.5  # --joint-tolerance beats the file
 
 
+def test_the_controllers_velocity_feed_forward_is_the_baseline_and_is_simulated(tmp_path):
+  """A controllers.yaml whose JTC sets `gains.<joint>.ff_velocity_scale` (ros2_controllers'
+  parameter file: the velocity feed-forward k_ff, default 0; franka_ros2's with two joints' added,
+  one above its Kd's box): the robot file carries each, the term's baseline; a problem without the
+  term is refused (it would simulate another loop than the one that runs); with it, a held joint's
+  command carries its own k_ff v* (the JTC's law: u = clip(Kp e + I + Kd (v* - v)) + k_ff v*)."""
+  text = (PUB / "fr3_ros_controllers.yaml").read_text() + (
+      "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n      gains:\n"
+      "        fr3_joint1: {ff_velocity_scale: 2.5}\n        fr3_joint2: {ff_velocity_scale: 1000.0}\n")
+  c = tmp_path / "controllers.yaml"
+  c.write_text(text)
+  r = _fr3(tmp_path / "fr3", controllers=str(c))
+  robot = load_robot(r["robot"])
+  j1, j2 = robot.joint("fr3_joint1"), robot.joint("fr3_joint2")
+  assert j1.gains == (600.0, 0.0, 30.0) and j1.ff_velocity_scale == 2.5  # the merged file kept the gains
+  assert j2.ff_velocity_scale == 1000.0 and j2.term_bounds("ff_velocity_scale") == (0.0, 1000.0)  # above Kd's 300
+  assert robot.joint("fr3_joint3").ff_velocity_scale == 0.0
+  from pidtune import settings as S
+  from pidtune.problem import load_problem
+
+  with pytest.raises((ValueError, InputError), match="give --terms ff_velocity_scale to simulate the loop that runs"):
+    load_problem(robot=r["robot"], task=r["task"], joints=["fr3_joint3"])
+  p = load_problem(robot=r["robot"], task=r["task"], joints=["fr3_joint3"],
+                   sim=S.SimSettings(terms=("ff_velocity_scale",)))
+  rows = p.simulator.default_gains  # [J, 4]: Kp, Ki, Kd, k_ff of every controlled joint
+  assert rows[robot.names.index("fr3_joint1"), 3] == 2.5 and rows[robot.names.index("fr3_joint3"), 3] == 0.0
+  from pidtune.sim import law, step
+
+  terms = step.controller_terms(p.sim, p.simulator.arm, [robot.names.index("fr3_joint3")])
+  J = len(robot.names)
+  x = law.Track(q=np.zeros(J), v=np.zeros(J), q_cmd=np.zeros(J), v_cmd=np.full(J, 0.1))
+  u, _ = law.pid(np, rows, law.Bounds(np.full(J, 1e9), np.full(J, 1e9)), np.zeros(J), x, 0.001, terms)
+  want = rows[:, 2] * 0.1 + rows[:, 3] * 0.1  # Kd (v* - v) + k_ff v*, every joint, held ones too
+  np.testing.assert_allclose(u, want, rtol=1e-12)
+  # and the ros2 file of a tuned fr3_joint3 keeps the held joints' own k_ff as the JTC ran it
+  from pidtune.export import dumps, gainset
+
+  gf = gainset.from_arm(p.simulator.arm, {"fr3_joint3": [100.0, 0.0, 10.0, 0.3]}, {"plant": "realistic", "ctrl_dt": 0.001},
+                        terms=("ff_velocity_scale",))
+  out = yaml.safe_load(dumps(gf, "ros2"))["fr3_arm_controller"]["ros__parameters"]["gains"]
+  assert [out[n].get("ff_velocity_scale", 0.0) for n in ("fr3_joint1", "fr3_joint2", "fr3_joint3", "fr3_joint4")] \
+      == [2.5, 1000.0, 0.3, 0.0]
+
+
 def _excluded(m) -> set:
   return {frozenset((m.body(int(x) >> 16).name, m.body(int(x) & 0xFFFF).name)) for x in m.exclude_signature}
 

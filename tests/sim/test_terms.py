@@ -134,12 +134,14 @@ def test_law_is_the_controllers_law_over_a_motion(xp, strategy):
 
 
 def test_feed_forward_reads_the_commanded_velocity():
-  """k_ff multiplies v* (the trajectory's velocity), not the measured one, and only on tuned joints."""
-  terms = law.Terms(antiwindup="legacy", tuned=np.array([True, False]), ff=3)
-  g = np.array([[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 2.0]])
-  u, _ = law.pid(np, g, law.Bounds(np.ones(2), np.full(2, 100.0)), np.zeros(2),
-                 law.Track(np.zeros(2), np.array([5.0, 5.0]), np.zeros(2), np.array([1.5, 1.5])), DT, terms)
-  np.testing.assert_allclose(u, [3.0, 0.0])
+  """k_ff multiplies v* (the trajectory's velocity), not the measured one, on every joint: a held
+  joint's column is its own controller's k_ff (its baseline: the robot file's ff_velocity_scale, 0
+  unless set), as the JTC runs it on every joint it controls."""
+  terms = law.Terms(antiwindup="legacy", tuned=np.array([True, False, False]), ff=3)
+  g = np.array([[0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 0.5], [0.0, 0.0, 0.0, 0.0]])
+  u, _ = law.pid(np, g, law.Bounds(np.ones(3), np.full(3, 100.0)), np.zeros(3),
+                 law.Track(np.zeros(3), np.full(3, 5.0), np.zeros(3), np.full(3, 1.5)), DT, terms)
+  np.testing.assert_allclose(u, [3.0, 0.75, 0.0])
 
 
 # ---- the gravity feed-forward ---------------------------------------------------------------------
