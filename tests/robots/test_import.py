@@ -34,6 +34,17 @@ def _fr3(out, **kw):
   return ros2.write(st)
 
 
+def _fr3_with(tmp_path, params: str):
+  """`(written, robot)`: the FR3 imported with franka_ros2's controllers.yaml and a second `/**:`
+  block of its JTC's parameters `params` (YAML, from its `ros__parameters`), merged as ROS 2 merges them."""
+  block = "".join(f"      {line}\n" for line in params.splitlines())
+  c = tmp_path / "controllers.yaml"
+  c.write_text((PUB / "fr3_ros_controllers.yaml").read_text()
+               + "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n" + block)
+  r = _fr3(tmp_path / "fr3", controllers=str(c))
+  return r, load_robot(r["robot"])
+
+
 def _degrees_yaml(path):
   """ur_description's YAML, its `!degrees` tag read as the xacro reads it (radians)."""
   loader = type("L", (yaml.SafeLoader,), {})
@@ -116,14 +127,8 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   """A controllers.yaml with `constraints` (franka_ros2's with a trajectory and goal tolerance added
   for two joints, 0 for a third: the JTC's "not checked"): those two joints carry them in the robot
   file and the gate's tolerances take them (`feasibility.tolerances`), the third the site's."""
-  text = (PUB / "fr3_ros_controllers.yaml").read_text() + (
-      "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n      constraints:\n        goal_time: 0.5\n"
-      "        fr3_joint1: {trajectory: 0.1, goal: 0.02}\n        fr3_joint2: {trajectory: 0.2, goal: 0.03}\n"
-      "        fr3_joint3: {trajectory: 0.0, goal: 0.03}\n")
-  c = tmp_path / "controllers.yaml"
-  c.write_text(text)
-  r = _fr3(tmp_path / "fr3", controllers=str(c))
-  robot = load_robot(r["robot"])
+  r, robot = _fr3_with(tmp_path, "constraints:\n  goal_time: 0.5\n  fr3_joint1: {trajectory: 0.1, goal: 0.02}\n"
+                                  "  fr3_joint2: {trajectory: 0.2, goal: 0.03}\n  fr3_joint3: {trajectory: 0.0, goal: 0.03}\n")
   assert robot.joint("fr3_joint1").gains == (600.0, 0.0, 30.0)  # the merged file kept the gains
   assert robot.joint("fr3_joint1").tolerance == (0.1, 0.02, 0.02)
   assert robot.joint("fr3_joint2").tolerance == (0.2, 0.03, 0.03)
@@ -146,13 +151,7 @@ def test_the_controllers_velocity_feed_forward_is_the_baseline_and_is_simulated(
   one above its Kd's box): the robot file carries each, the term's baseline; a problem without the
   term is refused (it would simulate another loop than the one that runs); with it, a held joint's
   command carries its own k_ff v* (the JTC's law: u = clip(Kp e + I + Kd (v* - v)) + k_ff v*)."""
-  text = (PUB / "fr3_ros_controllers.yaml").read_text() + (
-      "\n/**:\n  fr3_arm_controller:\n    ros__parameters:\n      gains:\n"
-      "        fr3_joint1: {ff_velocity_scale: 2.5}\n        fr3_joint2: {ff_velocity_scale: 1000.0}\n")
-  c = tmp_path / "controllers.yaml"
-  c.write_text(text)
-  r = _fr3(tmp_path / "fr3", controllers=str(c))
-  robot = load_robot(r["robot"])
+  r, robot = _fr3_with(tmp_path, "gains:\n  fr3_joint1: {ff_velocity_scale: 2.5}\n  fr3_joint2: {ff_velocity_scale: 1000.0}\n")
   j1, j2 = robot.joint("fr3_joint1"), robot.joint("fr3_joint2")
   assert j1.gains == (600.0, 0.0, 30.0) and j1.ff_velocity_scale == 2.5  # the merged file kept the gains
   assert j2.ff_velocity_scale == 1000.0 and j2.term_bounds("ff_velocity_scale") == (0.0, 1000.0)  # above Kd's 300
