@@ -112,7 +112,7 @@ def from_arm(arm, gains: dict, meta: dict, pid=None, antiwindup: str = "legacy",
   joints = []
   for a, n in enumerate(arm.names):
     g = gains.get(n, defaults[a])
-    own_ff = getattr(arm.robot.joint(n), "ff_velocity_scale", 0.0)  # a held joint keeps its controller's
+    own_ff = arm.robot.joint(n).ff_velocity_scale  # a held joint keeps its controller's
     extra = {"ff_velocity_scale": float(own_ff)} if own_ff else {}
     if n in gains:
       if len(g) != 3 + len(cols):
