@@ -41,7 +41,8 @@ import time
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.sim.feasibility import INFEASIBLE, margin_violation, score as deb_score, violation as violation_of
+from pidtune.sim.feasibility import (INFEASIBLE, MARGIN_VIOLATION, ROLLED_MARGIN_VIOLATION, margin_violation,
+                                    score as deb_score, violation as violation_of)
 from pidtune.sim.reward import ci95
 
 FINAL_GENERATIONS = 3
@@ -281,8 +282,9 @@ def margin_first(problem, gains, floor: float, rolled, every: bool = False, para
   v_m = margin_violation(np, m.phase, m.stable, floor)
   worst = np.where(m.stable.all(1), np.min(np.where(np.isfinite(m.phase), m.phase, 180.0), axis=1), -180.0)
   ratio = 1.0 + (floor - worst) / floor
-  if every:
+  if every:  # rolled out: a crash (its figures' tier) ranks after the floor's deficit
     s = rolled(g)
+    v_m = np.where(v_m > 0, v_m - MARGIN_VIOLATION + ROLLED_MARGIN_VIOLATION, 0.0)
     return Scored(gains=g, reward=s.reward, rewards=s.rewards, violation=s.violation + v_m,
                   ratios={**s.ratios, "phase_margin": ratio}, crashed=s.crashed)
   ok = v_m <= 0

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from pidtune.sim.feasibility import CRASH_VIOLATION, ROLLED_MARGIN_VIOLATION
 from pidtune.tuners import constrained as C
 
 
@@ -111,6 +112,7 @@ import sys, time
 import numpy as np
 sys.path.insert(0, {tests!r})
 from test_constrained import _toy
+from pidtune.sim.feasibility import CRASH_VIOLATION, ROLLED_MARGIN_VIOLATION
 from pidtune.tuners import constrained as C
 
 def slow(g, stream, n):
@@ -233,6 +235,28 @@ def test_the_margin_is_the_worst_over_the_plants_it_is_given():
     C.Search(margins_over="gate").validate()
 
 
+def test_rolled_out_a_crash_ranks_after_a_set_under_the_margin_floor():
+  """The finalists' re-score rolls every set out (`every=True`): there a set that crashed ranks
+  after one under the floor that did not, so the pick never recommends a crash over the baseline
+  (the imported FR3's default tune did: a finalist crashing on all 64 plants over a baseline short
+  of the 45 deg floor). Rows: (0.1, 0, 0.5) 45 deg, crashed; (0.2, 0, 0.5) 35 deg, ran; (0.1, 0,
+  0.4) 46 deg, ran: feasible."""
+  g = np.array([[[0.1, 0.0, 0.5]], [[0.2, 0.0, 0.5]], [[0.1, 0.0, 0.4]]])
+
+  def rolled(x):
+    s = _toy(x, 0, 4)
+    crashed = np.array([True, False, False])
+    return C.Scored(gains=s.gains, reward=np.where(crashed, -3.0, s.reward), rewards=s.rewards,
+                    violation=np.where(crashed, CRASH_VIOLATION, 0.0), ratios=s.ratios, crashed=crashed)
+
+  s = C.margin_first(_Margined(), g, 45.0, rolled, every=True)
+  assert list(np.argsort(s.violation)) == [2, 1, 0] and s.violation[2] == 0.0
+  assert C.pick_of(C.Scored(gains=s.gains[:2], reward=s.reward[:2], rewards=s.rewards[:2], violation=s.violation[:2],
+                            ratios={}, crashed=s.crashed[:2])) == 1  # none feasible: the one that ran
+  # not rolled out (a generation's candidates), the floor still ranks after a crash
+  assert C.margin_first(_Margined(), g[1:2], 45.0, lambda x: pytest.fail("rolled out")).violation[0] > CRASH_VIOLATION
+
+
 def test_the_margin_floor_is_a_constraint_scored_without_a_rollout():
   """The toy's reward -|g - (0.8, 0.5, 0.5)|^2 wants Kp = 0.8; a 45 deg floor allows
   100 Kp + 10 Kd <= 15, so the optimum is on that line where the reward's gradient is normal to it:
@@ -265,7 +289,8 @@ def test_the_margin_floor_is_a_constraint_scored_without_a_rollout():
   f = C.margin_first(prob, both, 45.0, lambda g: _toy(g, 0, 4), every=True)
   t = _toy(both, 0, 4)
   np.testing.assert_array_equal(f.reward, t.reward)
-  assert f.violation[0] == t.violation[0] == 0 and f.violation[1] > C.margin_violation(np, np.zeros((1, 1)), np.zeros((1, 1), bool), 45)[0] - 1
+  # (rolled out, the floor's tier sits below a crash's: `feasibility.ROLLED_MARGIN_VIOLATION`)
+  assert f.violation[0] == t.violation[0] == 0 and ROLLED_MARGIN_VIOLATION < f.violation[1] < CRASH_VIOLATION
 
 
 def test_the_stable_box_cuts_each_top_where_the_margin_ends():
