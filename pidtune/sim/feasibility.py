@@ -115,9 +115,8 @@ MARGIN_VIOLATION = 2 * CRASH_VIOLATION
 #: The same floor's tier where the set was rolled out all the same (a search's finalists and the
 #: baseline, `pidtune.tuners.constrained.margin_first(every=True)`): below a crash, above what the
 #: figures of a set that ran give in practice (each excess a ratio's; a non-finite one NONFINITE),
-#: so a set that crashed is never recommended over one under the floor that did not (measured: the
-#: imported FR3's default tune picked a finalist that crashed on all 64 plants, reward -3.0, over
-#: its baseline, -1.61, which is under the 45 deg floor)
+#: so a set that crashed is never recommended over one under the floor that did not (with the
+#: unrolled tier, twice a crash's, it could be)
 ROLLED_MARGIN_VIOLATION = CRASH_VIOLATION / 2
 
 

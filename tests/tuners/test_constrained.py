@@ -237,9 +237,8 @@ def test_the_margin_is_the_worst_over_the_plants_it_is_given():
 
 def test_rolled_out_a_crash_ranks_after_a_set_under_the_margin_floor():
   """The finalists' re-score rolls every set out (`every=True`): there a set that crashed ranks
-  after one under the floor that did not, so the pick never recommends a crash over the baseline
-  (the imported FR3's default tune did: a finalist crashing on all 64 plants over a baseline short
-  of the 45 deg floor). Rows: (0.1, 0, 0.5) 45 deg, crashed; (0.2, 0, 0.5) 35 deg, ran; (0.1, 0,
+  after one under the floor that did not, so the pick never recommends a crash over a baseline
+  short of the floor (with the floor's unrolled tier, twice a crash's, it could). Rows: (0.1, 0, 0.5) 45 deg, crashed; (0.2, 0, 0.5) 35 deg, ran; (0.1, 0,
   0.4) 46 deg, ran: feasible."""
   g = np.array([[[0.1, 0.0, 0.5]], [[0.2, 0.0, 0.5]], [[0.1, 0.0, 0.4]]])
 
