@@ -120,9 +120,10 @@ MARGIN_VIOLATION = 2 * CRASH_VIOLATION
 ROLLED_MARGIN_VIOLATION = CRASH_VIOLATION / 2
 
 
-def margin_violation(xp, phase, stable, floor: float):
+def margin_violation(xp, phase, stable, floor: float, tier: float = MARGIN_VIOLATION):
   """`[P]`: 0 where every tuned joint's phase margin `phase [P, J]` (deg) is at least `floor` and
-  its closed loop `stable [P, J]`; else `MARGIN_VIOLATION` plus the deficits summed over the
+  its closed loop `stable [P, J]`; else `tier` (`MARGIN_VIOLATION`: the set is not rolled out;
+  `ROLLED_MARGIN_VIOLATION`: it is) plus the deficits summed over the
   joints, each (floor - margin) / floor (a loop the eigenvalues call unstable at least 1: as bad
   as a margin of 0, whatever its margin reads). `floor` 0: always 0."""
   if floor <= 0:
@@ -130,7 +131,7 @@ def margin_violation(xp, phase, stable, floor: float):
   d = xp.maximum(0.0, (floor - xp.where(xp.isfinite(phase), phase, -180.0)) / floor)
   d = xp.where(stable, d, xp.maximum(d, 1.0))
   v = d.sum(axis=-1)
-  return xp.where(v > 0, MARGIN_VIOLATION + v, 0.0)
+  return xp.where(v > 0, tier + v, 0.0)
 
 
 def score(xp, reward, viol):

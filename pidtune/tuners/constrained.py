@@ -279,12 +279,12 @@ def margin_first(problem, gains, floor: float, rolled, every: bool = False, para
   `params`: the plants the margin is the worst over (`Problem.margins`; None: the nominal)."""
   g = np.asarray(gains, np.float64)
   m = problem.margins(g, params=params)
-  v_m = margin_violation(np, m.phase, m.stable, floor)
+  # rolled out (`every`), a set under the floor ranks before a crash; not rolled out, after it
+  v_m = margin_violation(np, m.phase, m.stable, floor, ROLLED_MARGIN_VIOLATION if every else MARGIN_VIOLATION)
   worst = np.where(m.stable.all(1), np.min(np.where(np.isfinite(m.phase), m.phase, 180.0), axis=1), -180.0)
   ratio = 1.0 + (floor - worst) / floor
-  if every:  # rolled out: a crash (its figures' tier) ranks after the floor's deficit
+  if every:
     s = rolled(g)
-    v_m = np.where(v_m > 0, v_m - MARGIN_VIOLATION + ROLLED_MARGIN_VIOLATION, 0.0)
     return Scored(gains=g, reward=s.reward, rewards=s.rewards, violation=s.violation + v_m,
                   ratios={**s.ratios, "phase_margin": ratio}, crashed=s.crashed)
   ok = v_m <= 0
