@@ -69,8 +69,8 @@ def check_gains(gains, joints, robot=None, columns=()) -> np.ndarray:
 
 def baseline(joints=("J1", "J2"), pid: S.PIDDefaults | None = None, robot=None, columns=()) -> np.ndarray:
   """`[J, G]` the robot's default gains (for the thesis arm, the thesis baseline for J1/J2),
-  with `pid`'s overrides, and each term column's baseline (`robot.TERM_BASELINE`: no
-  feed-forward, the lightest filter)."""
+  with `pid`'s overrides, and each term column's baseline (`robot.TERM_BASELINE`: the
+  feed-forward its controller runs, the lightest filter)."""
   robot = _robot(robot)
   over = dict(pid.gains) if pid is not None else {}
   joints = check_joints(joints, robot)
@@ -124,8 +124,8 @@ def as_dict(gains: np.ndarray, joints) -> dict[str, list[float]]:
 
 def defaults_all(arm, sim: S.SimSettings) -> np.ndarray:
   """`[J, G]` every controlled joint of `arm` at its default gains: Kp, Ki, Kd (with `sim.pid`'s
-  overrides) and the term columns' baselines (`pidtune.robots.robot.TERM_BASELINE`; a held joint's
-  terms are off in the law whatever they are)."""
+  overrides) and the term columns' baselines (`pidtune.robots.robot.TERM_BASELINE`; of a held
+  joint's terms the law runs only its feed-forward, its controller's own)."""
   cols = sim.term_columns
   terms = np.array(arm.robot.term_baselines(arm.names, cols)).reshape(len(arm.names), len(cols))
   return np.concatenate([sim.pid.gain_array(arm), terms], axis=1)

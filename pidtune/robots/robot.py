@@ -77,9 +77,12 @@ TERM_DEFAULTS = {"ff_velocity_scale": None, "tracking_time_constant": (0.01, 10.
 #: The term columns whose range may start at 0 (a gain; the others are a time constant and a cutoff).
 _FROM_ZERO = ("ff_velocity_scale", "velocity_kp", "effort_kp", "effort_kd")
 #: The value of a term's column in a joint's default gains (the robot's baseline, the gate's
-#: fallback): no feed-forward, T_t = 1 s, the derivative filter at its range's top (lightest).
-TERM_BASELINE = {"ff_velocity_scale": lambda lo, hi: 0.0, "tracking_time_constant": lambda lo, hi: min(max(1.0, lo), hi),
-                 "derivative_cutoff": lambda lo, hi: hi}
+#: fallback), of the joint and its column's range: the feed-forward its controller runs
+#: (`JointSpec.ff_velocity_scale`, 0 unless set), T_t = 1 s, the derivative filter at its range's
+#: top (lightest).
+TERM_BASELINE = {"ff_velocity_scale": lambda j, lo, hi: j.ff_velocity_scale,
+                 "tracking_time_constant": lambda j, lo, hi: min(max(1.0, lo), hi),
+                 "derivative_cutoff": lambda j, lo, hi: hi}
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts",
                "ros2_controller", "control_rate"}
 
@@ -118,9 +121,7 @@ class JointSpec:
     return dict(self.term_range)[column]
 
   def term_baseline(self, column: str) -> float:
-    if column == "ff_velocity_scale":  # what its controller runs
-      return self.ff_velocity_scale
-    return TERM_BASELINE[column](*self.term_bounds(column))
+    return TERM_BASELINE[column](self, *self.term_bounds(column))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -70,8 +70,9 @@ from typing import Any, NamedTuple
 class Terms(NamedTuple):
   """The controller's configuration beyond the legacy PID, static (compile-time): the anti-windup
   strategy and the extra terms of the joints in `tuned` (numpy bool `[J]`; the others keep the
-  legacy law), each term's gain column (None: off), and `gravity` (numpy bool `[J]`: the joints
-  given the gravity feed-forward `u_ff`), or None."""
+  legacy law and their own velocity feed-forward, its column's value in their default gains), each
+  term's gain column (None: off), and `gravity` (numpy bool `[J]`: the joints given the gravity
+  feed-forward `u_ff`), or None."""
 
   antiwindup: str = "legacy"
   tuned: Any = None

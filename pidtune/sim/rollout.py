@@ -73,7 +73,7 @@ class Simulator:
     #: (`SimSettings.engine` "mjx", or what `chain.why_not` found in the model), or None
     self.physics, self.why_not_chain = self._physics_of(stepped)
     #: `[J, G]` every controlled joint's default gains: Kp, Ki, Kd and the term columns' baselines
-    #: (`pidtune.robots.robot.TERM_BASELINE`; a held joint's terms are off in the law whatever they are)
+    #: (`pidtune.robots.robot.TERM_BASELINE`; of a held joint's terms the law runs only its feed-forward)
     self.default_gains = G.defaults_all(self.arm, sim)
     self.realistic = sim.plant == "realistic"
     #: the payload carried as the site's body's composite inertia from the grasp on, not as a body
