@@ -257,10 +257,10 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
                     export=res, report=r)
 
 
-#: what `pidtune tune` says where the search's pick is the robot's own gains
-BASELINE_PICKED = ("no finalist ranks before the baseline by the search's rule (feasible on every plant first, "
-                   "then the reward; none feasible, the least violation): the recommendation is the baseline, "
-                   "the gains the robot runs")
+#: what `pidtune tune` says where the search's pick is the robot's own gains: why, then what
+BASELINE_RULE = ("no finalist ranks before the baseline by the search's rule (feasible on every plant first, "
+                 "then the reward; none feasible, the least violation)")
+BASELINE_PICKED = f"{BASELINE_RULE}: the recommendation is the baseline, the gains the robot runs"
 
 
 def command(args) -> int:
@@ -328,7 +328,7 @@ def _markdown(r: dict, rep: dict, problem) -> str:
            f"({'constrained' if s['constrained'] else 'UNCONSTRAINED'}), {r['rollouts']} rollouts, {r['wall_s']:.0f} s.",
            f"Reward over {s['score_plants']} fresh plants: {r['reward']:.5g} (95 % {lo:.5g} .. {hi:.5g}); "
            f"{'feasible' if r['feasible'] else 'not feasible'} on all of them."
-           + (f" The recommendation is the baseline: {BASELINE_PICKED.split(': ')[0]}." if r["pick"] == "baseline" else "")
+           + (f" The recommendation is the baseline: {BASELINE_RULE}." if r["pick"] == "baseline" else "")
            + (f" The baseline (the robot's default gains) on the same plants and keys: {r['baseline']['reward']:.5g}; "
               f"recommendation - baseline {r['vs_baseline']['mean']:+.5g} (paired 95 % "
               f"{r['vs_baseline']['ci95'][0]:+.5g} .. {r['vs_baseline']['ci95'][1]:+.5g})." if "baseline" in r else "")

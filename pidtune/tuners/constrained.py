@@ -501,8 +501,8 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
   f = score_fn(batch, FINAL_STREAM, score_plants)  # fresh plants and keys: a stream no generation used
   # the pick: the search's own rule (`pick_of`) over the finalists and the baseline, all on the
   # same plants and keys. A search that found nothing better than the gains the robot runs
-  # recommends those (issue 40: on imported arms a least-violating finalist was picked that tracked
-  # at 1.6-2x the error of a baseline the gate's own rule ranks before it)
+  # recommends those (issue 40: on the imported HEBI kit a least-violating finalist was picked that
+  # tracked at 1.7x the error of the baseline, which violated less)
   pick = pick_of(f, constrained)
   rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": list(ci95(f.rewards[a])),
            "feasible": bool(f.feasible[a]), "violation": float(f.violation[a]),
