@@ -13,8 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_benchmark_quick(tmp_path):
-  """The harness in CI's quick mode: every stage but the script timings runs and the report has
-  its ratios, the flags of each MJX stage recorded."""
+  """The harness in CI's quick mode: every stage but the script timings runs (some at fewer
+  settings than the full run: the plant stage, the welds' error, the training rate) and the
+  report has its ratios, the flags of each MJX stage recorded."""
   p = subprocess.run([sys.executable, str(ROOT / "experiments" / "benchmark.py"), "--quick",
                       "--steps", "50", "--no-scripts", "--out", str(tmp_path)], cwd=ROOT, capture_output=True,
                      text=True, timeout=900, env={k: v for k, v in os.environ.items() if k != "XLA_FLAGS"})
@@ -57,3 +58,9 @@ def test_benchmark_quick(tmp_path):
   assert "--xla_cpu_use_fusion_emitters=false" in report["engines"]["xla"]["XLA_FLAGS"]
   assert not any("fusion_emitters" in f for f in flags["default"])
   assert report["freeze_error"]["thesis_apple"]["max"] < 2e-4
+  # quick: the full run's other plant rows, workspace apples and training rate before the levers left out
+  plant = report["mjx_plant_params"]
+  assert set(plant) == {"constant", "params"}
+  assert ratios["plant_params_vs_constant_model"] == pytest.approx(rate(plant["params"]) / rate(plant["constant"]))
+  assert set(report["freeze_error"]) == {"gains", "thesis_apple"} and set(report["training"]) == {"after"}
+  assert not {"plant_payload_vs_constant_model", "a2c_updates_after_vs_before"} & set(ratios)

@@ -131,15 +131,17 @@ def robot_rollouts(problem, batches, contacts_on: bool | None = None) -> list[di
 
 def freeze_error(sim: Simulator, n_apples: int = 100) -> dict:
   """Reward of the welded training model (`Simulator(weld=...)`) against the full model, relative,
-  at the thesis apple and at `n_apples` workspace apples (the multi-apple draw), for the baseline
-  and three gain sets across the box (one rollout batch each)."""
+  at the thesis apple and at `n_apples` workspace apples (the multi-apple draw; 0: the thesis
+  apple only), for the baseline and three gain sets across the box (one rollout batch each)."""
   from pidtune.run.presets import sample_apples
 
   gains = np.array([G.baseline(), [[800.0, 0.5, 5.0], [800.0, 0.2, 5.0]], [[300.0, 1.0, 20.0], [100.0, 0.0, 2.0]],
                     [[1000.0, 1.0, 100.0], [1000.0, 1.0, 45.0]]])
   out = {"gains": gains.tolist()}
-  for name, apples in (("thesis_apple", np.array([AA.THESIS_APPLE])),
-                       (f"{n_apples}_workspace_apples", sample_apples(n_apples, 0))):
+  sets = [("thesis_apple", np.array([AA.THESIS_APPLE]))]
+  if n_apples:
+    sets.append((f"{n_apples}_workspace_apples", sample_apples(n_apples, 0)))
+  for name, apples in sets:
     traj = plan(sim.arm, apples)
     weld = traj.constant_joints(sim.arm, ("J1", "J2"))
     frozen = Simulator(sim.sim, arm=sim.arm, weld=weld)
@@ -153,13 +155,15 @@ def freeze_error(sim: Simulator, n_apples: int = 100) -> dict:
   return out
 
 
-def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3) -> dict:
+def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 3,
+                     stages: tuple[str, ...] | None = None) -> dict:
   """Today's rollout (nominal model folded in as a constant) against the same rollout with
   `PlantParams` as vmapped arguments: nominal values (the same physics), a 0.2 kg payload (the
   model with the payload body), 1e-4 encoder noise, and the realistic plant (its drives' sensing,
   latency, lag, speed-torque line, 0.2 kg payload: `SimSettings(plant="realistic")`, nominal),
   and the payload as an extra body (`payload_body`: the model before the composite); timed in
-  alternation, best of `repeats` rounds of at least `MIN_STAGE_S` each."""
+  alternation, best of `repeats` rounds of at least `MIN_STAGE_S` each. `stages`: those names
+  only (None: every one)."""
   import dataclasses
 
   from pidtune.sim.plant import PlantParams
@@ -179,6 +183,7 @@ def mjx_plant_params(sim: Simulator, traj: Trajectories, B: int, repeats: int = 
   body = Simulator(sim.sim, arm=sim.full_arm)  # the payload as an extra body, as before the composite
   body.composite_payload = False
   calls["payload_body"] = lambda: body.rollout(g, traj, params=payload)
+  calls = {k: fn for k, fn in calls.items() if stages is None or k in stages}
   for fn in calls.values():
     fn()  # compile
   best = {k: w for k, (w, _) in in_alternation(calls, repeats).items()}

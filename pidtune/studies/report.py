@@ -223,11 +223,15 @@ def main(argv=None, prog: str | None = None) -> int:
   eng = bench.in_subprocess(n_cpu, "engines", steps, per_device[-2 if len(per_device) > 1 else -1] * n_cpu,
                             *((2, "quick") if args.quick else (3,)))
   print("MJX and engine stages done", flush=True)
-  plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3)
+  # quick (CI): the plant stage's constant model against PlantParams only, the welds' reward error
+  # at the thesis apple only, the training rate after the levers only (each a compile in the
+  # suite's cold run; the full run measures the rest)
+  plant = bench.mjx_plant_params(sim, traj, mid, repeats=2 if args.quick else 3,
+                                 stages=("constant", "params") if args.quick else None)
   py = bench.python_loop(sim, traj)
-  freeze = bench.freeze_error(sim, 8 if args.quick else 100)
+  freeze = bench.freeze_error(sim, 0 if args.quick else 100)
   train = {k: bench.in_subprocess(n_cpu, "train", train_batch, train_updates, int(k == "after"), tuned=k == "after")
-           for k in ("before", "after")}
+           for k in (("after",) if args.quick else ("before", "after"))}
   # quick (CI): the rollout's cold and warm start only; the training update's is the full run's
   comp = bench.compile_times(steps, 64 if not args.quick else 16, train_batch, train=not args.quick)
   scripts = {} if args.no_scripts else bench.script_times(args.quick)
@@ -242,12 +246,15 @@ def main(argv=None, prog: str | None = None) -> int:
       **({"auto_welds_vs_full_model": rate(es["mjx_auto_welds"]) / rate(es["mjx"])} if "mjx_auto_welds" in es else {}),
       "tuned_vs_default_flags": rate(full) / rate(default),
       "mjx_vs_python_loop": rate(full) / rate(py),
-      "a2c_updates_after_vs_before": train["after"]["updates_per_s"] / train["before"]["updates_per_s"],
   }
+  if "before" in train:
+    ratios["a2c_updates_after_vs_before"] = train["after"]["updates_per_s"] / train["before"]["updates_per_s"]
   for k in ("params", "payload", "noise", "realistic"):
     name = "plant_params" if k == "params" else f"plant_{k}"
-    ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
-  ratios["plant_payload_composite_vs_body"] = plant["payload"]["env_steps_per_s"] / plant["payload_body"]["env_steps_per_s"]
+    if k in plant:
+      ratios[f"{name}_vs_constant_model"] = plant[k]["env_steps_per_s"] / plant["constant"]["env_steps_per_s"]
+  if "payload_body" in plant:
+    ratios["plant_payload_composite_vs_body"] = plant["payload"]["env_steps_per_s"] / plant["payload_body"]["env_steps_per_s"]
 
   report = {"environment": bench.environment(), "horizon_steps": steps, "xla_tuned_flags": list(xla.TUNED_CPU_FLAGS),
             "mjx": mjx, "engines": eng, "mjx_plant_params": plant, "python_loop": py, "freeze_error": freeze,
@@ -285,7 +292,7 @@ def main(argv=None, prog: str | None = None) -> int:
                              ("params", "PlantParams as arguments (nominal), alternating"),
                              ("payload", "PlantParams with a 0.2 kg payload, alternating"),
                              ("noise", "PlantParams with 1e-4 encoder noise, alternating"),
-                             ("realistic", "the realistic plant (drives, 0.2 kg payload), alternating"))]
+                             ("realistic", "the realistic plant (drives, 0.2 kg payload), alternating")) if k in plant]
           + [{"what": "Python loop over mj_step + numpy PID, B=1", **py}])
   md = ("Every MJX stage runs in its own process; tuned flags = "
         f"`{' '.join(xla.TUNED_CPU_FLAGS)}`. MJX stages are the best of one warm call each.\n\n")
