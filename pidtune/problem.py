@@ -423,9 +423,19 @@ def reward_fn(sim, joints, perturb: S.Perturbations | None = None, samples: int 
   zero gradient.
 
   No host-side validation happens here: the caller produces gains inside their ranges.
+
+  The function is jitted and kept on `sim` by its arguments: the same arguments give the same
+  function, so a second tuner on that simulator (a resumed run, the leaderboard's next seed)
+  reuses its trace of the rollout where its shapes are the same (measured: the same rewards,
+  bit for bit, as the function unjitted inside the tuner's own jit).
   """
   import jax
   import jax.numpy as jnp
+
+  memo = sim.__dict__.setdefault("_objectives", {})
+  memo_key = _frozen((tuple(joints), perturb, samples, objective, remat, gate))
+  if memo_key in memo:
+    return memo[memo_key]
 
   from pidtune.sim import device, feasibility, plant
   from pidtune.sim.device import Inputs, Static
@@ -518,4 +528,16 @@ def reward_fn(sim, joints, perturb: S.Perturbations | None = None, samples: int 
     score = reward.mean(-1) if objective == "mean" else jnp.quantile(reward, 0.05, axis=-1)
     return score, crashed.any(-1)
 
+  memo[memo_key] = fn = jax.jit(fn)
   return fn
+
+
+def _frozen(x):
+  """`x` as a hashable key: dataclasses by their fields, arrays by their dtype, shape and bytes."""
+  if dataclasses.is_dataclass(x) and not isinstance(x, type):
+    return (type(x).__name__, *(_frozen(getattr(x, f.name)) for f in dataclasses.fields(x)))
+  if isinstance(x, np.ndarray):
+    return (x.dtype.str, x.shape, x.tobytes())
+  if isinstance(x, (tuple, list)):
+    return tuple(_frozen(v) for v in x)
+  return x
