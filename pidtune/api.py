@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune import settings as S
-from pidtune.export.commands import ExportResult, write as export
+from pidtune.export.commands import ExportResult, limit_flags, write as export
 from pidtune.export.source import Source, from_cli, from_file, from_run, from_sweep
 from pidtune.identify.commands import CalibrateSettings, CalibrationResult, calibrate_plant as calibrate
 from pidtune.problem import load_problem
@@ -125,11 +125,7 @@ def add_parser(sub) -> None:
   t.add_argument("--gate-targets", type=int, default=100, help="the gate's held-out motions (default 100)")
   t.add_argument("--gate-plants", type=int, default=64, help="the gate's perturbed plants (default 64)")
   t.add_argument("--gate-seeds", type=int, default=2, help="the gate's seeds (default 2)")
-  lim = S.GateLimits()
-  for f in dataclasses.fields(lim):
-    if f.name != "joint_tolerances":
-      t.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
-                     help=f"gate limit (default {getattr(lim, f.name):g}; pidtune.settings.GateLimits)")
+  limit_flags(t)
   t.add_argument("--joint-tolerance", action="append", default=[], metavar="JOINT=PATH,GOAL,GRASP",
                  help="a tuned joint's tolerances (rad or m) in place of the site's")
   F.perturb_flags(t)
@@ -212,6 +208,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
     st = dataclasses.replace(st, score_plants=max(gate.plants, 1))
   problem = F.announce(load_problem(robot=st.robot, task=st.task, apples=None if st.apple is None else [st.apple],
                                     sim=st.sim, traj=S.TrajectorySettings(motion=st.motion, settle_time=gate.settle)))
+  gate = gate.on_robot(problem.robot)  # the robot file's goal time where no flag gave one
   commands.check_joint_tolerances(gate.limits.joint_tolerances, problem.joints)
   out = Path(export.out)
   reports = [check_new_file(f"{out}.tune.{ext}", export.overwrite, "--overwrite") for ext in ("json", "md", "png")]

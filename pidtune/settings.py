@@ -144,6 +144,8 @@ MIN_CONSTRAINED_SAMPLES = 4
 #: settle window the goal must be held over, from `GateLimits.goal_time` on (`pidtune export
 #: --gate-settle`'s default; `pidtune tune`'s hold).
 GATE_SETTLE = 0.5
+#: s, the gate's goal time where neither `--goal-time` nor the robot file gives one (`GateLimits`)
+GOAL_TIME = 0.25
 
 
 def check_scoring(randomize: bool, plant_samples, objective: str) -> None:
@@ -296,7 +298,8 @@ class GateLimits:
   #: * `site_path` 0.05 m: while moving, 5x the goal's, the ratio of the joint_trajectory_
   #:   controller documentation's example (trajectory 0.05, goal 0.01 rad); ASSUMED: no source
   #:   gives an orchard's clearance.
-  #: * `site_stopped_velocity` 0 m/s, not checked (the controller's meaning of 0): the velocity the
+  #: * `site_stopped_velocity` (None: the robot file's `stopped_velocity_tolerance`, its
+  #:   controller's, in joint units, else) 0 m/s, not checked (the controller's meaning of 0): the velocity the
   #:   controller sees is the drive's estimate, whose noise at rest on the thesis arm's realistic
   #:   plant reaches 0.29 rad/s (J1, median over 32 held-out rollouts of the largest |v| in the
   #:   settle window, baseline gains; the true velocity's 0.015) - above any speed a drift argument
@@ -304,14 +307,17 @@ class GateLimits:
   #:   sensor, not the gains. The settled goal error bounds the drift instead. Set > 0 (m/s at the
   #:   site; the controller's one `stopped_velocity_tolerance` is it over the tuned joints' longest
   #:   lever) for a drive with a cleaner estimate.
-  #: * `goal_time` 0.25 s: the goal met at most this after the motion's end (the controller's
+  #: * `goal_time` (None: the robot file's, its controller's `constraints.goal_time`, else)
+  #:   `GOAL_TIME` 0.25 s: the goal met at most this after the motion's end (the controller's
   #:   `goal_time`, whose 0 would wait forever); ASSUMED, half of the gate's 0.5 s hold at home, whose
   #:   rest (the settle window) must hold the goal tolerance too.
+  #:
+  #: A flag beats the robot file, which beats pidtune's default (`goal_time_of`, `feasibility.tolerances`).
   site_path: float = 0.05
   site_goal: float = 0.01
   site_grasp: float = 0.01
-  site_stopped_velocity: float = 0.0
-  goal_time: float = 0.25
+  site_stopped_velocity: float | None = None
+  goal_time: float | None = None
   joint_tolerances: tuple = ()  # ((joint, path, goal, grasp), ...) in rad or m, in place of the site's
   #: deg, each tuned joint's worst phase margin at the held-out motions' poses on the nominal plant
   #: (`pidtune margins`), its closed loop stable: 30 deg is the common floor of a loop accepted
@@ -328,9 +334,11 @@ class GateLimits:
             raise ValueError(f"a joint tolerance is JOINT=PATH,GOAL,GRASP, each > 0, got {t!r}")
         continue
       v = getattr(self, f.name)
+      if v is None and f.name in ("site_stopped_velocity", "goal_time"):  # the robot file's, else the default
+        continue
       if not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0):
         raise ValueError(f"gate limit {f.name} must be a finite number >= 0, got {v!r}")
-    if not self.goal_time > 0:
+    if self.goal_time is not None and not self.goal_time > 0:
       raise ValueError("gate limit goal_time must be > 0 s (the controller's 0 would wait forever)")
     if self.max_crash_rate > 1 or self.max_saturation > 1:
       raise ValueError("gate limits max_crash_rate and max_saturation are fractions in [0, 1]")
@@ -363,9 +371,32 @@ class GateSettings:
         raise ValueError(f"--gate-{n} must be an integer, got {v!r}")
       if v < lo:
         raise ValueError(f"--gate-{n} must be >= {lo}, got {v}")
-    if not (np.isfinite(self.settle) and self.settle > self.limits.goal_time):
-      raise ValueError(f"--gate-settle must exceed --goal-time: the goal ({self.limits.goal_time:g} s) is read on the "
-                       f"rest of the hold, so it must be met below the gate's {self.settle:g} s hold at home")
+    check_settle(self.settle, GOAL_TIME if self.limits.goal_time is None else self.limits.goal_time)
+
+  def on_robot(self, robot) -> "GateSettings":
+    """These settings with `robot`'s goal time where no flag gave one (`goal_time_of`), checked
+    against the hold: one line before any simulation."""
+    s = dataclasses.replace(self, limits=dataclasses.replace(self.limits, goal_time=goal_time_of(self.limits, robot)))
+    check_settle(s.settle, s.limits.goal_time, robot)
+    return s
+
+
+def goal_time_of(limits: GateLimits, robot) -> float:
+  """s, the gate's goal time on `robot` (a `Robot`, or None): `limits.goal_time` (a flag), else the
+  robot file's `goal_time` (its controller's), else `GOAL_TIME`."""
+  if limits.goal_time is not None:
+    return float(limits.goal_time)
+  own = getattr(robot, "goal_time", None)
+  return float(own) if own is not None else GOAL_TIME
+
+
+def check_settle(settle: float, goal_time: float, robot=None) -> None:
+  """ValueError where the gate's hold at home (`--gate-settle`) does not outlast the goal time."""
+  if not (np.isfinite(settle) and settle > goal_time):
+    whose = (f" (robot file {str(robot.source)!r}'s goal_time, its controller's)"
+             if robot is not None and getattr(robot, "goal_time", None) == goal_time else "")
+    raise ValueError(f"--gate-settle must exceed --goal-time: the goal ({goal_time:g} s{whose}) is read on the "
+                     f"rest of the hold, so it must be met below the gate's {settle:g} s hold at home")
 
 
 @dataclasses.dataclass(frozen=True)

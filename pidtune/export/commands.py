@@ -77,12 +77,7 @@ def add_parsers(sub) -> None:
                       "(default 0.5 s: the thesis' hold at its target, the apple)")
   e.add_argument("--gate-seeds", type=int, default=2,
                  help="gate seeds (default 2: each its own perturbed plants and noise; every check must pass on all)")
-  lim = S.GateLimits()
-  for f in dataclasses.fields(lim):
-    if f.name == "joint_tolerances":
-      continue
-    e.add_argument("--" + f.name.replace("_", "-"), type=float, default=getattr(lim, f.name),
-                   help=f"gate limit (default {getattr(lim, f.name):g}; see pidtune.settings.GateLimits)")
+  limit_flags(e)
   e.add_argument("--joint-tolerance", action="append", default=[], metavar="JOINT=PATH,GOAL,GRASP",
                  help="a tuned joint's path, goal and grasp tolerances (rad or m) in place of the site's "
                       "(--site-path, --site-goal, --site-grasp over its lever); a joint per flag")
@@ -102,6 +97,24 @@ def add_parsers(sub) -> None:
   r.add_argument("--speed", type=float, default=1.0, help="motion seconds per video second")
   r.add_argument("--gif-every", type=int, default=2, help="GIF: keep every N-th frame (default 2)")
   r.add_argument("--overwrite", action="store_true", help="replace existing files")
+
+
+#: the gate limits whose default is the robot file's (its controller's constraints), else pidtune's
+FROM_ROBOT = {"goal_time": f"the robot file's goal_time (its controller's), else {S.GOAL_TIME:g} s",
+              "site_stopped_velocity": "the robot file's stopped_velocity_tolerance (its controller's, in joint "
+                                       "units), else 0: not checked"}
+
+
+def limit_flags(p) -> None:
+  """The gate limits' flags (`pidtune export`, `pidtune tune`), one per `GateLimits` field."""
+  lim = S.GateLimits()
+  for f in dataclasses.fields(lim):
+    if f.name == "joint_tolerances":
+      continue
+    v = getattr(lim, f.name)
+    default = FROM_ROBOT[f.name] if v is None else f"{v:g}"
+    p.add_argument("--" + f.name.replace("_", "-"), type=float, default=v,
+                   help=f"gate limit (default {default}; pidtune.settings.GateLimits)")
 
 
 def _resolve(args, gains_file: bool = False):
@@ -260,6 +273,7 @@ def write(src, settings: S.ExportSettings, gate_settings: S.GateSettings = S.Gat
   st, gs = settings, gate_settings
   gs.validate()
   robot = source.load_robot(src)
+  gs = gs.on_robot(robot)  # the robot file's goal time where no flag gave one
   joints, gains = source.check(src, robot)
   check_joint_tolerances(gs.limits.joint_tolerances, joints)
   out, report, sched_out = check_export(src, st)
@@ -377,8 +391,9 @@ def export_command(src, st: S.ExportSettings, gs: S.GateSettings) -> str:
   if gs.settle != S.GATE_SETTLE:
     argv += ["--gate-settle", repr(float(gs.settle))]
   for f in dataclasses.fields(S.GateLimits):
-    if f.name != "joint_tolerances":
-      argv += ["--" + f.name.replace("_", "-"), repr(float(getattr(gs.limits, f.name)))]
+    v = getattr(gs.limits, f.name)
+    if f.name != "joint_tolerances" and v is not None:  # None: the robot file's, as the command reads it too
+      argv += ["--" + f.name.replace("_", "-"), repr(float(v))]
   for j, *t in gs.limits.joint_tolerances:
     argv += ["--joint-tolerance", f"{j}=" + ",".join(repr(float(x)) for x in t)]
   p = gs.perturb

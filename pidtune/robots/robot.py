@@ -84,7 +84,7 @@ TERM_BASELINE = {"ff_velocity_scale": lambda j, lo, hi: j.ff_velocity_scale,
                  "tracking_time_constant": lambda j, lo, hi: min(max(1.0, lo), hi),
                  "derivative_cutoff": lambda j, lo, hi: hi}
 _TOP_FIELDS = {"name", "mjcf", "home", "site", "defaults", "joint", "description", "drives", "contacts",
-               "ros2_controller", "control_rate"}
+               "ros2_controller", "control_rate", "goal_time", "stopped_velocity_tolerance"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,6 +139,14 @@ class Robot:
   #: physics period pidtune simulates it at where the command line keeps the default 500 Hz
   #: (`pidtune.problem.load_problem`). None: 500 Hz
   control_rate: float | None = None
+  #: s, its controller's `constraints.goal_time` (a controllers.yaml's JTC: a goal not met this long
+  #: after the trajectory's end is aborted): the gate's goal time where `--goal-time` is not given.
+  #: None: pidtune's (`pidtune.settings.GOAL_TIME`; the JTC's 0 waits without limit)
+  goal_time: float | None = None
+  #: its controller's `constraints.stopped_velocity_tolerance` (rad/s or m/s, every joint alike, as
+  #: the JTC checks it): the gate's stopped velocity where `--site-stopped-velocity` is not given.
+  #: None: the site's rule (`pidtune.settings.GateLimits`); 0: not checked
+  stopped_velocity: float | None = None
 
   def load_drives(self):
     """The robot's `Drives` (`pidtune.robots.drives`, frozen), in its joint order, read once;
@@ -330,6 +338,16 @@ def load_robot(path: str | Path) -> Robot:
   rc = raw.get("ros2_controller")
   if rc is not None and (not isinstance(rc, str) or not rc):
     raise _err(path, f"ros2_controller must be a controller's name, got {rc!r}")
+  number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+  goal_time = raw.get("goal_time")
+  if goal_time is not None and not (number(goal_time) and goal_time > 0):
+    raise _err(path, f"goal_time must be a time in s > 0, got {goal_time!r} (the JTC's 0 waits without limit: "
+                     f"leave the key out for pidtune's)")
+  stopped = raw.get("stopped_velocity_tolerance")
+  if stopped is not None and not (number(stopped) and stopped >= 0):
+    raise _err(path, f"stopped_velocity_tolerance must be a speed >= 0 (0: not checked), got {stopped!r}")
   return Robot(name=raw["name"], mjcf=mjcf, joints=tuple(joints), home=raw.get("home", "home"),
                site=raw.get("site"), source=path, drives=drives, contacts=contacts, ros2_controller=rc,
-               control_rate=None if rate is None else float(rate))
+               control_rate=None if rate is None else float(rate),
+               goal_time=None if goal_time is None else float(goal_time),
+               stopped_velocity=None if stopped is None else float(stopped))

@@ -428,6 +428,44 @@ def _control_rate(controllers: dict, kind: dict) -> float | None:
   return rate if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0 else None
 
 
+#: ros2_controllers' joint_trajectory_controller_parameters.yaml (94e74de35): `constraints.goal_time`
+#: defaults to 0 ("the controller will wait a potentially infinite amount of time"),
+#: `constraints.stopped_velocity_tolerance` to 0.01
+JTC_STOPPED_VELOCITY = 0.01
+
+
+def _constraint_lines(controllers: dict, kind: dict) -> list[str]:
+  """The robot file's `goal_time` and `stopped_velocity_tolerance` (the gate's, where no flag
+  gives one): the `constraints` of the JTC that commands the tuned joints. Its goal_time where it
+  is above 0 (the JTC's 0 waits without limit: the gate keeps pidtune's, said so); its
+  stopped_velocity_tolerance where the file sets it (left out, the JTC checks its default 0.01,
+  which the gate leaves unchecked by default: said so)."""
+  from pidtune.settings import GOAL_TIME
+
+  name = next((c for k, _, c in kind.values() if k in TUNED_KINDS and c), None)
+  if name is None:
+    return []
+  c = controllers[name].get("constraints") or {}
+  number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+  L = []
+  goal = c.get("goal_time")
+  if number(goal) and goal > 0:
+    L.append(f"goal_time = {_exact(goal)}  # imported: {name}'s constraints.goal_time (s; the gate's goal time)")
+  else:
+    L.append(f"# goal_time: {name}'s constraints.goal_time is {'0' if goal is not None else 'unset (0)'}: the JTC "
+             f"waits for the goal without limit; the gate reads it {GOAL_TIME:g} s after the motion's end "
+             f"(ASSUMED: pidtune.settings.GateLimits)")
+  stopped = c.get("stopped_velocity_tolerance")
+  if number(stopped) and stopped >= 0:
+    L.append(f"stopped_velocity_tolerance = {_exact(stopped)}  # imported: {name}'s "
+             f"constraints.stopped_velocity_tolerance (every joint; 0: not checked)")
+  else:
+    L.append(f"# stopped_velocity_tolerance: unset in {name}'s constraints, so the JTC checks its default "
+             f"{JTC_STOPPED_VELOCITY:g} at the goal; the gate does not by default (a velocity estimate's noise at "
+             f"rest can exceed it: pidtune.settings.GateLimits): set it here to check it")
+  return L
+
+
 def _control_dt(controllers: dict, kind: dict) -> float:
   """The control period the imported robot runs at (s): its `control_rate`, else pidtune's default."""
   from pidtune.settings import SimSettings
@@ -796,6 +834,7 @@ def _robot_toml(name, src, files, joints, kind, per_joint, controllers) -> str:
     if rate:
       L.append(f"control_rate = {_fmt(rate)}  # imported: the controller_manager's update_rate (Hz; pidtune's "
                f"control and physics period)")
+  L += _constraint_lines(controllers, kind)
   L.append("")
   for n, (k, why, cname) in kind.items():
     j = joints[n]

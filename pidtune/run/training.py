@@ -57,7 +57,7 @@ def prepare(cfg, problem=None) -> Training:
   gate = None
   if cfg.objective == "constrained":
     gate = constraints(problem)
-    data |= train_sim.gate_data(problem.traj, joints, gate[1].goal_time)
+    data |= train_sim.gate_data(problem.traj, joints, gate[0].goal_time)
   reward_fn = objective_of(train_sim, joints, perturb=cfg.perturb if cfg.randomize else None,
                                   samples=cfg.plant_samples, objective=cfg.objective,
                                   remat=cfg.tuner == "grad", gate=gate)
@@ -80,9 +80,10 @@ def constraints(problem, limits=None):
   from pidtune.sim import feasibility  # the gate's rule (pidtune.export.gate writes its report)
 
   limits = limits or S.GateLimits()
+  goal_time = S.goal_time_of(limits, problem.robot)  # a flag's, else the robot file's, else pidtune's
   rest = feasibility.settle_steps(problem.traj) * problem.traj.dt
-  if np.any(rest <= limits.goal_time):
-    raise ValueError(f"the constrained objective holds the goal from goal_time {limits.goal_time:g} s after the "
+  if np.any(rest <= goal_time):
+    raise ValueError(f"the constrained objective holds the goal from goal_time {goal_time:g} s after the "
                      f"motion's end; the training motions rest {float(rest.min()):.3g} s there: give them a "
                      f"settle time above it (the presets use {S.GATE_SETTLE:g} s)")
   return feasibility.tolerances(problem.arm, problem.joints, limits, feasibility.configurations(problem.traj)), limits

@@ -242,7 +242,10 @@ def configurations(traj, every: int = 25) -> np.ndarray:
 def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
   """The gate's tolerances for `joints`: `limits`' site lengths over each joint's lever (`levers`
   over the configurations `qs`), or a joint's own (`limits.joint_tolerances`, else the robot file's
-  `tolerance`: the controller's own constraints)."""
+  `tolerance`: the controller's own constraints). The goal time and the stopped velocity likewise:
+  `limits`' where given (a flag; the site's speed over the longest lever), else the robot file's
+  (its controller's `goal_time`, `stopped_velocity_tolerance` in joint units), else pidtune's
+  (`S.GOAL_TIME`; 0, not checked)."""
   own = {j.name: j.tolerance for j in arm.robot.joints if j.tolerance is not None and j.name in joints}
   given = {**own, **{t[0]: t[1:] for t in limits.joint_tolerances}}
   unknown = set(given) - set(joints)
@@ -250,13 +253,17 @@ def tolerances(arm, joints, limits: S.GateLimits, qs) -> Tolerances:
     raise ValueError(f"joint tolerance for {', '.join(sorted(unknown))}, which the gate does not tune "
                      f"(tuned: {', '.join(joints)})")
   lv = levers(arm, joints, qs) if len(given) < len(joints) or limits.site_stopped_velocity else np.ones(len(joints))
+  if limits.site_stopped_velocity is not None:
+    stopped = float(limits.site_stopped_velocity / lv.max()) if limits.site_stopped_velocity else 0.0
+  else:
+    stopped = arm.robot.stopped_velocity or 0.0
   short = [j for a, j in enumerate(joints) if j not in given and lv[a] <= 0]
   if short:
     raise ValueError(f"joint {short[0]} does not move the site: give its tolerance (JOINT=PATH,GOAL,GRASP)")
   site = np.array([limits.site_path, limits.site_goal, limits.site_grasp])
   rows = np.array([given[j] if j in given else site / lv[a] for a, j in enumerate(joints)], float)
   return Tolerances(joints=tuple(joints), path=rows[:, 0], goal=rows[:, 1], grasp=rows[:, 2],
-                    stopped_velocity=float(limits.site_stopped_velocity / lv.max()), goal_time=float(limits.goal_time),
+                    stopped_velocity=stopped, goal_time=S.goal_time_of(limits, arm.robot),
                     lever=lv, how=tuple("given" if j in given else "site" for j in joints))
 
 

@@ -112,6 +112,11 @@ def test_the_fr3_takes_its_controllers_yaml_and_exports_under_its_name(tmp_path)
     assert j.torque_limit == lim[j.mjcf.removeprefix("fr3_")]["limit"]["effort"]
     # no constraints in the file: the site's tolerances, but for joint 7, which turns the flange about itself
     assert j.tolerance == (None if j.mjcf != "fr3_joint7" else (*ros2.NO_LEVER_TOLERANCE, ros2.NO_LEVER_TOLERANCE[1]))
+  # nor a goal time or stopped velocity: the gate's own (said in the file)
+  assert robot.goal_time is None and robot.stopped_velocity is None
+  text = Path(r["robot"]).read_text()
+  assert "# goal_time: fr3_arm_controller's constraints.goal_time is unset (0)" in text
+  assert "# stopped_velocity_tolerance: unset in fr3_arm_controller's constraints" in text
   from pidtune.export import dumps, gainset
 
   arm = robot.load(0.002)
@@ -127,7 +132,8 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   """A controllers.yaml with `constraints` (franka_ros2's with a trajectory and goal tolerance added
   for two joints, 0 for a third: the JTC's "not checked"): those two joints carry them in the robot
   file and the gate's tolerances take them (`feasibility.tolerances`), the third the site's."""
-  r, robot = _fr3_with(tmp_path, "constraints:\n  goal_time: 0.5\n  fr3_joint1: {trajectory: 0.1, goal: 0.02}\n"
+  r, robot = _fr3_with(tmp_path, "constraints:\n  goal_time: 0.5\n  stopped_velocity_tolerance: 0.02\n"
+                                  "  fr3_joint1: {trajectory: 0.1, goal: 0.02}\n"
                                   "  fr3_joint2: {trajectory: 0.2, goal: 0.03}\n  fr3_joint3: {trajectory: 0.0, goal: 0.03}\n")
   assert robot.joint("fr3_joint1").gains == (600.0, 0.0, 30.0)  # the merged file kept the gains
   assert robot.joint("fr3_joint1").tolerance == (0.1, 0.02, 0.02)
@@ -140,9 +146,30 @@ def test_the_controllers_constraints_are_the_gates_tolerances(tmp_path):
   joints = ("fr3_joint1", "fr3_joint2", "fr3_joint3")
   tol = feasibility.tolerances(arm, joints, S.GateLimits(), arm.model.key("home").qpos[None, arm.qpos_adr])
   assert tol.path[:2].tolist() == [0.1, 0.2] and tol.goal[:2].tolist() == [0.02, 0.03] and tol.how[2] == "site"
-  cli = feasibility.tolerances(arm, joints, S.GateLimits(joint_tolerances=(("fr3_joint1", 0.5, 0.4, 0.3),)),
+  # the controller's goal_time and stopped_velocity_tolerance (joint units): the gate's, and the ros2
+  # file's constraints it writes (`Tolerances.record`)
+  assert (robot.goal_time, robot.stopped_velocity) == (0.5, 0.02)
+  assert (tol.goal_time, tol.stopped_velocity) == (0.5, 0.02)
+  assert tol.record()["goal_time"] == 0.5 and tol.record()["stopped_velocity_tolerance"] == 0.02
+  cli = feasibility.tolerances(arm, joints, S.GateLimits(joint_tolerances=(("fr3_joint1", 0.5, 0.4, 0.3),),
+                                                         goal_time=0.3, site_stopped_velocity=0.0),
                                arm.model.key("home").qpos[None, arm.qpos_adr])
   assert cli.path[0] == 0.5  # --joint-tolerance beats the file
+  assert (cli.goal_time, cli.stopped_velocity) == (0.3, 0.0)  # --goal-time, --site-stopped-velocity beat it too
+  # the gate's hold at home must outlast the controller's goal time: one line naming the robot file
+  with pytest.raises(ValueError, match=r"--gate-settle must exceed --goal-time: the goal \(0.5 s \(robot file .*robot.toml'"):
+    S.GateSettings(settle=0.5).on_robot(robot)
+  assert S.GateSettings(settle=0.6).on_robot(robot).limits.goal_time == 0.5
+  assert S.GateSettings(settle=0.6, limits=S.GateLimits(goal_time=0.1)).on_robot(robot).limits.goal_time == 0.1
+  # the training's constrained objective reads it as well
+  from pidtune.problem import load_problem
+  from pidtune.run.training import constraints
+
+  p = load_problem(robot=r["robot"], task=r["task"], joints=list(joints),
+                   traj=S.TrajectorySettings(settle_time=0.4))
+  with pytest.raises(ValueError, match="holds the goal from goal_time 0.5 s"):
+    constraints(p)
+  assert constraints(p, S.GateLimits(goal_time=0.2))[0].goal_time == 0.2
 
 
 def test_the_controllers_velocity_feed_forward_is_the_baseline_and_is_simulated(tmp_path):

@@ -49,7 +49,7 @@ def test_in_scan_figures_are_the_gates_figures_from_traces(constrained_run):
   t, sim = constrained_run, constrained_run.sim
   tol, limits = gate.tolerances(sim.arm, JOINTS, S.GateLimits(), gate.configurations(t.train_traj)), S.GateLimits()
   traj = t.train_traj.take(np.zeros(len(GAINS), int))
-  res = sim.rollout(GAINS, traj, JOINTS, record=S.Record(traces=True, metrics=True, gate=limits.goal_time))
+  res = sim.rollout(GAINS, traj, JOINTS, record=S.Record(traces=True, metrics=True, gate=tol.goal_time))
   host, _ = gate.rollout_figures(sim, res, traj, JOINTS, tol)
   for mine, theirs in (("path", "path_error"), ("grasp", "grasp_error"), ("held", "held_error"),
                        ("held_v", "held_velocity"), ("over", "overshoot")):
