@@ -256,7 +256,7 @@ def tune(settings: TuneSettings, export: S.ExportSettings, gate: S.GateSettings 
 
 #: what `pidtune tune` says where the search's pick is the robot's own gains: why, then what
 BASELINE_RULE = ("no finalist ranks before the baseline by the search's rule (feasible on every plant first, "
-                 "then the reward; none feasible, the least violation)")
+                 "then the reward; none feasible, the fewest plants crashed, then the least violation)")
 BASELINE_PICKED = f"{BASELINE_RULE}: the recommendation is the baseline, the gains the robot runs"
 
 

@@ -25,7 +25,8 @@ The recommendation: the finalists (the best feasible candidate of the whole run,
 last `FINAL_GENERATIONS` generations, and the distribution's mean) are re-scored on `score_plants`
 fresh plants and keys, all finalists on the same ones (paired), with the robot's own gains (the
 baseline); the one with the best mean among those feasible on all of them wins, else (none
-feasible) the least violating. The baseline is one of them: a search that found nothing the rule
+feasible) the one that crashed on the fewest of the plants, then the least violating (`pick_of`).
+The baseline is one of them: a search that found nothing the rule
 ranks before the gains the robot runs recommends those, and says so.
 
 Host-side: the figures come from per-step traces (`Simulator.rollout(traces=True)`), so a
@@ -95,7 +96,8 @@ def box_map(low, high, scale: str = "linear"):
 class Scored:
   """Candidates `[P, J, 3]` scored on one set of plants: mean reward `[P]`, per-plant rewards
   `[P, m]`, violation `[P]` (0: feasible), the worst figure over the plants per constraint
-  `{name: [P]}` (as a fraction of its limit) and crashes `[P]`."""
+  `{name: [P]}` (as a fraction of its limit), crashes `[P]` (on any plant) and the fraction of the
+  plants each crashed on `[P]` (None: 1 where it crashed)."""
 
   gains: np.ndarray
   reward: np.ndarray
@@ -103,6 +105,11 @@ class Scored:
   violation: np.ndarray
   ratios: dict
   crashed: np.ndarray
+  crash_rate: np.ndarray | None = None
+
+  @property
+  def crash_fraction(self) -> np.ndarray:
+    return np.asarray(self.crashed, float) if self.crash_rate is None else np.asarray(self.crash_rate, float)
 
   @property
   def feasible(self) -> np.ndarray:
@@ -138,7 +145,7 @@ def score(sim, joints, gains, traj, params, keys, tol, limits: S.GateLimits) -> 
   worst = {n: v.max(axis=1) for n, v in ratios.items()}
   violation = violation_of(np, worst, crashed.any(1))
   return Scored(gains=np.asarray(gains, np.float64), reward=rewards.mean(1), rewards=rewards, violation=violation,
-                ratios=worst, crashed=crashed.any(1))
+                ratios=worst, crashed=crashed.any(1), crash_rate=crashed.mean(1))
 
 
 def fitness(s: Scored, constrained: bool = True) -> np.ndarray:
@@ -286,7 +293,7 @@ def margin_first(problem, gains, floor: float, rolled, every: bool = False, para
   if every:
     s = rolled(g)
     return Scored(gains=g, reward=s.reward, rewards=s.rewards, violation=s.violation + v_m,
-                  ratios={**s.ratios, "phase_margin": ratio}, crashed=s.crashed)
+                  ratios={**s.ratios, "phase_margin": ratio}, crashed=s.crashed, crash_rate=s.crash_rate)
   ok = v_m <= 0
   P = len(g)
   crash = float(problem.sim.crash_reward)
@@ -405,13 +412,15 @@ def edge_line(e: dict, floor: float | None = None, box: str = "search box",
 
 def pick_of(s: Scored, constrained: bool = True) -> int:
   """The index of the recommendation among the scored sets `s`: the feasible one with the best
-  reward; none feasible, the least violating (Deb's rule, `fitness`'s order); `constrained`
-  False, the best reward of those that did not crash."""
+  reward; none feasible, the one that crashed on the fewest plants, then the least violating (Deb's
+  rule, `fitness`'s order, with the crashes graded: a crash's violation is one tier whatever its
+  count, and a crashed rollout's figures, clipped, swamp the rest); `constrained` False, the best
+  reward of those that did not crash."""
   if not constrained:
     return int(np.argmax(np.where(s.crashed, -np.inf, s.reward)))
   if s.feasible.any():
     return int(np.argmax(np.where(s.feasible, s.reward, -np.inf)))
-  return int(np.argmin(s.violation))
+  return int(np.lexsort((s.violation, s.crash_fraction))[0])
 
 
 def search(score_fn, low, high, search_settings: Search, *, progress=None, journal=None, tag=None,
@@ -506,6 +515,7 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
   pick = pick_of(f, constrained)
   rows = [{"gains": f.gains[a].tolist(), "reward": float(f.reward[a]), "reward_ci95": list(ci95(f.rewards[a])),
            "feasible": bool(f.feasible[a]), "violation": float(f.violation[a]),
+           "crash_rate": float(f.crash_fraction[a]),
            "ratios": {n: float(v[a]) for n, v in f.ratios.items()}} for a in range(n_fin)]
   out_base = {}
   if baseline is not None:  # the baseline on the same plants and keys (paired), apart from the finalists
@@ -513,7 +523,7 @@ def search(score_fn, low, high, search_settings: Search, *, progress=None, journ
     diff = f.rewards[pick] - f.rewards[b]
     out_base = {"baseline": {"gains": f.gains[b].tolist(), "reward": float(f.reward[b]),
                              "reward_ci95": list(ci95(f.rewards[b])), "feasible": bool(f.feasible[b]),
-                             "violation": float(f.violation[b])},
+                             "violation": float(f.violation[b]), "crash_rate": float(f.crash_fraction[b])},
                 "vs_baseline": {"mean": float(diff.mean()), "ci95": list(ci95(diff))}}
   return {**out_base, "gains": f.gains[pick], "feasible": bool(f.feasible[pick]), "finalists": rows,
           "pick": "baseline" if pick == n_fin else pick,

@@ -79,6 +79,8 @@ def test_constrained_score_is_tunes_host_score_on_the_same_common_plants():
   tol = gate.tolerances(t.sim.arm, JOINTS, limits, gate.configurations(t.train_traj))  # the full arm
   host = constrained.score(sim, JOINTS, GAINS, t.train_traj, params, jax.random.split(k_noise, SAMPLES), tol, limits)
   np.testing.assert_array_equal(np.asarray(crashed), host.crashed)
+  # each candidate's share of crashed plants: its per-plant rewards at the crash reward
+  np.testing.assert_array_equal(host.crash_rate, (host.rewards == sim.sim.crash_reward).mean(1))
   np.testing.assert_allclose(np.asarray(score), feasibility.score(np, host.reward, host.violation), rtol=1e-5)
   # the same candidate twice scores the same: the plants are common, not drawn per row
   twice, _ = jax.jit(t.reward_fn)(t.data, jnp.asarray(GAINS[[0, 0, 1]]), jnp.zeros(3, jnp.int32), key)

@@ -71,6 +71,27 @@ def test_feasible_ranks_before_infeasible_and_less_violation_first():
   assert list(np.argsort(C.fitness(s))) == [0, 2, 1]
 
 
+def test_none_feasible_the_fewest_crashed_plants_pick_first_then_the_least_violation():
+  """The finalists' pick (`pick_of`) where none is feasible: a set that crashed on no plant beats
+  any that crashed; of two crashed, the one on fewer plants, whatever their violations (a crashed
+  rollout's clipped figures swamp the sum: the FR3's pick had crashed on all 64 plants, its
+  baseline on some, and the sum ranked the pick first); ties in crashes go to the violation."""
+  def scored(rate, violation):
+    rate, violation = np.asarray(rate, float), np.asarray(violation, float)
+    n = len(rate)
+    return C.Scored(gains=np.zeros((n, 1, 3)), reward=np.full(n, -1.0), rewards=np.full((n, 4), -1.0),
+                    violation=violation, ratios={}, crashed=rate > 0, crash_rate=rate)
+
+  cv = CRASH_VIOLATION
+  assert C.pick_of(scored([1.0, 0.25, 0.0], [cv + 1.0, cv + 5e6, 9e6])) == 2
+  assert C.pick_of(scored([1.0, 0.25], [cv + 1.0, cv + 5e6])) == 1
+  assert C.pick_of(scored([0.5, 0.5, 0.75], [cv + 3.0, cv + 2.0, cv])) == 1
+  # the journal's replayed sets carry no fraction: a crash counts whole, the old order
+  old = C.Scored(gains=np.zeros((2, 1, 3)), reward=np.full(2, -1.0), rewards=np.full((2, 1), -1.0),
+                 violation=np.array([cv + 2.0, cv + 1.0]), ratios={}, crashed=np.array([True, True]))
+  assert C.pick_of(old) == 1
+
+
 def test_tune_end_to_end_on_the_test_arm(tmp_path, capsys):
   """`pidtune tune` on the three-link arm's task (ideal plant, a tiny budget): the gate runs on
   the recommendation with the tuner's own tolerances, the file is written if it passes (else exit
