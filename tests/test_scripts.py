@@ -34,11 +34,13 @@ def test_single_apple_script(tmp_path):
   said = [ln for ln in tail if ln.startswith("margins  ")]
   assert [ln.split(":")[0] for ln in said] == ["margins  policy", "margins  best sample"], tail
   assert set(result["margins"]["policy"]) == {"J2"} and "phase_margin_deg" in result["margins"]["policy"]["J2"]
-  # resuming a finished run adds nothing and keeps every row
-  rows = (d / "metrics.csv").read_text()
+  # resuming a finished run adds nothing, keeps every row and reports its result.json as written
+  # (not simulated again: the file untouched), ending with the same lines
+  rows, res = (d / "metrics.csv").read_text(), (d / "result.json").stat()
   p = run_script("single_apple.py", "--resume", str(d), "--no-progress")
   assert p.returncode == 0, p.stderr[-3000:]
-  assert (d / "metrics.csv").read_text() == rows
+  assert (d / "metrics.csv").read_text() == rows and (d / "result.json").stat().st_mtime_ns == res.st_mtime_ns
+  assert p.stdout.strip().splitlines()[-7:] == tail
 
 
 def test_multi_apple_script(tmp_path):

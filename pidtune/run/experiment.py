@@ -333,6 +333,17 @@ class Run:
     res = self.sim.rollout(np.asarray(gains, np.float64)[None], traj.take([i]), self.joints)
     return float(res.reward[0])
 
+  def finished(self) -> dict | None:
+    """The run's `result.json` where it is whole and of this state (its update count and
+    experiment this run's: nothing trained since `finish` wrote it), else None (missing, torn,
+    garbled or older: `finish` must run). A resumed finished run reports it without simulating."""
+    try:
+      r = read_json(self.dir / "result.json", "result file")
+    except InputError:
+      return None
+    whole = isinstance(r, dict) and all(k in r for k in ("baseline", "policy", "best_sample", "margins"))
+    return r if whole and r.get("updates") == int(self.state.step) and r.get("experiment") == self.cfg.experiment else None
+
   def finish(self) -> dict:
     """Measures baseline / policy / best sample as `pidtune evaluate` does (one rollout each),
     writes result.json and the figures."""

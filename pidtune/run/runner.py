@@ -69,8 +69,10 @@ def main(cli_cls, to_config, kind: str, argv=None, description: str | None = Non
   except (InputError, FileExistsError, FileNotFoundError) as err:
     cliargs.fail(err)
   print(f"run directory: {run.dir}", flush=True)
+  start = int(run.state.step)
   run.train(progress=not cli.no_progress)
-  result = run.finish()
+  # a resumed run that trained nothing more: its result.json as written, where it is whole
+  result = (run.finished() if resume and int(run.state.step) == start else None) or run.finish()
   summary = {k: result[k] for k in ("baseline", "policy", "best_sample", "wall_s", "crash_rate",
                                     "skipped_updates") if k in result}
   if "test_improved" in result:

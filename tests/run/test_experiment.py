@@ -79,6 +79,24 @@ def test_resume_gives_the_same_updates(tmp_path, trained):
   assert rows(d) == rows(ref_run.dir)
 
 
+def test_a_finished_runs_result_is_read_back_only_where_whole_and_of_its_state(trained):
+  """`Run.finished` (a resumed finished run reports its result.json without simulating again):
+  the file as `finish` wrote it; None where it is truncated, garbled, of another step count or
+  missing, so `finish` runs again."""
+  run, result = trained
+  f = run.dir / "result.json"
+  text = f.read_text()
+  try:
+    assert run.finished() == json.loads(text) and run.finished()["policy"] == result["policy"]
+    for bad in (text[: len(text) // 2], "\x00garbled", json.dumps({**json.loads(text), "updates": 3}), ""):
+      f.write_text(bad)
+      assert run.finished() is None, bad[:40]
+    f.unlink()
+    assert run.finished() is None
+  finally:
+    f.write_text(text)
+
+
 def test_settings_json_round_trip():
   cfg = dataclasses.replace(config(), test_apples=((0.1, 0.6, 0.5),))
   assert RunConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
