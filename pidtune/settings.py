@@ -371,13 +371,15 @@ class GateSettings:
         raise ValueError(f"--gate-{n} must be an integer, got {v!r}")
       if v < lo:
         raise ValueError(f"--gate-{n} must be >= {lo}, got {v}")
-    check_settle(self.settle, GOAL_TIME if self.limits.goal_time is None else self.limits.goal_time)
+    if self.limits.goal_time is not None:  # else the robot's, checked by `on_robot`
+      check_settle(self.settle, self.limits.goal_time)
 
   def on_robot(self, robot) -> "GateSettings":
     """These settings with `robot`'s goal time where no flag gave one (`goal_time_of`), checked
     against the hold: one line before any simulation."""
+    own = self.limits.goal_time is None and getattr(robot, "goal_time", None) is not None
     s = dataclasses.replace(self, limits=dataclasses.replace(self.limits, goal_time=goal_time_of(self.limits, robot)))
-    check_settle(s.settle, s.limits.goal_time, robot)
+    check_settle(s.settle, s.limits.goal_time, robot if own else None)
     return s
 
 
@@ -391,10 +393,10 @@ def goal_time_of(limits: GateLimits, robot) -> float:
 
 
 def check_settle(settle: float, goal_time: float, robot=None) -> None:
-  """ValueError where the gate's hold at home (`--gate-settle`) does not outlast the goal time."""
+  """ValueError where the gate's hold at home (`--gate-settle`) does not outlast the goal time
+  (`robot`: the robot whose file gave it, named in the line)."""
   if not (np.isfinite(settle) and settle > goal_time):
-    whose = (f" (robot file {str(robot.source)!r}'s goal_time, its controller's)"
-             if robot is not None and getattr(robot, "goal_time", None) == goal_time else "")
+    whose = f" (robot file {str(robot.source)!r}'s goal_time, its controller's)" if robot is not None else ""
     raise ValueError(f"--gate-settle must exceed --goal-time: the goal ({goal_time:g} s{whose}) is read on the "
                      f"rest of the hold, so it must be met below the gate's {settle:g} s hold at home")
 
