@@ -45,7 +45,8 @@ enable_compilation_cache()
 #: first: pytest-xdist (`--dist loadfile`) hands files to its workers in collection order, so no
 #: worker is left to run a long file alone at the end.
 SLOW_FIRST = ("robots/test_published_flow.py", "studies/test_leaderboard.py", "test_faults.py",
-              "export/test_export_cli.py", "test_benchmark.py", "test_scripts.py", "tuners/test_resume.py", "identify/test_bodies.py", "studies/test_sweep.py",
+              "export/test_export_cli.py", "test_benchmark.py", "test_scripts.py", "tuners/test_resume.py",
+              "identify/test_bodies.py", "studies/test_sweep.py",
               "sim/test_realistic.py", "identify/test_calibrate.py", "export/test_schedule.py", "test_cli.py",
               "tuners/test_grad.py", "test_train.py", "sim/test_chain.py", "run/test_experiment.py", "test_readme.py",
               "studies/test_robustness.py", "test_problem.py")
