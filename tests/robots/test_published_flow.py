@@ -1,13 +1,12 @@
 """The three published ROS 2 arms (tests/robots/published) from description to gains file the way a
 user goes, with no hand edit between the commands: `pidtune import` (the README's line of
-tests/robots/published), `pidtune train` a few updates, `pidtune tune` on a tiny budget (the fast motion), `pidtune
-export` of the trained run — each on the realistic plant the robot file names, in this process
-(`cli.main`, the commands' own code). The budgets are the smallest each command takes (they test
-the path, not the gains); what the default budgets find on each arm is the README's table, with its
-commands. The oracles: the files each command writes, read as their consumers read them — the ros2
-file's controller, joints and command interface against the robot's own ros2_control tags and
-controllers.yaml, the HEBI file by HEBI's reader (hebi-py), the gate's verdict in the file against
-the gate's report."""
+tests/robots/published), `pidtune train` a few updates, `pidtune tune` on a tiny budget, `pidtune
+export` of the trained run — on the fast motion and the realistic plant (the commands' default),
+in this process (`cli.main`, the commands' own code). The budgets test the path, not the gains;
+what the default budgets find on each arm is the README's table, with its commands. The oracles:
+the files each command writes, read as their consumers read them — the ros2 file's controller,
+joints and command interface against the robot's own ros2_control tags and controllers.yaml, the
+HEBI file by HEBI's reader (hebi-py), the gate's verdict in the file against the gate's report."""
 
 import json
 import math
