@@ -16,6 +16,11 @@ def is_int(v) -> bool:
   """An integer setting (a Python or numpy int, not a bool)."""
   return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
 
+
+def is_number(v) -> bool:
+  """A finite real setting (a Python int or float, not a bool)."""
+  return isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
+
 GAIN_NAMES = ("Kp", "Ki", "Kd")
 #: The anti-windup strategies of control_toolbox's `Pid` (`pidtune.sim.law.pid`): "legacy" the
 #: clamped integral of ros_control and Jazzy's JTC default (pidtune's law before these terms);
@@ -336,7 +341,7 @@ class GateLimits:
       v = getattr(self, f.name)
       if v is None and f.name in ("site_stopped_velocity", "goal_time"):  # the robot file's, else the default
         continue
-      if not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v >= 0):
+      if not (is_number(v) and v >= 0):
         raise ValueError(f"gate limit {f.name} must be a finite number >= 0, got {v!r}")
     if self.goal_time is not None and not self.goal_time > 0:
       raise ValueError("gate limit goal_time must be > 0 s (the controller's 0 would wait forever)")

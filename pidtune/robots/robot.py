@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from pidtune.files import InputError, read_toml
-from pidtune.settings import ANTIWINDUP, GAIN_NAMES, LOOP_FIELDS, TERM_COLUMNS
+from pidtune.settings import ANTIWINDUP, GAIN_NAMES, LOOP_FIELDS, TERM_COLUMNS, is_number
 
 _JOINT_FIELDS = {"name", "mjcf", "tuned", "gains", "gain_low", "gain_high", "i_clamp", "torque_limit",
                  "max_velocity", "max_acceleration", "max_jerk", "terms", "tolerance", "ff_velocity_scale"}
@@ -338,13 +338,12 @@ def load_robot(path: str | Path) -> Robot:
   rc = raw.get("ros2_controller")
   if rc is not None and (not isinstance(rc, str) or not rc):
     raise _err(path, f"ros2_controller must be a controller's name, got {rc!r}")
-  number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
   goal_time = raw.get("goal_time")
-  if goal_time is not None and not (number(goal_time) and goal_time > 0):
+  if goal_time is not None and not (is_number(goal_time) and goal_time > 0):
     raise _err(path, f"goal_time must be a time in s > 0, got {goal_time!r} (the JTC's 0 waits without limit: "
                      f"leave the key out for pidtune's)")
   stopped = raw.get("stopped_velocity_tolerance")
-  if stopped is not None and not (number(stopped) and stopped >= 0):
+  if stopped is not None and not (is_number(stopped) and stopped >= 0):
     raise _err(path, f"stopped_velocity_tolerance must be a speed >= 0 (0: not checked), got {stopped!r}")
   return Robot(name=raw["name"], mjcf=mjcf, joints=tuple(joints), home=raw.get("home", "home"),
                site=raw.get("site"), source=path, drives=drives, contacts=contacts, ros2_controller=rc,

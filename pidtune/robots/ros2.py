@@ -440,23 +440,22 @@ def _constraint_lines(controllers: dict, kind: dict) -> list[str]:
   is above 0 (the JTC's 0 waits without limit: the gate keeps pidtune's, said so); its
   stopped_velocity_tolerance where the file sets it (left out, the JTC checks its default 0.01,
   which the gate leaves unchecked by default: said so)."""
-  from pidtune.settings import GOAL_TIME
+  from pidtune.settings import GOAL_TIME, is_number
 
   name = next((c for k, _, c in kind.values() if k in TUNED_KINDS and c), None)
   if name is None:
     return []
   c = controllers[name].get("constraints") or {}
-  number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
   L = []
   goal = c.get("goal_time")
-  if number(goal) and goal > 0:
+  if is_number(goal) and goal > 0:
     L.append(f"goal_time = {_exact(goal)}  # imported: {name}'s constraints.goal_time (s; the gate's goal time)")
   else:
     L.append(f"# goal_time: {name}'s constraints.goal_time is {'0' if goal is not None else 'unset (0)'}: the JTC "
              f"waits for the goal without limit; the gate reads it {GOAL_TIME:g} s after the motion's end "
              f"(ASSUMED: pidtune.settings.GateLimits)")
   stopped = c.get("stopped_velocity_tolerance")
-  if number(stopped) and stopped >= 0:
+  if is_number(stopped) and stopped >= 0:
     L.append(f"stopped_velocity_tolerance = {_exact(stopped)}  # imported: {name}'s "
              f"constraints.stopped_velocity_tolerance (every joint; 0: not checked)")
   else:

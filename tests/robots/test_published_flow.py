@@ -18,6 +18,7 @@ import pytest
 import yaml
 
 from pidtune import cli
+from pidtune.export import gainset
 
 PUB = Path(__file__).parent / "published"
 
@@ -43,12 +44,6 @@ TARGET = {"ur5e": ("ros2", "joint_trajectory_controller_velocity", "velocity"),
 #: arms 804 s with an empty compilation cache, the slow motion and two gate plants 968 s (500 s warm).
 GATE = ["--gate-plants", "1", "--gate-seeds", "1", "--gate-targets", "1"]
 MOTION = ["--motion", "fast"]
-
-
-def _meta(text: str) -> dict:
-  """The file's `pidtune-meta:` comment (a YAML `#` line, or inside an XML comment), read as JSON."""
-  line = next(l for l in text.splitlines() if "pidtune-meta:" in l)
-  return json.JSONDecoder().raw_decode(line.split("pidtune-meta:", 1)[1].strip())[0]
 
 
 def _next(said: str) -> list[str]:
@@ -113,7 +108,7 @@ def test_a_published_arm_imports_trains_tunes_and_exports_without_a_hand_edit(ar
   assert cli.main([*export, *GATE, "--force"]) == 0
   text = gains.read_text()
   verdict = json.loads(Path(f"{gains}.gate.json").read_text())["passed"]
-  meta = _meta(text)
+  meta = gainset.parse_meta(text, gains)  # the pidtune-meta comment, YAML or XML
   assert meta["gate"]["passed"] == verdict and meta["source"] == {"kind": "run", "path": str(d / "run"), "which": "policy"}
   assert ("safety gate: PASSED" if verdict else "WRITTEN ANYWAY") in text  # (an XML comment spells -- "- -")
   if fmt == "ros2":
