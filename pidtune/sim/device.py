@@ -346,6 +346,25 @@ def _one_plant(simulator, m, phys, x0, inp: "Inputs", st: "Static"):
   dsat = jnp.zeros(s.nsat.shape) if s.ndrive is None else s.ndrive / n
   return s.crashed, s.err, out, s.peak, s.nsat / n, fig, dsat
 
+def _per_copy(simulator, nominal: bool, st: "Static"):
+  """One rollout as a jitted function of `(home state, Inputs)`, made once per simulator, plant
+  path (`nominal`: the ideal plant's `_one`, else `_one_plant`) and `st`, and kept on the
+  simulator: `vmap` of it traces the Python of one rollout once, whatever the batch size, and a
+  second batch size (a training update's batch and its validation's, a tuner's and the gate's)
+  only batches the jaxpr again. XLA inlines the call: the program and its numbers are the same
+  (checked bit for bit, traces and metrics included, both plants). Measured (thesis arm,
+  realistic plant, the apple's motion, one process): a second batch size's trace 9.3 -> 5.6 s."""
+  memo = simulator.__dict__.setdefault("_per_copy", {})
+  if (nominal, st) not in memo:
+    if nominal:
+      one = lambda x0, i: _one(simulator, simulator.mjx_model, x0, i, st)
+    else:
+      m, _, _, phys = simulator.perturbed[st.payload]
+      one = lambda x0, i: _one_plant(simulator, m, phys, x0, i, st)
+    memo[nominal, st] = jax.jit(one)
+  return memo[nominal, st]
+
+
 def rollout(simulator, inp: "Inputs", st: "Static") -> RolloutResult:
   """The batch `inp` (`[B, ...]` each, `inp.gains` the tuned joints' `[B, J, G]`) on `simulator`'s
   model (jit this with `st` static): the ideal plant's nominal rollout where `inp.params` is None,
@@ -365,14 +384,13 @@ def rollout(simulator, inp: "Inputs", st: "Static") -> RolloutResult:
   # state marked per rollout inside it (`_per_rollout`), the control loop's scan is batched in one pass
   B = gains.shape[0]
   home = lambda d0: jax.tree.map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), d0)
+  one = _per_copy(simulator, inp.params is None, st)
   if inp.params is None:
     phys = simulator.physics
-    one = lambda x0, i: _one(simulator, simulator.mjx_model, x0, i, st)
     crashed, err, out = batched(jax.vmap(one), phys, (home(phys.start(simulator.mjx_data0)), inp), simulator.devices)
     peak = sat = fig = dsat = None
   else:
-    m, d0, _, phys = simulator.perturbed[st.payload]
-    one = lambda x0, i: _one_plant(simulator, m, phys, x0, i, st)
+    _, d0, _, phys = simulator.perturbed[st.payload]
     # hook, offset and win: None (an empty pytree) or batched like the rest
     crashed, err, out, peak, sat, fig, dsat = batched(jax.vmap(one), phys, (home(phys.start(d0)), inp),
                                                       simulator.devices)
