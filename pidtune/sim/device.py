@@ -385,15 +385,20 @@ def rollout(simulator, inp: "Inputs", st: "Static") -> RolloutResult:
   B = gains.shape[0]
   home = lambda d0: jax.tree.map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), d0)
   one = _per_copy(simulator, inp.params is None, st)
+  # every input laid out the same way, whoever built it (a tuner's jitted objective, the host's
+  # device_put): one rollout's arguments then have the same types, sharding included, and its
+  # trace (`_per_copy`) is reused
+  lay = simulator.batch_sharding if B % len(simulator.devices) == 0 else simulator.replicated
   if inp.params is None:
     phys = simulator.physics
-    crashed, err, out = batched(jax.vmap(one), phys, (home(phys.start(simulator.mjx_data0)), inp), simulator.devices)
+    args = jax.lax.with_sharding_constraint((home(phys.start(simulator.mjx_data0)), inp), lay)
+    crashed, err, out = batched(jax.vmap(one), phys, args, simulator.devices)
     peak = sat = fig = dsat = None
   else:
     _, d0, _, phys = simulator.perturbed[st.payload]
     # hook, offset and win: None (an empty pytree) or batched like the rest
-    crashed, err, out, peak, sat, fig, dsat = batched(jax.vmap(one), phys, (home(phys.start(d0)), inp),
-                                                      simulator.devices)
+    args = jax.lax.with_sharding_constraint((home(phys.start(d0)), inp), lay)
+    crashed, err, out, peak, sat, fig, dsat = batched(jax.vmap(one), phys, args, simulator.devices)
     peak, sat, dsat = (peak[:, idx], sat[:, idx], dsat[:, idx]) if st.metrics else (None, None, None)
   joint_error = err[:, idx]
   reward = jnp.where(crashed, simulator.sim.crash_reward, -joint_error.sum(-1))
