@@ -327,34 +327,18 @@ class Loops:
     m, pl = self.plant(params)
     links = [link_constants(self.arm, m, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
     held = [self.deflection(lc["bias"], pl) for lc in links]
-    # the gain sets and the poses padded (by repeating the last) to powers of two (the poses at
-    # most to MAX_POSES): one compiled program serves every count up to the next, where each count
-    # compiled its own (~4 s each; nine in one published arm's import, train, tune and export)
-    B, P = len(gains_all), len(links)
-    rows, cols = _padded(B), _padded(P, MAX_POSES)
-    lc = {k: np.stack([x[k] for x in links])[cols] for k in links[0]}
     with jax.enable_x64(True):
       fl = [jnp.asarray(a, jnp.float64) for a in _split(pl)[0]]
-      jx, jt = jax.tree.map(lambda a: np.asarray(a)[:P, :B],
-                            self._run(fl, jnp.asarray(np.asarray(gains_all)[rows], jnp.float64),
-                                      jnp.asarray(np.atleast_2d(poses)[cols], jnp.float64),
-                                      jax.tree.map(jnp.asarray, lc),
-                                      jnp.asarray(np.stack([d for d, _ in held])[cols])))
+      lc = {k: jnp.asarray(np.stack([x[k] for x in links])) for k in links[0]}
+      jx, jt = jax.tree.map(np.asarray, self._run(fl, jnp.asarray(gains_all, jnp.float64),
+                                                  jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
+                                                  jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
     (S_s, S_u), (T_s, T_u) = jx, jt  # d/du [P, B, N | J, 5, J]: split by input
     out = dict(S_s=S_s, T_s=T_s, loaded=ok, links=links, h=self.h)
     for i, name in enumerate(INPUTS):
       out[f"S_{name}"], out[f"T_{name}"] = S_u[..., i, :], T_u[..., i, :]
     return out
-
-
-def _padded(n: int, cap: int | None = None) -> np.ndarray:
-  """Indices `0 .. n-1` padded with `n-1` up to the next power of two, or to `cap` where that is
-  smaller and `n` fits (the rows a batch of `n` runs as, in a program compiled for that size)."""
-  size = 1 << max(n - 1, 0).bit_length()
-  if cap is not None and n <= cap < size:
-    size = cap
-  return np.minimum(np.arange(size), n - 1)
 
 
 def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:
