@@ -450,7 +450,6 @@ def reward_fn(sim, joints, perturb: S.Perturbations | None = None, samples: int 
 
     tol, limits = gate
     rating = jnp.asarray(torque_rating(sim, joints), jnp.float32)
-  n_dev = len(sim.devices)
   chunk = sim.chunk_size
   plant_path = sim.realistic or perturb is not None or bool(sim.sim.payload)
   if plant_path:
@@ -483,8 +482,6 @@ def reward_fn(sim, joints, perturb: S.Perturbations | None = None, samples: int 
     if constrained:
       batch = batch + (None, None, tuple(data[k][idx] for k in ("win_path", "win_grasp", "win_held", "win_sign")))
       extra["metrics"] = True
-    if n_dev > 1 and gains.shape[0] % n_dev == 0:
-      batch = jax.lax.with_sharding_constraint(batch, sim.batch_sharding)
     res = device.rollout(sim, Inputs(*batch), Static(tuned, remat=remat, **extra))
     if not constrained:
       return res.reward, res.crashed

@@ -390,14 +390,15 @@ def rollout(simulator, inp: "Inputs", st: "Static") -> RolloutResult:
   # trace (`_per_copy`) is reused
   lay = simulator.batch_sharding if B % len(simulator.devices) == 0 else simulator.replicated
   if inp.params is None:
-    phys = simulator.physics
-    args = jax.lax.with_sharding_constraint((home(phys.start(simulator.mjx_data0)), inp), lay)
+    phys, d0 = simulator.physics, simulator.mjx_data0
+  else:
+    _, d0, _, phys = simulator.perturbed[st.payload]
+  # hook, offset and win: None (an empty pytree) or batched like the rest
+  args = jax.lax.with_sharding_constraint((home(phys.start(d0)), inp), lay)
+  if inp.params is None:
     crashed, err, out = batched(jax.vmap(one), phys, args, simulator.devices)
     peak = sat = fig = dsat = None
   else:
-    _, d0, _, phys = simulator.perturbed[st.payload]
-    # hook, offset and win: None (an empty pytree) or batched like the rest
-    args = jax.lax.with_sharding_constraint((home(phys.start(d0)), inp), lay)
     crashed, err, out, peak, sat, fig, dsat = batched(jax.vmap(one), phys, args, simulator.devices)
     peak, sat, dsat = (peak[:, idx], sat[:, idx], dsat[:, idx]) if st.metrics else (None, None, None)
   joint_error = err[:, idx]
