@@ -394,16 +394,20 @@ def full_gains(defaults, cols, gains) -> np.ndarray:
   return full
 
 
-def _states_of(c: dict, j: int) -> np.ndarray:
-  """The flat state's indices in joint `j`'s loop: reached from its inputs (the encoder, the link,
-  the position command: the step response's) and reaching its torque (the union over the batch of
-  the Jacobians' nonzeros)."""
-  nz = lambda a: np.any(np.abs(a) > 0, axis=(0, 1))
-  A = nz(c["S_s"])
-  inputs = (nz(c["S_q"][..., j]) | nz(c["S_v"][..., j]) | nz(c["S_n"][..., j]) | nz(c["S_r"][..., j])
-            | nz(c["S_rv"][..., j]))
-  output = nz(c["T_s"][:, :, j, :])
-  fwd, back = inputs.copy(), output.copy()
+def _pattern(c: dict) -> dict:
+  """The Jacobians' nonzeros, the union over the poses and the batch, once for every joint: the
+  state's `A [N, N]`, each input's `[N, J_all]` (the encoder, the link, the commands) and the
+  torque's `out [J_all, N]`."""
+  nz = lambda a: np.any(a > 0, axis=(0, 1)) | np.any(a < 0, axis=(0, 1))  # a NaN is no path
+  inputs = nz(c["S_q"]) | nz(c["S_v"]) | nz(c["S_n"]) | nz(c["S_r"]) | nz(c["S_rv"])
+  return dict(A=nz(c["S_s"]), inputs=inputs, out=nz(c["T_s"]))
+
+
+def _states_of(pat: dict, j: int) -> np.ndarray:
+  """The flat state's indices in joint `j`'s loop (`_pattern`'s nonzeros): reached from its inputs
+  (the encoder, the link, the position command: the step response's) and reaching its torque."""
+  A = pat["A"]
+  fwd, back = pat["inputs"][:, j].copy(), pat["out"][j].copy()
   for _ in range(A.shape[0]):
     fwd, back = fwd | np.any(A[:, fwd], axis=1), back | np.any(A[back, :], axis=0)
   return np.flatnonzero(fwd & back)
@@ -414,9 +418,9 @@ def linear(loops: Loops, gains_all, poses, params=None) -> tuple[dict[int, list[
   pose's operating point (`Loops.jacobians`) on the plant `params` (None: the loops' own)."""
   c = loops.jacobians(gains_all, poses, params)
   sim = loops.sim
-  out = {}
+  out, pat = {}, _pattern(c)
   for j in loops.tuned:
-    idx = _states_of(c, j)
+    idx = _states_of(pat, j)
     out[j] = []
     for p, lc in enumerate(c["links"]):
       S_s = c["S_s"][p][:, idx][:, :, idx]
@@ -445,12 +449,26 @@ def controller_response(S: np.ndarray, U: np.ndarray, T: np.ndarray, D: np.ndarr
   form S = Q R Q^H once (scipy's LAPACK `gees`; unlike an eigenbasis it is well conditioned for the
   defective S a delay line makes: a Jordan block at 0), then every point's system (z I - R) x =
   Q^H U is back-substituted, n vector steps over the batch and the points together: per point
-  O(n^2) where a dense solve is O(n^3) (the 7-state HEBI loop: 8.1 s -> see docs/margins.md)."""
-  from scipy.linalg import schur
-
+  O(n^2) where a dense solve is O(n^3) (the 7-state HEBI loop: 8.1 s -> see docs/margins.md). A
+  system met again in the batch is computed once, equal to the bit (`_controller_response`)."""
   B, n = S.shape[:2]
   if n == 0:
     return np.broadcast_to(D[:, None, :], (B, len(z), D.shape[-1])).astype(complex)
+  # a system met again (the batch's candidates that differ only in another joint's gains, a pose
+  # this loop does not depend on) is computed once: equal to the bit, as every row is computed alone
+  rows = np.ascontiguousarray(np.concatenate([a.reshape(B, -1) for a in (S, U, T, D)], axis=1))
+  _, first, back = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1])))[:, 0],
+                             return_index=True, return_inverse=True)
+  if len(first) < B:
+    return _controller_response(S[first], U[first], T[first], D[first], z)[back.reshape(-1)]
+  return _controller_response(S, U, T, D, z)
+
+
+def _controller_response(S, U, T, D, z):
+  """`controller_response` of every row as given (no row deduplicated)."""
+  from scipy.linalg import schur
+
+  B, n = S.shape[:2]
   R = np.empty((B, n, n), complex)
   Q = np.empty((B, n, n), complex)
   for b in range(B):
@@ -465,10 +483,30 @@ def controller_response(S: np.ndarray, U: np.ndarray, T: np.ndarray, D: np.ndarr
   return y @ rhs + D[:, None, :]
 
 
-def loop_gain(lin: Linear, w: np.ndarray) -> np.ndarray:
-  """L(e^{j w dt}) `[B, P, W]`, the return ratio at the break (see the module docstring)."""
+def loop_gains(lins: list[Linear], w: np.ndarray) -> list[np.ndarray]:
+  """`loop_gain` of each of `lins` (one joint's loop at each pose and plant, one batch of gain sets),
+  their controllers' responses in one batch per state size (`controller_response`: a controller
+  met at several poses or in several candidates is computed once)."""
+  B = lins[0].S_s.shape[0]
+  z = np.exp(1j * w * lins[0].dt)
+  groups = {}
+  for i, lin in enumerate(lins):
+    groups.setdefault(lin.S_s.shape[1:], []).append(i)
+  Ks = [None] * len(lins)
+  for ids in groups.values():
+    cat = lambda f: np.concatenate([getattr(lins[i], f) for i in ids])
+    K = controller_response(cat("S_s"), cat("S_u"), cat("T_s"), cat("T_u"), z)
+    for k, i in enumerate(ids):
+      Ks[i] = K[k * B:(k + 1) * B]
+  return [loop_gain(lin, w, K) for lin, K in zip(lins, Ks)]
+
+
+def loop_gain(lin: Linear, w: np.ndarray, K: np.ndarray | None = None) -> np.ndarray:
+  """L(e^{j w dt}) `[B, P, W]`, the return ratio at the break (see the module docstring); `K` the
+  controller's response at `w` where already computed (`loop_gains`)."""
   z = np.exp(1j * w * lin.dt)
-  K = controller_response(lin.S_s, lin.S_u, lin.T_s, lin.T_u, z)  # inputs (reading, q mech, v) -> tau
+  if K is None:  # inputs (reading, q mech, v) -> tau
+    K = controller_response(lin.S_s, lin.S_u, lin.T_s, lin.T_u, z)
   # the link: tau -> (q, v) one period later, per pose
   Mi = z[None, :, None, None] * np.eye(2) - lin.Phi[:, None]
   Pl = np.linalg.solve(Mi, np.broadcast_to(lin.Gam[:, None, :, None], Mi.shape[:2] + (2, 1)))[..., 0]  # [P, W, 2]
@@ -658,7 +696,7 @@ def margins(arm, sim: S.SimSettings, gains_all, joints, poses, params=None, loop
   cols = {k: [] for k in keys + ("stable",)}
   curves, steps, worsts = {}, {}, {}
   for name, j in zip(joints, tuned):
-    L = np.stack([loop_gain(lin, w)[:, 0] for lin in lins[j]], axis=1)  # [B, P, W]
+    L = np.stack([L_[:, 0] for L_ in loop_gains(lins[j], w)], axis=1)  # [B, P, W]
     r = from_response(L, w)  # each [B, P]
     worst = np.argmin(r["phase"], axis=1)[:, None]
     cols["phase"].append(r["phase"].min(1))

@@ -207,6 +207,30 @@ def test_margins_worst_over_plants_are_each_plants_worst(realistic):
   assert np.any(each[2].phase < each[0].phase)  # the delay costs phase: the worst is not always the nominal
 
 
+def test_a_candidate_met_again_is_computed_once_and_equal_to_the_bit(realistic):
+  """The frequency response computes a controller once however often the batch and the poses repeat
+  it (`controller_response`'s dedupe): a batch holding each gain set three times, at two poses
+  (the yaw's loop is the same at both), gives each set's figures and curves exactly as the set
+  alone does, and a repeated system's response is the undeduplicated computation's, bit for bit."""
+  rob, sim, arm, pose, j, G = realistic
+  poses = np.stack([pose, pose + 0.1])
+  rep = np.concatenate([G, G[::-1], G])
+  m, r = MG.margins(arm, sim, rep, ("yaw",), poses, response=True)
+  for b in range(len(G)):
+    one, r1 = MG.margins(arm, sim, G[b:b + 1], ("yaw",), poses, response=True)
+    for at in (b, 2 * len(G) - 1 - b, 2 * len(G) + b):
+      for k in ("phase", "gain_db", "delay", "crossover_hz", "bandwidth_hz", "stable"):
+        np.testing.assert_array_equal(getattr(m, k)[at], getattr(one, k)[0], err_msg=f"{k} of set {b} at row {at}")
+      # the step response is a time loop (`step_response`'s einsum over the batch, not deduplicated):
+      # its sums' order follows the batch's size, so to float64 rounding
+      np.testing.assert_allclose(m.overshoot[at], one.overshoot[0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(r.L["yaw"][b], r1.L["yaw"][0])
+  lin = MG.linear(MG.Loops(arm, sim, [j]), rep, poses)[0][j][0]
+  z = np.exp(1j * MG.frequencies(sim.ctrl_dt) * sim.ctrl_dt)
+  np.testing.assert_array_equal(MG.controller_response(lin.S_s, lin.S_u, lin.T_s, lin.T_u, z),
+                                MG._controller_response(lin.S_s, lin.S_u, lin.T_s, lin.T_u, z))
+
+
 def test_a_delay_past_the_delay_margin_destabilises(realistic):
   """(60, 0, 4): a 55 deg phase margin, a delay margin of ~37 ms (18 periods) on 1 + 1 periods of
   delay. Half the margin's periods more of sensor delay stay inside it (the margins: stable, about
