@@ -208,7 +208,8 @@ class Simulator:
     return self._intervals if self.realistic else None
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), params: plant.PlantParams | None = None,
-              key=None, hook: Hook | None = None, offset=None, record: S.Record = S.Record()) -> RolloutResult:
+              key=None, hook: Hook | None = None, offset=None, record: S.Record = S.Record(),
+              lines: tuple[int, int] | None = None) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -226,6 +227,10 @@ class Simulator:
         control step (the realistic plant only: a log's own noise, replayed), or None.
       record: what to return beyond the reward (`Record`: the traces, the metrics, the gate's
         figures).
+      lines: the delay lines' static lengths `(sensor, actuator)`, at least the batch's largest
+        delays + 1 (the default): a caller whose batches' delays vary (a fit's delay scan) gives
+        the longest it will meet, so every batch runs one compiled program. The numbers do not
+        depend on it (a delay reads its line's entry `d` steps back, however long the line).
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -235,6 +240,7 @@ class Simulator:
         batch-size mismatch.
     """
     traces, metrics, gate = record.traces, record.metrics, record.gate
+    lines_at_least = lines
     joints = G.check_joints(joints, self.arm)
     g = G.check_gains(gains, joints, self.arm, self.sim.term_columns)
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:
@@ -262,6 +268,8 @@ class Simulator:
       self.build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
       lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
+      if lines_at_least is not None:
+        lines = (max(lines[0], int(lines_at_least[0])), max(lines[1], int(lines_at_least[1])))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     if gate is not None:
