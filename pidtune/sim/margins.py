@@ -191,32 +191,43 @@ def _plant(arm, sim, params, tuned):
   return m, pl, lines
 
 
+#: The plant's delays (control periods): arguments of a linearisation, not part of its structure
+#: (a delay reads its line's entry that many steps back, however long the line: `SPARE_LINES`).
+DELAYS = ("sensor_delay", "actuator_delay")
+#: Periods of delay a `Loops`' lines hold beyond its own plant's: the gate's and the search's
+#: perturbed latency (+-1 period about the nominal) then linearise on the nominal's compiled program.
+SPARE_LINES = 1
+
+
 def _split(pl):
-  """`(floats, rebuild, structure)` of a plant: its float arrays (what a perturbed plant changes:
-  masses, armatures, springs, gains of the drives), a function rebuilding the plant from them,
-  and the rest (index arrays, flags, delay lengths: what a compiled program keeps) as a hashable
-  key."""
+  """`(floats, rebuild, structure, delays)` of a plant: its float arrays (what a perturbed plant
+  changes: masses, armatures, springs, gains of the drives), a function `rebuild(floats, delays)`
+  of the plant, the rest (index arrays, flags: what a compiled program keeps) as a hashable key,
+  and its delays `[2]` (`DELAYS`: arguments too)."""
   import jax
 
-  leaves, treedef = jax.tree.flatten(pl)
+  delays = np.array([int(getattr(pl, f)) for f in DELAYS], np.int32)
+  leaves, treedef = jax.tree.flatten(pl._replace(**{f: 0 for f in DELAYS}))
   is_f = [isinstance(a, np.ndarray) and a.dtype.kind == "f" for a in leaves]
   floats = [a for a, f in zip(leaves, is_f) if f]
 
-  def rebuild(fl):
+  def rebuild(fl, dl):
     it = iter(fl)
-    return treedef.unflatten([next(it) if f else a for a, f in zip(leaves, is_f)])
+    return treedef.unflatten([next(it) if f else a for a, f in zip(leaves, is_f)])._replace(
+        **{f: dl[i] for i, f in enumerate(DELAYS)})
 
   key = (treedef, tuple((np.asarray(a).dtype.str, np.asarray(a).shape, np.asarray(a).tobytes()) if not f else
                         (a.dtype.str, a.shape) for a, f in zip(leaves, is_f)))
-  return floats, rebuild, key
+  return floats, rebuild, key, delays
 
 
 class Loops:
   """The linearisation of one plant structure's loops, compiled once (`pidtune.sim.step.control`
   at each pose's loaded operating point, its Jacobians): `jacobians(gains_all, poses, params)` for
-  any gain sets of one batch size and any plant of this structure (`structure`: the same delay
-  lines and drives; a perturbed plant's masses, armatures and springs are arguments) reuses the
-  compiled program (a tuner asks it once a generation).
+  any gain sets of one batch size and any plant of this structure (`structure`: the same drives;
+  a perturbed plant's masses, armatures, springs and delays are arguments, up to `SPARE_LINES`
+  periods more delay than its own plant's) reuses the compiled program (a tuner asks it once a
+  generation).
 
   The operating point: at rest at the pose, each spring deflected to hold the link's gravity
   torque (`deflection`). The law is linear in every other state while no clamp or limit is
@@ -233,8 +244,9 @@ class Loops:
     #: built on the nominal plant (`jacobians(params=None)` is the nominal's)
     self.nominal = params is None
     m, pl, lines = _plant(arm, sim, params, tuned)
+    lines = tuple(n + SPARE_LINES for n in lines)
     self.model, self._pl, self._lines = m, pl, lines
-    floats, rebuild, self.structure = _split(pl)
+    floats, rebuild, self.structure, _ = _split(pl)
     J = len(arm.names)
     gear = np.array(m.actuator_gear[arm.act_id, 0])
     self.h, n_sub = float(m.opt.timestep), sim.substeps
@@ -253,8 +265,8 @@ class Loops:
       tau, f, _, s2 = step.control(jnp, plx, g, s, law.Track(pose + q, v, pose + r, rv), n, None, u_ff)
       return ravel_pytree(dyn(s2))[0], gear * tau + f
 
-    def at(fl, g, pose, lc, delta):
-      plx = rebuild(fl)
+    def at(fl, dl, g, pose, lc, delta):
+      plx = rebuild(fl, dl)
       s = s_init(plx, pose)
       if s.theta_m is not None:  # the spring holding the link against gravity
         s = s._replace(theta_m=s.theta_m + delta[pl.spring])
@@ -263,7 +275,8 @@ class Loops:
       x = ravel_pytree(dyn(s))[0]
       return jax.jacfwd(lambda *a: ctrl(plx, g, pose, lc, *a), argnums=(0, 1))(x, jnp.zeros((len(INPUTS), J)))
 
-    self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(None, 0, None, None, None)), in_axes=(None, None, 0, 0, 0)))
+    self._run = jax.jit(jax.vmap(jax.vmap(at, in_axes=(None, None, 0, None, None, None)),
+                                 in_axes=(None, None, None, 0, 0, 0)))
 
   @staticmethod
   def _peak(pl) -> np.ndarray:
@@ -303,14 +316,18 @@ class Loops:
   def plant(self, params):
     """`(model, plant)` of the plant `params` (None: this one's nominal; a `PlantParams`, or the
     `(model, plant, lines)` `_plant` built of one), checked to be of this `structure` (ValueError
-    naming what differs: its delay lines, say, need `Loops` of their own)."""
+    naming what differs: a delay past these loops' lines, say, needs `Loops` of its own)."""
     if params is None:
       return self.model, self._pl
     m, pl, lines = params if isinstance(params, tuple) else _plant(self.arm, self.sim, params, self.tuned)
-    if _split(pl)[2] != self.structure or lines != self._lines:
+    if _split(pl)[2] != self.structure or not self.holds(lines):
       raise ValueError(f"a plant of another structure (delay lines {lines}, these loops' {self._lines}): "
                        f"its own Loops (margins.margins groups plants by structure)")
     return m, pl
+
+  def holds(self, lines) -> bool:
+    """Whether a plant whose delays need `lines` fits these loops' delay lines."""
+    return all(n <= mine for n, mine in zip(lines, self._lines))
 
   def jacobians(self, gains_all: np.ndarray, poses: np.ndarray, params=None) -> dict:
     """The controller's Jacobians at each pose's loaded operating point for gain sets `gains_all
@@ -328,9 +345,10 @@ class Loops:
     links = [link_constants(self.arm, m, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
     held = [self.deflection(lc["bias"], pl) for lc in links]
     with jax.enable_x64(True):
-      fl = [jnp.asarray(a, jnp.float64) for a in _split(pl)[0]]
+      floats, _, _, delays = _split(pl)
+      fl = [jnp.asarray(a, jnp.float64) for a in floats]
       lc = {k: jnp.asarray(np.stack([x[k] for x in links])) for k in links[0]}
-      jx, jt = jax.tree.map(np.asarray, self._run(fl, jnp.asarray(gains_all, jnp.float64),
+      jx, jt = jax.tree.map(np.asarray, self._run(fl, jnp.asarray(delays), jnp.asarray(gains_all, jnp.float64),
                                                   jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
                                                   jnp.asarray(np.stack([d for d, _ in held]))))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
@@ -362,10 +380,13 @@ def _loops_of(cache: dict, arm, sim, tuned, params, built=None) -> Loops:
       if lp.nominal:
         return lp
   _, pl, lines = built if built is not None else _plant(arm, sim, params, tuned)
-  key = (_split(pl)[2], lines)
-  if key not in cache:
-    cache[key] = Loops(arm, sim, tuned, params)
-  return cache[key]
+  structure = _split(pl)[2]
+  for lp in cache.values():  # a plant of this structure whose delays fit an existing Loops' lines
+    if lp.structure == structure and lp.holds(lines):
+      return lp
+  lp = Loops(arm, sim, tuned, params)
+  cache[structure, lp._lines] = lp
+  return lp
 
 
 #: The most poses the margins are taken at (`sample_poses`): their cost grows with the poses, a

@@ -207,6 +207,26 @@ def test_margins_worst_over_plants_are_each_plants_worst(realistic):
   assert np.any(each[2].phase < each[0].phase)  # the delay costs phase: the worst is not always the nominal
 
 
+def test_a_plant_a_period_later_shares_the_nominals_linearisation_to_the_bit(realistic, monkeypatch):
+  """The gate's perturbed latency (+-1 period) linearises on the nominal's compiled program (its
+  delay lines `SPARE_LINES` longer, the delays arguments): one `Loops` for the nominal, a period
+  less and a period more, and every figure equal to the bit to each plant's own `Loops` with lines
+  exactly as long as its delays (the unread older entries of a line are no state of the loop)."""
+  rob, sim, arm, pose, j, G = realistic
+  nominal = PlantParams.nominal_realistic(arm.model, rob.load_drives(), arm)
+  d = int(nominal.sensor_delay)
+  plants = [None] + [dataclasses.replace(nominal, sensor_delay=np.array(d + k, np.int32)) for k in (-1, 1) if d + k >= 0]
+  cache = {}
+  shared = [MG.margins(arm, sim, G, ("yaw",), pose[None], params=p, loops=cache) for p in plants]
+  assert len(cache) == 1
+  monkeypatch.setattr(MG, "SPARE_LINES", 0)
+  for p, m in zip(plants, shared):
+    own = MG.margins(arm, sim, G, ("yaw",), pose[None], params=p)
+    for k in ("phase", "gain_db", "delay", "crossover_hz", "bandwidth_hz", "stable"):
+      np.testing.assert_array_equal(getattr(m, k), getattr(own, k), err_msg=k)
+  assert np.all(shared[-1].phase < shared[0].phase)  # a period more costs phase: the delay is read
+
+
 def test_a_candidate_met_again_is_computed_once_and_equal_to_the_bit(realistic):
   """The frequency response computes a controller once however often the batch and the poses repeat
   it (`controller_response`'s dedupe): a batch holding each gain set three times, at two poses
