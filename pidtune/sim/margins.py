@@ -342,21 +342,36 @@ class Loops:
     import jax.numpy as jnp
 
     m, pl = self.plant(params)
-    links = [link_constants(self.arm, m, np.asarray(p, np.float64)) for p in np.atleast_2d(poses)]
+    poses = np.atleast_2d(poses)
+    links = [link_constants(self.arm, m, np.asarray(p, np.float64)) for p in poses]
     held = [self.deflection(lc["bias"], pl) for lc in links]
+    # the gain sets and the poses padded (by repetition) to a few sizes (`padded`): a tuner's
+    # generation, the gate's pair, a report's one set then share one compiled program
+    B, P = len(gains_all), len(poses)
+    rows, at = np.minimum(np.arange(padded(B)), B - 1), np.minimum(np.arange(padded(P)), P - 1)
     with jax.enable_x64(True):
       floats, _, _, delays = _split(pl)
       fl = [jnp.asarray(a, jnp.float64) for a in floats]
-      lc = {k: jnp.asarray(np.stack([x[k] for x in links])) for k in links[0]}
-      jx, jt = jax.tree.map(np.asarray, self._run(fl, jnp.asarray(delays), jnp.asarray(gains_all, jnp.float64),
-                                                  jnp.asarray(np.atleast_2d(poses), jnp.float64), lc,
-                                                  jnp.asarray(np.stack([d for d, _ in held]))))
+      lc = {k: jnp.asarray(np.stack([x[k] for x in links])[at]) for k in links[0]}
+      jx, jt = jax.tree.map(lambda a: np.asarray(a)[:P, :B],
+                            self._run(fl, jnp.asarray(delays), jnp.asarray(np.asarray(gains_all)[rows], jnp.float64),
+                                      jnp.asarray(poses[at], jnp.float64), lc,
+                                      jnp.asarray(np.stack([d for d, _ in held])[at])))
     ok = np.stack([np.broadcast_to(h[list(self.tuned)].all(), (len(gains_all),)) for _, h in held])
     (S_s, S_u), (T_s, T_u) = jx, jt  # d/du [P, B, N | J, 5, J]: split by input
     out = dict(S_s=S_s, T_s=T_s, loaded=ok, links=links, h=self.h)
     for i, name in enumerate(INPUTS):
       out[f"S_{name}"], out[f"T_{name}"] = S_u[..., i, :], T_u[..., i, :]
     return out
+
+
+def padded(n: int) -> int:
+  """The batch size `n` gain sets or poses are linearised at: the least of 4, 6, 8, 12, 16, 24, ...
+  (2^k and 3 x 2^k) not below `n` (at most a third more work; each size its own compile)."""
+  size = 4
+  while size < n:
+    size = size * 3 // 2 if size & (size - 1) == 0 else size * 4 // 3
+  return size
 
 
 def loops_for(holder, arm, sim: S.SimSettings, tuned) -> dict:
