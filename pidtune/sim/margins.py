@@ -367,7 +367,8 @@ class Loops:
 
 def padded(n: int) -> int:
   """The batch size `n` gain sets or poses are linearised at: the least of 4, 6, 8, 12, 16, 24, ...
-  (2^k and 3 x 2^k) not below `n` (at most a third more work; each size its own compile)."""
+  (2^k and 3 x 2^k) not below `n` (above 4, at most half as much work again; each size its own
+  compile)."""
   size = 4
   while size < n:
     size = size * 3 // 2 if size & (size - 1) == 0 else size * 4 // 3

@@ -240,7 +240,6 @@ class Simulator:
         batch-size mismatch.
     """
     traces, metrics, gate = record.traces, record.metrics, record.gate
-    lines_at_least = lines
     joints = G.check_joints(joints, self.arm)
     g = G.check_gains(gains, joints, self.arm, self.sim.term_columns)
     if abs(traj.dt - self.sim.ctrl_dt) > 1e-9:
@@ -252,7 +251,8 @@ class Simulator:
       sel = np.arange(B)
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
-    keys, noise, payload, lines = None, False, False, (1, 1)
+    keys, noise, payload, given = None, False, False, lines
+    lines = (1, 1)
     if params is None and (self.realistic or metrics or self.sim.payload or hook is not None or gate is not None):
       params = self.nominal_params()
     if params is not None:
@@ -268,8 +268,8 @@ class Simulator:
       self.build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
       lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
-      if lines_at_least is not None:
-        lines = (max(lines[0], int(lines_at_least[0])), max(lines[1], int(lines_at_least[1])))
+      if given is not None:  # at least as long as the caller's
+        lines = tuple(max(n, int(g)) for n, g in zip(lines, given))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     if gate is not None:
