@@ -199,7 +199,12 @@ class Replay:
     from pidtune.sim.rollout import Simulator
 
     self.arm, self.log, self.pars = arm, log, pars
-    self.sim = Simulator(sim, arm)
+    # the delay lines as long as the longest round trip a fit scans (`calibrate`'s delay scan, the
+    # structure stage's neighbours): every delay runs the one compiled program (measured: a
+    # calibrate traced the replay three times, once per line length, 6 s a trace here)
+    drives = arm.robot.load_drives()
+    longest = max(MAX_DELAY, int(drives.sensor_delay + drives.actuator_delay))
+    self.sim = Simulator(sim, arm, lines=tuple(d + 1 for d in split_delay(longest, drives)))
     self.drives = self.sim.drives
     dt = sim.ctrl_dt
     self.noise = log_noise(log, dt)
@@ -228,11 +233,6 @@ class Replay:
     self.body_id = {p.joint: mujoco.mj_name2id(self.sim.arm.model, mujoco.mjtObj.mjOBJ_BODY, p.joint)
                     for p in pars if p.kind == "mass_scale"}
     self.rollouts = 0  # simulated, the padding included
-    # the delay lines as long as the longest round trip a fit scans (`calibrate`'s delay scan, the
-    # structure stage's neighbours): every delay runs the one compiled program (measured: a
-    # calibrate traced the replay three times, once per line length, 6 s a trace here)
-    longest = max(MAX_DELAY, int(self.drives.sensor_delay + self.drives.actuator_delay))
-    self.lines = tuple(d + 1 for d in split_delay(longest, self.drives))
 
   def plants(self, values, delays) -> PlantParams:
     B = values.shape[0]
@@ -273,7 +273,7 @@ class Replay:
     keys = jax.random.wrap_key_data(np.repeat(np.asarray(jax.random.key_data(jax.random.key(0)))[None], n, 0))
     res = self.sim.rollout(np.broadcast_to(self.gains, (n,) + self.gains.shape), self.traj, joints=self.log.joints,
                            params=params, key=keys, offset=self.offsets(params.sensor_delay),
-                           record=S.Record(traces=True), lines=self.lines)
+                           record=S.Record(traces=True))
     return np.asarray(res.traces.q_read)[:B, :, self.cols]
 
   def residuals(self, X, delays) -> tuple[np.ndarray, np.ndarray]:

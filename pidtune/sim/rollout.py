@@ -50,12 +50,18 @@ class Simulator:
   is faster (fewer degrees of freedom); trajectories and traces stay in the full arm's joint
   order for the inputs, the welded joints' columns are ignored. `self.arm` is the welded arm,
   `self.full_arm` the one given. Plant parameters are always given over the full arm's model.
+
+  `lines`: the delay lines' least static lengths `(sensor, actuator)` of every rollout on a plant
+  (each at least its batch's largest delays + 1): a simulator whose batches' delays vary (a fit's
+  delay scan) is given the longest it will meet, so every batch runs one compiled program. The
+  numbers do not depend on it (a delay reads its line's entry `d` steps back, however long the line).
   """
 
   def __init__(self, sim: S.SimSettings = S.SimSettings(), arm: Arm | None = None,
-               weld: tuple[tuple[str, float], ...] = ()):
+               weld: tuple[tuple[str, float], ...] = (), lines: tuple[int, int] = (1, 1)):
     sim.validate()  # before any model is built
     self.sim = sim
+    self.lines = tuple(int(n) for n in lines)
     self.substeps = sim.substeps
     self.full_arm = arm if arm is not None else load_arm(sim_dt=sim.sim_dt)
     weld = tuple((str(n), float(q)) for n, q in weld)
@@ -208,8 +214,7 @@ class Simulator:
     return self._intervals if self.realistic else None
 
   def rollout(self, gains, traj: Trajectories, joints=("J1", "J2"), params: plant.PlantParams | None = None,
-              key=None, hook: Hook | None = None, offset=None, record: S.Record = S.Record(),
-              lines: tuple[int, int] | None = None) -> RolloutResult:
+              key=None, hook: Hook | None = None, offset=None, record: S.Record = S.Record()) -> RolloutResult:
     """Simulates every gain set on its trajectory.
 
     Args:
@@ -227,10 +232,6 @@ class Simulator:
         control step (the realistic plant only: a log's own noise, replayed), or None.
       record: what to return beyond the reward (`Record`: the traces, the metrics, the gate's
         figures).
-      lines: the delay lines' static lengths `(sensor, actuator)`, at least the batch's largest
-        delays + 1 (the default): a caller whose batches' delays vary (a fit's delay scan) gives
-        the longest it will meet, so every batch runs one compiled program. The numbers do not
-        depend on it (a delay reads its line's entry `d` steps back, however long the line).
 
     Returns:
       A `RolloutResult` of numpy arrays. Work goes in chunks of `self.chunk_size` rollouts.
@@ -251,8 +252,7 @@ class Simulator:
       sel = np.arange(B)
     else:
       raise ValueError(f"{B} gain sets for {len(traj)} trajectories: give one trajectory or {B}")
-    keys, noise, payload, given = None, False, False, lines
-    lines = (1, 1)
+    keys, noise, payload, lines = None, False, False, (1, 1)
     if params is None and (self.realistic or metrics or self.sim.payload or hook is not None or gate is not None):
       params = self.nominal_params()
     if params is not None:
@@ -267,9 +267,8 @@ class Simulator:
       payload = plant.has_payload(params)
       self.build_perturbed(payload)
       noise = bool(np.any(params.q_noise_std > 0))
-      lines = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
-      if given is not None:  # at least as long as the caller's
-        lines = tuple(max(n, int(g)) for n, g in zip(lines, given))
+      need = (int(params.sensor_delay.max()) + 1, int(params.actuator_delay.max()) + 1)
+      lines = tuple(max(n, least) for n, least in zip(need, self.lines))
     w = trapezoid_weights(traj.mask, traj.dt)
     tuned = tuple(self.arm.index(j) for j in joints)
     if gate is not None:

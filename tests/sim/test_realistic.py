@@ -153,10 +153,12 @@ def test_a_reading_offset_is_the_encoder_noise_given_from_outside(realistic, mot
 
 
 def test_longer_delay_lines_give_the_same_rollout_to_the_bit(realistic, motion, mjx_run, plants):
-  """`rollout(lines=...)` (a fit's replay at every delay of its scan, one compiled program): delay
+  """`Simulator(lines=...)` (a fit's replay at every delay of its scan, one compiled program): delay
   lines longer than the batch's delays need change no number, traces and metrics included."""
-  longer = realistic.rollout(STABLE, motion, params=plants, key=11, record=S.Record(traces=True, metrics=True),
-                             lines=(5, 3))
+  from pidtune.sim.rollout import Simulator
+
+  longer = Simulator(realistic.sim, realistic.full_arm, lines=(5, 3)).rollout(
+      STABLE, motion, params=plants, key=11, record=S.Record(traces=True, metrics=True))
   for a, b in zip(jax.tree.leaves(longer), jax.tree.leaves(mjx_run)):
     np.testing.assert_array_equal(a, b)
 
