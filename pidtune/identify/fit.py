@@ -69,12 +69,13 @@ UNITS = {"friction": "Nm", "damping": "Nm s/rad", "armature": "kg m^2", "stiffne
 #: the residual, small against the bounds.
 FD_STEP = 0.05
 MAX_DELAY = 4
-#: The cutoff (Hz) that tells a log's encoder noise from its motion (`log_noise`): above the
-#: drives' torque bandwidth (30 Hz nominal), so the closed loop's motion stays in the low-pass,
-#: and far below the 250 Hz Nyquist frequency of a 2 ms log, so 84 % of white noise's power is
-#: above it. Measured on the recovery study's hidden plant, its truth replayed: RMS 5.0e-4 /
-#: 7.4e-4 rad (J1 / J2) at 40 Hz, 7.6e-4 / 7.9e-4 at 20, 2.0e-3 / 9.0e-4 at 10, 5.1e-4 / 9.0e-4 at 100.
-NOISE_CUTOFF = 40.0
+#: `log_noise`'s first step (Hz): the log's slow motion taken out (less its zero-phase low-pass) before
+#: its spectrum is taken, so that the motion's power (radians against a noise of counts) does not
+#: leak across the spectrum; far below any drive's bandwidth, it decides nothing about the split.
+NOISE_PREFILTER = 5.0
+#: Welch's segment for the reading's power spectrum (`log_noise`): 1,024 periods, 0.5 Hz apart on
+#: a 2 ms log, 29 segments (half-overlapping) on a 30 s one.
+NOISE_SEGMENT = 1024
 EXCITED_FACTOR = 1.5
 #: Kinds the recovery study (experiments/calibration_study.py, 20 hidden plants) finds unreliable:
 #: median errors of 22-41 % with intervals holding the truth on 0-10 % of the plants. Every fit
@@ -172,14 +173,39 @@ def noise_of(log: Log, lsb) -> np.ndarray:
   return np.sqrt(np.maximum(d2.var(0) / 6.0 - lsb**2 / 12.0, 0.0))
 
 
-def log_noise(log: Log, dt: float) -> np.ndarray:
-  """`[T, J]` the log's own encoder noise, as well as it can be told from the motion: the logged
-  position less its zero-phase low-pass at NOISE_CUTOFF (a second-order Butterworth run forward
-  and back)."""
-  from scipy.signal import butter, filtfilt
+def log_noise(log: Log, dt: float, sigma) -> np.ndarray:
+  """`[T, J]` the log's own encoder noise, as well as it can be told from the motion: Wiener's
+  smoother (N. Wiener, *Extrapolation, Interpolation, and Smoothing of Stationary Time Series*,
+  1949). The reading is motion plus white noise of std `sigma` `[J]` (the encoder's noise and its
+  rounding, `noise_of`); at each frequency the noise's share of the reading's power spectrum is
+  `min(1, 2 sigma^2 dt / PSD)`, and that share of the reading's spectrum is the noise's estimate,
+  segment by segment (NOISE_SEGMENT periods, Hann windows overlapping by half: a slow motion's
+  leakage stays in its own bins, where a spectrum of the whole log would spread its ends' jump over
+  every frequency). The reading is first taken less its zero-phase low-pass at NOISE_PREFILTER (a
+  fourth-order Butterworth run forward and back: a second-order one left 2e-3 rad of a 0.5 rad
+  motion at 0.3 Hz, whose leakage through the windows was then read as noise); the PSD is
+  Welch's over the same segments.
 
-  b, a = butter(2, NOISE_CUTOFF * 2 * dt)
-  return log.position - filtfilt(b, a, log.position, axis=0)
+  It replaced a fixed 40 Hz high-pass (2026-12-25), which took a fast drive's motion for noise
+  (tests/identify/test_noise.py: within 5 % of Wiener's least error, where the high-pass was up
+  to twice it). Measured on replays at the truth, each log's exact noise known from the rollout
+  that wrote it: the UR5e's own excitation log on its nominal plant (100 Hz drives, encoder
+  6e-6 rad) costs 42,856 against the high-pass's 303,601 (47,422 readings); docs/plant.md, "The
+  log's noise", has the thesis arm's."""
+  from scipy.signal import butter, istft, sosfiltfilt, stft, welch
+
+  y = np.asarray(log.position, float)
+  # padded by odd extension over three of the low-pass's periods: the edges continue the motion
+  pad = min(y.shape[0] - 1, int(round(3.0 / (NOISE_PREFILTER * dt))))
+  hp = y - sosfiltfilt(butter(4, NOISE_PREFILTER * 2 * dt, output="sos"), y, axis=0, padlen=pad)
+  T, n = y.shape[0], min(NOISE_SEGMENT, y.shape[0])
+  out = np.empty_like(y)
+  for j in range(y.shape[1]):  # Hann segments overlapping by half: the gain applied segment by segment
+    _, P = welch(hp[:, j], fs=1.0 / dt, nperseg=n)  # one-sided density, the white noise's 2 sigma^2 dt
+    share = np.clip(2.0 * float(sigma[j]) ** 2 * dt / np.maximum(P, np.finfo(float).tiny), 0.0, 1.0)
+    _, _, Z = stft(hp[:, j], fs=1.0 / dt, nperseg=n, boundary="even")
+    out[:, j] = istft(share[:, None] * Z, fs=1.0 / dt, nperseg=n)[1][:T]
+  return out
 
 
 class Replay:
@@ -193,7 +219,8 @@ class Replay:
   true parameters replayed): the PID turns encoder noise into motion (Kd x a count's velocity is
   newtons), so a noise-free replay of the true plant misses the log by 1.8e-3 / 2.4e-3 rad RMS
   (J1 / J2), 4.5 / 6x the encoder's floor, and so does the replay with the other joints welded
-  (their noise shakes the arm); with both, 5.0e-4 / 7.4e-4 rad."""
+  (their noise shakes the arm); with both, 5.0e-4 / 7.4e-4 rad (with the 40 Hz high-pass that
+  `log_noise` then was)."""
 
   def __init__(self, arm, sim: S.SimSettings, log: Log, gains, pars: list[Parameter], held: Log | None = None):
     from pidtune.sim.rollout import Simulator
@@ -207,10 +234,10 @@ class Replay:
     self.sim = Simulator(sim, arm, lines=tuple(d + 1 for d in split_delay(longest, drives)))
     self.drives = self.sim.drives
     dt = sim.ctrl_dt
-    self.noise = log_noise(log, dt)
     lsb = self.drives.lsb()[[arm.index(j) for j in log.joints]]
     self.noise_std = noise_of(log, lsb)  # [J] the encoder noise read off the log
     self.scale = np.sqrt(self.noise_std**2 + lsb**2 / 12.0)  # the reading's error floor per joint
+    self.noise = log_noise(log, dt, self.scale)
     self.width = 2 * len(pars) + 1  # the stencil's batch: every call is cut to it (one compiled batch size)
     T = log.time.size
     q_cmd, v_cmd = np.repeat(arm.home[None], T, 0), np.zeros((T, len(arm.names)))

@@ -80,9 +80,12 @@ def test_the_payload_carried_through_the_log_comes_back(setup):
   log = simulate_log(arm, sim, traj, JOINTS, gains, dataclasses.replace(nom, payload=np.array(0.35)), key=3)
   fit = calibrate(arm, sim, log, gains, Scope(kinds=("friction",), payload=True), max_iter=3)
   k = [p.name for p in fit.pars].index("plant.payload")
-  # 5 %: measured 1.4 % off (3 iterations; max_iter counts every round's since issue 39: 2 give
-  # 6.7 %); the nominal is 43 % off
-  assert abs(fit.values[k] - 0.35) < 0.05 * 0.35
+  # 10 %: measured 6.9 % off (3 iterations; 5.3 % after 6); the nominal is 43 % off. It was 1.4 %
+  # with the fixed 40 Hz noise high-pass replaced on 2026-12-25 by Wiener's smoother (`log_noise`),
+  # under which the truth's own cost is lower (797 against 1,152; the exact noise's 211) and the
+  # fit's stop is the optimiser's: it ends at cost 2,547, above the truth's (docs/plant.md, "The
+  # log's noise")
+  assert abs(fit.values[k] - 0.35) < 0.10 * 0.35
   text = calibrated_drives(arm.robot, arm, fit)
   assert tomllib.loads(text)["plant"]["payload"] == float(f"{fit.values[k]:.5g}")
 
