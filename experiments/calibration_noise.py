@@ -71,6 +71,10 @@ def main(argv=None) -> int:
   p.add_argument("--out-dir", type=Path, default=Path("studies/calibration/structures"),
                  help="where the host arm's drives file is written (calibration_study.py's)")
   args = p.parse_args(argv)
+  if not args.host and args.robot is None:
+    p.error("give --host SEED ... or --robot ROBOT.toml (or both)")
+  if args.robot is not None and not args.robot.is_file():
+    p.error(f"--robot {args.robot}: no such file")
   xla.configure()
   print("| log | readings | exact noise | 40 Hz high-pass | Wiener | next delay ÷ the true one (40 Hz → Wiener) |")
   print("|---|---|---|---|---|---|")
