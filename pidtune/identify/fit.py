@@ -74,7 +74,7 @@ MAX_DELAY = 4
 #: leak across the spectrum; far below any drive's bandwidth, it decides nothing about the split.
 NOISE_PREFILTER = 5.0
 #: Welch's segment for the reading's power spectrum (`log_noise`): 1,024 periods, 0.5 Hz apart on
-#: a 2 ms log, 29 segments (half-overlapping) on a 30 s one.
+#: a 2 ms log, 28 segments (half-overlapping) on a 30 s one.
 NOISE_SEGMENT = 1024
 EXCITED_FACTOR = 1.5
 #: Kinds the recovery study (experiments/calibration_study.py, 20 hidden plants) finds unreliable:
@@ -182,9 +182,11 @@ def log_noise(log: Log, dt: float, sigma) -> np.ndarray:
   segment by segment (NOISE_SEGMENT periods, Hann windows overlapping by half: a slow motion's
   leakage stays in its own bins, where a spectrum of the whole log would spread its ends' jump over
   every frequency). The reading is first taken less its zero-phase low-pass at NOISE_PREFILTER (a
-  fourth-order Butterworth run forward and back: a second-order one left 2e-3 rad of a 0.5 rad
-  motion at 0.3 Hz, whose leakage through the windows was then read as noise); the PSD is
-  Welch's over the same segments.
+  fourth-order Butterworth run forward and back, padded by odd extension over three of its
+  periods: unpadded, its edge transients were read as noise, 7 sigma of error on a log that does
+  not start or end at rest). The order is reasoning, not measurement: a 0.5 rad motion at 0.3 Hz
+  leaves (0.3 / 5)^4 of itself, 6e-6 rad, where a second order leaves 2e-3 rad for the gain to
+  sort out; the test passes with either. The PSD is Welch's over the same segments.
 
   It replaced a fixed 40 Hz high-pass (2026-12-25), which took a fast drive's motion for noise
   (tests/identify/test_noise.py: within 5 % of Wiener's least error, where the high-pass was up
@@ -195,7 +197,6 @@ def log_noise(log: Log, dt: float, sigma) -> np.ndarray:
   from scipy.signal import butter, istft, sosfiltfilt, stft, welch
 
   y = np.asarray(log.position, float)
-  # padded by odd extension over three of the low-pass's periods: the edges continue the motion
   pad = min(y.shape[0] - 1, int(round(3.0 / (NOISE_PREFILTER * dt))))
   hp = y - sosfiltfilt(butter(4, NOISE_PREFILTER * 2 * dt, output="sos"), y, axis=0, padlen=pad)
   T, n = y.shape[0], min(NOISE_SEGMENT, y.shape[0])
