@@ -192,7 +192,7 @@ def log_noise(log: Log, dt: float, sigma) -> np.ndarray:
   (tests/identify/test_noise.py: within 5 % of Wiener's least error, where the high-pass was up
   to twice it). Measured on replays at the truth, each log's exact noise known from the rollout
   that wrote it: the UR5e's own excitation log on its nominal plant (100 Hz drives, encoder
-  6e-6 rad) costs 42,856 against the high-pass's 303,601 (47,422 readings); docs/plant.md, "The
+  6e-6 rad) costs 44,040 against the high-pass's 310,075 (47,422 readings, two host devices); docs/plant.md, "The
   log's noise", has the thesis arm's."""
   from scipy.signal import butter, istft, sosfiltfilt, stft, welch
 
