@@ -28,13 +28,15 @@ def high_pass_40(log, dt):
   return log.position - filtfilt(b, a, log.position, axis=0)
 
 
-def costs(arm, sim, log, gains, joints, params, key, truth_x, delay) -> dict:
-  """`{estimate: costs at delay - 1, delay, delay + 1}` of the replay at `truth_x` (log-parameters)."""
+def costs(arm, sim, log, gains, params, key, truth_x, delay) -> dict:
+  """`{estimate: costs at delay - 1, delay, delay + 1}` of the replay of `log` (its joints excited,
+  the rollout of `params` and noise `key` that wrote it) at `truth_x` (log-parameters)."""
   from pidtune import settings as S
   from pidtune.identify import fit as F
   from pidtune.identify import excite as X
   from pidtune.sim.rollout import Simulator
 
+  joints = log.joints
   traj = X.excitation(arm, joints, sim.ctrl_dt).head(log.time.size)
   res = Simulator(sim, arm).rollout(np.asarray(gains)[None], traj, joints=joints, params=params, key=key,
                                     record=S.Record(traces=True))
@@ -95,7 +97,7 @@ def main(argv=None) -> int:
     pars = parameters(arm, arm.robot.load_drives(), joints)
     dr = arm.robot.load_drives()
     delay = int(dr.sensor_delay + dr.actuator_delay)
-    c = costs(arm, sim, log, gains, joints, None, 0, np.log([q.nominal for q in pars]), delay)
+    c = costs(arm, sim, log, gains, None, 0, np.log([q.nominal for q in pars]), delay)
     print(row(f"{arm.robot.name}, nominal, {log.duration:.0f} s (delay {delay})", c, delay, log.position.size), flush=True)
   if args.host:
     from calibration_study import JOINTS, _unloaded, host_case
@@ -106,7 +108,7 @@ def main(argv=None) -> int:
     for seed in args.host:
       arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(seed, 30.0, args.out_dir)
       x = np.log([truth[q.name] for q in parameters(t_arm, t_arm.robot.load_drives(), JOINTS)])
-      c = costs(t_arm, sim, log, gains, JOINTS, _unloaded(sim, t_arm), 2 * seed + 1, x, delay)
+      c = costs(t_arm, sim, log, gains, _unloaded(sim, t_arm), 2 * seed + 1, x, delay)
       print(row(f"host plant {seed} (delay {delay}), 30 s", c, delay, log.position.size), flush=True)
   return 0
 
