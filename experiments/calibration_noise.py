@@ -28,9 +28,10 @@ def high_pass_40(log, dt):
   return log.position - filtfilt(b, a, log.position, axis=0)
 
 
-def costs(arm, sim, log, gains, params, key, truth_x, delay) -> dict:
+def costs(arm, sim, log, gains, params, key, truth, delay) -> dict:
   """`{estimate: costs at delay - 1, delay, delay + 1}` of the replay of `log` (its joints excited,
-  the rollout of `params` and noise `key` that wrote it) at `truth_x` (log-parameters)."""
+  the rollout of `params` and noise `key` that wrote it) at `truth` (`{parameter name: value}`;
+  None: the drives file's nominals)."""
   from pidtune import settings as S
   from pidtune.identify import fit as F
   from pidtune.identify import excite as X
@@ -47,12 +48,13 @@ def costs(arm, sim, log, gains, params, key, truth_x, delay) -> dict:
   ds = F.split_delay(delay, rep.drives)[0]
   exact = np.zeros_like(q_read)
   exact[ds:] = q_read[ds:] - q[:q.shape[0] - ds]  # a reading: the position ds periods before, plus noise
+  x = np.log([q.nominal if truth is None else truth[q.name] for q in rep.pars])
   delays = [d for d in (delay - 1, delay, delay + 1) if 0 <= d <= F.MAX_DELAY]
   out = {}
   for name, noise in (("exact", exact), ("40 Hz", high_pass_40(log, sim.ctrl_dt)),
                       ("Wiener", F.log_noise(log, sim.ctrl_dt, rep.scale))):
     rep.noise = noise
-    R, _ = rep.residuals(np.repeat(np.asarray(truth_x)[None], len(delays), 0), delays)
+    R, _ = rep.residuals(np.repeat(x[None], len(delays), 0), delays)
     out[name] = dict(zip(delays, (R**2).sum(1).tolist()))
   return out
 
@@ -92,23 +94,17 @@ def main(argv=None) -> int:
     joints = tuple(args.joints or [j.name for j in arm.robot.joints if j.tuned])
     gains = arm.default_gains[[arm.index(j) for j in joints]]
     log = simulate_log(arm, sim, X.excitation(arm, joints, sim.ctrl_dt), joints, gains)
-    from pidtune.identify.fit import parameters
-
-    pars = parameters(arm, arm.robot.load_drives(), joints)
     dr = arm.robot.load_drives()
     delay = int(dr.sensor_delay + dr.actuator_delay)
-    c = costs(arm, sim, log, gains, None, 0, np.log([q.nominal for q in pars]), delay)
+    c = costs(arm, sim, log, gains, None, 0, None, delay)
     print(row(f"{arm.robot.name}, nominal, {log.duration:.0f} s (delay {delay})", c, delay, log.position.size), flush=True)
   if args.host:
-    from calibration_study import JOINTS, _unloaded, host_case
-
-    from pidtune.identify.fit import parameters
+    from calibration_study import _unloaded, host_case
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     for seed in args.host:
       arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(seed, 30.0, args.out_dir)
-      x = np.log([truth[q.name] for q in parameters(t_arm, t_arm.robot.load_drives(), JOINTS)])
-      c = costs(t_arm, sim, log, gains, _unloaded(sim, t_arm), 2 * seed + 1, x, delay)
+      c = costs(t_arm, sim, log, gains, _unloaded(sim, t_arm), 2 * seed + 1, truth, delay)
       print(row(f"host plant {seed} (delay {delay}), 30 s", c, delay, log.position.size), flush=True)
   return 0
 
