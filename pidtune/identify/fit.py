@@ -85,6 +85,12 @@ UNRELIABLE = ("stiffness", "torque_bandwidth")
 #: most rounds (a slice that beats the fit starts the next round from it).
 SLICE_POINTS = 5
 ROUNDS = 2
+#: Levenberg-Marquardt's round ends after this many iterations in a row whose trials all cost more
+#: than the point they left (its damping grows x 100 each): the rough cost's fit is a point whose
+#: neighbours all cost more, and more damping only tries them again (measured on the recovery
+#: study's host plant 0, 2026-12-25: iterations 8-12 of 12 each tried the same best trial, 3,946
+#: against the fit's 3,812); the slices then say whether another round starts.
+LM_FAILS = 2
 #: Relative nudge of the parameters (in log space) that measures the cost's roughness.
 NUDGE = 1e-4
 
@@ -491,13 +497,14 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
   T, J = log.time.size, len(log.joints)
   fit_cols = ST.blocks(T, sim.ctrl_dt, J)
   rows, starts, replays = [], [], []
+  shared = {}  # the common stage's values of the parameters every candidate has (ST.SHARED kinds)
   for n, changes in enumerate(cands):
     arm_c, dr_c = ST.arm_with(arm, drives, changes)
     pars = parameters(arm_c, dr_c, log.joints, scope.bodies, scope.payload, scope.kinds)
     rep = Replay(arm_c, sim, log, gains, pars, held)
     P, width = len(pars), rep.width
     lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
-    x0 = np.clip(np.log([p.nominal for p in pars]), lo, hi)
+    x0 = np.clip(np.log([shared.get(p.name, p.nominal) for p in pars]), lo, hi)
 
     def fitting(X, delays, rep=rep):
       R, q = rep.residuals(X, delays)
@@ -506,6 +513,14 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
     stencil = central_stencil(fitting, P, width)
     scan = np.arange(MAX_DELAY + 1)
     delay = int(scan[np.argmin((fitting(np.repeat(x0[None], scan.size, 0), scan)[0] ** 2).sum(1))])
+    if n == 0:  # the common stage, on the drives file's own structure (ST.COMMON_ITERATIONS)
+      x, lam = x0, 1e-2
+      for _ in range(ST.COMMON_ITERATIONS):
+        _, _, (x, delay, lam, stop) = lm_iteration(fitting, stencil, (x, delay, lam), (lo, hi), width)
+        if stop:
+          break
+      shared = {p.name: float(np.exp(v)) for p, v in zip(pars, x) if p.kind in ST.SHARED}
+      x0 = np.clip(np.log([shared.get(p.name, p.nominal) for p in pars]), lo, hi)
     grid = [x0]
     for p, par in enumerate(pars):
       values = (ST.SPRING_GRID if par.kind == "stiffness" else
@@ -627,6 +642,8 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       d0 = delay
       cost0, costs, (x, delay, lam, stop) = lm_iteration(residuals, stencil, (x, delay, lam), (lo, hi), width)
       state["it"] += 1
+      state["fails"] = state.get("fails", 0) + 1 if costs.min() >= cost0 else 0
+      stop = stop or state["fails"] >= LM_FAILS
       history.append({"iteration": state["it"], "round": rnd, "cost": cost0, "delay": d0,
                       "trial_costs": costs.tolist()})
       state.update(x=x.tolist(), lam=lam, delay=delay, lm_done=bool(stop))
@@ -661,7 +678,7 @@ def calibrate(arm, sim: S.SimSettings, log: Log, gains, scope: Scope = Scope(), 
       else:
         x = S_x[k]
       lam = 1e-2
-      state.update(x=x.tolist(), delay=delay, lam=lam, rnd=rnd + 1, lm_done=False)
+      state.update(x=x.tolist(), delay=delay, lam=lam, rnd=rnd + 1, lm_done=False, fails=0)
     save()
   S_x, slice_costs = slice_points(x), np.asarray(state["slices"], float)
   # the covariance at the optimum: one more stencil there

@@ -9,9 +9,11 @@ theirs) flipped to the other, every combination (single flips only past MAX_FLEX
 drive the file calls stiff gets a hypothesised spring (`hypothesised_spring`); one it calls
 series-elastic loses its spring (its torque loop's bandwidth becomes the stiff drive's lag).
 
-Each candidate, on one compiled replay (`pidtune.identify.fit.Replay`; the stage is
+First a common stage: COMMON_ITERATIONS of Levenberg-Marquardt (the delay free) on the drives
+file's own structure, whose friction, damping and armature (SHARED) every candidate then starts
+from. Each candidate, on one compiled replay (`pidtune.identify.fit.Replay`; the stage is
 `pidtune.identify.fit.select_structure`, this module its pieces): the delay scanned over
-its integers at the nominal, a coarse grid at the best delay (each spring's stiffness over
+its integers at that start, a coarse grid at the best delay (each spring's stiffness over
 SPRING_GRID and each torque bandwidth x BANDWIDTH_GRID, one at a time), then LOCAL_ITERATIONS of
 Levenberg-Marquardt from the grid's best at each delay in turn (the delay held), the best delay
 kept, all on the log's *fitting* blocks only: the log is cut into
@@ -47,6 +49,14 @@ SPRING_ZETA = 0.05
 #: The torque bandwidth's coarse grid, factors of the drives file's (a decade around it).
 BANDWIDTH_GRID = (1 / 3, 3.0)
 LOCAL_ITERATIONS = 1
+#: The common stage before the candidates: Levenberg-Marquardt iterations (the delay free) on the
+#: drives file's own structure from the nominal, whose values of the SHARED kinds every candidate
+#: starts from. Without it each candidate was compared where its friction, damping and armature were
+#: still the nominal's: on the recovery study's host plant 0 every candidate's cost was 140-600x the
+#: truth's, and 2-5 % apart between delays 0-2, so neither the structure nor the delay was decided
+#: by the log (measured, 2026-12-25).
+COMMON_ITERATIONS = 3
+SHARED = ("friction", "damping", "armature", "mass_scale", "payload")
 #: The blocks the log is cut into (s): even ones fit, odd ones held out. Longer than the loop's
 #: settling under a thesis arm's gains (~0.3 s, docs/margins.md), so a block's error is mostly its
 #: own; short against one joint's excitation segment (several seconds), so both halves see each.
