@@ -515,8 +515,11 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
     delay = int(scan[np.argmin((fitting(np.repeat(x0[None], scan.size, 0), scan)[0] ** 2).sum(1))])
     if n == 0:  # the common stage, on the drives file's own structure (ST.COMMON_ITERATIONS)
       x, lam = x0, 1e-2
-      for _ in range(ST.COMMON_ITERATIONS):
-        _, _, (x, delay, lam, stop) = lm_iteration(fitting, stencil, (x, delay, lam), (lo, hi), width)
+      for it in range(ST.COMMON_ITERATIONS):
+        c0, costs, (x, delay, lam, stop) = lm_iteration(fitting, stencil, (x, delay, lam), (lo, hi), width)
+        if progress:
+          progress(f"common stage {it + 1}/{ST.COMMON_ITERATIONS}: cost {c0:.6g} -> {min(c0, costs.min()):.6g} "
+                   f"(delay {delay})")
         if stop:
           break
       shared = {p.name: float(np.exp(v)) for p, v in zip(pars, x) if p.kind in ST.SHARED}
