@@ -538,8 +538,9 @@ def host_main(args, argv, tag, resume, pool) -> int:
   out = args.out_dir
   stream, loop_stream = out / "recovery.jsonl", out / "loop.jsonl"
   done, loops = resume(stream), (resume(loop_stream) if args.tune else {})
+  # a plant's calibrated drives file (not committed) is rewritten only where the loop reads it
   cells = [(seed, args.seconds, args.iterations, out) for seed in range(args.plants)
-           if seed not in done or not (out / f"plant-{seed}" / "drives.toml").exists()]
+           if seed not in done or (args.tune and not (out / f"plant-{seed}" / "drives.toml").exists())]
   for (seed, *_), r in pool.run(host_plant, cells):
     r = r | tag
     append_jsonl(stream, r)
