@@ -42,7 +42,7 @@ def main(argv=None) -> int:
   from calibration_study import host_case
   from pidtune.identify import fit as F
 
-  arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(args.seed, row["seconds"], args.rows.parent)
+  arm, t_arm, sim, log, gains, truth, stiff, delay = host_case(args.seed, row["seconds_asked"], args.rows.parent)  # the seconds the study asked for
   rep = F.Replay(t_arm, sim, log, gains, F.parameters(t_arm, t_arm.robot.load_drives(), log.joints))
   fitted = {q["name"]: q["fit"] for q in row["parameters"]}
   names = [q.name for q in rep.pars]

@@ -504,7 +504,8 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
     rep = Replay(arm_c, sim, log, gains, pars, held)
     P, width = len(pars), rep.width
     lo, hi = np.log([p.low for p in pars]), np.log([p.high for p in pars])
-    x0 = np.clip(np.log([shared.get(p.name, p.nominal) for p in pars]), lo, hi)
+    start_at = lambda: np.clip(np.log([shared.get(p.name, p.nominal) for p in pars]), lo, hi)
+    x0 = start_at()
 
     def fitting(X, delays, rep=rep):
       R, q = rep.residuals(X, delays)
@@ -523,7 +524,7 @@ def select_structure(arm, sim, log, gains, scope, held=None, progress=None) -> t
         if stop:
           break
       shared = {p.name: float(np.exp(v)) for p, v in zip(pars, x) if p.kind in ST.SHARED}
-      x0 = np.clip(np.log([shared.get(p.name, p.nominal) for p in pars]), lo, hi)
+      x0 = start_at()
     grid = [x0]
     for p, par in enumerate(pars):
       values = (ST.SPRING_GRID if par.kind == "stiffness" else
