@@ -30,6 +30,13 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 
 #: `--ray`'s words (anything else is taken as a cluster's address).
 MODES = ("off", "local", "auto")
+#: The niceness `Pool("local")` starts Ray's workers at (Ray's config `worker_niceness`, its default
+#: 15: workers yield to the driver). A study's driver only waits on its cells, so 15 bought nothing
+#: and cost the cells the machine whenever anything else ran: the scheduler's weight of nice 15 is
+#: 36 against 1,024 at nice 0, and the suite's Ray tests, beside the other test worker, got a few
+#: percent of a core (measured: `ps` read two leaderboard cells at nice 15 with 23 s of CPU in 13
+#: minutes). A user's `RAY_worker_niceness` is kept.
+WORKER_NICENESS = 0
 #: Retries of a cell whose worker died (Ray's `max_retries`; errors the cell raises are not retried).
 RETRIES = 3
 
@@ -98,6 +105,9 @@ class Pool:
     kw = dict(runtime_env={"env_vars": env}, log_to_driver=True)
     t = time.perf_counter()
     if self.mode == "local":
+      # the workers at this process's priority (WORKER_NICENESS), set before the raylet starts: it
+      # reads the variable once; a cluster `ray start` made keeps its own (README, "Studies on a cluster")
+      os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
       ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False, **kw)
     else:
       ray.init(address=self.mode, **kw)

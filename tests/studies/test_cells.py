@@ -1,6 +1,6 @@
 """A study's cells (`pidtune.studies.cells`): in order in this process; on a local Ray of 2
 workers with one worker SIGKILLed mid-cell, the cell re-run and every result there once; a cell's
-own error not retried; `--ray` refused in one line where it cannot run; the folder lock's
+own error not retried; the workers at the driver's priority; `--ray` refused in one line where it cannot run; the folder lock's
 read-modify-write against two processes. No JAX here."""
 
 import json
@@ -29,6 +29,10 @@ def _square(i, folder):
     time.sleep(0.05)
   (folder / f"result-{i}").write_text(str(i * i))
   return i * i
+
+
+def _niceness(i):
+  return os.nice(0)
 
 
 def _refuse(i):
@@ -110,6 +114,9 @@ def test_a_worker_killed_mid_cell_has_its_cell_rerun_on_a_local_ray(tmp_path):
       seen[c[0]] = r
     with pytest.raises(InputError, match="cell 1 is bad"):  # the cell's own error: not retried
       list(pool.run(_refuse, [(0,), (1,), (2,)]))
+    # the workers at this process's priority (cells.WORKER_NICENESS; Ray's own default is 15, at
+    # which a cell got a few percent of a core beside the other test worker)
+    assert [r for _, r in pool.run(_niceness, [(0,), (1,)])] == [os.nice(0)] * 2
   assert seen == {0: 0, 1: 1, 2: 4}
   starts = (tmp_path / "start-0").read_text().split()
   assert len(starts) == 2 and starts[0] == str(victim) != starts[1]
