@@ -357,6 +357,59 @@ def host_loop(seed: int, out_dir: Path) -> dict:
   return out | regrets(R, ("nominal", "calibrated"))
 
 
+#: The margins' figures `--margins` compares (`pidtune.sim.margins.Margins.row`'s keys).
+MARGIN_FIGURES = ("phase_margin_deg", "gain_margin_db", "delay_margin_ms", "crossover_hz")
+
+
+def host_margins(seed: int, out_dir: Path) -> dict:
+  """What decides the gate on hidden plant `seed`: the baseline gains' margins (`pidtune.sim.margins`,
+  the gate's analysis: each tuned joint's loop broken where the gate breaks it, worst over the thesis
+  motion's poses) on the nominal host arm, on the calibrated one (`plant-<seed>/drives.toml`, as
+  calibrate wrote it) and on the truth; each figure's error against the truth's."""
+  from pidtune.robots.apple_arm import constants as AA
+  from pidtune.robots.drives import load_drives
+  from pidtune.sim import margins as MG
+  from pidtune.sim.rollout import Simulator
+  from pidtune.sim.trajectory import plan
+
+  arm, t_arm, sim, truth, stiff, delay = host_hidden(seed, out_dir)
+  cal = load_drives(out_dir / f"plant-{seed}" / "drives.toml", arm.robot.names)
+  arms = {"nominal": arm, "calibrated": dataclasses.replace(arm, robot=arm.robot.with_drives(cal)), "truth": t_arm}
+  poses = MG.sample_poses(plan(arm, AA.THESIS_APPLE))
+  cols = [arm.index(j) for j in JOINTS]
+  out = {"seed": seed, "delay_true": delay}
+  for name, a in arms.items():
+    simulator = Simulator(sim, a)
+    full = MG.full_gains(simulator.default_gains, cols, np.asarray(a.default_gains, float)[cols][None])
+    out[name] = MG.margins(a, sim, full, JOINTS, poses).row(0)
+  for name in ("nominal", "calibrated"):
+    out[f"{name}_error"] = {j: {f: (None if out[name][j][f] is None or out["truth"][j][f] is None
+                                    else out[name][j][f] - out["truth"][j][f]) for f in MARGIN_FIGURES}
+                            for j in JOINTS}
+  return out
+
+
+def summarise_margins(rows: list[dict], fits: list[dict]) -> dict:
+  """Per joint and figure the median (worst) absolute error of the nominal and the calibrated
+  plant's margin against the truth's, over `rows`; the calibrated one's also split by whether the
+  fit's delay (`fits`, the same seeds) is the truth's."""
+  out = {}
+  right = {f["seed"]: f["delay_fit"] == f["delay_true"] for f in fits}
+  for j in JOINTS:
+    for f in MARGIN_FIGURES:
+      e = lambda n, rs: np.array([abs(r[f"{n}_error"][j][f]) for r in rs if r[f"{n}_error"][j][f] is not None])
+      fig = {}
+      for n in ("nominal", "calibrated"):
+        a = e(n, rows)
+        fig[n] = {"median": float(np.median(a)) if a.size else None, "worst": float(a.max()) if a.size else None,
+                  "plants": int(a.size)}
+      for k, want in (("calibrated_delay_right", True), ("calibrated_delay_wrong", False)):
+        a = e("calibrated", [r for r in rows if right[r["seed"]] == want])
+        fig[k] = {"median": float(np.median(a)) if a.size else None, "plants": int(a.size)}
+      out[f"{j}.{f}"] = fig
+  return out
+
+
 def summarise(rows: list[dict]) -> dict:
   kinds = sorted({p["name"] for r in rows for p in r["parameters"]}, key=lambda n: (n.split(".")[1], n))
   per = {}
@@ -403,6 +456,17 @@ def markdown(s: dict, cmd: str) -> str:
     lines += ["", f"Structure (stiff or series-elastic per joint) right on {100 * s['structure_right']:.0f} % of the plants "
               f"({100 * s['structure_right_per_joint']:.0f} % of the joints); a spring's stiffness and the torque "
               f"bandwidth are scored where the chosen structure is the truth's."]
+  if "margins" in s:
+    lines += ["", "What decides the gate (`--margins`): the baseline gains' margins on the nominal and the calibrated "
+              "plant against the truth's (the gate's analysis, worst over the thesis motion's poses), absolute error, "
+              "median (worst); the calibrated one's median also where the fit's delay is right / wrong (plants):", "",
+              "| figure | nominal | calibrated | calibrated, delay right | delay wrong |", "|---|---|---|---|---|"]
+    fmt = lambda v: "-" if v is None else f"{v:.3g}"
+    for n, m in s["margins"].items():
+      lines.append(f"| {n} | {fmt(m['nominal']['median'])} ({fmt(m['nominal']['worst'])}) | "
+                   f"{fmt(m['calibrated']['median'])} ({fmt(m['calibrated']['worst'])}) | "
+                   f"{fmt(m['calibrated_delay_right']['median'])} ({m['calibrated_delay_right']['plants']}) | "
+                   f"{fmt(m['calibrated_delay_wrong']['median'])} ({m['calibrated_delay_wrong']['plants']}) |")
   if "tune_loop" in s:
     o = s["tune_loop"]
     b = o["budget"]
@@ -442,6 +506,9 @@ def main(argv=None) -> int:
   p.add_argument("--tune", action="store_true",
                  help="--arm host: also the loop, gains tuned by pidtune tune's search on the nominal, calibrated "
                       "and true plants, scored on the truth (the regret)")
+  p.add_argument("--margins", action="store_true",
+                 help="--arm host: also the baseline gains' margins on the nominal, calibrated and true plants "
+                      "(what decides the gate), each figure's error against the truth's")
   p.add_argument("--out-dir", type=Path, default=None,
                  help="default studies/calibration (--arm thesis) or studies/calibration/structures (--arm host)")
   p.add_argument("--loop", type=int, default=0, metavar="N",
@@ -458,6 +525,8 @@ def main(argv=None) -> int:
     cliargs.fail("--arm host takes --tune for the loop (not --loop or --sysid)")
   if args.tune and args.arm != "host":
     cliargs.fail("--tune is --arm host's loop; the thesis arm's is --loop N")
+  if args.margins and args.arm != "host":
+    cliargs.fail("--margins is --arm host's (the thesis arm's drives run HEBI's cascade, their margins are the module's)")
   if args.plants < 1 or args.iterations < 1:
     cliargs.fail("--plants and --iterations must be >= 1")
   if not 2.0 <= args.seconds:
@@ -537,10 +606,14 @@ def host_main(args, argv, tag, resume, pool) -> int:
 
   out = args.out_dir
   stream, loop_stream = out / "recovery.jsonl", out / "loop.jsonl"
+  margin_stream = out / "margins.jsonl"
   done, loops = resume(stream), (resume(loop_stream) if args.tune else {})
-  # a plant's calibrated drives file (not committed) is rewritten only where the loop reads it
+  margins = resume(margin_stream) if args.margins else {}
+  # a plant's calibrated drives file (not committed) is rewritten only where the loop or the
+  # margins read it
+  reads = lambda seed: (args.tune and seed not in loops) or (args.margins and seed not in margins)
   cells = [(seed, args.seconds, args.iterations, out) for seed in range(args.plants)
-           if seed not in done or (args.tune and not (out / f"plant-{seed}" / "drives.toml").exists())]
+           if seed not in done or (reads(seed) and not (out / f"plant-{seed}" / "drives.toml").exists())]
   for (seed, *_), r in pool.run(host_plant, cells):
     r = r | tag
     append_jsonl(stream, r)
@@ -554,8 +627,19 @@ def host_main(args, argv, tag, resume, pool) -> int:
       loops[seed] = r
       print(f"plant {seed} (loop): regret nominal {r['nominal_regret']:+.3f}, calibrated {r['calibrated_regret']:+.3f}",
             flush=True)
+  if args.margins:
+    for (seed, _), r in pool.run(host_margins, [(seed, out) for seed in range(args.plants) if seed not in margins]):
+      r = r | tag
+      append_jsonl(margin_stream, r)
+      margins[seed] = r
+      e = r["calibrated_error"]
+      print(f"plant {seed} (margins): phase margin error calibrated "
+            + ", ".join(f"{j} {e[j]['phase_margin_deg']:+.2f} deg" if e[j]["phase_margin_deg"] is not None
+                        else f"{j} -" for j in JOINTS), flush=True)
   rows = [done[s] for s in range(args.plants)]
   s = summarise(rows)
+  if args.margins:
+    s["margins"] = summarise_margins([margins[i] for i in range(args.plants)], rows)
   s["structure_right"] = float(np.mean([r["structure_right"] for r in rows]))
   s["structure_right_per_joint"] = float(np.mean([r["stiff_fit"][j] == r["stiff_true"][j] for r in rows for j in JOINTS]))
   if args.tune:
