@@ -81,6 +81,11 @@ EXCITED_FACTOR = 1.5
 #: median errors of 22-41 % with intervals holding the truth on 0-10 % of the plants. Every fit
 #: of one says so (`Fit.warnings`) until the study says otherwise.
 UNRELIABLE = ("stiffness", "torque_bandwidth")
+#: What the recovery study says of the delay where a torque loop's lag is fitted beside it
+#: (`Fit.warnings`; docs/plant.md, "What decides the gate is recovered where the delay is not").
+DELAY_TRADE = ("the recovery study finds it exact on 7 of 20 hidden plants, but the phase margin the gate reads, "
+               "on the calibrated plant, within about a degree of the truth's on 8 (a gain margin only to a few dB; "
+               "README 'Calibrate')")
 #: Points per parameter of the slices over the box after each Levenberg-Marquardt round, and the
 #: most rounds (a slice that beats the fit starts the next round from it).
 SLICE_POINTS = 5
@@ -362,13 +367,16 @@ class Fit:
   structures: list = dataclasses.field(default_factory=list)
 
   def warnings(self) -> list[str]:
-    return [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
-            f"{', on its bound' if (v <= p.low * 1.001 or v >= p.high * 0.999) else ''}); its value is the fit's "
-            f"guess, not a measurement" for p, v, lo, hi, ok in zip(self.pars, self.values, self.low, self.high, self.excited)
-            if not ok] + [
-        f"{', '.join(p.name for p in self.pars if p.kind == k)}: calibrate does not identify a {k.replace('_', ' ')} "
-        f"reliably yet (its recovery study, README 'Calibrate': intervals that miss the truth on most hidden "
-        f"plants); treat the value as a guess" for k in UNRELIABLE if any(p.kind == k for p in self.pars)]
+    out = [f"{p.name}: the log does not excite it (95 % interval {lo:.4g} .. {hi:.4g} {UNITS[p.kind]}"
+           f"{', on its bound' if (v <= p.low * 1.001 or v >= p.high * 0.999) else ''}); its value is the fit's "
+           f"guess, not a measurement" for p, v, lo, hi, ok in zip(self.pars, self.values, self.low, self.high, self.excited)
+           if not ok]
+    out += [f"{', '.join(p.name for p in self.pars if p.kind == k)}: calibrate does not identify a {k.replace('_', ' ')} "
+            f"reliably yet (its recovery study, README 'Calibrate': intervals that miss the truth on most hidden "
+            f"plants); treat the value as a guess" for k in UNRELIABLE if any(p.kind == k for p in self.pars)]
+    if any(p.kind == "torque_bandwidth" for p in self.pars):  # DELAY_TRADE
+      out.append(f"the delay ({self.delay} period{'' if self.delay == 1 else 's'}) trades against the torque loops' lag on such a log: {DELAY_TRADE}")
+    return out
 
 
 def _rms(q, log: Log) -> np.ndarray:

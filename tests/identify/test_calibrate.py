@@ -85,3 +85,21 @@ def test_each_box_is_centred_on_the_drives_files_nominal():
   assert bw.nominal == 100.0 and bw.high > 60.0
   with pytest.raises(InputError, match="does not hold its nominal 100"):
     _bounded("wrist", "torque_bandwidth", 100.0, (5.0, 60.0))
+
+
+def test_a_fit_with_a_torque_lag_says_its_delay_trades_against_it():
+  """`Fit.warnings`: where a torque loop's bandwidth is fitted beside the delay, one line says the
+  delay trades against it and what the recovery study found comes through (the phase margin); a
+  fit of friction alone has no such line. No simulation: a Fit built by hand."""
+  from pidtune.identify.fit import DELAY_TRADE, Fit, Parameter
+
+  def fit(kinds):
+    pars = [Parameter("J1", k, 1.0, 0.5, 2.0) for k in kinds]
+    one = np.ones(len(pars))
+    return Fit(pars=pars, joints=("J1",), values=one, low=0.9 * one, high=1.1 * one, excited=np.ones(len(pars), bool),
+               delay=1, sensor_delay=1, actuator_delay=0, nominal_delay=2, noise_std=np.zeros(1),
+               rms_nominal=np.zeros(1), rms_fit=np.zeros(1), floor=np.ones(1), wall_s=0.0, rollouts=0)
+
+  lines = [w for w in fit(("friction", "torque_bandwidth")).warnings() if "delay" in w]
+  assert lines == [f"the delay (1 period) trades against the torque loops' lag on such a log: {DELAY_TRADE}"]
+  assert not [w for w in fit(("friction",)).warnings() if "delay" in w]
