@@ -389,10 +389,25 @@ def host_margins(seed: int, out_dir: Path) -> dict:
   return out
 
 
+#: Resamples of the bootstrap interval of a median error (`summarise_margins`; a fixed seed, so a
+#: summary is the same from the same rows).
+BOOTSTRAP = 2000
+
+
+def median_ci(a: np.ndarray) -> list | None:
+  """The 95 % percentile-bootstrap interval of `a`'s median (BOOTSTRAP resamples), None under 3 values."""
+  if a.size < 3:
+    return None
+  m = np.median(np.random.default_rng(0).choice(a, (BOOTSTRAP, a.size)), axis=1)
+  return [float(np.percentile(m, 2.5)), float(np.percentile(m, 97.5))]
+
+
 def summarise_margins(rows: list[dict], fits: list[dict]) -> dict:
   """Per joint and figure the median (worst) absolute error of the nominal and the calibrated
-  plant's margin against the truth's, over `rows`; the calibrated one's also split by whether the
-  fit's delay (`fits`, the same seeds) is the truth's."""
+  plant's margin against the truth's over `rows`, each median's 95 % bootstrap interval, and on
+  how many plants the calibrated error is the smaller (paired, the plants where both have the
+  figure); the calibrated one's median also split by whether the fit's delay (`fits`, the same
+  seeds) is the truth's."""
   out = {}
   right = {f["seed"]: f["delay_fit"] == f["delay_true"] for f in fits}
   for j in JOINTS:
@@ -402,7 +417,10 @@ def summarise_margins(rows: list[dict], fits: list[dict]) -> dict:
       for n in ("nominal", "calibrated"):
         a = e(n, rows)
         fig[n] = {"median": float(np.median(a)) if a.size else None, "worst": float(a.max()) if a.size else None,
-                  "plants": int(a.size)}
+                  "plants": int(a.size), "ci95": median_ci(a)}
+      both = [r for r in rows if all(r[f"{n}_error"][j][f] is not None for n in ("nominal", "calibrated"))]
+      fig["calibrated_smaller"] = {"plants": sum(abs(r["calibrated_error"][j][f]) < abs(r["nominal_error"][j][f])
+                                                 for r in both), "of": len(both)}
       for k, want in (("calibrated_delay_right", True), ("calibrated_delay_wrong", False)):
         a = e("calibrated", [r for r in rows if right[r["seed"]] == want])
         fig[k] = {"median": float(np.median(a)) if a.size else None, "plants": int(a.size)}
@@ -459,12 +477,16 @@ def markdown(s: dict, cmd: str) -> str:
   if "margins" in s:
     lines += ["", "What decides the gate (`--margins`): the baseline gains' margins on the nominal and the calibrated "
               "plant against the truth's (the gate's analysis, worst over the thesis motion's poses), absolute error, "
-              "median (worst); the calibrated one's median also where the fit's delay is right / wrong (plants):", "",
-              "| figure | nominal | calibrated | calibrated, delay right | delay wrong |", "|---|---|---|---|---|"]
+              "median (worst) and the median's 95 % bootstrap interval; on how many plants the calibrated error is the "
+              "smaller; the calibrated one's median also where the fit's delay is right / wrong (plants):", "",
+              "| figure | nominal | calibrated | calibrated smaller | calibrated, delay right | delay wrong |",
+              "|---|---|---|---|---|---|"]
     fmt = lambda v: "-" if v is None else f"{v:.3g}"
+    ci = lambda c: "" if c is None else f" [{fmt(c[0])}, {fmt(c[1])}]"
     for n, m in s["margins"].items():
-      lines.append(f"| {n} | {fmt(m['nominal']['median'])} ({fmt(m['nominal']['worst'])}) | "
-                   f"{fmt(m['calibrated']['median'])} ({fmt(m['calibrated']['worst'])}) | "
+      lines.append(f"| {n} | {fmt(m['nominal']['median'])} ({fmt(m['nominal']['worst'])}){ci(m['nominal']['ci95'])} | "
+                   f"{fmt(m['calibrated']['median'])} ({fmt(m['calibrated']['worst'])}){ci(m['calibrated']['ci95'])} | "
+                   f"{m['calibrated_smaller']['plants']} of {m['calibrated_smaller']['of']} | "
                    f"{fmt(m['calibrated_delay_right']['median'])} ({m['calibrated_delay_right']['plants']}) | "
                    f"{fmt(m['calibrated_delay_wrong']['median'])} ({m['calibrated_delay_wrong']['plants']}) |")
   if "tune_loop" in s:

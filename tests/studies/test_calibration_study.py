@@ -40,7 +40,10 @@ def test_margin_errors_are_summarised_against_the_truth_and_split_by_the_delay(s
           {"seed": 2, "delay_true": 1, "delay_fit": 0}]
   s = study.summarise_margins(rows, fits)
   pm = s["J1.phase_margin_deg"]
-  assert pm["calibrated"] == {"median": 1.0, "worst": 2.0, "plants": 3}  # |1|, |-0.5|, |2|
+  assert {k: pm["calibrated"][k] for k in ("median", "worst", "plants")} == {"median": 1.0, "worst": 2.0, "plants": 3}
+  lo, hi = pm["calibrated"]["ci95"]  # |1|, |-0.5|, |2|: every resample's median is one of them
+  assert 0.5 <= lo <= 1.0 <= hi <= 2.0
+  assert pm["calibrated_smaller"] == {"plants": 3, "of": 3}
   assert pm["nominal"]["median"] == 6.0 and pm["nominal"]["worst"] == 9.0  # |4|, |-6|, |9|
   assert pm["calibrated_delay_right"] == {"median": 1.0, "plants": 1}
   assert pm["calibrated_delay_wrong"] == {"median": 1.25, "plants": 2}
@@ -50,7 +53,10 @@ def test_margin_errors_are_summarised_against_the_truth_and_split_by_the_delay(s
   md = study.markdown({"plants": 3, "parameters": {}, "delay_exact": 1 / 3, "wall_s_median": 1.0, "wall_s_worst": 1.0,
                        "held_out_fit_over_floor_median": [1, 1], "held_out_fit_over_floor_worst": [1, 1],
                        "held_out_nominal_over_floor_median": [1, 1], "margins": s}, "cmd")
-  assert "| J1.phase_margin_deg | 6 (9) | 1 (2) | 1 (1) | 1.25 (2) |" in md
+  row = next(ln for ln in md.splitlines() if ln.startswith("| J1.phase_margin_deg |"))
+  assert row.endswith("| 3 of 3 | 1 (1) | 1.25 (2) |") and row.startswith("| J1.phase_margin_deg | 6 (9) ["), row
+  # the gain margin's calibrated error is the smaller where both are finite: 1 dB against 0
+  assert s["J1.gain_margin_db"]["calibrated_smaller"] == {"plants": 0, "of": 2}
   assert np.isclose(s["J1.delay_margin_ms"]["calibrated"]["median"], 0.0)
 
 
