@@ -83,9 +83,9 @@ EXCITED_FACTOR = 1.5
 UNRELIABLE = ("stiffness", "torque_bandwidth")
 #: What the recovery study says of the delay where a torque loop's lag is fitted beside it
 #: (`Fit.warnings`; docs/plant.md, "What decides the gate is recovered where the delay is not").
-DELAY_TRADE = ("the recovery study found it exact on 7 of 20 hidden plants (8 of 18 with today's stages), but the "
+DELAY_TRADE = ("the recovery study found it exact on 7 of 20 hidden plants (8 of 20 with today's stages), but the "
                "phase margin the gate reads, on the calibrated plant, a median 0.35 / 1.4 deg (J1 / J2) from the "
-               "truth's on 18 (10 deg where a drive's structure came back wrong; a gain margin only to a few dB; "
+               "truth's on 20 (up to 10 deg where a drive's structure came back wrong; a gain margin only to a few dB; "
                "README 'Calibrate')")
 #: Points per parameter of the slices over the box after each Levenberg-Marquardt round, and the
 #: most rounds (a slice that beats the fit starts the next round from it).
