@@ -382,11 +382,15 @@ def host_margins(seed: int, out_dir: Path) -> dict:
     simulator = Simulator(sim, a)
     full = MG.full_gains(simulator.default_gains, cols, np.asarray(a.default_gains, float)[cols][None])
     out[name] = MG.margins(a, sim, full, JOINTS, poses).row(0)
-  for name in ("nominal", "calibrated"):
-    out[f"{name}_error"] = {j: {f: (None if out[name][j][f] is None or out["truth"][j][f] is None
-                                    else out[name][j][f] - out["truth"][j][f]) for f in MARGIN_FIGURES}
-                            for j in JOINTS}
-  return out
+  return out | margin_errors(out)
+
+
+def margin_errors(row: dict) -> dict:
+  """`{nominal_error, calibrated_error}`: per joint and MARGIN_FIGURES the figure less the truth's
+  (None where either is: an infinite gain margin) of a `host_margins` row's three plants."""
+  return {f"{name}_error": {j: {f: (None if row[name][j][f] is None or row["truth"][j][f] is None
+                                    else row[name][j][f] - row["truth"][j][f]) for f in MARGIN_FIGURES}
+                            for j in JOINTS} for name in ("nominal", "calibrated")}
 
 
 #: Resamples of the bootstrap interval of a median error (`summarise_margins`; a fixed seed, so a

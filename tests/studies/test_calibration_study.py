@@ -26,11 +26,7 @@ def _row(study, seed, truth_pm, cal_pm, nom_pm, gm_cal=3.0):
   r = {"seed": seed, "truth": {j: fig(t, 2.0) for j, t in zip(study.JOINTS, truth_pm)},
        "calibrated": {j: fig(c, gm_cal) for j, c in zip(study.JOINTS, cal_pm)},
        "nominal": {j: fig(n, 2.0) for j, n in zip(study.JOINTS, nom_pm)}}
-  for name in ("nominal", "calibrated"):
-    r[f"{name}_error"] = {j: {f: (None if r[name][j][f] is None or r["truth"][j][f] is None
-                                  else r[name][j][f] - r["truth"][j][f]) for f in study.MARGIN_FIGURES}
-                          for j in study.JOINTS}
-  return r
+  return r | study.margin_errors(r)
 
 
 def test_margin_errors_are_summarised_against_the_truth_and_split_by_the_delay(study):
